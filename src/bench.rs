@@ -1,0 +1,270 @@
+//! Kernel benchmarks: time per Laplacian sub-step and per normals pass from CL profiling
+//! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
+//! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
+
+use std::path::PathBuf;
+
+use ocl::core::{self, Event, MemFlags, ProfilingInfo};
+use serde::Serialize;
+
+use crate::compute::smoother::ClContext;
+use crate::compute::{device, median, percentile, ComputeError, DeviceChoice, Precision, Smoother};
+use crate::mesh::{generate, Mesh, Topology};
+use crate::params::{Method, NormalWeighting, Weights};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct KernelBenchArgs {
+    /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
+    pub meshes: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    pub precision: Precision,
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    pub weights: Weights,
+    /// Timed repetitions of each kernel (after one warm-up).
+    #[arg(long, default_value_t = 30)]
+    pub repeat: usize,
+    /// Work-group size.
+    #[arg(long, default_value_t = 64)]
+    pub work_group: usize,
+    /// Print JSON records instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Bytes a kernel must move at the least: every array it reads or writes, each once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct KernelBytes {
+    pub laplacian: u64,
+    pub face_normals: u64,
+    pub vertex_normals: u64,
+}
+
+/// The byte floor of the chain for a mesh of `n` vertices, `nf` faces, `nnz` 1-ring entries
+/// and `nvf` vertex→face entries: Laplacian = positions in + out, one CSR offset and the
+/// neighbour ids (DESIGN: ≈ 60 B/vertex at float4 and ~6 neighbours); face normals = positions
+/// in, 3 indices, a normal out per face; vertex normals = the vertex→face CSR, face normals
+/// in, a normal out per vertex.
+pub fn kernel_bytes(precision: Precision, n: u64, nf: u64, nnz: u64, nvf: u64) -> KernelBytes {
+    let r4 = precision.real4_bytes() as u64;
+    KernelBytes {
+        laplacian: 2 * r4 * n + 4 * (n + 1) + 4 * nnz,
+        face_normals: r4 * n + 12 * nf + r4 * nf,
+        vertex_normals: 4 * (n + 1) + 4 * nvf + r4 * nf + r4 * n,
+    }
+}
+
+/// One mesh's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct KernelRecord {
+    pub mesh: String,
+    pub vertices: usize,
+    pub faces: usize,
+    pub device: String,
+    pub precision: Precision,
+    pub weights: Weights,
+    pub work_group: usize,
+    pub copy_gbps: f64,
+    pub laplacian_ms: f64,
+    pub laplacian_p95_ms: f64,
+    pub normals_ms: f64,
+    pub laplacian_gbps: f64,
+    pub normals_gbps: f64,
+    pub laplacian_fraction_of_copy: f64,
+    pub normals_fraction_of_copy: f64,
+    pub bytes: KernelBytes,
+}
+
+/// Device copy bandwidth in GB/s (read + write counted), median of `repeat` copies.
+pub fn copy_bandwidth(ctx: &ClContext, bytes: usize, repeat: usize) -> Result<f64, ComputeError> {
+    let words = bytes / 4;
+    let flags = MemFlags::new().read_write();
+    let (a, b) = unsafe {
+        (
+            core::create_buffer::<_, u32>(&ctx.context, flags, words, None)?,
+            core::create_buffer::<_, u32>(&ctx.context, flags, words, None)?,
+        )
+    };
+    core::enqueue_fill_buffer(
+        &ctx.queue,
+        &a,
+        1u32,
+        0,
+        words,
+        None::<Event>,
+        None::<&mut Event>,
+        None,
+    )?;
+    let mut ms = Vec::new();
+    for i in 0..repeat + 1 {
+        let mut ev = Event::null();
+        core::enqueue_copy_buffer::<u32, _, _, _>(
+            &ctx.queue,
+            &a,
+            &b,
+            0,
+            0,
+            words,
+            None::<Event>,
+            Some(&mut ev),
+        )?;
+        core::finish(&ctx.queue)?;
+        let t0 = core::get_event_profiling_info(&ev, ProfilingInfo::Start)?.time()?;
+        let t1 = core::get_event_profiling_info(&ev, ProfilingInfo::End)?.time()?;
+        if i > 0 {
+            ms.push((t1 - t0) as f64 * 1e-6);
+        }
+    }
+    Ok(2.0 * (words * 4) as f64 / (median(&ms) * 1e-3) / 1e9)
+}
+
+/// Times the kernels on one mesh.
+pub fn time_mesh(
+    ctx: &ClContext,
+    mesh: &Mesh,
+    args: &KernelBenchArgs,
+    copy_gbps: f64,
+) -> Result<KernelRecord, ComputeError> {
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let mut s = Smoother::new(
+        ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &topo,
+        &mesh.triangles,
+        args.precision,
+        args.weights,
+        NormalWeighting::Area,
+    )?;
+    s.work_group = args.work_group;
+    let method = Method::Taubin {
+        lambda: 0.5,
+        mu: -0.53,
+    };
+    s.iterate(method, 1)?;
+    s.recompute_normals()?;
+    s.finish()?;
+    s.timings.clear();
+    for _ in 0..args.repeat {
+        s.iterate(method, 1)?;
+        s.recompute_normals()?;
+        s.finish()?;
+    }
+    let t = &s.timings;
+    let normals: Vec<f64> = t
+        .face_normals_ms
+        .iter()
+        .zip(&t.vertex_normals_ms)
+        .map(|(a, b)| a + b)
+        .collect();
+    let bytes = kernel_bytes(
+        args.precision,
+        mesh.positions.len() as u64,
+        mesh.triangles.len() as u64,
+        topo.neighbours.len() as u64,
+        topo.faces.len() as u64,
+    );
+    let lap = median(&t.laplacian_ms);
+    let nrm = median(&normals);
+    let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+    Ok(KernelRecord {
+        mesh: mesh.source.clone(),
+        vertices: mesh.positions.len(),
+        faces: mesh.triangles.len(),
+        device: ctx.device.label(),
+        precision: args.precision,
+        weights: args.weights,
+        work_group: args.work_group,
+        copy_gbps,
+        laplacian_ms: lap,
+        laplacian_p95_ms: percentile(&t.laplacian_ms, 0.95),
+        normals_ms: nrm,
+        laplacian_gbps: gbps(bytes.laplacian, lap),
+        normals_gbps: gbps(bytes.face_normals + bytes.vertex_normals, nrm),
+        laplacian_fraction_of_copy: gbps(bytes.laplacian, lap) / copy_gbps,
+        normals_fraction_of_copy: gbps(bytes.face_normals + bytes.vertex_normals, nrm) / copy_gbps,
+        bytes,
+    })
+}
+
+/// `pbrcl bench kernels`.
+pub fn kernels(args: &KernelBenchArgs) -> anyhow::Result<()> {
+    let Some(dev) = device::choose(args.device)? else {
+        anyhow::bail!(
+            "the kernel benchmark needs an OpenCL device\n  fix: use --device auto, gpu or pocl"
+        );
+    };
+    let ctx = ClContext::new(&dev)?;
+    let copy_gbps = copy_bandwidth(&ctx, 256 << 20, 10)?;
+    let meshes: Vec<Mesh> = if args.meshes.is_empty() {
+        vec![
+            generate::noisy_sphere(6, 1.0, 0.01, 1),
+            generate::noisy_sphere(8, 1.0, 0.01, 1),
+        ]
+    } else {
+        args.meshes
+            .iter()
+            .map(|p| Mesh::load(p))
+            .collect::<Result<_, _>>()?
+    };
+    let mut records = Vec::new();
+    for m in &meshes {
+        records.push(time_mesh(&ctx, m, args, copy_gbps)?);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&records)?);
+        return Ok(());
+    }
+    println!(
+        "device: {}   copy bandwidth {:.1} GB/s (read + write, 256 MiB, median of 10)",
+        dev.label(),
+        copy_gbps
+    );
+    println!(
+        "{:<44} {:>9} {:>12} {:>10} {:>8} {:>12} {:>10} {:>8}",
+        "mesh", "vertices", "laplace ms", "GB/s", "% copy", "normals ms", "GB/s", "% copy"
+    );
+    for r in &records {
+        println!(
+            "{:<44} {:>9} {:>12.4} {:>10.1} {:>7.1}% {:>12.4} {:>10.1} {:>7.1}%",
+            truncate(&r.mesh, 44),
+            r.vertices,
+            r.laplacian_ms,
+            r.laplacian_gbps,
+            100.0 * r.laplacian_fraction_of_copy,
+            r.normals_ms,
+            r.normals_gbps,
+            100.0 * r.normals_fraction_of_copy
+        );
+    }
+    Ok(())
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    let c: Vec<char> = s.chars().collect();
+    if c.len() <= n {
+        s.to_string()
+    } else {
+        format!("…{}", c[c.len() - (n - 1)..].iter().collect::<String>())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn byte_counts_match_the_design_floor() {
+        // 1M vertices, 2M faces, 6 neighbours each, 6 faces each.
+        let b = kernel_bytes(Precision::F32, 1_000_000, 2_000_000, 6_000_000, 6_000_000);
+        assert_eq!(b.laplacian, 32_000_000 + 4_000_004 + 24_000_000); // ≈ 60 B/vertex
+        assert_eq!(b.face_normals, 16_000_000 + 24_000_000 + 32_000_000);
+        assert_eq!(
+            b.vertex_normals,
+            4_000_004 + 24_000_000 + 32_000_000 + 16_000_000
+        );
+        let d = kernel_bytes(Precision::F64, 1, 0, 0, 0);
+        assert_eq!(d.laplacian, 64 + 8);
+    }
+}

@@ -1,0 +1,629 @@
+//! The smoothing chain on an OpenCL device: λ → μ Laplacian sub-steps over the 1-ring CSR
+//! (ping-pong buffers), then face normals and vertex normals (a gather), chained by events
+//! and profiled with CL events — thesis §5.6, minus the GL acquire/release that the interop
+//! layer wraps around it.
+//!
+//! Positions live on the device as `real4` relative to the mesh's centre (float32 keeps its
+//! digits for scans far from the origin; the model matrix carries the centre back).
+
+use std::ffi::CString;
+
+use ocl::core::{
+    self, ArgVal, CommandQueue, Context, ContextProperties, Event, Kernel, Mem, MemFlags,
+    ProfilingInfo, Program,
+};
+use serde::Serialize;
+
+use super::{ComputeError, DeviceInfoSummary};
+use crate::mesh::Topology;
+use crate::params::{Method, NormalWeighting, Weights};
+
+/// Floating-point width of the device state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    #[default]
+    F32,
+    F64,
+}
+
+impl Precision {
+    /// Bytes of one `real4`.
+    pub fn real4_bytes(self) -> usize {
+        match self {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        }
+    }
+}
+
+/// The kernel sources, embedded at build time from `kernels/`.
+pub const KERNEL_SOURCES: [(&str, &str); 3] = [
+    ("kernels/common.cl", include_str!("../../kernels/common.cl")),
+    (
+        "kernels/laplacian.cl",
+        include_str!("../../kernels/laplacian.cl"),
+    ),
+    (
+        "kernels/normals.cl",
+        include_str!("../../kernels/normals.cl"),
+    ),
+];
+
+/// A context and an in-order, profiling command queue on one device.
+pub struct ClContext {
+    pub device: DeviceInfoSummary,
+    pub context: Context,
+    pub queue: CommandQueue,
+}
+
+impl ClContext {
+    /// A plain context on `device` (the interop layer makes its own with GL properties).
+    pub fn new(device: &DeviceInfoSummary) -> Result<ClContext, ComputeError> {
+        let props = ContextProperties::new().platform(device.platform_id);
+        let context = core::create_context(Some(&props), &[device.device_id], None, None)?;
+        Self::with_context(device, context)
+    }
+
+    /// Wraps an existing context (e.g. one created with `CL_GL_CONTEXT_KHR`).
+    pub fn with_context(
+        device: &DeviceInfoSummary,
+        context: Context,
+    ) -> Result<ClContext, ComputeError> {
+        let queue = core::create_command_queue(
+            &context,
+            device.device_id,
+            Some(core::QUEUE_PROFILING_ENABLE),
+        )?;
+        Ok(ClContext {
+            device: device.clone(),
+            context,
+            queue,
+        })
+    }
+}
+
+/// The compiled kernels for one precision.
+pub struct Kernels {
+    pub program: Program,
+    pub laplacian_uniform: Kernel,
+    pub laplacian_distance: Kernel,
+    pub face_normals: Kernel,
+    pub vertex_normals: Kernel,
+}
+
+impl Kernels {
+    /// Builds `kernels/*.cl`; a failure returns the device compiler's log.
+    pub fn build(ctx: &ClContext, precision: Precision) -> Result<Kernels, ComputeError> {
+        if precision == Precision::F64 && !ctx.device.fp64 {
+            return Err(ComputeError::NoFp64(ctx.device.name.clone()));
+        }
+        let mut src = String::new();
+        if precision == Precision::F64 {
+            src.push_str("#define PBRCL_FP64 1\n");
+        }
+        for (name, text) in KERNEL_SOURCES {
+            src.push_str(&format!("// ---- {name}\n{text}\n"));
+        }
+        Self::build_source(ctx, &src)
+    }
+
+    /// Builds kernels from source text (tests use this to prove build logs reach the user).
+    pub fn build_source(ctx: &ClContext, src: &str) -> Result<Kernels, ComputeError> {
+        let device = ctx.device.device_id;
+        let program = core::create_program_with_source(
+            &ctx.context,
+            &[CString::new(src).expect("kernel source has no NUL")],
+        )?;
+        let opts = CString::new("-cl-std=CL1.2").expect("static");
+        if let Err(e) = core::build_program(&program, Some(&[device]), &opts, None, None) {
+            let log =
+                core::get_program_build_info(&program, device, core::ProgramBuildInfo::BuildLog)
+                    .map(|l| l.to_string())
+                    .unwrap_or_else(|_| e.to_string());
+            return Err(ComputeError::Build {
+                device: ctx.device.label(),
+                log,
+            });
+        }
+        Ok(Kernels {
+            laplacian_uniform: core::create_kernel(&program, "laplacian_uniform")?,
+            laplacian_distance: core::create_kernel(&program, "laplacian_distance")?,
+            face_normals: core::create_kernel(&program, "face_normals")?,
+            vertex_normals: core::create_kernel(&program, "vertex_normals")?,
+            program,
+        })
+    }
+}
+
+/// What a kernel launch was, for the profile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Laplacian,
+    FaceNormals,
+    VertexNormals,
+}
+
+/// Kernel durations from CL profiling events, in milliseconds, one entry per launch.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timings {
+    pub laplacian_ms: Vec<f64>,
+    pub face_normals_ms: Vec<f64>,
+    pub vertex_normals_ms: Vec<f64>,
+}
+
+impl Timings {
+    pub fn clear(&mut self) {
+        *self = Timings::default();
+    }
+}
+
+/// Median of a sample (NaN when empty); the statistic every report uses.
+pub fn median(xs: &[f64]) -> f64 {
+    percentile(xs, 0.5)
+}
+
+/// Nearest-rank percentile `q` in [0, 1] (NaN when empty).
+pub fn percentile(xs: &[f64], q: f64) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = (q * v.len() as f64).ceil() as usize;
+    v[rank.clamp(1, v.len()) - 1]
+}
+
+/// The device state of one mesh and the chain that smooths it.
+pub struct Smoother {
+    pub precision: Precision,
+    pub weights: Weights,
+    pub normal_weighting: NormalWeighting,
+    /// Work-group size; global sizes are rounded up to a multiple of it.
+    pub work_group: usize,
+    kernels: Kernels,
+    queue: CommandQueue,
+    n: usize,
+    nf: usize,
+    centre: [f64; 3],
+    positions: [Mem; 2],
+    current: usize,
+    neighbour_offsets: Mem,
+    neighbours: Mem,
+    triangles: Mem,
+    face_offsets: Mem,
+    faces: Mem,
+    face_normals: Mem,
+    normals: Mem,
+    device_bytes: u64,
+    last_event: Option<Event>,
+    pending: Vec<(Stage, Event)>,
+    pub timings: Timings,
+}
+
+/// Bytes the device state of a mesh takes (positions ×2, normals, face normals, CSRs, faces).
+pub fn device_bytes(precision: Precision, n: usize, nf: usize, topology: &Topology) -> (u64, u64) {
+    let r4 = precision.real4_bytes() as u64;
+    let largest = [
+        r4 * n as u64,
+        r4 * nf as u64,
+        12 * nf as u64,
+        4 * topology.neighbours.len() as u64,
+    ]
+    .into_iter()
+    .max()
+    .unwrap_or(0);
+    let total = 3 * r4 * n as u64 + r4 * nf as u64 + 12 * nf as u64 + topology.bytes() as u64;
+    (total, largest)
+}
+
+impl Smoother {
+    /// Uploads a mesh. `positions` are in the file frame; they are stored relative to `centre`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        topology: &Topology,
+        triangles: &[[u32; 3]],
+        precision: Precision,
+        weights: Weights,
+        normal_weighting: NormalWeighting,
+    ) -> Result<Smoother, ComputeError> {
+        Self::with_topologies(
+            ctx,
+            positions,
+            centre,
+            topology,
+            topology,
+            triangles,
+            precision,
+            weights,
+            normal_weighting,
+        )
+    }
+
+    /// As `new`, with separate CSRs for the Laplacian (`smoothing`: pinned vertices have empty
+    /// rows) and for normals (`full`: every vertex sees all its faces).
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_topologies(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        smoothing: &Topology,
+        full: &Topology,
+        triangles: &[[u32; 3]],
+        precision: Precision,
+        weights: Weights,
+        normal_weighting: NormalWeighting,
+    ) -> Result<Smoother, ComputeError> {
+        let topology = full;
+        let (n, nf) = (positions.len(), triangles.len());
+        let (total, largest) = device_bytes(precision, n, nf, topology);
+        let dev = &ctx.device;
+        if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
+            return Err(ComputeError::TooLarge {
+                device: dev.label(),
+                what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
+                needed: largest,
+                available: dev.max_alloc_bytes,
+            });
+        }
+        if dev.global_mem_bytes > 0 && total > dev.global_mem_bytes {
+            return Err(ComputeError::TooLarge {
+                device: dev.label(),
+                what: "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE".into(),
+                needed: total,
+                available: dev.global_mem_bytes,
+            });
+        }
+        let kernels = Kernels::build(ctx, precision)?;
+        let real4 = |data: &[[f64; 3]], origin: [f64; 3]| -> Result<Mem, ComputeError> {
+            upload_real4(&ctx.context, precision, data, origin)
+        };
+        let pos = real4(positions, centre)?;
+        let pos_b = real4(positions, centre)?;
+        let normals = real4(&vec![[0.0, 0.0, 1.0]; n], [0.0; 3])?;
+        let face_normals = real4(&vec![[0.0; 3]; nf], [0.0; 3])?;
+        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        Ok(Smoother {
+            precision,
+            weights,
+            normal_weighting,
+            work_group: 64,
+            queue: ctx.queue.clone(),
+            n,
+            nf,
+            centre,
+            positions: [pos, pos_b],
+            current: 0,
+            neighbour_offsets: upload_u32(&ctx.context, &smoothing.neighbour_offsets)?,
+            neighbours: upload_u32(&ctx.context, &smoothing.neighbours)?,
+            triangles: upload_u32(&ctx.context, &flat)?,
+            face_offsets: upload_u32(&ctx.context, &topology.face_offsets)?,
+            faces: upload_u32(&ctx.context, &topology.faces)?,
+            face_normals,
+            normals,
+            device_bytes: total,
+            kernels,
+            last_event: None,
+            pending: Vec::new(),
+            timings: Timings::default(),
+        })
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.n
+    }
+    pub fn face_count(&self) -> usize {
+        self.nf
+    }
+    pub fn centre(&self) -> [f64; 3] {
+        self.centre
+    }
+    /// Device bytes held for this mesh.
+    pub fn device_bytes(&self) -> u64 {
+        self.device_bytes
+    }
+    /// The buffer that holds the current positions (what a renderer should draw).
+    pub fn current_positions(&self) -> &Mem {
+        &self.positions[self.current]
+    }
+    pub fn normals_buffer(&self) -> &Mem {
+        &self.normals
+    }
+
+    fn global(&self, items: usize) -> [usize; 3] {
+        let wg = self.work_group.max(1);
+        [items.div_ceil(wg).max(1) * wg, 1, 1]
+    }
+
+    /// Enqueues `kernel` over `items` after the previous launch, keeping its event.
+    fn launch(&mut self, stage: Stage, which: KernelId, items: usize) -> Result<(), ComputeError> {
+        let kernel = match which {
+            KernelId::LaplacianUniform => &self.kernels.laplacian_uniform,
+            KernelId::LaplacianDistance => &self.kernels.laplacian_distance,
+            KernelId::FaceNormals => &self.kernels.face_normals,
+            KernelId::VertexNormals => &self.kernels.vertex_normals,
+        };
+        let global = self.global(items);
+        let local = Some([self.work_group.max(1), 1, 1]);
+        let mut event = Event::null();
+        unsafe {
+            core::enqueue_kernel(
+                &self.queue,
+                kernel,
+                1,
+                None,
+                &global,
+                local,
+                self.last_event.as_ref(),
+                Some(&mut event),
+            )?;
+        }
+        self.pending.push((stage, event.clone()));
+        self.last_event = Some(event);
+        if self.pending.len() >= 1024 {
+            self.finish()?;
+        }
+        Ok(())
+    }
+
+    /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
+    pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
+        let (src, dst) = (self.current, 1 - self.current);
+        let which = match self.weights {
+            Weights::Uniform => KernelId::LaplacianUniform,
+            Weights::Distance => KernelId::LaplacianDistance,
+        };
+        let k = match which {
+            KernelId::LaplacianUniform => &self.kernels.laplacian_uniform,
+            _ => &self.kernels.laplacian_distance,
+        };
+        core::set_kernel_arg(k, 0, ArgVal::mem(&self.positions[src]))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(&self.positions[dst]))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(&self.neighbour_offsets))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(&self.neighbours))?;
+        set_real(k, 4, self.precision, s)?;
+        core::set_kernel_arg(k, 5, ArgVal::scalar(&(self.n as u32)))?;
+        self.launch(Stage::Laplacian, which, self.n)?;
+        self.current = dst;
+        Ok(())
+    }
+
+    /// Enqueues `iterations` iterations of `method` (Taubin: λ then μ; Gaussian: λ).
+    pub fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
+        let steps = method.sub_steps();
+        for _ in 0..iterations {
+            for &s in &steps {
+                self.laplacian_step(s)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Enqueues face normals then vertex normals from the current positions.
+    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
+        let pos = &self.positions[self.current];
+        let k = &self.kernels.face_normals;
+        core::set_kernel_arg(k, 0, ArgVal::mem(pos))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(&self.triangles))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(&self.face_normals))?;
+        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.nf as u32)))?;
+        if self.nf > 0 {
+            self.launch(Stage::FaceNormals, KernelId::FaceNormals, self.nf)?;
+        }
+        let pos = &self.positions[self.current];
+        let k = &self.kernels.vertex_normals;
+        core::set_kernel_arg(k, 0, ArgVal::mem(&self.face_normals))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(&self.face_offsets))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(&self.faces))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(pos))?;
+        core::set_kernel_arg(k, 4, ArgVal::mem(&self.triangles))?;
+        core::set_kernel_arg(k, 5, ArgVal::mem(&self.normals))?;
+        core::set_kernel_arg(k, 6, ArgVal::scalar(&(self.n as u32)))?;
+        let mode: u32 = match self.normal_weighting {
+            NormalWeighting::Area => 0,
+            NormalWeighting::Uniform => 1,
+            NormalWeighting::Angle => 2,
+        };
+        core::set_kernel_arg(k, 7, ArgVal::scalar(&mode))?;
+        self.launch(Stage::VertexNormals, KernelId::VertexNormals, self.n)
+    }
+
+    /// The event of the last launch, for the interop layer's release to wait on.
+    pub fn last_event(&self) -> Option<&Event> {
+        self.last_event.as_ref()
+    }
+
+    /// Waits for the queue and moves the finished launches' durations into `timings`.
+    pub fn finish(&mut self) -> Result<(), ComputeError> {
+        core::finish(&self.queue)?;
+        for (stage, ev) in self.pending.drain(..) {
+            let t0 = core::get_event_profiling_info(&ev, ProfilingInfo::Start)?.time()?;
+            let t1 = core::get_event_profiling_info(&ev, ProfilingInfo::End)?.time()?;
+            let ms = t1.saturating_sub(t0) as f64 * 1e-6;
+            match stage {
+                Stage::Laplacian => self.timings.laplacian_ms.push(ms),
+                Stage::FaceNormals => self.timings.face_normals_ms.push(ms),
+                Stage::VertexNormals => self.timings.vertex_normals_ms.push(ms),
+            }
+        }
+        self.last_event = None;
+        Ok(())
+    }
+
+    /// Current positions in the file frame (the centre added back in float64).
+    pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        self.finish()?;
+        let mem = self.positions[self.current].clone();
+        let raw = read_real4(&self.queue, &mem, self.precision, self.n)?;
+        let c = self.centre;
+        Ok(raw
+            .into_iter()
+            .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
+            .collect())
+    }
+
+    /// Current unit vertex normals.
+    pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        self.finish()?;
+        let mem = self.normals.clone();
+        read_real4(&self.queue, &mem, self.precision, self.n)
+    }
+
+    /// The raw float32 device words of positions and normals (4 per vertex), for bit-exact
+    /// comparisons with what the GL buffers hold. Float32 state only.
+    pub fn read_raw_f32(&mut self) -> Result<(Vec<f32>, Vec<f32>), ComputeError> {
+        self.finish()?;
+        let mut p = vec![0f32; 4 * self.n.max(1)];
+        let mut q = vec![0f32; 4 * self.n.max(1)];
+        unsafe {
+            core::enqueue_read_buffer(
+                &self.queue,
+                &self.positions[self.current],
+                true,
+                0,
+                &mut p,
+                None::<Event>,
+                None::<&mut Event>,
+            )?;
+            core::enqueue_read_buffer(
+                &self.queue,
+                &self.normals,
+                true,
+                0,
+                &mut q,
+                None::<Event>,
+                None::<&mut Event>,
+            )?;
+        }
+        p.truncate(4 * self.n);
+        q.truncate(4 * self.n);
+        Ok((p, q))
+    }
+}
+
+#[derive(Clone, Copy)]
+enum KernelId {
+    LaplacianUniform,
+    LaplacianDistance,
+    FaceNormals,
+    VertexNormals,
+}
+
+fn set_real(k: &Kernel, idx: u32, precision: Precision, v: f64) -> Result<(), ComputeError> {
+    match precision {
+        Precision::F32 => core::set_kernel_arg(k, idx, ArgVal::scalar(&(v as f32)))?,
+        Precision::F64 => core::set_kernel_arg(k, idx, ArgVal::scalar(&v))?,
+    }
+    Ok(())
+}
+
+/// Creates a device buffer of `real4` from float64 points minus `origin` (w = 0).
+/// Empty inputs get one element: OpenCL has no zero-sized buffers.
+pub fn upload_real4(
+    context: &Context,
+    precision: Precision,
+    data: &[[f64; 3]],
+    origin: [f64; 3],
+) -> Result<Mem, ComputeError> {
+    let flags = MemFlags::new().read_write().copy_host_ptr();
+    let rel = |p: &[f64; 3], k: usize| p[k] - origin[k];
+    unsafe {
+        Ok(match precision {
+            Precision::F32 => {
+                let mut v: Vec<f32> = Vec::with_capacity(4 * data.len().max(1));
+                for p in data {
+                    v.extend_from_slice(&[
+                        rel(p, 0) as f32,
+                        rel(p, 1) as f32,
+                        rel(p, 2) as f32,
+                        0.0,
+                    ]);
+                }
+                if v.is_empty() {
+                    v.resize(4, 0.0);
+                }
+                core::create_buffer(context, flags, v.len(), Some(&v))?
+            }
+            Precision::F64 => {
+                let mut v: Vec<f64> = Vec::with_capacity(4 * data.len().max(1));
+                for p in data {
+                    v.extend_from_slice(&[rel(p, 0), rel(p, 1), rel(p, 2), 0.0]);
+                }
+                if v.is_empty() {
+                    v.resize(4, 0.0);
+                }
+                core::create_buffer(context, flags, v.len(), Some(&v))?
+            }
+        })
+    }
+}
+
+/// Creates a read-only index buffer (one element when empty).
+pub fn upload_u32(context: &Context, data: &[u32]) -> Result<Mem, ComputeError> {
+    let flags = MemFlags::new().read_only().copy_host_ptr();
+    let one = [0u32];
+    let d = if data.is_empty() { &one[..] } else { data };
+    unsafe { Ok(core::create_buffer(context, flags, d.len(), Some(d))?) }
+}
+
+/// Reads `n` `real4`s back as float64 triples.
+pub fn read_real4(
+    queue: &CommandQueue,
+    mem: &Mem,
+    precision: Precision,
+    n: usize,
+) -> Result<Vec<[f64; 3]>, ComputeError> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    unsafe {
+        Ok(match precision {
+            Precision::F32 => {
+                let mut v = vec![0f32; 4 * n];
+                core::enqueue_read_buffer(
+                    queue,
+                    mem,
+                    true,
+                    0,
+                    &mut v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+                v.chunks_exact(4)
+                    .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
+                    .collect()
+            }
+            Precision::F64 => {
+                let mut v = vec![0f64; 4 * n];
+                core::enqueue_read_buffer(
+                    queue,
+                    mem,
+                    true,
+                    0,
+                    &mut v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+                v.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect()
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics_with_known_inputs() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.0);
+        let xs: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentile(&xs, 0.95), 95.0);
+        assert_eq!(percentile(&xs, 1.0), 100.0);
+        assert!(median(&[]).is_nan());
+    }
+}

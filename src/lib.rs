@@ -1,0 +1,12 @@
+//! pbrcl: Taubin mesh smoothing and normal recomputation in OpenCL, shown live on a
+//! physically based OpenGL renderer — a port of a 2018 thesis engine.
+//!
+//! The data path runs one way (see `README.md`):
+//! mesh file → [`mesh::Mesh`] (welded) → [`mesh::Topology`] (CSR) → [`compute`] (CL kernels)
+//! → interop (the GL vertex buffers) → render (PBR) → a frame.
+
+pub mod bench;
+pub mod compute;
+pub mod mesh;
+pub mod params;
+pub mod smoothing;

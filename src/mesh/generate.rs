@@ -1,0 +1,240 @@
+//! Deterministic test surfaces: noisy spheres (with an analytic truth), tori, height fields.
+//!
+//! Same seed, same mesh, on every machine: a tiny SplitMix64 generator and Box–Muller, no
+//! platform RNG.
+
+use super::{norm, scale, Mesh, Topology};
+
+/// SplitMix64 (Steele et al. 2014): small, fast, and identical everywhere.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// An icosphere of radius `radius`: 10·4^level + 2 vertices (level 6 → 40,962).
+pub fn icosphere(level: u32, radius: f64) -> Mesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut positions: Vec<[f64; 3]> = vec![
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let mut triangles: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let (p, t) = super::subdivide::midpoint(&positions, &triangles);
+        positions = p;
+        triangles = t;
+    }
+    for p in positions.iter_mut() {
+        *p = scale(*p, radius / norm(*p));
+    }
+    Mesh {
+        source: format!("icosphere(level {level}, r {radius})"),
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
+/// An icosphere with radial Gaussian noise of standard deviation `sigma` (in units of the
+/// radius): the truth is the sphere, so the error of any smoothing is measurable exactly.
+pub fn noisy_sphere(level: u32, radius: f64, sigma: f64, seed: u64) -> Mesh {
+    let mut m = icosphere(level, radius);
+    let mut rng = Rng::new(seed);
+    for p in m.positions.iter_mut() {
+        *p = scale(*p, 1.0 + sigma * rng.normal());
+    }
+    m.source = format!("noisy_sphere(level {level}, r {radius}, σ {sigma}, seed {seed})");
+    m
+}
+
+/// A torus (closed, genus 1) with `rings` × `sides` vertices and optional radial noise.
+pub fn torus(rings: u32, sides: u32, major: f64, minor: f64, sigma: f64, seed: u64) -> Mesh {
+    let mut rng = Rng::new(seed);
+    let mut positions = Vec::with_capacity((rings * sides) as usize);
+    for i in 0..rings {
+        let u = std::f64::consts::TAU * i as f64 / rings as f64;
+        for j in 0..sides {
+            let v = std::f64::consts::TAU * j as f64 / sides as f64;
+            let r = minor * (1.0 + sigma * rng.normal());
+            positions.push([
+                (major + r * v.cos()) * u.cos(),
+                (major + r * v.cos()) * u.sin(),
+                r * v.sin(),
+            ]);
+        }
+    }
+    let id = |i: u32, j: u32| (i % rings) * sides + (j % sides);
+    let mut triangles = Vec::with_capacity(2 * (rings * sides) as usize);
+    for i in 0..rings {
+        for j in 0..sides {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            triangles.push([a, b, c]);
+            triangles.push([a, c, d]);
+        }
+    }
+    Mesh {
+        source: format!("torus({rings}×{sides}, R {major}, r {minor}, σ {sigma}, seed {seed})"),
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
+/// An open height field z = noise over an n × n grid on [−1, 1]²: a mesh with a boundary.
+pub fn height_field(n: u32, sigma: f64, seed: u64) -> Mesh {
+    let mut rng = Rng::new(seed);
+    let mut positions = Vec::with_capacity((n * n) as usize);
+    for i in 0..n {
+        for j in 0..n {
+            let x = -1.0 + 2.0 * j as f64 / (n - 1) as f64;
+            let y = -1.0 + 2.0 * i as f64 / (n - 1) as f64;
+            positions.push([x, y, sigma * rng.normal()]);
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let a = i * n + j;
+            triangles.push([a, a + 1, a + n + 1]);
+            triangles.push([a, a + n + 1, a + n]);
+        }
+    }
+    Mesh {
+        source: format!("height_field({n}×{n}, σ {sigma}, seed {seed})"),
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
+/// Root-mean-square of |p| − radius: the error against the analytic sphere.
+pub fn rms_radial_error(positions: &[[f64; 3]], radius: f64) -> f64 {
+    let s: f64 = positions.iter().map(|p| (norm(*p) - radius).powi(2)).sum();
+    (s / positions.len().max(1) as f64).sqrt()
+}
+
+/// A random closed mesh for property tests: a noisy icosphere, randomly stretched and
+/// with some vertex order shuffled (so CSR rows are not trivially local).
+pub fn random_closed(level: u32, seed: u64) -> Mesh {
+    let mut rng = Rng::new(seed);
+    let mut m = noisy_sphere(level, 1.0, 0.05, seed ^ 0xA5A5);
+    let s = [
+        0.5 + rng.uniform(),
+        0.5 + rng.uniform(),
+        0.5 + rng.uniform(),
+    ];
+    for p in m.positions.iter_mut() {
+        *p = [p[0] * s[0], p[1] * s[1], p[2] * s[2]];
+    }
+    // Fisher–Yates permutation of vertex ids.
+    let n = m.positions.len();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    for i in (1..n).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        perm.swap(i, j);
+    }
+    let mut positions = vec![[0.0; 3]; n];
+    for (old, &new) in perm.iter().enumerate() {
+        positions[new as usize] = m.positions[old];
+    }
+    m.positions = positions;
+    for t in m.triangles.iter_mut() {
+        *t = [
+            perm[t[0] as usize],
+            perm[t[1] as usize],
+            perm[t[2] as usize],
+        ];
+    }
+    m.source = format!("random_closed(level {level}, seed {seed})");
+    m
+}
+
+/// Convenience: the topology of a generated mesh.
+pub fn topology(m: &Mesh) -> Topology {
+    Topology::build(m.positions.len(), &m.triangles)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn icosphere_counts_and_closed() {
+        let m = icosphere(6, 1.0);
+        assert_eq!(m.positions.len(), 40_962);
+        assert_eq!(m.triangles.len(), 81_920);
+        let t = topology(&m);
+        assert!(t.boundary_vertices(&m.triangles).iter().all(|b| !b));
+        assert!((m.volume() - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.01);
+    }
+
+    #[test]
+    fn torus_is_closed_and_grid_is_open() {
+        let m = torus(32, 16, 1.0, 0.3, 0.0, 1);
+        assert!(topology(&m)
+            .boundary_vertices(&m.triangles)
+            .iter()
+            .all(|b| !b));
+        let g = height_field(8, 0.0, 1);
+        assert_eq!(
+            topology(&g)
+                .boundary_vertices(&g.triangles)
+                .iter()
+                .filter(|b| **b)
+                .count(),
+            28
+        );
+    }
+}

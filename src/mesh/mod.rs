@@ -1,0 +1,194 @@
+//! Meshes: loading (OBJ, PLY), welded topology, generators, and the float64 CPU reference.
+//!
+//! A [`Mesh`] keeps the file's own positions (the OBJ `v` lines, the PLY `vertex` element) in
+//! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
+//! and every command's output can be compared vertex by vertex with other tools.
+
+pub mod generate;
+pub mod obj;
+pub mod ply;
+pub mod reference;
+pub mod render_vertices;
+pub mod subdivide;
+pub mod topology;
+pub mod write;
+
+use std::path::{Path, PathBuf};
+
+pub use render_vertices::RenderVertices;
+pub use topology::Topology;
+
+/// A material as an OBJ's MTL file names it (only what the renderer can use).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MtlMaterial {
+    pub name: String,
+    /// `Kd`, linear RGB.
+    pub diffuse: Option<[f32; 3]>,
+    /// `map_Kd`, resolved against the MTL's folder.
+    pub diffuse_texture: Option<PathBuf>,
+    /// `norm` / `map_Bump` / `bump`, resolved against the MTL's folder.
+    pub normal_texture: Option<PathBuf>,
+    /// `Pr` / `map_Pr` (PBR extension of MTL).
+    pub roughness: Option<f32>,
+    pub roughness_texture: Option<PathBuf>,
+    /// `Pm` / `map_Pm` (PBR extension of MTL).
+    pub metallic: Option<f32>,
+    pub metallic_texture: Option<PathBuf>,
+}
+
+/// A triangle mesh with welded positions in the input's order.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Where it came from (a path, or a generator's name), for messages.
+    pub source: String,
+    /// The welded positions, in the file's order, in the file's frame (float64: the reference
+    /// and the writer must not lose what the file had).
+    pub positions: Vec<[f64; 3]>,
+    /// Triangles as indices into `positions` (polygons are fan-triangulated on load).
+    pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates (`vt`), if any.
+    pub texcoords: Vec<[f32; 2]>,
+    /// Per triangle corner, the index into `texcoords`; `None` when the file has no `vt`.
+    pub triangle_texcoords: Option<Vec<[u32; 3]>>,
+    /// The first material the file names, if any.
+    pub material: Option<MtlMaterial>,
+}
+
+impl Mesh {
+    /// Loads an OBJ or a PLY (optionally `.ply.gz`) by its extension.
+    pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+        let name = path.to_string_lossy().to_lowercase();
+        if name.ends_with(".obj") {
+            obj::load(path)
+        } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
+            ply::load(path)
+        } else {
+            Err(MeshError::new(
+                path,
+                None,
+                "unknown mesh format",
+                "give a file ending in .obj, .ply or .ply.gz",
+            ))
+        }
+    }
+
+    /// Axis-aligned bounds `(min, max)`; `([0;3],[0;3])` for an empty mesh.
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        bounds(&self.positions)
+    }
+
+    /// Length of the bounding box diagonal, the unit every accuracy tolerance is given in.
+    pub fn diagonal(&self) -> f64 {
+        let (lo, hi) = self.bounds();
+        norm(sub(hi, lo))
+    }
+
+    /// Centre of the bounding box. The GPU side stores positions relative to it so that float32
+    /// keeps its digits for scans far from the origin; the model matrix carries it back.
+    pub fn centre(&self) -> [f64; 3] {
+        let (lo, hi) = self.bounds();
+        [
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            0.5 * (lo[2] + hi[2]),
+        ]
+    }
+
+    /// Signed volume enclosed (divergence theorem); meaningful for closed meshes.
+    pub fn volume(&self) -> f64 {
+        volume(&self.positions, &self.triangles)
+    }
+}
+
+/// Axis-aligned bounds of a point set.
+pub fn bounds(p: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    if p.is_empty() {
+        return ([0.0; 3], [0.0; 3]);
+    }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for v in p {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    (lo, hi)
+}
+
+/// Signed volume of a triangle soup, Σ a·(b×c)/6.
+pub fn volume(p: &[[f64; 3]], tris: &[[u32; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
+            dot(a, cross(b, c))
+        })
+        .sum::<f64>()
+        / 6.0
+}
+
+/// An error on user input: names the file, the line where known, what is wrong and the fix.
+#[derive(Debug, thiserror::Error)]
+#[error("{}{}: {message}\n  fix: {fix}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct MeshError {
+    pub path: PathBuf,
+    pub line: Option<usize>,
+    pub message: String,
+    pub fix: String,
+}
+
+impl MeshError {
+    pub fn new(
+        path: &Path,
+        line: Option<usize>,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
+        MeshError {
+            path: path.to_path_buf(),
+            line,
+            message: message.into(),
+            fix: fix.into(),
+        }
+    }
+}
+
+// Small float64 vector helpers shared by the reference, the generators and the loaders.
+#[inline]
+pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+pub fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+#[inline]
+pub fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+#[inline]
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+#[inline]
+pub fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// The embedded default mesh: the Stanford bunny (npm `bunny@1.0.1`, see `assets/README.md`),
+/// so the main job needs no files.
+pub fn default_mesh() -> Mesh {
+    const BUNNY: &str = include_str!("../../assets/bunny.obj");
+    let mut m = obj::parse(&mut BUNNY.as_bytes(), Path::new("assets/bunny.obj"), None)
+        .expect("the embedded bunny is valid OBJ (tested)");
+    m.source = "embedded:bunny.obj".into();
+    m
+}

@@ -1,0 +1,438 @@
+//! Wavefront OBJ loading.
+//!
+//! Written by hand rather than through `tobj::load_obj`, because tobj re-indexes every
+//! `o`/`g` group separately in first-use order: positions shared by two groups are
+//! duplicated (a seam that tears under smoothing), unreferenced `v` lines vanish, and the
+//! output's vertex order no longer matches the input's. Here every `v` line becomes one
+//! welded position in file order, faces keep global indices, and every error names its line.
+//! Materials are still read with `tobj::load_mtl`.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use super::{Mesh, MeshError, MtlMaterial};
+
+/// Lines longer than this are refused rather than buffered (a corrupt or binary file).
+pub const MAX_LINE_BYTES: u64 = 16 << 20;
+
+/// Loads an OBJ file: `v`, `vt`, `f` (polygons fan-triangulated, negative indices relative),
+/// `mtllib`/`usemtl` for the first material. `vn` lines are read past: normals are recomputed.
+pub fn load(path: &Path) -> Result<Mesh, MeshError> {
+    let file = File::open(path).map_err(|e| {
+        MeshError::new(
+            path,
+            None,
+            format!("cannot open: {e}"),
+            "check the path and that the file is readable",
+        )
+    })?;
+    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let mut reader = BufReader::with_capacity(1 << 20, file);
+    let progress = Progress::new(len, path);
+    let mesh = parse(&mut reader, path, Some(&progress))?;
+    progress.finish();
+    Ok(mesh)
+}
+
+/// Parses OBJ text from any reader; `path` is only used in messages and to resolve `mtllib`.
+pub fn parse<R: BufRead>(
+    reader: &mut R,
+    path: &Path,
+    progress: Option<&Progress>,
+) -> Result<Mesh, MeshError> {
+    let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);
+    let mut mesh = Mesh {
+        source: path.display().to_string(),
+        ..Default::default()
+    };
+    let mut corner_uv: Vec<[u32; 3]> = Vec::new();
+    let mut any_uv = false;
+    let mut mtllib: Option<std::path::PathBuf> = None;
+    let mut usemtl: Option<String> = None;
+    let mut buf = Vec::with_capacity(256);
+    let mut polygon: Vec<(u32, u32)> = Vec::with_capacity(8);
+    // Largest positive index seen, and where: positive indices may point forward, so they
+    // are checked once the whole file is read.
+    let (mut max_index, mut max_index_line) = (0u64, 0usize);
+    let (mut max_uv, mut max_uv_line) = (0u64, 0usize);
+    let (mut bytes_read, mut line_no, mut content_lines) = (0u64, 0usize, 0usize);
+    let mut first_unknown: Option<(usize, String)> = None;
+    let mut skipped_elements = 0usize;
+
+    loop {
+        buf.clear();
+        let n = reader
+            .by_ref()
+            .take(MAX_LINE_BYTES + 1)
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| err(line_no + 1, format!("read failed: {e}"), "check the file"))?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        bytes_read += n as u64;
+        if n as u64 > MAX_LINE_BYTES {
+            return Err(err(
+                line_no,
+                format!("line is longer than {} MiB", MAX_LINE_BYTES >> 20),
+                "this is not a text OBJ, or it is corrupt; re-export it",
+            ));
+        }
+        if line_no == 1 {
+            if buf.starts_with(&[0xFF, 0xFE]) || buf.starts_with(&[0xFE, 0xFF]) {
+                return Err(err(
+                    1,
+                    "the file is UTF-16 text".into(),
+                    "convert it to UTF-8, e.g. `iconv -f UTF-16 -t UTF-8 in.obj > out.obj`",
+                ));
+            }
+            if buf.starts_with(&[0xEF, 0xBB, 0xBF]) {
+                buf.drain(..3);
+            }
+        }
+        if buf.contains(&0) {
+            return Err(err(
+                line_no,
+                "binary data (a NUL byte) in what should be OBJ text".into(),
+                "give a text Wavefront OBJ file",
+            ));
+        }
+        if line_no % 65536 == 0 {
+            if let Some(p) = progress {
+                p.update(bytes_read);
+            }
+        }
+        let text = String::from_utf8_lossy(&buf);
+        let line = text.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        content_lines += 1;
+        let mut words = line.split_ascii_whitespace();
+        let keyword = words.next().unwrap_or("");
+        match keyword {
+            "v" => {
+                let p = parse_floats::<3>(&mut words).map_err(|bad| {
+                    err(
+                        line_no,
+                        format!("vertex position {bad:?} is not a finite number"),
+                        "a `v` line needs three finite numbers: `v x y z`",
+                    )
+                })?;
+                mesh.positions.push(p);
+            }
+            "vt" => {
+                let mut w = words.clone();
+                let t = match parse_floats::<2>(&mut words) {
+                    Ok(t) => t,
+                    // `vt u` with one coordinate is legal: v defaults to 0.
+                    Err(_) if w.clone().count() == 1 => {
+                        [parse_floats::<1>(&mut w).map(|u| u[0]).unwrap_or(0.0), 0.0]
+                    }
+                    Err(bad) => {
+                        return Err(err(
+                            line_no,
+                            format!("texture coordinate {bad:?} is not a finite number"),
+                            "a `vt` line needs finite numbers: `vt u v`",
+                        ))
+                    }
+                };
+                mesh.texcoords.push([t[0] as f32, t[1] as f32]);
+            }
+            "f" => {
+                polygon.clear();
+                for word in words {
+                    let mut parts = word.split('/');
+                    let v = parts.next().unwrap_or("");
+                    let vt = parts.next().unwrap_or("");
+                    let vi = resolve_index(v, mesh.positions.len()).map_err(|m| {
+                        err(
+                            line_no,
+                            format!("face corner `{word}`: {m}"),
+                            "OBJ indices start at 1; negative ones count back from the last `v`",
+                        )
+                    })?;
+                    if vi as u64 >= max_index {
+                        max_index = vi as u64;
+                        max_index_line = line_no;
+                    }
+                    let ti = if vt.is_empty() {
+                        u32::MAX
+                    } else {
+                        any_uv = true;
+                        let ti = resolve_index(vt, mesh.texcoords.len()).map_err(|m| {
+                            err(
+                                line_no,
+                                format!("face corner `{word}` texture index: {m}"),
+                                "OBJ indices start at 1; negative ones count back from the last `vt`",
+                            )
+                        })?;
+                        if ti as u64 >= max_uv {
+                            max_uv = ti as u64;
+                            max_uv_line = line_no;
+                        }
+                        ti
+                    };
+                    polygon.push((vi, ti));
+                }
+                if polygon.len() < 3 {
+                    return Err(err(
+                        line_no,
+                        format!("a face with {} corner(s)", polygon.len()),
+                        "a face needs at least three vertex indices; use `l` for lines",
+                    ));
+                }
+                for k in 1..polygon.len() - 1 {
+                    let (a, b, c) = (polygon[0], polygon[k], polygon[k + 1]);
+                    mesh.triangles.push([a.0, b.0, c.0]);
+                    corner_uv.push([a.1, b.1, c.1]);
+                }
+            }
+            "mtllib" if mtllib.is_none() => {
+                let rest = line["mtllib".len()..].trim();
+                if !rest.is_empty() {
+                    let dir = path.parent().unwrap_or(Path::new("."));
+                    mtllib = Some(dir.join(rest));
+                }
+            }
+            "usemtl" if usemtl.is_none() => {
+                usemtl = words.next().map(str::to_owned);
+            }
+            "vn" | "vp" | "o" | "g" | "s" | "mtllib" | "usemtl" => {}
+            "l" | "p" | "curv" | "curv2" | "surf" => skipped_elements += 1,
+            other => {
+                if first_unknown.is_none() {
+                    first_unknown = Some((line_no, other.chars().take(40).collect()));
+                }
+            }
+        }
+    }
+
+    if content_lines == 0 {
+        return Err(MeshError::new(
+            path,
+            None,
+            "the file is empty (no vertices, no faces)",
+            "give an OBJ with `v` and `f` lines",
+        ));
+    }
+    if mesh.positions.is_empty() {
+        let what = first_unknown
+            .map(|(l, w)| format!(" (line {l} starts with `{w}`)"))
+            .unwrap_or_default();
+        return Err(MeshError::new(
+            path,
+            None,
+            format!("not an OBJ: no `v` lines{what}"),
+            "give a Wavefront OBJ file with `v` and `f` lines",
+        ));
+    }
+    if !mesh.triangles.is_empty() && max_index >= mesh.positions.len() as u64 {
+        return Err(err(
+            max_index_line,
+            format!(
+                "face index {} is out of range: the file has {} vertices",
+                max_index + 1,
+                mesh.positions.len()
+            ),
+            "fix the face's vertex index, or add the missing `v` lines",
+        ));
+    }
+    if any_uv && max_uv >= mesh.texcoords.len() as u64 && max_uv != u32::MAX as u64 {
+        return Err(err(
+            max_uv_line,
+            format!(
+                "texture index {} is out of range: the file has {} `vt` lines",
+                max_uv + 1,
+                mesh.texcoords.len()
+            ),
+            "fix the face's texture index, or add the missing `vt` lines",
+        ));
+    }
+    if skipped_elements > 0 {
+        log::info!(
+            "{}: skipped {skipped_elements} point/line/curve elements (only faces are smoothed)",
+            path.display()
+        );
+    }
+    if any_uv {
+        mesh.triangle_texcoords = Some(corner_uv);
+    }
+    if let Some(lib) = mtllib {
+        mesh.material = load_material(&lib, usemtl.as_deref());
+    }
+    Ok(mesh)
+}
+
+/// Parses exactly `N` leading finite floats; on failure returns the offending word.
+fn parse_floats<const N: usize>(
+    words: &mut std::str::SplitAsciiWhitespace,
+) -> Result<[f64; N], String> {
+    let mut out = [0.0; N];
+    for slot in out.iter_mut() {
+        let w = words.next().ok_or_else(|| "(missing)".to_string())?;
+        let x: f64 = w.parse().map_err(|_| w.to_string())?;
+        if !x.is_finite() {
+            return Err(w.to_string());
+        }
+        *slot = x;
+    }
+    Ok(out)
+}
+
+/// OBJ index → 0-based: positive counts from 1, negative from the end of what is defined.
+fn resolve_index(word: &str, defined: usize) -> Result<u32, String> {
+    let i: i64 = word
+        .parse()
+        .map_err(|_| format!("`{word}` is not an integer"))?;
+    if i == 0 {
+        return Err("index 0 (OBJ indices start at 1)".into());
+    }
+    let zero_based = if i > 0 { i - 1 } else { defined as i64 + i };
+    if zero_based < 0 {
+        return Err(format!(
+            "relative index {i} points before the first element ({defined} defined so far)"
+        ));
+    }
+    u32::try_from(zero_based)
+        .ok()
+        .filter(|&z| z != u32::MAX)
+        .ok_or_else(|| format!("index {i} is too large"))
+}
+
+/// The material a mesh uses: the `usemtl` one, else the MTL's first. A broken MTL is a
+/// warning, not an error: the mesh still loads with default material constants.
+fn load_material(lib: &Path, usemtl: Option<&str>) -> Option<MtlMaterial> {
+    let (materials, _) = match tobj::load_mtl(lib) {
+        Ok(m) => m,
+        Err(e) => {
+            log::warn!(
+                "{}: material library not loaded ({e}); using default material",
+                lib.display()
+            );
+            return None;
+        }
+    };
+    let m = usemtl
+        .and_then(|name| materials.iter().find(|m| m.name == name))
+        .or(materials.first())?;
+    let dir = lib.parent().unwrap_or(Path::new("."));
+    let tex = |t: &Option<String>| t.as_ref().map(|t| dir.join(t.trim()));
+    let param = |k: &str| m.unknown_param.get(k).map(|s| s.trim().to_string());
+    Some(MtlMaterial {
+        name: m.name.clone(),
+        diffuse: m.diffuse,
+        diffuse_texture: tex(&m.diffuse_texture),
+        normal_texture: tex(&m.normal_texture).or_else(|| param("map_Bump").map(|t| dir.join(t))),
+        roughness: param("Pr").and_then(|s| s.parse().ok()),
+        roughness_texture: param("map_Pr").map(|t| dir.join(t)),
+        metallic: param("Pm").and_then(|s| s.parse().ok()),
+        metallic_texture: param("map_Pm").map(|t| dir.join(t)),
+    })
+}
+
+/// A progress bar that appears only once a load has taken over a second.
+pub struct Progress {
+    total: u64,
+    label: String,
+    start: Instant,
+    bar: std::cell::RefCell<Option<indicatif::ProgressBar>>,
+}
+
+impl Progress {
+    pub fn new(total: u64, path: &Path) -> Self {
+        Progress {
+            total,
+            label: path
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            start: Instant::now(),
+            bar: std::cell::RefCell::new(None),
+        }
+    }
+
+    pub fn update(&self, done: u64) {
+        if self.start.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        let mut bar = self.bar.borrow_mut();
+        let bar = bar.get_or_insert_with(|| {
+            let b = indicatif::ProgressBar::new(self.total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "loading {msg} [{bar:30}] {bytes}/{total_bytes} ({eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_message(self.label.clone());
+            b
+        });
+        bar.set_position(done);
+    }
+
+    pub fn finish(&self) {
+        if let Some(b) = self.bar.borrow_mut().take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_str(s: &str) -> Result<Mesh, MeshError> {
+        parse(&mut s.as_bytes(), Path::new("t.obj"), None)
+    }
+
+    #[test]
+    fn keeps_vertex_order_and_unreferenced_vertices() {
+        let m = parse_str("v 0 0 0\nv 9 9 9\nv 1 0 0\nv 0 1 0\nf 1 3 4\n").unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.positions[1], [9.0, 9.0, 9.0]);
+        assert_eq!(m.triangles, vec![[0, 2, 3]]);
+    }
+
+    #[test]
+    fn groups_share_positions() {
+        let m =
+            parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ng a\nf 1 2 3\ng b\nf 2 4 3\n").unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.triangles, vec![[0, 1, 2], [1, 3, 2]]);
+    }
+
+    #[test]
+    fn quads_fan_and_negative_indices() {
+        let m = parse_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\n").unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn crlf_and_bom_and_texcoords() {
+        let m = parse_str("\u{feff}v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nvt 0 0\r\nvt 1 0\r\nvt 0 1\r\nf 1/1 2/2 3/3\r\n")
+            .unwrap();
+        assert_eq!(m.triangle_texcoords.unwrap(), vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let e = parse_str("v 0 0 0\nv 1 0 nan\n").unwrap_err();
+        assert_eq!(e.line, Some(2));
+        let e = parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err();
+        assert_eq!(e.line, Some(4));
+        assert!(e.message.contains("out of range"), "{e}");
+        let e = parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 0 2\n").unwrap_err();
+        assert!(e.message.contains("index 0"), "{e}");
+        let e = parse_str("v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap_err();
+        assert!(e.message.contains("2 corner"), "{e}");
+        let e = parse_str("").unwrap_err();
+        assert!(e.message.contains("empty"), "{e}");
+        let e = parse_str("hello world\nthis is text\n").unwrap_err();
+        assert!(e.message.contains("not an OBJ"), "{e}");
+        let e = parse(&mut &b"\xff\xfev\x000\x00"[..], Path::new("u.obj"), None).unwrap_err();
+        assert!(e.message.contains("UTF-16"), "{e}");
+    }
+}
