@@ -1,6 +1,9 @@
 // Normals: face normals, then vertex normals as a gather over the vertex->face CSR.
 // Deterministic (each vertex sums its faces in ascending order), no float atomics.
 
+// Same constant as `reference::NORMAL_CANCELLATION`.
+#define NORMAL_CANCELLATION 1e-5
+
 // (b - a) x (c - a): length twice the area, zero for a degenerate face.
 __kernel void face_normals(__global const real4* restrict pos,
                            __global const uint* restrict tris,
@@ -31,6 +34,7 @@ static real corner_angle(__global const real4* pos, __global const uint* tris, u
     return acos(clamp(c0, (real)-1, (real)1));
 }
 
+// min_cross: faces with |(b-a)x(c-a)| <= min_cross (1e-12 diagonal^2) are skipped.
 // weighting: 0 = area (sum of raw cross products), 1 = uniform (unit face normals),
 // 2 = angle (unit face normals times the corner angle). A vertex whose sum is zero keeps
 // the normal it had, so no NaN ever reaches the buffer.
@@ -41,24 +45,29 @@ __kernel void vertex_normals(__global const real4* restrict face_n,
                              __global const uint* restrict tris,
                              __global real4* restrict normals,
                              const uint n,
-                             const uint weighting)
+                             const uint weighting,
+                             const real min_cross)
 {
     const uint i = get_global_id(0);
     if (i >= n) return;
     real4 sum = (real4)(0);
+    real magnitude = 0;
     for (uint k = vf_offsets[i]; k < vf_offsets[i + 1]; ++k) {
         const uint f = vf_faces[k];
         const real4 fn = face_n[f];
+        const real len = sqrt(fn.x * fn.x + fn.y * fn.y + fn.z * fn.z);
+        if (len <= min_cross) continue;   // degenerate at float32's resolution of the mesh
         if (weighting == 0) {
             sum += fn;
+            magnitude += len;
         } else {
-            const real len = sqrt(fn.x * fn.x + fn.y * fn.y + fn.z * fn.z);
-            if (len == (real)0) continue;
             real w = (real)1 / len;
             if (weighting == 2) w *= corner_angle(pos, tris, f, i);
             sum += w * fn;
+            magnitude += w * len;
         }
     }
+    // Faces that cancel (duplicates of opposite winding) leave rounding noise: keep the old normal.
     const real len = sqrt(sum.x * sum.x + sum.y * sum.y + sum.z * sum.z);
-    if (len > (real)0 && isfinite(len)) normals[i] = sum / len;
+    if (len > (real)NORMAL_CANCELLATION * magnitude && isfinite(len)) normals[i] = sum / len;
 }

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::compute::smoother::ClContext;
 use crate::compute::{device, median, percentile, ComputeError, DeviceChoice, Precision, Smoother};
-use crate::mesh::{generate, Mesh, Topology};
+use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -28,6 +28,10 @@ pub struct KernelBenchArgs {
     /// Work-group size.
     #[arg(long, default_value_t = 64)]
     pub work_group: usize,
+    /// Also time each mesh midpoint-subdivided 1..=N times (437k → 1.75M → 7M vertices),
+    /// made in memory so big meshes need not be shipped.
+    #[arg(long, default_value_t = 0)]
+    pub subdivide: u32,
     /// Print JSON records instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -211,6 +215,15 @@ pub fn kernels(args: &KernelBenchArgs) -> anyhow::Result<()> {
     let mut records = Vec::new();
     for m in &meshes {
         records.push(time_mesh(&ctx, m, args, copy_gbps)?);
+        let mut fine = m.clone();
+        for level in 1..=args.subdivide.min(3) {
+            let (p, t) = subdivide::midpoint(&fine.positions, &fine.triangles);
+            fine.positions = p;
+            fine.triangles = t;
+            fine.triangle_texcoords = None;
+            fine.source = format!("{} ÷{level}", m.source);
+            records.push(time_mesh(&ctx, &fine, args, copy_gbps)?);
+        }
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&records)?);

@@ -10,3 +10,4 @@ pub mod compute;
 pub mod mesh;
 pub mod params;
 pub mod smoothing;
+pub mod stability;

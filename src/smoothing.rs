@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::compute::{
     smoother::ClContext, ComputeError, DeviceInfoSummary, Precision, Smoother, Timings,
 };
-use crate::mesh::{reference, Mesh, Topology};
+use crate::mesh::{add, reference, sub, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
 /// Everything a smoothing run is asked to do.
@@ -70,8 +70,11 @@ pub fn run(
 ) -> Result<SmoothOutput, ComputeError> {
     let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
     let Some(device) = device else {
+        // Relative to the centre, like the device: far from the origin even float64 would
+        // otherwise lose digits the kernels keep.
+        let c = mesh.centre();
         let t0 = Instant::now();
-        let mut p = mesh.positions.clone();
+        let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
         reference::smooth(
             &smoothing_topology,
             job.weights,
@@ -80,7 +83,17 @@ pub fn run(
             &mut p,
         );
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let normals = reference::vertex_normals(&p, &mesh.triangles, &full, job.normal_weighting);
+        // Normals in the centred frame too, with the device's degeneracy threshold.
+        let mut normals = vec![[0.0, 0.0, 1.0]; p.len()];
+        reference::vertex_normals_into(
+            &p,
+            &mesh.triangles,
+            &full,
+            job.normal_weighting,
+            reference::min_cross(mesh.diagonal()),
+            &mut normals,
+        );
+        let p: Vec<[f64; 3]> = p.into_iter().map(|q| add(q, c)).collect();
         return Ok(SmoothOutput {
             positions: p,
             normals,

@@ -81,14 +81,22 @@ fn device_string(d: DeviceId, what: DeviceInfo) -> String {
         .unwrap_or_default()
 }
 
-/// All devices on all platforms. No platform at all is an error that names the package.
+/// All devices on all platforms, enumerated once per process (concurrent first calls into
+/// some ICD loaders race). No platform at all is an error that names the package.
 pub fn list() -> Result<Vec<DeviceInfoSummary>, ComputeError> {
-    let platforms =
-        core::get_platform_ids().map_err(|e| ComputeError::NoPlatform(e.to_string()))?;
+    static DEVICES: std::sync::OnceLock<Result<Vec<DeviceInfoSummary>, String>> =
+        std::sync::OnceLock::new();
+    DEVICES
+        .get_or_init(enumerate)
+        .clone()
+        .map_err(ComputeError::NoPlatform)
+}
+
+/// The platform walk behind `list`; the error is the reason there is no platform.
+fn enumerate() -> Result<Vec<DeviceInfoSummary>, String> {
+    let platforms = core::get_platform_ids().map_err(|e| e.to_string())?;
     if platforms.is_empty() {
-        return Err(ComputeError::NoPlatform(
-            "the ICD loader found no platform".into(),
-        ));
+        return Err("the ICD loader found no platform".to_string());
     }
     let mut out = Vec::new();
     for p in platforms {

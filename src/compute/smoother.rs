@@ -15,7 +15,7 @@ use ocl::core::{
 use serde::Serialize;
 
 use super::{ComputeError, DeviceInfoSummary};
-use crate::mesh::Topology;
+use crate::mesh::{bounds, norm, reference, sub, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
 /// Floating-point width of the device state.
@@ -196,6 +196,8 @@ pub struct Smoother {
     face_normals: Mem,
     normals: Mem,
     device_bytes: u64,
+    /// Faces below this |cross| are degenerate (see `reference::DEGENERATE_CROSS`).
+    min_cross: f64,
     last_event: Option<Event>,
     pending: Vec<(Stage, Event)>,
     pub timings: Timings,
@@ -305,6 +307,7 @@ impl Smoother {
             face_normals,
             normals,
             device_bytes: total,
+            min_cross: reference::min_cross(norm(sub(bounds(positions).1, bounds(positions).0))),
             kernels,
             last_event: None,
             pending: Vec::new(),
@@ -428,6 +431,7 @@ impl Smoother {
             NormalWeighting::Angle => 2,
         };
         core::set_kernel_arg(k, 7, ArgVal::scalar(&mode))?;
+        set_real(k, 8, self.precision, self.min_cross)?;
         self.launch(Stage::VertexNormals, KernelId::VertexNormals, self.n)
     }
 

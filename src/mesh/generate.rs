@@ -169,7 +169,7 @@ pub fn rms_radial_error(positions: &[[f64; 3]], radius: f64) -> f64 {
 /// with some vertex order shuffled (so CSR rows are not trivially local).
 pub fn random_closed(level: u32, seed: u64) -> Mesh {
     let mut rng = Rng::new(seed);
-    let mut m = noisy_sphere(level, 1.0, 0.05, seed ^ 0xA5A5);
+    let mut m = noisy_sphere(level, 1.0, 0.01, seed ^ 0xA5A5);
     let s = [
         0.5 + rng.uniform(),
         0.5 + rng.uniform(),

@@ -75,41 +75,55 @@ pub fn face_normals(p: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// Below this fraction of Σ|w·n_f| a vertex's face normals are taken to cancel (scans carry
+/// duplicate faces of opposite winding): the direction of such a sum is rounding noise, so
+/// the vertex keeps its previous normal. The kernels use the same constant.
+pub const NORMAL_CANCELLATION: f64 = 1e-5;
+
 /// Vertex normals as a gather over the vertex→face CSR, written into `normals`.
-/// A vertex whose faces sum to zero (none, or all degenerate) keeps its previous normal.
+/// A vertex whose faces sum to (nearly) zero — none, all degenerate, or cancelling — keeps
+/// its previous normal.
 pub fn vertex_normals_into(
     p: &[[f64; 3]],
     triangles: &[[u32; 3]],
     topology: &Topology,
     weighting: NormalWeighting,
+    min_cross: f64,
     normals: &mut [[f64; 3]],
 ) {
     let fnormals = face_normals(p, triangles);
     for (i, n) in normals.iter_mut().enumerate() {
         let mut sum = [0.0; 3];
+        let mut magnitude = 0.0;
         for &f in topology.faces_of(i) {
             let fnrm = fnormals[f as usize];
+            let len = norm(fnrm);
+            if len <= min_cross {
+                continue;
+            }
             let w = match weighting {
                 NormalWeighting::Area => 1.0,
-                NormalWeighting::Uniform | NormalWeighting::Angle => {
-                    let len = norm(fnrm);
-                    if len == 0.0 {
-                        continue;
-                    }
-                    let mut w = 1.0 / len;
-                    if weighting == NormalWeighting::Angle {
-                        w *= corner_angle(p, triangles[f as usize], i as u32);
-                    }
-                    w
-                }
+                NormalWeighting::Uniform => 1.0 / len,
+                NormalWeighting::Angle => corner_angle(p, triangles[f as usize], i as u32) / len,
             };
             sum = add(sum, scale(fnrm, w));
+            magnitude += w * len;
         }
         let len = norm(sum);
-        if len > 0.0 && len.is_finite() {
+        if len > NORMAL_CANCELLATION * magnitude && len.is_finite() {
             *n = scale(sum, 1.0 / len);
         }
     }
+}
+
+/// A face whose |(b − a) × (c − a)| is at most this times diagonal² has no direction worth
+/// trusting: its edges are below float32's resolution of the mesh (≈ 1e-6 × diagonal), so
+/// float32 and float64 would disagree on it. It contributes to no vertex normal.
+pub const DEGENERATE_CROSS: f64 = 1e-12;
+
+/// The `min_cross` for a mesh of bounding-box diagonal `diagonal`.
+pub fn min_cross(diagonal: f64) -> f64 {
+    DEGENERATE_CROSS * diagonal * diagonal
 }
 
 /// Vertex normals starting from +z for vertices without a usable face.
@@ -119,8 +133,16 @@ pub fn vertex_normals(
     topology: &Topology,
     weighting: NormalWeighting,
 ) -> Vec<[f64; 3]> {
+    let (lo, hi) = super::bounds(p);
     let mut n = vec![[0.0, 0.0, 1.0]; p.len()];
-    vertex_normals_into(p, triangles, topology, weighting, &mut n);
+    vertex_normals_into(
+        p,
+        triangles,
+        topology,
+        weighting,
+        min_cross(norm(sub(hi, lo))),
+        &mut n,
+    );
     n
 }
 

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs the Debian/Ubuntu packages pbrcl needs, only those missing. Used by `make run`,
+# `make test` and .ci/run. Needs root or sudo for apt-get.
+set -euo pipefail
+
+packages=(
+  # OpenCL: the ICD loader, headers for cl-sys, PoCL (CPU device), clinfo to look
+  ocl-icd-libopencl1 ocl-icd-opencl-dev opencl-c-headers pocl-opencl-icd clinfo
+  # OpenGL headless: EGL device platform (Mesa llvmpipe) and OSMesa
+  libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libosmesa6
+  # the viewer under X (tests run it in Xvfb)
+  libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0 xvfb xauth
+  # building the -sys crates
+  pkg-config build-essential
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if ((${#missing[@]})); then
+  echo "pbrcl: installing ${missing[*]}"
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  for d in "$HOME/.cargo/bin" /usr/local/cargo/bin; do [ -x "$d/cargo" ] && export PATH="$d:$PATH"; done
+fi
+command -v cargo >/dev/null 2>&1 || {
+  echo "pbrcl: Rust is missing: install it with rustup (https://rustup.rs), then rerun" >&2
+  exit 1
+}

@@ -1,0 +1,153 @@
+//! The command line as a user meets it: round trips, and bad input that fails cleanly.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn pbrcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args(args)
+        .output()
+        .expect("run pbrcl")
+}
+
+fn v_lines(path: &Path) -> Vec<[f64; 3]> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// A failure a user can act on: non-zero exit, a message naming `what`, a fix, no panic.
+fn assert_clean_failure(out: &Output, what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    println!("{}", err.trim());
+    assert!(!out.status.success(), "should fail: {err}");
+    assert!(err.contains(what), "message should name {what:?}: {err}");
+    assert!(
+        err.contains("fix:"),
+        "message should say how to fix it: {err}"
+    );
+    assert!(!err.contains("panicked"), "must not panic: {err}");
+}
+
+#[test]
+fn smooth_keeps_vertex_count_and_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = common::asset("dragon_5k.obj");
+    let out = dir.path().join("out.obj");
+    let o = pbrcl(&[
+        "smooth",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-n",
+        "3",
+        "--device",
+        "pocl",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["vertices"], 5205);
+    assert!(summary["ms_per_iteration"].as_f64().unwrap() > 0.0);
+    let a = v_lines(&input);
+    let b = v_lines(&out);
+    assert_eq!(a.len(), b.len());
+    // Order kept: every vertex moved far less than the mesh's size (a permutation would not).
+    let diag = pbrcl::mesh::Mesh::load(&input).unwrap().diagonal();
+    let moved = common::max_deviation(&a, &b);
+    assert!(
+        moved > 0.0 && moved < 0.05 * diag,
+        "moved {moved} of diagonal {diag}"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("vn ")).count(),
+        a.len()
+    );
+    // The written mesh loads again.
+    assert_eq!(
+        pbrcl::mesh::Mesh::load(&out).unwrap().triangles.len(),
+        11_102
+    );
+}
+
+#[test]
+fn bad_paths_and_malformed_files_fail_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = pbrcl(&["smooth", "/no/such/mesh.obj"]);
+    assert_clean_failure(&o, "/no/such/mesh.obj");
+
+    let bad = dir.path().join("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    let o = pbrcl(&["smooth", bad.to_str().unwrap()]);
+    assert_clean_failure(&o, "bad.obj:4");
+
+    let out = dir.path().join("none.obj");
+    std::fs::write(&bad, "v 0 0 nan\n").unwrap();
+    let o = pbrcl(&["smooth", bad.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_clean_failure(&o, "bad.obj:1");
+    assert!(!out.exists(), "no output may be left after a failure");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temporary left behind"
+    );
+
+    let o = pbrcl(&["smooth", "-o", "/nonexistent-dir/out.obj"]);
+    assert_clean_failure(&o, "/nonexistent-dir/out.obj");
+}
+
+#[test]
+fn bad_parameters_fail_cleanly() {
+    for (args, what) in [
+        (vec!["--lambda", "0"], "λ"),
+        (vec!["--mu", "0.2"], "μ"),
+        (vec!["--lambda", "0.6", "--mu", "-0.5"], "|μ|"),
+        (vec!["--lambda", "NaN"], "not a finite number"),
+        (vec!["--iterations", "0"], "--iterations 0"),
+    ] {
+        let mut a = vec!["smooth"];
+        a.extend(args);
+        let o = pbrcl(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        println!("{}", err.trim());
+        assert!(!o.status.success());
+        assert!(err.contains(what), "{what}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+#[test]
+fn info_lists_pocl_with_its_extensions() {
+    let o = pbrcl(&["info", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let devices = v["devices"].as_array().unwrap();
+    let pocl = devices
+        .iter()
+        .find(|d| {
+            d["platform"]
+                .as_str()
+                .unwrap()
+                .contains("Portable Computing Language")
+        })
+        .expect("PoCL listed");
+    assert_eq!(pocl["gl_sharing"], false);
+    assert!(pocl["fp64"].is_boolean());
+}
+
+#[test]
+fn the_main_job_smooths_the_embedded_mesh() {
+    let o = pbrcl(&["smooth", "--device", "pocl"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains("1839 vertices"), "{s}");
+}

@@ -1,0 +1,228 @@
+//! The OpenCL kernels (on PoCL) against the float64 CPU reference of the thesis' formulas.
+
+mod common;
+
+use pbrcl::compute::{device, Precision};
+use pbrcl::mesh::{add, generate, norm, reference, Mesh, Topology};
+use pbrcl::params::{Method, NormalWeighting, Weights};
+use pbrcl::smoothing::{self, SmoothJob};
+
+const TAUBIN: Method = Method::Taubin {
+    lambda: 0.5,
+    mu: -0.53,
+};
+
+/// Runs `job` on PoCL and on the reference and returns (position deviation / diagonal,
+/// max normal angle in radians over well-resolved vertices).
+///
+/// A vertex normal is compared against `tol`-level accuracy only where its 1-ring is
+/// resolved: the ring spans ≥ 1/1000 of the diagonal (√ of its faces' area) and its faces do
+/// not mostly cancel. Below that, float32's own resolution of the mesh (≈ 1e-7 × diagonal) is
+/// a sizeable fraction of the ring and no float32 computation is within 1e-4 rad; those
+/// vertices are held to a bound proportional to their conditioning instead, and counted.
+fn compare(mesh: &Mesh, job: &SmoothJob) -> (f64, f64) {
+    let dev = common::pocl();
+    let cl = smoothing::run(mesh, job, Some(&dev)).expect("PoCL run");
+    let reference = smoothing::run(mesh, job, None).expect("reference run");
+    assert!(cl.positions.iter().flatten().all(|x| x.is_finite()));
+    assert!(cl.normals.iter().flatten().all(|x| x.is_finite()));
+    let diag = mesh.diagonal();
+    let d = common::max_deviation(&cl.positions, &reference.positions) / diag;
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let fns = reference::face_normals(&reference.positions, &mesh.triangles);
+    let (mut worst, mut ill) = (0.0f64, 0usize);
+    for i in 0..mesh.positions.len() {
+        let a = common::max_angle(&cl.normals[i..=i], &reference.normals[i..=i]);
+        let (mut sum, mut total) = ([0.0; 3], 0.0);
+        for &f in topo.faces_of(i) {
+            sum = add(sum, fns[f as usize]);
+            total += norm(fns[f as usize]);
+        }
+        let ring = (0.5 * total).sqrt() / diag;
+        let cancel = if total > 0.0 { norm(sum) / total } else { 0.0 };
+        if ring >= 1e-3 && cancel >= 0.5 {
+            worst = worst.max(a);
+        } else {
+            ill += 1;
+            let bound = 10.0 * (d.max(1e-7) / ring.max(1e-300)) / cancel.max(1e-300);
+            assert!(
+                a <= bound.max(1e-4),
+                "{}: vertex {i} (ring {ring:.1e} × diagonal) off by {a:e} rad > bound {bound:e}",
+                mesh.source
+            );
+        }
+    }
+    if ill > 0 {
+        println!("  {}: {ill} of {} vertices have an unresolved 1-ring (held to their conditioning bound)", mesh.source, mesh.positions.len());
+    }
+    (d, worst)
+}
+
+fn meshes() -> Vec<Mesh> {
+    let mut v: Vec<Mesh> = (0..3)
+        .map(|seed| generate::random_closed(4, seed))
+        .collect();
+    for name in ["bunny.obj", "dragon_5k.obj", "dragon_23k.obj"] {
+        v.push(Mesh::load(&common::asset(name)).expect("asset"));
+    }
+    v
+}
+
+fn translated(mesh: &Mesh, diagonals: f64) -> Mesh {
+    let d = mesh.diagonal() * diagonals / 3f64.sqrt();
+    let mut m = mesh.clone();
+    for p in m.positions.iter_mut() {
+        *p = [p[0] + d, p[1] + d, p[2] + d];
+    }
+    m.source = format!("{} + {diagonals} diagonals", mesh.source);
+    m
+}
+
+fn check_precision(precision: Precision, tol_positions: f64, tol_normals: f64) {
+    for weights in [Weights::Uniform, Weights::Distance] {
+        for base in meshes() {
+            // Inverse-edge-length weights are ill-conditioned on the decimated dragons: where
+            // one short edge dominates a 1-ring, a λ = 0.5 step moves both ends onto each
+            // other (distance × (1 − 2λ) = 0) and the next step divides by that distance, so
+            // a 1e-12 perturbation of the float64 input already changes the result by 1e-4 ×
+            // diagonal (the 5k one even diverges). Accuracy is not defined there; the
+            // stability tests assert that behaviour instead.
+            if weights == Weights::Distance && base.source.contains("dragon_") {
+                continue;
+            }
+            for mesh in [translated(&base, 0.0), translated(&base, 1000.0)] {
+                let job = SmoothJob {
+                    method: TAUBIN,
+                    iterations: 100,
+                    weights,
+                    precision,
+                    ..Default::default()
+                };
+                let (d, a) = compare(&mesh, &job);
+                println!(
+                    "{precision:?} {weights:?} {:<48} max deviation {d:.3e} × diagonal, normals {a:.3e} rad",
+                    mesh.source
+                );
+                assert!(
+                    d <= tol_positions,
+                    "{}: deviation {d:e} > {tol_positions:e}",
+                    mesh.source
+                );
+                assert!(
+                    a <= tol_normals,
+                    "{}: normal angle {a:e} > {tol_normals:e}",
+                    mesh.source
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn float32_kernels_match_float64_reference() {
+    check_precision(Precision::F32, 1e-6, 1e-4);
+}
+
+#[test]
+fn float64_kernels_match_float64_reference() {
+    let dev = common::pocl();
+    assert!(
+        dev.fp64,
+        "PoCL offers cl_khr_fp64; the float64 kernels must be tested"
+    );
+    check_precision(Precision::F64, 1e-12, 1e-8);
+}
+
+#[test]
+fn every_normal_weighting_matches() {
+    let mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    for nw in [
+        NormalWeighting::Area,
+        NormalWeighting::Uniform,
+        NormalWeighting::Angle,
+    ] {
+        let job = SmoothJob {
+            iterations: 5,
+            normal_weighting: nw,
+            ..Default::default()
+        };
+        let (_, a) = compare(&mesh, &job);
+        println!("normals {nw:?}: {a:.3e} rad");
+        assert!(a <= 1e-4, "{nw:?}: {a:e} rad");
+    }
+}
+
+#[test]
+fn two_runs_are_bit_identical() {
+    let dev = common::pocl();
+    let mesh = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
+    let job = SmoothJob {
+        iterations: 20,
+        weights: Weights::Distance,
+        ..Default::default()
+    };
+    let a = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+    let b = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+    let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a.positions), bits(&b.positions));
+    assert_eq!(bits(&a.normals), bits(&b.normals));
+}
+
+#[test]
+fn isolated_vertices_stay_and_degenerate_faces_give_no_nan() {
+    let dev = common::pocl();
+    let mut mesh = generate::icosphere(2, 1.0);
+    let isolated = [5.0, -3.0, 2.0];
+    mesh.positions.push(isolated);
+    // A zero-area face (three coincident points) and a face with a repeated index.
+    let n = mesh.positions.len() as u32;
+    mesh.positions.extend_from_slice(&[[2.0, 2.0, 2.0]; 3]);
+    mesh.triangles.push([n, n + 1, n + 2]);
+    mesh.triangles.push([0, 0, 1]);
+    for precision in [Precision::F32, Precision::F64] {
+        for weights in [Weights::Uniform, Weights::Distance] {
+            for nw in [
+                NormalWeighting::Area,
+                NormalWeighting::Uniform,
+                NormalWeighting::Angle,
+            ] {
+                let job = SmoothJob {
+                    iterations: 10,
+                    weights,
+                    precision,
+                    normal_weighting: nw,
+                    ..Default::default()
+                };
+                let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+                assert!(out.positions.iter().flatten().all(|x| x.is_finite()));
+                assert!(out.normals.iter().flatten().all(|x| x.is_finite()));
+                let p = out.positions[n as usize - 1];
+                let moved = ((p[0] - isolated[0]).powi(2)
+                    + (p[1] - isolated[1]).powi(2)
+                    + (p[2] - isolated[2]).powi(2))
+                .sqrt();
+                assert!(moved < 1e-6, "isolated vertex moved by {moved}");
+            }
+        }
+    }
+}
+
+#[test]
+fn auto_device_prefers_a_gpu_and_never_the_first_platform_blindly() {
+    let devices = device::list().unwrap();
+    let auto = device::select(device::DeviceChoice::Auto, &devices)
+        .unwrap()
+        .unwrap();
+    if devices.iter().any(|d| d.is_gpu() && !d.is_pocl()) {
+        assert!(auto.is_gpu());
+    } else {
+        println!(
+            "no OpenCL GPU here: auto picked {} (the GPU case is checked on the device machine)",
+            auto.label()
+        );
+        assert!(auto.is_pocl());
+    }
+    assert!(device::select(device::DeviceChoice::Cpu, &devices)
+        .unwrap()
+        .is_none());
+}
