@@ -7,7 +7,10 @@
 
 pub mod bench;
 pub mod compute;
+pub mod engine;
 pub mod mesh;
 pub mod params;
+pub mod platform;
+pub mod render;
 pub mod smoothing;
 pub mod stability;

@@ -27,6 +27,8 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Mesh utilities: convert, midpoint-subdivide, generate test surfaces.
     Mesh(cli::meshtool::MeshArgs),
+    /// Render a scene (TOML), a mesh, or the embedded default scene headless into a PNG.
+    Render(cli::render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Info(a) => cli::info::run(a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Mesh(a) => cli::meshtool::run(a),
+        Command::Render(a) => cli::render::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

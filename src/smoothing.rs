@@ -149,4 +149,28 @@ pub struct Summary {
     pub volume_change_percent: f64,
     pub bbox_before: [[f64; 3]; 2],
     pub bbox_after: [[f64; 3]; 2],
+    /// With `--check`: max |p − p_ref| / diagonal against the float64 reference.
+    pub max_deviation_vs_reference: Option<f64>,
+    /// With `--check`: max angle (rad) between device and reference vertex normals.
+    pub max_normal_angle_vs_reference: Option<f64>,
+}
+
+/// Max position distance and max normal angle (radians) between two runs of one mesh.
+pub fn deviation(a: &SmoothOutput, b: &SmoothOutput) -> (f64, f64) {
+    let d = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(p, q)| crate::mesh::norm(sub(*p, *q)))
+        .fold(0.0, f64::max);
+    let angle = a
+        .normals
+        .iter()
+        .zip(&b.normals)
+        .map(|(p, q)| {
+            let c = crate::mesh::norm(crate::mesh::cross(*p, *q));
+            c.atan2(crate::mesh::dot(*p, *q))
+        })
+        .fold(0.0, f64::max);
+    (d, angle)
 }

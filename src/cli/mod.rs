@@ -3,4 +3,5 @@
 pub mod bench;
 pub mod info;
 pub mod meshtool;
+pub mod render;
 pub mod smooth;

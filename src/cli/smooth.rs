@@ -84,6 +84,9 @@ pub struct SmoothArgs {
     pub iterations: usize,
     #[command(flatten)]
     pub params: SmoothParams,
+    /// Also run the float64 CPU reference and report the device's deviation from it.
+    #[arg(long)]
+    pub check: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -136,7 +139,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     let volume_before = mesh.volume();
     let volume_after = mesh::volume(&out.positions, &mesh.triangles);
     let after = mesh::bounds(&out.positions);
-    let summary = Summary {
+    let mut summary = Summary {
         input: mesh.source.clone(),
         output: args.output.as_ref().map(|p| p.display().to_string()),
         vertices: mesh.positions.len(),
@@ -158,7 +161,15 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             / volume_before.abs().max(f64::MIN_POSITIVE),
         bbox_before: [before.0, before.1],
         bbox_after: [after.0, after.1],
+        max_deviation_vs_reference: None,
+        max_normal_angle_vs_reference: None,
     };
+    if args.check {
+        let reference = smoothing::run(&mesh, &job, None)?;
+        let (d, a) = smoothing::deviation(&out, &reference);
+        summary.max_deviation_vs_reference = Some(d / mesh.diagonal());
+        summary.max_normal_angle_vs_reference = Some(a);
+    }
     if let Some(o) = output {
         let header = format!(
             "smoothed by pbrcl {}: {} × {} on {}\nsource: {}",
@@ -205,4 +216,10 @@ fn print_summary(s: &Summary) {
     );
     println!("bbox before {}", bb(&s.bbox_before));
     println!("bbox after  {}", bb(&s.bbox_after));
+    if let (Some(d), Some(a)) = (
+        s.max_deviation_vs_reference,
+        s.max_normal_angle_vs_reference,
+    ) {
+        println!("vs float64  max deviation {d:.3e} × diagonal, max normal angle {a:.3e} rad");
+    }
 }

@@ -1,0 +1,108 @@
+#version 450 core
+// The PBR pass, fragment stage: Cook-Torrance direct light (brdf.glsl), a hemisphere ambient
+// darkened by AO, then exposure, ACES and sRGB (tonemap.glsl).
+
+#include "brdf.glsl"
+#include "tonemap.glsl"
+
+const int MAX_LIGHTS = 8;
+const int LIGHT_DIRECTIONAL = 0;
+const int LIGHT_POINT = 1;
+
+in vec3 v_position;
+in vec3 v_normal;
+in vec2 v_uv;
+in vec4 v_tangent;
+
+// Material (§4.6): each input a map or a constant.
+uniform vec3 u_albedo;
+uniform float u_metallic;
+uniform float u_roughness;
+uniform float u_ao;
+uniform bool u_has_albedo_map;
+uniform bool u_has_metallic_map;
+uniform bool u_has_roughness_map;
+uniform bool u_has_ao_map;
+uniform bool u_has_normal_map;
+layout(binding = 0) uniform sampler2D u_albedo_map;     // sRGB texture: sampled as linear
+layout(binding = 1) uniform sampler2D u_metallic_map;   // linear, red channel
+layout(binding = 2) uniform sampler2D u_roughness_map;  // linear, red channel
+layout(binding = 3) uniform sampler2D u_ao_map;         // linear, red channel
+layout(binding = 4) uniform sampler2D u_normal_map;     // linear, tangent space, OpenGL (+y) convention
+
+// Lights, in view space.
+uniform int u_light_count;
+uniform int u_light_kind[MAX_LIGHTS];
+uniform vec3 u_light_vector[MAX_LIGHTS];    // directional: unit vector towards the light; point: position
+uniform vec3 u_light_radiance[MAX_LIGHTS];  // colour × intensity
+
+// Ambient light: sky above, ground below (view-space up given).
+uniform vec3 u_ambient_sky;
+uniform vec3 u_ambient_ground;
+uniform vec3 u_up;
+uniform float u_exposure;
+
+layout(location = 0) out vec4 o_color;
+
+vec3 shading_normal() {
+    vec3 n = normalize(v_normal);
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+    if (u_has_normal_map) {
+        vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
+        float tl = length(t);
+        if (tl > 1e-6) {
+            t /= tl;
+            vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+            vec3 m = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
+            n = normalize(mat3(t, b, n) * m);
+        }
+    }
+    return n;
+}
+
+vec3 hemisphere(vec3 dir) {
+    return mix(u_ambient_ground, u_ambient_sky, 0.5 + 0.5 * dot(dir, u_up));
+}
+
+void main() {
+    vec3 albedo = u_has_albedo_map ? texture(u_albedo_map, v_uv).rgb : u_albedo;
+    float metallic = u_has_metallic_map ? texture(u_metallic_map, v_uv).r : u_metallic;
+    float roughness = u_has_roughness_map ? texture(u_roughness_map, v_uv).r : u_roughness;
+    float ao = u_has_ao_map ? texture(u_ao_map, v_uv).r : u_ao;
+    roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
+
+    vec3 n = shading_normal();
+    vec3 v = normalize(-v_position);
+    float NoV = max(dot(n, v), MIN_NOV);
+
+    vec3 radiance = vec3(0.0);
+    for (int i = 0; i < u_light_count && i < MAX_LIGHTS; ++i) {
+        vec3 l;
+        vec3 li = u_light_radiance[i];
+        if (u_light_kind[i] == LIGHT_POINT) {
+            vec3 d = u_light_vector[i] - v_position;
+            float dist2 = max(dot(d, d), 1e-8);
+            l = d * inversesqrt(dist2);
+            li /= dist2;  // inverse square law
+        } else {
+            l = normalize(u_light_vector[i]);
+        }
+        vec3 hs = l + v;
+        vec3 h = hs / max(length(hs), 1e-6);
+        float NoL = dot(n, l);
+        float NoH = clamp(dot(n, h), 0.0, 1.0);
+        float VoH = clamp(dot(v, h), 0.0, 1.0);
+        radiance += brdf_cos(NoV, NoL, NoH, VoH, albedo, metallic, roughness) * li;
+    }
+
+    // Ambient: AO darkens this term only (§4.6), never the direct light.
+    vec3 F0 = F0_from(albedo, metallic);
+    vec3 spec_a = env_brdf_approx(F0, roughness, NoV);
+    vec3 k_d = (1.0 - spec_a) * (1.0 - metallic);
+    vec3 r = reflect(-v, n);
+    radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
+
+    o_color = vec4(display_from_radiance(radiance, u_exposure), 1.0);
+}

@@ -1,0 +1,27 @@
+#version 450 core
+// The PBR pass, vertex stage: shading happens in view space, where the camera is the origin.
+// Positions arrive relative to the mesh centre (float32 keeps its digits); the model-view
+// matrix, composed in float64 on the CPU, carries the centre back.
+
+layout(location = 0) in vec4 a_position;  // xyz used, w unused (the compute side's float4)
+layout(location = 1) in vec4 a_normal;    // xyz used
+layout(location = 2) in vec2 a_uv;
+layout(location = 3) in vec4 a_tangent;   // xyz tangent, w handedness of the bitangent
+
+uniform mat4 u_model_view;
+uniform mat3 u_normal_matrix;  // inverse transpose of the model-view's upper 3×3
+uniform mat4 u_projection;
+
+out vec3 v_position;  // view space
+out vec3 v_normal;
+out vec2 v_uv;
+out vec4 v_tangent;
+
+void main() {
+    vec4 p = u_model_view * vec4(a_position.xyz, 1.0);
+    v_position = p.xyz;
+    v_normal = u_normal_matrix * a_normal.xyz;
+    v_tangent = vec4(mat3(u_model_view) * a_tangent.xyz, a_tangent.w);
+    v_uv = a_uv;
+    gl_Position = u_projection * p;
+}

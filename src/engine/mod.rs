@@ -1,0 +1,17 @@
+//! The engine (thesis §5.1): a tree of [`Actor`]s carrying [`Component`]s, run by a [`Scene`].
+//!
+//! A component's `start` runs once before its first `update`; `update` runs every frame
+//! before rendering. The components that make a picture (Camera, MeshRenderer, Light) are
+//! read by [`Scene::render`]; others (OrbitController, and later MeshSmoothing, which writes
+//! new positions and normals into its mesh's VBOs) only act in `update`.
+
+pub mod actor;
+pub mod component;
+pub mod components;
+pub mod scene;
+pub mod scene_file;
+
+pub use actor::{Actor, Transform};
+pub use component::{Component, UpdateContext};
+pub use components::{Camera, Light, MeshRenderer, OrbitController};
+pub use scene::Scene;

@@ -1,0 +1,136 @@
+//! GL contexts without a window: the EGL device platform (through glutin) and OSMesa.
+//!
+//! Everything above this module only sees [`GlContext`]: a current context and its
+//! [`glow::Context`]. A windowed context (glutin-winit, for the viewer) becomes one more
+//! implementor of the same trait, so the renderer never knows where its frames go.
+
+pub mod egl;
+pub mod osmesa;
+pub mod version;
+
+use std::fmt;
+
+pub use version::{GlInfo, GlVersion, REQUIRED_GL};
+
+/// Which headless GL implementation to use (`--gl`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum GlBackend {
+    /// EGL device platform first, then OSMesa.
+    #[default]
+    Auto,
+    /// EGL device platform (`EGL_EXT_platform_device`) with a surfaceless context.
+    Egl,
+    /// Mesa's off-screen library, `libOSMesa.so.8`, loaded at run time.
+    Osmesa,
+}
+
+impl fmt::Display for GlBackend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            GlBackend::Auto => "auto",
+            GlBackend::Egl => "egl",
+            GlBackend::Osmesa => "osmesa",
+        })
+    }
+}
+
+/// Why no usable GL context could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum PlatformError {
+    #[error("EGL: {0}")]
+    Egl(String),
+    #[error("OSMesa: {0}")]
+    OsMesa(String),
+    #[error(
+        "OpenGL {found} ({renderer}) is too old: pbrcl needs OpenGL {needed} core (GLSL 450)\n  \
+         fix: use a driver with GL {needed} (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
+    )]
+    VersionTooLow {
+        found: GlVersion,
+        needed: GlVersion,
+        renderer: String,
+    },
+    #[error("no headless OpenGL context could be created:\n  egl: {egl}\n  osmesa: {osmesa}\n  fix: install Mesa's EGL (libegl-mesa0) or OSMesa (libosmesa6)")]
+    NoneAvailable { egl: String, osmesa: String },
+}
+
+/// A current GL context the renderer can draw with.
+pub trait GlContext {
+    /// The function table, loaded for this context.
+    fn gl(&self) -> &glow::Context;
+    /// Makes the context current on the calling thread (contexts are per thread in GL).
+    fn make_current(&self) -> Result<(), PlatformError>;
+    /// Vendor, renderer and version as the driver reports them.
+    fn info(&self) -> &GlInfo;
+    /// Which backend made it.
+    fn backend(&self) -> GlBackend;
+}
+
+/// A context with no window: draws only into framebuffer objects.
+pub enum HeadlessContext {
+    Egl(egl::EglHeadless),
+    OsMesa(osmesa::OsMesaHeadless),
+}
+
+impl HeadlessContext {
+    /// Creates a GL 4.5 core context with the chosen backend (`Auto`: EGL, then OSMesa) and
+    /// checks the version the driver really gave.
+    pub fn new(backend: GlBackend) -> Result<HeadlessContext, PlatformError> {
+        let ctx = match backend {
+            GlBackend::Egl => HeadlessContext::Egl(egl::EglHeadless::new()?),
+            GlBackend::Osmesa => HeadlessContext::OsMesa(osmesa::OsMesaHeadless::new()?),
+            GlBackend::Auto => match egl::EglHeadless::new() {
+                Ok(c) => HeadlessContext::Egl(c),
+                Err(e) => {
+                    log::info!("EGL device platform unavailable ({e}); trying OSMesa");
+                    match osmesa::OsMesaHeadless::new() {
+                        Ok(c) => HeadlessContext::OsMesa(c),
+                        Err(o) => {
+                            return Err(PlatformError::NoneAvailable {
+                                egl: e.to_string(),
+                                osmesa: o.to_string(),
+                            })
+                        }
+                    }
+                }
+            },
+        };
+        let info = ctx.info();
+        log::info!(
+            "GL context ({}): {} | {} | {}",
+            ctx.backend(),
+            info.vendor,
+            info.renderer,
+            info.version_string
+        );
+        version::require(info, REQUIRED_GL)?;
+        Ok(ctx)
+    }
+}
+
+impl GlContext for HeadlessContext {
+    fn gl(&self) -> &glow::Context {
+        match self {
+            HeadlessContext::Egl(c) => c.gl(),
+            HeadlessContext::OsMesa(c) => c.gl(),
+        }
+    }
+    fn make_current(&self) -> Result<(), PlatformError> {
+        match self {
+            HeadlessContext::Egl(c) => c.make_current(),
+            HeadlessContext::OsMesa(c) => c.make_current(),
+        }
+    }
+    fn info(&self) -> &GlInfo {
+        match self {
+            HeadlessContext::Egl(c) => c.info(),
+            HeadlessContext::OsMesa(c) => c.info(),
+        }
+    }
+    fn backend(&self) -> GlBackend {
+        match self {
+            HeadlessContext::Egl(_) => GlBackend::Egl,
+            HeadlessContext::OsMesa(_) => GlBackend::Osmesa,
+        }
+    }
+}

@@ -1,0 +1,167 @@
+//! The GLSL sources in `glsl/`, embedded at build time, and a tiny `#include` that keeps the
+//! driver's line numbers pointing at the right file.
+//!
+//! Each included file is given a GLSL source-string number with `#line 1 N`; the driver reports
+//! errors as `N:line`, which [`SourceMap`] turns back into `file:line`.
+
+/// Every file under `glsl/`, by name.
+pub const FILES: &[(&str, &str)] = &[
+    ("brdf.glsl", include_str!("../../glsl/brdf.glsl")),
+    ("tonemap.glsl", include_str!("../../glsl/tonemap.glsl")),
+    ("pbr.vert", include_str!("../../glsl/pbr.vert")),
+    ("pbr.frag", include_str!("../../glsl/pbr.frag")),
+    (
+        "fullscreen.vert",
+        include_str!("../../glsl/fullscreen.vert"),
+    ),
+    (
+        "brdf_probe.frag",
+        include_str!("../../glsl/brdf_probe.frag"),
+    ),
+    (
+        "texture_probe.frag",
+        include_str!("../../glsl/texture_probe.frag"),
+    ),
+];
+
+/// The embedded text of `glsl/<name>`.
+pub fn embedded(name: &str) -> Option<&'static str> {
+    FILES.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
+}
+
+/// A shader stage's source: a file name (for messages) and its text.
+#[derive(Clone, Debug)]
+pub struct ShaderSource {
+    pub name: String,
+    pub text: String,
+}
+
+impl ShaderSource {
+    /// One of the embedded `glsl/` files.
+    pub fn embedded(name: &str) -> Option<ShaderSource> {
+        embedded(name).map(|t| ShaderSource {
+            name: name.to_string(),
+            text: t.to_string(),
+        })
+    }
+
+    /// A source given by the caller (tests, run-time overrides).
+    pub fn new(name: impl Into<String>, text: impl Into<String>) -> ShaderSource {
+        ShaderSource {
+            name: name.into(),
+            text: text.into(),
+        }
+    }
+}
+
+/// Source-string number → file name, for the driver's messages.
+#[derive(Clone, Debug, Default)]
+pub struct SourceMap {
+    pub files: Vec<String>,
+}
+
+impl SourceMap {
+    /// `file:line` for the driver's source-string number and line.
+    pub fn locate(&self, string: usize, line: usize) -> String {
+        let file = self.files.get(string).map(String::as_str).unwrap_or("?");
+        format!("glsl/{file}:{line}")
+    }
+}
+
+/// Expands `#include "x.glsl"` (one level deep is all the shaders need, but nesting works)
+/// from the embedded files. An unknown include is an error naming the including line.
+pub fn preprocess(source: &ShaderSource) -> Result<(String, SourceMap), String> {
+    let mut map = SourceMap {
+        files: vec![source.name.clone()],
+    };
+    let mut out = String::with_capacity(source.text.len() * 2);
+    expand(&source.text, 0, &mut map, &mut out, 0)?;
+    Ok((out, map))
+}
+
+fn expand(
+    text: &str,
+    index: usize,
+    map: &mut SourceMap,
+    out: &mut String,
+    depth: usize,
+) -> Result<(), String> {
+    if depth > 8 {
+        return Err(format!("{}: #include nested too deep", map.files[index]));
+    }
+    for (i, line) in text.lines().enumerate() {
+        let trimmed = line.trim_start();
+        if let Some(rest) = trimmed.strip_prefix("#include") {
+            let name = rest.trim().trim_matches('"');
+            let body = embedded(name).ok_or_else(|| {
+                format!(
+                    "glsl/{}:{}: #include \"{name}\": no such file in glsl/",
+                    map.files[index],
+                    i + 1
+                )
+            })?;
+            let child = map.files.len();
+            map.files.push(name.to_string());
+            out.push_str(&format!("#line 1 {child}\n"));
+            expand(body, child, map, out, depth + 1)?;
+            // Back in the includer, at the line after the #include.
+            out.push_str(&format!("#line {} {index}\n", i + 2));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    Ok(())
+}
+
+/// Rewrites a driver log's `N:L(C)` (Mesa) and `N(L)` (NVIDIA) prefixes as `glsl/file:L`, and
+/// returns the first location found.
+pub fn annotate_log(log: &str, map: &SourceMap) -> (String, Option<String>) {
+    let mut first = None;
+    let mut out = String::new();
+    for line in log.lines() {
+        let t = line.trim_start();
+        let loc = parse_location(t);
+        match loc {
+            Some((string, l, rest)) => {
+                let at = map.locate(string, l);
+                if first.is_none() {
+                    first = Some(at.clone());
+                }
+                out.push_str(&format!("{at}: {}\n", rest.trim_start_matches([':', ' '])));
+            }
+            None => {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    (out.trim_end().to_string(), first)
+}
+
+/// `0:12(5): error...` → (0, 12, rest); `0(12) : error...` → (0, 12, rest).
+fn parse_location(t: &str) -> Option<(usize, usize, &str)> {
+    let digits = |s: &str| s.find(|c: char| !c.is_ascii_digit()).unwrap_or(s.len());
+    let n = digits(t);
+    if n == 0 {
+        return None;
+    }
+    let string: usize = t[..n].parse().ok()?;
+    let rest = &t[n..];
+    if let Some(r) = rest.strip_prefix(':') {
+        let m = digits(r);
+        let line: usize = r[..m].parse().ok()?;
+        let mut after = &r[m..];
+        if after.starts_with('(') {
+            after = &after[after.find(')')? + 1..];
+        }
+        Some((string, line, after))
+    } else if let Some(r) = rest.strip_prefix('(') {
+        let m = digits(r);
+        let line: usize = r[..m].parse().ok()?;
+        let after = r[m..].strip_prefix(')')?;
+        Some((string, line, after))
+    } else {
+        None
+    }
+}

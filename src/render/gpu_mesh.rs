@@ -1,0 +1,276 @@
+//! A mesh on the GPU: one VAO, and positions and normals each in their **own** VBO of
+//! `vec4` floats (16 bytes a vertex, w unused), so the compute side can own and rewrite them;
+//! UVs and tangents (for normal mapping) in their own VBOs; a u32 element buffer.
+//!
+//! Positions are stored relative to the mesh's bounding-box centre (float32 keeps its digits
+//! for scans far from the origin); [`GpuMesh::centre`] goes into the model matrix.
+
+use glam::DVec3;
+use glow::HasContext;
+
+use crate::mesh::{reference, Mesh, RenderVertices, Topology};
+use crate::params::NormalWeighting;
+
+/// Bytes per position and per normal: one `vec4` of f32.
+pub const VEC4_BYTES: usize = 16;
+
+/// The buffers the interop code writes into: render vertex `i < welded_count` is welded
+/// position `i`; `position_of` names the welded position of each seam copy after them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexBuffers {
+    pub position: glow::Buffer,
+    pub normal: glow::Buffer,
+    /// Render vertices in each buffer.
+    pub vertex_count: usize,
+    /// Welded positions (the first `welded_count` render vertices).
+    pub welded_count: usize,
+    /// Size of each of the two buffers in bytes (`vertex_count × 16`).
+    pub bytes: usize,
+}
+
+/// VAO and buffers of one mesh.
+pub struct GpuMesh {
+    pub vao: glow::VertexArray,
+    pub position_vbo: glow::Buffer,
+    pub normal_vbo: glow::Buffer,
+    pub uv_vbo: glow::Buffer,
+    pub tangent_vbo: glow::Buffer,
+    pub index_buffer: glow::Buffer,
+    pub index_count: usize,
+    pub vertex_count: usize,
+    pub welded_count: usize,
+    /// For each render vertex, the welded position it shows.
+    pub position_of: Vec<u32>,
+    /// Bounding-box centre the positions are relative to (the file's frame).
+    pub centre: DVec3,
+    /// Bounding-box diagonal, for fitting cameras and scales.
+    pub diagonal: f64,
+}
+
+impl GpuMesh {
+    /// Builds render vertices, area-weighted vertex normals (the float64 reference), tangents
+    /// from the UVs, and uploads all of it.
+    pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, String> {
+        let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
+        let normals = reference::vertex_normals(
+            &mesh.positions,
+            &mesh.triangles,
+            &topology,
+            NormalWeighting::Area,
+        );
+        GpuMesh::upload_with_normals(gl, mesh, &normals)
+    }
+
+    /// As [`GpuMesh::upload`] with normals the caller computed (one per welded position).
+    pub fn upload_with_normals(
+        gl: &glow::Context,
+        mesh: &Mesh,
+        normals: &[[f64; 3]],
+    ) -> Result<GpuMesh, String> {
+        if normals.len() != mesh.positions.len() {
+            return Err(format!(
+                "{} normals for {} positions",
+                normals.len(),
+                mesh.positions.len()
+            ));
+        }
+        let rv = RenderVertices::build(mesh);
+        let centre = DVec3::from(mesh.centre());
+        let positions: Vec<[f32; 4]> = rv
+            .position_of
+            .iter()
+            .map(|&p| {
+                let q = DVec3::from(mesh.positions[p as usize]) - centre;
+                [q.x as f32, q.y as f32, q.z as f32, 1.0]
+            })
+            .collect();
+        let normals4: Vec<[f32; 4]> = rv
+            .position_of
+            .iter()
+            .map(|&p| {
+                let n = normals[p as usize];
+                [n[0] as f32, n[1] as f32, n[2] as f32, 0.0]
+            })
+            .collect();
+        let uvs: Vec<[f32; 2]> = if rv.texcoords.len() == rv.len() {
+            rv.texcoords.clone()
+        } else {
+            vec![[0.0; 2]; rv.len()]
+        };
+        let tangents = tangents(&positions, &normals4, &uvs, &rv.indices);
+        // SAFETY: buffers are created, bound and filled on the current context; attribute
+        // layouts match the arrays' element types.
+        unsafe {
+            let vao = gl.create_vertex_array()?;
+            gl.bind_vertex_array(Some(vao));
+            let position_vbo = array_buffer(gl, bytes_of(&positions), glow::DYNAMIC_DRAW)?;
+            attribute(gl, 0, 4);
+            let normal_vbo = array_buffer(gl, bytes_of(&normals4), glow::DYNAMIC_DRAW)?;
+            attribute(gl, 1, 4);
+            let uv_vbo = array_buffer(gl, bytes_of(&uvs), glow::STATIC_DRAW)?;
+            attribute(gl, 2, 2);
+            let tangent_vbo = array_buffer(gl, bytes_of(&tangents), glow::STATIC_DRAW)?;
+            attribute(gl, 3, 4);
+            let index_buffer = gl.create_buffer()?;
+            gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
+            gl.buffer_data_u8_slice(
+                glow::ELEMENT_ARRAY_BUFFER,
+                bytes_of(&rv.indices),
+                glow::STATIC_DRAW,
+            );
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            Ok(GpuMesh {
+                vao,
+                position_vbo,
+                normal_vbo,
+                uv_vbo,
+                tangent_vbo,
+                index_buffer,
+                index_count: rv.indices.len(),
+                vertex_count: rv.len(),
+                welded_count: mesh.positions.len(),
+                position_of: rv.position_of,
+                centre,
+                diagonal: mesh.diagonal(),
+            })
+        }
+    }
+
+    /// The position and normal VBOs, for the interop code.
+    pub fn vertex_buffers(&self) -> VertexBuffers {
+        VertexBuffers {
+            position: self.position_vbo,
+            normal: self.normal_vbo,
+            vertex_count: self.vertex_count,
+            welded_count: self.welded_count,
+            bytes: self.vertex_count * VEC4_BYTES,
+        }
+    }
+
+    /// Host-side update of the first `data.len()` positions (already relative to the centre).
+    pub fn write_positions(&self, gl: &glow::Context, first: usize, data: &[[f32; 4]]) {
+        write(gl, self.position_vbo, first, data, self.vertex_count);
+    }
+
+    /// Host-side update of the first `data.len()` normals.
+    pub fn write_normals(&self, gl: &glow::Context, first: usize, data: &[[f32; 4]]) {
+        write(gl, self.normal_vbo, first, data, self.vertex_count);
+    }
+
+    /// Draws all triangles with the bound program.
+    pub fn draw(&self, gl: &glow::Context) {
+        // SAFETY: the VAO and its element buffer belong to this context.
+        unsafe {
+            gl.bind_vertex_array(Some(self.vao));
+            gl.draw_elements(
+                glow::TRIANGLES,
+                self.index_count as i32,
+                glow::UNSIGNED_INT,
+                0,
+            );
+            gl.bind_vertex_array(None);
+        }
+    }
+
+    pub fn destroy(&self, gl: &glow::Context) {
+        // SAFETY: objects of this context.
+        unsafe {
+            gl.delete_vertex_array(self.vao);
+            for b in [
+                self.position_vbo,
+                self.normal_vbo,
+                self.uv_vbo,
+                self.tangent_vbo,
+                self.index_buffer,
+            ] {
+                gl.delete_buffer(b);
+            }
+        }
+    }
+}
+
+fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4]], count: usize) {
+    if first + data.len() > count {
+        log::error!(
+            "vertex write of {} at {first} past the {count} vertices; ignored",
+            data.len()
+        );
+        return;
+    }
+    // SAFETY: range checked above.
+    unsafe {
+        gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+        gl.buffer_sub_data_u8_slice(
+            glow::ARRAY_BUFFER,
+            (first * VEC4_BYTES) as i32,
+            bytes_of(data),
+        );
+        gl.bind_buffer(glow::ARRAY_BUFFER, None);
+    }
+}
+
+fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
+    // SAFETY: T is plain f32/u32 data without padding; u8 has alignment 1.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast(), std::mem::size_of_val(v)) }
+}
+
+unsafe fn array_buffer(
+    gl: &glow::Context,
+    data: &[u8],
+    usage: u32,
+) -> Result<glow::Buffer, String> {
+    let b = gl.create_buffer()?;
+    gl.bind_buffer(glow::ARRAY_BUFFER, Some(b));
+    gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, data, usage);
+    Ok(b)
+}
+
+unsafe fn attribute(gl: &glow::Context, location: u32, components: i32) {
+    gl.enable_vertex_attrib_array(location);
+    gl.vertex_attrib_pointer_f32(location, components, glow::FLOAT, false, components * 4, 0);
+}
+
+/// Per-vertex tangents from UV gradients (Lengyel 2001), Gram-Schmidt against the normal; w
+/// carries the bitangent's handedness. Without usable UVs any vector ⟂ n is returned.
+pub fn tangents(p: &[[f32; 4]], n: &[[f32; 4]], uv: &[[f32; 2]], indices: &[u32]) -> Vec<[f32; 4]> {
+    use glam::{Vec2, Vec3};
+    let v3 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    let mut t = vec![Vec3::ZERO; p.len()];
+    let mut b = vec![Vec3::ZERO; p.len()];
+    for tri in indices.chunks_exact(3) {
+        let [i0, i1, i2] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+        let (e1, e2) = (v3(p[i1]) - v3(p[i0]), v3(p[i2]) - v3(p[i0]));
+        let (d1, d2) = (
+            Vec2::from(uv[i1]) - Vec2::from(uv[i0]),
+            Vec2::from(uv[i2]) - Vec2::from(uv[i0]),
+        );
+        let det = d1.x * d2.y - d2.x * d1.y;
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let r = 1.0 / det;
+        let sdir = (e1 * d2.y - e2 * d1.y) * r;
+        let tdir = (e2 * d1.x - e1 * d2.x) * r;
+        for i in [i0, i1, i2] {
+            t[i] += sdir;
+            b[i] += tdir;
+        }
+    }
+    (0..p.len())
+        .map(|i| {
+            let nn = v3(n[i]).normalize_or_zero();
+            let mut tt = t[i] - nn * nn.dot(t[i]);
+            if tt.length_squared() < 1e-20 {
+                tt = nn.any_orthonormal_vector();
+            }
+            let tt = tt.normalize_or_zero();
+            let w = if nn.cross(tt).dot(b[i]) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            [tt.x, tt.y, tt.z, w]
+        })
+        .collect()
+}

@@ -1,0 +1,174 @@
+//! Materials (§4.6): albedo, metallic, roughness, AO and a normal map, each a map or a
+//! constant. A map that cannot be loaded falls back to the constant with a warning naming it.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use super::shader::Shader;
+use super::texture::{ColorSpace, Texture};
+
+/// One material input: a texture, or the same value everywhere.
+#[derive(Debug)]
+pub enum Input<T> {
+    Constant(T),
+    Map(Texture),
+}
+
+impl<T> Input<T> {
+    fn map(&self) -> Option<&Texture> {
+        match self {
+            Input::Map(t) => Some(t),
+            Input::Constant(_) => None,
+        }
+    }
+}
+
+/// A metallic-roughness material.
+#[derive(Debug)]
+pub struct Material {
+    /// Linear RGB albedo (base colour); a map is sRGB.
+    pub albedo: Input<Vec3>,
+    pub metallic: Input<f32>,
+    /// Perceptual roughness (α = roughness²).
+    pub roughness: Input<f32>,
+    /// Ambient occlusion: darkens ambient light only.
+    pub ao: Input<f32>,
+    /// Tangent-space normal map (OpenGL convention, +y up), linear.
+    pub normal: Option<Texture>,
+    /// The constants used when a map is absent (also what a failed map falls back to).
+    pub constants: MaterialConstants,
+}
+
+/// The constant part of a material.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialConstants {
+    pub albedo: Vec3,
+    pub metallic: f32,
+    pub roughness: f32,
+    pub ao: f32,
+}
+
+impl Default for MaterialConstants {
+    fn default() -> Self {
+        MaterialConstants {
+            albedo: Vec3::splat(0.8),
+            metallic: 0.0,
+            roughness: 0.5,
+            ao: 1.0,
+        }
+    }
+}
+
+/// Map file paths, any of which may be absent.
+#[derive(Clone, Debug, Default)]
+pub struct MaterialMaps {
+    pub albedo: Option<PathBuf>,
+    pub metallic: Option<PathBuf>,
+    pub roughness: Option<PathBuf>,
+    pub ao: Option<PathBuf>,
+    pub normal: Option<PathBuf>,
+}
+
+impl Material {
+    /// Constants only: no texture is allocated.
+    pub fn constant(c: MaterialConstants) -> Material {
+        Material {
+            albedo: Input::Constant(c.albedo),
+            metallic: Input::Constant(c.metallic),
+            roughness: Input::Constant(c.roughness),
+            ao: Input::Constant(c.ao),
+            normal: None,
+            constants: c,
+        }
+    }
+
+    /// Loads the maps that are given; each that fails is reported in `warnings` (and the log)
+    /// with its path, and its constant is used instead. Never fails.
+    pub fn load(
+        gl: &glow::Context,
+        constants: MaterialConstants,
+        maps: &MaterialMaps,
+        warnings: &mut Vec<String>,
+    ) -> Material {
+        let mut load = |path: &Option<PathBuf>, what: &str, space: ColorSpace| -> Option<Texture> {
+            let p: &Path = path.as_deref()?;
+            match Texture::load(gl, p, space) {
+                Ok(t) => Some(t),
+                Err(e) => {
+                    let w = format!(
+                        "{what} map {}: {e}; using the constant {what} instead",
+                        p.display()
+                    );
+                    log::warn!("{w}");
+                    warnings.push(w);
+                    None
+                }
+            }
+        };
+        let albedo = load(&maps.albedo, "albedo", ColorSpace::Srgb);
+        let metallic = load(&maps.metallic, "metallic", ColorSpace::Linear);
+        let roughness = load(&maps.roughness, "roughness", ColorSpace::Linear);
+        let ao = load(&maps.ao, "ao", ColorSpace::Linear);
+        let normal = load(&maps.normal, "normal", ColorSpace::Linear);
+        Material {
+            albedo: albedo.map_or(Input::Constant(constants.albedo), Input::Map),
+            metallic: metallic.map_or(Input::Constant(constants.metallic), Input::Map),
+            roughness: roughness.map_or(Input::Constant(constants.roughness), Input::Map),
+            ao: ao.map_or(Input::Constant(constants.ao), Input::Map),
+            normal,
+            constants,
+        }
+    }
+
+    /// Sets the PBR shader's material uniforms and binds the maps to units 0–4.
+    pub fn apply(&self, gl: &glow::Context, shader: &Shader) {
+        let c = &self.constants;
+        shader.set_vec3(gl, "u_albedo", c.albedo);
+        shader.set_f32(gl, "u_metallic", c.metallic);
+        shader.set_f32(gl, "u_roughness", c.roughness);
+        shader.set_f32(gl, "u_ao", c.ao);
+        let maps = [
+            ("u_has_albedo_map", self.albedo.map()),
+            ("u_has_metallic_map", self.metallic.map()),
+            ("u_has_roughness_map", self.roughness.map()),
+            ("u_has_ao_map", self.ao.map()),
+            ("u_has_normal_map", self.normal.as_ref()),
+        ];
+        for (unit, (flag, map)) in maps.iter().enumerate() {
+            shader.set_bool(gl, flag, map.is_some());
+            if let Some(t) = map {
+                t.bind(gl, unit as u32);
+            }
+        }
+    }
+
+    /// How many textures this material holds.
+    pub fn texture_count(&self) -> usize {
+        [
+            self.albedo.map(),
+            self.metallic.map(),
+            self.roughness.map(),
+            self.ao.map(),
+            self.normal.as_ref(),
+        ]
+        .iter()
+        .filter(|m| m.is_some())
+        .count()
+    }
+
+    pub fn destroy(&self, gl: &glow::Context) {
+        for t in [
+            self.albedo.map(),
+            self.metallic.map(),
+            self.roughness.map(),
+            self.ao.map(),
+            self.normal.as_ref(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            t.destroy(gl);
+        }
+    }
+}

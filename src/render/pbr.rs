@@ -1,0 +1,165 @@
+//! The PBR pass: Cook-Torrance direct light per the thesis' equations (glsl/brdf.glsl), a
+//! hemisphere ambient darkened by AO, exposure, ACES and sRGB output, into any target.
+
+use glam::{DMat3, DMat4, DVec3, Vec3};
+use glow::HasContext;
+
+use super::camera::Projection;
+use super::gpu_mesh::GpuMesh;
+use super::material::Material;
+use super::shader::{Shader, ShaderError};
+use super::target::RenderTarget;
+use super::tonemap;
+
+/// As many lights as `glsl/pbr.frag` has slots for.
+pub const MAX_LIGHTS: usize = 8;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightKind {
+    Directional,
+    Point,
+}
+
+/// A light in world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightData {
+    pub kind: LightKind,
+    /// Directional: unit vector towards the light; point: its position.
+    pub vector: DVec3,
+    /// Colour × intensity (irradiance at normal incidence for directional lights, intensity
+    /// in W/sr-like units for point lights, divided by d² in the shader).
+    pub radiance: Vec3,
+}
+
+/// The lights of a frame.
+pub type FrameLights = Vec<LightData>;
+
+/// Where the frame is seen from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointOfView {
+    /// View-from-world (the inverse of the camera's world transform).
+    pub view: DMat4,
+    pub projection: Projection,
+}
+
+/// Frame-wide settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Linear scale on radiance before tone mapping.
+    pub exposure: f32,
+    /// Background radiance (linear); tone-mapped like the scene.
+    pub background: Vec3,
+    /// Ambient radiance from above and below.
+    pub ambient_sky: Vec3,
+    pub ambient_ground: Vec3,
+    /// World up, for the ambient hemisphere.
+    pub up: DVec3,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            exposure: 1.0,
+            background: Vec3::new(0.18, 0.19, 0.21),
+            ambient_sky: Vec3::new(0.30, 0.32, 0.36),
+            ambient_ground: Vec3::new(0.08, 0.07, 0.06),
+            up: DVec3::Y,
+        }
+    }
+}
+
+/// One mesh to draw.
+pub struct DrawItem<'a> {
+    pub mesh: &'a GpuMesh,
+    pub material: &'a Material,
+    /// World-from-buffer: includes the translation by the mesh centre.
+    pub model: DMat4,
+}
+
+/// The PBR program and its state.
+pub struct PbrPass {
+    pub shader: Shader,
+}
+
+impl PbrPass {
+    pub fn new(gl: &glow::Context) -> Result<PbrPass, ShaderError> {
+        Ok(PbrPass {
+            shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
+        })
+    }
+
+    /// Renders `items` seen from `pov` into `target` (cleared to the background first).
+    pub fn render(
+        &self,
+        gl: &glow::Context,
+        target: &RenderTarget,
+        pov: &PointOfView,
+        settings: &RenderSettings,
+        lights: &[LightData],
+        items: &[DrawItem],
+    ) {
+        let (w, h) = target.size();
+        target.bind(gl);
+        let bg = settings.background * settings.exposure;
+        let display = |c: f32| tonemap::linear_to_srgb(tonemap::tonemap_aces(c as f64)) as f32;
+        // SAFETY: fixed-function state on the current context.
+        unsafe {
+            gl.enable(glow::DEPTH_TEST);
+            gl.depth_func(glow::LESS);
+            gl.disable(glow::CULL_FACE);
+            gl.disable(glow::BLEND);
+            gl.enable(glow::MULTISAMPLE);
+            gl.clear_color(display(bg.x), display(bg.y), display(bg.z), 1.0);
+            gl.clear_depth_f64(1.0);
+            gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
+        }
+        let s = &self.shader;
+        s.bind(gl);
+        let projection = pov.projection.matrix(w as f64 / h.max(1) as f64);
+        s.set_mat4(gl, "u_projection", projection.as_mat4());
+        s.set_f32(gl, "u_exposure", settings.exposure);
+        s.set_vec3(gl, "u_ambient_sky", settings.ambient_sky);
+        s.set_vec3(gl, "u_ambient_ground", settings.ambient_ground);
+        s.set_vec3(
+            gl,
+            "u_up",
+            pov.view
+                .transform_vector3(settings.up)
+                .normalize_or_zero()
+                .as_vec3(),
+        );
+        if lights.len() > MAX_LIGHTS {
+            log::warn!(
+                "{} lights; the shader takes the first {MAX_LIGHTS}",
+                lights.len()
+            );
+        }
+        let n = lights.len().min(MAX_LIGHTS);
+        s.set_i32(gl, "u_light_count", n as i32);
+        for (i, l) in lights.iter().take(n).enumerate() {
+            let (kind, v) = match l.kind {
+                LightKind::Directional => {
+                    (0, pov.view.transform_vector3(l.vector).normalize_or_zero())
+                }
+                LightKind::Point => (1, pov.view.transform_point3(l.vector)),
+            };
+            s.set_i32(gl, &format!("u_light_kind[{i}]"), kind);
+            s.set_vec3(gl, &format!("u_light_vector[{i}]"), v.as_vec3());
+            s.set_vec3(gl, &format!("u_light_radiance[{i}]"), l.radiance);
+        }
+        for item in items {
+            // Composed in float64 so a mesh far from the origin keeps its precision.
+            let model_view = pov.view * item.model;
+            let normal_matrix = DMat3::from_mat4(model_view).inverse().transpose();
+            s.set_mat4(gl, "u_model_view", model_view.as_mat4());
+            s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
+            item.material.apply(gl, s);
+            item.mesh.draw(gl);
+        }
+        target.finish(gl);
+    }
+
+    pub fn destroy(&self, gl: &glow::Context) {
+        self.shader.destroy(gl);
+    }
+}
