@@ -6,6 +6,7 @@
 //! → interop (the GL vertex buffers) → render (PBR) → a frame.
 
 pub mod bench;
+pub mod chart;
 pub mod compute;
 pub mod engine;
 pub mod mesh;
