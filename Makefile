@@ -11,7 +11,7 @@ deps:
 
 ## The main job on the embedded default scene.
 run: deps
-	$(CARGO) run --release -- render -o pbrcl.png
+	$(CARGO) run --release -- render --smooth 50 -o pbrcl.png
 
 ## Every test (unit, integration, CLI) on PoCL + Mesa llvmpipe.
 test: deps

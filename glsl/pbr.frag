@@ -1,8 +1,10 @@
 #version 450 core
-// The PBR pass, fragment stage: Cook-Torrance direct light (brdf.glsl), a hemisphere ambient
-// darkened by AO, then exposure, ACES and sRGB (tonemap.glsl).
+// The PBR pass, fragment stage: Cook-Torrance direct light (brdf.glsl), an ambient term
+// darkened by AO (a sky/ground hemisphere, or image-based lighting when the scene has an
+// environment map), then exposure, ACES and sRGB (tonemap.glsl).
 
 #include "brdf.glsl"
+#include "ibl_common.glsl"
 #include "tonemap.glsl"
 
 const int MAX_LIGHTS = 8;
@@ -42,11 +44,28 @@ uniform vec3 u_ambient_ground;
 uniform vec3 u_up;
 uniform float u_exposure;
 
+// Image-based lighting (src/render/ibl.rs), when the scene names an environment map: it then
+// replaces the hemisphere above. Directions are looked up in world space.
+uniform bool u_has_environment;
+uniform float u_env_intensity;
+uniform vec3 u_env_sh[9];                          // irradiance / π, SH order 2
+uniform float u_env_max_lod;                       // last level of the prefiltered cube
+uniform bool u_env_energy_compensation;            // Filament's 1 + F0 (1/dfg.y − 1)
+uniform mat3 u_world_from_view;
+layout(binding = 5) uniform samplerCube u_env_prefiltered;  // GGX-prefiltered, roughness by level
+layout(binding = 6) uniform sampler2D u_env_dfg;            // RG16F split-sum table (n·v, roughness)
+uniform bool u_output_linear;  // write radiance × exposure (post pass, float readback tests)
+
 layout(location = 0) out vec4 o_color;
 
-vec3 shading_normal() {
+// Two-sided shading. A back face is lit from its other side only when its interpolated
+// normal also points away from the viewer: scans carry faces of flipped winding inside
+// consistently oriented regions (the decimated Stanford dragons), whose vertex normals,
+// summed over the neighbours, still face the viewer — flipping by gl_FrontFacing alone
+// turned each of them into a dark speck.
+vec3 shading_normal(vec3 v) {
     vec3 n = normalize(v_normal);
-    if (!gl_FrontFacing) {
+    if (!gl_FrontFacing && dot(n, v) < 0.0) {
         n = -n;
     }
     if (u_has_normal_map) {
@@ -73,8 +92,8 @@ void main() {
     float ao = u_has_ao_map ? texture(u_ao_map, v_uv).r : u_ao;
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 
-    vec3 n = shading_normal();
     vec3 v = normalize(-v_position);
+    vec3 n = shading_normal(v);
     float NoV = max(dot(n, v), MIN_NOV);
 
     vec3 radiance = vec3(0.0);
@@ -99,10 +118,29 @@ void main() {
 
     // Ambient: AO darkens this term only (§4.6), never the direct light.
     vec3 F0 = F0_from(albedo, metallic);
-    vec3 spec_a = env_brdf_approx(F0, roughness, NoV);
-    vec3 k_d = (1.0 - spec_a) * (1.0 - metallic);
     vec3 r = reflect(-v, n);
-    radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
+    if (u_has_environment) {
+        // Split-sum IBL (Karis 2013): prefiltered radiance × E, E = mix(dfg.x, dfg.y, F0) in
+        // Filament's convention; diffuse from the SH irradiance scaled by 1 − E, so a white
+        // dielectric in a white furnace sums to one. Texel (i, j) of the table holds
+        // (n·v, roughness) = ((i + ½)/N, (j + ½)/N), so the coordinates are the values themselves.
+        vec2 dfg = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).rg;
+        vec3 E = mix(vec3(dfg.x), vec3(dfg.y), F0);
+        if (u_env_energy_compensation) {
+            E *= 1.0 + F0 * (1.0 / max(dfg.y, 1e-4) - 1.0);
+        }
+        vec3 k_d = (1.0 - E) * (1.0 - metallic);
+        vec3 rw = u_world_from_view * r;
+        vec3 nw = u_world_from_view * n;
+        vec3 prefiltered = textureLod(u_env_prefiltered, rw, roughness * u_env_max_lod).rgb;
+        vec3 irradiance = sh_irradiance_over_pi(u_env_sh, nw);
+        radiance += (k_d * albedo * max(irradiance, 0.0) + E * prefiltered) * (u_env_intensity * ao);
+    } else {
+        vec3 spec_a = env_brdf_approx(F0, roughness, NoV);
+        vec3 k_d = (1.0 - spec_a) * (1.0 - metallic);
+        radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
+    }
 
-    o_color = vec4(display_from_radiance(radiance, u_exposure), 1.0);
+    o_color = u_output_linear ? vec4(radiance * u_exposure, 1.0)
+                              : vec4(display_from_radiance(radiance, u_exposure), 1.0);
 }

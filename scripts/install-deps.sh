@@ -7,11 +7,13 @@ packages=(
   # OpenCL: the ICD loader, headers for cl-sys, PoCL (CPU device), clinfo to look
   ocl-icd-libopencl1 ocl-icd-opencl-dev opencl-c-headers pocl-opencl-icd clinfo
   # OpenGL headless: EGL device platform (Mesa llvmpipe) and OSMesa
-  libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libosmesa6
+  libegl1 libegl-mesa0 libgl1 libglx-mesa0 libgl1-mesa-dri libgles2 libosmesa6
   # the viewer under X (tests run it in Xvfb)
   libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0 xvfb xauth
   # building the -sys crates
   pkg-config build-essential
+  # OBJ edge cases for tests/bad_input.rs (/usr/share/assimp/models)
+  assimp-testmodels
 )
 
 missing=()

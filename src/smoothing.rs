@@ -153,6 +153,14 @@ pub struct Summary {
     pub max_deviation_vs_reference: Option<f64>,
     /// With `--check`: max angle (rad) between device and reference vertex normals.
     pub max_normal_angle_vs_reference: Option<f64>,
+    /// Largest eigenvalue of K = I − W (power iteration; uniform weights only).
+    pub k_max: Option<f64>,
+    /// Taubin's pass band 1/λ + 1/μ (none for Gaussian or |μ| ≤ λ).
+    pub k_pass_band: Option<f64>,
+    /// max f on [0, k_PB] to the N: the predicted growth of the most amplified low frequency.
+    pub predicted_low_frequency_growth: Option<f64>,
+    /// f(k_max)^N: the predicted gain of the highest frequency.
+    pub predicted_gain_at_k_max: Option<f64>,
 }
 
 /// Max position distance and max normal angle (radians) between two runs of one mesh.

@@ -3,6 +3,27 @@
 //! One iteration scales the Laplacian eigen-component of frequency k (an eigenvalue of
 //! K = I − W, k ∈ [0, k_max], k_max ≤ 2 for uniform weights) by f(k) = (1 − λk)(1 − μk);
 //! N iterations by f(k)^N. Gaussian smoothing is the special case μ = 0.
+//!
+//! With uniform weights W = D⁻¹A (A the symmetric 1-ring adjacency, D its degrees), so K is
+//! self-adjoint in the D-weighted inner product ⟨x, y⟩_D = Σ dᵢ xᵢ yᵢ: its eigenvalues are real,
+//! its eigenvectors D-orthogonal, and every uniform Laplacian step is linear. That is what
+//! makes the predictions below exact rather than heuristic:
+//!
+//! * the component of the positions along the top eigenvector is multiplied by f(k_max) each
+//!   iteration, so f(k_max) < −1 **diverges** (the highest frequency flips sign and grows);
+//! * below the pass band k_PB = 1/λ + 1/μ, f(k) ≥ 1: the low frequencies **inflate**, at most
+//!   by the peak gain f(k*) per iteration, k* = (λ + μ)/(2λμ);
+//! * Gaussian smoothing **shrinks** a component of frequency k by (1 − λk)^N;
+//! * the D-weighted centroid is invariant (f(0) = 1), and the D-weighted RMS radius about it
+//!   scales by √(Σ c_k² f(k)^{2N} / Σ c_k²), c_k the shape's spectral components — computed here
+//!   by Lanczos (Gauss) quadrature of f^{2N} against the mesh's own spectral measure.
+//!
+//! The predictions hold for `--weights uniform`; inverse edge length weights are nonlinear
+//! (and ill-conditioned, see the tests) and are not predicted.
+
+use std::fmt;
+
+use serde::Serialize;
 
 use crate::mesh::Topology;
 use crate::params::Method;
@@ -26,73 +47,812 @@ pub fn max_inflation(lambda: f64, mu: f64) -> f64 {
     transfer(Method::Taubin { lambda, mu }, k.max(0.0))
 }
 
+/// Gaussian shrinkage of the frequency-k component after N λ-steps: (1 − λk)^N.
+pub fn gaussian_shrink(lambda: f64, k: f64, iterations: usize) -> f64 {
+    powi(1.0 - lambda * k, iterations)
+}
+
+fn powi(x: f64, n: usize) -> f64 {
+    // powi takes i32; beyond that, exp(n ln|x|) with the sign of x^n.
+    if n <= i32::MAX as usize {
+        x.powi(n as i32)
+    } else {
+        let m = (n as f64 * x.abs().ln()).exp();
+        if x < 0.0 && n % 2 == 1 {
+            -m
+        } else {
+            m
+        }
+    }
+}
+
 /// Predicted behaviour of a method on a mesh whose highest frequency is `k_max`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Prediction {
+    /// The method's text, e.g. "taubin (λ=0.5, μ=-0.53)".
+    #[serde(skip)]
+    pub method: Method,
     pub k_max: f64,
+    /// 1/λ + 1/μ (Taubin with a pass band; `None` for Gaussian or |μ| ≤ λ).
     pub k_pass_band: Option<f64>,
+    /// f(k_max), per iteration.
+    pub f_at_k_max: f64,
     /// f(k_max)^N: |·| > 1 means the highest frequencies grow.
     pub gain_at_k_max: f64,
+    /// The frequency of the peak gain on [0, min(k_PB, k_max)] (0 when there is none).
+    pub k_peak: f64,
     /// max f on [0, k_PB], per iteration (1 for Gaussian).
     pub low_frequency_gain: f64,
+    /// low_frequency_gain^N: how much the most amplified low frequency grows in N iterations.
+    pub low_frequency_growth: f64,
+    /// max |f(k)|^N over [0, k_max]: no component of the positions grows by more.
+    pub max_growth: f64,
     /// f(k_max) < −1: the highest frequencies flip sign and grow every iteration.
     pub diverges: bool,
+    pub iterations: usize,
 }
 
+impl Prediction {
+    /// f(k)^N: what N iterations do to the frequency-k component.
+    pub fn growth_at(&self, k: f64) -> f64 {
+        powi(transfer(self.method, k), self.iterations)
+    }
+
+    /// Iterations until the most amplified component has grown by `factor` (∞ if never).
+    pub fn iterations_to_grow(&self, factor: f64) -> f64 {
+        let per = self.low_frequency_gain.max(self.f_at_k_max.abs());
+        if per <= 1.0 {
+            f64::INFINITY
+        } else {
+            factor.ln() / per.ln()
+        }
+    }
+}
+
+/// The prediction for `iterations` iterations of `method` on a mesh with top frequency `k_max`.
 pub fn predict(method: Method, k_max: f64, iterations: usize) -> Prediction {
     let fk = transfer(method, k_max);
-    let (k_pb, low) = match method {
-        Method::Taubin { lambda, mu } => (Some(pass_band(lambda, mu)), max_inflation(lambda, mu)),
-        Method::Gaussian { .. } => (None, 1.0),
+    let (k_pb, k_peak, low) = match method {
+        Method::Taubin { lambda, mu } => {
+            let kpb = pass_band(lambda, mu);
+            if kpb > 0.0 {
+                let kp = ((lambda + mu) / (2.0 * lambda * mu)).clamp(0.0, k_max.max(0.0));
+                (Some(kpb), kp, transfer(method, kp).max(1.0))
+            } else {
+                (None, 0.0, 1.0)
+            }
+        }
+        Method::Gaussian { .. } => (None, 0.0, 1.0),
     };
+    let per = low.max(fk.abs());
     Prediction {
+        method,
         k_max,
         k_pass_band: k_pb,
-        gain_at_k_max: fk.powi(iterations.min(i32::MAX as usize) as i32),
+        f_at_k_max: fk,
+        gain_at_k_max: powi(fk, iterations),
+        k_peak,
         low_frequency_gain: low,
+        low_frequency_growth: powi(low, iterations),
+        max_growth: powi(per, iterations),
         diverges: fk < -1.0,
+        iterations,
     }
 }
 
-/// The largest eigenvalue of K = I − W (uniform weights) by power iteration from a fixed
-/// start vector: `iterations` products, each a sparse gather over the 1-ring CSR.
-pub fn k_max(topology: &Topology, iterations: usize) -> f64 {
-    let n = topology.vertex_count();
-    if n == 0 {
-        return 0.0;
+/// Why a λ/μ is refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StabilityError {
+    #[error("{} diverges on this mesh: f(k_max) = {:.4} < −1 at k_max = {:.4}, so the highest frequency flips sign and grows {:.3}× per iteration ({}).\n  fix: {}; or pass --force to run it anyway", .0.method, .0.f_at_k_max, .0.k_max, .0.f_at_k_max.abs(), growth_text(.0), stable_hint(.0))]
+    Diverges(Prediction),
+    #[error("{} inflates the low frequencies by {:.6}× per iteration (peak of f at k = {:.4}, pass band k_PB = {}), {}: the mesh would blow up.\n  fix: fewer iterations (×{MAX_GROWTH:.0} after {:.0}), or λ and μ with a smaller |λ + μ| (e.g. --mu {:.4}); or pass --force to run it anyway", .0.method, .0.low_frequency_gain, .0.k_peak, .0.k_pass_band.map(|k| format!("{k:.4}")).unwrap_or_default(), growth_text(.0), .0.iterations_to_grow(MAX_GROWTH), milder_mu(.0))]
+    Inflates(Prediction),
+}
+
+/// A run whose most amplified component would grow by more than this is refused
+/// (`pbrcl smooth` without `--force`).
+pub const MAX_GROWTH: f64 = 1e3;
+
+fn growth_text(p: &Prediction) -> String {
+    if p.max_growth.is_finite() {
+        format!("×{:.3e} after {} iterations", p.max_growth, p.iterations)
+    } else {
+        format!("beyond ×1e308 after {} iterations", p.iterations)
     }
-    // A deterministic start with components on every mode (alternating, irregular).
-    let mut x: Vec<f64> = (0..n)
-        .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } * (1.0 + (i % 7) as f64 * 0.1))
-        .collect();
-    let mut y = vec![0.0; n];
-    let mut estimate = 0.0;
-    for _ in 0..iterations {
-        for (i, yi) in y.iter_mut().enumerate() {
-            let ring = topology.neighbours_of(i);
-            *yi = if ring.is_empty() {
-                0.0
-            } else {
-                let mean: f64 =
-                    ring.iter().map(|&j| x[j as usize]).sum::<f64>() / ring.len() as f64;
-                x[i] - mean
-            };
+}
+
+fn stable_hint(p: &Prediction) -> String {
+    match p.method {
+        Method::Taubin { lambda, mu } => {
+            // Largest λ (keeping μ/λ) with f(k_max) ≥ −1, with a 5 % margin.
+            let r = mu / lambda;
+            let lam = bisect_stable(|l| {
+                transfer(
+                    Method::Taubin {
+                        lambda: l,
+                        mu: r * l,
+                    },
+                    p.k_max,
+                )
+            });
+            format!(
+                "use λ ≤ {:.3} with the same μ/λ (e.g. --lambda {:.3} --mu {:.3}), or the defaults --lambda 0.5 --mu -0.53",
+                lam,
+                0.95 * lam,
+                0.95 * lam * r
+            )
         }
-        let (num, den): (f64, f64) = y
-            .iter()
-            .zip(&x)
-            .fold((0.0, 0.0), |(a, b), (yi, xi)| (a + yi * xi, b + xi * xi));
-        // Rayleigh quotient: K is similar to a symmetric matrix, so this converges to k_max.
-        estimate = if den > 0.0 { num / den } else { 0.0 };
-        let norm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm == 0.0 {
-            return 0.0;
+        Method::Gaussian { .. } => format!("use --lambda below {:.3} (2 / k_max)", 2.0 / p.k_max),
+    }
+}
+
+fn milder_mu(p: &Prediction) -> f64 {
+    match p.method {
+        // |λ + μ| small enough that the peak gain stays below ×MAX_GROWTH over N iterations:
+        // f(k*) − 1 = (λ+μ)²/(4λ|μ|) ≈ (λ+μ)²/(4λ²) < ln(MAX_GROWTH)/N.
+        Method::Taubin { lambda, .. } => {
+            let d = 2.0 * lambda * (MAX_GROWTH.ln() / p.iterations.max(1) as f64).sqrt();
+            -(lambda + 0.9 * d)
+        }
+        Method::Gaussian { lambda } => -lambda,
+    }
+}
+
+fn bisect_stable(f: impl Fn(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 10.0);
+    for _ in 0..100 {
+        let m = 0.5 * (lo + hi);
+        if f(m) >= -1.0 {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    lo
+}
+
+/// Refuses a method that diverges on a mesh with top frequency `k_max` (f(k_max) < −1), or
+/// whose pass band covers the whole spectrum (f(k_max) > 1: the noise itself grows every
+/// iteration, e.g. λ = 0.1, μ = −0.34). The viewer calls this: it runs open-ended, so the
+/// slow inflation of the low band is not refused here (`check_run` bounds it for N).
+pub fn check(method: Method, k_max: f64) -> Result<Prediction, StabilityError> {
+    let p = predict(method, k_max, 1);
+    if p.diverges {
+        Err(StabilityError::Diverges(p))
+    } else if p.f_at_k_max > 1.0 {
+        Err(StabilityError::Inflates(p))
+    } else {
+        Ok(p)
+    }
+}
+
+/// As `check`, for a run of `iterations`: also refuses runaway low-frequency inflation
+/// (growth beyond `MAX_GROWTH`).
+pub fn check_run(
+    method: Method,
+    k_max: f64,
+    iterations: usize,
+) -> Result<Prediction, StabilityError> {
+    let p = predict(method, k_max, iterations);
+    if p.diverges {
+        Err(StabilityError::Diverges(p))
+    } else if p.low_frequency_growth.is_nan() || p.low_frequency_growth > MAX_GROWTH {
+        Err(StabilityError::Inflates(p))
+    } else {
+        Ok(p)
+    }
+}
+
+/// Degrees dᵢ = |N(i)| as float64.
+fn degrees(topology: &Topology) -> Vec<f64> {
+    topology
+        .neighbour_offsets
+        .windows(2)
+        .map(|w| (w[1] - w[0]) as f64)
+        .collect()
+}
+
+/// y = K x for uniform weights; rows without neighbours give 0 (those vertices never move).
+pub fn apply_k(topology: &Topology, x: &[f64], y: &mut [f64]) {
+    for (i, yi) in y.iter_mut().enumerate() {
+        let ring = topology.neighbours_of(i);
+        *yi = if ring.is_empty() {
+            0.0
+        } else {
+            x[i] - ring.iter().map(|&j| x[j as usize]).sum::<f64>() / ring.len() as f64
+        };
+    }
+}
+
+/// The power iteration's deterministic start: alternating signs (a head start on the high
+/// frequencies) times a hashed magnitude in [0.5, 1.5), so that no eigenvector is exactly
+/// orthogonal to it. (A periodic pattern such as 1, −1.1, 1.2, −1.3 is: on K₄ minus an edge,
+/// the top eigenvector (−2, −2, 3, 3) is D-orthogonal to it, and float64 never found k = 5/3.)
+/// The device kernel starts from the same vector.
+pub fn power_start(i: usize) -> f64 {
+    let mut z = (i as u64)
+        .wrapping_add(1)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    let u = (z >> 11) as f64 / (1u64 << 53) as f64;
+    let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
+    sign * (0.5 + u)
+}
+
+/// The result of a power iteration.
+#[derive(Clone, Debug)]
+pub struct PowerResult {
+    /// The last Rayleigh quotient ⟨Kx, x⟩_D / ⟨x, x⟩_D: a lower bound of k_max that converges.
+    pub k_max: f64,
+    /// Every iteration's estimate.
+    pub history: Vec<f64>,
+    /// The last iterate, D-normalised: approximately the top eigenvector.
+    pub vector: Vec<f64>,
+}
+
+/// The largest eigenvalue of K = I − W (uniform weights) by power iteration in the
+/// D-inner product, in float64 on the CPU: the reference for the device kernel.
+pub fn power_iteration(topology: &Topology, iterations: usize) -> PowerResult {
+    let n = topology.vertex_count();
+    let d = degrees(topology);
+    let dnorm = |x: &[f64]| x.iter().zip(&d).map(|(a, w)| w * a * a).sum::<f64>().sqrt();
+    let mut x: Vec<f64> = (0..n).map(power_start).collect();
+    let mut y = vec![0.0; n];
+    let mut history = Vec::with_capacity(iterations);
+    let s = dnorm(&x);
+    if s == 0.0 {
+        return PowerResult {
+            k_max: 0.0,
+            history: vec![0.0; iterations],
+            vector: vec![0.0; n],
+        };
+    }
+    x.iter_mut().for_each(|v| *v /= s);
+    for _ in 0..iterations {
+        apply_k(topology, &x, &mut y);
+        let rq: f64 = y.iter().zip(&x).zip(&d).map(|((a, b), w)| w * a * b).sum();
+        history.push(rq);
+        let s = dnorm(&y);
+        if s == 0.0 {
+            // K x = 0: every mode seen has k = 0.
+            x.iter_mut().for_each(|v| *v = 0.0);
+            break;
         }
         for (xi, yi) in x.iter_mut().zip(&y) {
-            *xi = yi / norm;
+            *xi = yi / s;
         }
     }
-    estimate
+    PowerResult {
+        k_max: history.last().copied().unwrap_or(0.0),
+        history,
+        vector: x,
+    }
+}
+
+/// The largest eigenvalue of K = I − W (uniform weights) by power iteration (CPU, float64).
+pub fn k_max(topology: &Topology, iterations: usize) -> f64 {
+    power_iteration(topology, iterations).k_max
+}
+
+/// The shape's frequency: the D-weighted Rayleigh quotient of the centred coordinates,
+/// Σ_axes ⟨Kp, p⟩_D / Σ_axes ⟨p, p⟩_D. For a sphere it is k₁, the frequency of the coordinate
+/// eigenfunctions; for Gaussian smoothing, (1 − λ k_s)^N is its first-order shrinkage.
+pub fn shape_frequency(topology: &Topology, positions: &[[f64; 3]]) -> f64 {
+    let d = degrees(topology);
+    let c = d_centroid(&d, positions);
+    let n = positions.len();
+    let (mut num, mut den) = (0.0, 0.0);
+    let mut x = vec![0.0; n];
+    let mut y = vec![0.0; n];
+    for axis in 0..3 {
+        for (xi, p) in x.iter_mut().zip(positions) {
+            *xi = p[axis] - c[axis];
+        }
+        apply_k(topology, &x, &mut y);
+        for i in 0..n {
+            num += d[i] * y[i] * x[i];
+            den += d[i] * x[i] * x[i];
+        }
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        0.0
+    }
+}
+
+/// The D-weighted centroid Σ dᵢ pᵢ / Σ dᵢ, invariant under uniform Laplacian steps.
+pub fn d_centroid(d: &[f64], positions: &[[f64; 3]]) -> [f64; 3] {
+    let mut c = [0.0; 3];
+    let mut total = 0.0;
+    for (w, p) in d.iter().zip(positions) {
+        for k in 0..3 {
+            c[k] += w * p[k];
+        }
+        total += w;
+    }
+    if total > 0.0 {
+        c.map(|v| v / total)
+    } else {
+        c
+    }
+}
+
+/// The D-weighted RMS distance from the D-weighted centroid: the mesh's size as the uniform
+/// Laplacian sees it (isolated vertices weigh nothing; they never move).
+pub fn d_radius(topology: &Topology, positions: &[[f64; 3]]) -> f64 {
+    let d = degrees(topology);
+    let c = d_centroid(&d, positions);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (w, p) in d.iter().zip(positions) {
+        let r2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+        num += w * r2;
+        den += w;
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The amplitude of the positions along `v` (a D-normalised vector, e.g. the top
+/// eigenvector): √(Σ_axes ⟨p, v⟩_D²). Under uniform smoothing it scales by |f(k)|^N.
+pub fn d_projection(topology: &Topology, positions: &[[f64; 3]], v: &[f64]) -> f64 {
+    let d = degrees(topology);
+    let mut s = [0.0; 3];
+    for ((w, p), vi) in d.iter().zip(positions).zip(v) {
+        for k in 0..3 {
+            s[k] += w * p[k] * vi;
+        }
+    }
+    (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt()
+}
+
+/// The shape's spectral measure as Lanczos (Gauss) quadrature: `steps` Lanczos steps on
+/// S = D^½ K D^-½ from each centred coordinate give tridiagonal matrices T whose
+/// e₁ᵀ g(T) e₁ ≈ Σ c_k² g(k) / Σ c_k² (exact for polynomials g of degree < 2·steps).
+#[derive(Clone, Debug)]
+pub struct SpectralMeasure {
+    /// Per axis: (‖z‖², diagonal α, off-diagonal β) of T.
+    axes: Vec<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+impl SpectralMeasure {
+    pub fn of_shape(topology: &Topology, positions: &[[f64; 3]], steps: usize) -> Self {
+        let d = degrees(topology);
+        let c = d_centroid(&d, positions);
+        let sq: Vec<f64> = d.iter().map(|w| w.sqrt()).collect();
+        let n = positions.len();
+        let mut axes = Vec::with_capacity(3);
+        // S z = D^½ K D^-½ z.
+        let apply_s = |z: &[f64], out: &mut [f64], tmp: &mut [f64], tmp2: &mut [f64]| {
+            for i in 0..n {
+                tmp[i] = if sq[i] > 0.0 { z[i] / sq[i] } else { 0.0 };
+            }
+            apply_k(topology, tmp, tmp2);
+            for i in 0..n {
+                out[i] = sq[i] * tmp2[i];
+            }
+        };
+        let (mut tmp, mut tmp2) = (vec![0.0; n], vec![0.0; n]);
+        for axis in 0..3 {
+            let mut q: Vec<f64> = (0..n)
+                .map(|i| sq[i] * (positions[i][axis] - c[axis]))
+                .collect();
+            let norm2: f64 = q.iter().map(|v| v * v).sum();
+            let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+            if norm2 > 0.0 {
+                let s = norm2.sqrt();
+                q.iter_mut().for_each(|v| *v /= s);
+                let mut q_prev = vec![0.0; n];
+                let mut w = vec![0.0; n];
+                let mut b_prev = 0.0;
+                for _ in 0..steps {
+                    apply_s(&q, &mut w, &mut tmp, &mut tmp2);
+                    let a: f64 = w.iter().zip(&q).map(|(x, y)| x * y).sum();
+                    for i in 0..n {
+                        w[i] -= a * q[i] + b_prev * q_prev[i];
+                    }
+                    alpha.push(a);
+                    let b = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if b <= 1e-14 * (a.abs() + b_prev).max(1e-300) {
+                        break; // an invariant subspace: the quadrature is exact
+                    }
+                    beta.push(b);
+                    std::mem::swap(&mut q_prev, &mut q);
+                    for i in 0..n {
+                        q[i] = w[i] / b;
+                    }
+                    b_prev = b;
+                }
+                beta.truncate(alpha.len().saturating_sub(1));
+            }
+            axes.push((norm2, alpha, beta));
+        }
+        SpectralMeasure { axes }
+    }
+
+    /// Predicted D-radius ratio after N iterations: √(Σ c_k² f(k)^{2N} / Σ c_k²).
+    pub fn radius_ratio(&self, method: Method, iterations: usize) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (norm2, alpha, beta) in &self.axes {
+            if alpha.is_empty() {
+                continue;
+            }
+            // u = f(T)^N e₁ by repeated products, rescaled to stay finite; ‖u‖² = e₁ᵀ f(T)^{2N} e₁.
+            let m = alpha.len();
+            let mut u = vec![0.0; m];
+            u[0] = 1.0;
+            let mut log_scale = 0.0;
+            let mut tmp = vec![0.0; m];
+            let tri = |x: &[f64], out: &mut [f64]| {
+                for i in 0..m {
+                    let mut v = alpha[i] * x[i];
+                    if i > 0 {
+                        v += beta[i - 1] * x[i - 1];
+                    }
+                    if i + 1 < m {
+                        v += beta[i] * x[i + 1];
+                    }
+                    out[i] = v;
+                }
+            };
+            for _ in 0..iterations {
+                for s in method.sub_steps() {
+                    tri(&u, &mut tmp);
+                    for i in 0..m {
+                        u[i] -= s * tmp[i];
+                    }
+                }
+                let nu = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if nu == 0.0 {
+                    break;
+                }
+                if !(1e-100..=1e100).contains(&nu) {
+                    u.iter_mut().for_each(|v| *v /= nu);
+                    log_scale += nu.ln();
+                }
+            }
+            let q = u.iter().map(|v| v * v).sum::<f64>();
+            num += norm2 * q * (2.0 * log_scale).exp();
+            den += norm2;
+        }
+        if den > 0.0 {
+            (num / den).sqrt()
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Overwrites the smoother's current positions with `positions` (file frame) through the
+/// public buffer handle, so one upload and one kernel build serve a whole grid.
+fn reset_positions(
+    ctx: &crate::compute::smoother::ClContext,
+    smoother: &mut crate::compute::Smoother,
+    positions: &[[f64; 3]],
+    precision: crate::compute::Precision,
+) -> Result<(), crate::compute::ComputeError> {
+    use crate::compute::Precision;
+    use ocl::core::{self, Event};
+    smoother.finish()?;
+    let c = smoother.centre();
+    let rel = |p: &[f64; 3], k: usize| p[k] - c[k];
+    if positions.is_empty() {
+        return Ok(());
+    }
+    unsafe {
+        match precision {
+            Precision::F32 => {
+                let v: Vec<f32> = positions
+                    .iter()
+                    .flat_map(|p| [rel(p, 0) as f32, rel(p, 1) as f32, rel(p, 2) as f32, 0.0])
+                    .collect();
+                core::enqueue_write_buffer(
+                    &ctx.queue,
+                    smoother.current_positions(),
+                    true,
+                    0,
+                    &v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+            Precision::F64 => {
+                let v: Vec<f64> = positions
+                    .iter()
+                    .flat_map(|p| [rel(p, 0), rel(p, 1), rel(p, 2), 0.0])
+                    .collect();
+                core::enqueue_write_buffer(
+                    &ctx.queue,
+                    smoother.current_positions(),
+                    true,
+                    0,
+                    &v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What N iterations of a method do to a mesh, as one word.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Class {
+    /// The shape's D-radius falls by more than τ.
+    Shrinks,
+    /// Neither grows nor shrinks by more than τ, and the highest frequency decays.
+    Stable,
+    /// The shape's D-radius grows by more than τ (the pass band's inflation).
+    Inflates,
+    /// f(k_max) < −1: the top-frequency component grows (measured: its amplitude grew).
+    Diverges,
+}
+
+impl fmt::Display for Class {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Class::Shrinks => "shrinks",
+            Class::Stable => "stable",
+            Class::Inflates => "inflates",
+            Class::Diverges => "diverges",
+        })
+    }
+}
+
+/// The class from whether the top-frequency component diverged and the D-radius ratio, with
+/// tolerance τ on the radius.
+pub fn classify(diverging: bool, radius_ratio: f64, tau: f64) -> Class {
+    if diverging || !radius_ratio.is_finite() {
+        Class::Diverges
+    } else if radius_ratio < 1.0 - tau {
+        Class::Shrinks
+    } else if radius_ratio > 1.0 + tau {
+        Class::Inflates
+    } else {
+        Class::Stable
+    }
+}
+
+/// The predicted class: diverges iff f(k_max) < −1, else by the quadrature's radius ratio.
+pub fn predicted_class(
+    method: Method,
+    k_max: f64,
+    measure: &SpectralMeasure,
+    iterations: usize,
+    tau: f64,
+) -> (Class, f64) {
+    let p = predict(method, k_max, iterations);
+    let rho = measure.radius_ratio(method, iterations);
+    (classify(p.diverges, rho, tau), rho)
+}
+
+/// One (λ, μ) cell of a stability grid: prediction and measurement side by side.
+#[derive(Clone, Debug, Serialize)]
+pub struct GridCell {
+    pub lambda: f64,
+    /// 0 means Gaussian (λ steps only).
+    pub mu: f64,
+    pub predicted: Class,
+    pub measured: Class,
+    /// f(k_max), per iteration.
+    pub f_at_k_max: f64,
+    /// The top component's amplitude after N iterations over before (|f(k_max)|^N predicted).
+    pub measured_top_growth: f64,
+    /// Its last iteration's signed ratio (≈ f(k_max) while it dominates the roundoff floor).
+    pub measured_top_last_ratio: f64,
+    pub predicted_radius_ratio: f64,
+    pub measured_radius_ratio: f64,
+}
+
+impl GridCell {
+    pub fn method(&self) -> Method {
+        grid_method(self.lambda, self.mu)
+    }
+}
+
+/// μ = 0 is Gaussian; otherwise Taubin's λ|μ (with |μ| ≤ λ allowed: it shrinks).
+pub fn grid_method(lambda: f64, mu: f64) -> Method {
+    if mu == 0.0 {
+        Method::Gaussian { lambda }
+    } else {
+        Method::Taubin { lambda, mu }
+    }
+}
+
+/// A stability grid over one mesh.
+#[derive(Clone, Debug, Serialize)]
+pub struct Grid {
+    pub mesh: String,
+    pub vertices: usize,
+    pub k_max: f64,
+    pub shape_frequency: f64,
+    pub iterations: usize,
+    pub tau: f64,
+    pub device: String,
+    pub lambdas: Vec<f64>,
+    pub mus: Vec<f64>,
+    /// Row-major: `cells[i * mus.len() + j]` is (lambdas[i], mus[j]).
+    pub cells: Vec<GridCell>,
+}
+
+impl Grid {
+    pub fn agreeing(&self) -> usize {
+        self.cells
+            .iter()
+            .filter(|c| c.predicted == c.measured)
+            .count()
+    }
+
+    /// A plain-text table: predicted/measured class per cell.
+    pub fn table(&self) -> String {
+        let mut t = format!(
+            "{} ({} v, k_max {:.4}, k_shape {:.3e}, N = {}, τ = {}):\n{:>8}",
+            self.mesh,
+            self.vertices,
+            self.k_max,
+            self.shape_frequency,
+            self.iterations,
+            self.tau,
+            "λ \\ μ"
+        );
+        for &mu in &self.mus {
+            t.push_str(&format!(
+                " {:>19}",
+                if mu == 0.0 {
+                    "0 (gauss)".to_string()
+                } else {
+                    format!("{mu}")
+                }
+            ));
+        }
+        t.push('\n');
+        for (i, &l) in self.lambdas.iter().enumerate() {
+            t.push_str(&format!("{l:>8}"));
+            for j in 0..self.mus.len() {
+                let c = &self.cells[i * self.mus.len() + j];
+                let mark = if c.predicted == c.measured { ' ' } else { '!' };
+                t.push_str(&format!(
+                    " {:>9}/{:<8}{mark}",
+                    c.predicted.to_string(),
+                    c.measured.to_string()
+                ));
+            }
+            t.push('\n');
+        }
+        t
+    }
+}
+
+/// The grid's rows (λ) and columns (μ; 0 = Gaussian): `pbrcl stability --grid` and
+/// tests/stability.rs run the same cells.
+pub const GRID_LAMBDAS: [f64; 6] = [0.1, 0.33, 0.5, 0.7, 1.0, 1.4];
+pub const GRID_MUS: [f64; 6] = [0.0, -0.1, -0.34, -0.53, -0.8, -1.1];
+/// Iterations per cell.
+pub const GRID_ITERATIONS: usize = 100;
+/// The D-radius tolerance that separates stable from shrinks / inflates.
+pub const GRID_TAU: f64 = 1e-3;
+
+/// The grid's sphere: the lead's noisy unit sphere (σ = 0.01, 40,962 vertices, seed 7).
+pub fn grid_sphere() -> crate::mesh::Mesh {
+    crate::mesh::generate::noisy_sphere(6, 1.0, 0.01, 7)
+}
+
+/// Lanczos steps of the grid's spectral measure.
+pub const GRID_LANCZOS_STEPS: usize = 60;
+/// Power-iteration steps of the grid's k_max and top eigenvector.
+pub const GRID_POWER_ITERATIONS: usize = 3000;
+
+/// Runs every (λ, μ) of the grid for `iterations` on `device` (float64 when it has
+/// cl_khr_fp64, so that diverging cells stay finite), measuring the top eigen-component and
+/// the D-radius, and predicts each from the transfer function.
+pub fn run_grid(
+    mesh: &crate::mesh::Mesh,
+    device: &crate::compute::DeviceInfoSummary,
+    lambdas: &[f64],
+    mus: &[f64],
+    iterations: usize,
+    tau: f64,
+) -> Result<Grid, crate::compute::ComputeError> {
+    use crate::compute::{smoother::ClContext, spectral, Precision, Smoother};
+    use crate::params::{NormalWeighting, Weights};
+    let precision = if device.fp64 {
+        Precision::F64
+    } else {
+        Precision::F32
+    };
+    let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let ctx = ClContext::new(device)?;
+    let spectrum = spectral::k_max(&ctx, &topology, precision, GRID_POWER_ITERATIONS)?;
+    let k_max = spectrum.k_max;
+    let v = &spectrum.vector;
+    let measure = SpectralMeasure::of_shape(&topology, &mesh.positions, GRID_LANCZOS_STEPS);
+    let r0 = d_radius(&topology, &mesh.positions);
+    let d = degrees(&topology);
+    let centred = |p: &[[f64; 3]]| -> Vec<[f64; 3]> {
+        let c = d_centroid(&d, p);
+        p.iter()
+            .map(|q| [q[0] - c[0], q[1] - c[1], q[2] - c[2]])
+            .collect()
+    };
+    let signed = |p: &[[f64; 3]]| -> [f64; 3] {
+        let mut s = [0.0; 3];
+        for ((w, q), vi) in d.iter().zip(p).zip(v) {
+            for k in 0..3 {
+                s[k] += w * q[k] * vi;
+            }
+        }
+        s
+    };
+    let c0 = signed(&centred(&mesh.positions));
+    let a0 = (c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2]).sqrt();
+    let mut smoother = Smoother::new(
+        &ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &topology,
+        &mesh.triangles,
+        precision,
+        Weights::Uniform,
+        NormalWeighting::Area,
+    )?;
+    let mut cells = Vec::with_capacity(lambdas.len() * mus.len());
+    for &lambda in lambdas {
+        for &mu in mus {
+            let method = grid_method(lambda, mu);
+            reset_positions(&ctx, &mut smoother, &mesh.positions, precision)?;
+            smoother.iterate(method, iterations)?;
+            let p_n = centred(&smoother.read_positions()?);
+            smoother.iterate(method, 1)?;
+            let p_n1 = centred(&smoother.read_positions()?);
+            let (cn, cn1) = (signed(&p_n), signed(&p_n1));
+            let an = (cn[0] * cn[0] + cn[1] * cn[1] + cn[2] * cn[2]).sqrt();
+            // The signed ratio on the axis where the top component is largest.
+            let axis = (0..3)
+                .max_by(|&a, &b| cn[a].abs().total_cmp(&cn[b].abs()))
+                .unwrap_or(0);
+            let last = if cn[axis] != 0.0 {
+                cn1[axis] / cn[axis]
+            } else {
+                0.0
+            };
+            let top_growth = if a0 > 0.0 { an / a0 } else { 0.0 };
+            let rho = d_radius(&topology, &p_n) / r0;
+            let grew = top_growth.is_nan() || top_growth > 1.0;
+            let measured_diverging = (grew && last < 0.0) || !rho.is_finite();
+            let (predicted, predicted_rho) =
+                predicted_class(method, k_max, &measure, iterations, tau);
+            cells.push(GridCell {
+                lambda,
+                mu,
+                predicted,
+                measured: classify(measured_diverging, rho, tau),
+                f_at_k_max: transfer(method, k_max),
+                measured_top_growth: top_growth,
+                measured_top_last_ratio: last,
+                predicted_radius_ratio: predicted_rho,
+                measured_radius_ratio: rho,
+            });
+        }
+    }
+    Ok(Grid {
+        mesh: mesh.source.clone(),
+        vertices: mesh.positions.len(),
+        k_max,
+        shape_frequency: shape_frequency(&topology, &mesh.positions),
+        iterations,
+        tau,
+        device: device.label(),
+        lambdas: lambdas.to_vec(),
+        mus: mus.to_vec(),
+        cells,
+    })
 }
 
 /// The predicted reduction of white per-vertex noise, RMS before / after, for a regular
@@ -106,7 +866,7 @@ pub fn lattice_noise_reduction(method: Method, iterations: usize, grid: usize) -
             let q1 = std::f64::consts::TAU * a as f64 / grid as f64;
             let q2 = std::f64::consts::TAU * b as f64 / grid as f64;
             let k = 1.0 - (q1.cos() + q2.cos() + (q1 + q2).cos()) / 3.0;
-            surviving += transfer(method, k).powi(2 * iterations as i32);
+            surviving += powi(transfer(method, k), 2 * iterations);
         }
     }
     (surviving / (grid * grid) as f64).sqrt().recip()
@@ -115,18 +875,22 @@ pub fn lattice_noise_reduction(method: Method, iterations: usize, grid: usize) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::generate;
+    use crate::mesh::{generate, reference};
+    use crate::params::Weights;
+
+    const DEFAULT: Method = Method::Taubin {
+        lambda: 0.5,
+        mu: -0.53,
+    };
 
     #[test]
     fn pass_band_and_inflation() {
         let kpb = pass_band(0.5, -0.53);
         assert!((kpb - (2.0 - 1.0 / 0.53)).abs() < 1e-12);
-        let m = Method::Taubin {
-            lambda: 0.5,
-            mu: -0.53,
-        };
-        assert!((transfer(m, kpb) - 1.0).abs() < 1e-12);
+        assert!((transfer(DEFAULT, kpb) - 1.0).abs() < 1e-12);
         assert!(max_inflation(0.5, -0.53) > 1.0);
+        // (λ+μ)²/(4λ|μ|) = 0.0009/1.06.
+        assert!((max_inflation(0.5, -0.53) - 1.0 - 0.0009 / 1.06).abs() < 1e-12);
     }
 
     #[test]
@@ -135,5 +899,72 @@ mod tests {
         let k = k_max(&generate::topology(&m), 300);
         // Valence-6 lattice: k_max = 1.5 exactly; the 12 valence-5 vertices move it a little.
         assert!(k > 1.4 && k < 1.6, "{k}");
+    }
+
+    #[test]
+    fn k_max_of_k4_minus_an_edge_is_five_thirds() {
+        let t = Topology::build(4, &[[0, 1, 2], [0, 3, 1]]);
+        assert!(
+            (k_max(&t, 200) - 5.0 / 3.0).abs() < 1e-9,
+            "{}",
+            k_max(&t, 200)
+        );
+    }
+
+    #[test]
+    fn k_max_of_a_lone_edge_is_two() {
+        // A degenerate triangle is an edge: the bipartite two-vertex graph has k = 2.
+        let t = Topology::build(3, &[[0, 0, 1]]);
+        assert!((k_max(&t, 50) - 2.0).abs() < 1e-12);
+        assert_eq!(k_max(&Topology::build(1, &[]), 10), 0.0);
+    }
+
+    #[test]
+    fn prediction_classifies_divergence_and_check_refuses_it() {
+        let p = predict(DEFAULT, 1.5, 100);
+        assert!(!p.diverges && p.low_frequency_gain > 1.0 && p.max_growth > 1.0);
+        assert!(check(DEFAULT, 2.0).is_ok());
+        // The whole spectrum in the pass band: f(k_max) > 1, the noise grows.
+        let noisy = Method::Taubin {
+            lambda: 0.1,
+            mu: -0.34,
+        };
+        assert!(matches!(
+            check(noisy, 1.5),
+            Err(StabilityError::Inflates(_))
+        ));
+        let bad = Method::Taubin {
+            lambda: 1.0,
+            mu: -1.1,
+        };
+        let e = check(bad, 1.5).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("diverges") && msg.contains("--force"), "{msg}");
+        assert!(check(Method::Gaussian { lambda: 1.5 }, 1.5).is_err());
+        assert!(check(Method::Gaussian { lambda: 1.3 }, 1.5).is_ok());
+        // 10⁵ default iterations inflate the peak band by e^85: refused for a run.
+        let e = check_run(DEFAULT, 1.5, 100_000).unwrap_err();
+        assert!(matches!(e, StabilityError::Inflates(_)), "{e}");
+        assert!(check_run(DEFAULT, 1.5, 1000).is_ok());
+        // The suggested milder μ really keeps 10⁵ iterations under MAX_GROWTH.
+        let mu = milder_mu(&predict(DEFAULT, 1.5, 100_000));
+        assert!(check_run(Method::Taubin { lambda: 0.5, mu }, 1.5, 100_000).is_ok());
+    }
+
+    #[test]
+    fn quadrature_predicts_the_radius_exactly_for_linear_smoothing() {
+        let m = generate::noisy_sphere(3, 1.0, 0.02, 3);
+        let t = generate::topology(&m);
+        let measure = SpectralMeasure::of_shape(&t, &m.positions, 40);
+        for method in [DEFAULT, Method::Gaussian { lambda: 0.5 }] {
+            let mut p = m.positions.clone();
+            reference::smooth(&t, Weights::Uniform, method, 30, &mut p);
+            let measured = d_radius(&t, &p) / d_radius(&t, &m.positions);
+            let predicted = measure.radius_ratio(method, 30);
+            assert!(
+                (measured - predicted).abs() < 1e-6,
+                "{method}: {measured} vs {predicted}"
+            );
+        }
     }
 }

@@ -1,14 +1,20 @@
 //! `pbrcl render`: a scene (TOML), a mesh (OBJ/PLY) or the embedded default scene, rendered
-//! headless into a PNG.
+//! headless into a PNG. With `--smooth N`, every mesh first goes through N frames of the
+//! MeshSmoothing component (the viewer's chain: acquire → λ|μ → normals → release on the
+//! mesh's own GL buffers), so the picture shows what CL wrote into them.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
 
-use pbrcl::engine::scene_file;
+use pbrcl::engine::components::{MeshRenderer, MeshSmoothing, SmoothingSettings};
+use pbrcl::engine::{scene_file, Actor};
+use pbrcl::interop::InteropChoice;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::PbrPass;
+
+use super::smooth::{SmoothParams, MAX_ITERATIONS};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -27,6 +33,15 @@ pub struct RenderArgs {
     /// Headless GL: EGL device platform, OSMesa, or the first that works.
     #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
+    /// Smooth every mesh for N frames (one iteration each) before rendering; 0 = off.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub smooth: usize,
+    /// How CL reaches the GL buffers: the first that works, or one backend (an error if it
+    /// cannot work here).
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
+    pub interop: InteropChoice,
+    #[command(flatten)]
+    pub params: SmoothParams,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
@@ -37,6 +52,36 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             args.height
         );
     }
+    if args.smooth > MAX_ITERATIONS {
+        anyhow::bail!(
+            "--smooth {} is more than {MAX_ITERATIONS} frames",
+            args.smooth
+        );
+    }
+    let settings = if args.smooth > 0 {
+        let job = args.params.job(args.smooth)?;
+        if job.precision != pbrcl::compute::Precision::F32 {
+            anyhow::bail!(
+                "--smooth runs on the GL vertex buffers, which hold float32: drop --precision f64"
+            );
+        }
+        if args.params.device == pbrcl::compute::DeviceChoice::Cpu {
+            anyhow::bail!(
+                "--smooth needs an OpenCL device (it writes the GL buffers from CL); \
+                 --device cpu is the float64 reference, use `pbrcl smooth` for it"
+            );
+        }
+        Some(SmoothingSettings {
+            method: job.method,
+            weights: job.weights,
+            normal_weighting: job.normal_weighting,
+            iterations_per_frame: 1,
+            enabled: true,
+            pin_boundary: job.pin_boundary,
+        })
+    } else {
+        None
+    };
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
     let pass = PbrPass::new(gl)?;
@@ -52,6 +97,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     };
     for w in &scene.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some(settings) = settings {
+        let n = attach_smoothing(&ctx, &mut scene.root, settings, &args)?;
+        if n == 0 {
+            anyhow::bail!("--smooth: the scene has no mesh to smooth");
+        }
+        let frames = smooth_frames(gl, &mut scene.root, args.smooth)?;
+        log::info!("smoothed {n} mesh(es) for {} frames", args.smooth);
+        for line in frames {
+            log::info!("{line}");
+        }
     }
     let start = std::time::Instant::now();
     let img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
@@ -74,4 +130,70 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     scene.destroy(gl);
     pass.destroy(gl);
     Ok(())
+}
+
+/// Adds a MeshSmoothing next to every MeshRenderer whose GpuMesh no other actor draws.
+fn attach_smoothing(
+    gl_ctx: &HeadlessContext,
+    actor: &mut Actor,
+    settings: SmoothingSettings,
+    args: &RenderArgs,
+) -> anyhow::Result<usize> {
+    let mut n = 0;
+    let name = actor.name.clone();
+    if let Some(mr) = actor.component_mut::<MeshRenderer>() {
+        match std::rc::Rc::get_mut(&mut mr.mesh) {
+            Some(gpu_mesh) => {
+                let c = MeshSmoothing::from_gpu_mesh(
+                    gl_ctx,
+                    gpu_mesh,
+                    settings,
+                    args.interop,
+                    args.params.device,
+                )
+                .with_context(|| format!("smoothing actor \"{name}\""))?;
+                log::info!("actor \"{name}\": {} on {}", c.backend(), c.device());
+                actor.components.push(Box::new(c));
+                n += 1;
+            }
+            None => eprintln!(
+                "warning: actor \"{name}\" shares its mesh with other actors; not smoothed"
+            ),
+        }
+    }
+    for child in &mut actor.children {
+        n += attach_smoothing(gl_ctx, child, settings, args)?;
+    }
+    Ok(n)
+}
+
+/// Steps every MeshSmoothing `frames` times, then disables it (so the render's own update
+/// adds nothing); returns a timing line per component.
+fn smooth_frames(
+    gl: &glow::Context,
+    actor: &mut Actor,
+    frames: usize,
+) -> anyhow::Result<Vec<String>> {
+    let mut lines = Vec::new();
+    let name = actor.name.clone();
+    if let Some(c) = actor.component_mut::<MeshSmoothing>() {
+        let mut kernels = Vec::with_capacity(frames);
+        let mut overhead = Vec::with_capacity(frames);
+        for _ in 0..frames {
+            let t = c.step(gl)?;
+            kernels.push(t.kernels_ms());
+            overhead.push(t.overhead_ms());
+        }
+        c.set_enabled(false);
+        lines.push(format!(
+            "actor \"{name}\" ({}): median kernels {:.3} ms, interop {:.3} ms a frame",
+            c.backend(),
+            pbrcl::compute::median(&kernels),
+            pbrcl::compute::median(&overhead)
+        ));
+    }
+    for child in &mut actor.children {
+        lines.extend(smooth_frames(gl, child, frames)?);
+    }
+    Ok(lines)
 }

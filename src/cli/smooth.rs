@@ -5,10 +5,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 
-use pbrcl::compute::{device, median, DeviceChoice, Precision};
-use pbrcl::mesh::{self, write, Mesh};
+use pbrcl::compute::{device, median, smoother::ClContext, spectral, DeviceChoice, Precision};
+use pbrcl::compute::{ComputeError, DeviceInfoSummary};
+use pbrcl::mesh::{self, write, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, SmoothJob, Summary};
+use pbrcl::stability::{self, Prediction};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
@@ -43,6 +45,74 @@ pub struct SmoothParams {
     /// Keep vertices on open boundaries in place.
     #[arg(long)]
     pub pin_boundary: bool,
+    /// Run even when the transfer function predicts divergence or runaway inflation.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Power-iteration steps for k_max (the estimate is a lower bound that converges to it).
+pub const POWER_ITERATIONS: usize = 1000;
+
+/// Test seam: `PBRCL_FAKE_MAX_ALLOC_BYTES=N` makes the device report N bytes of
+/// CL_DEVICE_MAX_MEM_ALLOC_SIZE, so the refusal of a too-large mesh can be tested on any device.
+pub const FAKE_MAX_ALLOC_ENV: &str = "PBRCL_FAKE_MAX_ALLOC_BYTES";
+
+/// The device `choice` names, with the test seam applied.
+pub fn choose_device(choice: DeviceChoice) -> anyhow::Result<Option<DeviceInfoSummary>> {
+    let mut device = device::choose(choice)?;
+    if let (Some(d), Ok(v)) = (device.as_mut(), std::env::var(FAKE_MAX_ALLOC_ENV)) {
+        d.max_alloc_bytes = v
+            .trim()
+            .parse()
+            .with_context(|| format!("{FAKE_MAX_ALLOC_ENV}={v} is not a byte count"))?;
+    }
+    Ok(device)
+}
+
+/// k_max of the Laplacian the job will run (the pinned CSR when pinning), on the device when
+/// there is one (float32 unless the job asks for float64), else by the float64 CPU reference.
+pub fn k_max_for(
+    topology: &Topology,
+    device: Option<&DeviceInfoSummary>,
+    precision: Precision,
+) -> Result<f64, ComputeError> {
+    match device {
+        Some(d) => {
+            let ctx = ClContext::new(d)?;
+            Ok(spectral::k_max(&ctx, topology, precision, POWER_ITERATIONS)?.k_max)
+        }
+        None => Ok(stability::k_max(topology, POWER_ITERATIONS)),
+    }
+}
+
+impl SmoothParams {
+    /// The transfer function's prediction for `iterations` on `mesh`; refuses divergence and
+    /// runaway inflation unless `--force` (then it warns). `None` for distance weights, whose
+    /// nonlinear Laplacian the transfer function does not describe.
+    pub fn stability(
+        &self,
+        mesh: &Mesh,
+        device: Option<&DeviceInfoSummary>,
+        iterations: usize,
+    ) -> anyhow::Result<Option<Prediction>> {
+        if self.weights != Weights::Uniform {
+            log::warn!(
+                "the stability prediction assumes uniform weights; --weights {:?} is not checked",
+                self.weights
+            );
+            return Ok(None);
+        }
+        let (_, topology) = smoothing::topology_for(mesh, self.pin_boundary);
+        let k_max = k_max_for(&topology, device, self.precision)?;
+        match stability::check_run(self.method(), k_max, iterations) {
+            Ok(p) => Ok(Some(p)),
+            Err(e) if self.force => {
+                eprintln!("warning (--force): {e}");
+                Ok(Some(stability::predict(self.method(), k_max, iterations)))
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
 }
 
 impl SmoothParams {
@@ -60,7 +130,15 @@ impl SmoothParams {
 
     pub fn job(&self, iterations: usize) -> anyhow::Result<SmoothJob> {
         let method = self.method();
-        method.validate()?;
+        method.validate().map_err(|e| {
+            let fix = match method {
+                Method::Taubin { .. } => {
+                    "give finite 0 < λ < −μ, e.g. the defaults --lambda 0.5 --mu -0.53"
+                }
+                Method::Gaussian { .. } => "give a finite --lambda > 0, e.g. --lambda 0.5",
+            };
+            anyhow::anyhow!("{e}\n  fix: {fix}")
+        })?;
         Ok(SmoothJob {
             method,
             iterations,
@@ -113,7 +191,11 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         Some(p) => Mesh::load(p)?,
         None => mesh::default_mesh(),
     };
-    let device = device::choose(args.params.device)?;
+    let device = choose_device(args.params.device)?;
+    let prediction = args
+        .params
+        .stability(&mesh, device.as_ref(), job.iterations)
+        .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     let before = mesh.bounds();
     let out = smoothing::run(&mesh, &job, device.as_ref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
@@ -163,12 +245,29 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         bbox_after: [after.0, after.1],
         max_deviation_vs_reference: None,
         max_normal_angle_vs_reference: None,
+        k_max: prediction.map(|p| p.k_max),
+        k_pass_band: prediction.and_then(|p| p.k_pass_band),
+        predicted_low_frequency_growth: prediction.map(|p| p.low_frequency_growth),
+        predicted_gain_at_k_max: prediction.map(|p| p.gain_at_k_max),
     };
     if args.check {
         let reference = smoothing::run(&mesh, &job, None)?;
         let (d, a) = smoothing::deviation(&out, &reference);
         summary.max_deviation_vs_reference = Some(d / mesh.diagonal());
         summary.max_normal_angle_vs_reference = Some(a);
+    }
+    let bad = out
+        .positions
+        .iter()
+        .chain(&out.normals)
+        .flatten()
+        .filter(|x| !x.is_finite())
+        .count();
+    if bad > 0 {
+        bail!(
+            "the run produced {bad} non-finite coordinates (it diverged{}); nothing was written\n  fix: use the defaults --lambda 0.5 --mu -0.53, fewer iterations, or drop --force",
+            if args.params.force { " under --force" } else { "" }
+        );
     }
     if let Some(o) = output {
         let header = format!(
@@ -216,6 +315,17 @@ fn print_summary(s: &Summary) {
     );
     println!("bbox before {}", bb(&s.bbox_before));
     println!("bbox after  {}", bb(&s.bbox_after));
+    match (s.k_max, s.k_pass_band) {
+        (Some(k), kpb) => println!(
+            "stability   k_max {k:.4}, k_PB {}, predicted growth over {} iterations: low frequencies ×{:.4}, k_max ×{:.3e}",
+            kpb.map(|v| format!("{v:.4}"))
+                .unwrap_or_else(|| "none".into()),
+            s.iterations,
+            s.predicted_low_frequency_growth.unwrap_or(f64::NAN),
+            s.predicted_gain_at_k_max.unwrap_or(f64::NAN),
+        ),
+        (None, _) => println!("stability   not predicted ({:?} weights are nonlinear)", s.weights),
+    }
     if let (Some(d), Some(a)) = (
         s.max_deviation_vs_reference,
         s.max_normal_angle_vs_reference,

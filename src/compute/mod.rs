@@ -2,6 +2,8 @@
 
 pub mod device;
 pub mod smoother;
+pub mod spectral;
+pub mod variants;
 
 pub use device::{DeviceChoice, DeviceInfoSummary};
 pub use smoother::{median, percentile, Precision, Smoother, Timings};
@@ -24,6 +26,9 @@ pub enum ComputeError {
     },
     #[error("float64 kernels need cl_khr_fp64, which {0} lacks.\n  fix: use --precision f32, or --device cpu for the float64 reference")]
     NoFp64(String),
+    /// A request the chain cannot do as asked (e.g. float64 on the GL buffers); says what to do.
+    #[error("{0}")]
+    Unsupported(String),
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] ocl::core::Error),
 }

@@ -5,6 +5,11 @@
 //!
 //! Positions live on the device as `real4` relative to the mesh's centre (float32 keeps its
 //! digits for scans far from the origin; the model matrix carries the centre back).
+//!
+//! [`Smoother::on_shared`] runs the same chain on memory it does not own: the interop
+//! backend's CL views of the GL position and normal VBOs (render vertices, welded first).
+//! [`Smoother::publish`] then leaves the latest positions in that buffer (a copy after an odd
+//! number of sub-steps) and fills the UV-seam copies (`kernels/seams.cl`).
 
 use std::ffi::CString;
 
@@ -38,7 +43,7 @@ impl Precision {
 }
 
 /// The kernel sources, embedded at build time from `kernels/`.
-pub const KERNEL_SOURCES: [(&str, &str); 3] = [
+pub const KERNEL_SOURCES: [(&str, &str); 4] = [
     ("kernels/common.cl", include_str!("../../kernels/common.cl")),
     (
         "kernels/laplacian.cl",
@@ -48,6 +53,7 @@ pub const KERNEL_SOURCES: [(&str, &str); 3] = [
         "kernels/normals.cl",
         include_str!("../../kernels/normals.cl"),
     ),
+    ("kernels/seams.cl", include_str!("../../kernels/seams.cl")),
 ];
 
 /// A context and an in-order, profiling command queue on one device.
@@ -90,6 +96,7 @@ pub struct Kernels {
     pub laplacian_distance: Kernel,
     pub face_normals: Kernel,
     pub vertex_normals: Kernel,
+    pub gather_seams: Kernel,
 }
 
 impl Kernels {
@@ -131,6 +138,7 @@ impl Kernels {
             laplacian_distance: core::create_kernel(&program, "laplacian_distance")?,
             face_normals: core::create_kernel(&program, "face_normals")?,
             vertex_normals: core::create_kernel(&program, "vertex_normals")?,
+            gather_seams: core::create_kernel(&program, "gather_seams")?,
             program,
         })
     }
@@ -142,6 +150,10 @@ pub enum Stage {
     Laplacian,
     FaceNormals,
     VertexNormals,
+    /// Copying the result back into the shared buffer after an odd number of sub-steps.
+    CopyBack,
+    /// The UV-seam gather.
+    Seams,
 }
 
 /// Kernel durations from CL profiling events, in milliseconds, one entry per launch.
@@ -150,6 +162,10 @@ pub struct Timings {
     pub laplacian_ms: Vec<f64>,
     pub face_normals_ms: Vec<f64>,
     pub vertex_normals_ms: Vec<f64>,
+    /// Copies back into a shared positions buffer ([`Smoother::publish`]).
+    pub copy_back_ms: Vec<f64>,
+    /// UV-seam gathers ([`Smoother::publish`]).
+    pub seams_ms: Vec<f64>,
 }
 
 impl Timings {
@@ -201,6 +217,29 @@ pub struct Smoother {
     last_event: Option<Event>,
     pending: Vec<(Stage, Event)>,
     pub timings: Timings,
+    /// Set when `positions[0]` and `normals` belong to an interop backend.
+    shared: Option<Shared>,
+}
+
+/// What a smoother on shared buffers needs beyond the plain one.
+struct Shared {
+    /// Render vertices in the shared buffers (≥ `n`).
+    render_count: usize,
+    /// The welded position of each seam copy (render vertex `n + e`).
+    seam_sources: Mem,
+    /// The welded positions at creation, `vec4` f32 relative to the centre, for `reset`.
+    initial: Vec<f32>,
+}
+
+/// The interop backend's buffers a smoother works in (see [`Smoother::on_shared`]).
+pub struct SharedBuffers<'a> {
+    /// `vec4` f32 positions of `position_of.len()` render vertices.
+    pub positions: &'a Mem,
+    /// `vec4` f32 normals, same count.
+    pub normals: &'a Mem,
+    /// For each render vertex, the welded position it shows (`position_of[i] == i` for the
+    /// welded ones, which come first).
+    pub position_of: &'a [u32],
 }
 
 /// Bytes the device state of a mesh takes (positions ×2, normals, face normals, CSRs, faces).
@@ -312,7 +351,177 @@ impl Smoother {
             last_event: None,
             pending: Vec::new(),
             timings: Timings::default(),
+            shared: None,
         })
+    }
+
+    /// A float32 smoother whose positions (ping buffer) and normals are `shared`'s buffers,
+    /// sized for render vertices; the pong buffer and the topology are its own. The shared
+    /// buffers are not written here: call [`Smoother::reset`] inside the backend's
+    /// acquire/release before the first frame.
+    #[allow(clippy::too_many_arguments)]
+    pub fn on_shared(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        smoothing: &Topology,
+        full: &Topology,
+        triangles: &[[u32; 3]],
+        precision: Precision,
+        weights: Weights,
+        normal_weighting: NormalWeighting,
+        shared: SharedBuffers,
+    ) -> Result<Smoother, ComputeError> {
+        if precision != Precision::F32 {
+            return Err(ComputeError::Unsupported(
+                "the GL vertex buffers hold float32: interop smoothing needs --precision f32 \
+                 (float64 runs only on plain CL buffers, `pbrcl smooth`)"
+                    .into(),
+            ));
+        }
+        let n = positions.len();
+        let render_count = shared.position_of.len();
+        let bad = |why: String| Err(ComputeError::Unsupported(format!("shared buffers: {why}")));
+        if render_count < n {
+            return bad(format!(
+                "{render_count} render vertices for {n} welded positions"
+            ));
+        }
+        if let Some(i) = (0..n).find(|&i| shared.position_of[i] as usize != i) {
+            return bad(format!("render vertex {i} is not welded position {i}"));
+        }
+        let seams = &shared.position_of[n..];
+        if let Some(s) = seams.iter().find(|&&s| s as usize >= n) {
+            return bad(format!("a seam copy names position {s} of {n}"));
+        }
+        for (what, mem) in [("positions", shared.positions), ("normals", shared.normals)] {
+            let size = match core::get_mem_object_info(mem, core::MemInfo::Size)? {
+                core::MemInfoResult::Size(s) => s,
+                _ => 0,
+            };
+            if size < render_count * 16 {
+                return bad(format!(
+                    "the {what} buffer has {size} bytes, {render_count} vertices need {}",
+                    render_count * 16
+                ));
+            }
+        }
+        let mut s = Self::with_topologies(
+            ctx,
+            positions,
+            centre,
+            smoothing,
+            full,
+            triangles,
+            Precision::F32,
+            weights,
+            normal_weighting,
+        )?;
+        let initial: Vec<f32> = positions
+            .iter()
+            .flat_map(|p| {
+                [
+                    (p[0] - centre[0]) as f32,
+                    (p[1] - centre[1]) as f32,
+                    (p[2] - centre[2]) as f32,
+                    0.0,
+                ]
+            })
+            .collect();
+        s.positions[0] = shared.positions.clone();
+        s.normals = shared.normals.clone();
+        s.shared = Some(Shared {
+            render_count,
+            seam_sources: upload_u32(&ctx.context, seams)?,
+            initial,
+        });
+        Ok(s)
+    }
+
+    /// Whether positions and normals live in an interop backend's buffers.
+    pub fn is_shared(&self) -> bool {
+        self.shared.is_some()
+    }
+
+    /// Makes the next launch wait on `event` (an interop acquire).
+    pub fn wait_for(&mut self, event: &Event) {
+        self.last_event = Some(event.clone());
+    }
+
+    /// Restores the original positions, recomputes normals from them and publishes: the
+    /// state a fresh smoother has after one `recompute_normals`. Shared smoothers only (a
+    /// plain one is simply made again); inside acquire/release.
+    pub fn reset(&mut self) -> Result<(), ComputeError> {
+        let Some(shared) = &self.shared else {
+            return Err(ComputeError::Unsupported(
+                "reset is for smoothers on shared buffers".into(),
+            ));
+        };
+        let up = vec![[0.0f32, 0.0, 1.0, 0.0]; self.n.max(1)];
+        let up: Vec<f32> = up.into_iter().flatten().collect();
+        // SAFETY: blocking writes from live slices within the buffers' sizes (checked in
+        // `on_shared`).
+        unsafe {
+            if self.n > 0 {
+                core::enqueue_write_buffer(
+                    &self.queue,
+                    &self.positions[0],
+                    true,
+                    0,
+                    &shared.initial,
+                    self.last_event.as_ref(),
+                    None::<&mut Event>,
+                )?;
+                core::enqueue_write_buffer(
+                    &self.queue,
+                    &self.normals,
+                    true,
+                    0,
+                    &up[..4 * self.n],
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+        }
+        self.last_event = None;
+        self.current = 0;
+        self.recompute_normals()?;
+        self.publish()
+    }
+
+    /// Leaves the latest positions in `positions[0]` (the shared buffer) — a device copy
+    /// after an odd number of sub-steps — and, on shared buffers, copies each UV-seam vertex's
+    /// position and normal from its welded position. Call after `recompute_normals`.
+    pub fn publish(&mut self) -> Result<(), ComputeError> {
+        if self.current == 1 {
+            let mut event = Event::null();
+            core::enqueue_copy_buffer::<f32, _, _, _>(
+                &self.queue,
+                &self.positions[1],
+                &self.positions[0],
+                0,
+                0,
+                4 * self.n,
+                self.last_event.as_ref(),
+                Some(&mut event),
+            )?;
+            self.record(Stage::CopyBack, event)?;
+            self.current = 0;
+        }
+        let Some(shared) = &self.shared else {
+            return Ok(());
+        };
+        let seams = shared.render_count - self.n;
+        if seams == 0 {
+            return Ok(());
+        }
+        let k = &self.kernels.gather_seams;
+        core::set_kernel_arg(k, 0, ArgVal::mem(&self.positions[0]))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(&self.normals))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(&shared.seam_sources))?;
+        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.n as u32)))?;
+        core::set_kernel_arg(k, 4, ArgVal::scalar(&(seams as u32)))?;
+        self.launch(Stage::Seams, KernelId::GatherSeams, seams)
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -348,6 +557,7 @@ impl Smoother {
             KernelId::LaplacianDistance => &self.kernels.laplacian_distance,
             KernelId::FaceNormals => &self.kernels.face_normals,
             KernelId::VertexNormals => &self.kernels.vertex_normals,
+            KernelId::GatherSeams => &self.kernels.gather_seams,
         };
         let global = self.global(items);
         let local = Some([self.work_group.max(1), 1, 1]);
@@ -364,6 +574,11 @@ impl Smoother {
                 Some(&mut event),
             )?;
         }
+        self.record(stage, event)
+    }
+
+    /// Keeps `event` for the profile and as what the next command waits on.
+    fn record(&mut self, stage: Stage, event: Event) -> Result<(), ComputeError> {
         self.pending.push((stage, event.clone()));
         self.last_event = Some(event);
         if self.pending.len() >= 1024 {
@@ -451,6 +666,8 @@ impl Smoother {
                 Stage::Laplacian => self.timings.laplacian_ms.push(ms),
                 Stage::FaceNormals => self.timings.face_normals_ms.push(ms),
                 Stage::VertexNormals => self.timings.vertex_normals_ms.push(ms),
+                Stage::CopyBack => self.timings.copy_back_ms.push(ms),
+                Stage::Seams => self.timings.seams_ms.push(ms),
             }
         }
         self.last_event = None;
@@ -514,6 +731,7 @@ enum KernelId {
     LaplacianDistance,
     FaceNormals,
     VertexNormals,
+    GatherSeams,
 }
 
 fn set_real(k: &Kernel, idx: u32, precision: Precision, v: f64) -> Result<(), ComputeError> {

@@ -9,6 +9,7 @@ pub mod obj;
 pub mod ply;
 pub mod reference;
 pub mod render_vertices;
+pub mod reorder;
 pub mod subdivide;
 pub mod topology;
 pub mod write;

@@ -14,6 +14,10 @@ use std::time::{Duration, Instant};
 
 use super::{Mesh, MeshError, MtlMaterial};
 
+/// Coordinates beyond ±this are refused (OBJ and PLY): the device stores positions as float32
+/// relative to the centre, and cross products of larger edges (≥ 1.8e19) overflow it.
+pub const MAX_COORDINATE: f64 = 1e18;
+
 /// Lines longer than this are refused rather than buffered (a corrupt or binary file).
 pub const MAX_LINE_BYTES: u64 = 16 << 20;
 
@@ -93,6 +97,13 @@ pub fn parse<R: BufRead>(
             }
         }
         if buf.contains(&0) {
+            if line_no == 1 && looks_like_utf16(&buf) {
+                return Err(err(
+                    1,
+                    "the file is UTF-16 text (no byte-order mark)".into(),
+                    "convert it to UTF-8, e.g. `iconv -f UTF-16LE -t UTF-8 in.obj > out.obj` (UTF-16BE if big endian)",
+                ));
+            }
             return Err(err(
                 line_no,
                 "binary data (a NUL byte) in what should be OBJ text".into(),
@@ -121,6 +132,13 @@ pub fn parse<R: BufRead>(
                         "a `v` line needs three finite numbers: `v x y z`",
                     )
                 })?;
+                if let Some(x) = p.iter().find(|x| x.abs() > MAX_COORDINATE) {
+                    return Err(err(
+                        line_no,
+                        format!("vertex coordinate {x:e} is beyond ±{:e}", MAX_COORDINATE),
+                        "rescale the mesh (e.g. to metres): float32 face normals overflow beyond that",
+                    ));
+                }
                 mesh.positions.push(p);
             }
             "vt" => {
@@ -264,6 +282,26 @@ pub fn parse<R: BufRead>(
         mesh.material = load_material(&lib, usemtl.as_deref());
     }
     Ok(mesh)
+}
+
+/// ASCII text in UTF-16 without a byte-order mark: every other byte is NUL.
+fn looks_like_utf16(line: &[u8]) -> bool {
+    let bytes = &line[..line.len().min(256)];
+    if bytes.len() < 4 {
+        return false;
+    }
+    let zeros = |parity: usize| {
+        bytes
+            .iter()
+            .skip(parity)
+            .step_by(2)
+            .filter(|&&b| b == 0)
+            .count()
+    };
+    let half = bytes.len() / 2;
+    let (even, odd) = (zeros(0), zeros(1));
+    // One parity all (or nearly all) NUL, the other almost none.
+    (even * 10 >= half * 9 && odd * 10 <= half) || (odd * 10 >= half * 9 && even * 10 <= half)
 }
 
 /// Parses exactly `N` leading finite floats; on failure returns the offending word.
@@ -434,5 +472,26 @@ mod tests {
         assert!(e.message.contains("not an OBJ"), "{e}");
         let e = parse(&mut &b"\xff\xfev\x000\x00"[..], Path::new("u.obj"), None).unwrap_err();
         assert!(e.message.contains("UTF-16"), "{e}");
+        let e = parse(
+            &mut &b"v\x00 \x000\x00 \x000\x00"[..],
+            Path::new("u.obj"),
+            None,
+        )
+        .unwrap_err();
+        assert!(e.message.contains("UTF-16"), "{e}");
+        let e = parse(
+            &mut &b"\x00v\x00 \x000\x00 \x000"[..],
+            Path::new("u.obj"),
+            None,
+        )
+        .unwrap_err();
+        assert!(e.message.contains("UTF-16"), "{e}");
+        let e = parse(
+            &mut &b"\x7fELF\x02\x01\x01\x00\x00\x00"[..],
+            Path::new("b.obj"),
+            None,
+        )
+        .unwrap_err();
+        assert!(e.message.contains("binary"), "{e}");
     }
 }

@@ -76,12 +76,12 @@ pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError>
                     "a PLY vertex needs x, y and z",
                 )
             })?;
-            if !x.is_finite() {
+            if !x.is_finite() || x.abs() > super::obj::MAX_COORDINATE {
                 return Err(MeshError::new(
                     path,
                     None,
                     format!("vertex {i} has {name} = {x}"),
-                    "every coordinate must be a finite number; repair or re-export the scan",
+                    "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
                 ));
             }
             p[k] = x;

@@ -108,6 +108,18 @@ impl EglHeadless {
         &self.info
     }
 
+    /// The `EGLDisplay` and `EGLContext`, for CL gl-sharing properties.
+    pub fn raw_handles(&self) -> super::RawGlHandles {
+        use glutin::context::{AsRawContext, RawContext};
+        use glutin::display::{AsRawDisplay, RawDisplay};
+        match (self._display.raw_display(), self.context.raw_context()) {
+            (RawDisplay::Egl(display), RawContext::Egl(context)) => {
+                super::RawGlHandles::Egl { display, context }
+            }
+            _ => super::RawGlHandles::Unknown,
+        }
+    }
+
     pub fn make_current(&self) -> Result<(), PlatformError> {
         self.context
             .make_current_surfaceless()

@@ -7,6 +7,7 @@
 pub mod egl;
 pub mod osmesa;
 pub mod version;
+pub mod window;
 
 use std::fmt;
 
@@ -22,6 +23,9 @@ pub enum GlBackend {
     Egl,
     /// Mesa's off-screen library, `libOSMesa.so.8`, loaded at run time.
     Osmesa,
+    /// GLX on an X11 window (the viewer's window context; not a headless choice).
+    #[value(skip)]
+    Glx,
 }
 
 impl fmt::Display for GlBackend {
@@ -30,6 +34,7 @@ impl fmt::Display for GlBackend {
             GlBackend::Auto => "auto",
             GlBackend::Egl => "egl",
             GlBackend::Osmesa => "osmesa",
+            GlBackend::Glx => "glx",
         })
     }
 }
@@ -41,6 +46,9 @@ pub enum PlatformError {
     Egl(String),
     #[error("OSMesa: {0}")]
     OsMesa(String),
+    /// A window's context (GLX or EGL on a window surface): see [`window::WindowContext`].
+    #[error("window GL context: {0}")]
+    Window(String),
     #[error(
         "OpenGL {found} ({renderer}) is too old: pbrcl needs OpenGL {needed} core (GLSL 450)\n  \
          fix: use a driver with GL {needed} (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
@@ -64,6 +72,30 @@ pub trait GlContext {
     fn info(&self) -> &GlInfo;
     /// Which backend made it.
     fn backend(&self) -> GlBackend;
+    /// Native context and display handles, for CL's `CL_GL_CONTEXT_KHR` + `CL_*_DISPLAY_KHR`
+    /// (gl-sharing interop). Default: none known.
+    fn raw_handles(&self) -> RawGlHandles {
+        RawGlHandles::Unknown
+    }
+}
+
+/// The native handles behind a GL context (pointers owned by the context; valid while it is).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RawGlHandles {
+    /// `EGLDisplay` and `EGLContext`.
+    Egl {
+        display: *const std::ffi::c_void,
+        context: *const std::ffi::c_void,
+    },
+    /// X11 `Display*` and `GLXContext`.
+    Glx {
+        display: *const std::ffi::c_void,
+        context: *const std::ffi::c_void,
+    },
+    /// `OSMesaContext`: no display kind that a CL ICD could pair it with.
+    OsMesa { context: *const std::ffi::c_void },
+    /// The implementor does not say.
+    Unknown,
 }
 
 /// A context with no window: draws only into framebuffer objects.
@@ -79,6 +111,11 @@ impl HeadlessContext {
         let ctx = match backend {
             GlBackend::Egl => HeadlessContext::Egl(egl::EglHeadless::new()?),
             GlBackend::Osmesa => HeadlessContext::OsMesa(osmesa::OsMesaHeadless::new()?),
+            GlBackend::Glx => {
+                return Err(PlatformError::Window(
+                    "GLX needs a window: headless rendering uses --gl egl or osmesa".into(),
+                ))
+            }
             GlBackend::Auto => match egl::EglHeadless::new() {
                 Ok(c) => HeadlessContext::Egl(c),
                 Err(e) => {
@@ -131,6 +168,12 @@ impl GlContext for HeadlessContext {
         match self {
             HeadlessContext::Egl(_) => GlBackend::Egl,
             HeadlessContext::OsMesa(_) => GlBackend::Osmesa,
+        }
+    }
+    fn raw_handles(&self) -> RawGlHandles {
+        match self {
+            HeadlessContext::Egl(c) => c.raw_handles(),
+            HeadlessContext::OsMesa(c) => c.raw_handles(),
         }
     }
 }

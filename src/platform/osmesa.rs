@@ -153,6 +153,13 @@ impl OsMesaHeadless {
         })
     }
 
+    /// The `OSMesaContext` (CL has no property to share with it).
+    pub fn raw_handles(&self) -> super::RawGlHandles {
+        super::RawGlHandles::OsMesa {
+            context: self.context as *const c_void,
+        }
+    }
+
     pub fn gl(&self) -> &glow::Context {
         &self.gl
     }

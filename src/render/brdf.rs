@@ -147,3 +147,41 @@ impl Cosines {
         }
     }
 }
+
+/// The split-sum DFG pair at (n·v, perceptual roughness), Filament's convention (see
+/// `dfg_integrate` in `glsl/ibl_common.glsl`): `x = ∫ Fc G_vis`, `y = ∫ G_vis`, so the specular
+/// lobe's directional albedo is `x (1 − F0) + y F0`.
+///
+/// This is the independent reference for the GPU table: a deterministic midpoint rule in float64
+/// over the two variables that GGX's inverse CDF maps to the half vector (`n_u` steps in the
+/// cosine variable, `n_phi` in the azimuth over [0, π], using the symmetry about the plane of n
+/// and v), where the shader uses float32 Hammersley points.
+pub fn dfg_quadrature(nov: f64, roughness: f64, n_u: usize, n_phi: usize) -> (f64, f64) {
+    let nov = nov.max(MIN_NOV);
+    let v = [(1.0 - nov * nov).max(0.0).sqrt(), 0.0, nov];
+    let alpha = alpha_from_roughness(roughness);
+    let k = k_direct(roughness);
+    let a2 = alpha * alpha;
+    let (mut x, mut y) = (0.0, 0.0);
+    for i in 0..n_u {
+        let u = (i as f64 + 0.5) / n_u as f64;
+        let cos2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
+        let (ct, st) = (cos2.sqrt(), (1.0 - cos2).max(0.0).sqrt());
+        for j in 0..n_phi {
+            let phi = std::f64::consts::PI * (j as f64 + 0.5) / n_phi as f64;
+            let h = [st * phi.cos(), st * phi.sin(), ct];
+            let voh = v[0] * h[0] + v[2] * h[2];
+            let nol = 2.0 * voh * h[2] - v[2];
+            if nol <= 0.0 || voh <= 0.0 {
+                continue;
+            }
+            let g = g_smith(nov, nol.max(MIN_NOV), k);
+            let gv = g * voh / (ct * nov);
+            let fc = (1.0 - voh).powi(5);
+            x += fc * gv;
+            y += gv;
+        }
+    }
+    let n = (n_u * n_phi) as f64;
+    (x / n, y / n)
+}

@@ -148,6 +148,29 @@ impl GpuMesh {
         }
     }
 
+    /// Makes the VAO read positions (location 0) and normals (location 1) from other VBOs of
+    /// the same layout (`vec4` f32, `vertex_count` of them), e.g. buffers an interop backend
+    /// imported. The old VBOs are not deleted (the caller decides); `destroy` frees the new ones.
+    pub fn set_vertex_buffers(
+        &mut self,
+        gl: &glow::Context,
+        position: glow::Buffer,
+        normal: glow::Buffer,
+    ) {
+        // SAFETY: the VAO and the buffers belong to this context; same layout as `upload`.
+        unsafe {
+            gl.bind_vertex_array(Some(self.vao));
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(position));
+            attribute(gl, 0, 4);
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(normal));
+            attribute(gl, 1, 4);
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        }
+        self.position_vbo = position;
+        self.normal_vbo = normal;
+    }
+
     /// Host-side update of the first `data.len()` positions (already relative to the centre).
     pub fn write_positions(&self, gl: &glow::Context, first: usize, data: &[[f32; 4]]) {
         write(gl, self.position_vbo, first, data, self.vertex_count);

@@ -1,11 +1,13 @@
-//! The engine's components: Camera (§5.2), MeshRenderer (§5.3), Light, OrbitController.
+//! The engine's components: Camera (§5.2), MeshRenderer (§5.3), Light, OrbitController, MeshSmoothing (§5.6).
 
 pub mod camera;
 pub mod light;
 pub mod mesh_renderer;
+pub mod mesh_smoothing;
 pub mod orbit;
 
 pub use camera::Camera;
 pub use light::Light;
 pub use mesh_renderer::MeshRenderer;
+pub use mesh_smoothing::{FrameTimings, MeshSmoothing, SmoothingSettings};
 pub use orbit::OrbitController;

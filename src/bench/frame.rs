@@ -1,0 +1,496 @@
+//! `pbrcl bench frame` (the default of `pbrcl bench`): the thesis' §6.1 table on one mesh.
+//!
+//! Three phases on the same mesh, each a warm-up then `--frames` timed frames:
+//! 1. kernels alone: λ → μ (× iterations per frame) → face → vertex normals on a plain CL
+//!    context, CL profiling events;
+//! 2. rendering alone (smoothing off): the default scene with this mesh, PBR at
+//!    `--width`×`--height` into an offscreen framebuffer, `GL_TIME_ELAPSED` per frame and the
+//!    host wall time of a whole frame (to `glFinish`), giving fps;
+//! 3. smoothing on while rendering: the [`MeshSmoothing`] component (the interop engineer's)
+//!    steps the chain into the GL buffers each frame, then the same render; kernel times from
+//!    its CL events, interop overhead (acquire + release) from its host timings.
+
+use std::path::PathBuf;
+use std::rc::Rc;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use glow::HasContext;
+use serde::Serialize;
+
+use super::record::{self, Provenance, Stat};
+use crate::compute::smoother::ClContext;
+use crate::compute::{device, DeviceChoice, Precision, Smoother};
+use crate::engine::components::{MeshSmoothing, SmoothingSettings};
+use crate::engine::{scene_file, MeshRenderer, Scene};
+use crate::interop::InteropChoice;
+use crate::mesh::{generate, subdivide, Mesh, Topology};
+use crate::params::{Method, NormalWeighting, Weights};
+use crate::platform::{GlBackend, GlContext, HeadlessContext};
+use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct FrameArgs {
+    /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
+    /// (10·4^L + 2 vertices). Default: the 437k dragon if fetched, else `sphere:7` (164k).
+    pub mesh: Option<String>,
+    /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
+    #[arg(long, default_value_t = 0)]
+    pub subdivide: u32,
+    /// Timed frames per phase.
+    #[arg(long, default_value_t = 300)]
+    pub frames: usize,
+    /// Untimed frames before each phase.
+    #[arg(long, default_value_t = 30)]
+    pub warmup: usize,
+    #[arg(long, default_value_t = 1920)]
+    pub width: u32,
+    #[arg(long, default_value_t = 1080)]
+    pub height: u32,
+    /// MSAA samples of the framebuffer (1 = off, as a plain window).
+    #[arg(long, default_value_t = 1)]
+    pub samples: u32,
+    /// Taubin iterations (λ + μ) per frame.
+    #[arg(long, default_value_t = 1)]
+    pub iterations_per_frame: usize,
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    pub weights: Weights,
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    /// Interop backend for the with-rendering phase.
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
+    pub interop: InteropChoice,
+    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
+    pub gl: GlBackend,
+    /// Kernels alone only (no GL).
+    #[arg(long)]
+    pub no_render: bool,
+    /// Results folder: frame.json and frame.csv go there.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the JSON record instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One §6.1 table.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameRecord {
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    pub mesh: String,
+    pub vertices: usize,
+    pub faces: usize,
+    pub width: u32,
+    pub height: u32,
+    pub samples: u32,
+    pub frames: usize,
+    pub warmup: usize,
+    pub iterations_per_frame: usize,
+    pub weights: Weights,
+    /// Device copy bandwidth measured in this run (GB/s, read + write).
+    pub copy_gbps: f64,
+    /// All Laplacian sub-steps of a frame, kernels alone.
+    pub smoothing_alone_ms: Stat,
+    /// The same while rendering (MeshSmoothing's CL events).
+    pub smoothing_with_render_ms: Option<Stat>,
+    /// Median with rendering over median alone (the thesis: 2.15 / 1.6 = 1.34).
+    pub render_slowdown: Option<f64>,
+    pub normals_alone_ms: Stat,
+    pub normals_with_render_ms: Option<Stat>,
+    /// Laplacian + normals (+ publish) per frame while rendering; kernels alone if no render.
+    pub compute_per_frame_ms: Stat,
+    /// GL_TIME_ELAPSED of the render, smoothing off / on.
+    pub gl_render_off_ms: Option<Stat>,
+    pub gl_render_on_ms: Option<Stat>,
+    /// Host wall time of a whole frame (to glFinish), smoothing off / on.
+    pub frame_off_ms: Option<Stat>,
+    pub frame_on_ms: Option<Stat>,
+    pub fps_off: Option<f64>,
+    pub fps_on: Option<f64>,
+    /// acquire + release per frame (host time; host-copy's read + upload is in it).
+    pub interop_overhead_ms: Option<Stat>,
+    /// Laplacian sub-step as a fraction of the copy bandwidth (byte floor / time).
+    pub laplacian_fraction_of_copy: f64,
+    pub normals_fraction_of_copy: f64,
+    /// Device bytes of the smoothing + normals state beyond positions and normals, per vertex.
+    pub device_state_bytes_per_vertex: f64,
+}
+
+/// Loads `spec` (a path or `sphere:L`), subdivided `levels` times.
+pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
+    let spec = spec.map(str::to_string).unwrap_or_else(|| {
+        let big = std::path::Path::new("assets/big/dragon_vrip.ply.gz");
+        if big.exists() {
+            big.display().to_string()
+        } else {
+            "sphere:7".into()
+        }
+    });
+    let mut m = if let Some(l) = spec.strip_prefix("sphere:") {
+        let level: u32 = l
+            .parse()
+            .with_context(|| format!("`{spec}`: sphere:L needs an integer level"))?;
+        anyhow::ensure!(level <= 10, "`{spec}`: level at most 10 (10.5M vertices)");
+        generate::noisy_sphere(level, 1.0, 0.01, 1)
+    } else {
+        Mesh::load(std::path::Path::new(&spec))?
+    };
+    let base = m.source.clone();
+    for level in 1..=levels {
+        let (p, t) = subdivide::midpoint(&m.positions, &m.triangles);
+        m.positions = p;
+        m.triangles = t;
+        m.triangle_texcoords = None;
+        m.source = format!("{base} ÷{level}");
+    }
+    Ok(m)
+}
+
+const TAUBIN: Method = Method::Taubin {
+    lambda: 0.5,
+    mu: -0.53,
+};
+
+/// Kernels alone on a plain context: (per-frame Laplacian ms, per-frame normals ms).
+fn kernels_alone(
+    ctx: &ClContext,
+    mesh: &Mesh,
+    topo: &Topology,
+    args: &FrameArgs,
+) -> anyhow::Result<(Vec<f64>, Vec<f64>, u64)> {
+    let mut s = Smoother::new(
+        ctx,
+        &mesh.positions,
+        mesh.centre(),
+        topo,
+        &mesh.triangles,
+        Precision::F32,
+        args.weights,
+        NormalWeighting::Area,
+    )?;
+    let per = 2 * args.iterations_per_frame;
+    let (mut lap, mut nrm) = (Vec::new(), Vec::new());
+    for f in 0..args.warmup + args.frames {
+        s.timings.clear();
+        s.iterate(TAUBIN, args.iterations_per_frame)?;
+        s.recompute_normals()?;
+        s.finish()?;
+        if f >= args.warmup {
+            let t = &s.timings;
+            debug_assert_eq!(t.laplacian_ms.len(), per);
+            lap.push(t.laplacian_ms.iter().sum());
+            nrm.push(
+                t.face_normals_ms.iter().sum::<f64>() + t.vertex_normals_ms.iter().sum::<f64>(),
+            );
+        }
+    }
+    Ok((lap, nrm, s.device_bytes()))
+}
+
+/// A GL_TIME_ELAPSED query.
+struct Timer(glow::Query);
+
+impl Timer {
+    fn new(gl: &glow::Context) -> anyhow::Result<Timer> {
+        // SAFETY: a query object of the current context.
+        unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
+    }
+    fn begin(&self, gl: &glow::Context) {
+        unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
+    }
+    fn end(&self, gl: &glow::Context) {
+        unsafe { gl.end_query(glow::TIME_ELAPSED) }
+    }
+    /// The elapsed time in ms (waits for the result).
+    fn ms(&self, gl: &glow::Context) -> f64 {
+        unsafe { gl.get_query_parameter_u32(self.0, glow::QUERY_RESULT) as f64 * 1e-6 }
+    }
+    fn destroy(&self, gl: &glow::Context) {
+        unsafe { gl.delete_query(self.0) }
+    }
+}
+
+/// Rendering phases' samples.
+#[derive(Default)]
+struct RenderSamples {
+    gl_ms: Vec<f64>,
+    wall_ms: Vec<f64>,
+    laplacian_ms: Vec<f64>,
+    normals_ms: Vec<f64>,
+    compute_ms: Vec<f64>,
+    overhead_ms: Vec<f64>,
+}
+
+/// The default scene with `mesh` in place of its bunny.
+fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
+    let mut scene = scene_file::default_scene(gl)?;
+    let mut placed = false;
+    fn walk(a: &mut crate::engine::Actor, gpu: &Rc<GpuMesh>, placed: &mut bool) {
+        if !*placed {
+            if let Some(i) = a
+                .components
+                .iter()
+                .position(|c| c.as_any().downcast_ref::<MeshRenderer>().is_some())
+            {
+                let material = a.components[i]
+                    .as_any()
+                    .downcast_ref::<MeshRenderer>()
+                    .map(|m| m.material.clone())
+                    .expect("checked");
+                a.components[i] = Box::new(MeshRenderer::fitted(gpu.clone(), material, 2.0));
+                *placed = true;
+            }
+        }
+        for c in &mut a.children {
+            walk(c, gpu, placed);
+        }
+    }
+    walk(&mut scene.root, &gpu, &mut placed);
+    anyhow::ensure!(placed, "the default scene has no mesh actor to replace");
+    Ok(scene)
+}
+
+fn render_phases(
+    args: &FrameArgs,
+    mesh: &Mesh,
+    prov: &mut Provenance,
+) -> anyhow::Result<(RenderSamples, RenderSamples)> {
+    let ctx = HeadlessContext::new(args.gl)?;
+    prov.gl_renderer = format!("{} ({})", ctx.info().renderer, ctx.backend());
+    let gl = ctx.gl();
+    let pass = PbrPass::new(gl)?;
+    let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
+    let settings = SmoothingSettings {
+        method: TAUBIN,
+        weights: args.weights,
+        iterations_per_frame: args.iterations_per_frame,
+        enabled: false,
+        ..Default::default()
+    };
+    let mut smoothing =
+        MeshSmoothing::new(&ctx, &mut gpu, mesh, settings, args.interop, args.device)
+            .context("the MeshSmoothing component")?;
+    prov.backend = smoothing.backend().to_string();
+    let mut scene = scene_with(gl, Rc::new(gpu))?;
+    let fb = Framebuffer::new(
+        gl,
+        args.width,
+        args.height,
+        args.samples,
+        ColorFormat::Rgba8,
+        1,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let target = RenderTarget::Offscreen(&fb);
+    let timer = Timer::new(gl)?;
+    let mut run = |on: bool| -> anyhow::Result<RenderSamples> {
+        smoothing.set_enabled(on);
+        let mut s = RenderSamples::default();
+        for f in 0..args.warmup + args.frames {
+            let t0 = Instant::now();
+            let t = smoothing.step(gl)?.clone();
+            scene.update(gl, 1.0 / 60.0)?;
+            timer.begin(gl);
+            scene.render(gl, &pass, &target)?;
+            target.finish(gl);
+            timer.end(gl);
+            unsafe { gl.finish() };
+            let wall = t0.elapsed().as_secs_f64() * 1e3;
+            let gl_ms = timer.ms(gl);
+            if f >= args.warmup {
+                s.gl_ms.push(gl_ms);
+                s.wall_ms.push(wall);
+                if on {
+                    s.laplacian_ms.push(t.laplacian_ms);
+                    s.normals_ms.push(t.normals_ms);
+                    s.compute_ms.push(t.kernels_ms());
+                    s.overhead_ms.push(t.overhead_ms());
+                }
+            }
+        }
+        Ok(s)
+    };
+    let off = run(false)?;
+    let on = run(true)?;
+    timer.destroy(gl);
+    fb.destroy(gl);
+    smoothing.destroy(gl);
+    scene.destroy(gl);
+    pass.destroy(gl);
+    Ok((off, on))
+}
+
+/// Runs the three phases on `mesh`.
+pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
+    anyhow::ensure!(args.frames >= 1, "--frames must be at least 1");
+    let Some(dev) = device::choose(args.device)? else {
+        anyhow::bail!(
+            "the frame benchmark needs an OpenCL device\n  fix: use --device auto, gpu or pocl"
+        );
+    };
+    let ctx = ClContext::new(&dev)?;
+    let copy_gbps = super::copy_bandwidth(&ctx, 256 << 20, 10)?;
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let (lap, nrm, dev_bytes) = kernels_alone(&ctx, mesh, &topo, args)?;
+    drop(ctx);
+    let n = mesh.positions.len();
+    let bytes = super::kernel_bytes(
+        Precision::F32,
+        n as u64,
+        mesh.triangles.len() as u64,
+        topo.neighbours.len() as u64,
+        topo.faces.len() as u64,
+    );
+    let per_step = crate::compute::median(&lap) / (2 * args.iterations_per_frame) as f64;
+    let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+    let mut prov = Provenance::new(&dev, "kernels");
+    let alone_compute: Vec<f64> = lap.iter().zip(&nrm).map(|(a, b)| a + b).collect();
+    let mut rec = FrameRecord {
+        mesh: mesh.source.clone(),
+        vertices: n,
+        faces: mesh.triangles.len(),
+        width: args.width,
+        height: args.height,
+        samples: args.samples,
+        frames: args.frames,
+        warmup: args.warmup,
+        iterations_per_frame: args.iterations_per_frame,
+        weights: args.weights,
+        copy_gbps,
+        smoothing_alone_ms: Stat::of(&lap),
+        smoothing_with_render_ms: None,
+        render_slowdown: None,
+        normals_alone_ms: Stat::of(&nrm),
+        normals_with_render_ms: None,
+        compute_per_frame_ms: Stat::of(&alone_compute),
+        gl_render_off_ms: None,
+        gl_render_on_ms: None,
+        frame_off_ms: None,
+        frame_on_ms: None,
+        fps_off: None,
+        fps_on: None,
+        interop_overhead_ms: None,
+        laplacian_fraction_of_copy: gbps(bytes.laplacian, per_step) / copy_gbps,
+        normals_fraction_of_copy: gbps(
+            bytes.face_normals + bytes.vertex_normals,
+            crate::compute::median(&nrm),
+        ) / copy_gbps,
+        device_state_bytes_per_vertex: (dev_bytes as f64 - 2.0 * 16.0 * n as f64) / n.max(1) as f64,
+        provenance: prov.clone(),
+    };
+    if !args.no_render {
+        let (off, on) = render_phases(args, mesh, &mut prov)?;
+        let with = Stat::of(&on.laplacian_ms);
+        rec.render_slowdown = Some(with.median / rec.smoothing_alone_ms.median);
+        rec.smoothing_with_render_ms = Some(with);
+        rec.normals_with_render_ms = Some(Stat::of(&on.normals_ms));
+        rec.compute_per_frame_ms = Stat::of(&on.compute_ms);
+        rec.gl_render_off_ms = Some(Stat::of(&off.gl_ms));
+        rec.gl_render_on_ms = Some(Stat::of(&on.gl_ms));
+        let (fo, fon) = (Stat::of(&off.wall_ms), Stat::of(&on.wall_ms));
+        rec.fps_off = Some(1e3 / fo.median);
+        rec.fps_on = Some(1e3 / fon.median);
+        rec.frame_off_ms = Some(fo);
+        rec.frame_on_ms = Some(fon);
+        rec.interop_overhead_ms = Some(Stat::of(&on.overhead_ms));
+        rec.provenance = prov;
+    }
+    Ok(rec)
+}
+
+/// `pbrcl bench frame`.
+pub fn run(args: &FrameArgs) -> anyhow::Result<()> {
+    let mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
+    let rec = frame_record(args, &mesh)?;
+    if let Some(dir) = &args.out {
+        let (j, c) = record::write_records(dir, "frame", std::slice::from_ref(&rec))?;
+        eprintln!("wrote {} and {}", j.display(), c.display());
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rec)?);
+    } else {
+        print!("{}", table(&rec));
+    }
+    Ok(())
+}
+
+/// The §6.1 table as text.
+pub fn table(r: &FrameRecord) -> String {
+    let mut s = String::new();
+    let p = &r.provenance;
+    s += &format!(
+        "§6.1 table — {} ({} v / {} t), {}×{} ×{} MSAA, {} iteration(s) a frame, {} frames after {} warm-up\n",
+        r.mesh, r.vertices, r.faces, r.width, r.height, r.samples, r.iterations_per_frame, r.frames, r.warmup
+    );
+    s += &format!(
+        "device: {} | driver {} | GL: {} | backend {} | commit {}\nhost: {} | copy bandwidth {:.1} GB/s\n",
+        p.device,
+        p.driver,
+        if p.gl_renderer.is_empty() { "—" } else { &p.gl_renderer },
+        p.backend,
+        p.commit,
+        p.host_cpu,
+        r.copy_gbps
+    );
+    s += &format!("{:<44} {:>12} {:>12}\n", "", "median", "p95");
+    let row = |name: &str, st: Option<&Stat>| -> String {
+        match st {
+            Some(st) => format!("{name:<44} {:>9.3} ms {:>9.3} ms\n", st.median, st.p95),
+            None => format!("{name:<44} {:>12} {:>12}\n", "—", "—"),
+        }
+    };
+    s += &row(
+        "smoothing kernel (λ+μ), without rendering",
+        Some(&r.smoothing_alone_ms),
+    );
+    s += &row(
+        "smoothing kernel (λ+μ), with rendering",
+        r.smoothing_with_render_ms.as_ref(),
+    );
+    s += &row(
+        "normals (face + vertex), without rendering",
+        Some(&r.normals_alone_ms),
+    );
+    s += &row(
+        "normals (face + vertex), with rendering",
+        r.normals_with_render_ms.as_ref(),
+    );
+    s += &row("total compute per frame", Some(&r.compute_per_frame_ms));
+    s += &row(
+        "interop overhead per frame (acquire+release)",
+        r.interop_overhead_ms.as_ref(),
+    );
+    s += &row(
+        "GL render (GL_TIME_ELAPSED), smoothing off",
+        r.gl_render_off_ms.as_ref(),
+    );
+    s += &row(
+        "GL render (GL_TIME_ELAPSED), smoothing on",
+        r.gl_render_on_ms.as_ref(),
+    );
+    s += &row(
+        "whole frame (host, to glFinish), smoothing off",
+        r.frame_off_ms.as_ref(),
+    );
+    s += &row(
+        "whole frame (host, to glFinish), smoothing on",
+        r.frame_on_ms.as_ref(),
+    );
+    let f = |x: Option<f64>| x.map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into());
+    s += &format!(
+        "fps: smoothing off {} | on {}   kernel slowdown while rendering: {}\n",
+        f(r.fps_off),
+        f(r.fps_on),
+        r.render_slowdown
+            .map(|v| format!("{v:.2}×"))
+            .unwrap_or_else(|| "—".into())
+    );
+    s += &format!(
+        "bandwidth: Laplacian sub-step {:.0} % of copy, normals {:.0} % | device state {:.0} B/vertex beyond positions + normals\n",
+        100.0 * r.laplacian_fraction_of_copy,
+        100.0 * r.normals_fraction_of_copy,
+        r.device_state_bytes_per_vertex
+    );
+    s
+}

@@ -1,0 +1,165 @@
+//! `pbrcl soak`: a long run (10⁵ Taubin iterations by default) on one mesh, printing resident
+//! memory (/proc/self/statm) and the CL allocations held at the start, every `--report`
+//! iterations and at the end, and checking every position and normal for NaN/Inf.
+//! A benchmark-style command, not a unit test.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Args;
+
+use pbrcl::compute::{smoother::ClContext, Smoother};
+use pbrcl::mesh::{self, Mesh};
+use pbrcl::smoothing;
+
+use super::smooth::{choose_device, SmoothParams};
+
+#[derive(Args)]
+pub struct SoakArgs {
+    /// Input mesh; the 437k Stanford dragon (assets/big/dragon_437k.obj) when omitted.
+    pub input: Option<PathBuf>,
+    #[arg(long, short = 'n', default_value_t = 100_000)]
+    pub iterations: usize,
+    /// Print memory and a NaN check every this many iterations.
+    #[arg(long, default_value_t = 10_000)]
+    pub report: usize,
+    #[command(flatten)]
+    pub params: SmoothParams,
+}
+
+/// Resident set size in bytes: /proc/self/statm's second field × the page size (the page
+/// size from VmRSS in /proc/self/status, which is in kB, else 4096).
+pub fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok();
+    let rss_kb: Option<u64> = status.as_deref().and_then(|s| {
+        s.lines()
+            .find(|l| l.starts_with("VmRSS:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse().ok())
+    });
+    let page = match rss_kb {
+        Some(kb) if pages > 0 => {
+            let p = kb * 1024 / pages;
+            [4096u64, 16384, 65536]
+                .into_iter()
+                .min_by_key(|c| c.abs_diff(p))
+                .unwrap_or(4096)
+        }
+        _ => 4096,
+    };
+    Some(pages * page)
+}
+
+fn mib(b: u64) -> f64 {
+    b as f64 / (1u64 << 20) as f64
+}
+
+pub fn run(args: SoakArgs) -> anyhow::Result<()> {
+    if args.iterations == 0 || args.report == 0 {
+        bail!("--iterations and --report must be at least 1\n  fix: e.g. -n 100000 --report 10000");
+    }
+    let job = args.params.job(args.iterations)?;
+    let path = args.input.clone().unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_437k.obj")
+    });
+    let mesh = Mesh::load(&path).with_context(|| {
+        "the default soak mesh comes from scripts/fetch-assets.sh (or give a mesh path)"
+    })?;
+    let Some(device) = choose_device(args.params.device)? else {
+        bail!("the soak runs on an OpenCL device\n  fix: pass --device pocl or --device gpu");
+    };
+    let prediction = args
+        .params
+        .stability(&mesh, Some(&device), job.iterations)?;
+    let (full, smoothing_topology) = smoothing::topology_for(&mesh, job.pin_boundary);
+    let ctx = ClContext::new(&device)?;
+    let mut s = Smoother::with_topologies(
+        &ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &smoothing_topology,
+        &full,
+        &mesh.triangles,
+        job.precision,
+        job.weights,
+        job.normal_weighting,
+    )?;
+    println!(
+        "soak        {} ({} v, {} f) on {}",
+        mesh.source,
+        mesh.positions.len(),
+        mesh.triangles.len(),
+        device.label()
+    );
+    println!(
+        "method      {} × {} iterations, {:?}",
+        job.method, job.iterations, job.precision
+    );
+    if let Some(p) = prediction {
+        println!(
+            "predicted   k_max {:.4}, low-frequency growth ×{:.4}, k_max gain ×{:.3e}",
+            p.k_max, p.low_frequency_growth, p.gain_at_k_max
+        );
+    }
+    let rss0 = resident_bytes().unwrap_or(0);
+    let dev0 = s.device_bytes();
+    println!(
+        "{:>10} {:>12} {:>14} {:>10} {:>12} {:>10}",
+        "iteration", "RSS MiB", "CL bytes", "non-finite", "bbox diag", "ms/iter"
+    );
+    println!(
+        "{:>10} {:>12.1} {:>14} {:>10} {:>12.6} {:>10}",
+        0,
+        mib(rss0),
+        dev0,
+        0,
+        mesh.diagonal(),
+        "-"
+    );
+    let diag0 = mesh.diagonal();
+    let (mut done, mut bad_total) = (0usize, 0usize);
+    let mut last_rss = rss0;
+    let t0 = Instant::now();
+    while done < job.iterations {
+        let chunk = args.report.min(job.iterations - done);
+        let t = Instant::now();
+        s.iterate(job.method, chunk)?;
+        s.recompute_normals()?;
+        let p = s.read_positions()?;
+        let n = s.read_normals()?;
+        done += chunk;
+        let bad = p
+            .iter()
+            .chain(&n)
+            .flatten()
+            .filter(|x| !x.is_finite())
+            .count();
+        bad_total += bad;
+        last_rss = resident_bytes().unwrap_or(0);
+        println!(
+            "{:>10} {:>12.1} {:>14} {:>10} {:>12.6} {:>10.3}",
+            done,
+            mib(last_rss),
+            s.device_bytes(),
+            bad,
+            mesh::norm(mesh::sub(mesh::bounds(&p).1, mesh::bounds(&p).0)),
+            t.elapsed().as_secs_f64() * 1e3 / chunk as f64
+        );
+        s.timings.clear();
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    println!(
+        "done        {done} iterations in {secs:.1} s; RSS {:.1} → {:.1} MiB ({:+.1} MiB), CL bytes {dev0} → {}, non-finite values {bad_total}, bbox diagonal {diag0:.6} at start",
+        mib(rss0),
+        mib(last_rss),
+        mib(last_rss) - mib(rss0),
+        s.device_bytes()
+    );
+    if bad_total > 0 {
+        bail!("{bad_total} non-finite values appeared\n  fix: the run diverged or overflowed; see the predicted growth above");
+    }
+    Ok(())
+}

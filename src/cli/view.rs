@@ -1,0 +1,95 @@
+//! `pbrcl view`: the scene in a window with live smoothing (see `pbrcl::viewer`).
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use clap::Args;
+
+use pbrcl::interop::InteropChoice;
+use pbrcl::viewer::{self, MethodKind, SmoothingControls, SmoothingSetup, ViewerOptions};
+
+use super::smooth::{MethodName, SmoothParams};
+
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// A scene (.toml) or a mesh (.obj, .ply, .ply.gz); none shows the embedded default scene.
+    pub input: Option<PathBuf>,
+    /// Window width in logical pixels (HiDPI screens get more physical ones).
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// MSAA samples of the window (the closest the driver offers at or below; 1 = off).
+    #[arg(long, default_value_t = 4)]
+    pub samples: u8,
+    /// Don't wait for vertical blank (frame times then show the real cost).
+    #[arg(long)]
+    pub no_vsync: bool,
+    /// Exit after this many frames (for tests and scripted screenshots).
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Save the last frame (with --frames) or the frame at exit as this PNG.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// Start with smoothing running (Space toggles it).
+    #[arg(long)]
+    pub smooth: bool,
+    /// CL↔GL interop backend.
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
+    pub interop: InteropChoice,
+    /// Smoothing iterations per frame (+/− double and halve it).
+    #[arg(long, default_value_t = 1)]
+    pub iterations_per_frame: usize,
+    #[command(flatten)]
+    pub params: SmoothParams,
+}
+
+pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    if args.width == 0 || args.height == 0 {
+        bail!(
+            "--width and --height must be at least 1 (got {}×{})",
+            args.width,
+            args.height
+        );
+    }
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    let max = viewer::controls::MAX_ITERATIONS_PER_FRAME;
+    if args.iterations_per_frame == 0 || args.iterations_per_frame > max {
+        bail!(
+            "--iterations-per-frame {} is out of range\n  fix: give 1 to {max}",
+            args.iterations_per_frame
+        );
+    }
+    args.params.method().validate()?;
+    let p = &args.params;
+    let kind = match p.method {
+        MethodName::Taubin => MethodKind::Taubin,
+        MethodName::Gaussian => MethodKind::Gaussian,
+    };
+    viewer::run(ViewerOptions {
+        input: args.input,
+        width: args.width,
+        height: args.height,
+        samples: args.samples.max(1),
+        vsync: !args.no_vsync,
+        frames: args.frames,
+        screenshot: args.screenshot,
+        controls: SmoothingControls::new(
+            kind,
+            p.lambda,
+            p.mu,
+            args.iterations_per_frame,
+            args.smooth,
+        ),
+        setup: SmoothingSetup {
+            interop: args.interop,
+            device: p.device,
+            weights: p.weights,
+            normals: p.normals,
+            precision: p.precision,
+            pin_boundary: p.pin_boundary,
+        },
+    })
+}

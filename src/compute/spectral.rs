@@ -1,0 +1,257 @@
+//! k_max of the actual mesh on the CL device: power iteration on K = I − W (uniform weights)
+//! in the D-weighted inner product (`kernels/spectral.cl`). The float64 CPU reference is
+//! `stability::power_iteration`; `tests/stability.rs` holds both to each other.
+//!
+//! Its own small program (kernels/common.cl + kernels/spectral.cl), so it needs nothing from
+//! the smoothing chain but the device context.
+
+use std::ffi::CString;
+
+use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
+
+use super::smoother::{upload_u32, ClContext};
+use super::{ComputeError, Precision};
+use crate::mesh::Topology;
+use crate::stability;
+
+const COMMON: &str = include_str!("../../kernels/common.cl");
+const SPECTRAL: &str = include_str!("../../kernels/spectral.cl");
+
+/// Work-group size of both kernels (a power of two; the reduction trees need it).
+const GROUP: usize = 64;
+
+/// The device's power-iteration result.
+#[derive(Clone, Debug)]
+pub struct DeviceSpectrum {
+    /// The last Rayleigh quotient: a lower bound of k_max that converges to it.
+    pub k_max: f64,
+    /// Every iteration's estimate.
+    pub history: Vec<f64>,
+    /// The last iterate, D-normalised (≈ the top eigenvector).
+    pub vector: Vec<f64>,
+    pub precision: Precision,
+}
+
+struct SpectralKernels {
+    _program: Program,
+    step: Kernel,
+    reduce: Kernel,
+}
+
+fn build(ctx: &ClContext, precision: Precision) -> Result<SpectralKernels, ComputeError> {
+    if precision == Precision::F64 && !ctx.device.fp64 {
+        return Err(ComputeError::NoFp64(ctx.device.name.clone()));
+    }
+    let mut src = String::new();
+    if precision == Precision::F64 {
+        src.push_str("#define PBRCL_FP64 1\n");
+    }
+    src.push_str(&format!(
+        "// ---- kernels/common.cl\n{COMMON}\n// ---- kernels/spectral.cl\n{SPECTRAL}\n"
+    ));
+    let device = ctx.device.device_id;
+    let program = core::create_program_with_source(
+        &ctx.context,
+        &[CString::new(src).expect("kernel source has no NUL")],
+    )?;
+    let opts = CString::new("-cl-std=CL1.2").expect("static");
+    if let Err(e) = core::build_program(&program, Some(&[device]), &opts, None, None) {
+        let log = core::get_program_build_info(&program, device, core::ProgramBuildInfo::BuildLog)
+            .map(|l| l.to_string())
+            .unwrap_or_else(|_| e.to_string());
+        return Err(ComputeError::Build {
+            device: ctx.device.label(),
+            log,
+        });
+    }
+    Ok(SpectralKernels {
+        step: core::create_kernel(&program, "power_step")?,
+        reduce: core::create_kernel(&program, "power_reduce")?,
+        _program: program,
+    })
+}
+
+/// A real buffer of `len` (≥ 1) elements initialised from float64 values.
+fn upload_real(
+    ctx: &ClContext,
+    precision: Precision,
+    data: &[f64],
+    len: usize,
+) -> Result<Mem, ComputeError> {
+    let flags = MemFlags::new().read_write().copy_host_ptr();
+    let len = len.max(1);
+    unsafe {
+        Ok(match precision {
+            Precision::F32 => {
+                let mut v: Vec<f32> = data.iter().map(|&x| x as f32).collect();
+                v.resize(len, 0.0);
+                core::create_buffer(&ctx.context, flags, len, Some(&v))?
+            }
+            Precision::F64 => {
+                let mut v = data.to_vec();
+                v.resize(len, 0.0);
+                core::create_buffer(&ctx.context, flags, len, Some(&v))?
+            }
+        })
+    }
+}
+
+fn read_real(
+    ctx: &ClContext,
+    precision: Precision,
+    mem: &Mem,
+    len: usize,
+) -> Result<Vec<f64>, ComputeError> {
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    unsafe {
+        Ok(match precision {
+            Precision::F32 => {
+                let mut v = vec![0f32; len];
+                core::enqueue_read_buffer(
+                    &ctx.queue,
+                    mem,
+                    true,
+                    0,
+                    &mut v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+                v.into_iter().map(f64::from).collect()
+            }
+            Precision::F64 => {
+                let mut v = vec![0f64; len];
+                core::enqueue_read_buffer(
+                    &ctx.queue,
+                    mem,
+                    true,
+                    0,
+                    &mut v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+                v
+            }
+        })
+    }
+}
+
+fn local_real(precision: Precision, len: usize) -> ArgVal<'static> {
+    match precision {
+        Precision::F32 => ArgVal::local::<f32>(&len),
+        Precision::F64 => ArgVal::local::<f64>(&len),
+    }
+}
+
+/// k_max of `topology` by `iterations` power-iteration steps on the device, from the same
+/// start vector as the CPU reference.
+pub fn k_max(
+    ctx: &ClContext,
+    topology: &Topology,
+    precision: Precision,
+    iterations: usize,
+) -> Result<DeviceSpectrum, ComputeError> {
+    let n = topology.vertex_count();
+    let degrees: Vec<f64> = topology
+        .neighbour_offsets
+        .windows(2)
+        .map(|w| (w[1] - w[0]) as f64)
+        .collect();
+    let start: Vec<f64> = (0..n).map(stability::power_start).collect();
+    let norm: f64 = start
+        .iter()
+        .zip(&degrees)
+        .map(|(x, d)| d * x * x)
+        .sum::<f64>()
+        .sqrt();
+    if n == 0 || norm == 0.0 || iterations == 0 {
+        return Ok(DeviceSpectrum {
+            k_max: 0.0,
+            history: vec![0.0; iterations],
+            vector: vec![0.0; n],
+            precision,
+        });
+    }
+    let real = match precision {
+        Precision::F32 => 4u64,
+        Precision::F64 => 8,
+    };
+    let largest = (real * n as u64).max(4 * topology.neighbours.len() as u64);
+    let dev = &ctx.device;
+    if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
+        return Err(ComputeError::TooLarge {
+            device: dev.label(),
+            what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
+            needed: largest,
+            available: dev.max_alloc_bytes,
+        });
+    }
+    let k = build(ctx, precision)?;
+    let groups = n.div_ceil(GROUP);
+    let x = [
+        upload_real(ctx, precision, &start, n)?,
+        upload_real(ctx, precision, &[], n)?,
+    ];
+    let scale = upload_real(ctx, precision, &[1.0 / norm], 1)?;
+    let partials = upload_real(ctx, precision, &[], 2 * groups)?;
+    let history = upload_real(ctx, precision, &[], iterations)?;
+    let offsets = upload_u32(&ctx.context, &topology.neighbour_offsets)?;
+    let neighbours = upload_u32(&ctx.context, &topology.neighbours)?;
+    core::set_kernel_arg(&k.step, 2, ArgVal::mem(&offsets))?;
+    core::set_kernel_arg(&k.step, 3, ArgVal::mem(&neighbours))?;
+    core::set_kernel_arg(&k.step, 4, ArgVal::mem(&scale))?;
+    core::set_kernel_arg(&k.step, 5, ArgVal::mem(&partials))?;
+    core::set_kernel_arg(&k.step, 6, local_real(precision, 2 * GROUP))?;
+    core::set_kernel_arg(&k.step, 7, ArgVal::scalar(&(n as u32)))?;
+    core::set_kernel_arg(&k.reduce, 0, ArgVal::mem(&partials))?;
+    core::set_kernel_arg(&k.reduce, 1, ArgVal::scalar(&(groups as u32)))?;
+    core::set_kernel_arg(&k.reduce, 2, ArgVal::mem(&scale))?;
+    core::set_kernel_arg(&k.reduce, 3, ArgVal::mem(&history))?;
+    core::set_kernel_arg(&k.reduce, 5, local_real(precision, 2 * GROUP))?;
+    let mut current = 0;
+    for it in 0..iterations {
+        core::set_kernel_arg(&k.step, 0, ArgVal::mem(&x[current]))?;
+        core::set_kernel_arg(&k.step, 1, ArgVal::mem(&x[1 - current]))?;
+        core::set_kernel_arg(&k.reduce, 4, ArgVal::scalar(&(it as u32)))?;
+        unsafe {
+            core::enqueue_kernel(
+                &ctx.queue,
+                &k.step,
+                1,
+                None,
+                &[groups * GROUP, 1, 1],
+                Some([GROUP, 1, 1]),
+                None::<Event>,
+                None::<&mut Event>,
+            )?;
+            core::enqueue_kernel(
+                &ctx.queue,
+                &k.reduce,
+                1,
+                None,
+                &[GROUP, 1, 1],
+                Some([GROUP, 1, 1]),
+                None::<Event>,
+                None::<&mut Event>,
+            )?;
+        }
+        current = 1 - current;
+        if it % 256 == 255 {
+            core::finish(&ctx.queue)?;
+        }
+    }
+    core::finish(&ctx.queue)?;
+    let history = read_real(ctx, precision, &history, iterations)?;
+    let s = read_real(ctx, precision, &scale, 1)?[0];
+    let vector: Vec<f64> = read_real(ctx, precision, &x[current], n)?
+        .into_iter()
+        .map(|v| v * s)
+        .collect();
+    Ok(DeviceSpectrum {
+        k_max: history.last().copied().unwrap_or(0.0),
+        history,
+        vector,
+        precision,
+    })
+}

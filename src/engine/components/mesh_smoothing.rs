@@ -1,0 +1,396 @@
+//! The MeshSmoothing component (thesis §5.6): every frame, Taubin (or Gaussian) smoothing and
+//! normal recomputation in OpenCL, written straight into the actor's GPU mesh buffers, which
+//! the MeshRenderer then draws as they are (no copy in the shared backends).
+//!
+//! # API (stable: the viewer builds on it)
+//! * [`MeshSmoothing::new`]`(gl_ctx, &mut gpu_mesh, &mesh, settings, interop, device)` — from
+//!   the welded [`Mesh`] the GpuMesh was uploaded from; [`MeshSmoothing::from_gpu_mesh`] —
+//!   the same, reading the welded positions and triangles back from GL (for scene meshes).
+//!   Both pick the interop backend ([`crate::interop::create`]) and leave the buffers in the
+//!   original state with kernel-computed normals. Call them before the GpuMesh goes into an
+//!   `Rc` (external-memory may swap its VBOs).
+//! * Per frame, [`Component::update`] (or [`MeshSmoothing::step`] directly): acquire →
+//!   (λ → μ) × `iterations_per_frame` → face normals → vertex normals → seams → release.
+//!   Nothing runs while `enabled` is false, except a pending reset.
+//! * [`MeshSmoothing::reset`] restores the original positions at the next update;
+//!   [`MeshSmoothing::set_method`] (validated with [`Method::validate`]),
+//!   [`MeshSmoothing::set_iterations_per_frame`], [`MeshSmoothing::set_enabled`],
+//!   [`MeshSmoothing::set_weights`], [`MeshSmoothing::settings`].
+//! * [`MeshSmoothing::last_timings`]: CL-event milliseconds of the last frame's kernels and
+//!   the host time of acquire/release; [`MeshSmoothing::backend`], [`MeshSmoothing::refused`]
+//!   (why faster backends were not used), [`MeshSmoothing::device`], `frames()`,
+//!   [`MeshSmoothing::destroy`] (frees what the backend made in GL).
+
+use std::time::Instant;
+
+use anyhow::{anyhow, Context as _};
+use glow::HasContext;
+use serde::Serialize;
+
+use crate::compute::smoother::{ClContext, SharedBuffers};
+use crate::compute::{DeviceChoice, Precision, Smoother};
+use crate::engine::{Component, UpdateContext};
+use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::mesh::{Mesh, Topology};
+use crate::params::{Method, NormalWeighting, Weights};
+use crate::platform::GlContext;
+use crate::render::GpuMesh;
+
+/// What the component does each frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SmoothingSettings {
+    #[serde(skip)]
+    pub method: Method,
+    pub weights: Weights,
+    pub normal_weighting: NormalWeighting,
+    /// Taubin iterations (λ and μ) or Gaussian steps per frame.
+    pub iterations_per_frame: usize,
+    pub enabled: bool,
+    /// Keep open-boundary vertices in place (fixed when the component is made).
+    pub pin_boundary: bool,
+}
+
+impl Default for SmoothingSettings {
+    fn default() -> Self {
+        SmoothingSettings {
+            method: Method::Taubin {
+                lambda: 0.5,
+                mu: -0.53,
+            },
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            iterations_per_frame: 1,
+            enabled: true,
+            pin_boundary: false,
+        }
+    }
+}
+
+/// Milliseconds of the last frame: kernels from CL profiling events, acquire/release as host
+/// wall time (they include `glFinish`, the waits, and host-copy's read + `glBufferSubData`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FrameTimings {
+    pub sub_steps: usize,
+    /// All Laplacian sub-steps.
+    pub laplacian_ms: f64,
+    /// Face normals + vertex normals.
+    pub normals_ms: f64,
+    /// Copy back after an odd number of sub-steps + the UV-seam gather.
+    pub publish_ms: f64,
+    /// Host time from enqueueing the chain to its completion.
+    pub chain_ms: f64,
+    pub acquire_ms: f64,
+    pub release_ms: f64,
+    /// The whole frame on the host, acquire to release.
+    pub wall_ms: f64,
+}
+
+impl FrameTimings {
+    /// Kernel time of the chain (Laplacian + normals + publish).
+    pub fn kernels_ms(&self) -> f64 {
+        self.laplacian_ms + self.normals_ms + self.publish_ms
+    }
+    /// What interop adds to the chain.
+    pub fn overhead_ms(&self) -> f64 {
+        self.acquire_ms + self.release_ms
+    }
+}
+
+/// Smoothing of one GpuMesh; see the module docs.
+pub struct MeshSmoothing {
+    settings: SmoothingSettings,
+    interop: Box<dyn Interop>,
+    smoother: Smoother,
+    refused: Vec<String>,
+    last: FrameTimings,
+    reset_pending: bool,
+    frames: u64,
+}
+
+impl MeshSmoothing {
+    /// Smoothing for `gpu_mesh`, uploaded from `mesh`. Validates `settings.method`.
+    pub fn new(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        mesh: &Mesh,
+        settings: SmoothingSettings,
+        interop: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<MeshSmoothing> {
+        if mesh.positions.len() != gpu_mesh.welded_count {
+            return Err(anyhow!(
+                "{}: {} positions but the GPU mesh has {} welded vertices",
+                mesh.source,
+                mesh.positions.len(),
+                gpu_mesh.welded_count
+            ));
+        }
+        let centre = gpu_mesh.centre.to_array();
+        Self::build(
+            gl_ctx,
+            gpu_mesh,
+            &mesh.positions,
+            centre,
+            &mesh.triangles,
+            settings,
+            interop,
+            device,
+        )
+    }
+
+    /// As `new`, from what the GpuMesh's buffers hold (welded positions, relative to the
+    /// centre, and the index buffer mapped to welded positions): for meshes loaded by a scene.
+    pub fn from_gpu_mesh(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        settings: SmoothingSettings,
+        interop: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<MeshSmoothing> {
+        let (positions, triangles) = read_welded(gl_ctx.gl(), gpu_mesh)?;
+        Self::build(
+            gl_ctx, gpu_mesh, &positions, [0.0; 3], &triangles, settings, interop, device,
+        )
+    }
+
+    /// `positions` are welded, `centre` what to subtract to get the GpuMesh's frame.
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        triangles: &[[u32; 3]],
+        settings: SmoothingSettings,
+        interop_choice: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<MeshSmoothing> {
+        settings.method.validate()?;
+        let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
+        let full = Topology::build(positions.len(), triangles);
+        let smoothing = if settings.pin_boundary {
+            full.with_pinned(&full.boundary_vertices(triangles))
+        } else {
+            full.clone()
+        };
+        let smoother = Smoother::on_shared(
+            interop.cl(),
+            positions,
+            centre,
+            &smoothing,
+            &full,
+            triangles,
+            Precision::F32,
+            settings.weights,
+            settings.normal_weighting,
+            SharedBuffers {
+                positions: interop.cl_positions(),
+                normals: interop.cl_normals(),
+                position_of: &gpu_mesh.position_of,
+            },
+        )?;
+        let mut s = MeshSmoothing {
+            settings,
+            interop,
+            smoother,
+            refused,
+            last: FrameTimings::default(),
+            reset_pending: true,
+            frames: 0,
+        };
+        s.run_frame(gl_ctx.gl(), 0)?;
+        Ok(s)
+    }
+
+    /// Runs one frame now: a pending reset, then (if enabled) the chain. Returns its timings.
+    pub fn step(&mut self, gl: &glow::Context) -> anyhow::Result<&FrameTimings> {
+        let iterations = if self.settings.enabled {
+            self.settings.iterations_per_frame
+        } else {
+            0
+        };
+        self.run_frame(gl, iterations)
+    }
+
+    fn run_frame(
+        &mut self,
+        gl: &glow::Context,
+        iterations: usize,
+    ) -> anyhow::Result<&FrameTimings> {
+        if iterations == 0 && !self.reset_pending {
+            return Ok(&self.last);
+        }
+        self.smoother.timings.clear();
+        let t0 = Instant::now();
+        let acquired = self.interop.acquire(gl)?;
+        let acquire_ms = ms_since(t0);
+        if let Some(e) = &acquired {
+            self.smoother.wait_for(e);
+        }
+        let tc = Instant::now();
+        // Wait for the chain before releasing, so `release_ms` is the release alone (host-copy's
+        // blocking read would otherwise hide the kernels in it). Costs no overlap that matters:
+        // every backend waits for the chain before GL may draw anyway.
+        let chain =
+            self.enqueue_chain(iterations)
+                .and_then(|()| match self.smoother.last_event() {
+                    Some(e) => ocl::core::wait_for_event(e).map_err(anyhow::Error::from),
+                    None => Ok(()),
+                });
+        let chain_ms = ms_since(tc);
+        let t1 = Instant::now();
+        let last = self.smoother.last_event().cloned();
+        // Release even when the chain failed, so GL gets its buffers back.
+        let released = self.interop.release(gl, last.as_ref());
+        let release_ms = ms_since(t1);
+        chain?;
+        released?;
+        self.smoother.finish()?;
+        let t = &self.smoother.timings;
+        let sum = |v: &[f64]| v.iter().sum::<f64>();
+        self.last = FrameTimings {
+            sub_steps: t.laplacian_ms.len(),
+            laplacian_ms: sum(&t.laplacian_ms),
+            normals_ms: sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms),
+            publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
+            chain_ms,
+            acquire_ms,
+            release_ms,
+            wall_ms: ms_since(t0),
+        };
+        if iterations > 0 {
+            self.frames += 1;
+        }
+        Ok(&self.last)
+    }
+
+    fn enqueue_chain(&mut self, iterations: usize) -> anyhow::Result<()> {
+        if self.reset_pending {
+            self.smoother.reset()?;
+            self.reset_pending = false;
+        }
+        if iterations > 0 {
+            self.smoother.iterate(self.settings.method, iterations)?;
+            self.smoother.recompute_normals()?;
+            self.smoother.publish()?;
+        }
+        Ok(())
+    }
+
+    /// Restores the original positions (and their normals) at the next update.
+    pub fn reset(&mut self) {
+        self.reset_pending = true;
+        self.frames = 0;
+    }
+
+    /// Changes the method; an invalid λ/μ is refused with the reason and nothing changes.
+    pub fn set_method(&mut self, method: Method) -> Result<(), crate::params::ParamError> {
+        method.validate()?;
+        self.settings.method = method;
+        Ok(())
+    }
+
+    pub fn set_weights(&mut self, weights: Weights) {
+        self.settings.weights = weights;
+        self.smoother.weights = weights;
+    }
+
+    pub fn set_iterations_per_frame(&mut self, n: usize) {
+        self.settings.iterations_per_frame = n;
+    }
+
+    pub fn set_enabled(&mut self, enabled: bool) {
+        self.settings.enabled = enabled;
+    }
+
+    pub fn settings(&self) -> &SmoothingSettings {
+        &self.settings
+    }
+
+    /// Timings of the last frame that ran the chain.
+    pub fn last_timings(&self) -> &FrameTimings {
+        &self.last
+    }
+
+    pub fn backend(&self) -> InteropKind {
+        self.interop.kind()
+    }
+
+    /// Why each backend tried before this one was refused (`--interop auto`).
+    pub fn refused(&self) -> &[String] {
+        &self.refused
+    }
+
+    /// The CL device's label.
+    pub fn device(&self) -> String {
+        self.cl().device.label()
+    }
+
+    pub fn cl(&self) -> &ClContext {
+        self.interop.cl()
+    }
+
+    /// Frees GL objects the interop backend created (also what `Component::destroy` does).
+    pub fn destroy(&mut self, gl: &glow::Context) {
+        self.interop.destroy(gl);
+    }
+
+    /// Frames smoothed since creation or the last reset.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+}
+
+impl Component for MeshSmoothing {
+    fn update(&mut self, ctx: &mut UpdateContext) -> anyhow::Result<()> {
+        self.step(ctx.gl).context("MeshSmoothing")?;
+        Ok(())
+    }
+
+    fn destroy(&mut self, gl: &glow::Context) {
+        MeshSmoothing::destroy(self, gl);
+    }
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The welded positions (relative to the centre, as float64) and the triangles over them,
+/// read back from the GpuMesh's position and index buffers.
+type Welded = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+fn read_welded(gl: &glow::Context, m: &GpuMesh) -> anyhow::Result<Welded> {
+    let mut pos = vec![0u8; m.welded_count * 16];
+    let mut idx = vec![0u8; m.index_count * 4];
+    // SAFETY: sizes are those the buffers were created with; the VAO is unbound after.
+    unsafe {
+        gl.bind_buffer(glow::ARRAY_BUFFER, Some(m.position_vbo));
+        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut pos);
+        gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        gl.bind_vertex_array(Some(m.vao));
+        gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
+        gl.bind_vertex_array(None);
+    }
+    let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64;
+    let positions: Vec<[f64; 3]> = pos
+        .chunks_exact(16)
+        .map(|v| [f(&v[0..4]), f(&v[4..8]), f(&v[8..12])])
+        .collect();
+    if positions.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(anyhow!("the GPU mesh's positions are not all finite"));
+    }
+    let mut triangles = Vec::with_capacity(m.index_count / 3);
+    for t in idx.chunks_exact(12) {
+        let mut tri = [0u32; 3];
+        for (k, c) in t.chunks_exact(4).enumerate() {
+            let r = u32::from_ne_bytes([c[0], c[1], c[2], c[3]]) as usize;
+            tri[k] = *m
+                .position_of
+                .get(r)
+                .ok_or_else(|| anyhow!("index {r} past the {} render vertices", m.vertex_count))?;
+        }
+        triangles.push(tri);
+    }
+    Ok((positions, triangles))
+}

@@ -1,0 +1,154 @@
+//! The fallback interop backend: plain CL buffers that stand in for the GL VBOs; `release`
+//! reads them back and writes them into the VBOs with `glBufferSubData`. Works with any CL
+//! and any GL (PoCL + llvmpipe in CI), at the price of two transfers through the host a frame.
+
+use ocl::core::{self, Event, Mem, MemFlags};
+
+use super::{Interop, InteropError, InteropKind};
+use crate::compute::{device, smoother::ClContext, DeviceChoice};
+use crate::platform::GlContext;
+use crate::render::VertexBuffers;
+
+const KIND: InteropKind = InteropKind::HostCopy;
+
+/// The CL device host-copy would use, or why there is none.
+pub fn probe(choice: DeviceChoice) -> Result<String, String> {
+    pick(choice).map(|d| d.label())
+}
+
+fn pick(choice: DeviceChoice) -> Result<crate::compute::DeviceInfoSummary, String> {
+    match device::choose(choice) {
+        Ok(Some(d)) => Ok(d),
+        Ok(None) => {
+            Err("no OpenCL device (--device cpu or no ICD): nothing to run the chain on".into())
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// CL copies of the position and normal VBOs, and a host staging area for the copy back.
+pub struct HostCopy {
+    cl: ClContext,
+    buffers: VertexBuffers,
+    mems: [Mem; 2],
+    staging: Vec<u8>,
+    acquired: bool,
+}
+
+impl HostCopy {
+    /// CL buffers on the device `choice` picks, filled from the VBOs' current contents.
+    pub fn new(
+        gl_ctx: &dyn GlContext,
+        choice: DeviceChoice,
+        buffers: VertexBuffers,
+    ) -> Result<HostCopy, InteropError> {
+        let dev = pick(choice).map_err(|r| InteropError::unavailable(KIND, r))?;
+        let cl = ClContext::new(&dev)?;
+        let gl = gl_ctx.gl();
+        let mut staging = vec![0u8; buffers.bytes.max(16)];
+        let mut upload = |vbo: glow::Buffer| -> Result<Mem, InteropError> {
+            read_vbo(gl, vbo, &mut staging[..buffers.bytes]);
+            let words: Vec<f32> = staging
+                .chunks_exact(4)
+                .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            // SAFETY: `words` outlives the call; CL copies it (COPY_HOST_PTR).
+            Ok(unsafe {
+                core::create_buffer(
+                    &cl.context,
+                    MemFlags::new().read_write().copy_host_ptr(),
+                    words.len(),
+                    Some(&words),
+                )?
+            })
+        };
+        let mems = [upload(buffers.position)?, upload(buffers.normal)?];
+        Ok(HostCopy {
+            cl,
+            buffers,
+            mems,
+            staging,
+            acquired: false,
+        })
+    }
+}
+
+/// `glGetBufferSubData` of the first `dst.len()` bytes of `vbo`.
+fn read_vbo(gl: &glow::Context, vbo: glow::Buffer, dst: &mut [u8]) {
+    use glow::HasContext;
+    // SAFETY: `dst` is no longer than the buffer (`VertexBuffers::bytes`).
+    unsafe {
+        gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
+        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, dst);
+        gl.bind_buffer(glow::ARRAY_BUFFER, None);
+    }
+}
+
+impl Interop for HostCopy {
+    fn kind(&self) -> InteropKind {
+        KIND
+    }
+    fn cl(&self) -> &ClContext {
+        &self.cl
+    }
+    fn buffers(&self) -> VertexBuffers {
+        self.buffers
+    }
+    fn cl_positions(&self) -> &Mem {
+        &self.mems[0]
+    }
+    fn cl_normals(&self) -> &Mem {
+        &self.mems[1]
+    }
+
+    /// Nothing to hand over: the CL buffers are always CL's.
+    fn acquire(&mut self, _gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+        if self.acquired {
+            return Err(InteropError::Misuse("acquire twice without release".into()));
+        }
+        self.acquired = true;
+        Ok(None)
+    }
+
+    /// Blocking reads after `after`, then `glBufferSubData` into each VBO. Returns the last
+    /// read's event.
+    fn release(
+        &mut self,
+        gl: &glow::Context,
+        after: Option<&Event>,
+    ) -> Result<Option<Event>, InteropError> {
+        use glow::HasContext;
+        if !self.acquired {
+            return Err(InteropError::Misuse("release without acquire".into()));
+        }
+        self.acquired = false;
+        let bytes = self.buffers.bytes;
+        let mut last = None;
+        for (mem, vbo) in self
+            .mems
+            .iter()
+            .zip([self.buffers.position, self.buffers.normal])
+        {
+            let dst = &mut self.staging[..bytes];
+            let mut event = Event::null();
+            // SAFETY: blocking read into a live slice of exactly the buffer's size.
+            unsafe {
+                core::enqueue_read_buffer(
+                    &self.cl.queue,
+                    mem,
+                    true,
+                    0,
+                    dst,
+                    after,
+                    Some(&mut event),
+                )?;
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, dst);
+            }
+            last = Some(event);
+        }
+        // SAFETY: unbinding is always valid.
+        unsafe { gl.bind_buffer(glow::ARRAY_BUFFER, None) };
+        Ok(last)
+    }
+}

@@ -1,0 +1,282 @@
+//! CL ↔ GL interop (thesis §5.6): the OpenCL chain writes the very buffers OpenGL draws.
+//!
+//! Three backends sit behind one trait, [`Interop`] (see DESIGN.md, "Interop"):
+//! * [`InteropKind::GlSharing`] — the thesis' path: `cl_khr_gl_sharing`, `clCreateFromGLBuffer`
+//!   on the VBOs, `clEnqueueAcquire/ReleaseGLObjects` ([`gl_sharing`]).
+//! * [`InteropKind::ExternalMemory`] — Vulkan-exported memory imported by GL and CL
+//!   (`external_memory`, written by another engineer against this trait).
+//! * [`InteropKind::HostCopy`] — plain CL buffers, read back into the GL VBOs on release
+//!   ([`host_copy`]); works everywhere (PoCL + llvmpipe in CI).
+//!
+//! # The contract every backend keeps
+//! * A backend owns its CL context and in-order profiling queue ([`Interop::cl`]): gl-sharing
+//!   needs a context made with GL properties, external-memory one on the GL device's UUID.
+//!   The smoothing chain is enqueued on that queue.
+//! * [`Interop::cl_positions`] and [`Interop::cl_normals`] are `vec4` float32 buffers of
+//!   [`VertexBuffers::vertex_count`] render vertices, in [`GpuMesh`]'s layout: the first
+//!   `welded_count` are the welded positions (relative to the mesh centre), UV-seam copies
+//!   after. They ARE the GL VBOs (shared backends) or stand in for them (host-copy).
+//! * Each frame: [`Interop::acquire`] → the chain, waiting on the returned event →
+//!   [`Interop::release`] with the chain's last event. Between the two, CL owns the buffers
+//!   and GL must not touch them; once `release` returns, GL commands issued afterwards see
+//!   every CL write (the backend did whatever sync it needs: `clFinish`, an event wait, a
+//!   copy). Outside the bracket CL must not touch them.
+//! * `release` may replace nothing in GL state other than the bound `ARRAY_BUFFER`, which it
+//!   leaves unbound.
+//! * [`Interop::destroy`] frees GL objects the backend created (external-memory's imported
+//!   buffers); the CL objects drop with the backend.
+
+pub mod external_memory;
+pub mod gl_sharing;
+pub mod host_copy;
+pub mod vulkan;
+
+use std::fmt;
+
+use ocl::core::Event;
+
+use crate::compute::{smoother::ClContext, ComputeError, DeviceChoice};
+use crate::platform::GlContext;
+use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
+
+pub use gl_sharing::GlSharing;
+pub use host_copy::HostCopy;
+
+/// The backend in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InteropKind {
+    GlSharing,
+    ExternalMemory,
+    HostCopy,
+}
+
+impl InteropKind {
+    /// The order `auto` tries them in: zero-copy first.
+    pub const AUTO_ORDER: [InteropKind; 3] = [
+        InteropKind::GlSharing,
+        InteropKind::ExternalMemory,
+        InteropKind::HostCopy,
+    ];
+
+    /// Whether CL writes the GL buffers themselves (no copy through the host).
+    pub fn is_zero_copy(self) -> bool {
+        !matches!(self, InteropKind::HostCopy)
+    }
+}
+
+impl fmt::Display for InteropKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            InteropKind::GlSharing => "gl-sharing",
+            InteropKind::ExternalMemory => "external-memory",
+            InteropKind::HostCopy => "host-copy",
+        })
+    }
+}
+
+/// What `--interop` asks for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InteropChoice {
+    /// gl-sharing, then external-memory, then host-copy: the first that works.
+    #[default]
+    Auto,
+    /// `cl_khr_gl_sharing` (the thesis' path).
+    GlSharing,
+    /// Vulkan-exported memory imported by GL and CL.
+    ExternalMemory,
+    /// Plain CL buffers copied into the GL buffers through the host.
+    HostCopy,
+}
+
+impl InteropChoice {
+    /// The backends this choice may use, in the order they are tried.
+    pub fn candidates(self) -> &'static [InteropKind] {
+        match self {
+            InteropChoice::Auto => &InteropKind::AUTO_ORDER,
+            InteropChoice::GlSharing => &[InteropKind::GlSharing],
+            InteropChoice::ExternalMemory => &[InteropKind::ExternalMemory],
+            InteropChoice::HostCopy => &[InteropKind::HostCopy],
+        }
+    }
+}
+
+impl fmt::Display for InteropChoice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InteropChoice::Auto => f.write_str("auto"),
+            InteropChoice::GlSharing => InteropKind::GlSharing.fmt(f),
+            InteropChoice::ExternalMemory => InteropKind::ExternalMemory.fmt(f),
+            InteropChoice::HostCopy => InteropKind::HostCopy.fmt(f),
+        }
+    }
+}
+
+/// What can go wrong in the interop layer.
+#[derive(Debug, thiserror::Error)]
+pub enum InteropError {
+    /// This backend cannot work here; `reason` says why (a missing extension, a refusing
+    /// driver). `auto` moves on to the next one; an explicit `--interop` reports it.
+    #[error("the {kind} interop backend is not available: {reason}")]
+    Unavailable { kind: InteropKind, reason: String },
+    /// Every candidate refused (only when `auto` could not even use host-copy).
+    #[error("no interop backend works here:\n  {}", .0.join("\n  "))]
+    NoneAvailable(Vec<String>),
+    #[error("OpenCL: {0}")]
+    Compute(#[from] ComputeError),
+    #[error("OpenCL call failed: {0}")]
+    Cl(#[from] ocl::core::Error),
+    #[error("OpenGL: {0}")]
+    Gl(String),
+    /// A caller broke the contract (wrong sizes, acquire twice): a bug, reported, not a panic.
+    #[error("interop misuse: {0}")]
+    Misuse(String),
+}
+
+impl InteropError {
+    pub fn unavailable(kind: InteropKind, reason: impl Into<String>) -> InteropError {
+        InteropError::Unavailable {
+            kind,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// One CL↔GL interop backend: CL memory objects for a mesh's position and normal VBOs,
+/// and the acquire/release bracket around each frame's chain. See the module docs.
+pub trait Interop {
+    /// Which backend this is.
+    fn kind(&self) -> InteropKind;
+    /// The CL context and queue the chain must run on.
+    fn cl(&self) -> &ClContext;
+    /// The GL side: VBO names and sizes (external-memory's are the imported buffers).
+    fn buffers(&self) -> VertexBuffers;
+    /// `vec4` f32 positions of all render vertices (welded first), relative to the centre.
+    fn cl_positions(&self) -> &ocl::core::Mem;
+    /// `vec4` f32 unit normals of all render vertices (w = 0).
+    fn cl_normals(&self) -> &ocl::core::Mem;
+    /// Hands the buffers to CL. The chain's first command must wait on the returned event
+    /// (`None`: nothing to wait for).
+    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError>;
+    /// Hands the buffers back to GL once `after` (the chain's last command) completes; on
+    /// return GL sees every CL write. Returns the release command's event, complete, for
+    /// profiling (`None` when the backend has no such CL command).
+    fn release(
+        &mut self,
+        gl: &glow::Context,
+        after: Option<&Event>,
+    ) -> Result<Option<Event>, InteropError>;
+    /// Frees GL objects the backend created; default: none.
+    fn destroy(&mut self, _gl: &glow::Context) {}
+}
+
+/// Creates the backend `choice` asks for on `mesh`'s position and normal VBOs, using the CL
+/// device `device` picks (gl-sharing asks GL which device instead). Returns the backend and,
+/// for `auto`, why each one before it was refused (also logged). External-memory may replace
+/// the mesh's VBOs ([`GpuMesh::set_vertex_buffers`]), hence `&mut`.
+pub fn create(
+    choice: InteropChoice,
+    gl_ctx: &dyn GlContext,
+    device: DeviceChoice,
+    mesh: &mut GpuMesh,
+) -> Result<(Box<dyn Interop>, Vec<String>), InteropError> {
+    let mut refused = Vec::new();
+    for &kind in choice.candidates() {
+        match create_kind(kind, gl_ctx, device, mesh) {
+            Ok(backend) => {
+                log::info!(
+                    "interop: using {kind}{}",
+                    if refused.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", refused.join("; "))
+                    }
+                );
+                return Ok((backend, refused));
+            }
+            // An explicit request reports its own refusal as it is.
+            Err(e) if choice != InteropChoice::Auto => return Err(e),
+            Err(e) => {
+                let why = match e {
+                    InteropError::Unavailable { kind, reason } => format!("{kind}: {reason}"),
+                    other => format!("{kind}: {other}"),
+                };
+                log::info!("interop: {why}");
+                refused.push(why);
+            }
+        }
+    }
+    Err(InteropError::NoneAvailable(refused))
+}
+
+/// Creates one backend.
+pub fn create_kind(
+    kind: InteropKind,
+    gl_ctx: &dyn GlContext,
+    device: DeviceChoice,
+    mesh: &mut GpuMesh,
+) -> Result<Box<dyn Interop>, InteropError> {
+    Ok(match kind {
+        InteropKind::GlSharing => Box::new(GlSharing::new(gl_ctx, mesh.vertex_buffers())?),
+        InteropKind::ExternalMemory => try_external_memory(gl_ctx, device, mesh)?,
+        InteropKind::HostCopy => Box::new(HostCopy::new(gl_ctx, device, mesh.vertex_buffers())?),
+    })
+}
+
+/// Whether each backend would work with this GL context, without creating buffers:
+/// `Ok(device label)` or `Err(reason)`, for `pbrcl info`.
+pub fn probe(
+    gl_ctx: &dyn GlContext,
+    device: DeviceChoice,
+) -> Vec<(InteropKind, Result<String, String>)> {
+    InteropKind::AUTO_ORDER
+        .iter()
+        .map(|&kind| {
+            let r = match kind {
+                InteropKind::GlSharing => gl_sharing::probe(gl_ctx),
+                InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
+                InteropKind::HostCopy => host_copy::probe(device),
+            };
+            (kind, r)
+        })
+        .collect()
+}
+
+fn try_external_memory(
+    gl_ctx: &dyn GlContext,
+    device: DeviceChoice,
+    mesh: &mut GpuMesh,
+) -> Result<Box<dyn Interop>, InteropError> {
+    Ok(Box::new(external_memory::attach(gl_ctx, device, mesh)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_match_the_cli() {
+        use clap::ValueEnum;
+        for (kind, choice) in [
+            (InteropKind::GlSharing, InteropChoice::GlSharing),
+            (InteropKind::ExternalMemory, InteropChoice::ExternalMemory),
+            (InteropKind::HostCopy, InteropChoice::HostCopy),
+        ] {
+            let pv = choice.to_possible_value().expect("not skipped");
+            assert_eq!(pv.get_name(), kind.to_string());
+            assert_eq!(choice.to_string(), kind.to_string());
+            assert_eq!(choice.candidates(), &[kind]);
+        }
+        assert_eq!(
+            InteropChoice::Auto.candidates(),
+            &[
+                InteropKind::GlSharing,
+                InteropKind::ExternalMemory,
+                InteropKind::HostCopy
+            ]
+        );
+        assert!(!InteropKind::HostCopy.is_zero_copy());
+        assert!(InteropKind::GlSharing.is_zero_copy());
+    }
+}

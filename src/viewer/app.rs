@@ -1,0 +1,418 @@
+//! The winit 0.30 application: creates the window on `resumed`, renders a frame on every
+//! `RedrawRequested` (update, then `Scene::render` into the default framebuffer), turns input
+//! into orbit gestures and smoothing parameters, and stops on a key, `--frames` or an error.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use winit::application::ApplicationHandler;
+use winit::dpi::LogicalSize;
+use winit::event::{ElementState, KeyEvent, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
+use winit::window::{Window, WindowId};
+
+use super::controls::{MethodKind, SmoothingControls};
+use super::input::{self, Action, MouseState};
+use super::smoothing::SmoothingHook;
+use super::title::{self, FrameStats};
+use super::{rig, screenshot, ViewerOptions};
+use crate::engine::{scene_file, Scene};
+use crate::platform::window::{WindowContext, WindowOptions};
+use crate::platform::GlContext;
+use crate::render::{PbrPass, RenderTarget};
+
+/// The event-loop handler; `error` carries a failure out of `run_app`.
+pub struct App {
+    options: ViewerOptions,
+    state: Option<Running>,
+    pub error: Option<anyhow::Error>,
+    /// Set once the window existed and was closed, so a second `resumed` doesn't reopen it.
+    done: bool,
+}
+
+/// Everything that lives as long as the window.
+struct Running {
+    ctx: WindowContext,
+    pass: PbrPass,
+    scene: Scene,
+    scene_name: String,
+    smoothing: SmoothingHook,
+    controls: SmoothingControls,
+    mouse: MouseState,
+    scale_factor: f64,
+    stats: FrameStats,
+    last_frame: Option<Instant>,
+    frames: u64,
+    screenshot_request: Option<PathBuf>,
+    /// Whether `--screenshot` has been written (by the last of `--frames`).
+    saved_final: bool,
+    /// A message for the title (a refused key, a saved screenshot) and when it was shown.
+    note: Option<(String, Instant)>,
+}
+
+impl App {
+    pub fn new(options: ViewerOptions) -> App {
+        App {
+            options,
+            state: None,
+            error: None,
+            done: false,
+        }
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        self.error.get_or_insert(e);
+        self.shutdown(event_loop);
+    }
+
+    /// Frees GL objects while the context is still current, then leaves the loop.
+    fn shutdown(&mut self, event_loop: &ActiveEventLoop) {
+        if let Some(mut s) = self.state.take() {
+            let gl = s.ctx.gl();
+            s.scene.destroy(gl);
+            s.pass.destroy(gl);
+        }
+        self.done = true;
+        event_loop.exit();
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.state.is_some() || self.done {
+            return;
+        }
+        match Running::new(event_loop, &self.options) {
+            Ok(s) => {
+                s.ctx.window().request_redraw();
+                self.state = Some(s);
+                event_loop.set_control_flow(ControlFlow::Poll);
+            }
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(s) = self.state.as_mut() else {
+            return;
+        };
+        let outcome = match event {
+            WindowEvent::CloseRequested => Ok(Flow::Quit),
+            WindowEvent::Resized(size) => {
+                s.ctx.resize(size.width, size.height);
+                s.ctx.window().request_redraw();
+                Ok(Flow::Continue)
+            }
+            WindowEvent::ScaleFactorChanged { scale_factor, .. } => {
+                // The physical size changes with the factor; winit sends `Resized` too, but the
+                // surface must not lag a frame behind if it comes late.
+                s.scale_factor = scale_factor;
+                let size = s.ctx.window().inner_size();
+                s.ctx.resize(size.width, size.height);
+                Ok(Flow::Continue)
+            }
+            WindowEvent::KeyboardInput { event, .. } => Ok(s.key(&event)),
+            WindowEvent::MouseInput { state, button, .. } => {
+                match state {
+                    ElementState::Pressed => s.mouse.pressed(button),
+                    ElementState::Released => s.mouse.released(button),
+                }
+                Ok(Flow::Continue)
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                if let Some((drag, dx, dy)) = s.mouse.moved(position.x, position.y) {
+                    let (_, h) = s.ctx.size();
+                    rig::drag(&mut s.scene, drag, dx, dy, h, s.scale_factor);
+                }
+                Ok(Flow::Continue)
+            }
+            WindowEvent::CursorLeft { .. } | WindowEvent::Focused(false) => {
+                // A release outside the window never arrives: end any drag.
+                s.mouse = MouseState::default();
+                Ok(Flow::Continue)
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let notches = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y as f64,
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+                rig::zoom(&mut s.scene, notches);
+                Ok(Flow::Continue)
+            }
+            WindowEvent::RedrawRequested => s.frame(&self.options),
+            _ => Ok(Flow::Continue),
+        };
+        match outcome {
+            Ok(Flow::Continue) => {}
+            Ok(Flow::Quit) => {
+                // `--screenshot` without `--frames`: the frame on screen when the user quit.
+                let pending = self.options.screenshot.clone().filter(|_| !s.saved_final);
+                match pending.map(|p| s.redraw_to_png(&p)).transpose() {
+                    Ok(_) => self.shutdown(event_loop),
+                    Err(e) => self.fail(event_loop, e),
+                }
+            }
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        // Continuous rendering: smoothing changes the mesh every frame, and the title's frame
+        // time should mean something.
+        if let Some(s) = &self.state {
+            s.ctx.window().request_redraw();
+        }
+    }
+}
+
+/// Whether the loop goes on after an event.
+enum Flow {
+    Continue,
+    Quit,
+}
+
+impl Running {
+    fn new(event_loop: &ActiveEventLoop, o: &ViewerOptions) -> anyhow::Result<Running> {
+        let attributes = Window::default_attributes()
+            .with_title("pbrcl")
+            .with_inner_size(LogicalSize::new(o.width, o.height));
+        let ctx = WindowContext::new(
+            event_loop,
+            attributes,
+            WindowOptions {
+                samples: o.samples,
+                vsync: o.vsync,
+            },
+        )?;
+        let gl = ctx.gl();
+        let pass = PbrPass::new(gl)?;
+        let (mut scene, scene_name) = match &o.input {
+            None => (scene_file::default_scene(gl)?, "default scene".to_string()),
+            Some(p) => {
+                let scene = if p
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+                {
+                    scene_file::load_file(gl, p)?
+                } else {
+                    scene_file::scene_for_mesh(gl, p)?
+                };
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| p.display().to_string());
+                (scene, name)
+            }
+        };
+        for w in &scene.warnings {
+            eprintln!("warning: {w}");
+        }
+        rig::ensure_orbit(&mut scene)?;
+        let controls = o.controls;
+        let smoothing = match SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls) {
+            Ok(h) => h,
+            Err(e) if controls.running => return Err(e.context("starting the smoothing")),
+            Err(e) => {
+                eprintln!("warning: smoothing unavailable: {e:#}");
+                SmoothingHook::unavailable_because(format!("{e:#}"))
+            }
+        };
+        if controls.running {
+            if let Some(why) = smoothing.unavailable() {
+                anyhow::bail!("--smooth: smoothing is unavailable: {why}");
+            }
+        }
+        let info = ctx.info();
+        let (w, h) = ctx.size();
+        println!(
+            "pbrcl view: {scene_name}, {w}×{h} px, {} ({}, {}, {} samples), {}",
+            info.renderer,
+            info.version_string,
+            ctx.backend(),
+            ctx.samples(),
+            match smoothing.unavailable() {
+                Some(why) => format!("no smoothing ({why})"),
+                None => format!("smoothing via {}", smoothing.backend()),
+            }
+        );
+        println!("keys: {}", input::HELP);
+        let scale_factor = ctx.window().scale_factor();
+        Ok(Running {
+            ctx,
+            pass,
+            scene,
+            scene_name,
+            smoothing,
+            controls,
+            mouse: MouseState::default(),
+            scale_factor,
+            stats: FrameStats::new(Instant::now()),
+            last_frame: None,
+            frames: 0,
+            screenshot_request: None,
+            saved_final: false,
+            note: None,
+        })
+    }
+
+    /// Shows `msg` in the title for a few seconds and on the terminal.
+    fn note(&mut self, msg: String) {
+        eprintln!("{msg}");
+        self.note = Some((msg, Instant::now()));
+    }
+
+    fn key(&mut self, event: &KeyEvent) -> Flow {
+        if event.state != ElementState::Pressed {
+            return Flow::Continue;
+        }
+        let Some(action) = input::action_for_key(&event.logical_key, event.physical_key) else {
+            return Flow::Continue;
+        };
+        if event.repeat && !action.repeats() {
+            return Flow::Continue;
+        }
+        let smoothing_action = !matches!(action, Action::Screenshot | Action::Quit);
+        if smoothing_action {
+            if let Some(why) = self.smoothing.unavailable() {
+                let msg = format!("smoothing unavailable: {why}");
+                self.note(msg);
+                return Flow::Continue;
+            }
+        }
+        let c = &mut self.controls;
+        let result = match action {
+            Action::Quit => return Flow::Quit,
+            Action::Screenshot => {
+                self.screenshot_request = Some(screenshot::default_path());
+                Ok(())
+            }
+            Action::ToggleSmoothing => {
+                c.running = !c.running;
+                Ok(())
+            }
+            Action::Taubin => c.set_kind(MethodKind::Taubin),
+            Action::Gaussian => c.set_kind(MethodKind::Gaussian),
+            Action::MoreIterations => {
+                c.step_iterations(true);
+                Ok(())
+            }
+            Action::FewerIterations => {
+                c.step_iterations(false);
+                Ok(())
+            }
+            Action::LambdaDown => c.step_lambda(-1),
+            Action::LambdaUp => c.step_lambda(1),
+            Action::MuDown => c.step_mu(-1),
+            Action::MuUp => c.step_mu(1),
+            Action::ResetMesh => self
+                .smoothing
+                .reset(&mut self.scene)
+                .map_err(|e| format!("{e:#}")),
+        };
+        match result {
+            Ok(()) if smoothing_action => {
+                let msg = self.controls.describe();
+                self.note(msg);
+            }
+            Ok(()) => {}
+            Err(e) => self.note(format!("refused: {e}")),
+        }
+        Flow::Continue
+    }
+
+    /// One frame: update (orbit, smoothing), render into the window, screenshot, swap.
+    fn frame(&mut self, o: &ViewerOptions) -> anyhow::Result<Flow> {
+        let now = Instant::now();
+        let dt = self
+            .last_frame
+            .map(|t| now.duration_since(t).as_secs_f64())
+            .unwrap_or(0.0);
+        self.last_frame = Some(now);
+        let (w, h) = self.ctx.size();
+        if w == 0 || h == 0 {
+            return Ok(Flow::Continue); // minimised
+        }
+        self.smoothing.apply(&mut self.scene, &self.controls);
+        let gl = self.ctx.gl();
+        self.scene.update(gl, dt)?;
+        self.scene.render(
+            gl,
+            &self.pass,
+            &RenderTarget::Default {
+                width: w,
+                height: h,
+            },
+        )?;
+        self.frames += 1;
+        let last = o.frames.is_some_and(|n| self.frames >= n);
+        let path = if last {
+            o.screenshot.clone().or(self.screenshot_request.take())
+        } else {
+            self.screenshot_request.take()
+        };
+        if let Some(path) = path {
+            self.save_back_buffer(&path)?;
+            self.saved_final |= last;
+        }
+        self.ctx.swap_buffers()?;
+        let kernels = if self.controls.running {
+            self.smoothing.last_kernel_ms(&mut self.scene)
+        } else {
+            None
+        };
+        if self.frames > 1 {
+            self.stats.add(dt * 1e3, kernels);
+        }
+        self.refresh_title(now);
+        Ok(if last { Flow::Quit } else { Flow::Continue })
+    }
+
+    /// Writes the back buffer (the frame just rendered, not yet swapped) to `path`.
+    fn save_back_buffer(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        let (w, h) = self.ctx.size();
+        let img = screenshot::read_back_buffer(self.ctx.gl(), w, h);
+        screenshot::save(&img, path)?;
+        self.note(format!("screenshot: {} ({w}×{h})", path.display()));
+        Ok(())
+    }
+
+    /// Renders the current state once more (no update) and saves it: the back buffer is
+    /// undefined after a swap, so the last shown frame can't be read back.
+    fn redraw_to_png(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        let (w, h) = self.ctx.size();
+        if w == 0 || h == 0 {
+            anyhow::bail!(
+                "{}: the window is minimised, no frame to save",
+                path.display()
+            );
+        }
+        self.scene.render(
+            self.ctx.gl(),
+            &self.pass,
+            &RenderTarget::Default {
+                width: w,
+                height: h,
+            },
+        )?;
+        self.save_back_buffer(path)
+    }
+
+    fn refresh_title(&mut self, now: Instant) {
+        let Some(avg) = self.stats.take_if_due(now) else {
+            return;
+        };
+        let smoothing = match self.smoothing.unavailable() {
+            Some(_) => "smoothing unavailable".to_string(),
+            None => self.controls.describe(),
+        };
+        let mut t =
+            title::format_title(&self.scene_name, &avg, self.smoothing.backend(), &smoothing);
+        if let Some((msg, at)) = &self.note {
+            if now.duration_since(*at) < title::NOTE_DURATION {
+                t = format!("{t} | {msg}");
+            }
+        }
+        log::debug!("title: {t}");
+        self.ctx.window().set_title(&t);
+    }
+}

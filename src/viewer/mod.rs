@@ -1,0 +1,70 @@
+//! The desktop viewer (`pbrcl view`): the PBR scene in a window, with live smoothing.
+//!
+//! The window is one more render target: each frame runs `Scene::update` and then
+//! `Scene::render` into [`crate::render::RenderTarget::Default`], the same path headless
+//! rendering takes into an FBO. Modules: [`app`] (the winit event loop), [`input`] (keys and
+//! gestures), [`controls`] (smoothing parameters kept valid), [`rig`] (orbit camera),
+//! [`title`] (frame statistics), [`screenshot`], [`smoothing`] (the MeshSmoothing hook).
+
+pub mod app;
+pub mod controls;
+pub mod input;
+pub mod rig;
+pub mod screenshot;
+pub mod smoothing;
+pub mod title;
+
+use std::path::PathBuf;
+
+use winit::event_loop::EventLoop;
+
+pub use controls::{MethodKind, SmoothingControls};
+pub use smoothing::SmoothingSetup;
+
+/// The message for a machine without a display server.
+pub const NO_DISPLAY: &str = "no X11/Wayland display: use `pbrcl render` for headless PNG \
+output, or run under Xvfb (xvfb-run -a pbrcl view)";
+
+/// What `pbrcl view` was asked to show and how.
+#[derive(Clone, Debug)]
+pub struct ViewerOptions {
+    /// A scene (.toml) or a mesh; `None` shows the embedded default scene.
+    pub input: Option<PathBuf>,
+    /// Initial window size in logical pixels.
+    pub width: u32,
+    pub height: u32,
+    /// Wanted MSAA samples of the window's framebuffer.
+    pub samples: u8,
+    pub vsync: bool,
+    /// Exit after this many frames (tests, scripted screenshots).
+    pub frames: Option<u64>,
+    /// Save the last frame here.
+    pub screenshot: Option<PathBuf>,
+    /// Initial smoothing parameters (`running`: `--smooth`).
+    pub controls: SmoothingControls,
+    pub setup: SmoothingSetup,
+}
+
+/// Opens the window and runs until it is closed, Esc/Q, `--frames` or an error.
+pub fn run(options: ViewerOptions) -> anyhow::Result<()> {
+    if !has_display() {
+        anyhow::bail!("{NO_DISPLAY}");
+    }
+    let event_loop = EventLoop::new().map_err(|e| anyhow::anyhow!("{NO_DISPLAY}\n  ({e})"))?;
+    let mut app = app::App::new(options);
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| anyhow::anyhow!("the window's event loop failed: {e}"))?;
+    match app.error.take() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Whether `DISPLAY`, `WAYLAND_DISPLAY` or `WAYLAND_SOCKET` names a display server (empty
+/// values count as unset, as winit treats them).
+pub fn has_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}

@@ -1,0 +1,156 @@
+//! The viewer's hook into live smoothing: attaches the engine's
+//! [`MeshSmoothing`] component to the scene's first mesh actor and forwards the keys'
+//! parameters to it. The only viewer file that knows that component's API.
+
+use std::rc::Rc;
+
+use anyhow::{anyhow, bail};
+
+use super::controls::SmoothingControls;
+use crate::compute::{DeviceChoice, Precision};
+use crate::engine::components::{MeshSmoothing, SmoothingSettings};
+use crate::engine::{Actor, MeshRenderer, Scene};
+use crate::interop::InteropChoice;
+use crate::params::{NormalWeighting, Weights};
+use crate::platform::window::WindowContext;
+
+/// What the command line asked of the smoothing (besides the keys' parameters).
+#[derive(Clone, Copy, Debug)]
+pub struct SmoothingSetup {
+    pub interop: InteropChoice,
+    pub device: DeviceChoice,
+    pub weights: Weights,
+    pub normals: NormalWeighting,
+    pub precision: Precision,
+    pub pin_boundary: bool,
+}
+
+/// Live smoothing on the scene's mesh, or the reason there is none.
+pub struct SmoothingHook {
+    /// Child indices from the root to the actor carrying the component.
+    path: Vec<usize>,
+    unavailable: Option<String>,
+    backend: String,
+    /// The parameters last handed over, so the component is only told about changes.
+    applied: Option<SmoothingControls>,
+}
+
+impl SmoothingHook {
+    /// Creates the interop backend and the CL chain on the first mesh actor of `scene`
+    /// (depth first) and puts the component on that actor.
+    pub fn attach(
+        scene: &mut Scene,
+        ctx: &WindowContext,
+        setup: &SmoothingSetup,
+        controls: &SmoothingControls,
+    ) -> anyhow::Result<SmoothingHook> {
+        if setup.precision != Precision::F32 {
+            bail!("live smoothing runs in float32 (the GL buffers are vec4 f32): drop --precision");
+        }
+        let path = mesh_actor_path(&scene.root)
+            .ok_or_else(|| anyhow!("the scene has no mesh to smooth"))?;
+        let actor = actor_at(&mut scene.root, &path).ok_or_else(|| anyhow!("mesh actor moved"))?;
+        let renderer = actor
+            .component_mut::<MeshRenderer>()
+            .ok_or_else(|| anyhow!("mesh actor without a MeshRenderer"))?;
+        let gpu_mesh = Rc::get_mut(&mut renderer.mesh).ok_or_else(|| {
+            anyhow!(
+                "the mesh is drawn by several actors; smoothing needs one that only this actor uses"
+            )
+        })?;
+        let settings = SmoothingSettings {
+            method: controls.method(),
+            weights: setup.weights,
+            normal_weighting: setup.normals,
+            iterations_per_frame: controls.iterations_per_frame,
+            enabled: controls.running,
+            pin_boundary: setup.pin_boundary,
+        };
+        let smoothing =
+            MeshSmoothing::from_gpu_mesh(ctx, gpu_mesh, settings, setup.interop, setup.device)?;
+        // The device's name without its driver details: the title has little room.
+        let device = smoothing.device();
+        let short = device.split(" (").next().unwrap_or(&device);
+        let backend = format!("{} on {short}", smoothing.backend());
+        actor.components.push(Box::new(smoothing));
+        Ok(SmoothingHook {
+            path,
+            unavailable: None,
+            backend,
+            applied: Some(*controls),
+        })
+    }
+
+    /// A hook that only says why there is no smoothing.
+    pub fn unavailable_because(reason: String) -> SmoothingHook {
+        SmoothingHook {
+            path: Vec::new(),
+            unavailable: Some(reason),
+            backend: "no smoothing".into(),
+            applied: None,
+        }
+    }
+
+    /// Why smoothing can't run, if it can't.
+    pub fn unavailable(&self) -> Option<&str> {
+        self.unavailable.as_deref()
+    }
+
+    fn component<'a>(&self, scene: &'a mut Scene) -> Option<&'a mut MeshSmoothing> {
+        actor_at(&mut scene.root, &self.path)?.component_mut::<MeshSmoothing>()
+    }
+
+    /// Hands the current parameters to the component (before `Scene::update`). The controls
+    /// only hold valid methods, so `set_method` refusing would be a bug: it is logged.
+    pub fn apply(&mut self, scene: &mut Scene, controls: &SmoothingControls) {
+        if self.unavailable.is_some() || self.applied == Some(*controls) {
+            return;
+        }
+        let Some(s) = self.component(scene) else {
+            return;
+        };
+        s.set_enabled(controls.running);
+        s.set_iterations_per_frame(controls.iterations_per_frame);
+        if let Err(e) = s.set_method(controls.method()) {
+            log::warn!("smoothing refused {}: {e}", controls.method());
+        }
+        self.applied = Some(*controls);
+    }
+
+    /// Puts the mesh back as loaded (at the next update).
+    pub fn reset(&mut self, scene: &mut Scene) -> anyhow::Result<()> {
+        self.component(scene)
+            .ok_or_else(|| anyhow!("no smoothing on this scene"))?
+            .reset();
+        Ok(())
+    }
+
+    /// The kernels' time (CL events: Laplacian steps, normals, publish) of the last frame
+    /// that ran them, in ms.
+    pub fn last_kernel_ms(&self, scene: &mut Scene) -> Option<f64> {
+        let s = self.component(scene)?;
+        (s.last_timings().sub_steps > 0).then(|| s.last_timings().kernels_ms())
+    }
+
+    /// The interop backend and CL device, for the title.
+    pub fn backend(&self) -> &str {
+        &self.backend
+    }
+}
+
+/// Child indices to the first actor (depth first) with a MeshRenderer.
+fn mesh_actor_path(actor: &Actor) -> Option<Vec<usize>> {
+    if actor.component::<MeshRenderer>().is_some() {
+        return Some(Vec::new());
+    }
+    actor.children.iter().enumerate().find_map(|(i, c)| {
+        mesh_actor_path(c).map(|mut p| {
+            p.insert(0, i);
+            p
+        })
+    })
+}
+
+fn actor_at<'a>(root: &'a mut Actor, path: &[usize]) -> Option<&'a mut Actor> {
+    path.iter().try_fold(root, |a, &i| a.children.get_mut(i))
+}

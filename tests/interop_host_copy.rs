@@ -1,0 +1,420 @@
+//! The interop layer on PoCL + llvmpipe: host-copy leaves exactly the kernels' result in the GL
+//! buffers, `auto` falls back to it with the reasons logged, explicit unavailable backends are
+//! clear errors; plus the per-frame cost of the chain on GL-backed vs plain CL buffers.
+
+mod common;
+
+use std::sync::{Mutex, OnceLock};
+
+use glow::HasContext;
+use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::{median, DeviceChoice, Precision, Smoother};
+use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
+use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
+use pbrcl::mesh::{generate, Mesh, Topology};
+use pbrcl::params::{Method, NormalWeighting, Weights};
+use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
+use pbrcl::render::GpuMesh;
+
+fn context() -> HeadlessContext {
+    let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
+        Ok("egl") => GlBackend::Egl,
+        Ok("osmesa") => GlBackend::Osmesa,
+        _ => GlBackend::Auto,
+    };
+    HeadlessContext::new(backend)
+        .expect("a headless GL 4.5 context (install libegl-mesa0 or libosmesa6)")
+}
+
+/// Records every log line, so a test can see what `auto` logged.
+struct Recorder(Mutex<Vec<String>>);
+
+impl log::Log for Recorder {
+    fn enabled(&self, _: &log::Metadata) -> bool {
+        true
+    }
+    fn log(&self, r: &log::Record) {
+        if r.target().starts_with("pbrcl") {
+            self.0.lock().unwrap().push(format!("{}", r.args()));
+        }
+    }
+    fn flush(&self) {}
+}
+
+fn recorder() -> &'static Recorder {
+    static R: OnceLock<&'static Recorder> = OnceLock::new();
+    R.get_or_init(|| {
+        let r: &'static Recorder = Box::leak(Box::new(Recorder(Mutex::new(Vec::new()))));
+        log::set_logger(r).expect("no other logger in this test binary");
+        log::set_max_level(log::LevelFilter::Info);
+        r
+    })
+}
+
+/// A noisy torus with UV seams: a quarter of the triangles give their corners UVs of their
+/// own, so those corners become extra render vertices the seam gather must fill.
+fn seamed_mesh() -> Mesh {
+    let mut m = generate::torus(48, 24, 1.0, 0.35, 0.05, 7);
+    let n = m.positions.len() as u32;
+    let mut texcoords: Vec<[f32; 2]> = (0..n)
+        .map(|i| [(i % 97) as f32 / 97.0, (i / 97) as f32 / 97.0])
+        .collect();
+    let mut corners = Vec::with_capacity(m.triangles.len());
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if t % 4 == 0 {
+            let base = texcoords.len() as u32;
+            for k in 0..3 {
+                texcoords.push([0.5 + 0.001 * k as f32, 0.25 + 1e-5 * t as f32]);
+            }
+            corners.push([base, base + 1, base + 2]);
+        } else {
+            corners.push(*tri);
+        }
+    }
+    m.texcoords = texcoords;
+    m.triangle_texcoords = Some(corners);
+    m
+}
+
+fn read_vbo(gl: &glow::Context, vbo: glow::Buffer, vertices: usize) -> Vec<u32> {
+    let mut bytes = vec![0u8; vertices * 16];
+    // SAFETY: the buffer holds `vertices` vec4s.
+    unsafe {
+        gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
+        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
+        gl.bind_buffer(glow::ARRAY_BUFFER, None);
+    }
+    bytes
+        .chunks_exact(4)
+        .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+fn settings(method: Method, iterations_per_frame: usize) -> SmoothingSettings {
+    SmoothingSettings {
+        method,
+        iterations_per_frame,
+        ..SmoothingSettings::default()
+    }
+}
+
+/// The kernels alone on plain CL buffers, same input, same per-frame calls (the component's
+/// reset computes normals once from the input first).
+fn kernels_alone(
+    mesh: &Mesh,
+    method: Method,
+    per_frame: usize,
+    frames: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let ctx = ClContext::new(&common::pocl()).unwrap();
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let mut s = Smoother::new(
+        &ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &topo,
+        &mesh.triangles,
+        Precision::F32,
+        Weights::Uniform,
+        NormalWeighting::Area,
+    )
+    .unwrap();
+    s.recompute_normals().unwrap();
+    for _ in 0..frames {
+        s.iterate(method, per_frame).unwrap();
+        s.recompute_normals().unwrap();
+    }
+    s.read_raw_f32().unwrap()
+}
+
+/// Runs `frames` frames through host-copy and compares the GL buffers with the kernels alone.
+fn check_bit_exact(method: Method, per_frame: usize, frames: usize) {
+    let ctx = context();
+    let gl = ctx.gl();
+    let mesh = seamed_mesh();
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let (welded, render) = (gpu.welded_count, gpu.vertex_count);
+    assert!(
+        render > welded + 100,
+        "the mesh must have seam copies ({render} vs {welded})"
+    );
+    let before = read_vbo(gl, gpu.position_vbo, render);
+    let mut c = MeshSmoothing::new(
+        &ctx,
+        &mut gpu,
+        &mesh,
+        settings(method, per_frame),
+        InteropChoice::HostCopy,
+        DeviceChoice::Pocl,
+    )
+    .unwrap();
+    assert_eq!(c.backend(), InteropKind::HostCopy);
+    for _ in 0..frames {
+        c.step(gl).unwrap();
+    }
+    let t = c.last_timings();
+    assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
+    let pos = read_vbo(gl, gpu.position_vbo, render);
+    let nrm = read_vbo(gl, gpu.normal_vbo, render);
+    let (ref_p, ref_n) = kernels_alone(&mesh, method, per_frame, frames);
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+    let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
+    assert_eq!(
+        pos[..4 * welded],
+        ref_p[..],
+        "welded positions differ from the kernels"
+    );
+    assert_eq!(
+        nrm[..4 * welded],
+        ref_n[..],
+        "welded normals differ from the kernels"
+    );
+    for r in welded..render {
+        let w = gpu.position_of[r] as usize;
+        assert_eq!(
+            pos[4 * r..4 * r + 4],
+            ref_p[4 * w..4 * w + 4],
+            "seam copy {r} of {w}"
+        );
+        assert_eq!(
+            nrm[4 * r..4 * r + 4],
+            ref_n[4 * w..4 * w + 4],
+            "seam normal {r} of {w}"
+        );
+    }
+    assert_ne!(
+        pos[..4 * welded],
+        before[..4 * welded],
+        "nothing was smoothed"
+    );
+    assert!(pos
+        .iter()
+        .chain(&nrm)
+        .all(|&b| f32::from_bits(b).is_finite()));
+    // reset() brings back the input (w = 0 instead of the upload's 1: unused by the shader).
+    c.reset();
+    c.step(gl).unwrap();
+    let after_reset = read_vbo(gl, gpu.position_vbo, render);
+    assert_eq!(c.frames(), 1);
+    assert_ne!(after_reset, pos);
+    c.set_enabled(false);
+    c.reset();
+    c.step(gl).unwrap();
+    let restored = read_vbo(gl, gpu.position_vbo, render);
+    for i in 0..render {
+        assert_eq!(
+            restored[4 * i..4 * i + 3],
+            before[4 * i..4 * i + 3],
+            "vertex {i}"
+        );
+    }
+    gpu.destroy(gl);
+}
+
+#[test]
+fn host_copy_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
+    check_bit_exact(
+        Method::Taubin {
+            lambda: 0.5,
+            mu: -0.53,
+        },
+        2,
+        5,
+    );
+}
+
+/// Three Gaussian sub-steps a frame: an odd count, so the copy back into the GL-aliased buffer
+/// runs every frame.
+#[test]
+fn host_copy_is_bit_exact_after_odd_sub_steps_gaussian() {
+    check_bit_exact(Method::Gaussian { lambda: 0.3 }, 3, 4);
+}
+
+#[test]
+fn auto_falls_back_to_host_copy_and_logs_why() {
+    let rec = recorder();
+    let ctx = context();
+    let gl = ctx.gl();
+    let mesh = generate::icosphere(2, 1.0);
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let (backend, refused) =
+        interop::create(InteropChoice::Auto, &ctx, DeviceChoice::Pocl, &mut gpu).unwrap();
+    assert_eq!(backend.kind(), InteropKind::HostCopy);
+    assert_eq!(refused.len(), 2, "{refused:?}");
+    assert!(refused[0].starts_with("gl-sharing: "), "{refused:?}");
+    assert!(refused[1].starts_with("external-memory: "), "{refused:?}");
+    let logged = rec.0.lock().unwrap().clone();
+    for why in &refused {
+        assert!(
+            logged.iter().any(|l| l.contains(why.as_str())),
+            "{why} not in {logged:?}"
+        );
+    }
+    assert!(
+        logged
+            .iter()
+            .any(|l| l.starts_with("interop: using host-copy")),
+        "{logged:?}"
+    );
+    gpu.destroy(gl);
+}
+
+#[test]
+fn explicit_unavailable_backends_are_clear_errors() {
+    let ctx = context();
+    let gl = ctx.gl();
+    let mesh = generate::icosphere(2, 1.0);
+    for (choice, kind) in [
+        (InteropChoice::GlSharing, InteropKind::GlSharing),
+        (InteropChoice::ExternalMemory, InteropKind::ExternalMemory),
+    ] {
+        let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+        match interop::create(choice, &ctx, DeviceChoice::Pocl, &mut gpu) {
+            Err(InteropError::Unavailable { kind: k, reason }) => {
+                assert_eq!(k, kind);
+                assert!(!reason.is_empty());
+                let msg = InteropError::Unavailable { kind, reason }.to_string();
+                assert!(msg.contains(&format!("the {kind} interop backend is not available")));
+            }
+            Err(e) => panic!("{choice}: expected Unavailable, got {e}"),
+            Ok((b, _)) => panic!("{choice} worked on PoCL+llvmpipe ({})?", b.kind()),
+        }
+        // The mesh is untouched and still drawable.
+        assert_eq!(gpu.vertex_buffers().vertex_count, gpu.vertex_count);
+        gpu.destroy(gl);
+    }
+    // f64 on GL buffers is refused with the reason.
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let (backend, _) =
+        interop::create(InteropChoice::HostCopy, &ctx, DeviceChoice::Pocl, &mut gpu).unwrap();
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let err = Smoother::on_shared(
+        backend.cl(),
+        &mesh.positions,
+        mesh.centre(),
+        &topo,
+        &topo,
+        &mesh.triangles,
+        Precision::F64,
+        Weights::Uniform,
+        NormalWeighting::Area,
+        pbrcl::compute::smoother::SharedBuffers {
+            positions: backend.cl_positions(),
+            normals: backend.cl_normals(),
+            position_of: &gpu.position_of,
+        },
+    )
+    .err()
+    .expect("f64 must be refused");
+    assert!(err.to_string().contains("float32"), "{err}");
+    // An invalid μ is refused by the component.
+    let bad = MeshSmoothing::new(
+        &ctx,
+        &mut gpu,
+        &mesh,
+        settings(
+            Method::Taubin {
+                lambda: 0.5,
+                mu: -0.4,
+            },
+            1,
+        ),
+        InteropChoice::HostCopy,
+        DeviceChoice::Pocl,
+    );
+    assert!(bad.err().expect("invalid μ").to_string().contains("|μ|"));
+    gpu.destroy(gl);
+}
+
+/// Median per-frame costs over 120 frames on a 40 962-vertex sphere, printed for the report:
+/// the chain's kernel time on the GL-backed (host-copy) buffers vs on plain CL buffers, and
+/// what host-copy adds. Asserts only what must hold whatever the machine.
+#[test]
+fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
+    const FRAMES: usize = 120;
+    let method = Method::Taubin {
+        lambda: 0.5,
+        mu: -0.53,
+    };
+    let mesh = generate::noisy_sphere(6, 1.0, 0.01, 3);
+    let ctx = context();
+    let gl = ctx.gl();
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let mut c = MeshSmoothing::new(
+        &ctx,
+        &mut gpu,
+        &mesh,
+        settings(method, 1),
+        InteropChoice::HostCopy,
+        DeviceChoice::Pocl,
+    )
+    .unwrap();
+    let (mut k_gl, mut overhead, mut wall, mut chain) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..FRAMES {
+        let t = c.step(gl).unwrap();
+        k_gl.push(t.kernels_ms());
+        overhead.push(t.overhead_ms());
+        wall.push(t.wall_ms);
+        chain.push(t.chain_ms);
+    }
+    let cl = ClContext::new(&common::pocl()).unwrap();
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let mut s = Smoother::new(
+        &cl,
+        &mesh.positions,
+        mesh.centre(),
+        &topo,
+        &mesh.triangles,
+        Precision::F32,
+        Weights::Uniform,
+        NormalWeighting::Area,
+    )
+    .unwrap();
+    let mut k_plain = Vec::new();
+    for _ in 0..FRAMES {
+        s.timings.clear();
+        s.iterate(method, 1).unwrap();
+        s.recompute_normals().unwrap();
+        s.publish().unwrap();
+        s.finish().unwrap();
+        let t = &s.timings;
+        k_plain.push(
+            [
+                &t.laplacian_ms,
+                &t.face_normals_ms,
+                &t.vertex_normals_ms,
+                &t.copy_back_ms,
+                &t.seams_ms,
+            ]
+            .iter()
+            .flat_map(|v| v.iter())
+            .sum(),
+        );
+    }
+    let (mk_gl, mk_plain, mo, mw) = (
+        median(&k_gl),
+        median(&k_plain),
+        median(&overhead),
+        median(&wall),
+    );
+    println!(
+        "interop cost, {} vertices, {FRAMES} frames, {} on {}: median kernels on GL-backed \
+         (host-copy) buffers {mk_gl:.3} ms, on plain CL buffers {mk_plain:.3} ms; host-copy \
+         overhead (acquire + read back + glBufferSubData) {mo:.3} ms; chain on the host {:.3} ms; \
+         whole frame {mw:.3} ms",
+        mesh.positions.len(),
+        c.backend(),
+        c.device(),
+        median(&chain)
+    );
+    assert!(mk_gl > 0.0 && mk_plain > 0.0 && mo > 0.0);
+    assert!(
+        wall.iter()
+            .zip(&overhead)
+            .zip(&chain)
+            .all(|((w, o), c)| *w >= o + c),
+        "a frame's wall time must include its acquire, chain and release"
+    );
+    gpu.destroy(gl);
+}

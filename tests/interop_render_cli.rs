@@ -1,0 +1,88 @@
+//! `pbrcl render --smooth`: the picture changes with smoothing, is the same across runs, and
+//! an interop backend that cannot work here is a clean error, not a panic.
+
+use std::path::Path;
+use std::process::Command;
+
+fn render(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
+    let out = dir.join(name);
+    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "render",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--samples",
+            "1",
+        ])
+        .args(["--device", "pocl", "-o"])
+        .arg(&out)
+        .args(extra)
+        .output()
+        .expect("run pbrcl")
+}
+
+fn pixels(path: &Path) -> Vec<u8> {
+    image::open(path).expect("a PNG").to_rgba8().into_raw()
+}
+
+#[test]
+fn smooth_changes_the_picture_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("plain.png", &[][..]),
+        ("a.png", &["--smooth", "5"][..]),
+        ("b.png", &["--smooth", "5", "--interop", "host-copy"][..]),
+    ] {
+        let o = render(dir.path(), name, extra);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let (plain, a, b) = (
+        pixels(&dir.path().join("plain.png")),
+        pixels(&dir.path().join("a.png")),
+        pixels(&dir.path().join("b.png")),
+    );
+    assert_eq!(a.len(), 160 * 120 * 4);
+    assert_eq!(a, b, "two runs of --smooth 5 differ");
+    let changed = plain
+        .chunks_exact(4)
+        .zip(a.chunks_exact(4))
+        .filter(|(p, q)| p != q)
+        .count();
+    assert!(
+        changed > 50,
+        "smoothing changed only {changed} pixels of the bunny"
+    );
+}
+
+#[test]
+fn unavailable_interop_is_a_clean_error() {
+    let dir = tempfile::tempdir().unwrap();
+    for backend in ["gl-sharing", "external-memory"] {
+        let o = render(
+            dir.path(),
+            "x.png",
+            &["--smooth", "2", "--interop", backend],
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{backend}: {err}");
+        assert!(!err.contains("panicked"), "{backend}: {err}");
+        assert!(
+            err.contains(&format!("the {backend} interop backend is not available")),
+            "{backend}: {err}"
+        );
+        assert!(!dir.path().join("x.png").exists());
+    }
+    let o = render(
+        dir.path(),
+        "y.png",
+        &["--smooth", "2", "--method", "taubin", "--mu", "-0.1"],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("|μ|"));
+}

@@ -1,0 +1,370 @@
+//! `pbrcl view` in a real window: under Xvfb with Mesa llvmpipe (GLX), and its clean failure
+//! without a display. Xvfb missing fails the test with the package to install — never a skip.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// A private Xvfb server, killed (this child only) on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    /// Starts `Xvfb -displayfd 1`: the server picks a free display number and prints it once
+    /// it accepts connections, so there is no race with other servers or tests.
+    fn start() -> Xvfb {
+        let bin = find_in_path("Xvfb").unwrap_or_else(|| {
+            panic!(
+                "Xvfb is not installed: the viewer tests need the Debian package `xvfb` \
+                 (apt-get install xvfb; `make test` installs it)"
+            )
+        });
+        let mut child = Command::new(bin)
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x720x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb is installed but did not start");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = BufReader::new(stdout).read_line(&mut line);
+            let _ = tx.send(line);
+        });
+        let line = match rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(l) if !l.trim().is_empty() => l,
+            other => {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("Xvfb gave no display number within 30 s ({other:?})");
+            }
+        };
+        Xvfb {
+            child,
+            display: format!(":{}", line.trim()),
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn find_in_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+/// `pbrcl view ARGS` with only `display` set (no Wayland), killed after `limit`.
+fn view(display: Option<&str>, args: &[&str], limit: Duration) -> Output {
+    view_with(display, args, &[], limit)
+}
+
+fn view_with(
+    display: Option<&str>,
+    args: &[&str],
+    env: &[(&str, &str)],
+    limit: Duration,
+) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_pbrcl"));
+    cmd.envs(env.iter().copied());
+    cmd.arg("view")
+        .args(args)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    if let Some(d) = display {
+        // Xvfb has no GPU: Mesa's software rasteriser (llvmpipe) serves GLX.
+        cmd.env("DISPLAY", d).env("LIBGL_ALWAYS_SOFTWARE", "1");
+    }
+    let mut child = cmd.spawn().expect("running pbrcl");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("waiting for pbrcl").is_some() {
+            break;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("collecting output");
+            panic!(
+                "pbrcl view ran past {limit:?}\nstdout:\n{}\nstderr:\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().expect("collecting output")
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// What a screenshot shows: the fraction of pixels unlike the background (the corner colour),
+/// and the standard deviation of those pixels' luma (shading, not a flat silhouette).
+fn coverage_and_shading(path: &Path) -> (u32, u32, f64, f64) {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{}: not a readable PNG: {e}", path.display()))
+        .to_rgb8();
+    let bg = *img.get_pixel(0, 0);
+    let mut lumas = Vec::new();
+    for p in img.pixels() {
+        let d: i32 = (0..3).map(|c| (p[c] as i32 - bg[c] as i32).abs()).sum();
+        if d > 12 {
+            lumas.push(0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64);
+        }
+    }
+    let n = lumas.len().max(1) as f64;
+    let mean = lumas.iter().sum::<f64>() / n;
+    let var = lumas.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n;
+    let total = (img.width() * img.height()) as f64;
+    (
+        img.width(),
+        img.height(),
+        lumas.len() as f64 / total,
+        var.sqrt(),
+    )
+}
+
+#[test]
+fn view_renders_30_frames_under_xvfb_and_saves_a_shaded_screenshot() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let shot = dir.path().join("view.png");
+    let out = view(
+        Some(&x.display),
+        &[
+            "--frames",
+            "30",
+            "--screenshot",
+            shot.to_str().expect("utf-8 temp path"),
+        ],
+        Duration::from_secs(240),
+    );
+    let log = text(&out);
+    assert!(out.status.success(), "pbrcl view failed\n{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("llvmpipe") && stdout.contains("glx"),
+        "expected Mesa llvmpipe through GLX\n{log}"
+    );
+    assert!(stdout.contains("keys:"), "no help line\n{log}");
+    let (w, h, covered, shading) = coverage_and_shading(&shot);
+    eprintln!(
+        "mesh covers {:.1} % of the frame, luma σ {shading:.1}",
+        covered * 100.0
+    );
+    assert_eq!(
+        (w, h),
+        (1280, 720),
+        "screenshot size (Xvfb's scale factor is 1)"
+    );
+    assert!(
+        covered > 0.05,
+        "only {:.1} % of the screenshot differs from the background\n{log}",
+        covered * 100.0
+    );
+    assert!(
+        shading > 10.0,
+        "the mesh is flat (luma σ {shading:.1}): lighting or normals are missing\n{log}"
+    );
+}
+
+/// Mean absolute difference per channel (0–255) of two same-sized images.
+fn mean_difference(a: &Path, b: &Path) -> f64 {
+    let (a, b) = (
+        image::open(a).expect("first PNG").to_rgb8(),
+        image::open(b).expect("second PNG").to_rgb8(),
+    );
+    assert_eq!(a.dimensions(), b.dimensions());
+    let sum: u64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| (*x as i64 - *y as i64).unsigned_abs())
+        .sum();
+    sum as f64 / a.as_raw().len() as f64
+}
+
+#[test]
+fn the_window_shows_what_headless_rendering_shows() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (shot, headless) = (dir.path().join("view.png"), dir.path().join("render.png"));
+    let out = view(
+        Some(&x.display),
+        &[
+            "--frames",
+            "2",
+            "--screenshot",
+            shot.to_str().expect("utf-8"),
+        ],
+        Duration::from_secs(240),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let out = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "render",
+            "--width",
+            "1280",
+            "--height",
+            "720",
+            "--samples",
+            "4",
+            "-o",
+        ])
+        .arg(&headless)
+        .output()
+        .expect("running pbrcl render");
+    assert!(out.status.success(), "{}", text(&out));
+    let d = mean_difference(&shot, &headless);
+    eprintln!("window vs headless: {d:.3} levels on average");
+    assert!(
+        d < 1.0,
+        "window and headless frames differ by {d:.2} levels on average: two render paths?"
+    );
+}
+
+#[test]
+fn smoothing_runs_live_and_changes_the_picture() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (plain, smoothed) = (
+        dir.path().join("plain.png"),
+        dir.path().join("smoothed.png"),
+    );
+    let args = |shot: &Path, smooth: bool| {
+        let mut a = vec![
+            "--frames".to_string(),
+            "20".into(),
+            "--interop".into(),
+            "host-copy".into(),
+            "--iterations-per-frame".into(),
+            "8".into(),
+            "--screenshot".into(),
+            shot.display().to_string(),
+        ];
+        if smooth {
+            a.push("--smooth".into());
+        }
+        a
+    };
+    for (shot, smooth) in [(&plain, false), (&smoothed, true)] {
+        let a = args(shot, smooth);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let out = view(Some(&x.display), &a, Duration::from_secs(300));
+        let log = text(&out);
+        assert!(out.status.success(), "--smooth {smooth}\n{log}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("smoothing via host-copy"),
+            "{log}"
+        );
+    }
+    let (_, _, covered, shading) = coverage_and_shading(&smoothed);
+    assert!(covered > 0.05 && shading > 10.0, "{covered} {shading}");
+    let d = mean_difference(&plain, &smoothed);
+    eprintln!("smoothed vs plain: {d:.3} levels on average");
+    assert!(
+        d > 0.2,
+        "160 Taubin iterations changed the picture by only {d:.3} levels on average"
+    );
+}
+
+#[test]
+fn hidpi_renders_at_the_physical_size() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let shot = dir.path().join("hidpi.png");
+    let out = view_with(
+        Some(&x.display),
+        &[
+            "--width",
+            "640",
+            "--height",
+            "360",
+            "--frames",
+            "3",
+            "--screenshot",
+            shot.to_str().expect("utf-8"),
+        ],
+        &[("WINIT_X11_SCALE_FACTOR", "2")],
+        Duration::from_secs(240),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let (w, h, covered, _) = coverage_and_shading(&shot);
+    assert_eq!((w, h), (1280, 720), "640×360 logical at scale 2");
+    assert!(covered > 0.05, "{covered}");
+}
+
+#[test]
+fn view_without_a_display_fails_cleanly() {
+    let out = view(None, &["--frames", "1"], Duration::from_secs(60));
+    let log = text(&out);
+    assert!(!out.status.success(), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no X11/Wayland display"),
+        "{log}"
+    );
+    assert!(
+        log.contains("pbrcl render"),
+        "the message names the headless path\n{log}"
+    );
+}
+
+#[test]
+fn view_with_an_unreachable_display_fails_cleanly() {
+    // A display number nobody serves (the highest X allows, by convention unused).
+    let out = view(Some(":65530"), &["--frames", "1"], Duration::from_secs(60));
+    let log = text(&out);
+    assert!(!out.status.success(), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    assert!(log.contains("no X11/Wayland display"), "{log}");
+}
+
+#[test]
+fn view_rejects_bad_arguments_before_opening_a_window() {
+    for args in [
+        &["--frames", "0"][..],
+        &["--iterations-per-frame", "0"],
+        &["--lambda", "0.6", "--mu", "-0.5"],
+        &["--width", "0"],
+    ] {
+        let out = view(None, args, Duration::from_secs(60));
+        let log = text(&out);
+        assert!(!out.status.success(), "{args:?}\n{log}");
+        assert!(!log.contains("panicked"), "{args:?}\n{log}");
+        assert!(
+            !log.contains("no X11/Wayland display"),
+            "{args:?}: arguments are checked first\n{log}"
+        );
+    }
+}
