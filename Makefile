@@ -4,7 +4,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: deps run test bench lint
+.PHONY: deps run test bench lint cycles
 
 deps:
 	@scripts/install-deps.sh
@@ -20,6 +20,10 @@ test: deps
 ## Kernel benchmarks (not tests).
 bench: deps
 	$(CARGO) run --release -- bench kernels
+
+## Our renders against Blender Cycles (issue 6; minutes on the CPU, not in CI).
+cycles:
+	tools/cycles/compare.sh
 
 lint:
 	$(CARGO) fmt --all -- --check

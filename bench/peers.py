@@ -66,10 +66,10 @@ def run_pymeshlab(v, f, lam, mu, it):
     return (time.perf_counter() - t0) * 1e3 / it
 
 
-def run_pbrcl(pbrcl, path, lam, mu, it, weights, device):
+def run_pbrcl(pbrcl, path, lam, mu, it, weights, device, layout):
     out = subprocess.run(
         [pbrcl, "smooth", path, "-n", str(it), "--lambda", str(lam), "--mu", str(mu),
-         "--weights", weights, "--device", device, "--json"],
+         "--weights", weights, "--device", device, "--layout", layout, "--json"],
         check=True, capture_output=True, text=True).stdout
     j = json.loads(out[out.index("{"):])
     return j["ms_per_iteration"], j.get("device", device)
@@ -128,11 +128,16 @@ def main():
         fn, w = runners[name]
         print(f"peers: {name} …", file=sys.stderr, flush=True)
         rows.append({"tool": name, "weights": w, "ms_per_iteration": fn(v, f, a.lam, a.mu, a.iterations)})
+    # The default layout (ring, RCM order) is the one the ratios are taken against; the CSR
+    # layout (file order, two-pass normals) is shown beside it.
     ours = {}
-    for weights in ["uniform", "distance"]:
-        ms, dev = run_pbrcl(a.pbrcl, path, a.lam, a.mu, a.iterations, weights, a.device)
-        ours[weights] = ms
-        rows.append({"tool": f"pbrcl ({a.device})", "weights": weights, "ms_per_iteration": ms, "device": dev})
+    for layout in ["ring", "csr"]:
+        for weights in ["uniform", "distance"]:
+            ms, dev = run_pbrcl(a.pbrcl, path, a.lam, a.mu, a.iterations, weights, a.device, layout)
+            if layout == "ring":
+                ours[weights] = ms
+            rows.append({"tool": f"pbrcl ({a.device}, {layout})", "weights": weights,
+                         "ms_per_iteration": ms, "device": dev, "layout": layout})
     fastest = min((r for r in rows if not r["tool"].startswith("pbrcl")), key=lambda r: r["ms_per_iteration"], default=None)
     meta = {"mesh": path, "vertices": n, "faces": len(f), "iterations": a.iterations, "lambda": a.lam, "mu": a.mu,
             "cores": cores, "host_cpu": cpu_name(), "commit": git_commit(),
@@ -152,11 +157,11 @@ def main():
             fh.write(",".join('"%s"' % r.get(k, "") if "," in str(r.get(k, "")) else str(r.get(k, "")) for k in keys) + "\n")
     print(f"peers on {path}: {n} v / {len(f)} t, λ={a.lam}, μ={a.mu}, {a.iterations} iterations, {cores} cores ({cpu_name()})")
     print(f"single-core copy {copy1:.1f} GB/s → floor {floor_ms:.2f} ms per iteration ({floor_bytes/1e6:.0f} MB)")
-    print(f"{'tool':<16} {'weights':<44} {'ms/iteration':>13} {'÷ pbrcl (same weights)':>23} {'× floor':>8}")
+    print(f"{'tool':<22} {'weights':<44} {'ms/iteration':>13} {'÷ pbrcl (same weights)':>23} {'× floor':>8}")
     for r in rows:
-        print(f"{r['tool']:<16} {r['weights']:<44} {r['ms_per_iteration']:>13.2f} {r['peer_over_pbrcl']:>22.1f}× {r['over_floor']:>7.2f}×")
+        print(f"{r['tool']:<22} {r['weights']:<44} {r['ms_per_iteration']:>13.2f} {r['peer_over_pbrcl']:>22.1f}× {r['over_floor']:>7.2f}×")
     if fastest:
-        print(f"fastest peer: {fastest['tool']} {fastest['ms_per_iteration']:.1f} ms → pbrcl uniform is "
+        print(f"fastest peer: {fastest['tool']} {fastest['ms_per_iteration']:.1f} ms → pbrcl uniform (ring) is "
               f"{fastest['ms_per_iteration'] / ours['uniform']:.1f}× faster (goal ≥ 5×); "
               f"pbrcl uniform at {ours['uniform'] / floor_ms:.2f}× the single-core floor (goal ≤ 2×)")
 

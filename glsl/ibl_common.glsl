@@ -50,25 +50,61 @@ vec3 sh_irradiance_over_pi(vec3 sh[9], vec3 n) {
 // so the directional albedo of the specular lobe is E = x (1 − F0) + y F0 and y is E at F0 = 1.
 // G is the shader's own Schlick-GGX Smith with k = α/2 (brdf.glsl), so IBL and direct light
 // share one lobe.
+//
+// The half vector is importance sampled through GGX's inverse CDF (u → θ_h), and for each θ_h
+// the azimuth is integrated only over the arc where v·h > 0 and n·l > 0, which is closed form:
+// cos φ > max(n·v (1 − 2 cos²θ_h) / (2 sin θ_v sin θ_h cos θ_h), −n·v cos θ_h / (sin θ_v sin θ_h)).
+// Sampling the whole circle and dropping what falls below the horizon leaves a discontinuous
+// integrand, whose error at grazing n·v was 2e-2 with 1024 Hammersley points; the clipped
+// product midpoint rule (samples/16 rings, spaced as u = 1 − (1 − w)³, × 16 azimuths) is within
+// 1e-3 of a converged float64 quadrature everywhere (tests/render_ibl.rs; the CPU mirror is
+// `dfg_quadrature` in src/render/brdf.rs).
+const uint DFG_AZIMUTHS = 16u;
+
 vec2 dfg_integrate(float NoV, float perceptual_roughness, uint samples) {
     NoV = max(NoV, MIN_NOV);
-    vec3 v = vec3(sqrt(max(1.0 - NoV * NoV, 0.0)), 0.0, NoV);
+    float sv = sqrt(max(1.0 - NoV * NoV, 0.0));
     float alpha = alpha_from_roughness(perceptual_roughness);
+    float a2 = alpha * alpha;
     float k = k_direct(perceptual_roughness);
+    uint rings = max(samples / DFG_AZIMUTHS, 1u);
     vec2 acc = vec2(0.0);
-    for (uint i = 0u; i < samples; ++i) {
-        vec3 h = importance_sample_GGX(hammersley(i, samples), alpha);
-        float VoH = dot(v, h);
-        vec3 l = 2.0 * VoH * h - v;
-        float NoL = l.z;
-        if (NoL > 0.0 && VoH > 0.0) {
-            float G = G_Smith(NoV, max(NoL, MIN_NOV), k);
-            float Gv = G * VoH / (h.z * NoV);
-            float x = 1.0 - VoH;
-            float x2 = x * x;
-            float Fc = x2 * x2 * x;
-            acc += vec2(Fc * Gv, Gv);
+    for (uint i = 0u; i < rings; ++i) {
+        // u = 1 − (1 − w)³: G_vis grows as 1/cos θ_h ~ 1/√(1 − u) towards u = 1 (cut off only
+        // where the arc closes, at cos θ_h ≈ n·v), which a uniform step in u integrates
+        // with an error of order √step; in w the integrand is bounded and goes to 0.
+        float w = (float(i) + 0.5) / float(rings);
+        float t = 1.0 - w;
+        float u = 1.0 - t * t * t;
+        float du = 3.0 * t * t;
+        float cos2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
+        float ct = sqrt(cos2);
+        float st = sqrt(max(1.0 - cos2, 0.0));
+        float s = sv * st;
+        float phi_max;
+        if (s < 1e-7) {
+            phi_max = (2.0 * cos2 > 1.0) ? PI : 0.0;
+        } else {
+            float c = max(NoV * (1.0 - 2.0 * cos2) / (2.0 * s * ct), -NoV * ct / s);
+            phi_max = c >= 1.0 ? 0.0 : acos(max(c, -1.0));
         }
+        if (phi_max <= 0.0) {
+            continue;
+        }
+        vec2 ring = vec2(0.0);
+        for (uint j = 0u; j < DFG_AZIMUTHS; ++j) {
+            float phi = phi_max * (float(j) + 0.5) / float(DFG_AZIMUTHS);
+            float VoH = s * cos(phi) + NoV * ct;
+            float NoL = 2.0 * VoH * ct - NoV;
+            if (NoL > 0.0 && VoH > 0.0) {
+                float G = G_Smith(NoV, max(NoL, MIN_NOV), k);
+                float Gv = G * VoH / (ct * NoV);
+                float x = 1.0 - VoH;
+                float x2 = x * x;
+                ring += vec2(x2 * x2 * x * Gv, Gv);
+            }
+        }
+        acc += ring * (du * phi_max / (PI * float(DFG_AZIMUTHS)));
     }
-    return acc / float(samples);
+    return acc / float(rings);
 }

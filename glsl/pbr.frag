@@ -43,6 +43,7 @@ uniform vec3 u_ambient_sky;
 uniform vec3 u_ambient_ground;
 uniform vec3 u_up;
 uniform float u_exposure;
+uniform bool u_orthographic;  // parallel view rays: v is +z everywhere
 
 // Image-based lighting (src/render/ibl.rs), when the scene names an environment map: it then
 // replaces the hemisphere above. Directions are looked up in world space.
@@ -92,7 +93,10 @@ void main() {
     float ao = u_has_ao_map ? texture(u_ao_map, v_uv).r : u_ao;
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 
-    vec3 v = normalize(-v_position);
+    // The direction to the eye: towards the camera's position in perspective, the view axis
+    // itself in orthographic projection (the rays are parallel there; using the position
+    // tilted v by up to atan(half height / distance) at the frame's edges).
+    vec3 v = u_orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
     vec3 n = shading_normal(v);
     float NoV = max(dot(n, v), MIN_NOV);
 

@@ -5,11 +5,79 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::compute::variants::{NormalsLayout, Variant, VariantSmoother};
 use crate::compute::{
     smoother::ClContext, ComputeError, DeviceInfoSummary, Precision, Smoother, Timings,
 };
+use crate::mesh::reorder::Order;
 use crate::mesh::{add, reference, sub, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
+
+/// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// The 1-ring CSR in the file's order, two-pass normals ([`Smoother`], the thesis' layout).
+    Csr,
+    /// The 1-ring in fan order, vertices in reverse Cuthill–McKee order, one fused normals
+    /// pass ([`VariantSmoother`]): 2.5–3× faster per frame on meshes beyond the caches,
+    /// 44 instead of 128 device bytes a vertex beyond positions + normals, the same error
+    /// against the float64 reference. The order is undone on read-back. It cannot pin
+    /// boundaries (one ring serves the Laplacian and the normals): pinned jobs run `Csr`.
+    #[default]
+    Ring,
+}
+
+/// The live path's default (`MeshSmoothing`: viewer, `render --smooth`, `bench frame`). The
+/// ring layout keeps its state in RCM order and must gather it into the GL buffers (render-
+/// vertex order) every frame; on PoCL that gather ate the kernels' gain (docs/RESULTS.md §3),
+/// and it is unmeasured on the GPU, so the thesis' layout, which writes the GL buffers in
+/// place, stays the live default until the render vertices are renumbered in RCM order.
+pub const LIVE_DEFAULT: Layout = Layout::Csr;
+
+/// Work-group size of the ring layout: the cheapest invisible variant of the chart.
+pub const RING_WORK_GROUP: usize = 64;
+
+/// The variant [`Layout::Ring`] runs: fan-ordered 1-ring, RCM order, work group
+/// [`RING_WORK_GROUP`] (`pbrcl smooth` and the MeshSmoothing component share it).
+pub fn ring_variant(
+    precision: Precision,
+    weights: Weights,
+    normal_weighting: NormalWeighting,
+) -> Variant {
+    Variant {
+        precision,
+        weights,
+        normals: normal_weighting,
+        layout: NormalsLayout::Ring,
+        order: Order::Rcm,
+        work_group: RING_WORK_GROUP,
+    }
+}
+
+impl Layout {
+    /// The layout that runs when `requested` is asked for (`None`: the default) with
+    /// `pin_boundary`: pinning needs [`Layout::Csr`], so an explicit ring is refused and the
+    /// default falls back to it.
+    pub fn resolve(requested: Option<Layout>, pin_boundary: bool) -> Result<Layout, String> {
+        Layout::resolve_or(requested, pin_boundary, Layout::default())
+    }
+
+    /// As [`Layout::resolve`] with `default` for an unspecified layout (the live component's
+    /// default is [`LIVE_DEFAULT`]).
+    pub fn resolve_or(
+        requested: Option<Layout>,
+        pin_boundary: bool,
+        default: Layout,
+    ) -> Result<Layout, String> {
+        match (requested, pin_boundary) {
+            (Some(Layout::Ring), true) => Err("--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr".into()),
+            (Some(layout), _) => Ok(layout),
+            (None, true) => Ok(Layout::Csr),
+            (None, false) => Ok(default),
+        }
+    }
+}
 
 /// Everything a smoothing run is asked to do.
 #[derive(Clone, Debug)]
@@ -21,6 +89,8 @@ pub struct SmoothJob {
     pub precision: Precision,
     /// Keep open-boundary vertices in place.
     pub pin_boundary: bool,
+    /// Device layout (the reference ignores it; pinning runs [`Layout::Csr`]).
+    pub layout: Layout,
 }
 
 impl Default for SmoothJob {
@@ -35,6 +105,18 @@ impl Default for SmoothJob {
             normal_weighting: NormalWeighting::Area,
             precision: Precision::F32,
             pin_boundary: false,
+            layout: Layout::Ring,
+        }
+    }
+}
+
+impl SmoothJob {
+    /// The layout a device run of this job uses.
+    pub fn device_layout(&self) -> Layout {
+        if self.pin_boundary {
+            Layout::Csr
+        } else {
+            self.layout
         }
     }
 }
@@ -46,6 +128,10 @@ pub struct SmoothOutput {
     pub normals: Vec<[f64; 3]>,
     /// "reference (float64 CPU)" or the CL device's label.
     pub device: String,
+    /// The device layout that ran; `None` for the reference.
+    pub layout: Option<Layout>,
+    /// Kernel times from CL events. The ring layout has no face-normal pass: its fused
+    /// normals launch is in `vertex_normals_ms` (with a 0 in `face_normals_ms` per call).
     pub timings: Timings,
     /// Wall time of the smoothing iterations (the reference has no CL events).
     pub wall_ms: f64,
@@ -68,6 +154,11 @@ pub fn run(
     job: &SmoothJob,
     device: Option<&DeviceInfoSummary>,
 ) -> Result<SmoothOutput, ComputeError> {
+    if let Some(device) = device {
+        if job.device_layout() == Layout::Ring {
+            return run_ring(mesh, job, device);
+        }
+    }
     let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
     let Some(device) = device else {
         // Relative to the centre, like the device: far from the origin even float64 would
@@ -98,6 +189,7 @@ pub fn run(
             positions: p,
             normals,
             device: "reference (float64 CPU)".into(),
+            layout: None,
             timings: Timings::default(),
             wall_ms,
         });
@@ -124,7 +216,45 @@ pub fn run(
         positions: s.read_positions()?,
         normals: s.read_normals()?,
         device: device.label(),
+        layout: Some(Layout::Csr),
         timings: s.timings.clone(),
+        wall_ms,
+    })
+}
+
+/// A device run in the ring layout with RCM order (positions and normals come back in the
+/// input's order).
+fn run_ring(
+    mesh: &Mesh,
+    job: &SmoothJob,
+    device: &DeviceInfoSummary,
+) -> Result<SmoothOutput, ComputeError> {
+    let ctx = ClContext::new(device)?;
+    let variant = ring_variant(job.precision, job.weights, job.normal_weighting);
+    let mut s = VariantSmoother::new(
+        &ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &mesh.triangles,
+        variant,
+    )?;
+    let t0 = Instant::now();
+    s.iterate(job.method, job.iterations)?;
+    s.recompute_normals()?;
+    s.finish()?;
+    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let timings = Timings {
+        laplacian_ms: s.laplacian_ms.clone(),
+        face_normals_ms: vec![0.0; s.normals_ms.len()],
+        vertex_normals_ms: s.normals_ms.clone(),
+        ..Default::default()
+    };
+    Ok(SmoothOutput {
+        positions: s.read_positions()?,
+        normals: s.read_normals()?,
+        device: device.label(),
+        layout: Some(Layout::Ring),
+        timings,
         wall_ms,
     })
 }
@@ -140,6 +270,8 @@ pub struct Summary {
     pub method: String,
     pub weights: Weights,
     pub precision: Precision,
+    /// The device layout that ran (none for the reference).
+    pub layout: Option<Layout>,
     pub iterations: usize,
     /// Median time of one iteration (λ+μ, or λ) from CL events; wall time for the reference.
     pub ms_per_iteration: f64,

@@ -76,6 +76,7 @@ fn reference_for(
         normal_weighting: nw,
         precision: Precision::F64,
         pin_boundary: false,
+        ..Default::default()
     };
     smoothing::run(mesh, &job, None).expect("reference")
 }

@@ -106,6 +106,79 @@ fn bad_paths_and_malformed_files_fail_cleanly() {
 }
 
 #[test]
+fn smooth_layouts_agree_vertex_by_vertex_and_pinning_picks_csr() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = common::asset("dragon_5k.obj");
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut a = vec![
+            "smooth",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-n",
+            "10",
+            "--device",
+            "pocl",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        let o = pbrcl(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (summary, v_lines(&out))
+    };
+    let (default, ring) = run(&[], "ring.obj");
+    assert_eq!(default["layout"], "ring", "the ring layout is the default");
+    let (csr_summary, csr) = run(&["--layout", "csr"], "csr.obj");
+    assert_eq!(csr_summary["layout"], "csr");
+    // The RCM order is undone on output: the two files agree vertex by vertex.
+    let diag = pbrcl::mesh::Mesh::load(&input).unwrap().diagonal();
+    let d = common::max_deviation(&ring, &csr);
+    assert!(d <= 1e-6 * diag, "ring vs csr: {d:e} of diagonal {diag}");
+    let (pinned, _) = run(&["--pin-boundary"], "pinned.obj");
+    assert_eq!(pinned["layout"], "csr", "pinning runs the csr layout");
+    let o = pbrcl(&[
+        "smooth",
+        input.to_str().unwrap(),
+        "--pin-boundary",
+        "--layout",
+        "ring",
+    ]);
+    assert_clean_failure(&o, "--layout ring");
+}
+
+#[test]
+fn ply_inputs_load_and_a_truncated_one_fails_cleanly() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    // An octahedron as ASCII PLY, and the same gzipped.
+    let header = "ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\nelement face 8\nproperty list uchar int vertex_indices\nend_header\n";
+    let body = "1 0 0\n-1 0 0\n0 1 0\n0 -1 0\n0 0 1\n0 0 -1\n3 0 2 4\n3 2 1 4\n3 1 3 4\n3 3 0 4\n3 2 0 5\n3 1 2 5\n3 3 1 5\n3 0 3 5\n";
+    let ply = dir.path().join("octa.ply");
+    std::fs::write(&ply, format!("{header}{body}")).unwrap();
+    let gz = dir.path().join("octa.ply.gz");
+    let mut e = flate2::write::GzEncoder::new(
+        std::fs::File::create(&gz).unwrap(),
+        flate2::Compression::default(),
+    );
+    e.write_all(format!("{header}{body}").as_bytes()).unwrap();
+    e.finish().unwrap();
+    for input in [&ply, &gz] {
+        let o = pbrcl(&["smooth", input.to_str().unwrap(), "-n", "2", "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(summary["vertices"], 6);
+        assert_eq!(summary["faces"], 8);
+    }
+    let cut = dir.path().join("cut.ply");
+    std::fs::write(&cut, format!("{header}{}", &body[..40])).unwrap();
+    let o = pbrcl(&["smooth", cut.to_str().unwrap()]);
+    assert_clean_failure(&o, "cut.ply:");
+    assert_clean_failure(&o, "`face`");
+}
+
+#[test]
 fn bad_parameters_fail_cleanly() {
     for (args, what) in [
         (vec!["--lambda", "0"], "λ"),

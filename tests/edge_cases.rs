@@ -7,7 +7,7 @@ mod common;
 use pbrcl::compute::{smoother::ClContext, spectral, Precision, Smoother};
 use pbrcl::mesh::{self, generate, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, SmoothJob};
+use pbrcl::smoothing::{self, Layout, SmoothJob};
 use pbrcl::stability;
 
 fn mesh(source: &str, positions: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> Mesh {
@@ -143,14 +143,22 @@ fn no_edge_case_produces_nan_or_inf() {
                     NormalWeighting::Uniform,
                     NormalWeighting::Angle,
                 ] {
-                    for device in [None, Some(Precision::F32), Some(Precision::F64)] {
+                    // The reference, then each precision in both device layouts.
+                    for device in [
+                        None,
+                        Some((Precision::F32, Layout::Csr)),
+                        Some((Precision::F32, Layout::Ring)),
+                        Some((Precision::F64, Layout::Csr)),
+                        Some((Precision::F64, Layout::Ring)),
+                    ] {
                         let job = SmoothJob {
                             method,
                             iterations: 20,
                             weights,
                             normal_weighting: normals,
-                            precision: device.unwrap_or(Precision::F32),
+                            precision: device.map_or(Precision::F32, |d| d.0),
                             pin_boundary: false,
+                            layout: device.map_or(Layout::Ring, |d| d.1),
                         };
                         let out =
                             smoothing::run(&m, &job, device.map(|_| &dev)).unwrap_or_else(|e| {
@@ -356,5 +364,77 @@ fn non_manifold_spine_is_pulled_toward_the_fins_average() {
         );
         // Symmetric in y: the two flat fins cancel.
         assert!(out.positions[mid][1].abs() < 1e-5);
+    }
+}
+
+/// The MeshSmoothing component on every edge case, in both layouts, through host-copy: the GL
+/// buffers stay finite, and the ring layout (RCM order, gathered into the GL buffers) lands
+/// where the csr layout does.
+#[test]
+fn the_component_handles_every_edge_case_in_both_layouts() {
+    use pbrcl::compute::DeviceChoice;
+    use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
+    use pbrcl::interop::InteropChoice;
+    use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
+    use pbrcl::render::GpuMesh;
+
+    let ctx = HeadlessContext::new(GlBackend::Auto).expect("a headless GL context");
+    let gl = ctx.gl();
+    let read = |vbo, count: usize| -> Vec<f32> {
+        use glow::HasContext;
+        let mut bytes = vec![0u8; count * 16];
+        unsafe {
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
+            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        }
+        bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect()
+    };
+    for m in cases() {
+        let Ok(probe) = GpuMesh::upload(gl, &m) else {
+            continue; // nothing to draw (the empty mesh): nothing to smooth either
+        };
+        probe.destroy(gl);
+        let mut out: Vec<Vec<f32>> = Vec::new();
+        for layout in [Layout::Ring, Layout::Csr] {
+            let mut gpu = GpuMesh::upload(gl, &m).unwrap();
+            let settings = SmoothingSettings {
+                layout,
+                iterations_per_frame: 2,
+                ..SmoothingSettings::default()
+            };
+            let mut c = MeshSmoothing::new(
+                &ctx,
+                &mut gpu,
+                &m,
+                settings,
+                InteropChoice::HostCopy,
+                DeviceChoice::Pocl,
+            )
+            .unwrap_or_else(|e| panic!("{} ({layout:?}): {e:#}", m.source));
+            assert_eq!(c.layout(), layout);
+            for _ in 0..3 {
+                c.step(gl).unwrap();
+            }
+            let p = read(gpu.position_vbo, gpu.vertex_count);
+            let n = read(gpu.normal_vbo, gpu.vertex_count);
+            assert!(
+                p.iter().chain(&n).all(|x| x.is_finite()),
+                "{} ({layout:?}): non-finite GL buffer contents",
+                m.source
+            );
+            out.push(p);
+            gpu.destroy(gl);
+        }
+        let tol = 1e-5 * m.diagonal().max(1e-30) + 1e-6;
+        let d = out[0]
+            .iter()
+            .zip(&out[1])
+            .map(|(a, b)| (a - b).abs() as f64)
+            .fold(0.0, f64::max);
+        assert!(d <= tol, "{}: ring vs csr differ by {d} > {tol}", m.source);
     }
 }

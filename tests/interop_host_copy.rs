@@ -8,6 +8,7 @@ use std::sync::{Mutex, OnceLock};
 
 use glow::HasContext;
 use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::variants::VariantSmoother;
 use pbrcl::compute::{median, DeviceChoice, Precision, Smoother};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
@@ -15,6 +16,7 @@ use pbrcl::mesh::{generate, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::GpuMesh;
+use pbrcl::smoothing::{self, Layout};
 
 fn context() -> HeadlessContext {
     let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
@@ -98,15 +100,41 @@ fn settings(method: Method, iterations_per_frame: usize) -> SmoothingSettings {
     }
 }
 
+fn settings_in(layout: Layout, method: Method, iterations_per_frame: usize) -> SmoothingSettings {
+    SmoothingSettings {
+        layout,
+        ..settings(method, iterations_per_frame)
+    }
+}
+
 /// The kernels alone on plain CL buffers, same input, same per-frame calls (the component's
 /// reset computes normals once from the input first).
 fn kernels_alone(
+    layout: Layout,
     mesh: &Mesh,
     method: Method,
     per_frame: usize,
     frames: usize,
 ) -> (Vec<f32>, Vec<f32>) {
     let ctx = ClContext::new(&common::pocl()).unwrap();
+    if layout == Layout::Ring {
+        // The variant the component runs, in its own (RCM) order; read back in the file's.
+        let mut s = VariantSmoother::new(
+            &ctx,
+            &mesh.positions,
+            mesh.centre(),
+            &mesh.triangles,
+            smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
+        )
+        .unwrap();
+        s.recompute_normals().unwrap();
+        for _ in 0..frames {
+            s.iterate(method, per_frame).unwrap();
+            s.recompute_normals().unwrap();
+        }
+        let (p, n) = s.read_raw_f32().unwrap();
+        return (p.concat(), n.concat());
+    }
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
     let mut s = Smoother::new(
         &ctx,
@@ -127,8 +155,9 @@ fn kernels_alone(
     s.read_raw_f32().unwrap()
 }
 
-/// Runs `frames` frames through host-copy and compares the GL buffers with the kernels alone.
-fn check_bit_exact(method: Method, per_frame: usize, frames: usize) {
+/// Runs `frames` frames through host-copy in `layout` and compares the GL buffers with the
+/// kernels alone of the same layout.
+fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usize) {
     let ctx = context();
     let gl = ctx.gl();
     let mesh = seamed_mesh();
@@ -143,12 +172,13 @@ fn check_bit_exact(method: Method, per_frame: usize, frames: usize) {
         &ctx,
         &mut gpu,
         &mesh,
-        settings(method, per_frame),
+        settings_in(layout, method, per_frame),
         InteropChoice::HostCopy,
         DeviceChoice::Pocl,
     )
     .unwrap();
     assert_eq!(c.backend(), InteropKind::HostCopy);
+    assert_eq!(c.layout(), layout);
     for _ in 0..frames {
         c.step(gl).unwrap();
     }
@@ -156,7 +186,7 @@ fn check_bit_exact(method: Method, per_frame: usize, frames: usize) {
     assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
     let pos = read_vbo(gl, gpu.position_vbo, render);
     let nrm = read_vbo(gl, gpu.normal_vbo, render);
-    let (ref_p, ref_n) = kernels_alone(&mesh, method, per_frame, frames);
+    let (ref_p, ref_n) = kernels_alone(layout, &mesh, method, per_frame, frames);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
     let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
     assert_eq!(
@@ -214,6 +244,7 @@ fn check_bit_exact(method: Method, per_frame: usize, frames: usize) {
 #[test]
 fn host_copy_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
     check_bit_exact(
+        Layout::Csr,
         Method::Taubin {
             lambda: 0.5,
             mu: -0.53,
@@ -227,7 +258,110 @@ fn host_copy_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
 /// runs every frame.
 #[test]
 fn host_copy_is_bit_exact_after_odd_sub_steps_gaussian() {
-    check_bit_exact(Method::Gaussian { lambda: 0.3 }, 3, 4);
+    check_bit_exact(Layout::Csr, Method::Gaussian { lambda: 0.3 }, 3, 4);
+}
+
+/// The ring layout (opt-in for the live path): the RCM-ordered state gathered into the GL buffers, seam
+/// copies included, equals a kernels-alone VariantSmoother of the same variant bit for bit.
+#[test]
+fn ring_layout_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
+    assert_eq!(SmoothingSettings::default().layout, Layout::Csr);
+    check_bit_exact(
+        Layout::Ring,
+        Method::Taubin {
+            lambda: 0.5,
+            mu: -0.53,
+        },
+        2,
+        5,
+    );
+}
+
+/// Ring layout, an odd number of sub-steps a frame: the gather reads the pong buffer.
+#[test]
+fn ring_layout_is_bit_exact_after_odd_sub_steps_gaussian() {
+    check_bit_exact(Layout::Ring, Method::Gaussian { lambda: 0.3 }, 3, 4);
+}
+
+/// Ring and csr in the component agree within 1e-6 × the diagonal after 10 frames (they
+/// differ only in float32 summation order), seam copies included; pinning falls back to csr.
+#[test]
+fn ring_and_csr_components_agree() {
+    const FRAMES: usize = 10;
+    let ctx = context();
+    let gl = ctx.gl();
+    let mesh = seamed_mesh();
+    let method = Method::Taubin {
+        lambda: 0.5,
+        mu: -0.53,
+    };
+    let (mut out, mut state) = (Vec::new(), Vec::new());
+    for layout in [Layout::Ring, Layout::Csr] {
+        let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+        let mut c = MeshSmoothing::new(
+            &ctx,
+            &mut gpu,
+            &mesh,
+            settings_in(layout, method, 1),
+            InteropChoice::HostCopy,
+            DeviceChoice::Pocl,
+        )
+        .unwrap();
+        assert_eq!(c.layout(), layout);
+        for _ in 0..FRAMES {
+            c.step(gl).unwrap();
+        }
+        assert_eq!(c.frames(), FRAMES as u64);
+        state.push(c.state_bytes() as f64 / mesh.positions.len() as f64);
+        let f = |v: Vec<u32>| v.into_iter().map(f32::from_bits).collect::<Vec<f32>>();
+        out.push((
+            f(read_vbo(gl, gpu.position_vbo, gpu.vertex_count)),
+            f(read_vbo(gl, gpu.normal_vbo, gpu.vertex_count)),
+        ));
+        gpu.destroy(gl);
+    }
+    let tol = 1e-6 * mesh.diagonal();
+    let (ring, csr) = (&out[0], &out[1]);
+    let dp = ring
+        .0
+        .iter()
+        .zip(&csr.0)
+        .map(|(a, b)| (a - b).abs() as f64)
+        .fold(0.0, f64::max);
+    let dn = ring
+        .1
+        .iter()
+        .zip(&csr.1)
+        .map(|(a, b)| (a - b).abs() as f64)
+        .fold(0.0, f64::max);
+    println!("ring vs csr after {FRAMES} frames: max |Δposition| {dp:.3e} (tolerance {tol:.3e}), max |Δnormal| {dn:.3e}");
+    println!(
+        "device bytes/vertex beyond the GL buffers: ring {:.1}, csr {:.1}",
+        state[0], state[1]
+    );
+    assert!(state[0] < state[1], "ring state {state:?}");
+    assert!(dp <= tol, "positions differ by {dp} > {tol}");
+    assert!(dn <= 1e-4, "normals differ by {dn}");
+    assert_ne!(
+        ring.0, csr.0,
+        "the two layouts should not be the very same run"
+    );
+    // Pinning needs the csr layout: asked for ring, the component runs csr.
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let c = MeshSmoothing::new(
+        &ctx,
+        &mut gpu,
+        &mesh,
+        SmoothingSettings {
+            pin_boundary: true,
+            ..settings_in(Layout::Ring, method, 1)
+        },
+        InteropChoice::HostCopy,
+        DeviceChoice::Pocl,
+    )
+    .unwrap();
+    assert_eq!(c.layout(), Layout::Csr);
+    gpu.destroy(gl);
 }
 
 #[test]
@@ -344,7 +478,8 @@ fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
         &ctx,
         &mut gpu,
         &mesh,
-        settings(method, 1),
+        // The csr layout, as the plain-buffer Smoother below: like for like.
+        settings_in(Layout::Csr, method, 1),
         InteropChoice::HostCopy,
         DeviceChoice::Pocl,
     )

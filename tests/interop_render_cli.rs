@@ -86,3 +86,54 @@ fn unavailable_interop_is_a_clean_error() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("|μ|"));
 }
+
+/// `--layout ring` and `--layout csr` (the live default) both smooth the picture and give nearly
+/// the same image (the layouts differ only in float32 summation order); the ring layout
+/// cannot pin, so `--layout ring --pin-boundary` is refused with the fix.
+#[test]
+fn both_layouts_render_and_ring_refuses_pinning() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("ring.png", &["--smooth", "5", "--layout", "ring"][..]),
+        ("csr.png", &["--smooth", "5", "--layout", "csr"][..]),
+        ("default.png", &["--smooth", "5"][..]),
+        ("pinned.png", &["--smooth", "5", "--pin-boundary"][..]),
+    ] {
+        let o = render(dir.path(), name, extra);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let (ring, csr, default) = (
+        pixels(&dir.path().join("ring.png")),
+        pixels(&dir.path().join("csr.png")),
+        pixels(&dir.path().join("default.png")),
+    );
+    assert_eq!(csr, default, "the live default layout is csr");
+    let max = ring
+        .iter()
+        .zip(&csr)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .unwrap_or(0);
+    let differing = ring
+        .chunks_exact(4)
+        .zip(csr.chunks_exact(4))
+        .filter(|(p, q)| p != q)
+        .count();
+    assert!(
+        max <= 8 && differing < 200,
+        "ring vs csr: max |Δ| {max}, {differing} pixels differ"
+    );
+    let o = render(
+        dir.path(),
+        "refused.png",
+        &["--smooth", "2", "--layout", "ring", "--pin-boundary"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--layout ring cannot pin boundaries"), "{err}");
+    assert!(!dir.path().join("refused.png").exists());
+}

@@ -5,7 +5,10 @@ mod common;
 use pbrcl::compute::{device, Precision};
 use pbrcl::mesh::{add, generate, norm, reference, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, SmoothJob};
+use pbrcl::smoothing::{self, Layout, SmoothJob};
+
+/// Both device layouts: the default (ring, RCM order undone on read-back) and the CSR one.
+const LAYOUTS: [Layout; 2] = [Layout::Ring, Layout::Csr];
 
 const TAUBIN: Method = Method::Taubin {
     lambda: 0.5,
@@ -90,17 +93,21 @@ fn check_precision(precision: Precision, tol_positions: f64, tol_normals: f64) {
             if weights == Weights::Distance && base.source.contains("dragon_") {
                 continue;
             }
-            for mesh in [translated(&base, 0.0), translated(&base, 1000.0)] {
+            for (mesh, layout) in [translated(&base, 0.0), translated(&base, 1000.0)]
+                .into_iter()
+                .flat_map(|m| LAYOUTS.map(|l| (m.clone(), l)))
+            {
                 let job = SmoothJob {
                     method: TAUBIN,
                     iterations: 100,
                     weights,
                     precision,
+                    layout,
                     ..Default::default()
                 };
                 let (d, a) = compare(&mesh, &job);
                 println!(
-                    "{precision:?} {weights:?} {:<48} max deviation {d:.3e} × diagonal, normals {a:.3e} rad",
+                    "{precision:?} {weights:?} {layout:?} {:<48} max deviation {d:.3e} × diagonal, normals {a:.3e} rad",
                     mesh.source
                 );
                 assert!(
@@ -141,14 +148,17 @@ fn every_normal_weighting_matches() {
         NormalWeighting::Uniform,
         NormalWeighting::Angle,
     ] {
-        let job = SmoothJob {
-            iterations: 5,
-            normal_weighting: nw,
-            ..Default::default()
-        };
-        let (_, a) = compare(&mesh, &job);
-        println!("normals {nw:?}: {a:.3e} rad");
-        assert!(a <= 1e-4, "{nw:?}: {a:e} rad");
+        for layout in LAYOUTS {
+            let job = SmoothJob {
+                iterations: 5,
+                normal_weighting: nw,
+                layout,
+                ..Default::default()
+            };
+            let (_, a) = compare(&mesh, &job);
+            println!("normals {nw:?} {layout:?}: {a:.3e} rad");
+            assert!(a <= 1e-4, "{nw:?} {layout:?}: {a:e} rad");
+        }
     }
 }
 
@@ -156,16 +166,67 @@ fn every_normal_weighting_matches() {
 fn two_runs_are_bit_identical() {
     let dev = common::pocl();
     let mesh = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
-    let job = SmoothJob {
-        iterations: 20,
-        weights: Weights::Distance,
-        ..Default::default()
+    for layout in LAYOUTS {
+        let job = SmoothJob {
+            iterations: 20,
+            weights: Weights::Distance,
+            layout,
+            ..Default::default()
+        };
+        let a = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+        let b = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+        assert_eq!(a.layout, Some(layout));
+        let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.positions), bits(&b.positions), "{layout:?}");
+        assert_eq!(bits(&a.normals), bits(&b.normals), "{layout:?}");
+    }
+}
+
+#[test]
+fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
+    let dev = common::pocl();
+    let mut mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let job = SmoothJob::default();
+    assert_eq!(job.layout, Layout::Ring);
+    let ring = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+    assert_eq!(ring.layout, Some(Layout::Ring));
+    // One Laplacian event per sub-step, one (fused) normals launch, face pass reported as 0.
+    assert_eq!(ring.timings.laplacian_ms.len(), 2 * job.iterations);
+    assert_eq!(ring.timings.vertex_normals_ms.len(), 1);
+    assert_eq!(ring.timings.face_normals_ms, vec![0.0]);
+    // The RCM order is undone: vertex i of the output is vertex i of the input, so the ring
+    // and CSR runs agree vertex by vertex at float32's level.
+    let csr = smoothing::run(
+        &mesh,
+        &SmoothJob {
+            layout: Layout::Csr,
+            ..job.clone()
+        },
+        Some(&dev),
+    )
+    .unwrap();
+    let (d, a) = smoothing::deviation(&ring, &csr);
+    assert!(d <= 1e-6 * mesh.diagonal(), "ring vs csr {d:e}");
+    assert!(a <= 1e-4, "ring vs csr normals {a:e} rad");
+    // Pinned boundaries: the ring layout cannot pin, the CSR one runs and keeps them.
+    mesh.triangles.truncate(mesh.triangles.len() - 40);
+    let pinned = SmoothJob {
+        pin_boundary: true,
+        ..job
     };
-    let a = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
-    let b = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
-    let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&a.positions), bits(&b.positions));
-    assert_eq!(bits(&a.normals), bits(&b.normals));
+    assert_eq!(pinned.device_layout(), Layout::Csr);
+    let out = smoothing::run(&mesh, &pinned, Some(&dev)).unwrap();
+    assert_eq!(out.layout, Some(Layout::Csr));
+    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let boundary = topo.boundary_vertices(&mesh.triangles);
+    assert!(boundary.iter().any(|&b| b));
+    for (i, _) in boundary.iter().enumerate().filter(|(_, &b)| b) {
+        let moved = norm(pbrcl::mesh::sub(out.positions[i], mesh.positions[i]));
+        assert!(
+            moved <= 1e-6 * mesh.diagonal(),
+            "pinned vertex {i} moved {moved:e}"
+        );
+    }
 }
 
 #[test]
@@ -186,22 +247,25 @@ fn isolated_vertices_stay_and_degenerate_faces_give_no_nan() {
                 NormalWeighting::Uniform,
                 NormalWeighting::Angle,
             ] {
-                let job = SmoothJob {
-                    iterations: 10,
-                    weights,
-                    precision,
-                    normal_weighting: nw,
-                    ..Default::default()
-                };
-                let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
-                assert!(out.positions.iter().flatten().all(|x| x.is_finite()));
-                assert!(out.normals.iter().flatten().all(|x| x.is_finite()));
-                let p = out.positions[n as usize - 1];
-                let moved = ((p[0] - isolated[0]).powi(2)
-                    + (p[1] - isolated[1]).powi(2)
-                    + (p[2] - isolated[2]).powi(2))
-                .sqrt();
-                assert!(moved < 1e-6, "isolated vertex moved by {moved}");
+                for layout in LAYOUTS {
+                    let job = SmoothJob {
+                        iterations: 10,
+                        weights,
+                        precision,
+                        normal_weighting: nw,
+                        layout,
+                        ..Default::default()
+                    };
+                    let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
+                    assert!(out.positions.iter().flatten().all(|x| x.is_finite()));
+                    assert!(out.normals.iter().flatten().all(|x| x.is_finite()));
+                    let p = out.positions[n as usize - 1];
+                    let moved = ((p[0] - isolated[0]).powi(2)
+                        + (p[1] - isolated[1]).powi(2)
+                        + (p[2] - isolated[2]).powi(2))
+                    .sqrt();
+                    assert!(moved < 1e-6, "isolated vertex moved by {moved}");
+                }
             }
         }
     }

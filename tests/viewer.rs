@@ -368,3 +368,41 @@ fn view_rejects_bad_arguments_before_opening_a_window() {
         );
     }
 }
+
+#[test]
+fn view_refuses_a_diverging_lambda_mu_with_the_prediction_unless_forced() {
+    // λ = 0.99, μ = −1.0 satisfies 0 < λ < −μ, but f(k) = (1 − 0.99k)(1 + k) < −1 for
+    // k > 1.38, and the default scene's mesh has k_max well above that: the transfer function
+    // predicts divergence, so the viewer must refuse before the first frame.
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let shot = dir.path().join("forced.png");
+    let base = ["--frames", "2", "--interop", "host-copy", "--smooth"];
+    let diverging = ["--lambda", "0.99", "--mu", "-1.0"];
+    let args: Vec<&str> = base.iter().chain(diverging.iter()).copied().collect();
+    let out = view(Some(&x.display), &args, Duration::from_secs(300));
+    let log = text(&out);
+    assert!(!out.status.success(), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    assert!(
+        log.contains("diverges") && log.contains("k_max") && log.contains("--force"),
+        "the refusal carries the prediction and the way out\n{log}"
+    );
+    // The stable defaults print the prediction and run.
+    let out = view(
+        Some(&x.display),
+        &["--frames", "2", "--interop", "host-copy", "--smooth"],
+        Duration::from_secs(300),
+    );
+    let log = text(&out);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("stability: k_max = "), "{log}");
+    // --force runs it anyway, with a warning.
+    let shot_arg = shot.display().to_string();
+    let mut forced: Vec<&str> = args.clone();
+    forced.extend(["--force", "--screenshot", shot_arg.as_str()]);
+    let out = view(Some(&x.display), &forced, Duration::from_secs(300));
+    let log = text(&out);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("warning (--force)"), "{log}");
+}

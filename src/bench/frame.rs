@@ -20,6 +20,7 @@ use serde::Serialize;
 
 use super::record::{self, Provenance, Stat};
 use crate::compute::smoother::ClContext;
+use crate::compute::variants::VariantSmoother;
 use crate::compute::{device, DeviceChoice, Precision, Smoother};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
 use crate::engine::{scene_file, MeshRenderer, Scene};
@@ -28,6 +29,7 @@ use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlBackend, GlContext, HeadlessContext};
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
+use crate::smoothing::{ring_variant, Layout};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct FrameArgs {
@@ -55,6 +57,10 @@ pub struct FrameArgs {
     pub iterations_per_frame: usize,
     #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
+    /// Device layout of both phases: ring (fan-ordered 1-ring, RCM order, fused normals, a
+    /// gather into the GL buffers) or csr (the thesis' layout, two-pass normals).
+    #[arg(long, value_enum, default_value_t = crate::smoothing::LIVE_DEFAULT)]
+    pub layout: Layout,
     #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
@@ -88,6 +94,8 @@ pub struct FrameRecord {
     pub warmup: usize,
     pub iterations_per_frame: usize,
     pub weights: Weights,
+    /// The device layout both phases ran.
+    pub layout: Layout,
     /// Device copy bandwidth measured in this run (GB/s, read + write).
     pub copy_gbps: f64,
     /// All Laplacian sub-steps of a frame, kernels alone.
@@ -98,6 +106,9 @@ pub struct FrameRecord {
     pub render_slowdown: Option<f64>,
     pub normals_alone_ms: Stat,
     pub normals_with_render_ms: Option<Stat>,
+    /// Publishing into the GL buffers while rendering: ring, the gather of the RCM-ordered
+    /// state; csr, the copy back after odd sub-step counts + the UV-seam gather.
+    pub publish_with_render_ms: Option<Stat>,
     /// Laplacian + normals (+ publish) per frame while rendering; kernels alone if no render.
     pub compute_per_frame_ms: Stat,
     /// GL_TIME_ELAPSED of the render, smoothing off / on.
@@ -152,13 +163,37 @@ const TAUBIN: Method = Method::Taubin {
     mu: -0.53,
 };
 
-/// Kernels alone on a plain context: (per-frame Laplacian ms, per-frame normals ms).
+/// What the kernels-alone phase measured.
+struct Alone {
+    /// Per-frame Laplacian ms.
+    laplacian_ms: Vec<f64>,
+    /// Per-frame normals ms.
+    normals_ms: Vec<f64>,
+    /// Device bytes of the state beyond positions + normals, per vertex.
+    state_bytes_per_vertex: f64,
+    /// Byte floors of one Laplacian sub-step and of one normals recomputation.
+    laplacian_bytes: u64,
+    normals_bytes: u64,
+}
+
+/// Kernels alone on a plain context, in `args.layout`.
 fn kernels_alone(
     ctx: &ClContext,
     mesh: &Mesh,
     topo: &Topology,
     args: &FrameArgs,
-) -> anyhow::Result<(Vec<f64>, Vec<f64>, u64)> {
+) -> anyhow::Result<Alone> {
+    if args.layout == Layout::Ring {
+        return ring_alone(ctx, mesh, args);
+    }
+    let n = mesh.positions.len();
+    let bytes = super::kernel_bytes(
+        Precision::F32,
+        n as u64,
+        mesh.triangles.len() as u64,
+        topo.neighbours.len() as u64,
+        topo.faces.len() as u64,
+    );
     let mut s = Smoother::new(
         ctx,
         &mesh.positions,
@@ -185,7 +220,43 @@ fn kernels_alone(
             );
         }
     }
-    Ok((lap, nrm, s.device_bytes()))
+    Ok(Alone {
+        laplacian_ms: lap,
+        normals_ms: nrm,
+        state_bytes_per_vertex: (s.device_bytes() as f64 - 2.0 * 16.0 * n as f64) / n.max(1) as f64,
+        laplacian_bytes: bytes.laplacian,
+        normals_bytes: bytes.face_normals + bytes.vertex_normals,
+    })
+}
+
+/// The ring layout's kernels alone (the variant the component runs).
+fn ring_alone(ctx: &ClContext, mesh: &Mesh, args: &FrameArgs) -> anyhow::Result<Alone> {
+    let variant = ring_variant(Precision::F32, args.weights, NormalWeighting::Area);
+    let mut s = VariantSmoother::new(
+        ctx,
+        &mesh.positions,
+        mesh.centre(),
+        &mesh.triangles,
+        variant,
+    )?;
+    let (mut lap, mut nrm) = (Vec::new(), Vec::new());
+    for f in 0..args.warmup + args.frames {
+        s.clear_timings();
+        s.iterate(TAUBIN, args.iterations_per_frame)?;
+        s.recompute_normals()?;
+        s.finish()?;
+        if f >= args.warmup {
+            lap.push(s.laplacian_ms.iter().sum());
+            nrm.push(s.normals_ms.iter().sum());
+        }
+    }
+    Ok(Alone {
+        laplacian_ms: lap,
+        normals_ms: nrm,
+        state_bytes_per_vertex: s.state_bytes_per_vertex(),
+        laplacian_bytes: s.bytes.laplacian,
+        normals_bytes: s.bytes.normals,
+    })
 }
 
 /// A GL_TIME_ELAPSED query.
@@ -218,6 +289,7 @@ struct RenderSamples {
     wall_ms: Vec<f64>,
     laplacian_ms: Vec<f64>,
     normals_ms: Vec<f64>,
+    publish_ms: Vec<f64>,
     compute_ms: Vec<f64>,
     overhead_ms: Vec<f64>,
 }
@@ -266,6 +338,7 @@ fn render_phases(
         weights: args.weights,
         iterations_per_frame: args.iterations_per_frame,
         enabled: false,
+        layout: args.layout,
         ..Default::default()
     };
     let mut smoothing =
@@ -304,6 +377,7 @@ fn render_phases(
                 if on {
                     s.laplacian_ms.push(t.laplacian_ms);
                     s.normals_ms.push(t.normals_ms);
+                    s.publish_ms.push(t.publish_ms);
                     s.compute_ms.push(t.kernels_ms());
                     s.overhead_ms.push(t.overhead_ms());
                 }
@@ -332,20 +406,14 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
     let ctx = ClContext::new(&dev)?;
     let copy_gbps = super::copy_bandwidth(&ctx, 256 << 20, 10)?;
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let (lap, nrm, dev_bytes) = kernels_alone(&ctx, mesh, &topo, args)?;
+    let alone = kernels_alone(&ctx, mesh, &topo, args)?;
     drop(ctx);
+    let (lap, nrm) = (&alone.laplacian_ms, &alone.normals_ms);
     let n = mesh.positions.len();
-    let bytes = super::kernel_bytes(
-        Precision::F32,
-        n as u64,
-        mesh.triangles.len() as u64,
-        topo.neighbours.len() as u64,
-        topo.faces.len() as u64,
-    );
-    let per_step = crate::compute::median(&lap) / (2 * args.iterations_per_frame) as f64;
+    let per_step = crate::compute::median(lap) / (2 * args.iterations_per_frame) as f64;
     let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
     let mut prov = Provenance::new(&dev, "kernels");
-    let alone_compute: Vec<f64> = lap.iter().zip(&nrm).map(|(a, b)| a + b).collect();
+    let alone_compute: Vec<f64> = lap.iter().zip(nrm).map(|(a, b)| a + b).collect();
     let mut rec = FrameRecord {
         mesh: mesh.source.clone(),
         vertices: n,
@@ -357,12 +425,14 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         warmup: args.warmup,
         iterations_per_frame: args.iterations_per_frame,
         weights: args.weights,
+        layout: args.layout,
         copy_gbps,
-        smoothing_alone_ms: Stat::of(&lap),
+        smoothing_alone_ms: Stat::of(lap),
         smoothing_with_render_ms: None,
         render_slowdown: None,
-        normals_alone_ms: Stat::of(&nrm),
+        normals_alone_ms: Stat::of(nrm),
         normals_with_render_ms: None,
+        publish_with_render_ms: None,
         compute_per_frame_ms: Stat::of(&alone_compute),
         gl_render_off_ms: None,
         gl_render_on_ms: None,
@@ -371,12 +441,10 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         fps_off: None,
         fps_on: None,
         interop_overhead_ms: None,
-        laplacian_fraction_of_copy: gbps(bytes.laplacian, per_step) / copy_gbps,
-        normals_fraction_of_copy: gbps(
-            bytes.face_normals + bytes.vertex_normals,
-            crate::compute::median(&nrm),
-        ) / copy_gbps,
-        device_state_bytes_per_vertex: (dev_bytes as f64 - 2.0 * 16.0 * n as f64) / n.max(1) as f64,
+        laplacian_fraction_of_copy: gbps(alone.laplacian_bytes, per_step) / copy_gbps,
+        normals_fraction_of_copy: gbps(alone.normals_bytes, crate::compute::median(nrm))
+            / copy_gbps,
+        device_state_bytes_per_vertex: alone.state_bytes_per_vertex,
         provenance: prov.clone(),
     };
     if !args.no_render {
@@ -385,6 +453,7 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         rec.render_slowdown = Some(with.median / rec.smoothing_alone_ms.median);
         rec.smoothing_with_render_ms = Some(with);
         rec.normals_with_render_ms = Some(Stat::of(&on.normals_ms));
+        rec.publish_with_render_ms = Some(Stat::of(&on.publish_ms));
         rec.compute_per_frame_ms = Stat::of(&on.compute_ms);
         rec.gl_render_off_ms = Some(Stat::of(&off.gl_ms));
         rec.gl_render_on_ms = Some(Stat::of(&on.gl_ms));
@@ -420,8 +489,9 @@ pub fn table(r: &FrameRecord) -> String {
     let mut s = String::new();
     let p = &r.provenance;
     s += &format!(
-        "§6.1 table — {} ({} v / {} t), {}×{} ×{} MSAA, {} iteration(s) a frame, {} frames after {} warm-up\n",
-        r.mesh, r.vertices, r.faces, r.width, r.height, r.samples, r.iterations_per_frame, r.frames, r.warmup
+        "§6.1 table — {} ({} v / {} t), {}×{} ×{} MSAA, {} iteration(s) a frame, {} frames after {} warm-up, {} layout\n",
+        r.mesh, r.vertices, r.faces, r.width, r.height, r.samples, r.iterations_per_frame, r.frames, r.warmup,
+        match r.layout { Layout::Ring => "ring", Layout::Csr => "csr" }
     );
     s += &format!(
         "device: {} | driver {} | GL: {} | backend {} | commit {}\nhost: {} | copy bandwidth {:.1} GB/s\n",
@@ -455,6 +525,10 @@ pub fn table(r: &FrameRecord) -> String {
     s += &row(
         "normals (face + vertex), with rendering",
         r.normals_with_render_ms.as_ref(),
+    );
+    s += &row(
+        "publish into the GL buffers, with rendering",
+        r.publish_with_render_ms.as_ref(),
     );
     s += &row("total compute per frame", Some(&r.compute_per_frame_ms));
     s += &row(

@@ -51,6 +51,10 @@ pub struct MemoryRecord {
     pub peak_load: u64,
     pub peak_subdivide: u64,
     pub peak_prepare: u64,
+    /// The arrays the load itself returns (positions f64, triangles, UVs).
+    pub loaded_array_bytes: u64,
+    /// peak_load / loaded_array_bytes: what parsing costs beyond its result.
+    pub peak_load_over_loaded: f64,
     /// Positions (f64), triangles, both CSRs, RCM permutation and ring layout.
     pub final_array_bytes: u64,
     /// peak_prepare / final_array_bytes (goal ≤ 2).
@@ -73,6 +77,11 @@ pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
     let peak = || record::rss().0.saturating_sub(rss_before);
     let mut mesh = super::frame::load_mesh(Some(&spec), 0)?;
     let peak_load = peak();
+    let loaded_array_bytes = (24 * mesh.positions.len()
+        + 12 * mesh.triangles.len()
+        + 8 * mesh.texcoords.len()
+        + 12 * mesh.triangle_texcoords.as_ref().map_or(0, Vec::len))
+        as u64;
     let base = mesh.source.clone();
     for l in 1..=levels {
         let (p, t) = crate::mesh::subdivide::midpoint(&mesh.positions, &mesh.triangles);
@@ -130,6 +139,8 @@ pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
         peak_load,
         peak_subdivide,
         peak_prepare,
+        loaded_array_bytes,
+        peak_load_over_loaded: peak_load as f64 / loaded_array_bytes.max(1) as f64,
         final_array_bytes,
         peak_over_final: peak_prepare as f64 / final_array_bytes as f64,
         hwm_reset,
@@ -153,6 +164,12 @@ pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
         mb(final_array_bytes),
         rec.peak_over_final,
         if hwm_reset { "" } else { " (VmHWM not reset)" }
+    );
+    println!(
+        "load alone: peak {:.0} MB for {:.0} MB of loaded arrays ({:.2}×)",
+        mb(peak_load),
+        mb(loaded_array_bytes),
+        rec.peak_load_over_loaded
     );
     println!(
         "{:<10} {:>12} {:>10} {:>22}",

@@ -222,6 +222,7 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
                 normal_weighting: variant.normals,
                 precision: Precision::F64,
                 pin_boundary: false,
+                ..Default::default()
             };
             refs.push((key, smoothing::run(mesh, &job, None)?));
         }

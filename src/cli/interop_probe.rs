@@ -2,7 +2,9 @@
 //!
 //! 1. Runs `--frames` frames of MeshSmoothing through `--interop` (default external-memory)
 //!    and through host-copy, reads each GL position/normal VBO back, and compares both bit for
-//!    bit with the kernels alone on plain CL buffers (same device, same calls).
+//!    bit with the kernels alone on plain CL buffers (same device, same calls, the layout the
+//!    component runs: `--layout`, ring by default, against a `VariantSmoother` of the same
+//!    variant; csr against a `Smoother`).
 //! 2. Times the bare bracket: `acquire` (glFinish + acquire) → `release` (release + wait),
 //!    nothing between, `--cycles` times, and prints the median and p95.
 //! 3. `--compare-png A B` only compares two PNGs (max |Δ| per channel, differing pixels).
@@ -17,6 +19,7 @@ use clap::Args;
 use glow::HasContext;
 
 use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::variants::VariantSmoother;
 use pbrcl::compute::{median, percentile, DeviceChoice, Precision, Smoother};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice};
@@ -24,6 +27,7 @@ use pbrcl::mesh::{Mesh, Topology};
 use pbrcl::params::{NormalWeighting, Weights};
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::GpuMesh;
+use pbrcl::smoothing::{self, Layout};
 
 #[derive(Args, Debug)]
 pub struct InteropProbeArgs {
@@ -36,6 +40,9 @@ pub struct InteropProbeArgs {
     pub device: DeviceChoice,
     #[arg(long, value_enum, default_value_t = GlBackend::Egl)]
     pub gl: GlBackend,
+    /// Device layout of the component (and of the kernels alone it is compared with).
+    #[arg(long, value_enum, default_value_t = pbrcl::smoothing::LIVE_DEFAULT)]
+    pub layout: Layout,
     /// Smoothing frames for the bit-exact comparison.
     #[arg(long, default_value_t = 20)]
     pub frames: usize,
@@ -122,29 +129,52 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let mesh = Mesh::load(&path).with_context(|| path.display().to_string())?;
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
-    let settings = SmoothingSettings::default();
+    let settings = SmoothingSettings {
+        layout: args.layout,
+        ..SmoothingSettings::default()
+    };
 
     // The kernels alone on plain CL buffers of the same device.
     let dev = pbrcl::compute::device::choose(args.device)?
         .context("--device cpu has no OpenCL device")?;
     let cl = ClContext::new(&dev)?;
-    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut alone = Smoother::new(
-        &cl,
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &mesh.triangles,
-        Precision::F32,
-        Weights::Uniform,
-        NormalWeighting::Area,
-    )?;
-    alone.recompute_normals()?;
-    for _ in 0..args.frames {
-        alone.iterate(settings.method, settings.iterations_per_frame)?;
-        alone.recompute_normals()?;
-    }
-    let (rp, rn) = alone.read_raw_f32()?;
+    let (rp, rn): (Vec<f32>, Vec<f32>) = match settings.device_layout() {
+        Layout::Csr => {
+            let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
+            let mut alone = Smoother::new(
+                &cl,
+                &mesh.positions,
+                mesh.centre(),
+                &topo,
+                &mesh.triangles,
+                Precision::F32,
+                Weights::Uniform,
+                NormalWeighting::Area,
+            )?;
+            alone.recompute_normals()?;
+            for _ in 0..args.frames {
+                alone.iterate(settings.method, settings.iterations_per_frame)?;
+                alone.recompute_normals()?;
+            }
+            alone.read_raw_f32()?
+        }
+        Layout::Ring => {
+            let mut alone = VariantSmoother::new(
+                &cl,
+                &mesh.positions,
+                mesh.centre(),
+                &mesh.triangles,
+                smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
+            )?;
+            alone.recompute_normals()?;
+            for _ in 0..args.frames {
+                alone.iterate(settings.method, settings.iterations_per_frame)?;
+                alone.recompute_normals()?;
+            }
+            let (p, n) = alone.read_raw_f32()?;
+            (p.concat(), n.concat())
+        }
+    };
     let ref_p: Vec<u32> = rp.iter().map(|x| x.to_bits()).collect();
     let ref_n: Vec<u32> = rn.iter().map(|x| x.to_bits()).collect();
 
@@ -154,10 +184,19 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     report.insert("gl".into(), ctx.info().renderer.clone().into());
     report.insert("cl".into(), dev.label().into());
     report.insert("frames".into(), args.frames.into());
+    report.insert(
+        "layout".into(),
+        serde_json::to_value(settings.device_layout())?,
+    );
     let mut ok = true;
     let mut results: Vec<(String, Vec<u32>, Vec<u32>)> = Vec::new();
     for choice in [args.interop, InteropChoice::HostCopy] {
-        let mut gpu = GpuMesh::upload(gl, &mesh).map_err(anyhow::Error::msg)?;
+        // Creating or destroying CL and Vulkan contexts may leave no GL context current on
+        // some drivers; make ours current again before each phase.
+        ctx.make_current()?;
+        let mut gpu = GpuMesh::upload(gl, &mesh)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("uploading the mesh to GL for --interop {choice}"))?;
         let mut c = MeshSmoothing::new(&ctx, &mut gpu, &mesh, settings, choice, args.device)
             .with_context(|| format!("--interop {choice}"))?;
         let (mut kernels, mut overhead) = (Vec::new(), Vec::new());
@@ -195,7 +234,10 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     }
 
     // The bare bracket, nothing between acquire and release.
-    let mut gpu = GpuMesh::upload(gl, &mesh).map_err(anyhow::Error::msg)?;
+    ctx.make_current()?;
+    let mut gpu = GpuMesh::upload(gl, &mesh)
+        .map_err(anyhow::Error::msg)
+        .context("uploading the mesh to GL for the bare acquire/release cycles")?;
     let (mut backend, _) = interop::create(args.interop, &ctx, args.device, &mut gpu)?;
     let mut cycle = Vec::with_capacity(args.cycles);
     for _ in 0..args.cycles {

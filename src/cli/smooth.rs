@@ -9,7 +9,7 @@ use pbrcl::compute::{device, median, smoother::ClContext, spectral, DeviceChoice
 use pbrcl::compute::{ComputeError, DeviceInfoSummary};
 use pbrcl::mesh::{self, write, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, SmoothJob, Summary};
+use pbrcl::smoothing::{self, Layout, SmoothJob, Summary};
 use pbrcl::stability::{self, Prediction};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -48,6 +48,11 @@ pub struct SmoothParams {
     /// Run even when the transfer function predicts divergence or runaway inflation.
     #[arg(long)]
     pub force: bool,
+    /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
+    /// the default, output still in the input's order) or csr (file order, two-pass normals;
+    /// the default with --pin-boundary, which the ring layout cannot do).
+    #[arg(long, value_enum)]
+    pub layout: Option<Layout>,
 }
 
 /// Power-iteration steps for k_max (the estimate is a lower bound that converges to it).
@@ -116,6 +121,23 @@ impl SmoothParams {
 }
 
 impl SmoothParams {
+    /// The device layout that runs: `--layout`, else ring, else csr when pinning (an explicit
+    /// ring with --pin-boundary is refused).
+    pub fn layout(&self) -> anyhow::Result<Layout> {
+        Layout::resolve(self.layout, self.pin_boundary).map_err(anyhow::Error::msg)
+    }
+
+    /// The layout of the live component (`render --smooth`, `view`): `--layout`, else
+    /// [`pbrcl::smoothing::LIVE_DEFAULT`] (csr), csr when pinning.
+    pub fn live_layout(&self) -> anyhow::Result<Layout> {
+        Layout::resolve_or(
+            self.layout,
+            self.pin_boundary,
+            pbrcl::smoothing::LIVE_DEFAULT,
+        )
+        .map_err(anyhow::Error::msg)
+    }
+
     pub fn method(&self) -> Method {
         match self.method {
             MethodName::Taubin => Method::Taubin {
@@ -146,6 +168,7 @@ impl SmoothParams {
             normal_weighting: self.normals,
             precision: self.precision,
             pin_boundary: self.pin_boundary,
+            layout: self.layout()?,
         })
     }
 }
@@ -230,6 +253,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         method: job.method.to_string(),
         weights: job.weights,
         precision: job.precision,
+        layout: out.layout,
         iterations: job.iterations,
         ms_per_iteration,
         ms_per_normals: if normals_ms.is_empty() {
@@ -302,8 +326,14 @@ fn print_summary(s: &Summary) {
     println!("mesh        {} vertices, {} faces", s.vertices, s.faces);
     println!("device      {}", s.device);
     println!(
-        "method      {} × {} iterations, {:?} weights, {:?}",
-        s.method, s.iterations, s.weights, s.precision
+        "method      {} × {} iterations, {:?} weights, {:?}, {} layout",
+        s.method,
+        s.iterations,
+        s.weights,
+        s.precision,
+        s.layout
+            .map(|l| format!("{l:?}").to_lowercase())
+            .unwrap_or_else(|| "reference".into())
     );
     println!(
         "time        {:.4} ms per iteration, {:.4} ms per normals pass",

@@ -76,13 +76,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         vsync: !args.no_vsync,
         frames: args.frames,
         screenshot: args.screenshot,
-        controls: SmoothingControls::new(
-            kind,
-            p.lambda,
-            p.mu,
-            args.iterations_per_frame,
-            args.smooth,
-        ),
+        controls: SmoothingControls {
+            force: p.force,
+            ..SmoothingControls::new(kind, p.lambda, p.mu, args.iterations_per_frame, args.smooth)
+        },
         setup: SmoothingSetup {
             interop: args.interop,
             device: p.device,
@@ -90,6 +87,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             normals: p.normals,
             precision: p.precision,
             pin_boundary: p.pin_boundary,
+            layout: p.live_layout()?,
         },
     })
 }

@@ -258,6 +258,38 @@ pub fn device_bytes(precision: Precision, n: usize, nf: usize, topology: &Topolo
     (total, largest)
 }
 
+/// Checks that `shared` fits `n` welded positions: at least `n` render vertices, the welded
+/// ones first and in order, seam copies naming welded positions, buffers big enough.
+pub fn check_shared(n: usize, shared: &SharedBuffers) -> Result<(), ComputeError> {
+    let render_count = shared.position_of.len();
+    let bad = |why: String| Err(ComputeError::Unsupported(format!("shared buffers: {why}")));
+    if render_count < n {
+        return bad(format!(
+            "{render_count} render vertices for {n} welded positions"
+        ));
+    }
+    if let Some(i) = (0..n).find(|&i| shared.position_of[i] as usize != i) {
+        return bad(format!("render vertex {i} is not welded position {i}"));
+    }
+    let seams = &shared.position_of[n..];
+    if let Some(s) = seams.iter().find(|&&s| s as usize >= n) {
+        return bad(format!("a seam copy names position {s} of {n}"));
+    }
+    for (what, mem) in [("positions", shared.positions), ("normals", shared.normals)] {
+        let size = match core::get_mem_object_info(mem, core::MemInfo::Size)? {
+            core::MemInfoResult::Size(s) => s,
+            _ => 0,
+        };
+        if size < render_count * 16 {
+            return bad(format!(
+                "the {what} buffer has {size} bytes, {render_count} vertices need {}",
+                render_count * 16
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Smoother {
     /// Uploads a mesh. `positions` are in the file frame; they are stored relative to `centre`.
     #[allow(clippy::too_many_arguments)]
@@ -379,33 +411,10 @@ impl Smoother {
                     .into(),
             ));
         }
+        check_shared(positions.len(), &shared)?;
         let n = positions.len();
         let render_count = shared.position_of.len();
-        let bad = |why: String| Err(ComputeError::Unsupported(format!("shared buffers: {why}")));
-        if render_count < n {
-            return bad(format!(
-                "{render_count} render vertices for {n} welded positions"
-            ));
-        }
-        if let Some(i) = (0..n).find(|&i| shared.position_of[i] as usize != i) {
-            return bad(format!("render vertex {i} is not welded position {i}"));
-        }
         let seams = &shared.position_of[n..];
-        if let Some(s) = seams.iter().find(|&&s| s as usize >= n) {
-            return bad(format!("a seam copy names position {s} of {n}"));
-        }
-        for (what, mem) in [("positions", shared.positions), ("normals", shared.normals)] {
-            let size = match core::get_mem_object_info(mem, core::MemInfo::Size)? {
-                core::MemInfoResult::Size(s) => s,
-                _ => 0,
-            };
-            if size < render_count * 16 {
-                return bad(format!(
-                    "the {what} buffer has {size} bytes, {render_count} vertices need {}",
-                    render_count * 16
-                ));
-            }
-        }
         let mut s = Self::with_topologies(
             ctx,
             positions,

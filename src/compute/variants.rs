@@ -23,7 +23,9 @@ use ocl::core::{
 };
 use serde::Serialize;
 
-use super::smoother::{read_real4, upload_real4, upload_u32, ClContext, KERNEL_SOURCES};
+use super::smoother::{
+    check_shared, read_real4, upload_real4, upload_u32, ClContext, SharedBuffers, KERNEL_SOURCES,
+};
 use super::{ComputeError, Precision};
 use crate::mesh::reorder::{self, Order, Permutation};
 use crate::mesh::{bounds, norm, reference, sub, Topology};
@@ -286,6 +288,7 @@ struct VariantKernels {
     vertex_normals_fan: Kernel,
     vertex_normals_ring: Kernel,
     vertex_normals_list: Kernel,
+    gather_render: Kernel,
 }
 
 /// The variants program's source for `precision`.
@@ -334,6 +337,7 @@ impl VariantKernels {
             vertex_normals_fan: k("vertex_normals_fan")?,
             vertex_normals_ring: k("vertex_normals_ring")?,
             vertex_normals_list: k("vertex_normals_list")?,
+            gather_render: k("gather_render")?,
             _program: program,
         })
     }
@@ -344,6 +348,21 @@ enum Stage {
     Laplacian,
     /// A launch of normals recomputation number `.0`.
     Normals(u64),
+    /// The gather into shared (GL) buffers.
+    Publish,
+}
+
+/// The GL buffers a smoother on shared buffers publishes into (see
+/// [`VariantSmoother::on_shared`]).
+struct SharedOut {
+    positions: Mem,
+    normals: Mem,
+    /// For each render vertex, the state vertex it shows (`old_to_new[position_of[r]]`).
+    source: Mem,
+    render_count: usize,
+    /// The state's positions at creation (permuted, `vec4` f32 relative to the centre), for
+    /// `reset`.
+    initial: Vec<f32>,
 }
 
 /// The per-layout buffers of the normals.
@@ -392,6 +411,9 @@ pub struct VariantSmoother {
     pub laplacian_ms: Vec<f64>,
     /// Per normals recomputation (all its launches), ms from CL events.
     pub normals_ms: Vec<f64>,
+    /// Per publish (the gather into shared buffers), ms from CL events.
+    pub publish_ms: Vec<f64>,
+    shared: Option<SharedOut>,
 }
 
 fn mem_size(m: &Mem) -> u64 {
@@ -540,7 +562,135 @@ impl VariantSmoother {
             normals_calls: 0,
             laplacian_ms: Vec::new(),
             normals_ms: Vec::new(),
+            publish_ms: Vec::new(),
+            shared: None,
         })
+    }
+
+    /// A float32 smoother that publishes into an interop backend's buffers (`shared`: render
+    /// vertices in the mesh's order, welded first). Its state stays its own, in the variant's
+    /// vertex order; [`VariantSmoother::publish`] gathers it into the shared buffers, so the
+    /// GL buffers hold exactly what [`VariantSmoother::read_raw_f32`] of a plain smoother of the
+    /// same variant returns, seam copies included. The shared buffers are not written here:
+    /// call [`VariantSmoother::reset`] inside the backend's acquire/release first.
+    pub fn on_shared(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        triangles: &[[u32; 3]],
+        variant: Variant,
+        shared: SharedBuffers,
+    ) -> Result<VariantSmoother, ComputeError> {
+        if variant.precision != Precision::F32 {
+            return Err(ComputeError::Unsupported(
+                "the GL vertex buffers hold float32: interop smoothing needs --precision f32 \
+                 (float64 runs only on plain CL buffers, `pbrcl smooth`)"
+                    .into(),
+            ));
+        }
+        check_shared(positions.len(), &shared)?;
+        let mut s = Self::new(ctx, positions, centre, triangles, variant)?;
+        let render_count = shared.position_of.len();
+        let source: Vec<u32> = shared
+            .position_of
+            .iter()
+            .map(|&w| s.perm.old_to_new[w as usize])
+            .collect();
+        let initial: Vec<f32> = s
+            .perm
+            .apply(positions)
+            .iter()
+            .flat_map(|p| {
+                [
+                    (p[0] - centre[0]) as f32,
+                    (p[1] - centre[1]) as f32,
+                    (p[2] - centre[2]) as f32,
+                    0.0,
+                ]
+            })
+            .collect();
+        let source = upload_u32(&ctx.context, &source)?;
+        s.buffers.push(("render gather map", mem_size(&source)));
+        s.shared = Some(SharedOut {
+            positions: shared.positions.clone(),
+            normals: shared.normals.clone(),
+            source,
+            render_count,
+            initial,
+        });
+        Ok(s)
+    }
+
+    /// Whether this smoother publishes into an interop backend's buffers.
+    pub fn is_shared(&self) -> bool {
+        self.shared.is_some()
+    }
+
+    /// Makes the next launch wait on `event` (an interop acquire).
+    pub fn wait_for(&mut self, event: &Event) {
+        self.last_event = Some(event.clone());
+    }
+
+    /// Restores the original positions (and the initial normals), recomputes normals from them
+    /// and publishes: the state a fresh smoother has after one `recompute_normals`. Shared
+    /// smoothers only; inside acquire/release.
+    pub fn reset(&mut self) -> Result<(), ComputeError> {
+        let Some(shared) = &self.shared else {
+            return Err(ComputeError::Unsupported(
+                "reset is for smoothers on shared buffers".into(),
+            ));
+        };
+        let up: Vec<f32> = [0.0f32, 0.0, 1.0, 0.0].repeat(self.n);
+        // SAFETY: blocking writes from live slices of exactly the buffers' sizes (4 words a
+        // vertex, as `new` uploaded them).
+        unsafe {
+            if self.n > 0 {
+                core::enqueue_write_buffer(
+                    &self.queue,
+                    &self.positions[0],
+                    true,
+                    0,
+                    &shared.initial,
+                    self.last_event.as_ref(),
+                    None::<&mut Event>,
+                )?;
+                core::enqueue_write_buffer(
+                    &self.queue,
+                    &self.normals,
+                    true,
+                    0,
+                    &up,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+        }
+        self.last_event = None;
+        self.current = 0;
+        self.recompute_normals()?;
+        self.publish()
+    }
+
+    /// Gathers the current positions and normals into the shared buffers, render vertex by
+    /// render vertex (undoing the vertex order and filling the UV-seam copies in one pass).
+    /// Any number of sub-steps: it reads whichever ping-pong buffer is current. Call after
+    /// `recompute_normals`; a no-op on a plain smoother.
+    pub fn publish(&mut self) -> Result<(), ComputeError> {
+        let Some(shared) = &self.shared else {
+            return Ok(());
+        };
+        if shared.render_count == 0 {
+            return Ok(());
+        }
+        let k = self.kernels.gather_render.clone();
+        core::set_kernel_arg(&k, 0, ArgVal::mem(&self.positions[self.current]))?;
+        core::set_kernel_arg(&k, 1, ArgVal::mem(&self.normals))?;
+        core::set_kernel_arg(&k, 2, ArgVal::mem(&shared.positions))?;
+        core::set_kernel_arg(&k, 3, ArgVal::mem(&shared.normals))?;
+        core::set_kernel_arg(&k, 4, ArgVal::mem(&shared.source))?;
+        core::set_kernel_arg(&k, 5, ArgVal::scalar(&(shared.render_count as u32)))?;
+        let count = shared.render_count;
+        self.launch(Stage::Publish, &k, count)
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -725,6 +875,7 @@ impl VariantSmoother {
             let ms = t1.saturating_sub(t0) as f64 * 1e-6;
             match stage {
                 Stage::Laplacian => self.laplacian_ms.push(ms),
+                Stage::Publish => self.publish_ms.push(ms),
                 Stage::Normals(c) => match &mut group {
                     Some((g, acc)) if *g == c => *acc += ms,
                     _ => {
@@ -746,6 +897,7 @@ impl VariantSmoother {
     pub fn clear_timings(&mut self) {
         self.laplacian_ms.clear();
         self.normals_ms.clear();
+        self.publish_ms.clear();
     }
 
     /// Current positions in the file's vertex order and frame.

@@ -1,17 +1,23 @@
 //! The scene: the root actor, frame settings, and the per-frame loop (update, then render).
 
+use std::rc::Rc;
+
 use glam::DMat4;
 
 use super::actor::Actor;
 use super::component::UpdateContext;
 use super::components::{Camera, Light, MeshRenderer};
-use crate::render::pbr::{DrawItem, LightData, PbrPass, PointOfView, RenderSettings};
-use crate::render::RenderTarget;
+use crate::render::pbr::{DrawItem, FrameOptions, LightData, PbrPass, PointOfView, RenderSettings};
+use crate::render::{Environment, PostSettings, RenderTarget};
 
 /// A scene: the root actor is the scene itself (§5.1).
 pub struct Scene {
     pub root: Actor,
     pub settings: RenderSettings,
+    /// Image-based lighting, when the scene file has an `[environment]` table.
+    pub environment: Option<Rc<Environment>>,
+    /// Bloom / white balance (`[post]`), off by default.
+    pub post: PostSettings,
     /// Problems met while loading that did not stop it (a missing texture, …).
     pub warnings: Vec<String>,
     started: bool,
@@ -23,6 +29,8 @@ impl Scene {
         Scene {
             root,
             settings,
+            environment: None,
+            post: PostSettings::default(),
             warnings: Vec::new(),
             started: false,
             time: 0.0,
@@ -82,7 +90,12 @@ impl Scene {
                 }
             }
         });
-        pass.render(gl, target, &pov, &settings, &lights, &items);
+        let frame = FrameOptions {
+            environment: self.environment.as_deref(),
+            post: self.post,
+            output_linear: false,
+        };
+        pass.render_with(gl, target, &pov, &settings, &lights, &items, &frame)?;
         Ok(())
     }
 
@@ -97,6 +110,9 @@ impl Scene {
             }
         }
         walk(&mut self.root, gl);
+        if let Some(env) = self.environment.take() {
+            env.destroy(gl);
+        }
     }
 }
 

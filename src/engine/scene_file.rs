@@ -6,6 +6,17 @@
 //! exposure = 1.0
 //! background = [0.18, 0.19, 0.21]
 //!
+//! [environment]              # optional: image-based lighting from an equirectangular HDR
+//! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere
+//! intensity = 1.0
+//! skybox = true               # draw the map as the background
+//! energy_compensation = false # Filament's multiple-scattering term on the IBL specular
+//!
+//! [post]                      # optional, all off by default
+//! bloom = false
+//! bloom_strength = 0.04
+//! white_balance_k = 6504.0    # the light temperature to render neutral
+//!
 //! [[actor]]
 //! name = "camera"
 //! position = [0.0, 0.5, 4.0]
@@ -36,7 +47,10 @@ use super::components::{Camera, Light, MeshRenderer, OrbitController};
 use super::scene::Scene;
 use crate::mesh::{generate, Mesh};
 use crate::render::material::{MaterialConstants, MaterialMaps};
-use crate::render::{GpuMesh, Material, Projection, RenderSettings};
+use crate::render::{
+    Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material, PostSettings, Projection,
+    RenderSettings,
+};
 
 /// The default scene, embedded so `pbrcl render` needs no files.
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/scenes/default.toml");
@@ -50,8 +64,28 @@ const BUNNY_OBJ: &[u8] = include_bytes!("../../assets/bunny.obj");
 pub struct SceneDef {
     #[serde(default)]
     pub settings: SettingsDef,
+    pub environment: Option<EnvironmentDef>,
+    #[serde(default)]
+    pub post: PostDef,
     #[serde(default)]
     pub actor: Vec<ActorDef>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDef {
+    pub path: String,
+    pub intensity: Option<f32>,
+    pub skybox: Option<bool>,
+    pub energy_compensation: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PostDef {
+    pub bloom: Option<bool>,
+    pub bloom_strength: Option<f32>,
+    pub white_balance_k: Option<f32>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -190,6 +224,10 @@ pub fn scene_for_mesh(gl: &glow::Context, mesh_path: &Path) -> anyhow::Result<Sc
     for a in &mut def.actor {
         if let Some(md) = &mut a.mesh {
             md.path = mesh_path.display().to_string();
+            // Named after the file, so logs and the title say which mesh this is.
+            if let Some(stem) = mesh_path.file_name() {
+                a.name = Some(stem.to_string_lossy().into_owned());
+            }
             a.material = Some(std::mem::take(&mut material));
             break;
         }
@@ -238,6 +276,30 @@ impl<'a> Loader<'a> {
             root.children.push(self.actor(a, &format!("actor[{i}]"))?);
         }
         let mut scene = Scene::new(root, settings);
+        // Only a scene that names an environment allocates any IBL object.
+        if let Some(e) = &def.environment {
+            scene.environment = Some(Rc::new(self.environment(e)?));
+        }
+        let p = &def.post;
+        let dp = PostSettings::default();
+        scene.post = PostSettings {
+            bloom: p.bloom.unwrap_or(dp.bloom),
+            bloom_strength: p.bloom_strength.unwrap_or(dp.bloom_strength),
+            white_balance_k: p.white_balance_k,
+        };
+        if !(0.0..=1.0).contains(&scene.post.bloom_strength) {
+            bail!(
+                "[post] bloom_strength = {}: use a share between 0 and 1 (e.g. 0.04)",
+                scene.post.bloom_strength
+            );
+        }
+        if let Some(t) = scene.post.white_balance_k {
+            if !(1000.0..=40_000.0).contains(&t) {
+                bail!(
+                    "[post] white_balance_k = {t}: use a colour temperature in kelvin (1667–25000)"
+                );
+            }
+        }
         scene.warnings = self.warnings;
         Ok(scene)
     }
@@ -320,6 +382,37 @@ impl<'a> Loader<'a> {
                 .push(self.actor(c, &format!("{at}.children[{i}]"))?);
         }
         Ok(actor)
+    }
+
+    fn environment(&self, e: &EnvironmentDef) -> anyhow::Result<Environment> {
+        let d = EnvironmentSettings::default();
+        let settings = EnvironmentSettings {
+            intensity: e.intensity.unwrap_or(d.intensity),
+            skybox: e.skybox.unwrap_or(d.skybox),
+            energy_compensation: e.energy_compensation.unwrap_or(d.energy_compensation),
+        };
+        if !(settings.intensity.is_finite() && settings.intensity >= 0.0) {
+            bail!(
+                "[environment] intensity = {}: use a finite number ≥ 0 (1.0 = the map as stored)",
+                settings.intensity
+            );
+        }
+        let env = match e.path.as_str() {
+            "builtin:uniform" => {
+                Environment::new(self.gl, &EquirectImage::uniform([1.0; 3]), settings)
+            }
+            p if p.starts_with("builtin:") => {
+                bail!("[environment] unknown built-in \"{p}\": use builtin:uniform or a file")
+            }
+            p => Environment::load(self.gl, &self.resolve(p), settings),
+        };
+        env.with_context(|| {
+            format!(
+                "[environment] path = \"{}\": give an equirectangular Radiance .hdr file \
+                 (relative to the scene file) or builtin:uniform",
+                e.path
+            )
+        })
     }
 
     fn resolve(&self, p: &str) -> PathBuf {

@@ -1,16 +1,26 @@
-//! Stanford PLY loading (ASCII and binary, optionally gzipped) through `ply-rs-bw`.
+//! Stanford PLY loading (ASCII and binary of either endianness, optionally gzipped).
+//!
+//! The header goes through `ply-rs-bw`'s grammar; the body is streamed straight into the
+//! [`Mesh`]'s arrays, reserved from the header's counts. `ply-rs-bw`'s own payload readers
+//! build one element object per vertex and face first (a `HashMap` each with
+//! `DefaultElement`, a `Vec` per face even with typed elements): 571 MB of peak RSS for the
+//! 437k dragon, whose final arrays are 21 MB. Streaming keeps the peak at the arrays.
 
+use std::cell::Cell;
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{self, BufRead, BufReader, Read};
 use std::path::Path;
+use std::rc::Rc;
 
-use ply_rs_bw::parser::Parser;
-use ply_rs_bw::ply::{DefaultElement, Property};
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{DefaultElement, ElementDef, Encoding, PropertyType, ScalarType};
 
+use super::obj::{Progress, MAX_COORDINATE, MAX_LINE_BYTES};
 use super::{Mesh, MeshError};
 
 /// Loads `vertex` x/y/z (and s/t or u/v if present) and `face` vertex_indices (polygons
-/// fan-triangulated) from a `.ply` or `.ply.gz`.
+/// fan-triangulated) from a `.ply` or `.ply.gz`. A progress bar (on the file's bytes)
+/// appears only once a load has taken over a second, as for OBJ.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     let file = File::open(path).map_err(|e| {
         MeshError::new(
@@ -20,33 +30,88 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
             "check the path and that the file is readable",
         )
     })?;
+    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let done = Rc::new(Cell::new(0u64));
+    let counted = Counting {
+        inner: file,
+        done: done.clone(),
+    };
     let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
     let inner: Box<dyn Read> = if gz {
-        Box::new(flate2::read::GzDecoder::new(BufReader::new(file)))
+        Box::new(flate2::read::GzDecoder::new(BufReader::new(counted)))
     } else {
-        Box::new(file)
+        Box::new(counted)
     };
     let mut reader = BufReader::with_capacity(1 << 20, inner);
-    parse(&mut reader, path)
+    let progress = Progress::new(len, path);
+    let tick = || progress.update(done.get());
+    let mesh = parse_with(&mut reader, path, Some(&tick))?;
+    progress.finish();
+    Ok(mesh)
 }
 
 /// Parses PLY from any reader; `path` only names the file in messages.
 pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError> {
-    let ply = Parser::<DefaultElement>::new()
-        .read_ply(reader)
+    parse_with(reader, path, None)
+}
+
+/// Counts the bytes read from the file (compressed, for `.gz`) for the progress bar.
+struct Counting<R> {
+    inner: R,
+    done: Rc<Cell<u64>>,
+}
+
+impl<R: Read> Read for Counting<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.done.set(self.done.get() + n as u64);
+        Ok(n)
+    }
+}
+
+/// What a property of an element means to the mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Role {
+    Coord(usize),
+    U,
+    V,
+    Indices,
+    Ignore,
+}
+
+#[derive(Clone, Debug)]
+struct Prop {
+    name: String,
+    /// `None` for a scalar, else the list's count type.
+    count: Option<ScalarType>,
+    item: ScalarType,
+    role: Role,
+}
+
+/// Elements are processed every this many for the progress bar.
+const TICK: usize = 1 << 16;
+
+fn parse_with<R: BufRead>(
+    reader: &mut R,
+    path: &Path,
+    tick: Option<&dyn Fn()>,
+) -> Result<Mesh, MeshError> {
+    let mut rd = Reader::new(reader);
+    let header = Parser::<DefaultElement>::new()
+        .read_header(&mut rd)
         .map_err(|e| {
             MeshError::new(
                 path,
-                None,
-                format!("not a readable PLY: {e}"),
+                e.line(),
+                format!("not a readable PLY header: {}", e.to_string().trim()),
                 "give an ASCII or binary PLY with `vertex` and `face` elements (gzip allowed)",
             )
         })?;
-    let mut mesh = Mesh {
-        source: path.display().to_string(),
-        ..Default::default()
-    };
-    let vertices = ply.payload.get("vertex").ok_or_else(|| {
+    // The crate's tracker already points at the first body line.
+    let header_lines = rd.line().saturating_sub(1);
+    let reader = rd.get_mut();
+
+    let vertex_def = header.elements.get("vertex").ok_or_else(|| {
         MeshError::new(
             path,
             None,
@@ -54,79 +119,61 @@ pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError>
             "export the mesh with its vertices",
         )
     })?;
-    let scalar = |p: Option<&Property>| -> Option<f64> {
-        Some(match p? {
-            Property::Float(v) => *v as f64,
-            Property::Double(v) => *v,
-            other => other.to_f32_lossy()? as f64,
-        })
+    if vertex_def.count > u32::MAX as usize {
+        return Err(MeshError::new(
+            path,
+            None,
+            format!("the PLY declares {} vertices", vertex_def.count),
+            "split the mesh: indices are 32-bit (at most 4,294,967,295 vertices)",
+        ));
+    }
+    let has = |n: &str| vertex_def.properties.contains_key(n);
+    let has_uv = (has("s") && has("t")) || has("u");
+
+    let mut mesh = Mesh {
+        source: path.display().to_string(),
+        ..Default::default()
     };
-    let has_uv = vertices
-        .first()
-        .map(|v| (v.contains_key("s") && v.contains_key("t")) || v.contains_key("u"))
-        .unwrap_or(false);
-    for (i, v) in vertices.iter().enumerate() {
-        let mut p = [0.0; 3];
-        for (k, name) in ["x", "y", "z"].iter().enumerate() {
-            let x = scalar(v.get(*name)).ok_or_else(|| {
-                MeshError::new(
-                    path,
-                    None,
-                    format!("vertex {i} has no numeric `{name}` property"),
-                    "a PLY vertex needs x, y and z",
-                )
-            })?;
-            if !x.is_finite() || x.abs() > super::obj::MAX_COORDINATE {
-                return Err(MeshError::new(
-                    path,
-                    None,
-                    format!("vertex {i} has {name} = {x}"),
-                    "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
-                ));
+    let mut st = State {
+        path,
+        ascii: header.encoding == Encoding::Ascii,
+        big: header.encoding == Encoding::BinaryBigEndian,
+        line: header_lines,
+        buf: Vec::with_capacity(256),
+        has_uv,
+        vertices: 0,
+        max_index: None,
+        tick,
+    };
+    for (name, def) in &header.elements {
+        let props = plan(path, name, def, has_uv)?;
+        match name.as_str() {
+            "vertex" => {
+                reserve(&mut mesh.positions, def.count);
+                if has_uv {
+                    reserve(&mut mesh.texcoords, def.count);
+                }
+                st.read_vertices(reader, def, &props, &mut mesh)?;
+                st.vertices = def.count;
             }
-            p[k] = x;
-        }
-        mesh.positions.push(p);
-        if has_uv {
-            let u = scalar(v.get("s").or(v.get("u"))).unwrap_or(0.0);
-            let t = scalar(v.get("t").or(v.get("v"))).unwrap_or(0.0);
-            mesh.texcoords.push([u as f32, t as f32]);
+            "face" => {
+                reserve(&mut mesh.triangles, def.count);
+                st.read_faces(reader, def, &props, &mut mesh.triangles)?;
+            }
+            _ => st.skip(reader, def, &props)?,
         }
     }
-    let n = mesh.positions.len() as u32;
-    if let Some(faces) = ply.payload.get("face") {
-        for (f, face) in faces.iter().enumerate() {
-            let idx = face
-                .get("vertex_indices")
-                .or_else(|| face.get("vertex_index"))
-                .and_then(Property::to_u32_list)
-                .ok_or_else(|| {
-                    MeshError::new(
-                        path,
-                        None,
-                        format!("face {f} has no integer `vertex_indices` list"),
-                        "a PLY face needs a `vertex_indices` list of non-negative integers",
-                    )
-                })?;
-            if idx.len() < 3 {
-                return Err(MeshError::new(
-                    path,
-                    None,
-                    format!("face {f} has {} corner(s)", idx.len()),
-                    "every face needs at least three vertex indices",
-                ));
-            }
-            if let Some(bad) = idx.iter().find(|&&i| i >= n) {
-                return Err(MeshError::new(
-                    path,
-                    None,
-                    format!("face {f} uses vertex {bad}, but the file has {n} vertices"),
-                    "fix the face indices (PLY indices start at 0)",
-                ));
-            }
-            for k in 1..idx.len() - 1 {
-                mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
-            }
+    if let Some((bad, f)) = st.max_index {
+        if bad as usize >= st.vertices {
+            return Err(MeshError::new(
+                path,
+                None,
+                format!(
+                    "face {f} uses vertex {bad}, but the file has {} vertices",
+                    st.vertices
+                ),
+                "fix the face indices (PLY indices start at 0)",
+            ));
         }
     }
     if has_uv {
@@ -136,9 +183,518 @@ pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError>
     Ok(mesh)
 }
 
+/// Reserves exactly the header's count where the allocator agrees (a corrupt count must
+/// not abort: the vector then grows as elements actually arrive).
+fn reserve<T>(v: &mut Vec<T>, count: usize) {
+    let _ = v.try_reserve_exact(count.min(u32::MAX as usize));
+}
+
+/// Maps an element's properties to their roles, refusing the shapes the mesh cannot use.
+fn plan(
+    path: &Path,
+    element: &str,
+    def: &ElementDef,
+    has_uv: bool,
+) -> Result<Vec<Prop>, MeshError> {
+    let mut props = Vec::with_capacity(def.properties.len());
+    for (pname, p) in &def.properties {
+        let (count, item) = match &p.data_type {
+            PropertyType::Scalar(t) => (None, t.clone()),
+            PropertyType::List(c, t) => (Some(c.clone()), t.clone()),
+        };
+        let role = match (element, pname.as_str()) {
+            ("vertex", "x") => Role::Coord(0),
+            ("vertex", "y") => Role::Coord(1),
+            ("vertex", "z") => Role::Coord(2),
+            ("vertex", "s") if has_uv => Role::U,
+            ("vertex", "u") if has_uv && !def.properties.contains_key("s") => Role::U,
+            ("vertex", "t") if has_uv => Role::V,
+            ("vertex", "v") if has_uv && !def.properties.contains_key("t") => Role::V,
+            ("face", "vertex_indices") => Role::Indices,
+            ("face", "vertex_index") if !def.properties.contains_key("vertex_indices") => {
+                Role::Indices
+            }
+            _ => Role::Ignore,
+        };
+        if let Some(c) = &count {
+            if matches!(c, ScalarType::Float | ScalarType::Double) {
+                return Err(MeshError::new(
+                    path,
+                    None,
+                    format!("`{element}` property `{pname}` is a list counted by a float"),
+                    "a PLY list's count type must be an integer type (uchar, int, …); fix the header",
+                ));
+            }
+        }
+        match role {
+            Role::Coord(_) | Role::U | Role::V if count.is_some() => {
+                return Err(MeshError::new(
+                    path,
+                    None,
+                    format!("vertex property `{pname}` is a list, not a number"),
+                    "a PLY vertex needs scalar x, y and z; fix the header",
+                ));
+            }
+            Role::Indices
+                if count.is_none() || matches!(item, ScalarType::Float | ScalarType::Double) =>
+            {
+                return Err(MeshError::new(
+                    path,
+                    None,
+                    format!("face property `{pname}` is not a list of integers"),
+                    "a PLY face needs a `vertex_indices` list of non-negative integers",
+                ));
+            }
+            _ => {}
+        }
+        props.push(Prop {
+            name: pname.clone(),
+            count,
+            item,
+            role,
+        });
+    }
+    if element == "vertex" {
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            if !props.iter().any(|p| p.role == Role::Coord(k)) && def.count > 0 {
+                return Err(MeshError::new(
+                    path,
+                    None,
+                    format!("the `vertex` element has no numeric `{axis}` property"),
+                    "a PLY vertex needs x, y and z",
+                ));
+            }
+        }
+    }
+    if element == "face" && def.count > 0 && !props.iter().any(|p| p.role == Role::Indices) {
+        return Err(MeshError::new(
+            path,
+            None,
+            "the `face` element has no integer `vertex_indices` list",
+            "a PLY face needs a `vertex_indices` list of non-negative integers",
+        ));
+    }
+    Ok(props)
+}
+
+fn scalar_size(t: &ScalarType) -> usize {
+    match t {
+        ScalarType::Char | ScalarType::UChar => 1,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    }
+}
+
+/// A number from the body: integers stay exact.
+#[derive(Clone, Copy, Debug)]
+enum Num {
+    Int(i64),
+    Float(f64),
+}
+
+impl Num {
+    fn as_f64(self) -> f64 {
+        match self {
+            Num::Int(i) => i as f64,
+            Num::Float(x) => x,
+        }
+    }
+}
+
+struct State<'a> {
+    path: &'a Path,
+    ascii: bool,
+    big: bool,
+    /// The last line read (ASCII), for messages.
+    line: usize,
+    buf: Vec<u8>,
+    has_uv: bool,
+    vertices: usize,
+    /// Largest face index seen and its face (checked once every element is read: the
+    /// `face` element may come first).
+    max_index: Option<(u64, usize)>,
+    tick: Option<&'a dyn Fn()>,
+}
+
+impl State<'_> {
+    fn err(&self, msg: String, fix: &str) -> MeshError {
+        MeshError::new(self.path, self.ascii.then_some(self.line), msg, fix)
+    }
+
+    fn truncated(&self, name: &str, i: usize, count: usize) -> MeshError {
+        self.err(
+            format!("the file ends after {i} of its {count} `{name}` elements"),
+            "the file is truncated; download or export it again",
+        )
+    }
+
+    fn progress(&self, i: usize) {
+        if i % TICK == TICK - 1 {
+            if let Some(t) = self.tick {
+                t();
+            }
+        }
+    }
+
+    /// ASCII: reads the next non-blank line into `buf`; false at the end of the file.
+    fn next_line<R: BufRead>(&mut self, r: &mut R) -> Result<bool, MeshError> {
+        loop {
+            self.buf.clear();
+            let n = r
+                .by_ref()
+                .take(MAX_LINE_BYTES + 1)
+                .read_until(b'\n', &mut self.buf)
+                .map_err(|e| {
+                    MeshError::new(
+                        self.path,
+                        Some(self.line + 1),
+                        format!("read failed: {e}"),
+                        "check the file (a .gz must be complete)",
+                    )
+                })?;
+            if n == 0 {
+                return Ok(false);
+            }
+            self.line += 1;
+            if n as u64 > MAX_LINE_BYTES {
+                return Err(self.err(
+                    format!("line is longer than {} MiB", MAX_LINE_BYTES >> 20),
+                    "this is not an ASCII PLY body, or it is corrupt; re-export it",
+                ));
+            }
+            if self.buf.iter().any(|b| !b.is_ascii_whitespace()) {
+                return Ok(true);
+            }
+        }
+    }
+
+    /// Binary: one scalar.
+    fn read_bin<R: Read>(&self, r: &mut R, t: &ScalarType) -> io::Result<Num> {
+        let mut b = [0u8; 8];
+        let s = scalar_size(t);
+        r.read_exact(&mut b[..s])?;
+        let big = self.big;
+        macro_rules! get {
+            ($ty:ty, $n:expr) => {{
+                let a: [u8; $n] = b[..$n].try_into().unwrap();
+                if big {
+                    <$ty>::from_be_bytes(a)
+                } else {
+                    <$ty>::from_le_bytes(a)
+                }
+            }};
+        }
+        Ok(match t {
+            ScalarType::Char => Num::Int(b[0] as i8 as i64),
+            ScalarType::UChar => Num::Int(b[0] as i64),
+            ScalarType::Short => Num::Int(get!(i16, 2) as i64),
+            ScalarType::UShort => Num::Int(get!(u16, 2) as i64),
+            ScalarType::Int => Num::Int(get!(i32, 4) as i64),
+            ScalarType::UInt => Num::Int(get!(u32, 4) as i64),
+            ScalarType::Float => Num::Float(get!(f32, 4) as f64),
+            ScalarType::Double => Num::Float(get!(f64, 8)),
+        })
+    }
+
+    /// Reads one element's properties, handing each value to `sink(property index, list
+    /// position, value)`; list counts come as position `usize::MAX`.
+    fn element<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        name: &str,
+        i: usize,
+        count: usize,
+        props: &[Prop],
+        sink: &mut dyn FnMut(usize, usize, Num) -> Result<(), MeshError>,
+    ) -> Result<(), MeshError> {
+        if self.ascii {
+            if !self.next_line(r)? {
+                return Err(self.truncated(name, i, count));
+            }
+            let buf = std::mem::take(&mut self.buf);
+            let result = self.ascii_element(&buf, name, i, props, sink);
+            self.buf = buf;
+            return result;
+        }
+        let eof = |e: io::Error, st: &Self| {
+            if e.kind() == io::ErrorKind::UnexpectedEof {
+                st.truncated(name, i, count)
+            } else {
+                st.err(
+                    format!("read failed in `{name}` {i}: {e}"),
+                    "check the file (a .gz must be complete)",
+                )
+            }
+        };
+        for (k, p) in props.iter().enumerate() {
+            match &p.count {
+                None => {
+                    let x = self.read_bin(r, &p.item).map_err(|e| eof(e, self))?;
+                    sink(k, 0, x)?;
+                }
+                Some(c) => {
+                    let n = match self.read_bin(r, c).map_err(|e| eof(e, self))? {
+                        Num::Int(n) if n >= 0 => n as usize,
+                        other => return Err(self.err(
+                            format!(
+                                "`{name}` {i}: list `{}` has length {}",
+                                p.name,
+                                other.as_f64()
+                            ),
+                            "the body does not match the header (binary PLY); re-export the file",
+                        )),
+                    };
+                    sink(k, usize::MAX, Num::Int(n as i64))?;
+                    for j in 0..n {
+                        let x = self.read_bin(r, &p.item).map_err(|e| eof(e, self))?;
+                        sink(k, j, x)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn ascii_element(
+        &self,
+        line: &[u8],
+        name: &str,
+        i: usize,
+        props: &[Prop],
+        sink: &mut dyn FnMut(usize, usize, Num) -> Result<(), MeshError>,
+    ) -> Result<(), MeshError> {
+        let text = String::from_utf8_lossy(line);
+        let mut words = text.split_ascii_whitespace();
+        let mismatch = |what: String| {
+            self.err(
+                format!("`{name}` {i}: {what}"),
+                "each line of an ASCII PLY body holds one element, its values in the header's property order",
+            )
+        };
+        let parse = |w: &str, t: &ScalarType, pname: &str| -> Result<Num, MeshError> {
+            let bad = || mismatch(format!("`{pname}` = `{w}` is not a {t:?}"));
+            Ok(match t {
+                ScalarType::Float => Num::Float(w.parse::<f32>().map_err(|_| bad())? as f64),
+                ScalarType::Double => Num::Float(w.parse::<f64>().map_err(|_| bad())?),
+                _ => Num::Int(w.parse::<i64>().map_err(|_| bad())?),
+            })
+        };
+        for (k, p) in props.iter().enumerate() {
+            let mut next = |what: &str| {
+                words
+                    .next()
+                    .ok_or_else(|| mismatch(format!("the line ends before {what} `{}`", p.name)))
+            };
+            match &p.count {
+                None => {
+                    let w = next("property")?;
+                    sink(k, 0, parse(w, &p.item, &p.name)?)?;
+                }
+                Some(c) => {
+                    let w = next("the length of list")?;
+                    let n = match parse(w, c, &p.name)? {
+                        Num::Int(n) if n >= 0 => n as usize,
+                        _ => return Err(mismatch(format!("list `{}` has length {w}", p.name))),
+                    };
+                    sink(k, usize::MAX, Num::Int(n as i64))?;
+                    for j in 0..n {
+                        let w = next("an entry of list")?;
+                        sink(k, j, parse(w, &p.item, &p.name)?)?;
+                    }
+                }
+            }
+        }
+        if let Some(extra) = words.next() {
+            return Err(mismatch(format!(
+                "more values than the header declares (`{extra}` …)"
+            )));
+        }
+        Ok(())
+    }
+
+    fn read_vertices<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+        mesh: &mut Mesh,
+    ) -> Result<(), MeshError> {
+        let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
+        let has_uv = self.has_uv;
+        for i in 0..def.count {
+            let mut p = [0.0f64; 3];
+            let mut uv = [0.0f32; 2];
+            let mut bad: Option<(usize, f64)> = None;
+            self.element(r, "vertex", i, def.count, props, &mut |k, _, x| {
+                match roles[k] {
+                    Role::Coord(a) => {
+                        let x = x.as_f64();
+                        if (!x.is_finite() || x.abs() > MAX_COORDINATE) && bad.is_none() {
+                            bad = Some((a, x));
+                        }
+                        p[a] = x;
+                    }
+                    Role::U => uv[0] = x.as_f64() as f32,
+                    Role::V => uv[1] = x.as_f64() as f32,
+                    _ => {}
+                }
+                Ok(())
+            })?;
+            if let Some((a, x)) = bad {
+                let x = if x.is_finite() {
+                    format!("{x:e}")
+                } else {
+                    x.to_string()
+                };
+                return Err(self.err(
+                    format!("vertex {i} has {} = {x}", ["x", "y", "z"][a]),
+                    "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
+                ));
+            }
+            mesh.positions.push(p);
+            if has_uv {
+                mesh.texcoords.push(uv);
+            }
+            self.progress(i);
+        }
+        Ok(())
+    }
+
+    fn read_faces<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+        triangles: &mut Vec<[u32; 3]>,
+    ) -> Result<(), MeshError> {
+        let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
+        let mut max_index = self.max_index;
+        for f in 0..def.count {
+            // Fan triangulation as the indices arrive: (first, previous, current).
+            let (mut first, mut prev, mut corners) = (0u32, 0u32, 0usize);
+            let mut negative: Option<i64> = None;
+            self.element(r, "face", f, def.count, props, &mut |k, j, x| {
+                if roles[k] != Role::Indices || j == usize::MAX {
+                    return Ok(());
+                }
+                let Num::Int(v) = x else { return Ok(()) };
+                if !(0..=u32::MAX as i64).contains(&v) {
+                    negative.get_or_insert(v);
+                    return Ok(());
+                }
+                let v = v as u32;
+                if max_index.is_none_or(|(m, _)| v as u64 > m) {
+                    max_index = Some((v as u64, f));
+                }
+                match corners {
+                    0 => first = v,
+                    1 => {}
+                    _ => triangles.push([first, prev, v]),
+                }
+                prev = v;
+                corners += 1;
+                Ok(())
+            })?;
+            if let Some(v) = negative {
+                return Err(self.err(
+                    format!("face {f} uses vertex {v}"),
+                    "fix the face indices (PLY indices start at 0 and are non-negative)",
+                ));
+            }
+            if corners < 3 {
+                return Err(self.err(
+                    format!("face {f} has {corners} corner(s)"),
+                    "every face needs at least three vertex indices",
+                ));
+            }
+            self.progress(f);
+        }
+        self.max_index = max_index;
+        Ok(())
+    }
+
+    fn skip<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+    ) -> Result<(), MeshError> {
+        for i in 0..def.count {
+            self.element(r, &def.name, i, def.count, props, &mut |_, _, _| Ok(()))?;
+            self.progress(i);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const QUAD_HEADER: &str = "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+
+    fn ascii(body: &str) -> String {
+        format!("ply\nformat ascii 1.0\n{QUAD_HEADER}{body}")
+    }
+
+    fn parse_bytes(b: &[u8]) -> Result<Mesh, MeshError> {
+        parse(&mut &b[..], Path::new("q.ply"))
+    }
+
+    /// The unit quad as binary PLY, positions as `float` or `double`.
+    fn binary_quad(big: bool, double: bool) -> Vec<u8> {
+        let ty = if double { "double" } else { "float" };
+        let mut b = format!(
+            "ply\nformat binary_{}_endian 1.0\ncomment made by a test\nelement vertex 4\nproperty {ty} x\nproperty {ty} y\nproperty {ty} z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nelement extra 2\nproperty list ushort short junk\nend_header\n",
+            if big { "big" } else { "little" }
+        )
+        .into_bytes();
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.25],
+        ];
+        for p in v {
+            for x in p {
+                if double {
+                    let x: f64 = x;
+                    b.extend(if big {
+                        x.to_be_bytes()
+                    } else {
+                        x.to_le_bytes()
+                    });
+                } else {
+                    let x = x as f32;
+                    b.extend(if big {
+                        x.to_be_bytes()
+                    } else {
+                        x.to_le_bytes()
+                    });
+                }
+            }
+            b.push(200); // red, ignored
+        }
+        b.push(4);
+        for i in [0i32, 1, 2, 3] {
+            b.extend(if big {
+                i.to_be_bytes()
+            } else {
+                i.to_le_bytes()
+            });
+        }
+        for _ in 0..2 {
+            let n = 2u16;
+            b.extend(if big {
+                n.to_be_bytes()
+            } else {
+                n.to_le_bytes()
+            });
+            b.extend([0u8; 4]);
+        }
+        b
+    }
 
     #[test]
     fn ascii_ply_with_quad() {
@@ -146,6 +702,57 @@ mod tests {
         let m = parse(&mut src.as_bytes(), Path::new("q.ply")).unwrap();
         assert_eq!(m.positions.len(), 4);
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert!(m.triangle_texcoords.is_none());
+    }
+
+    #[test]
+    fn ascii_floats_read_as_the_declared_type() {
+        // `float` values go through f32 exactly as the binary form would store them.
+        let m =
+            parse_bytes(ascii("0.1 0 0\n1 0 0\n1 1 0\n0 1 1e-3\n3 0 1 2\n").as_bytes()).unwrap();
+        assert_eq!(m.positions[0][0], 0.1f32 as f64);
+        assert_eq!(m.positions[3][2], 1e-3f32 as f64);
+    }
+
+    #[test]
+    fn ascii_uv_and_skipped_properties() {
+        let src = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float s\nproperty float t\nelement face 1\nproperty list uchar uint vertex_indices\nproperty uchar flags\nend_header\n0 0 0 9 0.25 0.5\n1 0 0 9 1 0\n\n1 1 0 9 1 1\n3 2 1 0 7\n";
+        let m = parse_bytes(src.as_bytes()).unwrap();
+        assert_eq!(m.texcoords[0], [0.25, 0.5]);
+        assert_eq!(m.triangles, vec![[2, 1, 0]]);
+        assert_eq!(m.triangle_texcoords, Some(vec![[2, 1, 0]]));
+    }
+
+    #[test]
+    fn binary_little_and_big_endian_agree_with_ascii() {
+        let want =
+            parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0.25\n4 0 1 2 3\n").as_bytes()).unwrap();
+        for big in [false, true] {
+            for double in [false, true] {
+                let m = parse_bytes(&binary_quad(big, double)).unwrap();
+                assert_eq!(m.positions, want.positions, "big {big} double {double}");
+                assert_eq!(m.triangles, want.triangles);
+            }
+        }
+    }
+
+    #[test]
+    fn gzipped_file_loads() {
+        use std::io::Write;
+        let dir = std::env::temp_dir().join(format!("pbrcl-ply-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("quad.ply.gz");
+        let mut gz = flate2::write::GzEncoder::new(
+            File::create(&path).unwrap(),
+            flate2::Compression::fast(),
+        );
+        gz.write_all(&binary_quad(false, false)).unwrap();
+        gz.finish().unwrap();
+        let m = Mesh::load(&path).unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(m.source, path.display().to_string());
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
@@ -153,5 +760,94 @@ mod tests {
         let src = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n3 0 1 5\n";
         let e = parse(&mut src.as_bytes(), Path::new("q.ply")).unwrap_err();
         assert!(e.message.contains("uses vertex 5"), "{e}");
+        assert!(e.to_string().contains("fix:"), "{e}");
+    }
+
+    #[test]
+    fn bad_header_names_the_line() {
+        let src = "ply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\nend_header\n";
+        let e = parse_bytes(src.as_bytes()).unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+        assert!(e.message.contains("header"), "{e}");
+        assert!(e.to_string().starts_with("q.ply:4: "), "{e}");
+        let e = parse_bytes(b"OFF\n3 1 0\n").unwrap_err();
+        assert!(e.message.contains("header"), "{e}");
+        let e = parse_bytes(b"ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n").unwrap_err();
+        assert!(e.message.contains("no `vertex` element"), "{e}");
+        let e = parse_bytes(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n").unwrap_err();
+        assert!(e.message.contains("`z`"), "{e}");
+    }
+
+    #[test]
+    fn truncated_ascii_body_names_element_and_line() {
+        let e = parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n").as_bytes()).unwrap_err();
+        assert!(e.message.contains("3 of its 4 `vertex`"), "{e}");
+        assert!(e.fix.contains("truncated"), "{e}");
+        let e = parse_bytes(ascii("0 0 0\n1 0 0\n1 1\n0 1 0\n4 0 1 2 3\n").as_bytes()).unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+        assert!(e.message.contains("vertex` 2"), "{e}");
+        let e = parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2\n").as_bytes()).unwrap_err();
+        assert_eq!(e.line, Some(14), "{e}");
+        let e =
+            parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3 4\n").as_bytes()).unwrap_err();
+        assert!(e.message.contains("more values"), "{e}");
+    }
+
+    #[test]
+    fn truncated_binary_body_names_the_element() {
+        for big in [false, true] {
+            let b = binary_quad(big, false);
+            let header_end = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+            for cut in [header_end + 5, header_end + 40, b.len() - 20, b.len() - 1] {
+                let e = parse_bytes(&b[..cut]).unwrap_err();
+                assert!(e.message.contains("the file ends after"), "{cut}: {e}");
+                assert!(e.line.is_none());
+            }
+            assert!(parse_bytes(&b[..header_end + 5])
+                .unwrap_err()
+                .message
+                .contains("0 of its 4 `vertex`"));
+            assert!(parse_bytes(&b[..b.len() - 1])
+                .unwrap_err()
+                .message
+                .contains("1 of its 2 `extra`"));
+        }
+    }
+
+    #[test]
+    fn nan_and_infinite_coordinates_are_refused() {
+        for bad in ["nan", "NaN", "inf", "-infinity", "1e39"] {
+            let e = parse_bytes(
+                ascii(&format!("0 0 0\n1 {bad} 0\n1 1 0\n0 1 0\n3 0 1 2\n")).as_bytes(),
+            )
+            .unwrap_err();
+            assert!(e.message.starts_with("vertex 1 has y = "), "{bad}: {e}");
+            assert_eq!(e.line, Some(11));
+        }
+        let mut b = binary_quad(false, true);
+        let header_end = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+        let z = header_end + 3 * 25 + 16; // vertex 3's z
+        b[z..z + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        let e = parse_bytes(&b).unwrap_err();
+        assert!(e.message.starts_with("vertex 3 has z = NaN"), "{e}");
+        let e = parse_bytes(
+            ascii("0 0 0\n1 0 0\n1 1 0\n0 1 1e300\n3 0 1 2\n")
+                .replace("float", "double")
+                .as_bytes(),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("1e300"), "{e}");
+    }
+
+    #[test]
+    fn short_and_negative_faces_are_errors() {
+        let e = parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 1\n").as_bytes()).unwrap_err();
+        assert!(e.message.contains("2 corner(s)"), "{e}");
+        let e =
+            parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 -1 2\n").as_bytes()).unwrap_err();
+        assert!(e.message.contains("vertex -1"), "{e}");
+        let e =
+            parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1.5 2\n").as_bytes()).unwrap_err();
+        assert!(e.message.contains("1.5"), "{e}");
     }
 }

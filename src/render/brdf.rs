@@ -152,36 +152,60 @@ impl Cosines {
 /// `dfg_integrate` in `glsl/ibl_common.glsl`): `x = ∫ Fc G_vis`, `y = ∫ G_vis`, so the specular
 /// lobe's directional albedo is `x (1 − F0) + y F0`.
 ///
-/// This is the independent reference for the GPU table: a deterministic midpoint rule in float64
-/// over the two variables that GGX's inverse CDF maps to the half vector (`n_u` steps in the
-/// cosine variable, `n_phi` in the azimuth over [0, π], using the symmetry about the plane of n
-/// and v), where the shader uses float32 Hammersley points.
+/// The float64 reference for the GPU table: a midpoint rule over the two variables that GGX's
+/// inverse CDF maps to the half vector (`n_u` steps in w, the cosine variable being u = 1 − (1 − w)³;
+/// `n_phi` in the
+/// azimuth, over the arc of [0, π] where v·h > 0 and n·l > 0, found in closed form, using the
+/// symmetry about the plane of n and v). Clipping the arc keeps the integrand continuous, so the
+/// rule converges (halving both step counts moves no value by 1e-4 at 1024 × 256), where
+/// dropping below-horizon samples of the full circle converged as 1/N at grazing n·v.
 pub fn dfg_quadrature(nov: f64, roughness: f64, n_u: usize, n_phi: usize) -> (f64, f64) {
+    use std::f64::consts::PI;
     let nov = nov.max(MIN_NOV);
-    let v = [(1.0 - nov * nov).max(0.0).sqrt(), 0.0, nov];
+    let sv = (1.0 - nov * nov).max(0.0).sqrt();
     let alpha = alpha_from_roughness(roughness);
     let k = k_direct(roughness);
     let a2 = alpha * alpha;
     let (mut x, mut y) = (0.0, 0.0);
     for i in 0..n_u {
-        let u = (i as f64 + 0.5) / n_u as f64;
+        // u = 1 − (1 − w)³: G_vis grows as 1/cos θ_h ~ 1/√(1 − u) towards u = 1, so the steps
+        // crowd there (the shader's substitution, at 16× its steps and in float64).
+        let w = (i as f64 + 0.5) / n_u as f64;
+        let u = 1.0 - (1.0 - w).powi(3);
+        let du = 3.0 * (1.0 - w).powi(2);
         let cos2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
         let (ct, st) = (cos2.sqrt(), (1.0 - cos2).max(0.0).sqrt());
+        let s = sv * st;
+        let phi_max = if s < 1e-12 {
+            if 2.0 * cos2 > 1.0 {
+                PI
+            } else {
+                0.0
+            }
+        } else {
+            let c = (nov * (1.0 - 2.0 * cos2) / (2.0 * s * ct)).max(-nov * ct / s);
+            if c >= 1.0 {
+                0.0
+            } else {
+                c.max(-1.0).acos()
+            }
+        };
+        let (mut rx, mut ry) = (0.0, 0.0);
         for j in 0..n_phi {
-            let phi = std::f64::consts::PI * (j as f64 + 0.5) / n_phi as f64;
-            let h = [st * phi.cos(), st * phi.sin(), ct];
-            let voh = v[0] * h[0] + v[2] * h[2];
-            let nol = 2.0 * voh * h[2] - v[2];
+            let phi = phi_max * (j as f64 + 0.5) / n_phi as f64;
+            let voh = s * phi.cos() + nov * ct;
+            let nol = 2.0 * voh * ct - nov;
             if nol <= 0.0 || voh <= 0.0 {
                 continue;
             }
             let g = g_smith(nov, nol.max(MIN_NOV), k);
             let gv = g * voh / (ct * nov);
-            let fc = (1.0 - voh).powi(5);
-            x += fc * gv;
-            y += gv;
+            rx += (1.0 - voh).powi(5) * gv;
+            ry += gv;
         }
+        let weight = du * phi_max / (PI * n_phi as f64);
+        x += rx * weight;
+        y += ry * weight;
     }
-    let n = (n_u * n_phi) as f64;
-    (x / n, y / n)
+    (x / n_u as f64, y / n_u as f64)
 }

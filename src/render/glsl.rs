@@ -22,14 +22,23 @@ pub const FILES: &[(&str, &str)] = &[
         "texture_probe.frag",
         include_str!("../../glsl/texture_probe.frag"),
     ),
-    ("ibl_common.glsl", include_str!("../../glsl/ibl_common.glsl")),
+    (
+        "ibl_common.glsl",
+        include_str!("../../glsl/ibl_common.glsl"),
+    ),
     ("ibl_dfg.frag", include_str!("../../glsl/ibl_dfg.frag")),
     (
         "ibl_prefilter.frag",
         include_str!("../../glsl/ibl_prefilter.frag"),
     ),
-    ("ibl_skybox.vert", include_str!("../../glsl/ibl_skybox.vert")),
-    ("ibl_skybox.frag", include_str!("../../glsl/ibl_skybox.frag")),
+    (
+        "ibl_skybox.vert",
+        include_str!("../../glsl/ibl_skybox.vert"),
+    ),
+    (
+        "ibl_skybox.frag",
+        include_str!("../../glsl/ibl_skybox.frag"),
+    ),
     ("post.frag", include_str!("../../glsl/post.frag")),
 ];
 

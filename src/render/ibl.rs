@@ -23,7 +23,8 @@ use super::shader::Shader;
 use super::texture::TextureError;
 use super::RenderError;
 
-/// DFG table size (n·v × roughness) and the Hammersley samples per texel.
+/// DFG table size (n·v × roughness) and the quadrature points per texel (64 rings × 16
+/// azimuths, `dfg_integrate` in glsl/ibl_common.glsl).
 pub const DFG_SIZE: u32 = 128;
 pub const DFG_SAMPLES: u32 = 1024;
 /// Prefiltered cube: levels (roughness = level / (levels − 1)) and samples per texel.
@@ -98,12 +99,14 @@ impl EquirectImage {
         })
     }
 
-    /// The same radiance in every direction (the white furnace).
+    /// The same radiance in every direction (the white furnace). 64 × 32 texels: the SH
+    /// projection sums texel-centre directions, which leaves bands 1–2 of a uniform map at
+    /// ~1e-4 here (5e-3 at 16 × 8).
     pub fn uniform(radiance: [f32; 3]) -> EquirectImage {
         EquirectImage {
-            width: 16,
-            height: 8,
-            texels: vec![radiance; 128],
+            width: 64,
+            height: 32,
+            texels: vec![radiance; 64 * 32],
         }
     }
 
@@ -183,7 +186,17 @@ pub fn sh9_irradiance(img: &EquirectImage) -> [Vec3; 9] {
             }
         }
     }
-    let band = [1.0, 2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 0.25, 0.25, 0.25, 0.25, 0.25];
+    let band = [
+        1.0,
+        2.0 / 3.0,
+        2.0 / 3.0,
+        2.0 / 3.0,
+        0.25,
+        0.25,
+        0.25,
+        0.25,
+        0.25,
+    ];
     let mut out = [Vec3::ZERO; 9];
     for i in 0..9 {
         out[i] = Vec3::new(

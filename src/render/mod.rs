@@ -8,8 +8,10 @@ pub mod brdf;
 pub mod camera;
 pub mod glsl;
 pub mod gpu_mesh;
+pub mod ibl;
 pub mod material;
 pub mod pbr;
+pub mod post;
 pub mod shader;
 pub mod target;
 pub mod texture;
@@ -17,8 +19,12 @@ pub mod tonemap;
 
 pub use camera::Projection;
 pub use gpu_mesh::{GpuMesh, VertexBuffers};
+pub use ibl::{Environment, EnvironmentSettings, EquirectImage};
 pub use material::Material;
-pub use pbr::{DrawItem, FrameLights, LightKind, PbrPass, PointOfView, RenderSettings};
+pub use pbr::{
+    DrawItem, FrameLights, FrameOptions, LightKind, PbrPass, PointOfView, RenderSettings,
+};
+pub use post::PostSettings;
 pub use shader::{Shader, ShaderError};
 pub use target::{ColorFormat, Framebuffer, RenderTarget};
 pub use texture::{ColorSpace, Texture, TextureError};

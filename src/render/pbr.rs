@@ -1,15 +1,22 @@
-//! The PBR pass: Cook-Torrance direct light per the thesis' equations (glsl/brdf.glsl), a
-//! hemisphere ambient darkened by AO, exposure, ACES and sRGB output, into any target.
+//! The PBR pass: Cook-Torrance direct light per the thesis' equations (glsl/brdf.glsl), an
+//! ambient term darkened by AO (a sky/ground hemisphere, or image-based lighting from an
+//! environment map, src/render/ibl.rs), exposure, ACES and sRGB output, into any target;
+//! optionally through the post pass (src/render/post.rs).
+
+use std::cell::RefCell;
 
 use glam::{DMat3, DMat4, DVec3, Vec3};
 use glow::HasContext;
 
 use super::camera::Projection;
 use super::gpu_mesh::GpuMesh;
+use super::ibl::Environment;
 use super::material::Material;
+use super::post::{PostProcessor, PostSettings};
 use super::shader::{Shader, ShaderError};
 use super::target::RenderTarget;
 use super::tonemap;
+use super::RenderError;
 
 /// As many lights as `glsl/pbr.frag` has slots for.
 pub const MAX_LIGHTS: usize = 8;
@@ -76,15 +83,29 @@ pub struct DrawItem<'a> {
     pub model: DMat4,
 }
 
+/// What a frame has beyond lights and meshes; the default is the plain pass.
+#[derive(Clone, Copy, Default)]
+pub struct FrameOptions<'a> {
+    /// Image-based lighting (replaces the ambient hemisphere) and optionally the skybox.
+    pub environment: Option<&'a Environment>,
+    /// Bloom and white balance; when active the frame is rendered in RGBA16F first.
+    pub post: PostSettings,
+    /// Write radiance × exposure instead of display values (a float target; tests).
+    pub output_linear: bool,
+}
+
 /// The PBR program and its state.
 pub struct PbrPass {
     pub shader: Shader,
+    /// Created the first time a frame needs post-processing.
+    post: RefCell<Option<PostProcessor>>,
 }
 
 impl PbrPass {
     pub fn new(gl: &glow::Context) -> Result<PbrPass, ShaderError> {
         Ok(PbrPass {
             shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
+            post: RefCell::new(None),
         })
     }
 
@@ -98,10 +119,83 @@ impl PbrPass {
         lights: &[LightData],
         items: &[DrawItem],
     ) {
+        if let Err(e) = self.render_with(
+            gl,
+            target,
+            pov,
+            settings,
+            lights,
+            items,
+            &FrameOptions::default(),
+        ) {
+            log::error!("PBR pass: {e}");
+        }
+    }
+
+    /// [`PbrPass::render`] with an environment, post-processing or linear output.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_with(
+        &self,
+        gl: &glow::Context,
+        target: &RenderTarget,
+        pov: &PointOfView,
+        settings: &RenderSettings,
+        lights: &[LightData],
+        items: &[DrawItem],
+        frame: &FrameOptions,
+    ) -> Result<(), RenderError> {
         let (w, h) = target.size();
-        target.bind(gl);
+        if frame.post.active() {
+            let samples = match target {
+                RenderTarget::Offscreen(f) => f.samples,
+                RenderTarget::Default { .. } => 1,
+            };
+            let mut slot = self.post.borrow_mut();
+            if slot.is_none() {
+                *slot = Some(PostProcessor::new(gl)?);
+            }
+            let post = slot.as_mut().expect("created above");
+            post.begin(gl, w, h, samples)?;
+            self.draw_scene(gl, (w, h), pov, settings, lights, items, frame, true)?;
+            post.finish(gl, target, &frame.post)
+        } else {
+            target.bind(gl);
+            self.draw_scene(
+                gl,
+                (w, h),
+                pov,
+                settings,
+                lights,
+                items,
+                frame,
+                frame.output_linear,
+            )?;
+            target.finish(gl);
+            Ok(())
+        }
+    }
+
+    /// Clears and draws into the bound framebuffer.
+    #[allow(clippy::too_many_arguments)]
+    fn draw_scene(
+        &self,
+        gl: &glow::Context,
+        (w, h): (u32, u32),
+        pov: &PointOfView,
+        settings: &RenderSettings,
+        lights: &[LightData],
+        items: &[DrawItem],
+        frame: &FrameOptions,
+        linear: bool,
+    ) -> Result<(), RenderError> {
         let bg = settings.background * settings.exposure;
-        let display = |c: f32| tonemap::linear_to_srgb(tonemap::tonemap_aces(c as f64)) as f32;
+        let display = |c: f32| {
+            if linear {
+                c
+            } else {
+                tonemap::linear_to_srgb(tonemap::tonemap_aces(c as f64)) as f32
+            }
+        };
         // SAFETY: fixed-function state on the current context.
         unsafe {
             gl.enable(glow::DEPTH_TEST);
@@ -113,11 +207,33 @@ impl PbrPass {
             gl.clear_depth_f64(1.0);
             gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
         }
+        let projection = pov.projection.matrix(w as f64 / h.max(1) as f64);
+        let world_from_view = DMat3::from_mat4(pov.view).inverse().as_mat3();
+        if let Some(env) = frame.environment {
+            if env.settings.skybox {
+                env.draw_skybox(
+                    gl,
+                    projection.inverse().as_mat4(),
+                    world_from_view,
+                    settings.exposure,
+                    linear,
+                )?;
+            }
+        }
         let s = &self.shader;
         s.bind(gl);
-        let projection = pov.projection.matrix(w as f64 / h.max(1) as f64);
         s.set_mat4(gl, "u_projection", projection.as_mat4());
         s.set_f32(gl, "u_exposure", settings.exposure);
+        s.set_bool(
+            gl,
+            "u_orthographic",
+            matches!(pov.projection, Projection::Orthographic { .. }),
+        );
+        s.set_bool(gl, "u_output_linear", linear);
+        match frame.environment {
+            Some(env) => env.apply(gl, s, world_from_view),
+            None => s.set_bool(gl, "u_has_environment", false),
+        }
         s.set_vec3(gl, "u_ambient_sky", settings.ambient_sky);
         s.set_vec3(gl, "u_ambient_ground", settings.ambient_ground);
         s.set_vec3(
@@ -156,10 +272,19 @@ impl PbrPass {
             item.material.apply(gl, s);
             item.mesh.draw(gl);
         }
-        target.finish(gl);
+        Ok(())
+    }
+
+    /// Whether a frame has needed the post pass (its RGBA16F buffers exist): a scene without
+    /// `[post]` never allocates them.
+    pub fn post_allocated(&self) -> bool {
+        self.post.borrow().is_some()
     }
 
     pub fn destroy(&self, gl: &glow::Context) {
         self.shader.destroy(gl);
+        if let Some(p) = self.post.borrow_mut().take() {
+            p.destroy(gl);
+        }
     }
 }

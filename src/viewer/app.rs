@@ -208,7 +208,7 @@ impl Running {
             eprintln!("warning: {w}");
         }
         rig::ensure_orbit(&mut scene)?;
-        let controls = o.controls;
+        let mut controls = o.controls;
         let smoothing = match SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls) {
             Ok(h) => h,
             Err(e) if controls.running => return Err(e.context("starting the smoothing")),
@@ -221,6 +221,22 @@ impl Running {
             if let Some(why) = smoothing.unavailable() {
                 anyhow::bail!("--smooth: smoothing is unavailable: {why}");
             }
+        }
+        // The transfer function on this mesh: λ/μ that diverge are refused before the first
+        // frame (with --force, a warning), and every later key step is checked the same way.
+        controls.k_max = smoothing.k_max();
+        match controls.stability() {
+            Ok(Some(p)) => println!(
+                "stability: k_max = {:.4}, f(k_max) = {:.4}, pass band k_PB = {}",
+                p.k_max,
+                p.f_at_k_max,
+                p.k_pass_band
+                    .map(|k| format!("{k:.4}"))
+                    .unwrap_or_else(|| "none".into())
+            ),
+            Ok(None) => {}
+            Err(e) if controls.force => eprintln!("warning (--force): {e}"),
+            Err(e) => anyhow::bail!("{e}"),
         }
         let info = ctx.info();
         let (w, h) = ctx.size();

@@ -1,7 +1,9 @@
 //! The smoothing parameters the keys change, kept valid: a step that would break
-//! 0 < λ < −μ is refused with the reason instead of reaching the kernels.
+//! 0 < λ < −μ, or that the transfer function predicts to diverge on this mesh
+//! (`stability::check`), is refused with the reason instead of reaching the kernels.
 
 use crate::params::Method;
+use crate::stability;
 
 /// Which method the keys selected; λ and μ are kept for both so T/G round-trips.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +25,11 @@ pub struct SmoothingControls {
     pub lambda: f64,
     pub mu: f64,
     pub iterations_per_frame: usize,
+    /// The mesh's top Laplacian frequency once known (uniform weights): λ/μ predicted to
+    /// diverge on it are refused.
+    pub k_max: Option<f64>,
+    /// `--force`: warn instead of refusing a predicted divergence.
+    pub force: bool,
 }
 
 impl SmoothingControls {
@@ -40,6 +47,19 @@ impl SmoothingControls {
             lambda,
             mu,
             iterations_per_frame: iterations_per_frame.clamp(1, MAX_ITERATIONS_PER_FRAME),
+            k_max: None,
+            force: false,
+        }
+    }
+
+    /// The current method against the mesh's k_max: `Err` with the prediction when it
+    /// diverges (or amplifies every frequency), `Ok(None)` when k_max is unknown.
+    pub fn stability(&self) -> Result<Option<stability::Prediction>, String> {
+        match self.k_max {
+            Some(k) => stability::check(self.method(), k)
+                .map(Some)
+                .map_err(|e| e.to_string()),
+            None => Ok(None),
         }
     }
 
@@ -88,6 +108,12 @@ impl SmoothingControls {
         let mut next = *self;
         f(&mut next);
         next.method().validate().map_err(|e| e.to_string())?;
+        if let Err(e) = next.stability() {
+            if !next.force {
+                return Err(e);
+            }
+            log::warn!("--force: {e}");
+        }
         *self = next;
         Ok(())
     }
@@ -148,6 +174,27 @@ mod tests {
         assert_eq!(c.kind, MethodKind::Gaussian);
         c.step_lambda(-20).unwrap();
         c.set_kind(MethodKind::Taubin).unwrap();
+    }
+
+    #[test]
+    fn steps_predicted_to_diverge_on_the_mesh_are_refused_unless_forced() {
+        // k_max = 2 (a bipartite-like top frequency): λ = 0.99, μ = −1.0 gives
+        // f(2) = (1 − 1.98)(1 + 2) = −2.94 < −1, so it diverges; λ = 0.5, μ = −0.53 does not.
+        let mut c = controls();
+        c.k_max = Some(2.0);
+        assert!(c.stability().unwrap().is_some());
+        c.step_mu(-47).unwrap(); // μ = −1.0: f(2) = 0 · 3 = 0, still stable
+        let err = c.step_lambda(49).unwrap_err(); // λ = 0.99 would diverge
+        assert!(err.contains("diverges"), "{err}");
+        assert_eq!(c.lambda, 0.5);
+        c.force = true;
+        c.step_lambda(49).unwrap();
+        assert_eq!(c.lambda, 0.99);
+        assert!(c.stability().is_err());
+        // Unknown k_max (distance weights): only 0 < λ < −μ is checked.
+        let mut d = controls();
+        d.k_max = None;
+        assert_eq!(d.stability(), Ok(None));
     }
 
     #[test]

@@ -23,6 +23,8 @@ pub struct SmoothingSetup {
     pub normals: NormalWeighting,
     pub precision: Precision,
     pub pin_boundary: bool,
+    /// Device layout of the component (pinning runs csr).
+    pub layout: crate::smoothing::Layout,
 }
 
 /// Live smoothing on the scene's mesh, or the reason there is none.
@@ -33,6 +35,8 @@ pub struct SmoothingHook {
     backend: String,
     /// The parameters last handed over, so the component is only told about changes.
     applied: Option<SmoothingControls>,
+    /// k_max the component measured (uniform weights).
+    k_max: Option<f64>,
 }
 
 impl SmoothingHook {
@@ -65,6 +69,7 @@ impl SmoothingHook {
             iterations_per_frame: controls.iterations_per_frame,
             enabled: controls.running,
             pin_boundary: setup.pin_boundary,
+            layout: setup.layout,
         };
         let smoothing =
             MeshSmoothing::from_gpu_mesh(ctx, gpu_mesh, settings, setup.interop, setup.device)?;
@@ -72,12 +77,14 @@ impl SmoothingHook {
         let device = smoothing.device();
         let short = device.split(" (").next().unwrap_or(&device);
         let backend = format!("{} on {short}", smoothing.backend());
+        let k_max = smoothing.k_max();
         actor.components.push(Box::new(smoothing));
         Ok(SmoothingHook {
             path,
             unavailable: None,
             backend,
             applied: Some(*controls),
+            k_max,
         })
     }
 
@@ -88,7 +95,13 @@ impl SmoothingHook {
             unavailable: Some(reason),
             backend: "no smoothing".into(),
             applied: None,
+            k_max: None,
         }
+    }
+
+    /// The mesh's top Laplacian frequency, when the component could measure it.
+    pub fn k_max(&self) -> Option<f64> {
+        self.k_max
     }
 
     /// Why smoothing can't run, if it can't.

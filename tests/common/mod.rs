@@ -1,6 +1,8 @@
 //! Shared test helpers.
 #![allow(dead_code)]
 
+pub mod golden;
+
 use pbrcl::compute::{device, DeviceChoice, DeviceInfoSummary};
 
 /// The PoCL device the test command installs (`make test` installs `pocl-opencl-icd`).

@@ -10,7 +10,16 @@
 //!   original state with kernel-computed normals. Call them before the GpuMesh goes into an
 //!   `Rc` (external-memory may swap its VBOs).
 //! * Per frame, [`Component::update`] (or [`MeshSmoothing::step`] directly): acquire →
-//!   (λ → μ) × `iterations_per_frame` → face normals → vertex normals → seams → release.
+//!   (λ → μ) × `iterations_per_frame` → normals → publish → release.
+//! * Two device layouts ([`SmoothingSettings::layout`], [`MeshSmoothing::layout`]):
+//!   [`Layout::Ring`] (the chart's pick for kernels alone: fan-ordered 1-ring in RCM order, one
+//!   fused normals pass, [`VariantSmoother::on_shared`]); its state is its own, in RCM order,
+//!   and publish is one gather into the GL buffers, GL[r] = state[old_to_new[position_of[r]]],
+//!   seam copies included. [`Layout::Csr`], the thesis' layout ([`Smoother::on_shared`]):
+//!   the GL buffers are its ping buffer and normals, publish is a copy back after an odd
+//!   number of sub-steps plus the seam gather; the default here
+//!   ([`crate::smoothing::LIVE_DEFAULT`]), because the ring's per-frame gather costs what its
+//!   kernels save on PoCL. Pinning runs `Csr`.
 //!   Nothing runs while `enabled` is false, except a pending reset.
 //! * [`MeshSmoothing::reset`] restores the original positions at the next update;
 //!   [`MeshSmoothing::set_method`] (validated with [`Method::validate`]),
@@ -27,14 +36,18 @@ use anyhow::{anyhow, Context as _};
 use glow::HasContext;
 use serde::Serialize;
 
+use ocl::core::Event;
+
 use crate::compute::smoother::{ClContext, SharedBuffers};
-use crate::compute::{DeviceChoice, Precision, Smoother};
+use crate::compute::variants::VariantSmoother;
+use crate::compute::{spectral, ComputeError, DeviceChoice, Precision, Smoother};
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::GlContext;
 use crate::render::GpuMesh;
+use crate::smoothing::{self, Layout};
 
 /// What the component does each frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -48,6 +61,22 @@ pub struct SmoothingSettings {
     pub enabled: bool,
     /// Keep open-boundary vertices in place (fixed when the component is made).
     pub pin_boundary: bool,
+    /// Device layout (fixed when the component is made): [`Layout::Csr`] (the default,
+    /// [`crate::smoothing::LIVE_DEFAULT`]: the thesis' layout, in place in the GL buffers) or
+    /// [`Layout::Ring`] (the fan-ordered 1-ring in RCM order, fused normals, a gather into the
+    /// GL buffers). Pinning always runs `Csr`.
+    pub layout: Layout,
+}
+
+impl SmoothingSettings {
+    /// The layout that runs: `layout`, or `Csr` when pinning (the ring cannot pin).
+    pub fn device_layout(&self) -> Layout {
+        if self.pin_boundary {
+            Layout::Csr
+        } else {
+            self.layout
+        }
+    }
 }
 
 impl Default for SmoothingSettings {
@@ -62,6 +91,7 @@ impl Default for SmoothingSettings {
             iterations_per_frame: 1,
             enabled: true,
             pin_boundary: false,
+            layout: crate::smoothing::LIVE_DEFAULT,
         }
     }
 }
@@ -75,7 +105,8 @@ pub struct FrameTimings {
     pub laplacian_ms: f64,
     /// Face normals + vertex normals.
     pub normals_ms: f64,
-    /// Copy back after an odd number of sub-steps + the UV-seam gather.
+    /// Csr: the copy back after an odd number of sub-steps + the UV-seam gather; ring: the
+    /// gather of the (RCM-ordered) state into the GL buffers.
     pub publish_ms: f64,
     /// Host time from enqueueing the chain to its completion.
     pub chain_ms: f64,
@@ -100,12 +131,17 @@ impl FrameTimings {
 pub struct MeshSmoothing {
     settings: SmoothingSettings,
     interop: Box<dyn Interop>,
-    smoother: Smoother,
+    smoother: Chain,
     refused: Vec<String>,
     last: FrameTimings,
     reset_pending: bool,
     frames: u64,
+    /// Top frequency of the smoothing Laplacian (uniform weights only), for the stability check.
+    k_max: Option<f64>,
 }
+
+/// Power iterations for the component's k_max (as `pbrcl smooth`).
+const POWER_ITERATIONS: usize = 1000;
 
 impl MeshSmoothing {
     /// Smoothing for `gpu_mesh`, uploaded from `mesh`. Validates `settings.method`.
@@ -173,22 +209,45 @@ impl MeshSmoothing {
         } else {
             full.clone()
         };
-        let smoother = Smoother::on_shared(
-            interop.cl(),
-            positions,
-            centre,
-            &smoothing,
-            &full,
-            triangles,
-            Precision::F32,
-            settings.weights,
-            settings.normal_weighting,
-            SharedBuffers {
-                positions: interop.cl_positions(),
-                normals: interop.cl_normals(),
-                position_of: &gpu_mesh.position_of,
-            },
-        )?;
+        let shared = SharedBuffers {
+            positions: interop.cl_positions(),
+            normals: interop.cl_normals(),
+            position_of: &gpu_mesh.position_of,
+        };
+        let smoother = match settings.device_layout() {
+            Layout::Csr => Chain::Csr(Box::new(Smoother::on_shared(
+                interop.cl(),
+                positions,
+                centre,
+                &smoothing,
+                &full,
+                triangles,
+                Precision::F32,
+                settings.weights,
+                settings.normal_weighting,
+                shared,
+            )?)),
+            Layout::Ring => Chain::Ring(Box::new(VariantSmoother::on_shared(
+                interop.cl(),
+                positions,
+                centre,
+                triangles,
+                smoothing::ring_variant(
+                    Precision::F32,
+                    settings.weights,
+                    settings.normal_weighting,
+                ),
+                shared,
+            )?)),
+        };
+        // The transfer function needs k_max of the Laplacian that runs; distance weights are
+        // nonlinear and get no prediction.
+        let k_max = match settings.weights {
+            Weights::Uniform => Some(
+                spectral::k_max(interop.cl(), &smoothing, Precision::F32, POWER_ITERATIONS)?.k_max,
+            ),
+            _ => None,
+        };
         let mut s = MeshSmoothing {
             settings,
             interop,
@@ -197,6 +256,7 @@ impl MeshSmoothing {
             last: FrameTimings::default(),
             reset_pending: true,
             frames: 0,
+            k_max,
         };
         s.run_frame(gl_ctx.gl(), 0)?;
         Ok(s)
@@ -220,7 +280,7 @@ impl MeshSmoothing {
         if iterations == 0 && !self.reset_pending {
             return Ok(&self.last);
         }
-        self.smoother.timings.clear();
+        self.smoother.clear_timings();
         let t0 = Instant::now();
         let acquired = self.interop.acquire(gl)?;
         let acquire_ms = ms_since(t0);
@@ -246,17 +306,12 @@ impl MeshSmoothing {
         chain?;
         released?;
         self.smoother.finish()?;
-        let t = &self.smoother.timings;
-        let sum = |v: &[f64]| v.iter().sum::<f64>();
         self.last = FrameTimings {
-            sub_steps: t.laplacian_ms.len(),
-            laplacian_ms: sum(&t.laplacian_ms),
-            normals_ms: sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms),
-            publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
             chain_ms,
             acquire_ms,
             release_ms,
             wall_ms: ms_since(t0),
+            ..self.smoother.timings()
         };
         if iterations > 0 {
             self.frames += 1;
@@ -290,9 +345,17 @@ impl MeshSmoothing {
         Ok(())
     }
 
+    /// k_max of the running Laplacian (uniform weights), measured on the device at creation.
+    pub fn k_max(&self) -> Option<f64> {
+        self.k_max
+    }
+
     pub fn set_weights(&mut self, weights: Weights) {
         self.settings.weights = weights;
-        self.smoother.weights = weights;
+        match &mut self.smoother {
+            Chain::Csr(s) => s.weights = weights,
+            Chain::Ring(s) => s.variant.weights = weights,
+        }
     }
 
     pub fn set_iterations_per_frame(&mut self, n: usize) {
@@ -305,6 +368,27 @@ impl MeshSmoothing {
 
     pub fn settings(&self) -> &SmoothingSettings {
         &self.settings
+    }
+
+    /// The device layout that runs (`settings().device_layout()`).
+    pub fn layout(&self) -> Layout {
+        match self.smoother {
+            Chain::Csr(_) => Layout::Csr,
+            Chain::Ring(_) => Layout::Ring,
+        }
+    }
+
+    /// Device bytes of the smoothing state beyond the shared (GL) position and normal buffers:
+    /// csr, its pong buffer, face normals and CSRs; ring, its whole RCM-ordered state (its own
+    /// positions ×2 and normals, the ring) and the gather map.
+    pub fn state_bytes(&self) -> u64 {
+        match &self.smoother {
+            // Its ping buffer and normals are the shared ones: what it allocated beyond them.
+            Chain::Csr(s) => s
+                .device_bytes()
+                .saturating_sub(32 * s.vertex_count() as u64),
+            Chain::Ring(s) => s.device_bytes(),
+        }
     }
 
     /// Timings of the last frame that ran the chain.
@@ -349,6 +433,87 @@ impl Component for MeshSmoothing {
 
     fn destroy(&mut self, gl: &glow::Context) {
         MeshSmoothing::destroy(self, gl);
+    }
+}
+
+/// The chain in one of the two layouts, behind the calls the component makes.
+enum Chain {
+    Csr(Box<Smoother>),
+    Ring(Box<VariantSmoother>),
+}
+
+impl Chain {
+    fn wait_for(&mut self, e: &Event) {
+        match self {
+            Chain::Csr(s) => s.wait_for(e),
+            Chain::Ring(s) => s.wait_for(e),
+        }
+    }
+    fn last_event(&self) -> Option<&Event> {
+        match self {
+            Chain::Csr(s) => s.last_event(),
+            Chain::Ring(s) => s.last_event(),
+        }
+    }
+    fn reset(&mut self) -> Result<(), ComputeError> {
+        match self {
+            Chain::Csr(s) => s.reset(),
+            Chain::Ring(s) => s.reset(),
+        }
+    }
+    fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
+        match self {
+            Chain::Csr(s) => s.iterate(method, iterations),
+            Chain::Ring(s) => s.iterate(method, iterations),
+        }
+    }
+    fn recompute_normals(&mut self) -> Result<(), ComputeError> {
+        match self {
+            Chain::Csr(s) => s.recompute_normals(),
+            Chain::Ring(s) => s.recompute_normals(),
+        }
+    }
+    fn publish(&mut self) -> Result<(), ComputeError> {
+        match self {
+            Chain::Csr(s) => s.publish(),
+            Chain::Ring(s) => s.publish(),
+        }
+    }
+    fn finish(&mut self) -> Result<(), ComputeError> {
+        match self {
+            Chain::Csr(s) => s.finish(),
+            Chain::Ring(s) => s.finish(),
+        }
+    }
+    fn clear_timings(&mut self) {
+        match self {
+            Chain::Csr(s) => s.timings.clear(),
+            Chain::Ring(s) => s.clear_timings(),
+        }
+    }
+    /// The kernel part of the frame's timings, from the finished launches' CL events.
+    fn timings(&self) -> FrameTimings {
+        // A fold from +0.0: an empty sum (no launch of that kind) is 0, not -0.
+        let sum = |v: &[f64]| v.iter().fold(0.0, |a, x| a + x);
+        match self {
+            Chain::Csr(s) => {
+                let t = &s.timings;
+                FrameTimings {
+                    sub_steps: t.laplacian_ms.len(),
+                    laplacian_ms: sum(&t.laplacian_ms),
+                    normals_ms: sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms),
+                    publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
+                    ..Default::default()
+                }
+            }
+            Chain::Ring(s) => FrameTimings {
+                sub_steps: s.laplacian_ms.len(),
+                laplacian_ms: sum(&s.laplacian_ms),
+                normals_ms: sum(&s.normals_ms),
+                publish_ms: sum(&s.publish_ms),
+                ..Default::default()
+            },
+        }
     }
 }
 

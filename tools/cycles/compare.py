@@ -1,0 +1,495 @@
+"""Renders one of our TOML scenes in Blender Cycles and with pbrcl at the same size, and compares
+them (issue 6, item 3). Runs inside Blender:
+
+    blender -b --factory-startup -P tools/cycles/compare.py -- SCENE.toml --name NAME \
+        [--width 160] [--height 160] [--samples 128] [--single-light] [--environment PATH] \
+        [--compensation off|on|both] [--pbrcl target/release/pbrcl] [--out docs/img]
+
+What is matched (our world is y up, Blender's z up: blender (x, y, z) = ours (x, −z, y), the
+mapping under which Blender's equirectangular Environment Texture reads a map as
+glsl/ibl_common.glsl does):
+- camera: position/look_at (or rotation_deg), vertical field of view or orthographic height,
+  clip planes;
+- directional lights: a Sun of strength = our intensity (both are irradiance, W/m²), angle 0;
+- environment: the same .hdr file on the world (or a uniform world for builtin:uniform) at the
+  same intensity; without one, the world shows our background colour to camera rays only and
+  lights nothing (our background is a clear colour, not a light);
+- meshes: builtin:icosphere = Blender's ico sphere with the same vertex count, smooth; OBJ files
+  imported with forward −Z / up Y, winding made consistent (ours shades flipped faces
+  two-sided), centred on their bounding box and scaled to `fit` / diagonal as
+  MeshRenderer::fitted does;
+- materials: Principled BSDF, base colour = albedo (linear), metallic, roughness =
+  max(roughness, 0.045) (both perceptual: α = r²), specular 0.5 (F0 = 0.04), Multiscatter GGX;
+- film: box pixel filter of 1 px (our 4× MSAA is a box), no denoising, no adaptive sampling,
+  seed fixed, view transform
+  "Standard" with look None, exposure 0, written as linear EXR; this script then applies our own
+  tone curve (exposure, Narkowicz ACES, sRGB — glsl/tonemap.glsl) to Cycles' linear radiance, so
+  both images go through the identical curve and only the light transport differs.
+
+`--direct-only` sets Cycles' max bounces to 0 (no global illumination; shadows and occlusion
+stay), which splits the gap into what GI adds and what the shading model does.
+
+`--single-light` keeps the first directional light of the scene and sets our ambient hemisphere
+to zero (the material grid "under one directional light"). `--environment` replaces the scene's
+lights and ambient by an environment (e.g. builtin:uniform, the white furnace). Our render uses a
+derived TOML written into the work folder (paths made absolute).
+
+Writes docs/img/cycles_NAME[_comp_on|_comp_off].png (ours | Cycles | |Δ| × 4) and appends the
+numbers to docs/img/cycles_results.json: mean |Δ| of display values (0–1) over the frame and
+over the pixels fully covered by geometry, per channel, the signed mean (ours − Cycles) and the
+noise floor (two Cycles renders of different seeds).
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import tomllib
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def fail(msg):
+    print(f"compare.py: error: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Our conventions
+
+
+def to_blender(v):
+    """Our y-up world → Blender's z-up one."""
+    return Vector((v[0], -v[2], v[1]))
+
+
+def aces(x):
+    x = x * 0.6
+    return np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
+
+
+def srgb(c):
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(np.maximum(c, 0.0), 1.0 / 2.4) - 0.055)
+
+
+def display(radiance, exposure):
+    return srgb(aces(radiance * exposure))
+
+
+def euler_zyx(deg):
+    """glam's DQuat::from_euler(ZYX, z, y, x) as a 3×3 matrix: Rz · Ry · Rx."""
+    x, y, z = (math.radians(a) for a in deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(x), -math.sin(x)], [0, math.sin(x), math.cos(x)]])
+    ry = np.array([[math.cos(y), 0, math.sin(y)], [0, 1, 0], [-math.sin(y), 0, math.cos(y)]])
+    rz = np.array([[math.cos(z), -math.sin(z), 0], [math.sin(z), math.cos(z), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def actor_rotation(a, at):
+    """Our actor's world rotation (3×3, columns = local axes in our world) and position."""
+    pos = np.array(a.get("position", [0.0, 0.0, 0.0]), dtype=float)
+    if "look_at" in a:
+        target = np.array(a["look_at"], dtype=float)
+        f = target - pos
+        if np.linalg.norm(f) < 1e-12:
+            fail(f"{at}: look_at equals position")
+        f /= np.linalg.norm(f)
+        up = np.array([0.0, 0.0, 1.0]) if np.linalg.norm(np.cross(f, [0, 1, 0])) < 1e-6 else np.array([0.0, 1.0, 0.0])
+        r = np.cross(f, up)
+        r /= np.linalg.norm(r)
+        u = np.cross(r, f)
+        return np.column_stack([r, u, -f]), pos
+    if "rotation_deg" in a:
+        return euler_zyx(a["rotation_deg"]), pos
+    return np.eye(3), pos
+
+
+def blender_matrix(rot, pos, scale=1.0):
+    """A Blender world matrix from our rotation (columns in our world) and position."""
+    cols = [to_blender(rot[:, k]) * scale for k in range(3)]
+    p = to_blender(pos)
+    return Matrix(
+        (
+            (cols[0].x, cols[1].x, cols[2].x, p.x),
+            (cols[0].y, cols[1].y, cols[2].y, p.y),
+            (cols[0].z, cols[1].z, cols[2].z, p.z),
+            (0.0, 0.0, 0.0, 1.0),
+        )
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# A small TOML writer for the derived scene
+
+
+def toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(type(v))
+
+
+def write_toml(d, path):
+    out = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.append(f"[{k}]")
+            out += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
+            out.append("")
+    for a in d.get("actor", []):
+        out.append("[[actor]]")
+        out += [f"{kk} = {toml_value(vv)}" for kk, vv in a.items()]
+        out.append("")
+    with open(path, "w") as f:
+        f.write("\n".join(out))
+
+
+def derived_scene(scene, base, args):
+    """Our scene as compared: the options applied, paths absolute."""
+    d = json.loads(json.dumps(scene))  # deep copy
+    if args.single_light or args.environment:
+        d.setdefault("settings", {})
+        d["settings"]["ambient_sky"] = [0.0, 0.0, 0.0]
+        d["settings"]["ambient_ground"] = [0.0, 0.0, 0.0]
+    if args.single_light:
+        actors, kept = [], False
+        for a in d.get("actor", []):
+            if "light" in a:
+                if kept or a["light"].get("kind", "directional") != "directional":
+                    continue
+                kept = True
+            actors.append(a)
+        if not kept:
+            fail(f"{args.scene}: --single-light, but the scene has no directional light")
+        d["actor"] = actors
+    if args.environment:
+        d["actor"] = [a for a in d.get("actor", []) if "light" not in a]
+        d["environment"] = {"path": args.environment, "intensity": 1.0, "skybox": True}
+    env = d.get("environment")
+    if env is not None:
+        p = env["path"]
+        if not p.startswith("builtin:"):
+            env["path"] = os.path.normpath(os.path.join(base, p))
+    for a in d.get("actor", []):
+        m = a.get("mesh")
+        if m and not (m["path"].startswith("builtin:") or m["path"].startswith("embedded:")):
+            m["path"] = os.path.normpath(os.path.join(base, m["path"]))
+        if a.get("children"):
+            fail(f"{args.scene}: actor {a.get('name', '?')}: children are not exported to Cycles")
+    return d
+
+
+# ---------------------------------------------------------------------------------------------
+# The Cycles scene
+
+
+def build_cycles(d, args, work):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sc = bpy.context.scene
+    sc.render.engine = "CYCLES"
+    cy = sc.cycles
+    cy.device = "CPU"
+    cy.samples = args.samples
+    cy.use_adaptive_sampling = False
+    cy.use_denoising = False
+    cy.pixel_filter_type = "BOX"
+    cy.filter_width = 1.0
+    cy.seed = 1
+    if args.direct_only:
+        # No global illumination: the first hit's lights / world only (shadows stay).
+        cy.max_bounces = 0
+    sc.render.resolution_x = args.width
+    sc.render.resolution_y = args.height
+    sc.render.resolution_percentage = 100
+    sc.render.film_transparent = False  # Cycles draws its own background; coverage is a 2nd pass
+    sc.view_settings.view_transform = "Standard"
+    sc.view_settings.look = "None"
+    sc.view_settings.exposure = 0.0
+    sc.view_settings.gamma = 1.0
+    sc.render.image_settings.file_format = "OPEN_EXR"
+    sc.render.image_settings.color_depth = "32"
+    sc.render.image_settings.color_mode = "RGBA"
+    sc.render.threads_mode = "AUTO"
+
+    settings = d.get("settings", {})
+    world = bpy.data.worlds.new("world")
+    sc.world = world
+    world.use_nodes = True
+    nt = world.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputWorld")
+    bg = nt.nodes.new("ShaderNodeBackground")
+    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    env = d.get("environment")
+    if env is None or not env.get("skybox", True):
+        # Camera rays see our background colour; other rays see black (env is None) or the map.
+        light_path = nt.nodes.new("ShaderNodeLightPath")
+        seen = nt.nodes.new("ShaderNodeBackground")
+        b = settings.get("background", [0.18, 0.19, 0.21])
+        seen.inputs["Color"].default_value = (b[0], b[1], b[2], 1.0)
+        mix = nt.nodes.new("ShaderNodeMixShader")
+        nt.links.new(light_path.outputs["Is Camera Ray"], mix.inputs["Fac"])
+        nt.links.new(bg.outputs["Background"], mix.inputs[1])
+        nt.links.new(seen.outputs["Background"], mix.inputs[2])
+        nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+    if env is None:
+        # Nothing lights the scene but its lights (the ambient hemisphere is zeroed).
+        amb = settings.get("ambient_sky", [0.30, 0.32, 0.36])
+        if any(amb) or any(settings.get("ambient_ground", [0.08, 0.07, 0.06])):
+            fail(f"{args.scene}: an ambient hemisphere has no Cycles counterpart here: use --single-light or --environment")
+        bg.inputs["Strength"].default_value = 0.0
+    elif env["path"] == "builtin:uniform":
+        bg.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        bg.inputs["Strength"].default_value = env.get("intensity", 1.0)
+    elif env["path"].startswith("builtin:"):
+        fail(f"[environment] path = {env['path']}: only builtin:uniform is exported")
+    else:
+        tex = nt.nodes.new("ShaderNodeTexEnvironment")
+        tex.image = bpy.data.images.load(env["path"])
+        tex.image.colorspace_settings.name = "Linear"
+        tex.interpolation = "Linear"
+        nt.links.new(tex.outputs["Color"], bg.inputs["Color"])
+        bg.inputs["Strength"].default_value = env.get("intensity", 1.0)
+
+    cam_found = False
+    for i, a in enumerate(d.get("actor", [])):
+        at = f"actor[{i}] ({a.get('name', '')})"
+        rot, pos = actor_rotation(a, at)
+        if "camera" in a:
+            c = a["camera"]
+            cam = bpy.data.cameras.new("camera")
+            cam.sensor_fit = "VERTICAL"
+            if c.get("projection", "perspective") == "orthographic":
+                cam.type = "ORTHO"
+                cam.ortho_scale = c.get("height", 2.0)
+            else:
+                cam.type = "PERSP"
+                cam.angle_y = math.radians(c.get("fov_deg", 45.0))
+            cam.clip_start = c.get("near", 0.05)
+            cam.clip_end = c.get("far", 100.0)
+            ob = bpy.data.objects.new("camera", cam)
+            sc.collection.objects.link(ob)
+            ob.matrix_world = blender_matrix(rot, pos)
+            sc.camera = ob
+            cam_found = True
+        if "light" in a:
+            l = a["light"]
+            if l.get("kind", "directional") != "directional":
+                fail(f"{at}: only directional lights are exported (use --single-light)")
+            sun = bpy.data.lights.new("sun", "SUN")
+            sun.energy = l.get("intensity", 1.0)
+            sun.color = l.get("color", [1.0, 1.0, 1.0])
+            sun.angle = 0.0
+            ob = bpy.data.objects.new("sun", sun)
+            sc.collection.objects.link(ob)
+            # Ours shines along the actor's −z, Blender's Sun along its local −Z: same axes.
+            ob.matrix_world = blender_matrix(rot, pos)
+        if "mesh" in a:
+            m = a["mesh"]
+            p = m["path"]
+            if p == "builtin:icosphere":
+                bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=5, radius=1.0)
+                ob = bpy.context.active_object
+                centre, diag = Vector((0, 0, 0)), 2.0 * math.sqrt(3.0)
+            elif p.startswith("builtin:") or p.startswith("embedded:"):
+                fail(f"{at}: mesh {p} is not exported (use builtin:icosphere or an OBJ file)")
+            else:
+                bpy.ops.wm.obj_import(filepath=p, forward_axis="NEGATIVE_Z", up_axis="Y")
+                ob = bpy.context.selected_objects[0]
+                # Scans carry faces of flipped winding (the decimated Stanford dragons); our
+                # renderer shades them two-sided with a consistency test (glsl/pbr.frag), Blender
+                # would average opposed face normals into dark specks: make the winding
+                # consistent first.
+                bpy.context.view_layer.objects.active = ob
+                bpy.ops.object.mode_set(mode="EDIT")
+                bpy.ops.mesh.select_all(action="SELECT")
+                bpy.ops.mesh.normals_make_consistent(inside=False)
+                bpy.ops.object.mode_set(mode="OBJECT")
+                vs = np.array([v.co[:] for v in ob.data.vertices])
+                lo, hi = vs.min(axis=0), vs.max(axis=0)
+                centre, diag = Vector(((lo + hi) / 2).tolist()), float(np.linalg.norm(hi - lo))
+            for poly in ob.data.polygons:
+                poly.use_smooth = True
+            ob.data.transform(Matrix.Translation(-centre))
+            s = m.get("fit", None)
+            scale = (s / diag) if s is not None and diag > 0 else 1.0
+            sc_ = a.get("scale", 1.0)
+            if isinstance(sc_, list):
+                fail(f"{at}: per-axis scale is not exported")
+            ob.matrix_world = blender_matrix(rot, pos, scale * sc_)
+            mat = a.get("material", {})
+            for key in ("albedo_map", "metallic_map", "roughness_map", "ao_map", "normal_map"):
+                if key in mat:
+                    fail(f"{at}: material.{key}: texture maps are not exported")
+            bm = bpy.data.materials.new("m")
+            bm.use_nodes = True
+            bsdf = bm.node_tree.nodes["Principled BSDF"]
+            bsdf.distribution = "MULTI_GGX"
+            alb = mat.get("albedo", [0.8, 0.8, 0.8])
+            bsdf.inputs["Base Color"].default_value = (alb[0], alb[1], alb[2], 1.0)
+            bsdf.inputs["Metallic"].default_value = mat.get("metallic", 0.0)
+            bsdf.inputs["Roughness"].default_value = max(mat.get("roughness", 0.5), 0.045)
+            bsdf.inputs["Specular"].default_value = 0.5
+            ob.data.materials.clear()
+            ob.data.materials.append(bm)
+    if not cam_found:
+        fail(f"{args.scene}: no camera actor")
+
+
+def env_label(d):
+    env = d.get("environment")
+    if env is None:
+        return None
+    p = env["path"]
+    return p if p.startswith("builtin:") else os.path.relpath(p, ROOT)
+
+
+def load_pixels(path):
+    img = bpy.data.images.load(path)
+    w, h = img.size
+    a = np.array(img.pixels[:], dtype=np.float32).reshape(h, w, 4)[::-1]  # top row first
+    bpy.data.images.remove(img)
+    return a
+
+
+def save_png(rgb, path):
+    h, w, _ = rgb.shape
+    img = bpy.data.images.new("out", w, h, alpha=True)
+    img.colorspace_settings.name = "Non-Color"  # values are display-encoded already
+    rgba = np.concatenate([np.clip(rgb, 0, 1), np.ones((h, w, 1))], axis=-1)[::-1]
+    img.pixels[:] = rgba.astype(np.float32).ravel()
+    img.filepath_raw = path
+    img.file_format = "PNG"
+    img.save()
+    bpy.data.images.remove(img)
+
+
+def heat(delta):
+    """|Δ| per pixel (max over channels) × 4, black → red → yellow → white."""
+    m = np.clip(delta.max(axis=-1) * 4.0, 0, 1)
+    return np.stack([np.clip(3 * m, 0, 1), np.clip(3 * m - 1, 0, 1), np.clip(3 * m - 2, 0, 1)], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def main():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    ap = argparse.ArgumentParser(prog="compare.py")
+    ap.add_argument("scene")
+    ap.add_argument("--name", required=True)
+    ap.add_argument("--width", type=int, default=160)
+    ap.add_argument("--height", type=int, default=160)
+    ap.add_argument("--samples", type=int, default=128)
+    ap.add_argument("--single-light", action="store_true")
+    ap.add_argument("--environment")
+    ap.add_argument("--compensation", choices=["off", "on", "both"], default="off")
+    ap.add_argument("--direct-only", action="store_true", help="Cycles with max_bounces = 0")
+    ap.add_argument("--pbrcl", default=os.path.join(ROOT, "target/release/pbrcl"))
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs/img"))
+    ap.add_argument("--work", default="/tmp/pbrcl_cycles")
+    args = ap.parse_args(argv)
+    if not os.path.isfile(args.scene):
+        fail(f"{args.scene}: no such scene file")
+    if not os.access(args.pbrcl, os.X_OK):
+        fail(f"{args.pbrcl}: not built; run `cargo build --release` first")
+    with open(args.scene, "rb") as f:
+        try:
+            scene = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            fail(f"{args.scene}: {e}")
+    os.makedirs(args.work, exist_ok=True)
+    os.makedirs(args.out, exist_ok=True)
+    d = derived_scene(scene, os.path.dirname(os.path.abspath(args.scene)), args)
+    exposure = d.get("settings", {}).get("exposure", 1.0)
+
+    # Cycles
+    build_cycles(d, args, args.work)
+    exr = os.path.join(args.work, f"{args.name}_cycles.exr")
+    bpy.context.scene.render.filepath = exr
+    t0 = time.time()
+    bpy.ops.render.render(write_still=True)
+    cycles_s = time.time() - t0
+    cycles_lin = load_pixels(exr)[..., :3]
+    cycles_disp = display(cycles_lin, exposure)
+    # Cycles' own noise at this sample count: a second render with another seed.
+    sc = bpy.context.scene
+    sc.cycles.seed = 2
+    exr2 = os.path.join(args.work, f"{args.name}_cycles_seed2.exr")
+    sc.render.filepath = exr2
+    bpy.ops.render.render(write_still=True)
+    cycles_disp2 = display(load_pixels(exr2)[..., :3], exposure)
+    # Coverage: the same scene with a transparent film at a few samples; the metric "objects"
+    # takes the pixels fully covered by geometry (background and silhouettes out).
+    sc.render.film_transparent = True
+    sc.cycles.samples = 16
+    cov = os.path.join(args.work, f"{args.name}_coverage.exr")
+    sc.render.filepath = cov
+    bpy.ops.render.render(write_still=True)
+    mask = load_pixels(cov)[..., 3] > 0.999
+    noise = np.abs(cycles_disp2 - cycles_disp)
+
+    comps = [False, True] if args.compensation == "both" else [args.compensation == "on"]
+    results = []
+    for comp in comps:
+        dd = json.loads(json.dumps(d))
+        suffix = ""
+        if "environment" in dd:
+            dd["environment"]["energy_compensation"] = comp
+            if args.compensation == "both":
+                suffix = "_comp_on" if comp else "_comp_off"
+        toml_path = os.path.join(args.work, f"{args.name}{suffix}.toml")
+        write_toml(dd, toml_path)
+        ours_png = os.path.join(args.work, f"{args.name}{suffix}_ours.png")
+        cmd = [args.pbrcl, "render", toml_path, "-o", ours_png, "--width", str(args.width), "--height", str(args.height), "--samples", "4"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            fail(f"{' '.join(cmd)} failed:\n{r.stderr}")
+        ours = load_pixels(ours_png)[..., :3]  # display values (the PNG is sRGB-encoded)
+        delta = ours - cycles_disp
+        ad = np.abs(delta)
+        res = {
+            "name": args.name + suffix,
+            "scene": os.path.relpath(os.path.abspath(args.scene), ROOT),
+            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None},
+            "size": [args.width, args.height],
+            "cycles_samples": args.samples,
+            "cycles_seconds": round(cycles_s, 1),
+            "mean_abs_delta": round(float(ad.mean()), 4),
+            "mean_abs_delta_rgb": [round(float(x), 4) for x in ad.reshape(-1, 3).mean(axis=0)],
+            "mean_abs_delta_objects": round(float(ad[mask].mean()), 4) if mask.any() else None,
+            "mean_delta_objects_rgb": [round(float(x), 4) for x in delta[mask].mean(axis=0)] if mask.any() else None,
+            "object_pixels": int(mask.sum()),
+            # |Δ| between two Cycles renders of different seeds: the noise floor of the numbers.
+            "cycles_noise_mean_abs_delta": round(float(noise.mean()), 4),
+            "cycles_noise_mean_abs_delta_objects": round(float(noise[mask].mean()), 4) if mask.any() else None,
+            "image": f"docs/img/cycles_{args.name}{suffix}.png",
+        }
+        results.append(res)
+        side = np.concatenate([ours, np.ones((args.height, 2, 3)), cycles_disp, np.ones((args.height, 2, 3)), heat(ad)], axis=1)
+        save_png(side, os.path.join(args.out, f"cycles_{args.name}{suffix}.png"))
+        print("RESULT " + json.dumps(res))
+
+    path = os.path.join(args.out, "cycles_results.json")
+    old = []
+    if os.path.exists(path):
+        with open(path) as f:
+            old = [r for r in json.load(f) if r["name"] not in {x["name"] for x in results}]
+    with open(path, "w") as f:
+        json.dump(old + results, f, indent=1)
+
+
+main()
