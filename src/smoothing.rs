@@ -12,6 +12,7 @@ use crate::compute::{
 use crate::mesh::reorder::Order;
 use crate::mesh::{add, reference, sub, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
+use ocl::core::Event;
 
 /// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
@@ -154,13 +155,8 @@ pub fn run(
     job: &SmoothJob,
     device: Option<&DeviceInfoSummary>,
 ) -> Result<SmoothOutput, ComputeError> {
-    if let Some(device) = device {
-        if job.device_layout() == Layout::Ring {
-            return run_ring(mesh, job, device);
-        }
-    }
-    let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
     let Some(device) = device else {
+        let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
         // Relative to the centre, like the device: far from the origin even float64 would
         // otherwise lose digits the kernels keep.
         let c = mesh.centre();
@@ -195,18 +191,7 @@ pub fn run(
         });
     };
     let ctx = ClContext::new(device)?;
-    // The Laplacian reads the (possibly pinned) smoothing CSR, normals the full one.
-    let mut s = Smoother::with_topologies(
-        &ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &smoothing_topology,
-        &full,
-        &mesh.triangles,
-        job.precision,
-        job.weights,
-        job.normal_weighting,
-    )?;
+    let mut s = DeviceSmoother::for_job(&ctx, mesh, job)?;
     let t0 = Instant::now();
     s.iterate(job.method, job.iterations)?;
     s.recompute_normals()?;
@@ -216,47 +201,142 @@ pub fn run(
         positions: s.read_positions()?,
         normals: s.read_normals()?,
         device: device.label(),
-        layout: Some(Layout::Csr),
-        timings: s.timings.clone(),
+        layout: Some(s.layout()),
+        timings: s.timings(),
         wall_ms,
     })
 }
 
-/// A device run in the ring layout with RCM order (positions and normals come back in the
-/// input's order).
-fn run_ring(
-    mesh: &Mesh,
-    job: &SmoothJob,
-    device: &DeviceInfoSummary,
-) -> Result<SmoothOutput, ComputeError> {
-    let ctx = ClContext::new(device)?;
-    let variant = ring_variant(job.precision, job.weights, job.normal_weighting);
-    let mut s = VariantSmoother::new(
-        &ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &mesh.triangles,
-        variant,
-    )?;
-    let t0 = Instant::now();
-    s.iterate(job.method, job.iterations)?;
-    s.recompute_normals()?;
-    s.finish()?;
-    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let timings = Timings {
-        laplacian_ms: s.laplacian_ms.clone(),
-        face_normals_ms: vec![0.0; s.normals_ms.len()],
-        vertex_normals_ms: s.normals_ms.clone(),
-        ..Default::default()
-    };
-    Ok(SmoothOutput {
-        positions: s.read_positions()?,
-        normals: s.read_normals()?,
-        device: device.label(),
-        layout: Some(Layout::Ring),
-        timings,
-        wall_ms,
-    })
+/// The device chain of a job in its layout: the one dispatch point for `smooth`, the soak and
+/// the live component (which builds it on shared buffers), so each caller is written once.
+pub enum DeviceSmoother {
+    Csr(Box<Smoother>),
+    Ring(Box<VariantSmoother>),
+}
+
+impl DeviceSmoother {
+    /// Plain CL buffers for `job` in `job.device_layout()`: the Laplacian reads the (possibly
+    /// pinned) smoothing CSR, normals the full one.
+    pub fn for_job(
+        ctx: &ClContext,
+        mesh: &Mesh,
+        job: &SmoothJob,
+    ) -> Result<DeviceSmoother, ComputeError> {
+        Ok(match job.device_layout() {
+            Layout::Csr => {
+                let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
+                DeviceSmoother::Csr(Box::new(Smoother::with_topologies(
+                    ctx,
+                    &mesh.positions,
+                    mesh.centre(),
+                    &smoothing_topology,
+                    &full,
+                    &mesh.triangles,
+                    job.precision,
+                    job.weights,
+                    job.normal_weighting,
+                )?))
+            }
+            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::new(
+                ctx,
+                &mesh.positions,
+                mesh.centre(),
+                &mesh.triangles,
+                ring_variant(job.precision, job.weights, job.normal_weighting),
+            )?)),
+        })
+    }
+
+    pub fn layout(&self) -> Layout {
+        match self {
+            DeviceSmoother::Csr(_) => Layout::Csr,
+            DeviceSmoother::Ring(_) => Layout::Ring,
+        }
+    }
+    pub fn iterate(&mut self, method: Method, n: usize) -> Result<(), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.iterate(method, n),
+            DeviceSmoother::Ring(s) => s.iterate(method, n),
+        }
+    }
+    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.recompute_normals(),
+            DeviceSmoother::Ring(s) => s.recompute_normals(),
+        }
+    }
+    pub fn finish(&mut self) -> Result<(), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.finish(),
+            DeviceSmoother::Ring(s) => s.finish(),
+        }
+    }
+    pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.read_positions(),
+            DeviceSmoother::Ring(s) => s.read_positions(),
+        }
+    }
+    pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.read_normals(),
+            DeviceSmoother::Ring(s) => s.read_normals(),
+        }
+    }
+    pub fn device_bytes(&self) -> u64 {
+        match self {
+            DeviceSmoother::Csr(s) => s.device_bytes(),
+            DeviceSmoother::Ring(s) => s.device_bytes(),
+        }
+    }
+    pub fn clear_timings(&mut self) {
+        match self {
+            DeviceSmoother::Csr(s) => s.timings.clear(),
+            DeviceSmoother::Ring(s) => s.clear_timings(),
+        }
+    }
+    /// Makes the next launch wait on `event` (an interop acquire).
+    pub fn wait_for(&mut self, event: &Event) {
+        match self {
+            DeviceSmoother::Csr(s) => s.wait_for(event),
+            DeviceSmoother::Ring(s) => s.wait_for(event),
+        }
+    }
+    pub fn last_event(&self) -> Option<&Event> {
+        match self {
+            DeviceSmoother::Csr(s) => s.last_event(),
+            DeviceSmoother::Ring(s) => s.last_event(),
+        }
+    }
+    /// Shared smoothers only: the original positions, normals recomputed and published.
+    pub fn reset(&mut self) -> Result<(), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.reset(),
+            DeviceSmoother::Ring(s) => s.reset(),
+        }
+    }
+    /// Shared smoothers only: the results into the interop backend's GL buffers.
+    pub fn publish(&mut self) -> Result<(), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.publish(),
+            DeviceSmoother::Ring(s) => s.publish(),
+        }
+    }
+    /// CL-event timings in the CSR layout's shape. The ring layout has no face-normal pass:
+    /// its fused normals launch is in `vertex_normals_ms` (with a 0 in `face_normals_ms` per
+    /// call), its publish gather in `seams_ms`.
+    pub fn timings(&self) -> Timings {
+        match self {
+            DeviceSmoother::Csr(s) => s.timings.clone(),
+            DeviceSmoother::Ring(s) => Timings {
+                laplacian_ms: s.laplacian_ms.clone(),
+                face_normals_ms: vec![0.0; s.normals_ms.len()],
+                vertex_normals_ms: s.normals_ms.clone(),
+                seams_ms: s.publish_ms.clone(),
+                ..Default::default()
+            },
+        }
+    }
 }
 
 /// A summary of a run, as `pbrcl smooth` prints it (and `--json` serialises it).

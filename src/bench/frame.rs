@@ -29,7 +29,7 @@ use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlBackend, GlContext, HeadlessContext};
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
-use crate::smoothing::{ring_variant, Layout};
+use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct FrameArgs {
@@ -183,62 +183,27 @@ fn kernels_alone(
     topo: &Topology,
     args: &FrameArgs,
 ) -> anyhow::Result<Alone> {
-    if args.layout == Layout::Ring {
-        return ring_alone(ctx, mesh, args);
-    }
     let n = mesh.positions.len();
-    let bytes = super::kernel_bytes(
-        Precision::F32,
-        n as u64,
-        mesh.triangles.len() as u64,
-        topo.neighbours.len() as u64,
-        topo.faces.len() as u64,
-    );
-    let mut s = Smoother::new(
-        ctx,
-        &mesh.positions,
-        mesh.centre(),
-        topo,
-        &mesh.triangles,
-        Precision::F32,
-        args.weights,
-        NormalWeighting::Area,
-    )?;
-    let per = 2 * args.iterations_per_frame;
-    let (mut lap, mut nrm) = (Vec::new(), Vec::new());
-    for f in 0..args.warmup + args.frames {
-        s.timings.clear();
-        s.iterate(TAUBIN, args.iterations_per_frame)?;
-        s.recompute_normals()?;
-        s.finish()?;
-        if f >= args.warmup {
-            let t = &s.timings;
-            debug_assert_eq!(t.laplacian_ms.len(), per);
-            lap.push(t.laplacian_ms.iter().sum());
-            nrm.push(
-                t.face_normals_ms.iter().sum::<f64>() + t.vertex_normals_ms.iter().sum::<f64>(),
-            );
-        }
-    }
-    Ok(Alone {
-        laplacian_ms: lap,
-        normals_ms: nrm,
-        state_bytes_per_vertex: (s.device_bytes() as f64 - 2.0 * 16.0 * n as f64) / n.max(1) as f64,
-        laplacian_bytes: bytes.laplacian,
-        normals_bytes: bytes.face_normals + bytes.vertex_normals,
-    })
-}
-
-/// The ring layout's kernels alone (the variant the component runs).
-fn ring_alone(ctx: &ClContext, mesh: &Mesh, args: &FrameArgs) -> anyhow::Result<Alone> {
-    let variant = ring_variant(Precision::F32, args.weights, NormalWeighting::Area);
-    let mut s = VariantSmoother::new(
-        ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &mesh.triangles,
-        variant,
-    )?;
+    let mut s = match args.layout {
+        Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::new(
+            ctx,
+            &mesh.positions,
+            mesh.centre(),
+            topo,
+            &mesh.triangles,
+            Precision::F32,
+            args.weights,
+            NormalWeighting::Area,
+        )?)),
+        Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::new(
+            ctx,
+            &mesh.positions,
+            mesh.centre(),
+            &mesh.triangles,
+            ring_variant(Precision::F32, args.weights, NormalWeighting::Area),
+        )?)),
+    };
+    let sum = |v: &[f64]| v.iter().sum::<f64>();
     let (mut lap, mut nrm) = (Vec::new(), Vec::new());
     for f in 0..args.warmup + args.frames {
         s.clear_timings();
@@ -246,16 +211,37 @@ fn ring_alone(ctx: &ClContext, mesh: &Mesh, args: &FrameArgs) -> anyhow::Result<
         s.recompute_normals()?;
         s.finish()?;
         if f >= args.warmup {
-            lap.push(s.laplacian_ms.iter().sum());
-            nrm.push(s.normals_ms.iter().sum());
+            let t = s.timings();
+            debug_assert_eq!(t.laplacian_ms.len(), 2 * args.iterations_per_frame);
+            lap.push(sum(&t.laplacian_ms));
+            nrm.push(sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms));
         }
     }
-    Ok(Alone {
-        laplacian_ms: lap,
-        normals_ms: nrm,
-        state_bytes_per_vertex: s.state_bytes_per_vertex(),
-        laplacian_bytes: s.bytes.laplacian,
-        normals_bytes: s.bytes.normals,
+    Ok(match &s {
+        DeviceSmoother::Csr(c) => {
+            let bytes = super::kernel_bytes(
+                Precision::F32,
+                n as u64,
+                mesh.triangles.len() as u64,
+                topo.neighbours.len() as u64,
+                topo.faces.len() as u64,
+            );
+            Alone {
+                laplacian_ms: lap,
+                normals_ms: nrm,
+                state_bytes_per_vertex: (c.device_bytes() as f64 - 2.0 * 16.0 * n as f64)
+                    / n.max(1) as f64,
+                laplacian_bytes: bytes.laplacian,
+                normals_bytes: bytes.face_normals + bytes.vertex_normals,
+            }
+        }
+        DeviceSmoother::Ring(r) => Alone {
+            laplacian_ms: lap,
+            normals_ms: nrm,
+            state_bytes_per_vertex: r.state_bytes_per_vertex(),
+            laplacian_bytes: r.bytes.laplacian,
+            normals_bytes: r.bytes.normals,
+        },
     })
 }
 

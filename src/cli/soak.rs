@@ -9,11 +9,9 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Args;
 
-use pbrcl::compute::variants::VariantSmoother;
-use pbrcl::compute::{smoother::ClContext, ComputeError, Smoother};
+use pbrcl::compute::smoother::ClContext;
 use pbrcl::mesh::{self, Mesh};
-use pbrcl::params::Method;
-use pbrcl::smoothing::{self, Layout};
+use pbrcl::smoothing::{DeviceSmoother, Layout};
 
 use super::smooth::{choose_device, SmoothParams};
 
@@ -55,51 +53,6 @@ pub fn resident_bytes() -> Option<u64> {
     Some(pages * page)
 }
 
-/// The soak's smoother in the job's layout.
-enum Soaker {
-    Csr(Box<Smoother>),
-    Ring(Box<VariantSmoother>),
-}
-
-impl Soaker {
-    fn iterate(&mut self, method: Method, n: usize) -> Result<(), ComputeError> {
-        match self {
-            Soaker::Csr(s) => s.iterate(method, n),
-            Soaker::Ring(s) => s.iterate(method, n),
-        }
-    }
-    fn recompute_normals(&mut self) -> Result<(), ComputeError> {
-        match self {
-            Soaker::Csr(s) => s.recompute_normals(),
-            Soaker::Ring(s) => s.recompute_normals(),
-        }
-    }
-    fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        match self {
-            Soaker::Csr(s) => s.read_positions(),
-            Soaker::Ring(s) => s.read_positions(),
-        }
-    }
-    fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        match self {
-            Soaker::Csr(s) => s.read_normals(),
-            Soaker::Ring(s) => s.read_normals(),
-        }
-    }
-    fn device_bytes(&self) -> u64 {
-        match self {
-            Soaker::Csr(s) => s.device_bytes(),
-            Soaker::Ring(s) => s.device_bytes(),
-        }
-    }
-    fn clear_timings(&mut self) {
-        match self {
-            Soaker::Csr(s) => s.timings.clear(),
-            Soaker::Ring(s) => s.clear_timings(),
-        }
-    }
-}
-
 fn mib(b: u64) -> f64 {
     b as f64 / (1u64 << 20) as f64
 }
@@ -122,30 +75,8 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
         .params
         .stability(&mesh, Some(&device), job.iterations)?;
     let ctx = ClContext::new(&device)?;
-    let layout = job.device_layout();
-    let mut s = match layout {
-        Layout::Csr => {
-            let (full, smoothing_topology) = smoothing::topology_for(&mesh, job.pin_boundary);
-            Soaker::Csr(Box::new(Smoother::with_topologies(
-                &ctx,
-                &mesh.positions,
-                mesh.centre(),
-                &smoothing_topology,
-                &full,
-                &mesh.triangles,
-                job.precision,
-                job.weights,
-                job.normal_weighting,
-            )?))
-        }
-        Layout::Ring => Soaker::Ring(Box::new(VariantSmoother::new(
-            &ctx,
-            &mesh.positions,
-            mesh.centre(),
-            &mesh.triangles,
-            smoothing::ring_variant(job.precision, job.weights, job.normal_weighting),
-        )?)),
-    };
+    let mut s = DeviceSmoother::for_job(&ctx, &mesh, &job)?;
+    let layout = s.layout();
     println!(
         "soak        {} ({} v, {} f) on {}",
         mesh.source,

@@ -36,18 +36,16 @@ use anyhow::{anyhow, Context as _};
 use glow::HasContext;
 use serde::Serialize;
 
-use ocl::core::Event;
-
 use crate::compute::smoother::{ClContext, SharedBuffers};
 use crate::compute::variants::VariantSmoother;
-use crate::compute::{spectral, ComputeError, DeviceChoice, Precision, Smoother};
+use crate::compute::{spectral, DeviceChoice, Precision, Smoother};
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::GlContext;
 use crate::render::GpuMesh;
-use crate::smoothing::{self, Layout};
+use crate::smoothing::{self, DeviceSmoother, Layout};
 
 /// What the component does each frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -131,7 +129,7 @@ impl FrameTimings {
 pub struct MeshSmoothing {
     settings: SmoothingSettings,
     interop: Box<dyn Interop>,
-    smoother: Chain,
+    smoother: DeviceSmoother,
     refused: Vec<String>,
     last: FrameTimings,
     reset_pending: bool,
@@ -215,7 +213,7 @@ impl MeshSmoothing {
             position_of: &gpu_mesh.position_of,
         };
         let smoother = match settings.device_layout() {
-            Layout::Csr => Chain::Csr(Box::new(Smoother::on_shared(
+            Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::on_shared(
                 interop.cl(),
                 positions,
                 centre,
@@ -227,7 +225,7 @@ impl MeshSmoothing {
                 settings.normal_weighting,
                 shared,
             )?)),
-            Layout::Ring => Chain::Ring(Box::new(VariantSmoother::on_shared(
+            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::on_shared(
                 interop.cl(),
                 positions,
                 centre,
@@ -311,7 +309,7 @@ impl MeshSmoothing {
             acquire_ms,
             release_ms,
             wall_ms: ms_since(t0),
-            ..self.smoother.timings()
+            ..kernel_timings(&self.smoother)
         };
         if iterations > 0 {
             self.frames += 1;
@@ -353,8 +351,8 @@ impl MeshSmoothing {
     pub fn set_weights(&mut self, weights: Weights) {
         self.settings.weights = weights;
         match &mut self.smoother {
-            Chain::Csr(s) => s.weights = weights,
-            Chain::Ring(s) => s.variant.weights = weights,
+            DeviceSmoother::Csr(s) => s.weights = weights,
+            DeviceSmoother::Ring(s) => s.variant.weights = weights,
         }
     }
 
@@ -372,10 +370,7 @@ impl MeshSmoothing {
 
     /// The device layout that runs (`settings().device_layout()`).
     pub fn layout(&self) -> Layout {
-        match self.smoother {
-            Chain::Csr(_) => Layout::Csr,
-            Chain::Ring(_) => Layout::Ring,
-        }
+        self.smoother.layout()
     }
 
     /// Device bytes of the smoothing state beyond the shared (GL) position and normal buffers:
@@ -384,10 +379,10 @@ impl MeshSmoothing {
     pub fn state_bytes(&self) -> u64 {
         match &self.smoother {
             // Its ping buffer and normals are the shared ones: what it allocated beyond them.
-            Chain::Csr(s) => s
+            DeviceSmoother::Csr(s) => s
                 .device_bytes()
                 .saturating_sub(32 * s.vertex_count() as u64),
-            Chain::Ring(s) => s.device_bytes(),
+            DeviceSmoother::Ring(s) => s.device_bytes(),
         }
     }
 
@@ -436,84 +431,17 @@ impl Component for MeshSmoothing {
     }
 }
 
-/// The chain in one of the two layouts, behind the calls the component makes.
-enum Chain {
-    Csr(Box<Smoother>),
-    Ring(Box<VariantSmoother>),
-}
-
-impl Chain {
-    fn wait_for(&mut self, e: &Event) {
-        match self {
-            Chain::Csr(s) => s.wait_for(e),
-            Chain::Ring(s) => s.wait_for(e),
-        }
-    }
-    fn last_event(&self) -> Option<&Event> {
-        match self {
-            Chain::Csr(s) => s.last_event(),
-            Chain::Ring(s) => s.last_event(),
-        }
-    }
-    fn reset(&mut self) -> Result<(), ComputeError> {
-        match self {
-            Chain::Csr(s) => s.reset(),
-            Chain::Ring(s) => s.reset(),
-        }
-    }
-    fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
-        match self {
-            Chain::Csr(s) => s.iterate(method, iterations),
-            Chain::Ring(s) => s.iterate(method, iterations),
-        }
-    }
-    fn recompute_normals(&mut self) -> Result<(), ComputeError> {
-        match self {
-            Chain::Csr(s) => s.recompute_normals(),
-            Chain::Ring(s) => s.recompute_normals(),
-        }
-    }
-    fn publish(&mut self) -> Result<(), ComputeError> {
-        match self {
-            Chain::Csr(s) => s.publish(),
-            Chain::Ring(s) => s.publish(),
-        }
-    }
-    fn finish(&mut self) -> Result<(), ComputeError> {
-        match self {
-            Chain::Csr(s) => s.finish(),
-            Chain::Ring(s) => s.finish(),
-        }
-    }
-    fn clear_timings(&mut self) {
-        match self {
-            Chain::Csr(s) => s.timings.clear(),
-            Chain::Ring(s) => s.clear_timings(),
-        }
-    }
-    /// The kernel part of the frame's timings, from the finished launches' CL events.
-    fn timings(&self) -> FrameTimings {
-        // A fold from +0.0: an empty sum (no launch of that kind) is 0, not -0.
-        let sum = |v: &[f64]| v.iter().fold(0.0, |a, x| a + x);
-        match self {
-            Chain::Csr(s) => {
-                let t = &s.timings;
-                FrameTimings {
-                    sub_steps: t.laplacian_ms.len(),
-                    laplacian_ms: sum(&t.laplacian_ms),
-                    normals_ms: sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms),
-                    publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
-                    ..Default::default()
-                }
-            }
-            Chain::Ring(s) => FrameTimings {
-                sub_steps: s.laplacian_ms.len(),
-                laplacian_ms: sum(&s.laplacian_ms),
-                normals_ms: sum(&s.normals_ms),
-                publish_ms: sum(&s.publish_ms),
-                ..Default::default()
-            },
-        }
+/// The kernel part of a frame's timings, from the finished launches' CL events.
+fn kernel_timings(chain: &DeviceSmoother) -> FrameTimings {
+    // A fold from +0.0: an empty sum (no launch of that kind) is 0, not -0.
+    let sum = |v: &[f64]| v.iter().fold(0.0, |a, x| a + x);
+    let t = chain.timings();
+    FrameTimings {
+        sub_steps: t.laplacian_ms.len(),
+        laplacian_ms: sum(&t.laplacian_ms),
+        normals_ms: sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms),
+        publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
+        ..Default::default()
     }
 }
 
