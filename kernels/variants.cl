@@ -167,22 +167,3 @@ __kernel void vertex_normals_list(__global const real4* restrict pos,
     }
     store_normal(normals, i, sum, magnitude);
 }
-
-// Publishing a permuted state into the GL buffers (the ring layout in RCM order, interop
-// only): the GL buffers hold render vertices in the mesh's order (welded first, then UV-seam
-// copies), the state its vertices in the permuted order. Render vertex r takes state vertex
-// source[r] = old_to_new[position_of[r]]: its position (relative to the centre, as the
-// state holds it) and its normal, bit for bit. State and GL buffers are distinct: race-free.
-__kernel void gather_render(__global const real4* restrict pos,
-                            __global const real4* restrict normals,
-                            __global real4* restrict out_pos,
-                            __global real4* restrict out_normals,
-                            __global const uint* restrict source,
-                            const uint count)
-{
-    const uint r = get_global_id(0);
-    if (r >= count) return;
-    const uint s = source[r];
-    out_pos[r] = pos[s];
-    out_normals[r] = normals[s];
-}

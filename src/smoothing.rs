@@ -23,18 +23,13 @@ pub enum Layout {
     /// The 1-ring in fan order, vertices in reverse Cuthill–McKee order, one fused normals
     /// pass ([`VariantSmoother`]): 2.5–3× faster per frame on meshes beyond the caches,
     /// 44 instead of 128 device bytes a vertex beyond positions + normals, the same error
-    /// against the float64 reference. The order is undone on read-back. It cannot pin
-    /// boundaries (one ring serves the Laplacian and the normals): pinned jobs run `Csr`.
+    /// against the float64 reference. The order is undone on read-back (live, the GL
+    /// buffers are renumbered in RCM order instead: `GpuMesh::renumber_welded`). It cannot
+    /// pin boundaries (one ring serves the Laplacian and the normals): pinned jobs run `Csr`.
+    /// The default everywhere, the live path included (docs/RESULTS.md §3).
     #[default]
     Ring,
 }
-
-/// The live path's default (`MeshSmoothing`: viewer, `render --smooth`, `bench frame`). The
-/// ring layout keeps its state in RCM order and must gather it into the GL buffers (render-
-/// vertex order) every frame; on PoCL that gather ate the kernels' gain (docs/RESULTS.md §3),
-/// and it is unmeasured on the GPU, so the thesis' layout, which writes the GL buffers in
-/// place, stays the live default until the render vertices are renumbered in RCM order.
-pub const LIVE_DEFAULT: Layout = Layout::Csr;
 
 /// Work-group size of the ring layout: the cheapest invisible variant of the chart.
 pub const RING_WORK_GROUP: usize = 64;
@@ -61,21 +56,11 @@ impl Layout {
     /// `pin_boundary`: pinning needs [`Layout::Csr`], so an explicit ring is refused and the
     /// default falls back to it.
     pub fn resolve(requested: Option<Layout>, pin_boundary: bool) -> Result<Layout, String> {
-        Layout::resolve_or(requested, pin_boundary, Layout::default())
-    }
-
-    /// As [`Layout::resolve`] with `default` for an unspecified layout (the live component's
-    /// default is [`LIVE_DEFAULT`]).
-    pub fn resolve_or(
-        requested: Option<Layout>,
-        pin_boundary: bool,
-        default: Layout,
-    ) -> Result<Layout, String> {
         match (requested, pin_boundary) {
             (Some(Layout::Ring), true) => Err("--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr".into()),
             (Some(layout), _) => Ok(layout),
             (None, true) => Ok(Layout::Csr),
-            (None, false) => Ok(default),
+            (None, false) => Ok(Layout::default()),
         }
     }
 }

@@ -368,7 +368,7 @@ fn non_manifold_spine_is_pulled_toward_the_fins_average() {
 }
 
 /// The MeshSmoothing component on every edge case, in both layouts, through host-copy: the GL
-/// buffers stay finite, and the ring layout (RCM order, gathered into the GL buffers) lands
+/// buffers stay finite, and the ring layout (the GL buffers renumbered in RCM order) lands
 /// where the csr layout does.
 #[test]
 fn the_component_handles_every_edge_case_in_both_layouts() {
@@ -426,7 +426,13 @@ fn the_component_handles_every_edge_case_in_both_layouts() {
                 "{} ({layout:?}): non-finite GL buffer contents",
                 m.source
             );
-            out.push(p);
+            // Back in the uploaded order (the ring renumbers the welded slots in RCM order).
+            let mut uploaded = vec![0f32; p.len()];
+            for r in 0..gpu.vertex_count {
+                let u = gpu.uploaded_vertex(r);
+                uploaded[4 * u..4 * u + 4].copy_from_slice(&p[4 * r..4 * r + 4]);
+            }
+            out.push(uploaded);
             gpu.destroy(gl);
         }
         let tol = 1e-5 * m.diagonal().max(1e-30) + 1e-6;

@@ -189,27 +189,20 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     let (ref_p, ref_n) = kernels_alone(layout, &mesh, method, per_frame, frames);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
     let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
-    assert_eq!(
-        pos[..4 * welded],
-        ref_p[..],
-        "welded positions differ from the kernels"
-    );
-    assert_eq!(
-        nrm[..4 * welded],
-        ref_n[..],
-        "welded normals differ from the kernels"
-    );
-    for r in welded..render {
-        let w = gpu.position_of[r] as usize;
+    // The ring renumbers the welded slots in RCM order; csr leaves them in the file's.
+    assert_eq!(gpu.welded_order.is_some(), layout == Layout::Ring);
+    for r in 0..render {
+        // Slot r shows mesh vertex w (welded or a seam copy of it).
+        let w = gpu.mesh_vertex(r);
         assert_eq!(
             pos[4 * r..4 * r + 4],
             ref_p[4 * w..4 * w + 4],
-            "seam copy {r} of {w}"
+            "position in slot {r} (mesh vertex {w}, {welded} welded)"
         );
         assert_eq!(
             nrm[4 * r..4 * r + 4],
             ref_n[4 * w..4 * w + 4],
-            "seam normal {r} of {w}"
+            "normal in slot {r} (mesh vertex {w})"
         );
     }
     assert_ne!(
@@ -231,11 +224,12 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     c.reset();
     c.step(gl).unwrap();
     let restored = read_vbo(gl, gpu.position_vbo, render);
-    for i in 0..render {
+    for r in 0..render {
+        let u = gpu.uploaded_vertex(r);
         assert_eq!(
-            restored[4 * i..4 * i + 3],
-            before[4 * i..4 * i + 3],
-            "vertex {i}"
+            restored[4 * r..4 * r + 3],
+            before[4 * u..4 * u + 3],
+            "slot {r} (uploaded vertex {u})"
         );
     }
     gpu.destroy(gl);
@@ -261,11 +255,12 @@ fn host_copy_is_bit_exact_after_odd_sub_steps_gaussian() {
     check_bit_exact(Layout::Csr, Method::Gaussian { lambda: 0.3 }, 3, 4);
 }
 
-/// The ring layout (opt-in for the live path): the RCM-ordered state gathered into the GL buffers, seam
-/// copies included, equals a kernels-alone VariantSmoother of the same variant bit for bit.
+/// The ring layout (the live default): the GL buffers, renumbered in RCM order, are the ring's
+/// state; slot by slot (seam copies included) they equal a kernels-alone VariantSmoother of the
+/// same variant bit for bit.
 #[test]
 fn ring_layout_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
-    assert_eq!(SmoothingSettings::default().layout, Layout::Csr);
+    assert_eq!(SmoothingSettings::default().layout, Layout::Ring);
     check_bit_exact(
         Layout::Ring,
         Method::Taubin {
@@ -277,7 +272,7 @@ fn ring_layout_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
     );
 }
 
-/// Ring layout, an odd number of sub-steps a frame: the gather reads the pong buffer.
+/// Ring layout, an odd number of sub-steps a frame: the copy back from the pong buffer runs.
 #[test]
 fn ring_layout_is_bit_exact_after_odd_sub_steps_gaussian() {
     check_bit_exact(Layout::Ring, Method::Gaussian { lambda: 0.3 }, 3, 4);
@@ -313,7 +308,17 @@ fn ring_and_csr_components_agree() {
         }
         assert_eq!(c.frames(), FRAMES as u64);
         state.push(c.state_bytes() as f64 / mesh.positions.len() as f64);
-        let f = |v: Vec<u32>| v.into_iter().map(f32::from_bits).collect::<Vec<f32>>();
+        // Back in the uploaded order (the ring renumbered the welded slots in RCM order).
+        let f = |v: Vec<u32>| {
+            let mut out = vec![0f32; v.len()];
+            for r in 0..gpu.vertex_count {
+                let u = gpu.uploaded_vertex(r);
+                for k in 0..4 {
+                    out[4 * u + k] = f32::from_bits(v[4 * r + k]);
+                }
+            }
+            out
+        };
         out.push((
             f(read_vbo(gl, gpu.position_vbo, gpu.vertex_count)),
             f(read_vbo(gl, gpu.normal_vbo, gpu.vertex_count)),
@@ -441,6 +446,23 @@ fn explicit_unavailable_backends_are_clear_errors() {
     .err()
     .expect("f64 must be refused");
     assert!(err.to_string().contains("float32"), "{err}");
+    // A ring smoother in RCM order cannot work in buffers of the file's order: refused, naming
+    // the renumbering that makes the orders agree.
+    let err = VariantSmoother::on_shared(
+        backend.cl(),
+        &mesh.positions,
+        mesh.centre(),
+        &mesh.triangles,
+        smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
+        pbrcl::compute::smoother::SharedBuffers {
+            positions: backend.cl_positions(),
+            normals: backend.cl_normals(),
+            position_of: &gpu.position_of,
+        },
+    )
+    .err()
+    .expect("an RCM-ordered smoother on file-ordered buffers must be refused");
+    assert!(err.to_string().contains("renumber_welded"), "{err}");
     // An invalid μ is refused by the component.
     let bad = MeshSmoothing::new(
         &ctx,

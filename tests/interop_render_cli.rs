@@ -137,3 +137,38 @@ fn both_layouts_render_and_ring_refuses_pinning() {
     assert!(err.contains("--layout ring cannot pin boundaries"), "{err}");
     assert!(!dir.path().join("refused.png").exists());
 }
+
+/// `pbrcl interop-probe`, the GPU machine's check, runs here too (host-copy on PoCL): GL buffers
+/// bit-exact against the kernels alone in both layouts, and GL still works after each
+/// teardown step (on NVIDIA that step caught the last Vulkan instance taking EGL with it).
+#[test]
+fn interop_probe_is_bit_exact_and_gl_survives_teardown_here() {
+    for layout in ["csr", "ring"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+            .args([
+                "interop-probe",
+                "assets/dragon_5k.obj",
+                "--interop",
+                "host-copy",
+            ])
+            .args([
+                "--device", "pocl", "--gl", "auto", "--frames", "3", "--cycles", "5",
+            ])
+            .args(["--layout", layout])
+            .output()
+            .expect("run pbrcl");
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{layout}: {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let r: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+        assert_eq!(r["layout"], layout);
+        assert_eq!(r["host-copy_vs_kernels_alone"]["bit_exact"], true, "{r}");
+        assert_eq!(r["gl_survives_teardown"], true, "{r}");
+        let steps = r["teardown"].as_array().expect("teardown steps");
+        assert!(steps.len() >= 6, "{r}");
+        assert!(steps.iter().all(|s| s["gl"] == "ok"), "{r}");
+    }
+}

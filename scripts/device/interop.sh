@@ -2,10 +2,10 @@
 # The external-memory interop backend on the GPU machine (see ../shared/device/README.md):
 # zero-copy CL<->GL through Vulkan-exported memory, against host-copy and the kernels alone.
 # Build here (`cargo build --release`; strip it under the 64 MiB carry limit:
-# `mkdir -p .em && strip -o .em/pbrcl target/release/pbrcl`, `.em/` git-excluded), fetch the
+# `mkdir -p .carry && strip -o .carry/pbrcl target/release/pbrcl`, `.carry/` git-excluded), fetch the
 # loaders (`../shared/device/fetch-debs.sh`), then run there with
-# carry [".gl", ".em", "assets/big/dragon_vrip.ply.gz"] and the command
-# `PBRCL=.em/pbrcl bash scripts/device/interop.sh` (or carry target/release/pbrcl when it fits).
+# carry [".gl", ".carry", "assets/big/dragon_vrip.ply.gz"] and the command
+# `PBRCL=.carry/pbrcl bash scripts/device/interop.sh` (or carry target/release/pbrcl when it fits).
 set -uo pipefail
 source .gl/prepare.sh
 B=${PBRCL:-target/release/pbrcl}
@@ -36,8 +36,11 @@ for b in external-memory host-copy; do
 done
 
 echo "== interop-probe: GL buffers vs kernels alone (bit for bit), bare acquire/release cycles"
-$B interop-probe "$DRAGON" --interop external-memory --frames 20 --cycles 500 > "$OUT/probe.json" 2> "$OUT/probe_err.txt" || fail=1
-cat "$OUT/probe.json"; tail -5 "$OUT/probe_err.txt"
+for layout in csr ring; do
+  $B interop-probe "$DRAGON" --interop external-memory --layout $layout --frames 20 --cycles 500 \
+    > "$OUT/probe_$layout.json" 2> "$OUT/probe_${layout}_err.txt" || { echo "FAIL: probe $layout"; fail=1; }
+  cat "$OUT/probe_$layout.json"; echo; tail -5 "$OUT/probe_${layout}_err.txt"
+done
 echo "== done, fail=$fail"
 exit $fail
 } 2>&1 | tee "$LOG"

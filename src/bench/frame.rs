@@ -34,7 +34,8 @@ use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 #[derive(clap::Args, Clone, Debug)]
 pub struct FrameArgs {
     /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
-    /// (10·4^L + 2 vertices). Default: the 437k dragon if fetched, else `sphere:7` (164k).
+    /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
+    /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
     pub mesh: Option<String>,
     /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
     #[arg(long, default_value_t = 0)]
@@ -57,9 +58,9 @@ pub struct FrameArgs {
     pub iterations_per_frame: usize,
     #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
-    /// Device layout of both phases: ring (fan-ordered 1-ring, RCM order, fused normals, a
-    /// gather into the GL buffers) or csr (the thesis' layout, two-pass normals).
-    #[arg(long, value_enum, default_value_t = crate::smoothing::LIVE_DEFAULT)]
+    /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
+    /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
+    #[arg(long, value_enum, default_value_t = crate::smoothing::Layout::default())]
     pub layout: Layout,
     #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
@@ -106,8 +107,8 @@ pub struct FrameRecord {
     pub render_slowdown: Option<f64>,
     pub normals_alone_ms: Stat,
     pub normals_with_render_ms: Option<Stat>,
-    /// Publishing into the GL buffers while rendering: ring, the gather of the RCM-ordered
-    /// state; csr, the copy back after odd sub-step counts + the UV-seam gather.
+    /// Publishing into the GL buffers while rendering: the copy back after odd sub-step
+    /// counts + the UV-seam gather (0 for Taubin on a seamless mesh).
     pub publish_with_render_ms: Option<Stat>,
     /// Laplacian + normals (+ publish) per frame while rendering; kernels alone if no render.
     pub compute_per_frame_ms: Stat,
@@ -128,7 +129,7 @@ pub struct FrameRecord {
     pub device_state_bytes_per_vertex: f64,
 }
 
-/// Loads `spec` (a path or `sphere:L`), subdivided `levels` times.
+/// Loads `spec` (a path, `sphere:L` or `torus:RINGSxSIDES`), subdivided `levels` times.
 pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
     let spec = spec.map(str::to_string).unwrap_or_else(|| {
         let big = std::path::Path::new("assets/big/dragon_vrip.ply.gz");
@@ -144,6 +145,19 @@ pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
             .with_context(|| format!("`{spec}`: sphere:L needs an integer level"))?;
         anyhow::ensure!(level <= 10, "`{spec}`: level at most 10 (10.5M vertices)");
         generate::noisy_sphere(level, 1.0, 0.01, 1)
+    } else if let Some(dims) = spec.strip_prefix("torus:") {
+        // RINGSxSIDES: any vertex count, e.g. `torus:2400x1500` = the thesis' 3.6M.
+        let parsed = dims
+            .split_once('x')
+            .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)));
+        let Some((rings, sides)) = parsed else {
+            anyhow::bail!("`{spec}`: torus:RINGSxSIDES needs two integers, e.g. torus:2400x1500");
+        };
+        anyhow::ensure!(
+            (3..=20_000).contains(&rings) && (3..=20_000).contains(&sides),
+            "`{spec}`: rings and sides must be 3 … 20000"
+        );
+        generate::torus(rings, sides, 1.0, 0.3, 0.01, 1)
     } else {
         Mesh::load(std::path::Path::new(&spec))?
     };
@@ -553,4 +567,20 @@ pub fn table(r: &FrameRecord) -> String {
         r.device_state_bytes_per_vertex
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::load_mesh;
+
+    #[test]
+    fn torus_spec_gives_rings_times_sides_vertices_and_bad_specs_say_how() {
+        let m = load_mesh(Some("torus:40x30"), 0).unwrap();
+        assert_eq!(m.positions.len(), 1200);
+        assert_eq!(m.triangles.len(), 2400);
+        for bad in ["torus:40", "torus:ax30", "torus:2x30", "torus:40x30000"] {
+            let e = load_mesh(Some(bad), 0).unwrap_err().to_string();
+            assert!(e.contains(bad) && e.contains("torus:"), "{bad}: {e}");
+        }
+    }
 }

@@ -78,7 +78,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             iterations_per_frame: 1,
             enabled: true,
             pin_boundary: job.pin_boundary,
-            layout: args.params.live_layout()?,
+            layout: args.params.layout()?,
         })
     } else {
         None

@@ -127,17 +127,6 @@ impl SmoothParams {
         Layout::resolve(self.layout, self.pin_boundary).map_err(anyhow::Error::msg)
     }
 
-    /// The layout of the live component (`render --smooth`, `view`): `--layout`, else
-    /// [`pbrcl::smoothing::LIVE_DEFAULT`] (csr), csr when pinning.
-    pub fn live_layout(&self) -> anyhow::Result<Layout> {
-        Layout::resolve_or(
-            self.layout,
-            self.pin_boundary,
-            pbrcl::smoothing::LIVE_DEFAULT,
-        )
-        .map_err(anyhow::Error::msg)
-    }
-
     pub fn method(&self) -> Method {
         match self.method {
             MethodName::Taubin => Method::Taubin {

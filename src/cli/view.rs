@@ -87,7 +87,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             normals: p.normals,
             precision: p.precision,
             pin_boundary: p.pin_boundary,
-            layout: p.live_layout()?,
+            layout: p.layout()?,
         },
     })
 }

@@ -221,14 +221,85 @@ pub struct Smoother {
     shared: Option<Shared>,
 }
 
-/// What a smoother on shared buffers needs beyond the plain one.
-struct Shared {
+/// What a smoother on shared buffers needs beyond the plain one (both layouts use it).
+pub(crate) struct Shared {
     /// Render vertices in the shared buffers (≥ `n`).
-    render_count: usize,
+    pub render_count: usize,
     /// The welded position of each seam copy (render vertex `n + e`).
-    seam_sources: Mem,
+    pub seam_sources: Mem,
     /// The welded positions at creation, `vec4` f32 relative to the centre, for `reset`.
-    initial: Vec<f32>,
+    pub initial: Vec<f32>,
+}
+
+impl Shared {
+    /// For `positions` (welded, in the buffers' order) stored relative to `centre` in buffers
+    /// of `position_of.len()` render vertices (checked by [`check_shared`]).
+    pub fn new(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        position_of: &[u32],
+    ) -> Result<Shared, ComputeError> {
+        let initial = positions
+            .iter()
+            .flat_map(|p| {
+                [
+                    (p[0] - centre[0]) as f32,
+                    (p[1] - centre[1]) as f32,
+                    (p[2] - centre[2]) as f32,
+                    0.0,
+                ]
+            })
+            .collect();
+        Ok(Shared {
+            render_count: position_of.len(),
+            seam_sources: upload_u32(&ctx.context, &position_of[positions.len()..])?,
+            initial,
+        })
+    }
+
+    /// Enqueues the copy of `n` positions from the pong buffer back into the shared one
+    /// (after an odd number of sub-steps), after `wait`; returns its event.
+    pub fn copy_back(
+        queue: &CommandQueue,
+        pong: &Mem,
+        shared: &Mem,
+        n: usize,
+        wait: Option<&Event>,
+    ) -> Result<Event, ComputeError> {
+        let mut event = Event::null();
+        core::enqueue_copy_buffer::<f32, _, _, _>(
+            queue,
+            pong,
+            shared,
+            0,
+            0,
+            4 * n,
+            wait,
+            Some(&mut event),
+        )?;
+        Ok(event)
+    }
+
+    /// Seam copies beyond the `n` welded vertices; when there are any, sets `gather_seams`'
+    /// arguments (`kernels/seams.cl`) over the shared `positions` and `normals`.
+    pub fn set_seam_args(
+        &self,
+        k: &Kernel,
+        positions: &Mem,
+        normals: &Mem,
+        n: usize,
+    ) -> Result<usize, ComputeError> {
+        let seams = self.render_count - n;
+        if seams > 0 {
+            core::set_kernel_arg(k, 0, ArgVal::mem(positions))?;
+            core::set_kernel_arg(k, 1, ArgVal::mem(normals))?;
+            core::set_kernel_arg(k, 2, ArgVal::mem(&self.seam_sources))?;
+            core::set_kernel_arg(k, 3, ArgVal::scalar(&(n as u32)))?;
+            core::set_kernel_arg(k, 4, ArgVal::scalar(&(seams as u32)))?;
+        }
+        Ok(seams)
+    }
 }
 
 /// The interop backend's buffers a smoother works in (see [`Smoother::on_shared`]).
@@ -412,9 +483,6 @@ impl Smoother {
             ));
         }
         check_shared(positions.len(), &shared)?;
-        let n = positions.len();
-        let render_count = shared.position_of.len();
-        let seams = &shared.position_of[n..];
         let mut s = Self::with_topologies(
             ctx,
             positions,
@@ -426,24 +494,9 @@ impl Smoother {
             weights,
             normal_weighting,
         )?;
-        let initial: Vec<f32> = positions
-            .iter()
-            .flat_map(|p| {
-                [
-                    (p[0] - centre[0]) as f32,
-                    (p[1] - centre[1]) as f32,
-                    (p[2] - centre[2]) as f32,
-                    0.0,
-                ]
-            })
-            .collect();
         s.positions[0] = shared.positions.clone();
         s.normals = shared.normals.clone();
-        s.shared = Some(Shared {
-            render_count,
-            seam_sources: upload_u32(&ctx.context, seams)?,
-            initial,
-        });
+        s.shared = Some(Shared::new(ctx, positions, centre, shared.position_of)?);
         Ok(s)
     }
 
@@ -503,16 +556,12 @@ impl Smoother {
     /// position and normal from its welded position. Call after `recompute_normals`.
     pub fn publish(&mut self) -> Result<(), ComputeError> {
         if self.current == 1 {
-            let mut event = Event::null();
-            core::enqueue_copy_buffer::<f32, _, _, _>(
+            let event = Shared::copy_back(
                 &self.queue,
                 &self.positions[1],
                 &self.positions[0],
-                0,
-                0,
-                4 * self.n,
+                self.n,
                 self.last_event.as_ref(),
-                Some(&mut event),
             )?;
             self.record(Stage::CopyBack, event)?;
             self.current = 0;
@@ -520,16 +569,15 @@ impl Smoother {
         let Some(shared) = &self.shared else {
             return Ok(());
         };
-        let seams = shared.render_count - self.n;
+        let seams = shared.set_seam_args(
+            &self.kernels.gather_seams,
+            &self.positions[0],
+            &self.normals,
+            self.n,
+        )?;
         if seams == 0 {
             return Ok(());
         }
-        let k = &self.kernels.gather_seams;
-        core::set_kernel_arg(k, 0, ArgVal::mem(&self.positions[0]))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(&self.normals))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(&shared.seam_sources))?;
-        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.n as u32)))?;
-        core::set_kernel_arg(k, 4, ArgVal::scalar(&(seams as u32)))?;
         self.launch(Stage::Seams, KernelId::GatherSeams, seams)
     }
 

@@ -24,7 +24,8 @@ use ocl::core::{
 use serde::Serialize;
 
 use super::smoother::{
-    check_shared, read_real4, upload_real4, upload_u32, ClContext, SharedBuffers, KERNEL_SOURCES,
+    check_shared, read_real4, upload_real4, upload_u32, ClContext, Shared, SharedBuffers,
+    KERNEL_SOURCES,
 };
 use super::{ComputeError, Precision};
 use crate::mesh::reorder::{self, Order, Permutation};
@@ -288,7 +289,7 @@ struct VariantKernels {
     vertex_normals_fan: Kernel,
     vertex_normals_ring: Kernel,
     vertex_normals_list: Kernel,
-    gather_render: Kernel,
+    gather_seams: Kernel,
 }
 
 /// The variants program's source for `precision`.
@@ -337,7 +338,7 @@ impl VariantKernels {
             vertex_normals_fan: k("vertex_normals_fan")?,
             vertex_normals_ring: k("vertex_normals_ring")?,
             vertex_normals_list: k("vertex_normals_list")?,
-            gather_render: k("gather_render")?,
+            gather_seams: k("gather_seams")?,
             _program: program,
         })
     }
@@ -348,21 +349,9 @@ enum Stage {
     Laplacian,
     /// A launch of normals recomputation number `.0`.
     Normals(u64),
-    /// The gather into shared (GL) buffers.
+    /// On shared (GL) buffers: the copy back after an odd number of sub-steps and the
+    /// UV-seam gather.
     Publish,
-}
-
-/// The GL buffers a smoother on shared buffers publishes into (see
-/// [`VariantSmoother::on_shared`]).
-struct SharedOut {
-    positions: Mem,
-    normals: Mem,
-    /// For each render vertex, the state vertex it shows (`old_to_new[position_of[r]]`).
-    source: Mem,
-    render_count: usize,
-    /// The state's positions at creation (permuted, `vec4` f32 relative to the centre), for
-    /// `reset`.
-    initial: Vec<f32>,
 }
 
 /// The per-layout buffers of the normals.
@@ -411,9 +400,9 @@ pub struct VariantSmoother {
     pub laplacian_ms: Vec<f64>,
     /// Per normals recomputation (all its launches), ms from CL events.
     pub normals_ms: Vec<f64>,
-    /// Per publish (the gather into shared buffers), ms from CL events.
+    /// Per publish (copy back + seam gather on shared buffers), ms from CL events.
     pub publish_ms: Vec<f64>,
-    shared: Option<SharedOut>,
+    shared: Option<Shared>,
 }
 
 fn mem_size(m: &Mem) -> u64 {
@@ -567,12 +556,14 @@ impl VariantSmoother {
         })
     }
 
-    /// A float32 smoother that publishes into an interop backend's buffers (`shared`: render
-    /// vertices in the mesh's order, welded first). Its state stays its own, in the variant's
-    /// vertex order; [`VariantSmoother::publish`] gathers it into the shared buffers, so the
-    /// GL buffers hold exactly what [`VariantSmoother::read_raw_f32`] of a plain smoother of the
-    /// same variant returns, seam copies included. The shared buffers are not written here:
-    /// call [`VariantSmoother::reset`] inside the backend's acquire/release first.
+    /// A float32 smoother whose current positions (ping buffer) and normals *are* an interop
+    /// backend's buffers (`shared`: render vertices, welded first and in order), as
+    /// [`crate::compute::Smoother::on_shared`]. The state must be in the buffers' order, so
+    /// `variant.order` must be [`Order::None`]: a caller that wants the ring's RCM order
+    /// renumbers the render vertices first ([`crate::render::GpuMesh::renumber_welded`]),
+    /// and the kernels then run on exactly the state a plain smoother of the RCM variant
+    /// holds. The pong buffer and the ring are its own. The shared buffers are not written
+    /// here: call [`VariantSmoother::reset`] inside the backend's acquire/release first.
     pub fn on_shared(
         ctx: &ClContext,
         positions: &[[f64; 3]],
@@ -588,36 +579,23 @@ impl VariantSmoother {
                     .into(),
             ));
         }
+        if variant.order != Order::None {
+            return Err(ComputeError::Unsupported(format!(
+                "a smoother on shared buffers works in their vertex order, not {:?}: renumber \
+                 the render vertices first (GpuMesh::renumber_welded) and pass Order::None",
+                variant.order
+            )));
+        }
         check_shared(positions.len(), &shared)?;
         let mut s = Self::new(ctx, positions, centre, triangles, variant)?;
-        let render_count = shared.position_of.len();
-        let source: Vec<u32> = shared
-            .position_of
-            .iter()
-            .map(|&w| s.perm.old_to_new[w as usize])
-            .collect();
-        let initial: Vec<f32> = s
-            .perm
-            .apply(positions)
-            .iter()
-            .flat_map(|p| {
-                [
-                    (p[0] - centre[0]) as f32,
-                    (p[1] - centre[1]) as f32,
-                    (p[2] - centre[2]) as f32,
-                    0.0,
-                ]
-            })
-            .collect();
-        let source = upload_u32(&ctx.context, &source)?;
-        s.buffers.push(("render gather map", mem_size(&source)));
-        s.shared = Some(SharedOut {
-            positions: shared.positions.clone(),
-            normals: shared.normals.clone(),
-            source,
-            render_count,
-            initial,
-        });
+        // The GL buffers replace the smoother's own positions and normals (freed here).
+        s.positions[0] = shared.positions.clone();
+        s.normals = shared.normals.clone();
+        s.buffers.retain(|b| b.0 != "positions" && b.0 != "normals");
+        let out = Shared::new(ctx, positions, centre, shared.position_of)?;
+        s.buffers
+            .push(("seam sources", mem_size(&out.seam_sources)));
+        s.shared = Some(out);
         Ok(s)
     }
 
@@ -671,26 +649,31 @@ impl VariantSmoother {
         self.publish()
     }
 
-    /// Gathers the current positions and normals into the shared buffers, render vertex by
-    /// render vertex (undoing the vertex order and filling the UV-seam copies in one pass).
-    /// Any number of sub-steps: it reads whichever ping-pong buffer is current. Call after
-    /// `recompute_normals`; a no-op on a plain smoother.
+    /// Leaves the latest positions in the shared buffer (a device copy after an odd number of
+    /// sub-steps) and copies each UV-seam vertex's position and normal from its welded
+    /// position. Call after `recompute_normals`; a no-op on a plain smoother.
     pub fn publish(&mut self) -> Result<(), ComputeError> {
         let Some(shared) = &self.shared else {
             return Ok(());
         };
-        if shared.render_count == 0 {
+        let k = self.kernels.gather_seams.clone();
+        let seams = shared.set_seam_args(&k, &self.positions[0], &self.normals, self.n)?;
+        if self.current == 1 {
+            let event = Shared::copy_back(
+                &self.queue,
+                &self.positions[1],
+                &self.positions[0],
+                self.n,
+                self.last_event.as_ref(),
+            )?;
+            self.pending.push((Stage::Publish, event.clone()));
+            self.last_event = Some(event);
+            self.current = 0;
+        }
+        if seams == 0 {
             return Ok(());
         }
-        let k = self.kernels.gather_render.clone();
-        core::set_kernel_arg(&k, 0, ArgVal::mem(&self.positions[self.current]))?;
-        core::set_kernel_arg(&k, 1, ArgVal::mem(&self.normals))?;
-        core::set_kernel_arg(&k, 2, ArgVal::mem(&shared.positions))?;
-        core::set_kernel_arg(&k, 3, ArgVal::mem(&shared.normals))?;
-        core::set_kernel_arg(&k, 4, ArgVal::mem(&shared.source))?;
-        core::set_kernel_arg(&k, 5, ArgVal::scalar(&(shared.render_count as u32)))?;
-        let count = shared.render_count;
-        self.launch(Stage::Publish, &k, count)
+        self.launch(Stage::Publish, &k, seams)
     }
 
     pub fn vertex_count(&self) -> usize {

@@ -75,6 +75,29 @@ fn c_name(raw: &[std::ffi::c_char]) -> String {
         .unwrap_or_default()
 }
 
+/// Makes one Vulkan instance that lives until the process exits. Why: on NVIDIA (driver
+/// 580.159, H200, EGL device platform) destroying the process's *last* Vulkan instance
+/// uninitialises the EGL display GL runs on, and every later GL call fails
+/// (`EGL_NOT_INITIALIZED`): `interop-probe`'s teardown check found it when a second
+/// external-memory backend was destroyed after the first (Smithay issue #1804 reports the same
+/// driver family). With this instance kept, no teardown is ever the last. It costs one
+/// instance (no device, no memory) per process.
+fn keep_one_instance(entry: &ash::Entry) {
+    static KEPT: std::sync::Once = std::sync::Once::new();
+    KEPT.call_once(|| {
+        let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_1);
+        let info = vk::InstanceCreateInfo::default().application_info(&app);
+        // SAFETY: a plain instance through a valid entry; it is never destroyed, and the entry
+        // (the loader library) is leaked with it so the library stays loaded.
+        match unsafe { entry.create_instance(&info, None) } {
+            // `ash::Instance` has no Drop: the handle simply goes unused. The entry's clone
+            // holds the loader library open.
+            Ok(_instance) => std::mem::forget(entry.clone()),
+            Err(r) => log::debug!("vulkan: no keep-alive instance ({r:?})"),
+        }
+    });
+}
+
 impl VulkanDevice {
     /// Opens the loader, makes a Vulkan 1.1 instance, and creates a device on the physical
     /// device whose `deviceUUID` is `uuid`, with `VK_KHR_external_memory_fd` enabled.
@@ -87,6 +110,7 @@ impl VulkanDevice {
                 "no Vulkan loader ({e}); install `libvulkan1` and the GPU's Vulkan driver (ICD)"
             )
         })?;
+        keep_one_instance(&entry);
         // SAFETY: plain queries/creation through a valid entry; create infos live across calls.
         unsafe {
             let version = entry
@@ -137,6 +161,7 @@ impl VulkanDevice {
         unsafe {
             let entry = ash::Entry::load()
                 .map_err(|e| format!("no Vulkan loader ({e}); install `libvulkan1`"))?;
+            keep_one_instance(&entry);
             let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_1);
             let info = vk::InstanceCreateInfo::default().application_info(&app);
             let instance = entry

@@ -8,6 +8,7 @@
 use glam::DVec3;
 use glow::HasContext;
 
+use crate::mesh::reorder::Permutation;
 use crate::mesh::{reference, Mesh, RenderVertices, Topology};
 use crate::params::NormalWeighting;
 
@@ -39,8 +40,11 @@ pub struct GpuMesh {
     pub index_count: usize,
     pub vertex_count: usize,
     pub welded_count: usize,
-    /// For each render vertex, the welded position it shows.
+    /// For each render vertex, the welded position it shows (in the buffers' numbering).
     pub position_of: Vec<u32>,
+    /// `None`: welded position `k` of the buffers is vertex `k` of the mesh as loaded.
+    /// `Some(p)`: it is vertex `p.new_to_old[k]` ([`GpuMesh::renumber_welded`]).
+    pub welded_order: Option<Permutation>,
     /// Bounding-box centre the positions are relative to (the file's frame).
     pub centre: DVec3,
     /// Bounding-box diagonal, for fitting cameras and scales.
@@ -131,9 +135,109 @@ impl GpuMesh {
                 vertex_count: rv.len(),
                 welded_count: mesh.positions.len(),
                 position_of: rv.position_of,
+                welded_order: None,
                 centre,
                 diagonal: mesh.diagonal(),
             })
+        }
+    }
+
+    /// Renumbers the welded render vertices by `perm` (`new_to_old` over the buffers' current
+    /// welded numbering): every attribute buffer, the element buffer and `position_of`
+    /// follow; seam copies keep their slots. The same triangles are drawn in the same order
+    /// over the same vertex values, so the image does not change. Why: the ring layout keeps
+    /// its vertices in RCM order, and with the buffers in that order too its state can live
+    /// in them, with no per-frame gather. Call before an interop backend takes the buffers.
+    pub fn renumber_welded(
+        &mut self,
+        gl: &glow::Context,
+        perm: &Permutation,
+    ) -> Result<(), String> {
+        let n = self.welded_count;
+        if perm.len() != n {
+            return Err(format!(
+                "a permutation of {} vertices for {n} welded positions",
+                perm.len()
+            ));
+        }
+        // Slot k < n takes slot new_to_old[k]; seam copies stay.
+        let source = |k: usize| {
+            if k < n {
+                perm.new_to_old[k] as usize
+            } else {
+                k
+            }
+        };
+        let remap = |i: u32| {
+            if (i as usize) < n {
+                perm.old_to_new[i as usize]
+            } else {
+                i
+            }
+        };
+        // SAFETY: each buffer is read and rewritten at the size it was created with
+        // (`vertex_count` vertices of `stride` bytes, `index_count` u32 indices); the element
+        // buffer is reached through the VAO, which is unbound after.
+        unsafe {
+            for (buffer, stride) in [
+                (self.position_vbo, VEC4_BYTES),
+                (self.normal_vbo, VEC4_BYTES),
+                (self.uv_vbo, 8),
+                (self.tangent_vbo, VEC4_BYTES),
+            ] {
+                let mut old = vec![0u8; self.vertex_count * stride];
+                gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+                gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut old);
+                let new: Vec<u8> = (0..self.vertex_count)
+                    .flat_map(|k| {
+                        old[source(k) * stride..(source(k) + 1) * stride]
+                            .iter()
+                            .copied()
+                    })
+                    .collect();
+                gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, &new);
+            }
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            let mut idx = vec![0u8; self.index_count * 4];
+            gl.bind_vertex_array(Some(self.vao));
+            gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
+            let new: Vec<u32> = idx
+                .chunks_exact(4)
+                .map(|c| remap(u32::from_ne_bytes([c[0], c[1], c[2], c[3]])))
+                .collect();
+            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&new));
+            gl.bind_vertex_array(None);
+        }
+        for (k, p) in self.position_of.iter_mut().enumerate() {
+            *p = if k < n { k as u32 } else { remap(*p) };
+        }
+        self.welded_order = Some(match self.welded_order.take() {
+            None => perm.clone(),
+            Some(prev) => Permutation::from_new_to_old(
+                perm.new_to_old
+                    .iter()
+                    .map(|&o| prev.new_to_old[o as usize])
+                    .collect(),
+            ),
+        });
+        Ok(())
+    }
+
+    /// The render vertex of the mesh as uploaded that slot `r` of the buffers holds (`r`
+    /// itself unless [`GpuMesh::renumber_welded`] ran).
+    pub fn uploaded_vertex(&self, r: usize) -> usize {
+        match &self.welded_order {
+            Some(p) if r < self.welded_count => p.new_to_old[r] as usize,
+            _ => r,
+        }
+    }
+
+    /// The vertex of the mesh as loaded whose position slot `r` of the buffers shows.
+    pub fn mesh_vertex(&self, r: usize) -> usize {
+        let w = self.position_of[r] as usize;
+        match &self.welded_order {
+            Some(p) => p.new_to_old[w] as usize,
+            None => w,
         }
     }
 

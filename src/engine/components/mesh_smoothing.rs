@@ -12,14 +12,13 @@
 //! * Per frame, [`Component::update`] (or [`MeshSmoothing::step`] directly): acquire →
 //!   (λ → μ) × `iterations_per_frame` → normals → publish → release.
 //! * Two device layouts ([`SmoothingSettings::layout`], [`MeshSmoothing::layout`]):
-//!   [`Layout::Ring`] (the chart's pick for kernels alone: fan-ordered 1-ring in RCM order, one
-//!   fused normals pass, [`VariantSmoother::on_shared`]); its state is its own, in RCM order,
-//!   and publish is one gather into the GL buffers, GL[r] = state[old_to_new[position_of[r]]],
-//!   seam copies included. [`Layout::Csr`], the thesis' layout ([`Smoother::on_shared`]):
-//!   the GL buffers are its ping buffer and normals, publish is a copy back after an odd
-//!   number of sub-steps plus the seam gather; the default here
-//!   ([`crate::smoothing::LIVE_DEFAULT`]), because the ring's per-frame gather costs what its
-//!   kernels save on PoCL. Pinning runs `Csr`.
+//!   [`Layout::Ring`] (the chart's pick: fan-ordered 1-ring in RCM order, one fused normals
+//!   pass, [`VariantSmoother::on_shared`]): the component first renumbers the GpuMesh's welded
+//!   vertices in RCM order ([`GpuMesh::renumber_welded`]; same image, `welded_order` records
+//!   it), so the ring's state is the GL buffers themselves. [`Layout::Csr`], the thesis'
+//!   layout ([`Smoother::on_shared`]), in the file's order. In both the GL buffers are the
+//!   ping buffer and the normals, and publish is a copy back after an odd number of sub-steps
+//!   plus the UV-seam gather. Pinning runs `Csr`. The default is the ring.
 //!   Nothing runs while `enabled` is false, except a pending reset.
 //! * [`MeshSmoothing::reset`] restores the original positions at the next update;
 //!   [`MeshSmoothing::set_method`] (validated with [`Method::validate`]),
@@ -37,10 +36,11 @@ use glow::HasContext;
 use serde::Serialize;
 
 use crate::compute::smoother::{ClContext, SharedBuffers};
-use crate::compute::variants::VariantSmoother;
+use crate::compute::variants::{Variant, VariantSmoother};
 use crate::compute::{spectral, DeviceChoice, Precision, Smoother};
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::mesh::reorder::{self, Order};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::GlContext;
@@ -59,10 +59,9 @@ pub struct SmoothingSettings {
     pub enabled: bool,
     /// Keep open-boundary vertices in place (fixed when the component is made).
     pub pin_boundary: bool,
-    /// Device layout (fixed when the component is made): [`Layout::Csr`] (the default,
-    /// [`crate::smoothing::LIVE_DEFAULT`]: the thesis' layout, in place in the GL buffers) or
-    /// [`Layout::Ring`] (the fan-ordered 1-ring in RCM order, fused normals, a gather into the
-    /// GL buffers). Pinning always runs `Csr`.
+    /// Device layout (fixed when the component is made; default ring): [`Layout::Csr`] (the thesis' layout, file order) or
+    /// [`Layout::Ring`] (the fan-ordered 1-ring, fused normals, the GL buffers renumbered in
+    /// RCM order). Both work in place in the GL buffers. Pinning always runs `Csr`.
     pub layout: Layout,
 }
 
@@ -89,7 +88,7 @@ impl Default for SmoothingSettings {
             iterations_per_frame: 1,
             enabled: true,
             pin_boundary: false,
-            layout: crate::smoothing::LIVE_DEFAULT,
+            layout: Layout::default(),
         }
     }
 }
@@ -103,8 +102,7 @@ pub struct FrameTimings {
     pub laplacian_ms: f64,
     /// Face normals + vertex normals.
     pub normals_ms: f64,
-    /// Csr: the copy back after an odd number of sub-steps + the UV-seam gather; ring: the
-    /// gather of the (RCM-ordered) state into the GL buffers.
+    /// The copy back into the GL buffer after an odd number of sub-steps + the UV-seam gather.
     pub publish_ms: f64,
     /// Host time from enqueueing the chain to its completion.
     pub chain_ms: f64,
@@ -200,8 +198,24 @@ impl MeshSmoothing {
         device: DeviceChoice,
     ) -> anyhow::Result<MeshSmoothing> {
         settings.method.validate()?;
-        let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
+        // The ring keeps its vertices in RCM order: renumber the GL buffers the same way, so
+        // its state can live in them (no per-frame gather), before a backend takes them.
         let full = Topology::build(positions.len(), triangles);
+        let renumbered;
+        let (positions, triangles, full) = if settings.device_layout() == Layout::Ring {
+            let perm = reorder::permutation(Order::Rcm, positions, &full);
+            drop(full);
+            gpu_mesh
+                .renumber_welded(gl_ctx.gl(), &perm)
+                .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
+            let triangles = perm.triangles(triangles);
+            let full = Topology::build(positions.len(), &triangles);
+            renumbered = (perm.apply(positions), triangles);
+            (&renumbered.0[..], &renumbered.1[..], full)
+        } else {
+            (positions, triangles, full)
+        };
+        let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
         let smoothing = if settings.pin_boundary {
             full.with_pinned(&full.boundary_vertices(triangles))
         } else {
@@ -230,11 +244,15 @@ impl MeshSmoothing {
                 positions,
                 centre,
                 triangles,
-                smoothing::ring_variant(
-                    Precision::F32,
-                    settings.weights,
-                    settings.normal_weighting,
-                ),
+                // Already in RCM order (renumbered above): the buffers' order is the ring's.
+                Variant {
+                    order: Order::None,
+                    ..smoothing::ring_variant(
+                        Precision::F32,
+                        settings.weights,
+                        settings.normal_weighting,
+                    )
+                },
                 shared,
             )?)),
         };
@@ -374,8 +392,8 @@ impl MeshSmoothing {
     }
 
     /// Device bytes of the smoothing state beyond the shared (GL) position and normal buffers:
-    /// csr, its pong buffer, face normals and CSRs; ring, its whole RCM-ordered state (its own
-    /// positions ×2 and normals, the ring) and the gather map.
+    /// csr, its pong buffer, face normals and CSRs; ring, its pong buffer, the ring and the
+    /// seam sources.
     pub fn state_bytes(&self) -> u64 {
         match &self.smoother {
             // Its ping buffer and normals are the shared ones: what it allocated beyond them.
