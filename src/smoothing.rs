@@ -268,6 +268,14 @@ impl DeviceSmoother {
             DeviceSmoother::Ring(s) => s.read_normals(),
         }
     }
+    /// Raw float32 words of positions and normals in the mesh's order (4 a vertex, relative
+    /// to the centre), as the GL buffers take them.
+    pub fn read_raw_f32(&mut self) -> Result<(Vec<f32>, Vec<f32>), ComputeError> {
+        match self {
+            DeviceSmoother::Csr(s) => s.read_raw_f32(),
+            DeviceSmoother::Ring(s) => s.read_raw_f32().map(|(p, n)| (p.concat(), n.concat())),
+        }
+    }
     pub fn device_bytes(&self) -> u64 {
         match self {
             DeviceSmoother::Csr(s) => s.device_bytes(),

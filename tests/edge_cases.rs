@@ -380,18 +380,9 @@ fn the_component_handles_every_edge_case_in_both_layouts() {
 
     let ctx = HeadlessContext::new(GlBackend::Auto).expect("a headless GL context");
     let gl = ctx.gl();
-    let read = |vbo, count: usize| -> Vec<f32> {
-        use glow::HasContext;
-        let mut bytes = vec![0u8; count * 16];
-        unsafe {
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
-        }
-        bytes
-            .chunks_exact(4)
-            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-            .collect()
+    let read = |gpu: &GpuMesh, vbo| -> Vec<f32> {
+        let words = gpu.read_vec4_words(gl, vbo);
+        words.into_iter().map(f32::from_bits).collect()
     };
     for m in cases() {
         let Ok(probe) = GpuMesh::upload(gl, &m) else {
@@ -419,20 +410,15 @@ fn the_component_handles_every_edge_case_in_both_layouts() {
             for _ in 0..3 {
                 c.step(gl).unwrap();
             }
-            let p = read(gpu.position_vbo, gpu.vertex_count);
-            let n = read(gpu.normal_vbo, gpu.vertex_count);
+            let p = read(&gpu, gpu.position_vbo);
+            let n = read(&gpu, gpu.normal_vbo);
             assert!(
                 p.iter().chain(&n).all(|x| x.is_finite()),
                 "{} ({layout:?}): non-finite GL buffer contents",
                 m.source
             );
             // Back in the uploaded order (the ring renumbers the welded slots in RCM order).
-            let mut uploaded = vec![0f32; p.len()];
-            for r in 0..gpu.vertex_count {
-                let u = gpu.uploaded_vertex(r);
-                uploaded[4 * u..4 * u + 4].copy_from_slice(&p[4 * r..4 * r + 4]);
-            }
-            out.push(uploaded);
+            out.push(gpu.in_uploaded_order(&p));
             gpu.destroy(gl);
         }
         let tol = 1e-5 * m.diagonal().max(1e-30) + 1e-6;

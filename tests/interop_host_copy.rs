@@ -6,7 +6,6 @@ mod common;
 
 use std::sync::{Mutex, OnceLock};
 
-use glow::HasContext;
 use pbrcl::compute::smoother::ClContext;
 use pbrcl::compute::variants::VariantSmoother;
 use pbrcl::compute::{median, DeviceChoice, Precision, Smoother};
@@ -78,20 +77,6 @@ fn seamed_mesh() -> Mesh {
     m
 }
 
-fn read_vbo(gl: &glow::Context, vbo: glow::Buffer, vertices: usize) -> Vec<u32> {
-    let mut bytes = vec![0u8; vertices * 16];
-    // SAFETY: the buffer holds `vertices` vec4s.
-    unsafe {
-        gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
-        gl.bind_buffer(glow::ARRAY_BUFFER, None);
-    }
-    bytes
-        .chunks_exact(4)
-        .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-        .collect()
-}
-
 fn settings(method: Method, iterations_per_frame: usize) -> SmoothingSettings {
     SmoothingSettings {
         method,
@@ -107,54 +92,6 @@ fn settings_in(layout: Layout, method: Method, iterations_per_frame: usize) -> S
     }
 }
 
-/// The kernels alone on plain CL buffers, same input, same per-frame calls (the component's
-/// reset computes normals once from the input first).
-fn kernels_alone(
-    layout: Layout,
-    mesh: &Mesh,
-    method: Method,
-    per_frame: usize,
-    frames: usize,
-) -> (Vec<f32>, Vec<f32>) {
-    let ctx = ClContext::new(&common::pocl()).unwrap();
-    if layout == Layout::Ring {
-        // The variant the component runs, in its own (RCM) order; read back in the file's.
-        let mut s = VariantSmoother::new(
-            &ctx,
-            &mesh.positions,
-            mesh.centre(),
-            &mesh.triangles,
-            smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
-        )
-        .unwrap();
-        s.recompute_normals().unwrap();
-        for _ in 0..frames {
-            s.iterate(method, per_frame).unwrap();
-            s.recompute_normals().unwrap();
-        }
-        let (p, n) = s.read_raw_f32().unwrap();
-        return (p.concat(), n.concat());
-    }
-    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut s = Smoother::new(
-        &ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &mesh.triangles,
-        Precision::F32,
-        Weights::Uniform,
-        NormalWeighting::Area,
-    )
-    .unwrap();
-    s.recompute_normals().unwrap();
-    for _ in 0..frames {
-        s.iterate(method, per_frame).unwrap();
-        s.recompute_normals().unwrap();
-    }
-    s.read_raw_f32().unwrap()
-}
-
 /// Runs `frames` frames through host-copy in `layout` and compares the GL buffers with the
 /// kernels alone of the same layout.
 fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usize) {
@@ -167,7 +104,7 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
         render > welded + 100,
         "the mesh must have seam copies ({render} vs {welded})"
     );
-    let before = read_vbo(gl, gpu.position_vbo, render);
+    let before = gpu.read_vec4_words(gl, gpu.position_vbo);
     let mut c = MeshSmoothing::new(
         &ctx,
         &mut gpu,
@@ -184,9 +121,11 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     }
     let t = c.last_timings();
     assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
-    let pos = read_vbo(gl, gpu.position_vbo, render);
-    let nrm = read_vbo(gl, gpu.normal_vbo, render);
-    let (ref_p, ref_n) = kernels_alone(layout, &mesh, method, per_frame, frames);
+    let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
+    let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
+    let cl = ClContext::new(&common::pocl()).unwrap();
+    let settings = settings_in(layout, method, per_frame);
+    let (ref_p, ref_n) = MeshSmoothing::kernels_alone(&cl, &mesh, &settings, frames).unwrap();
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
     let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
     // The ring renumbers the welded slots in RCM order; csr leaves them in the file's.
@@ -217,13 +156,13 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     // reset() brings back the input (w = 0 instead of the upload's 1: unused by the shader).
     c.reset();
     c.step(gl).unwrap();
-    let after_reset = read_vbo(gl, gpu.position_vbo, render);
+    let after_reset = gpu.read_vec4_words(gl, gpu.position_vbo);
     assert_eq!(c.frames(), 1);
     assert_ne!(after_reset, pos);
     c.set_enabled(false);
     c.reset();
     c.step(gl).unwrap();
-    let restored = read_vbo(gl, gpu.position_vbo, render);
+    let restored = gpu.read_vec4_words(gl, gpu.position_vbo);
     for r in 0..render {
         let u = gpu.uploaded_vertex(r);
         assert_eq!(
@@ -310,18 +249,14 @@ fn ring_and_csr_components_agree() {
         state.push(c.state_bytes() as f64 / mesh.positions.len() as f64);
         // Back in the uploaded order (the ring renumbered the welded slots in RCM order).
         let f = |v: Vec<u32>| {
-            let mut out = vec![0f32; v.len()];
-            for r in 0..gpu.vertex_count {
-                let u = gpu.uploaded_vertex(r);
-                for k in 0..4 {
-                    out[4 * u + k] = f32::from_bits(v[4 * r + k]);
-                }
-            }
-            out
+            gpu.in_uploaded_order(&v)
+                .into_iter()
+                .map(f32::from_bits)
+                .collect::<Vec<f32>>()
         };
         out.push((
-            f(read_vbo(gl, gpu.position_vbo, gpu.vertex_count)),
-            f(read_vbo(gl, gpu.normal_vbo, gpu.vertex_count)),
+            f(gpu.read_vec4_words(gl, gpu.position_vbo)),
+            f(gpu.read_vec4_words(gl, gpu.normal_vbo)),
         ));
         gpu.destroy(gl);
     }

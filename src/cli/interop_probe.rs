@@ -22,15 +22,13 @@ use clap::Args;
 use glow::HasContext;
 
 use pbrcl::compute::smoother::ClContext;
-use pbrcl::compute::variants::VariantSmoother;
-use pbrcl::compute::{median, percentile, DeviceChoice, Precision, Smoother};
+use pbrcl::compute::{median, percentile, DeviceChoice};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice};
-use pbrcl::mesh::{Mesh, Topology};
-use pbrcl::params::{NormalWeighting, Weights};
+use pbrcl::mesh::Mesh;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::GpuMesh;
-use pbrcl::smoothing::{self, Layout};
+use pbrcl::smoothing::Layout;
 
 #[derive(Args, Debug)]
 pub struct InteropProbeArgs {
@@ -57,20 +55,6 @@ pub struct InteropProbeArgs {
     pub compare_png: Option<Vec<PathBuf>>,
 }
 
-fn read_vbo(gl: &glow::Context, vbo: glow::Buffer, vertices: usize) -> Vec<u32> {
-    let mut bytes = vec![0u8; vertices * 16];
-    // SAFETY: the buffer holds `vertices` vec4s (VertexBuffers::bytes).
-    unsafe {
-        gl.bind_buffer(glow::ARRAY_BUFFER, Some(vbo));
-        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
-        gl.bind_buffer(glow::ARRAY_BUFFER, None);
-    }
-    bytes
-        .chunks_exact(4)
-        .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-        .collect()
-}
-
 /// Differing words between the buffers (`got`, render vertices in the GpuMesh's slots) and
 /// the kernels alone (`want`, in the mesh's order): each slot against the vertex it shows
 /// (through a ring renumbering and UV-seam copies).
@@ -92,17 +76,6 @@ struct Measured {
     nrm: Vec<u32>,
     kernels_ms: f64,
     overhead_ms: f64,
-}
-
-/// A buffer's words (4 per slot) in the mesh's vertex order, seam copies after the welded
-/// vertices as uploaded (undoing a ring renumbering).
-fn in_mesh_order(gpu: &GpuMesh, words: &[u32]) -> Vec<u32> {
-    let mut out = vec![0u32; words.len()];
-    for r in 0..gpu.vertex_count {
-        let u = gpu.uploaded_vertex(r);
-        out[4 * u..4 * u + 4].copy_from_slice(&words[4 * r..4 * r + 4]);
-    }
-    out
 }
 
 /// "ok" when the context can be made current and a VAO created, else what failed.
@@ -205,8 +178,8 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
             kernels.push(t.kernels_ms());
             overhead.push(t.overhead_ms());
         }
-        let pos = read_vbo(gl, gpu.position_vbo, gpu.vertex_count);
-        let nrm = read_vbo(gl, gpu.normal_vbo, gpu.vertex_count);
+        let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
+        let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
         let name = c.backend().to_string();
         measured.push(Measured {
             name: name.clone(),
@@ -246,43 +219,7 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let dev = pbrcl::compute::device::choose(args.device)?
         .context("--device cpu has no OpenCL device")?;
     let cl = ClContext::new(&dev)?;
-    let (rp, rn): (Vec<f32>, Vec<f32>) = match settings.device_layout() {
-        Layout::Csr => {
-            let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-            let mut alone = Smoother::new(
-                &cl,
-                &mesh.positions,
-                mesh.centre(),
-                &topo,
-                &mesh.triangles,
-                Precision::F32,
-                Weights::Uniform,
-                NormalWeighting::Area,
-            )?;
-            alone.recompute_normals()?;
-            for _ in 0..args.frames {
-                alone.iterate(settings.method, settings.iterations_per_frame)?;
-                alone.recompute_normals()?;
-            }
-            alone.read_raw_f32()?
-        }
-        Layout::Ring => {
-            let mut alone = VariantSmoother::new(
-                &cl,
-                &mesh.positions,
-                mesh.centre(),
-                &mesh.triangles,
-                smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
-            )?;
-            alone.recompute_normals()?;
-            for _ in 0..args.frames {
-                alone.iterate(settings.method, settings.iterations_per_frame)?;
-                alone.recompute_normals()?;
-            }
-            let (p, n) = alone.read_raw_f32()?;
-            (p.concat(), n.concat())
-        }
-    };
+    let (rp, rn) = MeshSmoothing::kernels_alone(&cl, &mesh, &settings, args.frames)?;
     let ref_p: Vec<u32> = rp.iter().map(|x| x.to_bits()).collect();
     let ref_n: Vec<u32> = rn.iter().map(|x| x.to_bits()).collect();
 
@@ -309,7 +246,11 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
             }),
         );
         // Compared in the mesh's order (both components renumber alike, but need not).
-        results.push((name, in_mesh_order(gpu, &pos), in_mesh_order(gpu, &nrm)));
+        results.push((
+            name,
+            gpu.in_uploaded_order(&pos),
+            gpu.in_uploaded_order(&nrm),
+        ));
     }
     if let [(a, pa, na), (b, pb, nb)] = &results[..] {
         let same = pa == pb && na == nb;

@@ -258,6 +258,45 @@ impl Shared {
         })
     }
 
+    /// Writes the initial positions into the shared `positions` and "up" into `normals`
+    /// (blocking, after `wait`): the start of a reset.
+    pub fn restore(
+        &self,
+        queue: &CommandQueue,
+        positions: &Mem,
+        normals: &Mem,
+        n: usize,
+        wait: Option<&Event>,
+    ) -> Result<(), ComputeError> {
+        if n == 0 {
+            return Ok(());
+        }
+        let up: Vec<f32> = [0.0f32, 0.0, 1.0, 0.0].repeat(n);
+        // SAFETY: blocking writes from live slices of 4 words a vertex, within the buffers'
+        // sizes (`check_shared`: at least `n` render vertices).
+        unsafe {
+            core::enqueue_write_buffer(
+                queue,
+                positions,
+                true,
+                0,
+                &self.initial,
+                wait,
+                None::<&mut Event>,
+            )?;
+            core::enqueue_write_buffer(
+                queue,
+                normals,
+                true,
+                0,
+                &up,
+                None::<Event>,
+                None::<&mut Event>,
+            )?;
+        }
+        Ok(())
+    }
+
     /// Enqueues the copy of `n` positions from the pong buffer back into the shared one
     /// (after an odd number of sub-steps), after `wait`; returns its event.
     pub fn copy_back(
@@ -519,32 +558,13 @@ impl Smoother {
                 "reset is for smoothers on shared buffers".into(),
             ));
         };
-        let up = vec![[0.0f32, 0.0, 1.0, 0.0]; self.n.max(1)];
-        let up: Vec<f32> = up.into_iter().flatten().collect();
-        // SAFETY: blocking writes from live slices within the buffers' sizes (checked in
-        // `on_shared`).
-        unsafe {
-            if self.n > 0 {
-                core::enqueue_write_buffer(
-                    &self.queue,
-                    &self.positions[0],
-                    true,
-                    0,
-                    &shared.initial,
-                    self.last_event.as_ref(),
-                    None::<&mut Event>,
-                )?;
-                core::enqueue_write_buffer(
-                    &self.queue,
-                    &self.normals,
-                    true,
-                    0,
-                    &up[..4 * self.n],
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-            }
-        }
+        shared.restore(
+            &self.queue,
+            &self.positions[0],
+            &self.normals,
+            self.n,
+            self.last_event.as_ref(),
+        )?;
         self.last_event = None;
         self.current = 0;
         self.recompute_normals()?;

@@ -618,31 +618,13 @@ impl VariantSmoother {
                 "reset is for smoothers on shared buffers".into(),
             ));
         };
-        let up: Vec<f32> = [0.0f32, 0.0, 1.0, 0.0].repeat(self.n);
-        // SAFETY: blocking writes from live slices of exactly the buffers' sizes (4 words a
-        // vertex, as `new` uploaded them).
-        unsafe {
-            if self.n > 0 {
-                core::enqueue_write_buffer(
-                    &self.queue,
-                    &self.positions[0],
-                    true,
-                    0,
-                    &shared.initial,
-                    self.last_event.as_ref(),
-                    None::<&mut Event>,
-                )?;
-                core::enqueue_write_buffer(
-                    &self.queue,
-                    &self.normals,
-                    true,
-                    0,
-                    &up,
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-            }
-        }
+        shared.restore(
+            &self.queue,
+            &self.positions[0],
+            &self.normals,
+            self.n,
+            self.last_event.as_ref(),
+        )?;
         self.last_event = None;
         self.current = 0;
         self.recompute_normals()?;

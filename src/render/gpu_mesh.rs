@@ -223,6 +223,34 @@ impl GpuMesh {
         Ok(())
     }
 
+    /// The raw 32-bit words of a `vec4` vertex buffer of this mesh (`position_vbo`,
+    /// `normal_vbo`), 4 a render vertex, in slot order: for read-back checks.
+    pub fn read_vec4_words(&self, gl: &glow::Context, buffer: glow::Buffer) -> Vec<u32> {
+        let mut bytes = vec![0u8; self.vertex_count * VEC4_BYTES];
+        // SAFETY: the buffer holds `vertex_count` vec4s (as `upload` made it, or an interop
+        // backend's buffer of the same layout).
+        unsafe {
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+        }
+        bytes
+            .chunks_exact(4)
+            .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect()
+    }
+
+    /// Per-vertex data of 4 items a slot (as [`GpuMesh::read_vec4_words`] returns) put back
+    /// in the order of the mesh as uploaded, undoing [`GpuMesh::renumber_welded`].
+    pub fn in_uploaded_order<T: Copy + Default>(&self, slots: &[T]) -> Vec<T> {
+        let mut out = vec![T::default(); slots.len()];
+        for r in 0..self.vertex_count {
+            let u = self.uploaded_vertex(r);
+            out[4 * u..4 * u + 4].copy_from_slice(&slots[4 * r..4 * r + 4]);
+        }
+        out
+    }
+
     /// The render vertex of the mesh as uploaded that slot `r` of the buffers holds (`r`
     /// itself unless [`GpuMesh::renumber_welded`] ran).
     pub fn uploaded_vertex(&self, r: usize) -> usize {

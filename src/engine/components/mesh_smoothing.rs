@@ -200,26 +200,27 @@ impl MeshSmoothing {
         settings.method.validate()?;
         // The ring keeps its vertices in RCM order: renumber the GL buffers the same way, so
         // its state can live in them (no per-frame gather), before a backend takes them.
+        // `full` stays in the mesh's order: csr runs in it, and the ring's only other use of
+        // it, k_max, does not depend on the order.
         let full = Topology::build(positions.len(), triangles);
         let renumbered;
-        let (positions, triangles, full) = if settings.device_layout() == Layout::Ring {
+        let (positions, triangles) = if settings.device_layout() == Layout::Ring {
             let perm = reorder::permutation(Order::Rcm, positions, &full);
-            drop(full);
             gpu_mesh
                 .renumber_welded(gl_ctx.gl(), &perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
-            let triangles = perm.triangles(triangles);
-            let full = Topology::build(positions.len(), &triangles);
-            renumbered = (perm.apply(positions), triangles);
-            (&renumbered.0[..], &renumbered.1[..], full)
+            renumbered = (perm.apply(positions), perm.triangles(triangles));
+            (&renumbered.0[..], &renumbered.1[..])
         } else {
-            (positions, triangles, full)
+            (positions, triangles)
         };
         let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
+        let pinned;
         let smoothing = if settings.pin_boundary {
-            full.with_pinned(&full.boundary_vertices(triangles))
+            pinned = full.with_pinned(&full.boundary_vertices(triangles));
+            &pinned
         } else {
-            full.clone()
+            &full
         };
         let shared = SharedBuffers {
             positions: interop.cl_positions(),
@@ -231,7 +232,7 @@ impl MeshSmoothing {
                 interop.cl(),
                 positions,
                 centre,
-                &smoothing,
+                smoothing,
                 &full,
                 triangles,
                 Precision::F32,
@@ -260,7 +261,7 @@ impl MeshSmoothing {
         // nonlinear and get no prediction.
         let k_max = match settings.weights {
             Weights::Uniform => Some(
-                spectral::k_max(interop.cl(), &smoothing, Precision::F32, POWER_ITERATIONS)?.k_max,
+                spectral::k_max(interop.cl(), smoothing, Precision::F32, POWER_ITERATIONS)?.k_max,
             ),
             _ => None,
         };
@@ -346,6 +347,34 @@ impl MeshSmoothing {
             self.smoother.publish()?;
         }
         Ok(())
+    }
+
+    /// What the GL buffers of a component with `settings` hold after `frames` frames, computed
+    /// by the kernels alone on plain CL buffers of `cl` (same layout, same calls: the
+    /// component's reset computes normals once first), as raw float32 words in the mesh's
+    /// order. The reference the bit-for-bit checks (tests, `interop-probe`) compare with.
+    pub fn kernels_alone(
+        cl: &ClContext,
+        mesh: &Mesh,
+        settings: &SmoothingSettings,
+        frames: usize,
+    ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
+        let job = smoothing::SmoothJob {
+            method: settings.method,
+            weights: settings.weights,
+            normal_weighting: settings.normal_weighting,
+            precision: Precision::F32,
+            pin_boundary: settings.pin_boundary,
+            layout: settings.layout,
+            ..smoothing::SmoothJob::default()
+        };
+        let mut s = DeviceSmoother::for_job(cl, mesh, &job)?;
+        s.recompute_normals()?;
+        for _ in 0..frames {
+            s.iterate(settings.method, settings.iterations_per_frame)?;
+            s.recompute_normals()?;
+        }
+        Ok(s.read_raw_f32()?)
     }
 
     /// Restores the original positions (and their normals) at the next update.
