@@ -7,55 +7,67 @@
 #include "ibl_common.glsl"
 #include "tonemap.glsl"
 
-const int MAX_LIGHTS = 8;
-const int LIGHT_DIRECTIONAL = 0;
-const int LIGHT_POINT = 1;
+// MAX_LIGHTS, LIGHT_DIRECTIONAL, LIGHT_POINT, UNIT_*: #defines from the Rust table
+// (src/render/glsl.rs, DEFINES), prepended when the shader is loaded.
 
 in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
 
-// Material (§4.6): each input a map or a constant.
-uniform vec3 u_albedo;
-uniform float u_metallic;
-uniform float u_roughness;
-uniform float u_ao;
-uniform bool u_has_albedo_map;
-uniform bool u_has_metallic_map;
-uniform bool u_has_roughness_map;
-uniform bool u_has_ao_map;
-uniform bool u_has_normal_map;
-layout(binding = 0) uniform sampler2D u_albedo_map;     // sRGB texture: sampled as linear
-layout(binding = 1) uniform sampler2D u_metallic_map;   // linear, red channel
-layout(binding = 2) uniform sampler2D u_roughness_map;  // linear, red channel
-layout(binding = 3) uniform sampler2D u_ao_map;         // linear, red channel
-layout(binding = 4) uniform sampler2D u_normal_map;     // linear, tangent space, OpenGL (+y) convention
+// Material (§4.6): each input a map or a constant (src/render/material.rs sets it).
+struct Material {
+    vec3 albedo;
+    float metallic;
+    float roughness;
+    float ao;
+    bool has_albedo_map;
+    bool has_metallic_map;
+    bool has_roughness_map;
+    bool has_ao_map;
+    bool has_normal_map;
+};
+uniform Material u_material;
+layout(binding = UNIT_ALBEDO) uniform sampler2D u_albedo_map;        // sRGB texture: sampled as linear
+layout(binding = UNIT_METALLIC) uniform sampler2D u_metallic_map;    // linear, red channel
+layout(binding = UNIT_ROUGHNESS) uniform sampler2D u_roughness_map;  // linear, red channel
+layout(binding = UNIT_AO) uniform sampler2D u_ao_map;                // linear, red channel
+layout(binding = UNIT_NORMAL) uniform sampler2D u_normal_map;        // linear, tangent space, OpenGL (+y) convention
 
 // Lights, in view space.
+struct Light {
+    int kind;        // LIGHT_DIRECTIONAL or LIGHT_POINT
+    vec3 vector;     // directional: unit vector towards the light; point: position
+    vec3 radiance;   // colour × intensity
+};
 uniform int u_light_count;
-uniform int u_light_kind[MAX_LIGHTS];
-uniform vec3 u_light_vector[MAX_LIGHTS];    // directional: unit vector towards the light; point: position
-uniform vec3 u_light_radiance[MAX_LIGHTS];  // colour × intensity
+uniform Light u_lights[MAX_LIGHTS];
 
-// Ambient light: sky above, ground below (view-space up given).
-uniform vec3 u_ambient_sky;
-uniform vec3 u_ambient_ground;
-uniform vec3 u_up;
-uniform float u_exposure;
-uniform bool u_orthographic;  // parallel view rays: v is +z everywhere
+// Frame-wide: the ambient hemisphere (sky above, ground below, view-space up), exposure and
+// the projection's kind.
+struct Frame {
+    vec3 ambient_sky;
+    vec3 ambient_ground;
+    vec3 up;
+    float exposure;
+    bool orthographic;   // parallel view rays: v is +z everywhere
+    bool output_linear;  // write radiance × exposure (post pass, float readback tests)
+};
+uniform Frame u_frame;
 
 // Image-based lighting (src/render/ibl.rs), when the scene names an environment map: it then
 // replaces the hemisphere above. Directions are looked up in world space.
-uniform bool u_has_environment;
-uniform float u_env_intensity;
-uniform vec3 u_env_sh[9];                          // irradiance / π, SH order 2
-uniform float u_env_max_lod;                       // last level of the prefiltered cube
-uniform bool u_env_energy_compensation;            // Filament's 1 + F0 (1/dfg.y − 1)
-uniform mat3 u_world_from_view;
-layout(binding = 5) uniform samplerCube u_env_prefiltered;  // GGX-prefiltered, roughness by level
-layout(binding = 6) uniform sampler2D u_env_dfg;            // RG16F split-sum table (n·v, roughness)
-uniform bool u_output_linear;  // write radiance × exposure (post pass, float readback tests)
+struct Environment {
+    bool present;
+    float intensity;
+    vec3 sh[9];                 // irradiance / π, SH order 2
+    float max_lod;              // last level of the prefiltered cube
+    bool energy_compensation;   // Filament's 1 + F0 (1/dfg.y − 1)
+    mat3 world_from_view;
+};
+uniform Environment u_env;
+layout(binding = UNIT_PREFILTERED) uniform samplerCube u_env_prefiltered;  // GGX-prefiltered, roughness by level
+layout(binding = UNIT_DFG) uniform sampler2D u_env_dfg;                    // RG16F split-sum table (n·v, roughness)
 
 layout(location = 0) out vec4 o_color;
 
@@ -69,7 +81,7 @@ vec3 shading_normal(vec3 v) {
     if (!gl_FrontFacing && dot(n, v) < 0.0) {
         n = -n;
     }
-    if (u_has_normal_map) {
+    if (u_material.has_normal_map) {
         vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
         float tl = length(t);
         if (tl > 1e-6) {
@@ -83,34 +95,34 @@ vec3 shading_normal(vec3 v) {
 }
 
 vec3 hemisphere(vec3 dir) {
-    return mix(u_ambient_ground, u_ambient_sky, 0.5 + 0.5 * dot(dir, u_up));
+    return mix(u_frame.ambient_ground, u_frame.ambient_sky, 0.5 + 0.5 * dot(dir, u_frame.up));
 }
 
 void main() {
-    vec3 albedo = u_has_albedo_map ? texture(u_albedo_map, v_uv).rgb : u_albedo;
-    float metallic = u_has_metallic_map ? texture(u_metallic_map, v_uv).r : u_metallic;
-    float roughness = u_has_roughness_map ? texture(u_roughness_map, v_uv).r : u_roughness;
-    float ao = u_has_ao_map ? texture(u_ao_map, v_uv).r : u_ao;
+    vec3 albedo = u_material.has_albedo_map ? texture(u_albedo_map, v_uv).rgb : u_material.albedo;
+    float metallic = u_material.has_metallic_map ? texture(u_metallic_map, v_uv).r : u_material.metallic;
+    float roughness = u_material.has_roughness_map ? texture(u_roughness_map, v_uv).r : u_material.roughness;
+    float ao = u_material.has_ao_map ? texture(u_ao_map, v_uv).r : u_material.ao;
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 
     // The direction to the eye: towards the camera's position in perspective, the view axis
     // itself in orthographic projection (the rays are parallel there; using the position
     // tilted v by up to atan(half height / distance) at the frame's edges).
-    vec3 v = u_orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
+    vec3 v = u_frame.orthographic ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
     vec3 n = shading_normal(v);
     float NoV = max(dot(n, v), MIN_NOV);
 
     vec3 radiance = vec3(0.0);
     for (int i = 0; i < u_light_count && i < MAX_LIGHTS; ++i) {
         vec3 l;
-        vec3 li = u_light_radiance[i];
-        if (u_light_kind[i] == LIGHT_POINT) {
-            vec3 d = u_light_vector[i] - v_position;
+        vec3 li = u_lights[i].radiance;
+        if (u_lights[i].kind == LIGHT_POINT) {
+            vec3 d = u_lights[i].vector - v_position;
             float dist2 = max(dot(d, d), 1e-8);
             l = d * inversesqrt(dist2);
             li /= dist2;  // inverse square law
         } else {
-            l = normalize(u_light_vector[i]);
+            l = normalize(u_lights[i].vector);
         }
         vec3 hs = l + v;
         vec3 h = hs / max(length(hs), 1e-6);
@@ -123,28 +135,28 @@ void main() {
     // Ambient: AO darkens this term only (§4.6), never the direct light.
     vec3 F0 = F0_from(albedo, metallic);
     vec3 r = reflect(-v, n);
-    if (u_has_environment) {
+    if (u_env.present) {
         // Split-sum IBL (Karis 2013): prefiltered radiance × E, E = mix(dfg.x, dfg.y, F0) in
         // Filament's convention; diffuse from the SH irradiance scaled by 1 − E, so a white
         // dielectric in a white furnace sums to one. Texel (i, j) of the table holds
         // (n·v, roughness) = ((i + ½)/N, (j + ½)/N), so the coordinates are the values themselves.
         vec2 dfg = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).rg;
         vec3 E = mix(vec3(dfg.x), vec3(dfg.y), F0);
-        if (u_env_energy_compensation) {
+        if (u_env.energy_compensation) {
             E *= 1.0 + F0 * (1.0 / max(dfg.y, 1e-4) - 1.0);
         }
         vec3 k_d = (1.0 - E) * (1.0 - metallic);
-        vec3 rw = u_world_from_view * r;
-        vec3 nw = u_world_from_view * n;
-        vec3 prefiltered = textureLod(u_env_prefiltered, rw, roughness * u_env_max_lod).rgb;
-        vec3 irradiance = sh_irradiance_over_pi(u_env_sh, nw);
-        radiance += (k_d * albedo * max(irradiance, 0.0) + E * prefiltered) * (u_env_intensity * ao);
+        vec3 rw = u_env.world_from_view * r;
+        vec3 nw = u_env.world_from_view * n;
+        vec3 prefiltered = textureLod(u_env_prefiltered, rw, roughness * u_env.max_lod).rgb;
+        vec3 irradiance = sh_irradiance_over_pi(u_env.sh, nw);
+        radiance += (k_d * albedo * max(irradiance, 0.0) + E * prefiltered) * (u_env.intensity * ao);
     } else {
         vec3 spec_a = env_brdf_approx(F0, roughness, NoV);
         vec3 k_d = (1.0 - spec_a) * (1.0 - metallic);
         radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
     }
 
-    o_color = u_output_linear ? vec4(radiance * u_exposure, 1.0)
-                              : vec4(display_from_radiance(radiance, u_exposure), 1.0);
+    o_color = u_frame.output_linear ? vec4(radiance * u_frame.exposure, 1.0)
+                              : vec4(display_from_radiance(radiance, u_frame.exposure), 1.0);
 }

@@ -4,6 +4,25 @@
 //! Each included file is given a GLSL source-string number with `#line 1 N`; the driver reports
 //! errors as `N:line`, which [`SourceMap`] turns back into `file:line`.
 
+use super::ibl::{UNIT_DFG, UNIT_PREFILTERED};
+use super::material::{UNIT_ALBEDO, UNIT_AO, UNIT_METALLIC, UNIT_NORMAL, UNIT_ROUGHNESS};
+use super::pbr::{LightKind, MAX_LIGHTS};
+
+/// Constants the shaders share with Rust, written once here: [`preprocess`] puts them after
+/// each stage's `#version` line as `#define NAME value`, so no GLSL file mirrors them by hand.
+pub const DEFINES: &[(&str, u32)] = &[
+    ("MAX_LIGHTS", MAX_LIGHTS as u32),
+    ("LIGHT_DIRECTIONAL", LightKind::Directional.glsl()),
+    ("LIGHT_POINT", LightKind::Point.glsl()),
+    ("UNIT_ALBEDO", UNIT_ALBEDO),
+    ("UNIT_METALLIC", UNIT_METALLIC),
+    ("UNIT_ROUGHNESS", UNIT_ROUGHNESS),
+    ("UNIT_AO", UNIT_AO),
+    ("UNIT_NORMAL", UNIT_NORMAL),
+    ("UNIT_PREFILTERED", UNIT_PREFILTERED),
+    ("UNIT_DFG", UNIT_DFG),
+];
+
 /// Every file under `glsl/`, by name.
 pub const FILES: &[(&str, &str)] = &[
     ("brdf.glsl", include_str!("../../glsl/brdf.glsl")),
@@ -87,7 +106,9 @@ impl SourceMap {
 }
 
 /// Expands `#include "x.glsl"` (one level deep is all the shaders need, but nesting works)
-/// from the embedded files. An unknown include is an error naming the including line.
+/// from the embedded files, and puts [`DEFINES`] after the top file's `#version` line (a
+/// `#line` directive keeps the driver's line numbers those of the file). An unknown include
+/// is an error naming the including line.
 pub fn preprocess(source: &ShaderSource) -> Result<(String, SourceMap), String> {
     let mut map = SourceMap {
         files: vec![source.name.clone()],
@@ -127,6 +148,12 @@ fn expand(
         } else {
             out.push_str(line);
             out.push('\n');
+            if depth == 0 && trimmed.starts_with("#version") {
+                for (name, value) in DEFINES {
+                    out.push_str(&format!("#define {name} {value}\n"));
+                }
+                out.push_str(&format!("#line {} {index}\n", i + 2));
+            }
         }
     }
     Ok(())

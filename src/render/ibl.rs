@@ -16,7 +16,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 use glow::HasContext;
 
 use super::shader::Shader;
@@ -296,11 +296,7 @@ pub fn compute_dfg_gpu(
             gl.disable(glow::DEPTH_TEST);
             gl.disable(glow::BLEND);
             shader.bind(gl);
-            gl.uniform_2_f32(
-                gl.get_uniform_location(shader.program, "u_size").as_ref(),
-                size as f32,
-                size as f32,
-            );
+            shader.set_vec2(gl, "u_size", Vec2::splat(size as f32));
             shader.set_i32(gl, "u_samples", samples as i32);
             full_screen_triangle(gl)?;
             let mut px = vec![0f32; (size * size * 2) as usize];
@@ -541,17 +537,17 @@ impl Environment {
 
     /// Sets the PBR shader's environment uniforms and binds the cube and the table.
     pub fn apply(&self, gl: &glow::Context, s: &Shader, world_from_view: Mat3) {
-        s.set_bool(gl, "u_has_environment", true);
-        s.set_f32(gl, "u_env_intensity", self.settings.intensity);
+        s.set_bool(gl, "u_env.present", true);
+        s.set_f32(gl, "u_env.intensity", self.settings.intensity);
         s.set_bool(
             gl,
-            "u_env_energy_compensation",
+            "u_env.energy_compensation",
             self.settings.energy_compensation,
         );
-        s.set_f32(gl, "u_env_max_lod", (PREFILTER_LEVELS - 1) as f32);
-        s.set_mat3(gl, "u_world_from_view", world_from_view);
+        s.set_f32(gl, "u_env.max_lod", (PREFILTER_LEVELS - 1) as f32);
+        s.set_mat3(gl, "u_env.world_from_view", world_from_view);
         for (i, c) in self.sh.iter().enumerate() {
-            s.set_vec3(gl, &format!("u_env_sh[{i}]"), *c);
+            s.set_vec3(gl, &format!("u_env.sh[{i}]"), *c);
         }
         // SAFETY: textures of this context, on units the PBR shader declares for them.
         unsafe {

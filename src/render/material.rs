@@ -8,6 +8,13 @@ use glam::Vec3;
 use super::shader::Shader;
 use super::texture::{ColorSpace, Texture};
 
+/// Texture units of the maps: glsl/pbr.frag's bindings, through [`super::glsl::DEFINES`].
+pub const UNIT_ALBEDO: u32 = 0;
+pub const UNIT_METALLIC: u32 = 1;
+pub const UNIT_ROUGHNESS: u32 = 2;
+pub const UNIT_AO: u32 = 3;
+pub const UNIT_NORMAL: u32 = 4;
+
 /// One material input: a texture, or the same value everywhere.
 #[derive(Debug)]
 pub enum Input<T> {
@@ -121,24 +128,36 @@ impl Material {
         }
     }
 
-    /// Sets the PBR shader's material uniforms and binds the maps to units 0–4.
+    /// Sets the PBR shader's `u_material` and binds the maps to their units.
     pub fn apply(&self, gl: &glow::Context, shader: &Shader) {
         let c = &self.constants;
-        shader.set_vec3(gl, "u_albedo", c.albedo);
-        shader.set_f32(gl, "u_metallic", c.metallic);
-        shader.set_f32(gl, "u_roughness", c.roughness);
-        shader.set_f32(gl, "u_ao", c.ao);
+        shader.set_vec3(gl, "u_material.albedo", c.albedo);
+        shader.set_f32(gl, "u_material.metallic", c.metallic);
+        shader.set_f32(gl, "u_material.roughness", c.roughness);
+        shader.set_f32(gl, "u_material.ao", c.ao);
         let maps = [
-            ("u_has_albedo_map", self.albedo.map()),
-            ("u_has_metallic_map", self.metallic.map()),
-            ("u_has_roughness_map", self.roughness.map()),
-            ("u_has_ao_map", self.ao.map()),
-            ("u_has_normal_map", self.normal.as_ref()),
+            ("u_material.has_albedo_map", UNIT_ALBEDO, self.albedo.map()),
+            (
+                "u_material.has_metallic_map",
+                UNIT_METALLIC,
+                self.metallic.map(),
+            ),
+            (
+                "u_material.has_roughness_map",
+                UNIT_ROUGHNESS,
+                self.roughness.map(),
+            ),
+            ("u_material.has_ao_map", UNIT_AO, self.ao.map()),
+            (
+                "u_material.has_normal_map",
+                UNIT_NORMAL,
+                self.normal.as_ref(),
+            ),
         ];
-        for (unit, (flag, map)) in maps.iter().enumerate() {
+        for (flag, unit, map) in maps {
             shader.set_bool(gl, flag, map.is_some());
             if let Some(t) = map {
-                t.bind(gl, unit as u32);
+                t.bind(gl, unit);
             }
         }
     }

@@ -27,6 +27,17 @@ pub enum LightKind {
     Point,
 }
 
+impl LightKind {
+    /// The shader's code for the kind (`LIGHT_DIRECTIONAL`, `LIGHT_POINT` in glsl/pbr.frag,
+    /// defined from this through [`super::glsl::DEFINES`]).
+    pub const fn glsl(self) -> u32 {
+        match self {
+            LightKind::Directional => 0,
+            LightKind::Point => 1,
+        }
+    }
+}
+
 /// A light in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightData {
@@ -92,6 +103,28 @@ pub struct FrameOptions<'a> {
     pub post: PostSettings,
     /// Write radiance × exposure instead of display values (a float target; tests).
     pub output_linear: bool,
+}
+
+/// `u_frame` of glsl/pbr.frag: what every draw of a frame shares.
+struct FrameUniforms {
+    ambient_sky: Vec3,
+    ambient_ground: Vec3,
+    /// View-space up, for the ambient hemisphere.
+    up: Vec3,
+    exposure: f32,
+    orthographic: bool,
+    output_linear: bool,
+}
+
+impl FrameUniforms {
+    fn set(&self, gl: &glow::Context, s: &Shader) {
+        s.set_vec3(gl, "u_frame.ambient_sky", self.ambient_sky);
+        s.set_vec3(gl, "u_frame.ambient_ground", self.ambient_ground);
+        s.set_vec3(gl, "u_frame.up", self.up);
+        s.set_f32(gl, "u_frame.exposure", self.exposure);
+        s.set_bool(gl, "u_frame.orthographic", self.orthographic);
+        s.set_bool(gl, "u_frame.output_linear", self.output_linear);
+    }
 }
 
 /// The PBR program and its state.
@@ -223,27 +256,23 @@ impl PbrPass {
         let s = &self.shader;
         s.bind(gl);
         s.set_mat4(gl, "u_projection", projection.as_mat4());
-        s.set_f32(gl, "u_exposure", settings.exposure);
-        s.set_bool(
-            gl,
-            "u_orthographic",
-            matches!(pov.projection, Projection::Orthographic { .. }),
-        );
-        s.set_bool(gl, "u_output_linear", linear);
-        match frame.environment {
-            Some(env) => env.apply(gl, s, world_from_view),
-            None => s.set_bool(gl, "u_has_environment", false),
-        }
-        s.set_vec3(gl, "u_ambient_sky", settings.ambient_sky);
-        s.set_vec3(gl, "u_ambient_ground", settings.ambient_ground);
-        s.set_vec3(
-            gl,
-            "u_up",
-            pov.view
+        FrameUniforms {
+            ambient_sky: settings.ambient_sky,
+            ambient_ground: settings.ambient_ground,
+            up: pov
+                .view
                 .transform_vector3(settings.up)
                 .normalize_or_zero()
                 .as_vec3(),
-        );
+            exposure: settings.exposure,
+            orthographic: matches!(pov.projection, Projection::Orthographic { .. }),
+            output_linear: linear,
+        }
+        .set(gl, s);
+        match frame.environment {
+            Some(env) => env.apply(gl, s, world_from_view),
+            None => s.set_bool(gl, "u_env.present", false),
+        }
         if lights.len() > MAX_LIGHTS {
             log::warn!(
                 "{} lights; the shader takes the first {MAX_LIGHTS}",
@@ -253,15 +282,13 @@ impl PbrPass {
         let n = lights.len().min(MAX_LIGHTS);
         s.set_i32(gl, "u_light_count", n as i32);
         for (i, l) in lights.iter().take(n).enumerate() {
-            let (kind, v) = match l.kind {
-                LightKind::Directional => {
-                    (0, pov.view.transform_vector3(l.vector).normalize_or_zero())
-                }
-                LightKind::Point => (1, pov.view.transform_point3(l.vector)),
+            let v = match l.kind {
+                LightKind::Directional => pov.view.transform_vector3(l.vector).normalize_or_zero(),
+                LightKind::Point => pov.view.transform_point3(l.vector),
             };
-            s.set_i32(gl, &format!("u_light_kind[{i}]"), kind);
-            s.set_vec3(gl, &format!("u_light_vector[{i}]"), v.as_vec3());
-            s.set_vec3(gl, &format!("u_light_radiance[{i}]"), l.radiance);
+            s.set_i32(gl, &format!("u_lights[{i}].kind"), l.kind.glsl() as i32);
+            s.set_vec3(gl, &format!("u_lights[{i}].vector"), v.as_vec3());
+            s.set_vec3(gl, &format!("u_lights[{i}].radiance"), l.radiance);
         }
         for item in items {
             // Composed in float64 so a mesh far from the origin keeps its precision.
