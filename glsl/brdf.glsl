@@ -1,6 +1,7 @@
 // Cook-Torrance BRDF terms, one small function per equation of the thesis (chapter 4).
 // Every term has a Rust mirror in src/render/brdf.rs with the same formulas; the test
-// tests/render_glsl_brdf.rs evaluates these functions on the GPU and compares.
+// tests/render_gl.rs (glsl_brdf_agrees_with_the_rust_mirror, through brdf_probe.frag)
+// evaluates these functions on the GPU and compares.
 
 const float PI = 3.14159265358979323846;
 // Guards: no term may divide by zero or give NaN at grazing angles or roughness 0.

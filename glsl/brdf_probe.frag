@@ -1,6 +1,7 @@
 #version 450 core
 // Test pass: evaluates brdf.glsl and tonemap.glsl at the inputs of one texel each, so the
-// GPU's results can be compared with the Rust mirror (tests/render_glsl_brdf.rs).
+// GPU's results can be compared with the Rust mirror (src/render/brdf.rs) in tests/render_gl.rs
+// (glsl_brdf_agrees_with_the_rust_mirror).
 
 #include "brdf.glsl"
 #include "tonemap.glsl"

@@ -52,9 +52,9 @@ pub struct KernelBytes {
 
 /// The byte floor of the chain for a mesh of `n` vertices, `nf` faces, `nnz` 1-ring entries
 /// and `nvf` vertex→face entries: Laplacian = positions in + out, one CSR offset and the
-/// neighbour ids (DESIGN: ≈ 60 B/vertex at float4 and ~6 neighbours); face normals = positions
-/// in, 3 indices, a normal out per face; vertex normals = the vertex→face CSR, face normals
-/// in, a normal out per vertex.
+/// neighbour ids (≈ 60 B/vertex at float4 and ~6 neighbours: 16 + 16 + 4 + 6·4); face
+/// normals = positions in, 3 indices, a normal out per face; vertex normals = the
+/// vertex→face CSR, face normals in, a normal out per vertex.
 pub fn kernel_bytes(precision: Precision, n: u64, nf: u64, nnz: u64, nvf: u64) -> KernelBytes {
     let r4 = precision.real4_bytes() as u64;
     KernelBytes {

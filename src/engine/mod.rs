@@ -2,8 +2,8 @@
 //!
 //! A component's `start` runs once before its first `update`; `update` runs every frame
 //! before rendering. The components that make a picture (Camera, MeshRenderer, Light) are
-//! read by [`Scene::render`]; others (OrbitController, and later MeshSmoothing, which writes
-//! new positions and normals into its mesh's VBOs) only act in `update`.
+//! read by [`Scene::render`]; others (OrbitController, and MeshSmoothing, which smooths its
+//! mesh's GL vertex buffers in place through OpenCL) only act in `update`.
 
 pub mod actor;
 pub mod component;
