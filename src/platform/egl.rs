@@ -69,7 +69,8 @@ impl EglHeadless {
             .with_api(Api::OPENGL)
             .with_surface_type(ConfigSurfaceTypes::empty())
             .build();
-        // SAFETY: the template carries no window handle.
+        // SAFETY: the template carries no window handle, so no raw window pointer must stay
+        // valid (glutin's only precondition).
         let config = unsafe { display.find_configs(template) }
             .map_err(|e| err("finding an EGL config", e))?
             .next()
@@ -78,7 +79,8 @@ impl EglHeadless {
             .with_context_api(ContextApi::OpenGl(Some(Version::new(4, 5))))
             .with_profile(GlProfile::Core)
             .build(None);
-        // SAFETY: config comes from this display; no window handle.
+        // SAFETY: the config comes from this display, and no window handle is involved (glutin's
+        // preconditions for create_context).
         let not_current = unsafe { display.create_context(&config, &attributes) }
             .map_err(|e| err("creating a GL 4.5 core context", e))?;
         let context = not_current

@@ -73,7 +73,9 @@ impl OsMesaHeadless {
                     tried.join("; ")
                 ))
             })?;
-        // SAFETY: the symbol types are those of GL/osmesa.h.
+        // SAFETY: each symbol is looked up by its exact name and the target types spell their
+        // GL/osmesa.h signatures; `library` is stored in the returned value, so the pointers stay
+        // valid as long as they can be called.
         let (create, make_current_fn, destroy_fn, get_proc) = unsafe {
             let sym = |name: &[u8]| -> Result<*const c_void, PlatformError> {
                 library
@@ -169,7 +171,8 @@ impl OsMesaHeadless {
     }
 
     pub fn make_current(&self) -> Result<(), PlatformError> {
-        // SAFETY: context and buffer are alive as long as self.
+        // SAFETY: context and buffer are fields of `self`, so both are alive; the buffer holds
+        // BUFFER_SIDE² RGBA8 texels, the size passed.
         let ok = unsafe {
             (self.make_current_fn)(
                 self.context,

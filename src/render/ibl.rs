@@ -315,7 +315,7 @@ pub fn compute_dfg_gpu(
             Ok(px.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
         }
     });
-    // SAFETY: objects of this context.
+    // SAFETY: the texture was created above on the current context and is not used again.
     unsafe { gl.delete_texture(texture) };
     shader.destroy(gl);
     result
@@ -591,7 +591,7 @@ impl Environment {
     }
 
     pub fn destroy(&self, gl: &glow::Context) {
-        // SAFETY: objects of this context.
+        // SAFETY: names this value created on the current context; nothing draws with them after.
         unsafe {
             gl.delete_texture(self.source);
             gl.delete_texture(self.prefiltered);

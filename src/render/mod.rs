@@ -3,6 +3,14 @@
 //! Every frame goes through [`pbr::PbrPass::render`] into a caller-given
 //! [`target::RenderTarget`] (a window's default framebuffer or an offscreen FBO), so the
 //! viewer, `pbrcl render` and the golden-image tests share one code path.
+//!
+//! Unsafe GL: glow's calls are `unsafe` because the driver trusts its caller. Every call here
+//! relies on the same two facts, which the public API keeps: the `glow::Context` passed in is
+//! current on this thread (the platform module makes it so and never shares it across
+//! threads), and every object name belongs to that context (each type creates its own and
+//! deletes only those). GL ignores deleting a name twice and reports, rather than faults on, a
+//! wrong enum. The `SAFETY` notes say what a block needs beyond that: sizes of the memory a
+//! call reads or writes, and the objects that must be bound.
 
 pub mod brdf;
 pub mod camera;

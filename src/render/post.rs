@@ -129,7 +129,8 @@ impl PostProcessor {
         samples: u32,
     ) -> Result<(), RenderError> {
         let (w, h) = (width as i32, height as i32);
-        // SAFETY: objects of this context, storage of the requested size.
+        // SAFETY: names of this context; the textures are re-allocated at the new size before
+        // any attachment or blit uses them.
         unsafe {
             if self.size != (width, height, samples) {
                 gl.delete_texture(self.hdr);
@@ -257,7 +258,7 @@ impl PostProcessor {
     }
 
     pub fn destroy(&self, gl: &glow::Context) {
-        // SAFETY: objects of this context.
+        // SAFETY: names this value created on the current context; nothing draws with them after.
         unsafe {
             gl.delete_framebuffer(self.draw_fbo);
             gl.delete_framebuffer(self.resolve_fbo);

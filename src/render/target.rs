@@ -216,7 +216,7 @@ impl Framebuffer {
     }
 
     pub fn destroy(&self, gl: &glow::Context) {
-        // SAFETY: objects of this context.
+        // SAFETY: names this value created on the current context; nothing draws with them after.
         unsafe {
             gl.delete_framebuffer(self.draw);
             for r in &self.draw_color {
