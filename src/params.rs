@@ -70,7 +70,10 @@ impl Method {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(ParamError(format!("{name} = {v} is not a finite number")))
+                Err(ParamError(format!(
+                    "{name} = {} is not a finite number",
+                    num(v)
+                )))
             }
         };
         match *self {
@@ -79,19 +82,25 @@ impl Method {
                 finite("μ (--mu)", mu)?;
                 if lambda <= 0.0 {
                     return Err(ParamError(format!(
-                        "λ = {lambda} must be > 0 (Taubin needs 0 < λ < −μ; try --lambda 0.5)"
+                        "λ = {} must be > 0 (Taubin needs 0 < λ < −μ; try --lambda 0.5)",
+                        num(lambda)
                     )));
                 }
                 if mu >= 0.0 {
                     return Err(ParamError(format!(
-                        "μ = {mu} must be < 0 (Taubin needs 0 < λ < −μ; try --mu -0.53)"
+                        "μ = {} must be < 0 (Taubin needs 0 < λ < −μ; try --mu -0.53)",
+                        num(mu)
                     )));
                 }
                 if -mu <= lambda {
                     return Err(ParamError(format!(
-                        "|μ| = {} must exceed λ = {lambda} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian; try --mu {:.3})",
-                        -mu,
-                        -(lambda * 1.06)
+                        "|μ| = {} must exceed λ = {} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian; {})",
+                        num(-mu),
+                        num(lambda),
+                        match suggest_beyond(-(lambda * 1.06), lambda) {
+                            Some(m) => format!("try --mu {m}"),
+                            None => "try the defaults --lambda 0.5 --mu -0.53".into(),
+                        }
                     )));
                 }
             }
@@ -99,7 +108,8 @@ impl Method {
                 finite("λ (--lambda)", lambda)?;
                 if lambda <= 0.0 {
                     return Err(ParamError(format!(
-                        "λ = {lambda} must be > 0 (try --lambda 0.5)"
+                        "λ = {} must be > 0 (try --lambda 0.5)",
+                        num(lambda)
                     )));
                 }
             }
@@ -111,10 +121,30 @@ impl Method {
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Method::Taubin { lambda, mu } => write!(f, "taubin (λ={lambda}, μ={mu})"),
-            Method::Gaussian { lambda } => write!(f, "gaussian (λ={lambda})"),
+            Method::Taubin { lambda, mu } => {
+                write!(f, "taubin (λ={}, μ={})", num(*lambda), num(*mu))
+            }
+            Method::Gaussian { lambda } => write!(f, "gaussian (λ={})", num(*lambda)),
         }
     }
+}
+
+/// A number as a user reads it in a message: Rust's shortest round-trip form where that is
+/// short, scientific notation where the magnitude is extreme (`1e300`, not 301 digits).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `v` rounded to three significant digits and printed by [`num`], if the rounded value is
+/// still beyond `limit` in magnitude (so a suggested fix is itself valid); else `None`.
+pub fn suggest_beyond(v: f64, limit: f64) -> Option<String> {
+    let rounded: f64 = format!("{v:.2e}").parse().ok()?;
+    (rounded.is_finite() && rounded.abs() > limit.abs()).then(|| num(rounded))
 }
 
 /// A parameter the user gave that cannot be used.
@@ -159,5 +189,43 @@ mod tests {
         .validate()
         .is_err());
         assert!(Method::Gaussian { lambda: -1.0 }.validate().is_err());
+    }
+
+    #[test]
+    fn extreme_numbers_print_in_scientific_notation() {
+        assert_eq!(num(1e300), "1e300");
+        assert_eq!(num(-1.5e-300), "-1.5e-300");
+        assert_eq!(num(0.53), "0.53");
+        assert_eq!(num(0.0), "0");
+        let e = Method::Taubin {
+            lambda: 1e-300,
+            mu: -1e-301,
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.len() < 200, "{e}");
+        assert!(e.contains("try --mu -1.06e-300"), "{e}");
+        let e = Method::Taubin {
+            lambda: 1e300,
+            mu: -1.0,
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("λ = 1e300") && e.len() < 200, "{e}");
+    }
+
+    #[test]
+    fn a_suggested_mu_is_itself_valid() {
+        // Fixed-point "{:.3}" once suggested --mu -0.001 for λ = 0.001 (|μ| = λ: refused).
+        for lambda in [1e-3, 0.01, 0.5, 0.9, 7.0, 1e-12, 1e12] {
+            let m = suggest_beyond(-(lambda * 1.06), lambda).unwrap();
+            let mu: f64 = m.parse().unwrap();
+            assert!(
+                Method::Taubin { lambda, mu }.validate().is_ok(),
+                "λ {lambda}: suggested {m}"
+            );
+        }
     }
 }

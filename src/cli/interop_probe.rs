@@ -45,10 +45,10 @@ pub struct InteropProbeArgs {
     #[arg(long, value_enum, default_value_t = Layout::default())]
     pub layout: Layout,
     /// Smoothing frames for the bit-exact comparison.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
     pub frames: usize,
     /// Bare acquire/release cycles for the overhead figure.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, allow_negative_numbers = true)]
     pub cycles: usize,
     /// Compare two PNGs and exit.
     #[arg(long, num_args = 2, value_names = ["A", "B"])]

@@ -37,7 +37,7 @@ pub enum MeshCommand {
         input: PathBuf,
         #[arg(short, long)]
         output: PathBuf,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
         levels: u32,
     },
     /// Write a deterministic test surface.
@@ -47,14 +47,48 @@ pub enum MeshCommand {
         #[arg(short, long)]
         output: PathBuf,
         /// Icosphere level (10·4^level + 2 vertices) or grid resolution.
-        #[arg(long, default_value_t = 6)]
+        #[arg(long, default_value_t = 6, allow_negative_numbers = true)]
         level: u32,
         /// Noise σ relative to the radius.
-        #[arg(long, default_value_t = 0.01)]
+        #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
         sigma: f64,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
         seed: u64,
     },
+}
+
+/// The finest `--level` of each surface (sphere: 2.6M vertices; torus: 1024×512; height
+/// field: 2048²): one step finer no longer fits a float32 GL buffer comfortably.
+fn max_level(surface: Surface) -> u32 {
+    match surface {
+        Surface::NoisySphere => 9,
+        Surface::Torus => 6,
+        Surface::HeightField => 8,
+    }
+}
+
+/// Refuses generator parameters that would write NaN, coordinates pbrcl itself refuses, or
+/// silently a different mesh (levels used to be clamped without a word).
+fn check_generate(surface: Surface, level: u32, sigma: f64) -> anyhow::Result<()> {
+    let max = max_level(surface);
+    if level > max {
+        anyhow::bail!(
+            "--level {level} is too fine for {}\n  fix: use 0 to {max}",
+            surface
+                .to_possible_value()
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default()
+        );
+    }
+    if !(sigma.is_finite() && (0.0..=generate::MAX_SIGMA).contains(&sigma)) {
+        anyhow::bail!(
+            "--sigma {}: the noise σ must be a finite number from 0 to {} (relative to the \
+             surface's size; beyond it the surface folds through itself)\n  fix: e.g. --sigma 0.01",
+            pbrcl::params::num(sigma),
+            generate::MAX_SIGMA
+        );
+    }
+    Ok(())
 }
 
 pub fn run(args: MeshArgs) -> anyhow::Result<()> {
@@ -93,20 +127,12 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             sigma,
             seed,
         } => {
+            check_generate(surface, level, sigma)?;
             let out = write::AtomicOutput::create(&output)?;
             let m = match surface {
-                Surface::NoisySphere => {
-                    if level > 9 {
-                        anyhow::bail!("--level {level} is too fine\n  fix: use 0 to 9 (level 9 = 2.6M vertices)");
-                    }
-                    generate::noisy_sphere(level, 1.0, sigma, seed)
-                }
-                Surface::Torus => {
-                    generate::torus(16 << level.min(6), 8 << level.min(6), 1.0, 0.3, sigma, seed)
-                }
-                Surface::HeightField => {
-                    generate::height_field((8u32 << level.min(8)).max(2), sigma, seed)
-                }
+                Surface::NoisySphere => generate::noisy_sphere(level, 1.0, sigma, seed),
+                Surface::Torus => generate::torus(16 << level, 8 << level, 1.0, 0.3, sigma, seed),
+                Surface::HeightField => generate::height_field(8u32 << level, sigma, seed),
             };
             (m, (out, output))
         }

@@ -23,18 +23,23 @@ pub struct RenderArgs {
     /// Output PNG.
     #[arg(short, long, default_value = "render.png")]
     pub output: PathBuf,
-    #[arg(long, default_value_t = 1920)]
+    #[arg(long, default_value_t = 1920, allow_negative_numbers = true)]
     pub width: u32,
-    #[arg(long, default_value_t = 1080)]
+    #[arg(long, default_value_t = 1080, allow_negative_numbers = true)]
     pub height: u32,
     /// MSAA samples (1 = off).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true)]
     pub samples: u32,
     /// Headless GL: EGL device platform, OSMesa, or the first that works.
     #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Smooth every mesh for N frames (one iteration each) before rendering; 0 = off.
-    #[arg(long, default_value_t = 0, value_name = "N")]
+    #[arg(
+        long,
+        default_value_t = 0,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
     pub smooth: usize,
     /// How CL reaches the GL buffers: the first that works, or one backend (an error if it
     /// cannot work here).
@@ -47,10 +52,13 @@ pub struct RenderArgs {
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if args.width == 0 || args.height == 0 {
         anyhow::bail!(
-            "--width and --height must be at least 1 (got {}×{})",
+            "--width and --height must be at least 1 (got {}×{})\n  fix: e.g. --width 1920 --height 1080",
             args.width,
             args.height
         );
+    }
+    if args.samples == 0 {
+        anyhow::bail!("--samples 0: give 1 (no MSAA) or more\n  fix: e.g. --samples 4");
     }
     if args.smooth > MAX_ITERATIONS {
         anyhow::bail!(
@@ -85,6 +93,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     };
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
+    check_frame_size(gl, &args)?;
     let pass = PbrPass::new(gl)?;
     let mut scene = match &args.input {
         None => scene_file::default_scene(gl)?,
@@ -131,6 +140,27 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     scene.destroy(gl);
     pass.destroy(gl);
     Ok(())
+}
+
+/// Refuses a size or sample count this GL cannot give, before any scene is loaded (the
+/// driver's own answer is an opaque "framebuffer incomplete" after the work).
+fn check_frame_size(gl: &glow::Context, args: &RenderArgs) -> anyhow::Result<()> {
+    let limits = pbrcl::render::target::SizeLimits::query(gl);
+    let (mw, mh) = limits.max_size();
+    limits.check_size(args.width, args.height).map_err(|e| {
+        anyhow::anyhow!(
+            "--width {} --height {}: {e}\n  fix: give --width 1 to {mw} and --height 1 to {mh}",
+            args.width,
+            args.height
+        )
+    })?;
+    limits.check_samples(args.samples).map_err(|e| {
+        anyhow::anyhow!(
+            "--samples {}: {e}\n  fix: give --samples 1 to {}",
+            args.samples,
+            limits.max_samples
+        )
+    })
 }
 
 /// Adds a MeshSmoothing next to every MeshRenderer whose GpuMesh no other actor draws.

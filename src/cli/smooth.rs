@@ -25,10 +25,10 @@ pub struct SmoothParams {
     #[arg(long, value_enum, default_value_t = MethodName::Taubin)]
     pub method: MethodName,
     /// λ, the shrinking step (0 < λ).
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub lambda: f64,
     /// μ, the inflating step (μ < −λ).
-    #[arg(long, default_value_t = -0.53, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = -0.53, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
     #[arg(long, value_enum, default_value_t = Weights::Uniform)]
@@ -170,7 +170,7 @@ pub struct SmoothArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Iterations (one Taubin iteration = one λ pass + one μ pass).
-    #[arg(long, short = 'n', default_value_t = 10)]
+    #[arg(long, short = 'n', default_value_t = 10, allow_negative_numbers = true)]
     pub iterations: usize,
     #[command(flatten)]
     pub params: SmoothParams,

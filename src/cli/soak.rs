@@ -19,10 +19,15 @@ use super::smooth::{choose_device, SmoothParams};
 pub struct SoakArgs {
     /// Input mesh; the 437k Stanford dragon (assets/big/dragon_437k.obj) when omitted.
     pub input: Option<PathBuf>,
-    #[arg(long, short = 'n', default_value_t = 100_000)]
+    #[arg(
+        long,
+        short = 'n',
+        default_value_t = 100_000,
+        allow_negative_numbers = true
+    )]
     pub iterations: usize,
     /// Print memory and a NaN check every this many iterations.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, allow_negative_numbers = true)]
     pub report: usize,
     #[command(flatten)]
     pub params: SmoothParams,

@@ -21,12 +21,17 @@ pub struct StabilityArgs {
     /// A mesh to analyse (.obj, .ply, .ply.gz); the embedded bunny when omitted.
     pub input: Option<PathBuf>,
     /// λ of the method to predict.
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub lambda: f64,
     /// μ (0 for Gaussian).
-    #[arg(long, default_value_t = -0.53, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = -0.53, allow_hyphen_values = true)]
     pub mu: f64,
-    #[arg(long, short = 'n', default_value_t = 100)]
+    #[arg(
+        long,
+        short = 'n',
+        default_value_t = 100,
+        allow_negative_numbers = true
+    )]
     pub iterations: usize,
     /// OpenCL device for k_max (and the grid's runs); cpu = the float64 reference.
     #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]

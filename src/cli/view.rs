@@ -15,18 +15,18 @@ pub struct ViewArgs {
     /// A scene (.toml) or a mesh (.obj, .ply, .ply.gz); none shows the embedded default scene.
     pub input: Option<PathBuf>,
     /// Window width in logical pixels (HiDPI screens get more physical ones).
-    #[arg(long, default_value_t = 1280)]
+    #[arg(long, default_value_t = 1280, allow_negative_numbers = true)]
     pub width: u32,
-    #[arg(long, default_value_t = 720)]
+    #[arg(long, default_value_t = 720, allow_negative_numbers = true)]
     pub height: u32,
     /// MSAA samples of the window (the closest the driver offers at or below; 1 = off).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true)]
     pub samples: u8,
     /// Don't wait for vertical blank (frame times then show the real cost).
     #[arg(long)]
     pub no_vsync: bool,
     /// Exit after this many frames (for tests and scripted screenshots).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub frames: Option<u64>,
     /// Save the last frame (with --frames) or the frame at exit as this PNG.
     #[arg(long)]
@@ -38,16 +38,18 @@ pub struct ViewArgs {
     #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
     /// Smoothing iterations per frame (+/− double and halve it).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub iterations_per_frame: usize,
     #[command(flatten)]
     pub params: SmoothParams,
 }
 
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
-    if args.width == 0 || args.height == 0 {
+    let max = pbrcl::platform::window::MAX_WINDOW_SIDE;
+    if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
         bail!(
-            "--width and --height must be at least 1 (got {}×{})",
+            "--width {} --height {}: a window may be 1 to {max} px a side (X11's limit; the \
+             GL limit is checked once the window is open)\n  fix: e.g. --width 1280 --height 720",
             args.width,
             args.height
         );
@@ -62,7 +64,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             args.iterations_per_frame
         );
     }
-    args.params.method().validate()?;
+    // Through job(): the same message and "fix:" line as smooth and render.
+    args.params.job(1)?;
     let p = &args.params;
     let kind = match p.method {
         MethodName::Taubin => MethodKind::Taubin,

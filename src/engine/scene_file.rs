@@ -39,13 +39,14 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use anyhow::{anyhow, bail, Context};
-use glam::{DQuat, DVec3, EulerRot, Vec3};
+use glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
 use serde::Deserialize;
 
 use super::actor::{Actor, Transform};
 use super::components::{Camera, Light, MeshRenderer, OrbitController};
 use super::scene::Scene;
 use crate::mesh::{generate, Mesh};
+use crate::params::num;
 use crate::render::material::{MaterialConstants, MaterialMaps};
 use crate::render::{
     Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material, PostSettings, Projection,
@@ -185,6 +186,7 @@ pub fn load_file(gl: &glow::Context, path: &Path) -> anyhow::Result<Scene> {
         .with_context(|| format!("{}: cannot read the scene", path.display()))?;
     let def = parse(&text, &path.display().to_string())?;
     build(gl, &def, path.parent().unwrap_or(Path::new(".")))
+        .with_context(|| path.display().to_string())
 }
 
 /// The embedded default scene.
@@ -244,6 +246,449 @@ pub fn build(gl: &glow::Context, def: &SceneDef, base: &Path) -> anyhow::Result<
     Loader::new(gl, base).build(def)
 }
 
+/// The largest distance (world units) a scene may name: positions, targets, camera planes,
+/// heights and fit sizes. Beyond it float32 view-space coordinates lose the scene.
+pub const MAX_DISTANCE: f64 = 1e9;
+/// The largest light quantity (intensity, colour component, exposure, ambient): radiance ×
+/// exposure must stay far from float32's 3.4e38 in the shader.
+pub const MAX_RADIANCE: f64 = 1e6;
+/// The smallest distance: near planes, heights and fit sizes below it reach float32's
+/// denormals in the projection and model matrices.
+pub const MIN_DISTANCE: f64 = 1e-9;
+/// The largest entry an actor's world matrix (its parents' transforms times its own) may
+/// have: float32 holds it with room for the view and projection products.
+pub const MAX_WORLD: f64 = 1e12;
+/// The largest far/near ratio of a perspective camera: a 24-bit depth buffer resolves depth
+/// ~ near·2²⁴, so beyond 10⁶ distant surfaces z-fight.
+pub const MAX_DEPTH_RATIO: f64 = 1e6;
+
+/// Everything a scene file sets that needs no GL, validated: what [`build`] uses, and what
+/// a test can check for finiteness without rendering.
+#[derive(Debug)]
+pub struct SceneSetup {
+    pub settings: RenderSettings,
+    pub post: PostSettings,
+    pub environment: Option<EnvironmentSettings>,
+    pub actors: Vec<ActorSetup>,
+    /// Legal but suspicious (a second camera, rotation_deg next to look_at, …).
+    pub warnings: Vec<String>,
+}
+
+/// One actor of a [`SceneSetup`].
+#[derive(Debug)]
+pub struct ActorSetup {
+    pub name: String,
+    pub transform: Transform,
+    pub camera: Option<Camera>,
+    pub orbit: Option<OrbitController>,
+    pub light: Option<Light>,
+    /// `mesh.fit`, when the actor has a mesh.
+    pub fit: Option<Option<f64>>,
+    pub material: Option<MaterialConstants>,
+    pub children: Vec<ActorSetup>,
+}
+
+/// A rejected value: where, which field, the value, the allowed range, and the fix.
+fn bad(at: &str, field: &str, value: &str, allowed: &str, fix: &str) -> anyhow::Error {
+    anyhow!("{at} {field} = {value}: allowed {allowed}\n  fix: {fix}")
+}
+
+/// `v` if finite and within `[lo, hi]` (`lo` excluded when `lo_open`), else an error naming it.
+fn in_range(
+    at: &str,
+    field: &str,
+    v: f64,
+    (lo, lo_open): (f64, bool),
+    hi: f64,
+    fix: &str,
+) -> anyhow::Result<f64> {
+    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
+    if ok {
+        return Ok(v);
+    }
+    let op = if lo_open { "<" } else { "≤" };
+    Err(bad(
+        at,
+        field,
+        &num(v),
+        &format!(
+            "a finite number with {} {op} {field} ≤ {}",
+            num(lo),
+            num(hi)
+        ),
+        fix,
+    ))
+}
+
+/// Each component of a 3-vector within `[lo, hi]` (finite).
+fn vec3_in(
+    at: &str,
+    field: &str,
+    v: [f64; 3],
+    lo: f64,
+    hi: f64,
+    fix: &str,
+) -> anyhow::Result<[f64; 3]> {
+    if v.iter().all(|x| x.is_finite() && (lo..=hi).contains(x)) {
+        return Ok(v);
+    }
+    Err(bad(
+        at,
+        field,
+        &format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2])),
+        &format!("three finite numbers from {} to {} each", num(lo), num(hi)),
+        fix,
+    ))
+}
+
+/// A float32 from the file as the float64 it was written as (0.1, not 0.10000000149011612),
+/// so messages quote the user's number.
+fn f32_num(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(f64::from(x))
+}
+
+fn f32x3(v: [f32; 3]) -> [f64; 3] {
+    v.map(f32_num)
+}
+
+fn colour(at: &str, field: &str, v: [f32; 3], hi: f64) -> anyhow::Result<Vec3> {
+    let fix = if hi <= 1.0 {
+        "give linear values from 0 to 1 (divide 8-bit values by 255), e.g. [0.8, 0.5, 0.3]"
+    } else {
+        "give linear RGB ≥ 0, e.g. [1.0, 0.95, 0.9]"
+    };
+    vec3_in(at, field, f32x3(v), 0.0, hi, fix)?;
+    Ok(Vec3::from(v))
+}
+
+fn position(at: &str, field: &str, v: [f64; 3]) -> anyhow::Result<DVec3> {
+    let m = MAX_DISTANCE;
+    vec3_in(
+        at,
+        field,
+        v,
+        -m,
+        m,
+        "give world coordinates within ±1e9, e.g. [0.0, 0.5, 4.0]",
+    )
+    .map(DVec3::from)
+}
+
+/// Validates every value of `def` and derives the GL-free part of the scene; errors name the
+/// table or actor, the field, the value and the allowed range.
+pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
+    let d = RenderSettings::default();
+    let s = &def.settings;
+    let radiance = |field: &str, v: Option<[f32; 3]>, default: Vec3| match v {
+        Some(v) => colour("[settings]", field, v, MAX_RADIANCE),
+        None => Ok(default),
+    };
+    let settings = RenderSettings {
+        exposure: match s.exposure {
+            Some(e) => in_range(
+                "[settings]",
+                "exposure",
+                f32_num(e),
+                (0.0, true),
+                MAX_RADIANCE,
+                "give a linear scale > 0, e.g. exposure = 1.0",
+            )? as f32,
+            None => d.exposure,
+        },
+        background: radiance("background", s.background, d.background)?,
+        ambient_sky: radiance("ambient_sky", s.ambient_sky, d.ambient_sky)?,
+        ambient_ground: radiance("ambient_ground", s.ambient_ground, d.ambient_ground)?,
+        up: d.up,
+    };
+    let environment = match &def.environment {
+        None => None,
+        Some(e) => {
+            let d = EnvironmentSettings::default();
+            let intensity = match e.intensity {
+                Some(i) => in_range(
+                    "[environment]",
+                    "intensity",
+                    f32_num(i),
+                    (0.0, false),
+                    MAX_RADIANCE,
+                    "use a finite number ≥ 0 (1.0 = the map as stored)",
+                )? as f32,
+                None => d.intensity,
+            };
+            Some(EnvironmentSettings {
+                intensity,
+                skybox: e.skybox.unwrap_or(d.skybox),
+                energy_compensation: e.energy_compensation.unwrap_or(d.energy_compensation),
+            })
+        }
+    };
+    let p = &def.post;
+    let dp = PostSettings::default();
+    let post = PostSettings {
+        bloom: p.bloom.unwrap_or(dp.bloom),
+        bloom_strength: match p.bloom_strength {
+            Some(b) => in_range(
+                "[post]",
+                "bloom_strength",
+                f32_num(b),
+                (0.0, false),
+                1.0,
+                "use a share between 0 and 1, e.g. bloom_strength = 0.04",
+            )? as f32,
+            None => dp.bloom_strength,
+        },
+        white_balance_k: match p.white_balance_k {
+            Some(t) => Some(in_range(
+                "[post]",
+                "white_balance_k",
+                f32_num(t),
+                (1000.0, false),
+                40_000.0,
+                "use a colour temperature in kelvin, e.g. white_balance_k = 6504.0 (D65)",
+            )? as f32),
+            None => None,
+        },
+    };
+    let mut walk = Walk::default();
+    let mut actors = Vec::with_capacity(def.actor.len());
+    for (i, a) in def.actor.iter().enumerate() {
+        actors.push(walk.actor(a, &format!("actor[{i}]"), DMat4::IDENTITY)?);
+    }
+    Ok(SceneSetup {
+        settings,
+        post,
+        environment,
+        actors,
+        warnings: walk.warnings,
+    })
+}
+
+/// The actor tree walk of [`setup`]: remembers the first camera (the one that renders).
+#[derive(Default)]
+struct Walk {
+    first_camera: Option<String>,
+    warnings: Vec<String>,
+}
+
+impl Walk {
+    fn actor(&mut self, a: &ActorDef, index: &str, parent: DMat4) -> anyhow::Result<ActorSetup> {
+        let name = a.name.clone().unwrap_or_else(|| index.to_string());
+        let at = match &a.name {
+            Some(n) => format!("{index} \"{n}\":"),
+            None => format!("{index}:"),
+        };
+        let at = at.as_str();
+        let position = position(at, "position", a.position.unwrap_or([0.0; 3]))?;
+        let mut t = Transform {
+            translation: position,
+            ..Default::default()
+        };
+        if let Some(r) = a.rotation_deg {
+            let [x, y, z] = vec3_in(
+                at,
+                "rotation_deg",
+                r,
+                -1e6,
+                1e6,
+                "give angles in degrees, e.g. [-35.0, 40.0, 0.0]",
+            )?;
+            t.rotation = DQuat::from_euler(
+                EulerRot::ZYX,
+                z.to_radians(),
+                y.to_radians(),
+                x.to_radians(),
+            );
+        }
+        if let Some(target) = a.look_at {
+            let target = self::position(at, "look_at", target)?;
+            if (target - position).length() < 1e-9 * (1.0 + position.length()) {
+                return Err(bad(
+                    at,
+                    "look_at",
+                    &format!("[{}, {}, {}]", num(target.x), num(target.y), num(target.z)),
+                    "a point other than position",
+                    "move look_at or position apart, or give rotation_deg instead",
+                ));
+            }
+            if a.rotation_deg.is_some() {
+                self.warnings.push(format!(
+                    "{at} rotation_deg is ignored: look_at sets the rotation"
+                ));
+            }
+            let up = if (target - position).normalize().cross(DVec3::Y).length() < 1e-6 {
+                DVec3::Z
+            } else {
+                DVec3::Y
+            };
+            t = Transform::looking_at(position, target, up);
+        }
+        let scale_fix = "give a scale with 1e-9 ≤ |scale| ≤ 1e9 (negative mirrors), e.g. 1.0";
+        let scale_ok = |s: f64| s.is_finite() && (1e-9..=1e9).contains(&s.abs());
+        t.scale = match a.scale {
+            None => DVec3::ONE,
+            Some(ScaleDef::Uniform(s)) if scale_ok(s) => DVec3::splat(s),
+            Some(ScaleDef::Axes(s)) if s.iter().all(|&x| scale_ok(x)) => DVec3::from(s),
+            Some(ScaleDef::Uniform(s)) => {
+                return Err(bad(at, "scale", &num(s), "1e-9 ≤ |scale| ≤ 1e9", scale_fix))
+            }
+            Some(ScaleDef::Axes(s)) => {
+                return Err(bad(
+                    at,
+                    "scale",
+                    &format!("[{}, {}, {}]", num(s[0]), num(s[1]), num(s[2])),
+                    "1e-9 ≤ |scale| ≤ 1e9 on each axis",
+                    scale_fix,
+                ))
+            }
+        };
+        let world = parent * t.matrix();
+        let largest = world
+            .to_cols_array()
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        if largest > MAX_WORLD || !largest.is_finite() {
+            return Err(bad(
+                at,
+                "world transform",
+                &format!("an entry of {}", num(largest)),
+                &format!(
+                    "entries up to {} (its parents' scale and position times its own)",
+                    num(MAX_WORLD)
+                ),
+                "smaller scales or positions along this actor's chain of parents",
+            ));
+        }
+        let camera = match &a.camera {
+            Some(c) => {
+                match &self.first_camera {
+                    None => self.first_camera = Some(name.clone()),
+                    Some(first) => self.warnings.push(format!(
+                        "{at} a second camera: only the first one (\"{first}\") renders"
+                    )),
+                }
+                Some(camera(c, at)?)
+            }
+            None => None,
+        };
+        let orbit = match &a.orbit {
+            Some(o) => {
+                let target = self::position(at, "orbit.target", o.target.unwrap_or([0.0; 3]))?;
+                let yaw_speed = in_range(
+                    at,
+                    "orbit.yaw_speed_deg",
+                    o.yaw_speed_deg.unwrap_or(0.0),
+                    (-1e6, false),
+                    1e6,
+                    "give degrees per second, e.g. 10.0",
+                )?;
+                let d = position - target;
+                let distance = d.length().max(1e-6);
+                Some(OrbitController {
+                    target,
+                    distance,
+                    yaw: d.x.atan2(d.z),
+                    pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
+                    yaw_speed: yaw_speed.to_radians(),
+                })
+            }
+            None => None,
+        };
+        let light = match &a.light {
+            Some(l) => {
+                let color = colour(at, "light.color", l.color.unwrap_or([1.0; 3]), MAX_RADIANCE)?;
+                let intensity = in_range(
+                    at,
+                    "light.intensity",
+                    f32_num(l.intensity.unwrap_or(1.0)),
+                    (0.0, false),
+                    MAX_RADIANCE,
+                    "give a finite intensity ≥ 0, e.g. intensity = 3.0",
+                )? as f32;
+                Some(match l.kind.as_str() {
+                    "directional" => Light::directional(color, intensity),
+                    "point" => Light::point(color, intensity),
+                    k => {
+                        return Err(bad(
+                            at,
+                            "light.kind",
+                            &format!("\"{k}\""),
+                            "\"directional\" or \"point\"",
+                            "kind = \"directional\"",
+                        ))
+                    }
+                })
+            }
+            None => None,
+        };
+        let fit = match &a.mesh {
+            Some(m) => Some(match m.fit {
+                Some(f) => Some(in_range(
+                    at,
+                    "mesh.fit",
+                    f,
+                    (MIN_DISTANCE, false),
+                    MAX_DISTANCE,
+                    "give the bounding-box diagonal in world units, e.g. fit = 2.0",
+                )?),
+                None => None,
+            }),
+            None => None,
+        };
+        let material = match (&a.material, &a.mesh) {
+            (Some(_), None) => {
+                return Err(anyhow!(
+                    "{at} a material without a mesh\n  fix: add mesh = {{ path = … }} or drop the material"
+                ))
+            }
+            (m, Some(_)) => Some(material_constants(m.as_ref(), at)?),
+            (None, None) => None,
+        };
+        let mut children = Vec::with_capacity(a.children.len());
+        for (i, c) in a.children.iter().enumerate() {
+            children.push(self.actor(c, &format!("{index}.children[{i}]"), world)?);
+        }
+        Ok(ActorSetup {
+            name,
+            transform: t,
+            camera,
+            orbit,
+            light,
+            fit,
+            material,
+            children,
+        })
+    }
+}
+
+fn material_constants(m: Option<&MaterialDef>, at: &str) -> anyhow::Result<MaterialConstants> {
+    let d = MaterialConstants::default();
+    let Some(m) = m else {
+        return Ok(d);
+    };
+    let unit = |field: &str, v: Option<f32>, default: f32| -> anyhow::Result<f32> {
+        match v {
+            Some(v) => Ok(in_range(
+                at,
+                field,
+                f32_num(v),
+                (0.0, false),
+                1.0,
+                "give a value from 0 to 1",
+            )? as f32),
+            None => Ok(default),
+        }
+    };
+    Ok(MaterialConstants {
+        albedo: match m.albedo {
+            Some(a) => colour(at, "material.albedo", a, 1.0)?,
+            None => d.albedo,
+        },
+        metallic: unit("material.metallic", m.metallic, d.metallic)?,
+        roughness: unit("material.roughness", m.roughness, d.roughness)?,
+        ao: unit("material.ao", m.ao, d.ao)?,
+    })
+}
+
 struct Loader<'a> {
     gl: &'a glow::Context,
     base: PathBuf,
@@ -262,141 +707,58 @@ impl<'a> Loader<'a> {
     }
 
     fn build(mut self, def: &SceneDef) -> anyhow::Result<Scene> {
-        let d = RenderSettings::default();
-        let s = &def.settings;
-        let settings = RenderSettings {
-            exposure: s.exposure.unwrap_or(d.exposure),
-            background: s.background.map(Vec3::from).unwrap_or(d.background),
-            ambient_sky: s.ambient_sky.map(Vec3::from).unwrap_or(d.ambient_sky),
-            ambient_ground: s.ambient_ground.map(Vec3::from).unwrap_or(d.ambient_ground),
-            up: d.up,
-        };
+        // Every value is checked before anything is loaded or allocated.
+        let setup = setup(def)?;
+        self.warnings.extend(setup.warnings);
         let mut root = Actor::new("scene");
-        for (i, a) in def.actor.iter().enumerate() {
-            root.children.push(self.actor(a, &format!("actor[{i}]"))?);
+        for (a, s) in def.actor.iter().zip(setup.actors) {
+            root.children.push(self.actor(a, s)?);
         }
-        let mut scene = Scene::new(root, settings);
+        let mut scene = Scene::new(root, setup.settings);
         // Only a scene that names an environment allocates any IBL object.
-        if let Some(e) = &def.environment {
-            scene.environment = Some(Rc::new(self.environment(e)?));
+        if let (Some(e), Some(settings)) = (&def.environment, setup.environment) {
+            scene.environment = Some(Rc::new(self.environment(e, settings)?));
         }
-        let p = &def.post;
-        let dp = PostSettings::default();
-        scene.post = PostSettings {
-            bloom: p.bloom.unwrap_or(dp.bloom),
-            bloom_strength: p.bloom_strength.unwrap_or(dp.bloom_strength),
-            white_balance_k: p.white_balance_k,
-        };
-        if !(0.0..=1.0).contains(&scene.post.bloom_strength) {
-            bail!(
-                "[post] bloom_strength = {}: use a share between 0 and 1 (e.g. 0.04)",
-                scene.post.bloom_strength
-            );
-        }
-        if let Some(t) = scene.post.white_balance_k {
-            if !(1000.0..=40_000.0).contains(&t) {
-                bail!(
-                    "[post] white_balance_k = {t}: use a colour temperature in kelvin (1667–25000)"
-                );
-            }
-        }
+        scene.post = setup.post;
         scene.warnings = self.warnings;
         Ok(scene)
     }
 
-    fn actor(&mut self, a: &ActorDef, at: &str) -> anyhow::Result<Actor> {
-        let name = a.name.clone().unwrap_or_else(|| at.to_string());
-        let mut actor = Actor::new(name.clone());
-        let position = DVec3::from(a.position.unwrap_or([0.0; 3]));
-        let mut t = Transform {
-            translation: position,
-            ..Default::default()
-        };
-        if let Some([x, y, z]) = a.rotation_deg {
-            t.rotation = DQuat::from_euler(
-                EulerRot::ZYX,
-                z.to_radians(),
-                y.to_radians(),
-                x.to_radians(),
-            );
+    fn actor(&mut self, a: &ActorDef, s: ActorSetup) -> anyhow::Result<Actor> {
+        let mut actor = Actor::new(s.name.clone());
+        actor.transform = s.transform;
+        if let Some(c) = s.camera {
+            actor.components.push(Box::new(c));
         }
-        if let Some(target) = a.look_at {
-            let target = DVec3::from(target);
-            if (target - position).length() < 1e-12 {
-                bail!("{name}: look_at equals position");
-            }
-            let up = if (target - position).normalize().cross(DVec3::Y).length() < 1e-6 {
-                DVec3::Z
-            } else {
-                DVec3::Y
-            };
-            t = Transform::looking_at(position, target, up);
+        if let Some(o) = s.orbit {
+            actor.components.push(Box::new(o));
         }
-        t.scale = match a.scale {
-            None => DVec3::ONE,
-            Some(ScaleDef::Uniform(s)) => DVec3::splat(s),
-            Some(ScaleDef::Axes(s)) => DVec3::from(s),
-        };
-        actor.transform = t;
-        if let Some(c) = &a.camera {
-            actor.components.push(Box::new(camera(c, &name)?));
+        if let Some(l) = s.light {
+            actor.components.push(Box::new(l));
         }
-        if let Some(o) = &a.orbit {
-            let target = DVec3::from(o.target.unwrap_or([0.0; 3]));
-            let d = position - target;
-            let distance = d.length().max(1e-6);
-            actor.components.push(Box::new(OrbitController {
-                target,
-                distance,
-                yaw: d.x.atan2(d.z),
-                pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
-                yaw_speed: o.yaw_speed_deg.unwrap_or(0.0).to_radians(),
-            }));
-        }
-        if let Some(l) = &a.light {
-            let color = Vec3::from(l.color.unwrap_or([1.0; 3]));
-            let intensity = l.intensity.unwrap_or(1.0);
-            let light = match l.kind.as_str() {
-                "directional" => Light::directional(color, intensity),
-                "point" => Light::point(color, intensity),
-                k => bail!("{name}: light kind \"{k}\": use \"directional\" or \"point\""),
-            };
-            actor.components.push(Box::new(light));
-        }
-        if let Some(m) = &a.mesh {
+        if let (Some(m), Some(fit)) = (&a.mesh, s.fit) {
             let mesh = self
                 .mesh(&m.path)
-                .with_context(|| format!("{name}: mesh {}", m.path))?;
-            let material = Rc::new(self.material(a.material.as_ref()));
-            let renderer = match m.fit {
+                .with_context(|| format!("{}: mesh {}", s.name, m.path))?;
+            let constants = s.material.unwrap_or_default();
+            let material = Rc::new(self.material(constants, a.material.as_ref()));
+            let renderer = match fit {
                 Some(size) => MeshRenderer::fitted(mesh, material, size),
                 None => MeshRenderer::new(mesh, material),
             };
             actor.components.push(Box::new(renderer));
-        } else if a.material.is_some() {
-            bail!("{name}: a material without a mesh");
         }
-        for (i, c) in a.children.iter().enumerate() {
-            actor
-                .children
-                .push(self.actor(c, &format!("{at}.children[{i}]"))?);
+        for (c, cs) in a.children.iter().zip(s.children) {
+            actor.children.push(self.actor(c, cs)?);
         }
         Ok(actor)
     }
 
-    fn environment(&self, e: &EnvironmentDef) -> anyhow::Result<Environment> {
-        let d = EnvironmentSettings::default();
-        let settings = EnvironmentSettings {
-            intensity: e.intensity.unwrap_or(d.intensity),
-            skybox: e.skybox.unwrap_or(d.skybox),
-            energy_compensation: e.energy_compensation.unwrap_or(d.energy_compensation),
-        };
-        if !(settings.intensity.is_finite() && settings.intensity >= 0.0) {
-            bail!(
-                "[environment] intensity = {}: use a finite number ≥ 0 (1.0 = the map as stored)",
-                settings.intensity
-            );
-        }
+    fn environment(
+        &self,
+        e: &EnvironmentDef,
+        settings: EnvironmentSettings,
+    ) -> anyhow::Result<Environment> {
         let env = match e.path.as_str() {
             "builtin:uniform" => {
                 Environment::new(self.gl, &EquirectImage::uniform([1.0; 3]), settings)
@@ -446,16 +808,9 @@ impl<'a> Loader<'a> {
         Ok(gpu)
     }
 
-    fn material(&mut self, m: Option<&MaterialDef>) -> Material {
+    fn material(&mut self, constants: MaterialConstants, m: Option<&MaterialDef>) -> Material {
         let Some(m) = m else {
-            return Material::constant(MaterialConstants::default());
-        };
-        let d = MaterialConstants::default();
-        let constants = MaterialConstants {
-            albedo: m.albedo.map(Vec3::from).unwrap_or(d.albedo),
-            metallic: m.metallic.unwrap_or(d.metallic),
-            roughness: m.roughness.unwrap_or(d.roughness),
-            ao: m.ao.unwrap_or(d.ao),
+            return Material::constant(constants);
         };
         let r = |p: &Option<String>| p.as_deref().map(|p| self.resolve(p));
         let maps = MaterialMaps {
@@ -476,28 +831,88 @@ fn upload(gl: &glow::Context, mesh: &Mesh) -> anyhow::Result<GpuMesh> {
     GpuMesh::upload(gl, mesh).map_err(|e| anyhow!("{}: uploading to the GPU: {e}", mesh.source))
 }
 
-fn camera(c: &CameraDef, name: &str) -> anyhow::Result<Camera> {
-    let near = c.near.unwrap_or(0.05);
-    let far = c.far.unwrap_or(100.0);
-    if !(near > 0.0 && far > near) {
-        bail!("{name}: camera planes need 0 < near < far (got near {near}, far {far})");
-    }
+/// The camera of `c`; `at` names the actor in messages.
+fn camera(c: &CameraDef, at: &str) -> anyhow::Result<Camera> {
+    let near = in_range(
+        at,
+        "camera.near",
+        c.near.unwrap_or(0.05),
+        (MIN_DISTANCE, false),
+        MAX_DISTANCE,
+        "give 0 < near < far, e.g. near = 0.1",
+    )?;
+    let far = in_range(
+        at,
+        "camera.far",
+        c.far.unwrap_or(100.0),
+        (near, true),
+        MAX_DISTANCE,
+        "give a far plane beyond near, e.g. far = 100.0",
+    )?;
     let projection = match c.projection.as_str() {
-        "perspective" => Projection::Perspective {
-            fov_y: c.fov_deg.unwrap_or(45.0).clamp(1.0, 179.0).to_radians(),
-            near,
-            far,
-        },
+        "perspective" => {
+            if far / near > MAX_DEPTH_RATIO {
+                return Err(bad(
+                    at,
+                    "camera.far / camera.near",
+                    &format!("{} / {} = {}", num(far), num(near), num(far / near)),
+                    &format!(
+                        "at most {} (a 24-bit depth buffer cannot separate surfaces beyond it)",
+                        num(MAX_DEPTH_RATIO)
+                    ),
+                    "raise near or lower far, e.g. near = 0.1, far = 100.0",
+                ));
+            }
+            let fov = in_range(
+                at,
+                "camera.fov_deg",
+                c.fov_deg.unwrap_or(45.0),
+                (1e-3, false),
+                179.999,
+                "give the vertical field of view in degrees, e.g. fov_deg = 35.0",
+            )?;
+            Projection::Perspective {
+                fov_y: fov.to_radians(),
+                near,
+                far,
+            }
+        }
         "orthographic" => Projection::Orthographic {
-            height: c.height.unwrap_or(2.0),
+            height: in_range(
+                at,
+                "camera.height",
+                c.height.unwrap_or(2.0),
+                (MIN_DISTANCE, false),
+                MAX_DISTANCE,
+                "give the view's height in world units, e.g. height = 2.0",
+            )?,
             near,
             far,
         },
-        p => bail!("{name}: projection \"{p}\": use \"perspective\" or \"orthographic\""),
+        p => {
+            return Err(bad(
+                at,
+                "camera.projection",
+                &format!("\"{p}\""),
+                "\"perspective\" or \"orthographic\"",
+                "projection = \"perspective\"",
+            ))
+        }
+    };
+    let exposure = match c.exposure {
+        Some(e) => in_range(
+            at,
+            "camera.exposure",
+            f32_num(e),
+            (0.0, true),
+            MAX_RADIANCE,
+            "give a linear scale > 0, e.g. exposure = 1.0",
+        )? as f32,
+        None => 1.0,
     };
     Ok(Camera {
         projection,
-        exposure: c.exposure.unwrap_or(1.0),
+        exposure,
     })
 }
 

@@ -32,6 +32,10 @@ impl Rng {
     }
 }
 
+/// The largest noise σ (relative to the radius or the grid's half-width) the CLI generates:
+/// beyond it a surface folds through itself, and huge σ gives coordinates pbrcl refuses.
+pub const MAX_SIGMA: f64 = 1.0;
+
 /// An icosphere of radius `radius`: 10·4^level + 2 vertices (level 6 → 40,962).
 pub fn icosphere(level: u32, radius: f64) -> Mesh {
     let t = (1.0 + 5f64.sqrt()) / 2.0;

@@ -23,6 +23,34 @@ use winit::window::{Window, WindowAttributes};
 
 use super::{version, GlBackend, GlContext, GlInfo, PlatformError, RawGlHandles, REQUIRED_GL};
 
+/// The largest window side in physical pixels: X11 sizes are 16-bit (winit panics past it).
+pub const MAX_WINDOW_SIDE: u32 = u16::MAX as u32;
+
+/// The physical size `attributes` asks for, at the largest scale factor of any monitor
+/// (winit picks one of them), against [`MAX_WINDOW_SIDE`]: refused before winit sees it.
+fn check_requested_size(
+    event_loop: &ActiveEventLoop,
+    attributes: &WindowAttributes,
+) -> Result<(), PlatformError> {
+    let Some(size) = attributes.inner_size else {
+        return Ok(());
+    };
+    let scale = event_loop
+        .available_monitors()
+        .map(|m| m.scale_factor())
+        .fold(1.0f64, f64::max);
+    let p = size.to_physical::<f64>(scale);
+    let max = f64::from(MAX_WINDOW_SIDE);
+    if p.width.is_finite() && p.height.is_finite() && p.width <= max && p.height <= max {
+        return Ok(());
+    }
+    Err(werr(format!(
+        "a window of {:.0}×{:.0} physical px (scale factor {scale}): the window system \
+         allows 1 to {MAX_WINDOW_SIDE} px a side\n  fix: a smaller --width and --height",
+        p.width, p.height
+    )))
+}
+
 /// Which window-system GL API glutin opened.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WindowApi {
@@ -66,6 +94,7 @@ impl WindowContext {
         let template = ConfigTemplateBuilder::new()
             .with_api(Api::OPENGL)
             .with_depth_size(24);
+        check_requested_size(event_loop, &attributes)?;
         let wanted = options.samples.max(1);
         let (window, config) = DisplayBuilder::new()
             .with_preference(ApiPreference::FallbackEgl)
@@ -136,6 +165,16 @@ impl WindowContext {
             info.version_string
         );
         version::require(&info, REQUIRED_GL)?;
+        let size = window.inner_size();
+        let limits = crate::render::target::SizeLimits::query(&gl);
+        limits.check_size(size.width, size.height).map_err(|e| {
+            let (mw, mh) = limits.max_size();
+            werr(format!(
+                "the window's drawable is {e}\n  fix: a window within {mw}×{mh} physical px \
+                 (--width and --height are logical px: divide by the scale factor {})",
+                window.scale_factor()
+            ))
+        })?;
         Ok(WindowContext {
             gl,
             info,

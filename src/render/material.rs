@@ -83,8 +83,9 @@ impl Material {
         }
     }
 
-    /// Loads the maps that are given; each that fails is reported in `warnings` (and the log)
-    /// with its path, and its constant is used instead. Never fails.
+    /// Loads the maps that are given; each that fails is reported in `warnings` with its path
+    /// (the caller prints them: logging here too printed every warning twice), and its
+    /// constant is used instead. Never fails.
     pub fn load(
         gl: &glow::Context,
         constants: MaterialConstants,
@@ -100,7 +101,6 @@ impl Material {
                         "{what} map {}: {e}; using the constant {what} instead",
                         p.display()
                     );
-                    log::warn!("{w}");
                     warnings.push(w);
                     None
                 }

@@ -183,8 +183,13 @@ impl PostProcessor {
                 );
                 let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
                 if status != glow::FRAMEBUFFER_COMPLETE {
-                    return Err(RenderError::Gl(format!(
-                        "post framebuffer incomplete (0x{status:x})"
+                    // RGBA16F colour and 24-bit depth per sample.
+                    return Err(RenderError::Gl(super::target::incomplete_message(
+                        gl,
+                        "the HDR framebuffer",
+                        status,
+                        (width, height, samples),
+                        12,
                     )));
                 }
                 self.size = (width, height, samples);

@@ -21,6 +21,95 @@ impl ColorFormat {
     }
 }
 
+/// What this GL context allows a frame: the renderer draws into renderbuffers and the
+/// post pass's HDR texture through a viewport, so all four limits apply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SizeLimits {
+    pub max_renderbuffer_size: u32,
+    pub max_texture_size: u32,
+    pub max_viewport_dims: (u32, u32),
+    pub max_samples: u32,
+}
+
+impl SizeLimits {
+    pub fn query(gl: &glow::Context) -> SizeLimits {
+        let mut vp = [0i32; 2];
+        // SAFETY: plain queries on the current context; MAX_VIEWPORT_DIMS writes two ints.
+        unsafe {
+            gl.get_parameter_i32_slice(glow::MAX_VIEWPORT_DIMS, &mut vp);
+            SizeLimits {
+                max_renderbuffer_size: gl.get_parameter_i32(glow::MAX_RENDERBUFFER_SIZE).max(0)
+                    as u32,
+                max_texture_size: gl.get_parameter_i32(glow::MAX_TEXTURE_SIZE).max(0) as u32,
+                max_viewport_dims: (vp[0].max(0) as u32, vp[1].max(0) as u32),
+                max_samples: gl.get_parameter_i32(glow::MAX_SAMPLES).max(1) as u32,
+            }
+        }
+    }
+
+    /// The largest width and height a frame may have here.
+    pub fn max_size(&self) -> (u32, u32) {
+        let side = self.max_renderbuffer_size.min(self.max_texture_size);
+        (
+            side.min(self.max_viewport_dims.0),
+            side.min(self.max_viewport_dims.1),
+        )
+    }
+
+    /// `width`×`height` against [`SizeLimits::max_size`]; the message names the limits.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), String> {
+        let (mw, mh) = self.max_size();
+        if (1..=mw).contains(&width) && (1..=mh).contains(&height) {
+            return Ok(());
+        }
+        Err(format!(
+            "{width}×{height} px: this GL allows 1 to {mw} px wide and 1 to {mh} px high \
+             (GL_MAX_RENDERBUFFER_SIZE {}, GL_MAX_TEXTURE_SIZE {}, GL_MAX_VIEWPORT_DIMS {}×{})",
+            self.max_renderbuffer_size,
+            self.max_texture_size,
+            self.max_viewport_dims.0,
+            self.max_viewport_dims.1
+        ))
+    }
+
+    /// `samples` (1 = no MSAA) against GL_MAX_SAMPLES.
+    pub fn check_samples(&self, samples: u32) -> Result<(), String> {
+        if (1..=self.max_samples).contains(&samples) {
+            return Ok(());
+        }
+        Err(format!(
+            "{samples} MSAA samples: this GL allows 1 (off) to {} (GL_MAX_SAMPLES)",
+            self.max_samples
+        ))
+    }
+}
+
+/// Why a framebuffer could not be completed, in terms a user can act on: its size, the
+/// memory it needs, and the GL error (an allocation the driver refused gives
+/// GL_FRAMEBUFFER_INCOMPLETE_ATTACHMENT, 0x8cd6, and often GL_OUT_OF_MEMORY).
+pub fn incomplete_message(
+    gl: &glow::Context,
+    what: &str,
+    status: u32,
+    (width, height, samples): (u32, u32, u32),
+    bytes_per_sample: u64,
+) -> String {
+    // SAFETY: a plain query on the current context.
+    let error = unsafe { gl.get_error() };
+    let oom = if error == glow::OUT_OF_MEMORY {
+        ", GL_OUT_OF_MEMORY"
+    } else {
+        ""
+    };
+    let bytes = width as u64 * height as u64 * samples.max(1) as u64 * bytes_per_sample;
+    format!(
+        "{what} of {width}×{height} px with {samples} sample(s) is incomplete (status \
+         0x{status:x}{oom}): it needs about {:.1} GiB, more than the driver gives one buffer \
+         or has free\n  fix: render smaller (--width, --height) or with fewer --samples",
+        bytes as f64 / (1u64 << 30) as f64
+    )
+}
+
 /// An offscreen framebuffer: colour attachments plus depth. With `samples > 1` it draws into
 /// multisampled renderbuffers and [`Framebuffer::resolve`] blits into single-sampled ones.
 pub struct Framebuffer {
@@ -89,16 +178,12 @@ impl Framebuffer {
                 "framebuffer size {width}×{height}: both must be at least 1"
             ));
         }
+        let limits = SizeLimits::query(gl);
+        limits.check_size(width, height)?;
         // SAFETY: objects created and attached on the current context; completeness checked.
         unsafe {
-            let max = gl.get_parameter_i32(glow::MAX_RENDERBUFFER_SIZE) as u32;
-            if width > max || height > max {
-                return Err(format!(
-                    "framebuffer size {width}×{height} exceeds this driver's limit of {max}"
-                ));
-            }
             let samples = if samples > 1 {
-                samples.min(gl.get_parameter_i32(glow::MAX_SAMPLES).max(1) as u32)
+                samples.min(limits.max_samples)
             } else {
                 1
             };
@@ -167,7 +252,8 @@ impl Framebuffer {
     /// Reads attachment 0 as 8-bit RGBA, top row first (as image files store it).
     pub fn read_rgba8(&self, gl: &glow::Context) -> image::RgbaImage {
         let (w, h) = (self.width, self.height);
-        let mut px = vec![0u8; (w * h * 4) as usize];
+        // usize: 32768² RGBA8 (NVIDIA's limit) is 4 GiB, past u32.
+        let mut px = vec![0u8; w as usize * h as usize * 4];
         // SAFETY: the buffer holds exactly w×h RGBA8 texels; PACK_ALIGNMENT 1.
         unsafe {
             gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.read_fbo()));
@@ -191,7 +277,7 @@ impl Framebuffer {
 
     /// Reads attachment `index` as floats, bottom row first (GL order).
     pub fn read_rgba32f(&self, gl: &glow::Context, index: u32) -> Vec<[f32; 4]> {
-        let n = (self.width * self.height) as usize;
+        let n = self.width as usize * self.height as usize;
         let mut px = vec![0f32; n * 4];
         // SAFETY: the buffer holds exactly w×h RGBA f32 texels.
         unsafe {
@@ -296,7 +382,18 @@ unsafe fn make_fbo(
     let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
     gl.bind_renderbuffer(glow::RENDERBUFFER, None);
     if status != glow::FRAMEBUFFER_COMPLETE {
-        return Err(format!("framebuffer incomplete (status 0x{status:x})"));
+        let colour = match format {
+            ColorFormat::Rgba8 => 4,
+            ColorFormat::Rgba32f => 16,
+        } * attachments as u64;
+        let depth = if with_depth { 4 } else { 0 };
+        return Err(incomplete_message(
+            gl,
+            "the framebuffer",
+            status,
+            (w, h, samples),
+            colour + depth,
+        ));
     }
     Ok((fbo, colors, depth))
 }
