@@ -117,6 +117,81 @@ fn view_wider_than_the_window_system_allows_is_refused_before_winit() {
     }
 }
 
+/// Past winit's check but beyond GL's: under Xvfb (llvmpipe, 16384 px), a 20000 px wide
+/// window opens, and the viewer refuses it with the GL limits before the first frame.
+#[test]
+fn view_wider_than_gl_allows_is_refused_with_the_limits() {
+    let xvfb = xvfb::Xvfb::start();
+    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "view", "--width", "20000", "--height", "64", "--frames", "1",
+        ])
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("DISPLAY", &xvfb.display)
+        .env("LIBGL_ALWAYS_SOFTWARE", "1")
+        .output()
+        .expect("run pbrcl view");
+    assert_clean_failure(&o, &["20000×64", "GL_MAX_RENDERBUFFER_SIZE"]);
+}
+
+/// A private Xvfb (as in tests/viewer.rs): `-displayfd` picks a free display; killed on drop.
+mod xvfb {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Child, Command, Stdio};
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    pub struct Xvfb {
+        child: Child,
+        pub display: String,
+    }
+
+    impl Xvfb {
+        pub fn start() -> Xvfb {
+            let mut child = Command::new("Xvfb")
+                .args([
+                    "-displayfd",
+                    "1",
+                    "-screen",
+                    "0",
+                    "640x480x24",
+                    "-nolisten",
+                    "tcp",
+                ])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("Xvfb did not start: install the Debian package `xvfb`");
+            let stdout = child.stdout.take().expect("piped stdout");
+            let (tx, rx) = mpsc::channel();
+            std::thread::spawn(move || {
+                let mut line = String::new();
+                let _ = BufReader::new(stdout).read_line(&mut line);
+                let _ = tx.send(line);
+            });
+            match rx.recv_timeout(Duration::from_secs(30)) {
+                Ok(l) if !l.trim().is_empty() => Xvfb {
+                    child,
+                    display: format!(":{}", l.trim()),
+                },
+                other => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    panic!("Xvfb gave no display number within 30 s ({other:?})");
+                }
+            }
+        }
+    }
+
+    impl Drop for Xvfb {
+        fn drop(&mut self) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Item 13: numbers on the command line
 

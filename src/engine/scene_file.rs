@@ -32,6 +32,12 @@
 //! light = { kind = "directional", color = [1.0, 1.0, 1.0], intensity = 3.0 }
 //! rotation_deg = [-45.0, 30.0, 0.0]
 //! ```
+//!
+//! Every value is checked by [`setup`] before anything is loaded: NaN and ±inf nowhere;
+//! distances within [`MIN_DISTANCE`]…[`MAX_DISTANCE`]; light quantities 0…[`MAX_RADIANCE`];
+//! material values and albedo 0…1; `fov_deg` 0.001…179.999; perspective far/near ≤
+//! [`MAX_DEPTH_RATIO`]. An error names the table or actor, the field, the value, the allowed
+//! range and a fix; a second camera (only the first renders) is a warning.
 
 use std::collections::HashMap;
 use std::io::BufReader;
