@@ -448,3 +448,38 @@ fn warnings_print_once() {
     assert_eq!(lines("no/such/albedo.png"), 1, "{err}");
     assert_eq!(lines("second camera"), 1, "{err}");
 }
+
+#[test]
+fn an_mtl_out_of_range_is_clamped_with_one_warning_not_refused() {
+    // A mesh's MTL is another program's file: `render mesh.obj` still works.
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "m.mtl", "newmtl red\nKd 2.0 0.5 0.1\nPr -3.0\n");
+    let obj = write(
+        dir.path(),
+        "tri.obj",
+        "mtllib m.mtl\nusemtl red\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let out = dir.path().join("r.png");
+    let o = pbrcl(&[
+        "render",
+        &obj,
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    println!("{err}");
+    assert!(o.status.success(), "{err}");
+    assert_eq!(
+        err.lines()
+            .filter(|l| l.contains("MTL Kd 2 is outside 0–1; using 1"))
+            .count(),
+        1,
+        "{err}"
+    );
+    assert!(err.contains("MTL Pr -3 is outside 0–1; using 0"), "{err}");
+    assert!(out.exists());
+}

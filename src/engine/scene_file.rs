@@ -218,11 +218,35 @@ pub fn material_grid(gl: &glow::Context) -> anyhow::Result<Scene> {
 pub fn scene_for_mesh(gl: &glow::Context, mesh_path: &Path) -> anyhow::Result<Scene> {
     let mut def = parse(DEFAULT_SCENE, "embedded default scene")?;
     let mesh = Mesh::load(mesh_path)?;
+    let mut warnings = Vec::new();
     let mut material = MaterialDef::default();
     if let Some(m) = &mesh.material {
-        material.albedo = m.diffuse;
-        material.metallic = m.metallic;
-        material.roughness = m.roughness;
+        // An MTL is another program's file: out-of-range values are clamped with a warning
+        // (a scene file's own values are refused instead).
+        let mut unit = |what: &str, v: f32| -> Option<f32> {
+            let c = if v.is_finite() {
+                v.clamp(0.0, 1.0)
+            } else {
+                f32::NAN
+            };
+            if c != v {
+                warnings.push(format!(
+                    "{}: MTL {what} {v} is outside 0–1; using {}",
+                    mesh_path.display(),
+                    if c.is_nan() {
+                        "the default".to_string()
+                    } else {
+                        c.to_string()
+                    }
+                ));
+            }
+            (!c.is_nan()).then_some(c)
+        };
+        material.albedo = m
+            .diffuse
+            .and_then(|[r, g, b]| Some([unit("Kd", r)?, unit("Kd", g)?, unit("Kd", b)?]));
+        material.metallic = m.metallic.and_then(|v| unit("Pm", v));
+        material.roughness = m.roughness.and_then(|v| unit("Pr", v));
         let s = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
         material.albedo_map = s(&m.diffuse_texture);
         material.metallic_map = s(&m.metallic_texture);
@@ -244,7 +268,9 @@ pub fn scene_for_mesh(gl: &glow::Context, mesh_path: &Path) -> anyhow::Result<Sc
     cache
         .meshes
         .insert(mesh_path.display().to_string(), Rc::new(upload(gl, &mesh)?));
-    cache.build(&def)
+    let mut scene = cache.build(&def)?;
+    scene.warnings.splice(0..0, warnings);
+    Ok(scene)
 }
 
 /// Builds a parsed scene; paths resolve against `base`.
