@@ -153,6 +153,11 @@ fn attach_smoothing(
                     args.params.device,
                 )
                 .with_context(|| format!("smoothing actor \"{name}\""))?;
+                // The same check, message and --force as `pbrcl smooth` (issue 14 item 10).
+                let mut c = c;
+                args.params
+                    .check_stability(Some(args.smooth), |m, n| c.stability(m, n))
+                    .with_context(|| format!("checking λ/μ on actor \"{name}\""))?;
                 log::info!("actor \"{name}\": {} on {}", c.backend(), c.device());
                 actor.components.push(Box::new(c));
                 n += 1;

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 
-use pbrcl::compute::{device, median, smoother::ClContext, spectral, DeviceChoice, Precision};
-use pbrcl::compute::{ComputeError, DeviceInfoSummary};
+use pbrcl::compute::DeviceInfoSummary;
+use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, Layout, SmoothJob, Summary};
@@ -55,9 +55,6 @@ pub struct SmoothParams {
     pub layout: Option<Layout>,
 }
 
-/// Power-iteration steps for k_max (the estimate is a lower bound that converges to it).
-pub const POWER_ITERATIONS: usize = 1000;
-
 /// Test seam: `PBRCL_FAKE_MAX_ALLOC_BYTES=N` makes the device report N bytes of
 /// CL_DEVICE_MAX_MEM_ALLOC_SIZE, so the refusal of a too-large mesh can be tested on any device.
 pub const FAKE_MAX_ALLOC_ENV: &str = "PBRCL_FAKE_MAX_ALLOC_BYTES";
@@ -74,46 +71,65 @@ pub fn choose_device(choice: DeviceChoice) -> anyhow::Result<Option<DeviceInfoSu
     Ok(device)
 }
 
-/// k_max of the Laplacian the job will run (the pinned CSR when pinning), on the device when
-/// there is one (float32 unless the job asks for float64), else by the float64 CPU reference.
-pub fn k_max_for(
-    topology: &Topology,
-    device: Option<&DeviceInfoSummary>,
-    precision: Precision,
-) -> Result<f64, ComputeError> {
-    match device {
-        Some(d) => {
-            let ctx = ClContext::new(d)?;
-            Ok(spectral::k_max(&ctx, topology, precision, POWER_ITERATIONS)?.k_max)
-        }
-        None => Ok(stability::k_max(topology, POWER_ITERATIONS)),
-    }
+/// k_max of `topology`'s uniform Laplacian by the fast method (Lanczos on the CPU,
+/// `stability::LANCZOS_MAX_STEPS` steps): for reports; the check itself only measures when
+/// its bound cannot decide, and stops as soon as it can.
+pub fn k_max_for(topology: &Topology) -> stability::KMaxBounds {
+    stability::lanczos_k_max(topology, stability::LANCZOS_MAX_STEPS, |_| false)
 }
 
 impl SmoothParams {
-    /// The transfer function's prediction for `iterations` on `mesh`; refuses divergence and
-    /// runaway inflation unless `--force` (then it warns). `None` for distance weights, whose
-    /// nonlinear Laplacian the transfer function does not describe.
+    /// The transfer function's verdict for `iterations` on `mesh`: `check_stability` with the
+    /// Laplacian the job will run (the pinned CSR when pinning), built only if the bound
+    /// cannot decide. (`_device`: k_max is no longer measured on the device.)
     pub fn stability(
         &self,
         mesh: &Mesh,
-        device: Option<&DeviceInfoSummary>,
+        _device: Option<&DeviceInfoSummary>,
         iterations: usize,
     ) -> anyhow::Result<Option<Prediction>> {
+        self.check_stability(Some(iterations), |method, n| {
+            Some(stability::assess(method, n, None, || {
+                smoothing::topology_for(mesh, self.pin_boundary).1
+            }))
+        })
+    }
+
+    /// The one stability check of every command that smooths (smooth, render --smooth, soak;
+    /// the viewer runs the same `stability::check` per key): refuses divergence and runaway
+    /// growth unless `--force` (then it warns), with the same message everywhere. `assess`
+    /// gives the verdict (`stability::assess`, or a MeshSmoothing's cached `KMax`); `None`
+    /// for distance weights, whose nonlinear Laplacian the transfer function does not
+    /// describe (warned, see `stability::distance_weights_note`).
+    pub fn check_stability(
+        &self,
+        iterations: Option<usize>,
+        assess: impl FnOnce(Method, Option<usize>) -> Option<stability::Assessment>,
+    ) -> anyhow::Result<Option<Prediction>> {
+        let method = self.method();
         if self.weights != Weights::Uniform {
-            log::warn!(
-                "the stability prediction assumes uniform weights; --weights {:?} is not checked",
-                self.weights
-            );
+            if let Some(w) = stability::distance_weights_note(method) {
+                log::warn!("{w}");
+            }
             return Ok(None);
         }
-        let (_, topology) = smoothing::topology_for(mesh, self.pin_boundary);
-        let k_max = k_max_for(&topology, device, self.precision)?;
-        match stability::check_run(self.method(), k_max, iterations) {
+        let Some(a) = assess(method, iterations) else {
+            return Ok(None);
+        };
+        log::info!(
+            "stability: {} ({})",
+            if a.result.is_ok() { "runs" } else { "refused" },
+            a.bounds
+        );
+        match a.result {
             Ok(p) => Ok(Some(p)),
             Err(e) if self.force => {
                 eprintln!("warning (--force): {e}");
-                Ok(Some(stability::predict(self.method(), k_max, iterations)))
+                Ok(Some(stability::predict(
+                    method,
+                    a.bounds.upper,
+                    iterations.unwrap_or(1),
+                )))
             }
             Err(e) => Err(e.into()),
         }
@@ -336,7 +352,7 @@ fn print_summary(s: &Summary) {
     println!("bbox after  {}", bb(&s.bbox_after));
     match (s.k_max, s.k_pass_band) {
         (Some(k), kpb) => println!(
-            "stability   k_max {k:.4}, k_PB {}, predicted growth over {} iterations: low frequencies ×{:.4}, k_max ×{:.3e}",
+            "stability   k_max ≤ {k:.4}, k_PB {}, predicted growth over {} iterations: low frequencies ×{:.4}, k_max ×{:.3e}",
             kpb.map(|v| format!("{v:.4}"))
                 .unwrap_or_else(|| "none".into()),
             s.iterations,

@@ -58,9 +58,14 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<()> {
         Some(p) => Mesh::load(p)?,
         None => mesh::default_mesh(),
     };
-    let device = choose_device(args.device)?;
     let topology = mesh::Topology::build(mesh.positions.len(), &mesh.triangles);
-    let k_max = k_max_for(&topology, device.as_ref(), pbrcl::compute::Precision::F32)?;
+    // The verdict as every command that smooths reaches it: bound first, Lanczos if needed.
+    let check = stability::assess(method, Some(args.iterations), None, || &topology);
+    // Then k_max itself by the fast method, for the report.
+    let t0 = std::time::Instant::now();
+    let bounds = k_max_for(&topology);
+    let lanczos_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let k_max = bounds.lower;
     let p = stability::predict(method, k_max, args.iterations);
     println!(
         "mesh        {} ({} vertices)",
@@ -68,8 +73,8 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<()> {
         mesh.positions.len()
     );
     println!(
-        "k_max       {k_max:.5} (power iteration, {} steps)",
-        super::smooth::POWER_ITERATIONS
+        "k_max       {k_max:.6} ({bounds}, {lanczos_ms:.0} ms); f(k) = −1 at k = {:.6}",
+        stability::divergence_frequency(method)
     );
     println!("method      {method} × {} iterations", args.iterations);
     println!(
@@ -100,12 +105,16 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<()> {
             _ => String::new(),
         }
     );
-    match stability::check_run(method, k_max, args.iterations) {
+    match &check.result {
         Ok(_) => println!(
-            "verdict     runs (no divergence, growth ≤ ×{:.0})",
-            stability::MAX_GROWTH
+            "verdict     runs (no divergence, growth ≤ ×{:.0}): proven by {}",
+            stability::MAX_GROWTH,
+            check.bounds
         ),
-        Err(e) => println!("verdict     refused by `pbrcl smooth`: {e}"),
+        Err(e) => println!(
+            "verdict     refused by `pbrcl smooth` ({}): {e}",
+            check.bounds
+        ),
     }
     Ok(())
 }

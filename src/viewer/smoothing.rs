@@ -35,7 +35,7 @@ pub struct SmoothingHook {
     backend: String,
     /// The parameters last handed over, so the component is only told about changes.
     applied: Option<SmoothingControls>,
-    /// k_max the component measured (uniform weights).
+    /// A safe upper end of k_max the component measured by Lanczos (uniform weights).
     k_max: Option<f64>,
 }
 
@@ -71,7 +71,7 @@ impl SmoothingHook {
             pin_boundary: setup.pin_boundary,
             layout: setup.layout,
         };
-        let smoothing =
+        let mut smoothing =
             MeshSmoothing::from_gpu_mesh(ctx, gpu_mesh, settings, setup.interop, setup.device)?;
         // The device's name without its driver details: the title has little room.
         let device = smoothing.device();

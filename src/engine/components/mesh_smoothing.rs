@@ -37,7 +37,7 @@ use serde::Serialize;
 
 use crate::compute::smoother::{ClContext, SharedBuffers};
 use crate::compute::variants::{Variant, VariantSmoother};
-use crate::compute::{spectral, DeviceChoice, Precision, Smoother};
+use crate::compute::{DeviceChoice, Precision, Smoother};
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::reorder::{self, Order};
@@ -132,12 +132,10 @@ pub struct MeshSmoothing {
     last: FrameTimings,
     reset_pending: bool,
     frames: u64,
-    /// Top frequency of the smoothing Laplacian (uniform weights only), for the stability check.
-    k_max: Option<f64>,
+    /// Top frequency of the smoothing Laplacian (uniform weights only), for the stability
+    /// check: Gershgorin's bounds until a method needs Lanczos (`stability::KMax`).
+    k_max: Option<crate::stability::KMax>,
 }
-
-/// Power iterations for the component's k_max (as `pbrcl smooth`).
-const POWER_ITERATIONS: usize = 1000;
 
 impl MeshSmoothing {
     /// Smoothing for `gpu_mesh`, uploaded from `mesh`. Validates `settings.method`.
@@ -258,11 +256,9 @@ impl MeshSmoothing {
             )?)),
         };
         // The transfer function needs k_max of the Laplacian that runs; distance weights are
-        // nonlinear and get no prediction.
+        // nonlinear and get no prediction. Nothing is measured here (see `stability`).
         let k_max = match settings.weights {
-            Weights::Uniform => Some(
-                spectral::k_max(interop.cl(), smoothing, Precision::F32, POWER_ITERATIONS)?.k_max,
-            ),
+            Weights::Uniform => Some(crate::stability::KMax::new(smoothing.clone())),
             _ => None,
         };
         let mut s = MeshSmoothing {
@@ -390,9 +386,21 @@ impl MeshSmoothing {
         Ok(())
     }
 
-    /// k_max of the running Laplacian (uniform weights), measured on the device at creation.
-    pub fn k_max(&self) -> Option<f64> {
-        self.k_max
+    /// k_max of the running Laplacian (uniform weights): a safe upper end, by Lanczos on the
+    /// first call (the viewer's keys can reach any λ/μ, so it measures once).
+    pub fn k_max(&mut self) -> Option<f64> {
+        self.k_max.as_mut().map(|k| k.refine().upper)
+    }
+
+    /// The stability check of `method` for `iterations` (`None`: open-ended) on the running
+    /// Laplacian, bound first, Lanczos only if the bound cannot decide (`None` for distance
+    /// weights). `SmoothParams::check_stability` turns it into the refusal or warning.
+    pub fn stability(
+        &mut self,
+        method: Method,
+        iterations: Option<usize>,
+    ) -> Option<crate::stability::Assessment> {
+        self.k_max.as_mut().map(|k| k.assess(method, iterations))
     }
 
     pub fn set_weights(&mut self, weights: Weights) {
