@@ -818,17 +818,21 @@ pub fn lanczos_k_max(
         })
         .collect();
     // S z, with z zero on the empty rows.
+    let (offsets, neighbours) = (&topology.neighbour_offsets, &topology.neighbours);
     let apply = |z: &[f64], u: &mut [f64], out: &mut [f64]| {
-        for i in 0..n {
-            u[i] = z[i] * inv_sqrt[i];
+        for ((ui, zi), si) in u.iter_mut().zip(z).zip(&inv_sqrt) {
+            *ui = zi * si;
         }
-        for i in 0..n {
-            let ring = topology.neighbours_of(i);
-            out[i] = if ring.is_empty() {
-                0.0
-            } else {
-                z[i] - inv_sqrt[i] * ring.iter().map(|&j| u[j as usize]).sum::<f64>()
-            };
+        for ((o, w), (zi, si)) in out
+            .iter_mut()
+            .zip(offsets.windows(2))
+            .zip(z.iter().zip(&inv_sqrt))
+        {
+            let mut sum = 0.0;
+            for &j in &neighbours[w[0] as usize..w[1] as usize] {
+                sum += u[j as usize];
+            }
+            *o = if w[1] > w[0] { zi - si * sum } else { 0.0 };
         }
     };
     let active = inv_sqrt.iter().filter(|&&v| v > 0.0).count();
@@ -1232,8 +1236,10 @@ pub fn run_grid(
     };
     let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
     let ctx = ClContext::new(device)?;
+    // k_max by the fast method (as every command's check); the power iteration only for the
+    // top eigenvector, whose component the grid measures.
     let spectrum = spectral::k_max(&ctx, &topology, precision, GRID_POWER_ITERATIONS)?;
-    let k_max = spectrum.k_max;
+    let k_max = lanczos_k_max(&topology, LANCZOS_MAX_STEPS, |_| false).lower;
     let v = &spectrum.vector;
     let measure = SpectralMeasure::of_shape(&topology, &mesh.positions, GRID_LANCZOS_STEPS);
     let r0 = d_radius(&topology, &mesh.positions);

@@ -324,7 +324,7 @@ fn smooth_logs_the_bound_verdict_and_render_refuses_what_smooth_refuses() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("stability: runs (k_max ∈ [0, 2] (Gershgorin bound, no spectral work))"),
+        err.contains("stability: runs (k_max ∈ [0, 2] (Gershgorin bound, no spectral work)) in "),
         "{err}"
     );
     // Issue 14 item 10: a blank image without a word, before.

@@ -46,6 +46,10 @@ pub struct SmoothParams {
     #[arg(long)]
     pub pin_boundary: bool,
     /// Run even when the transfer function predicts divergence or runaway inflation.
+    /// Stability (uniform weights): proven by k_max ≤ 2 when f(2) = (1−2λ)(1−2μ) ≥ −1 (the
+    /// defaults: no spectral work), else k_max is measured by Lanczos; refused when
+    /// f(k_max) < −1, growth > ×1000, or too close to the line to prove. Distance weights:
+    /// not checked (a step with λ ≤ 1 is a convex combination; μ steps extrapolate).
     #[arg(long)]
     pub force: bool,
     /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
@@ -113,13 +117,15 @@ impl SmoothParams {
             }
             return Ok(None);
         }
+        let t0 = std::time::Instant::now();
         let Some(a) = assess(method, iterations) else {
             return Ok(None);
         };
         log::info!(
-            "stability: {} ({})",
+            "stability: {} ({}) in {:.3} ms",
             if a.result.is_ok() { "runs" } else { "refused" },
-            a.bounds
+            a.bounds,
+            t0.elapsed().as_secs_f64() * 1e3
         );
         match a.result {
             Ok(p) => Ok(Some(p)),

@@ -448,6 +448,17 @@ impl VariantSmoother {
             let topo = Topology::build(n, &tris);
             (perm, pos, tris, topo)
         };
+        // The device's single-allocation limit, as `Smoother` checks it (this check used to
+        // happen, by accident, in the k_max power iteration that ran first).
+        let (_, largest) = super::smoother::device_bytes(variant.precision, n, nf, &topo);
+        if ctx.device.max_alloc_bytes > 0 && largest > ctx.device.max_alloc_bytes {
+            return Err(ComputeError::TooLarge {
+                device: ctx.device.label(),
+                what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
+                needed: largest,
+                available: ctx.device.max_alloc_bytes,
+            });
+        }
         let mut buffers: Vec<(&'static str, u64)> = Vec::new();
         let mut keep = |name: &'static str, m: Mem| -> Mem {
             buffers.push((name, mem_size(&m)));
