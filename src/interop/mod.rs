@@ -1,10 +1,12 @@
 //! CL ↔ GL interop (thesis §5.6): the OpenCL chain writes the very buffers OpenGL draws.
 //!
-//! Three backends sit behind one trait, [`Interop`] (see DESIGN.md, "Interop"):
+//! Four backends sit behind one trait, [`Interop`] (see DESIGN.md, "Interop"):
 //! * [`InteropKind::GlSharing`] — the thesis' path: `cl_khr_gl_sharing`, `clCreateFromGLBuffer`
 //!   on the VBOs, `clEnqueueAcquire/ReleaseGLObjects` ([`gl_sharing`]).
 //! * [`InteropKind::ExternalMemory`] — Vulkan-exported memory imported by GL and CL
 //!   (`external_memory`, written by another engineer against this trait).
+//! * [`InteropKind::Mapped`] — persistently mapped GL buffers wrapped by
+//!   `CL_MEM_USE_HOST_PTR` on a CPU CL device: zero-copy on PoCL + llvmpipe ([`mapped`]).
 //! * [`InteropKind::HostCopy`] — plain CL buffers, read back into the GL VBOs on release
 //!   ([`host_copy`]); works everywhere (PoCL + llvmpipe in CI).
 //!
@@ -29,6 +31,7 @@
 pub mod external_memory;
 pub mod gl_sharing;
 pub mod host_copy;
+pub mod mapped;
 pub mod vulkan;
 
 use std::fmt;
@@ -48,14 +51,17 @@ pub use host_copy::HostCopy;
 pub enum InteropKind {
     GlSharing,
     ExternalMemory,
+    Mapped,
     HostCopy,
 }
 
 impl InteropKind {
-    /// The order `auto` tries them in: zero-copy first.
-    pub const AUTO_ORDER: [InteropKind; 3] = [
+    /// The order `auto` tries them in: zero-copy first (the GPU ones, then mapped, which
+    /// refuses GPU CL devices), host-copy last.
+    pub const AUTO_ORDER: [InteropKind; 4] = [
         InteropKind::GlSharing,
         InteropKind::ExternalMemory,
+        InteropKind::Mapped,
         InteropKind::HostCopy,
     ];
 
@@ -70,6 +76,7 @@ impl fmt::Display for InteropKind {
         f.write_str(match self {
             InteropKind::GlSharing => "gl-sharing",
             InteropKind::ExternalMemory => "external-memory",
+            InteropKind::Mapped => "mapped",
             InteropKind::HostCopy => "host-copy",
         })
     }
@@ -79,13 +86,15 @@ impl fmt::Display for InteropKind {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum InteropChoice {
-    /// gl-sharing, then external-memory, then host-copy: the first that works.
+    /// gl-sharing, then external-memory, then mapped, then host-copy: the first that works.
     #[default]
     Auto,
     /// `cl_khr_gl_sharing` (the thesis' path).
     GlSharing,
     /// Vulkan-exported memory imported by GL and CL.
     ExternalMemory,
+    /// Persistently mapped GL buffers used in place by a CPU OpenCL device (PoCL).
+    Mapped,
     /// Plain CL buffers copied into the GL buffers through the host.
     HostCopy,
 }
@@ -97,6 +106,7 @@ impl InteropChoice {
             InteropChoice::Auto => &InteropKind::AUTO_ORDER,
             InteropChoice::GlSharing => &[InteropKind::GlSharing],
             InteropChoice::ExternalMemory => &[InteropKind::ExternalMemory],
+            InteropChoice::Mapped => &[InteropKind::Mapped],
             InteropChoice::HostCopy => &[InteropKind::HostCopy],
         }
     }
@@ -108,6 +118,7 @@ impl fmt::Display for InteropChoice {
             InteropChoice::Auto => f.write_str("auto"),
             InteropChoice::GlSharing => InteropKind::GlSharing.fmt(f),
             InteropChoice::ExternalMemory => InteropKind::ExternalMemory.fmt(f),
+            InteropChoice::Mapped => InteropKind::Mapped.fmt(f),
             InteropChoice::HostCopy => InteropKind::HostCopy.fmt(f),
         }
     }
@@ -220,6 +231,7 @@ pub fn create_kind(
     Ok(match kind {
         InteropKind::GlSharing => Box::new(GlSharing::new(gl_ctx, mesh.vertex_buffers())?),
         InteropKind::ExternalMemory => try_external_memory(gl_ctx, device, mesh)?,
+        InteropKind::Mapped => Box::new(mapped::attach(gl_ctx, device, mesh)?),
         InteropKind::HostCopy => Box::new(HostCopy::new(gl_ctx, device, mesh.vertex_buffers())?),
     })
 }
@@ -236,6 +248,7 @@ pub fn probe(
             let r = match kind {
                 InteropKind::GlSharing => gl_sharing::probe(gl_ctx),
                 InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
+                InteropKind::Mapped => mapped::probe(gl_ctx, device),
                 InteropKind::HostCopy => host_copy::probe(device),
             };
             (kind, r)
@@ -261,6 +274,7 @@ mod tests {
         for (kind, choice) in [
             (InteropKind::GlSharing, InteropChoice::GlSharing),
             (InteropKind::ExternalMemory, InteropChoice::ExternalMemory),
+            (InteropKind::Mapped, InteropChoice::Mapped),
             (InteropKind::HostCopy, InteropChoice::HostCopy),
         ] {
             let pv = choice.to_possible_value().expect("not skipped");
@@ -273,10 +287,12 @@ mod tests {
             &[
                 InteropKind::GlSharing,
                 InteropKind::ExternalMemory,
+                InteropKind::Mapped,
                 InteropKind::HostCopy
             ]
         );
         assert!(!InteropKind::HostCopy.is_zero_copy());
+        assert!(InteropKind::Mapped.is_zero_copy());
         assert!(InteropKind::GlSharing.is_zero_copy());
     }
 }

@@ -101,7 +101,10 @@ impl GpuMesh {
         } else {
             vec![[0.0; 2]; rv.len()]
         };
+        // Tangents from the file's triangle order (their sums do not depend on the draw order).
         let tangents = tangents(&positions, &normals4, &uvs, &rv.indices);
+        let mut indices = rv.indices.clone();
+        cache_order(&mut indices, rv.len());
         // SAFETY: buffers are created, bound and filled on the current context; attribute
         // layouts match the arrays' element types.
         unsafe {
@@ -119,7 +122,7 @@ impl GpuMesh {
             gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
             gl.buffer_data_u8_slice(
                 glow::ELEMENT_ARRAY_BUFFER,
-                bytes_of(&rv.indices),
+                bytes_of(&indices),
                 glow::STATIC_DRAW,
             );
             gl.bind_vertex_array(None);
@@ -201,10 +204,13 @@ impl GpuMesh {
             let mut idx = vec![0u8; self.index_count * 4];
             gl.bind_vertex_array(Some(self.vao));
             gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
-            let new: Vec<u32> = idx
+            let mut new: Vec<u32> = idx
                 .chunks_exact(4)
                 .map(|c| remap(u32::from_ne_bytes([c[0], c[1], c[2], c[3]])))
                 .collect();
+            // Same triangles; the cache order's restarts follow the new (RCM) numbering, so
+            // the draw also walks the vertex buffers in order (fetch locality).
+            cache_order(&mut new, self.vertex_count);
             gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&new));
             gl.bind_vertex_array(None);
         }
@@ -220,6 +226,51 @@ impl GpuMesh {
                     .collect(),
             ),
         });
+        Ok(())
+    }
+
+    /// The element buffer as drawn (slot numbering).
+    pub fn read_indices(&self, gl: &glow::Context) -> Vec<u32> {
+        let mut idx = vec![0u8; self.index_count * 4];
+        // SAFETY: the element buffer holds `index_count` u32s; reached through the VAO.
+        unsafe {
+            gl.bind_vertex_array(Some(self.vao));
+            gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
+            gl.bind_vertex_array(None);
+        }
+        idx.chunks_exact(4)
+            .map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    /// Replaces the element buffer with `indices` given in the numbering of the mesh as
+    /// uploaded (e.g. `RenderVertices::build(mesh).indices`: the file's triangle order), mapped
+    /// to the buffers' slots. For comparisons (`bench frame --index-order file`, tests).
+    pub fn set_uploaded_indices(&mut self, gl: &glow::Context, indices: &[u32]) -> Result<(), String> {
+        if indices.len() != self.index_count {
+            return Err(format!(
+                "{} indices for an element buffer of {}",
+                indices.len(),
+                self.index_count
+            ));
+        }
+        let mut slot_of = vec![0u32; self.vertex_count];
+        for r in 0..self.vertex_count {
+            slot_of[self.uploaded_vertex(r)] = r as u32;
+        }
+        let mut mapped = Vec::with_capacity(indices.len());
+        for &i in indices {
+            match slot_of.get(i as usize) {
+                Some(&s) => mapped.push(s),
+                None => return Err(format!("index {i} past the {} vertices", self.vertex_count)),
+            }
+        }
+        // SAFETY: same size as the element buffer; reached through the VAO.
+        unsafe {
+            gl.bind_vertex_array(Some(self.vao));
+            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&mapped));
+            gl.bind_vertex_array(None);
+        }
         Ok(())
     }
 
@@ -362,6 +413,48 @@ fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4
             bytes_of(data),
         );
         gl.bind_buffer(glow::ARRAY_BUFFER, None);
+    }
+}
+
+/// Reorders the triangles of `indices` (corners, hence winding, kept) for the post-transform
+/// vertex cache with meshoptimizer's `optimizeVertexCache`. Why: a file's face order (or a
+/// shuffled one) makes the GPU shade each vertex several times; the index order is free, the
+/// vertex order is the smoothing state. Its restarts scan vertices in index order, so after an
+/// RCM renumbering the draw also walks the buffers front to back.
+pub fn cache_order(indices: &mut [u32], vertex_count: usize) {
+    if indices.len() < 6 || indices.len() % 3 != 0 {
+        return;
+    }
+    let t0 = std::time::Instant::now();
+    meshopt::optimize_vertex_cache_in_place(indices, vertex_count);
+    log::debug!(
+        "vertex-cache order of {} triangles: {:.1} ms",
+        indices.len() / 3,
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+}
+
+/// Machine-independent figures of a draw order (meshoptimizer's analyzers).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct OrderStats {
+    /// Average cache miss ratio: vertices shaded per triangle (FIFO of 16; ≥ 0.5, 3 = no reuse).
+    pub acmr: f64,
+    /// Average transformed vertex ratio: vertices shaded per vertex (1 = each once).
+    pub atvr: f64,
+    /// Bytes fetched from a `vec4` buffer over its size (direct-mapped cache model; 1 = each
+    /// line once).
+    pub overfetch: f64,
+}
+
+impl OrderStats {
+    pub fn of(indices: &[u32], vertex_count: usize) -> OrderStats {
+        let c = meshopt::analyze_vertex_cache(indices, vertex_count, 16, 0, 0);
+        let f = meshopt::analyze_vertex_fetch(indices, vertex_count, VEC4_BYTES);
+        OrderStats {
+            acmr: c.acmr as f64,
+            atvr: c.atvr as f64,
+            overfetch: f.overfetch as f64,
+        }
     }
 }
 
