@@ -98,7 +98,8 @@ fn explicit_choice_reports_and_auto_falls_back_to_host_copy() {
     if let Ok((backend, refused)) =
         interop::create(InteropChoice::Auto, &ctx, DeviceChoice::Pocl, &mut gpu)
     {
-        assert_eq!(backend.kind(), InteropKind::HostCopy);
+        // PoCL + llvmpipe: the next zero-copy backend, mapped, takes over.
+        assert_eq!(backend.kind(), InteropKind::Mapped);
         assert!(
             refused.iter().any(|r| r.starts_with("external-memory:")),
             "{refused:?}"

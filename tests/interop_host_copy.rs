@@ -305,7 +305,7 @@ fn ring_and_csr_components_agree() {
 }
 
 #[test]
-fn auto_falls_back_to_host_copy_and_logs_why() {
+fn auto_falls_back_to_mapped_and_logs_why() {
     let rec = recorder();
     let ctx = context();
     let gl = ctx.gl();
@@ -313,7 +313,8 @@ fn auto_falls_back_to_host_copy_and_logs_why() {
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
     let (backend, refused) =
         interop::create(InteropChoice::Auto, &ctx, DeviceChoice::Pocl, &mut gpu).unwrap();
-    assert_eq!(backend.kind(), InteropKind::HostCopy);
+    // On PoCL + llvmpipe the zero-copy mapped backend comes before host-copy.
+    assert_eq!(backend.kind(), InteropKind::Mapped);
     assert_eq!(refused.len(), 2, "{refused:?}");
     assert!(refused[0].starts_with("gl-sharing: "), "{refused:?}");
     assert!(refused[1].starts_with("external-memory: "), "{refused:?}");
@@ -327,7 +328,7 @@ fn auto_falls_back_to_host_copy_and_logs_why() {
     assert!(
         logged
             .iter()
-            .any(|l| l.starts_with("interop: using host-copy")),
+            .any(|l| l.starts_with("interop: using mapped")),
         "{logged:?}"
     );
     gpu.destroy(gl);

@@ -28,6 +28,8 @@ use crate::interop::InteropChoice;
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlBackend, GlContext, HeadlessContext};
+use crate::mesh::RenderVertices;
+use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
 use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 
@@ -72,12 +74,30 @@ pub struct FrameArgs {
     /// Kernels alone only (no GL).
     #[arg(long)]
     pub no_render: bool,
+    /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
+    #[arg(long)]
+    pub shuffle: bool,
+    /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
+    /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
+    #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
+    pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the JSON record instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The triangle order `bench frame` draws in.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IndexOrder {
+    /// `gpu_mesh::cache_order` (what every command draws).
+    #[default]
+    Cache,
+    /// The file's face order.
+    File,
 }
 
 /// One §6.1 table.
@@ -97,6 +117,11 @@ pub struct FrameRecord {
     pub weights: Weights,
     /// The device layout both phases ran.
     pub layout: Layout,
+    /// Whether the mesh was shuffled first (`--shuffle`).
+    pub shuffled: bool,
+    /// The triangle order drawn, and its ACMR/ATVR/overfetch (meshoptimizer's analyzers).
+    pub index_order: IndexOrder,
+    pub draw_order: Option<OrderStats>,
     /// Device copy bandwidth measured in this run (GB/s, read + write).
     pub copy_gbps: f64,
     /// All Laplacian sub-steps of a frame, kernels alone.
@@ -170,6 +195,45 @@ pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
         m.source = format!("{base} ÷{level}");
     }
     Ok(m)
+}
+
+/// `mesh` with its vertices and its faces in a deterministic random order (a file nobody
+/// sorted; xorshift, Fisher–Yates): the same surface with no locality left, for
+/// `--shuffle` and the draw-order tests. UVs are dropped (their corners would need the same
+/// care and the benchmark meshes have none).
+pub fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
+    let mut state = seed | 1;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let n = mesh.positions.len();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    for i in (1..n).rev() {
+        perm.swap(i, (next() % (i as u64 + 1)) as usize);
+    }
+    let mut positions = vec![[0.0; 3]; n];
+    for (old, &new) in perm.iter().enumerate() {
+        positions[new as usize] = mesh.positions[old];
+    }
+    let mut triangles: Vec<[u32; 3]> = mesh
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| perm[v as usize]))
+        .collect();
+    for i in (1..triangles.len()).rev() {
+        triangles.swap(i, (next() % (i as u64 + 1)) as usize);
+    }
+    Mesh {
+        source: format!("{} shuffled", mesh.source),
+        positions,
+        triangles,
+        texcoords: Vec::new(),
+        triangle_texcoords: None,
+        material: mesh.material.clone(),
+    }
 }
 
 const TAUBIN: Method = Method::Taubin {
@@ -327,7 +391,7 @@ fn render_phases(
     args: &FrameArgs,
     mesh: &Mesh,
     prov: &mut Provenance,
-) -> anyhow::Result<(RenderSamples, RenderSamples)> {
+) -> anyhow::Result<(RenderSamples, RenderSamples, OrderStats)> {
     let ctx = HeadlessContext::new(args.gl)?;
     prov.gl_renderer = format!("{} ({})", ctx.info().renderer, ctx.backend());
     let gl = ctx.gl();
@@ -345,6 +409,11 @@ fn render_phases(
         MeshSmoothing::new(&ctx, &mut gpu, mesh, settings, args.interop, args.device)
             .context("the MeshSmoothing component")?;
     prov.backend = smoothing.backend().to_string();
+    if args.index_order == IndexOrder::File {
+        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)
+            .map_err(anyhow::Error::msg)?;
+    }
+    let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
     let fb = Framebuffer::new(
         gl,
@@ -392,7 +461,7 @@ fn render_phases(
     smoothing.destroy(gl);
     scene.destroy(gl);
     pass.destroy(gl);
-    Ok((off, on))
+    Ok((off, on, draw_order))
 }
 
 /// Runs the three phases on `mesh`.
@@ -426,6 +495,9 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         iterations_per_frame: args.iterations_per_frame,
         weights: args.weights,
         layout: args.layout,
+        shuffled: args.shuffle,
+        index_order: args.index_order,
+        draw_order: None,
         copy_gbps,
         smoothing_alone_ms: Stat::of(lap),
         smoothing_with_render_ms: None,
@@ -448,7 +520,8 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         provenance: prov.clone(),
     };
     if !args.no_render {
-        let (off, on) = render_phases(args, mesh, &mut prov)?;
+        let (off, on, draw_order) = render_phases(args, mesh, &mut prov)?;
+        rec.draw_order = Some(draw_order);
         let with = Stat::of(&on.laplacian_ms);
         rec.render_slowdown = Some(with.median / rec.smoothing_alone_ms.median);
         rec.smoothing_with_render_ms = Some(with);
@@ -470,7 +543,10 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
 
 /// `pbrcl bench frame`.
 pub fn run(args: &FrameArgs) -> anyhow::Result<()> {
-    let mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
+    let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
+    if args.shuffle {
+        mesh = shuffled(&mesh, 1);
+    }
     let rec = frame_record(args, &mesh)?;
     if let Some(dir) = &args.out {
         let (j, c) = record::write_records(dir, "frame", std::slice::from_ref(&rec))?;
@@ -566,6 +642,19 @@ pub fn table(r: &FrameRecord) -> String {
         100.0 * r.normals_fraction_of_copy,
         r.device_state_bytes_per_vertex
     );
+    if let Some(o) = &r.draw_order {
+        s += &format!(
+            "draw order: {}{} | ACMR {:.3} ATVR {:.3} | position fetch {:.2}× the buffer\n",
+            match r.index_order {
+                IndexOrder::Cache => "vertex-cache order",
+                IndexOrder::File => "file's face order",
+            },
+            if r.shuffled { ", shuffled mesh" } else { "" },
+            o.acmr,
+            o.atvr,
+            o.overfetch
+        );
+    }
     s
 }
 

@@ -1,0 +1,165 @@
+//! Draw order for the post-transform vertex cache (`gpu_mesh::cache_order`, meshoptimizer):
+//! a shuffled mesh and its original reach the same ACMR after ordering, the ordering pays on
+//! both, and the picture does not change.
+
+mod common;
+
+use pbrcl::mesh::reorder::{self, Order};
+use pbrcl::mesh::{generate, Mesh, RenderVertices, Topology};
+use pbrcl::platform::GlContext;
+use pbrcl::render::gpu_mesh::{cache_order, OrderStats};
+
+use common::golden::{compare, MIN_FRACTION};
+
+fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
+    pbrcl::bench::frame::shuffled(mesh, seed)
+}
+
+fn flat(m: &Mesh) -> Vec<u32> {
+    m.triangles.iter().flatten().copied().collect()
+}
+
+/// The ring layout's RCM renumbering of `m`, applied to its indices, as the live path does.
+fn rcm_indices(m: &Mesh) -> Vec<u32> {
+    let topo = Topology::build(m.positions.len(), &m.triangles);
+    let perm = reorder::permutation(Order::Rcm, &m.positions, &topo);
+    flat(m)
+        .iter()
+        .map(|&v| perm.old_to_new[v as usize])
+        .collect()
+}
+
+fn ordered(mut idx: Vec<u32>, n: usize) -> OrderStats {
+    cache_order(&mut idx, n);
+    OrderStats::of(&idx, n)
+}
+
+/// Same triangles (as sets of corner triples, winding kept) before and after ordering.
+fn same_triangles(a: &[u32], b: &[u32]) -> bool {
+    let key = |i: &[u32]| {
+        let mut t: Vec<[u32; 3]> = i
+            .chunks_exact(3)
+            .map(|c| {
+                // Rotate so the smallest index leads: a rotation keeps the winding.
+                let r = (0..3).min_by_key(|&k| c[k]).unwrap();
+                [c[r], c[(r + 1) % 3], c[(r + 2) % 3]]
+            })
+            .collect();
+        t.sort_unstable();
+        t
+    };
+    key(a) == key(b)
+}
+
+#[test]
+fn a_shuffled_mesh_and_its_original_reach_the_same_acmr() {
+    let original = generate::torus(300, 120, 1.0, 0.3, 0.01, 3);
+    let n = original.positions.len();
+    let mixed = shuffled(&original, 11);
+    let file = OrderStats::of(&flat(&original), n);
+    let raw = OrderStats::of(&flat(&mixed), n);
+    let (a, b) = (ordered(flat(&original), n), ordered(flat(&mixed), n));
+    // As the live ring path: RCM renumbering, then the cache order.
+    let (ra, rb) = (
+        ordered(rcm_indices(&original), n),
+        ordered(rcm_indices(&mixed), n),
+    );
+    println!(
+        "ACMR file {:.3} shuffled {:.3} -> ordered {:.3} / {:.3}, after RCM {:.3} / {:.3}; \
+         overfetch shuffled {:.2} -> after RCM {:.2} / {:.2}",
+        file.acmr, raw.acmr, a.acmr, b.acmr, ra.acmr, rb.acmr, raw.overfetch, ra.overfetch, rb.overfetch
+    );
+    assert!(raw.acmr > 2.0, "a shuffled order shades most corners anew: {raw:?}");
+    for (x, y) in [(a, b), (ra, rb)] {
+        assert!(
+            (x.acmr - y.acmr).abs() <= 0.10 * x.acmr.min(y.acmr),
+            "{x:?} vs {y:?}"
+        );
+        assert!(x.acmr < 0.8 && y.acmr < 0.8, "{x:?} {y:?}");
+    }
+    // The restarts follow the RCM numbering: once renumbered, the shuffled file fetches
+    // nearly as locally as the sorted one (RCM's start vertex depends on the numbering, so
+    // the two RCM orders differ a little).
+    assert!(rb.overfetch < 0.2 * raw.overfetch, "{rb:?} vs {raw:?}");
+    assert!(
+        (ra.overfetch - rb.overfetch).abs() <= 0.25 * ra.overfetch.min(rb.overfetch),
+        "{ra:?} vs {rb:?}"
+    );
+    let mut idx = flat(&mixed);
+    cache_order(&mut idx, n);
+    assert!(same_triangles(&idx, &flat(&mixed)));
+    assert_ne!(idx, flat(&mixed));
+}
+
+/// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
+fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
+    use pbrcl::engine::components::MeshRenderer;
+    if actor.component_mut::<MeshRenderer>().is_some() {
+        let mr = actor.component_mut::<MeshRenderer>()?;
+        return std::rc::Rc::get_mut(&mut mr.mesh);
+    }
+    actor.children.iter_mut().find_map(first_mesh)
+}
+
+/// The default scene's bunny drawn in cache order (the upload's) and in the file's face order
+/// gives the same picture: the triangles are the same, only the order of equal-depth ties
+/// could differ.
+#[test]
+fn the_cache_order_leaves_the_image_unchanged() {
+    use pbrcl::engine::scene_file;
+    let ctx = common::golden::context();
+    let gl = ctx.gl();
+    let pass = pbrcl::render::PbrPass::new(gl).unwrap();
+    let mut ordered_scene = scene_file::default_scene(gl).unwrap();
+    let drawn = first_mesh(&mut ordered_scene.root)
+        .expect("the default scene draws a mesh")
+        .read_indices(gl);
+    let after = ordered_scene.render_to_image(gl, &pass, 320, 240, 4).unwrap();
+    let bunny = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let file_order = RenderVertices::build(&bunny).indices;
+    assert_ne!(drawn, file_order, "the upload reordered nothing");
+    assert!(same_triangles(&drawn, &file_order));
+    let mut file_scene = scene_file::default_scene(gl).unwrap();
+    let gpu = first_mesh(&mut file_scene.root).unwrap();
+    gpu.set_uploaded_indices(gl, &file_order).unwrap();
+    assert_eq!(gpu.read_indices(gl), file_order);
+    // Wrong indices are refused, not drawn.
+    let e = gpu.set_uploaded_indices(gl, &file_order[3..]).unwrap_err();
+    assert!(e.contains("indices for an element buffer"), "{e}");
+    let before = file_scene.render_to_image(gl, &pass, 320, 240, 4).unwrap();
+    let differing = before
+        .pixels()
+        .zip(after.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    let (fraction, worst, _) = compare(&after, &before);
+    println!("cache order vs file order: {differing} pixels differ, largest |Δ| {worst}/255");
+    assert!(fraction >= MIN_FRACTION, "{fraction} {worst}");
+    assert!(differing <= 20, "{differing} pixels differ");
+    ordered_scene.destroy(gl);
+    file_scene.destroy(gl);
+    pass.destroy(gl);
+}
+
+/// The numbers for the report on the 437k Stanford dragon: file order, shuffled, ordered.
+#[test]
+#[ignore = "needs assets/big/dragon_vrip.ply.gz (scripts/fetch-assets.sh); prints ACMR/ATVR"]
+fn dragon_order_figures() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_vrip.ply.gz");
+    let dragon = Mesh::load(&path).unwrap();
+    let n = dragon.positions.len();
+    let mixed = shuffled(&dragon, 11);
+    let rows = [
+        ("file order", OrderStats::of(&flat(&dragon), n)),
+        ("shuffled", OrderStats::of(&flat(&mixed), n)),
+        ("file, cache order", ordered(flat(&dragon), n)),
+        ("shuffled, cache order", ordered(flat(&mixed), n)),
+        ("file, RCM + cache order", ordered(rcm_indices(&dragon), n)),
+        ("shuffled, RCM + cache order", ordered(rcm_indices(&mixed), n)),
+    ];
+    println!("| {n} v | ACMR | ATVR | overfetch (vec4) |");
+    for (name, s) in rows {
+        println!("| {name} | {:.3} | {:.3} | {:.3} |", s.acmr, s.atvr, s.overfetch);
+    }
+    assert!(rows[5].1.acmr < 0.8 && rows[1].1.acmr > 2.0);
+}
