@@ -102,7 +102,11 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
             "normal in slot {r} (mesh vertex {w})"
         );
     }
-    assert_ne!(pos[..4 * welded], before[..4 * welded], "nothing was smoothed");
+    assert_ne!(
+        pos[..4 * welded],
+        before[..4 * welded],
+        "nothing was smoothed"
+    );
     // No copy happens on release: the release is a clFinish, no transfer event.
     let t = c.last_timings();
     assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
@@ -168,7 +172,10 @@ fn auto_picks_mapped_here_and_the_bracket_is_checked() {
         )
         .unwrap();
     }
-    assert_eq!(cl_words.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), words);
+    assert_eq!(
+        cl_words.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        words
+    );
     backend.destroy(gl);
     assert!(matches!(backend.acquire(gl), Err(InteropError::Misuse(_))));
     drop(backend);
@@ -191,7 +198,12 @@ fn auto_picks_mapped_here_and_the_bracket_is_checked() {
 fn interop_probe_through_mapped_is_bit_exact() {
     for layout in ["csr", "ring"] {
         let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-            .args(["interop-probe", "assets/dragon_5k.obj", "--interop", "mapped"])
+            .args([
+                "interop-probe",
+                "assets/dragon_5k.obj",
+                "--interop",
+                "mapped",
+            ])
             .args(["--device", "pocl", "--frames", "3", "--cycles", "5"])
             .args(["--layout", layout])
             .output()

@@ -67,9 +67,20 @@ fn a_shuffled_mesh_and_its_original_reach_the_same_acmr() {
     println!(
         "ACMR file {:.3} shuffled {:.3} -> ordered {:.3} / {:.3}, after RCM {:.3} / {:.3}; \
          overfetch shuffled {:.2} -> after RCM {:.2} / {:.2}",
-        file.acmr, raw.acmr, a.acmr, b.acmr, ra.acmr, rb.acmr, raw.overfetch, ra.overfetch, rb.overfetch
+        file.acmr,
+        raw.acmr,
+        a.acmr,
+        b.acmr,
+        ra.acmr,
+        rb.acmr,
+        raw.overfetch,
+        ra.overfetch,
+        rb.overfetch
     );
-    assert!(raw.acmr > 2.0, "a shuffled order shades most corners anew: {raw:?}");
+    assert!(
+        raw.acmr > 2.0,
+        "a shuffled order shades most corners anew: {raw:?}"
+    );
     for (x, y) in [(a, b), (ra, rb)] {
         assert!(
             (x.acmr - y.acmr).abs() <= 0.10 * x.acmr.min(y.acmr),
@@ -114,7 +125,9 @@ fn the_cache_order_leaves_the_image_unchanged() {
     let drawn = first_mesh(&mut ordered_scene.root)
         .expect("the default scene draws a mesh")
         .read_indices(gl);
-    let after = ordered_scene.render_to_image(gl, &pass, 320, 240, 4).unwrap();
+    let after = ordered_scene
+        .render_to_image(gl, &pass, 320, 240, 4)
+        .unwrap();
     let bunny = Mesh::load(&common::asset("bunny.obj")).unwrap();
     let file_order = RenderVertices::build(&bunny).indices;
     assert_ne!(drawn, file_order, "the upload reordered nothing");
@@ -145,7 +158,8 @@ fn the_cache_order_leaves_the_image_unchanged() {
 #[test]
 #[ignore = "needs assets/big/dragon_vrip.ply.gz (scripts/fetch-assets.sh); prints ACMR/ATVR"]
 fn dragon_order_figures() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_vrip.ply.gz");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_vrip.ply.gz");
     let dragon = Mesh::load(&path).unwrap();
     let n = dragon.positions.len();
     let mixed = shuffled(&dragon, 11);
@@ -155,11 +169,17 @@ fn dragon_order_figures() {
         ("file, cache order", ordered(flat(&dragon), n)),
         ("shuffled, cache order", ordered(flat(&mixed), n)),
         ("file, RCM + cache order", ordered(rcm_indices(&dragon), n)),
-        ("shuffled, RCM + cache order", ordered(rcm_indices(&mixed), n)),
+        (
+            "shuffled, RCM + cache order",
+            ordered(rcm_indices(&mixed), n),
+        ),
     ];
     println!("| {n} v | ACMR | ATVR | overfetch (vec4) |");
     for (name, s) in rows {
-        println!("| {name} | {:.3} | {:.3} | {:.3} |", s.acmr, s.atvr, s.overfetch);
+        println!(
+            "| {name} | {:.3} | {:.3} | {:.3} |",
+            s.acmr, s.atvr, s.overfetch
+        );
     }
     assert!(rows[5].1.acmr < 0.8 && rows[1].1.acmr > 2.0);
 }

@@ -27,10 +27,8 @@ use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 const KIND: InteropKind = InteropKind::Mapped;
 
 /// The storage and mapping bits: CL reads and writes through the mapping while GL draws.
-pub const STORAGE_FLAGS: u32 = glow::MAP_READ_BIT
-    | glow::MAP_WRITE_BIT
-    | glow::MAP_PERSISTENT_BIT
-    | glow::MAP_COHERENT_BIT;
+pub const STORAGE_FLAGS: u32 =
+    glow::MAP_READ_BIT | glow::MAP_WRITE_BIT | glow::MAP_PERSISTENT_BIT | glow::MAP_COHERENT_BIT;
 
 fn unavailable(reason: impl Into<String>) -> InteropError {
     InteropError::unavailable(KIND, reason)
@@ -74,7 +72,9 @@ fn pick(choice: DeviceChoice) -> Result<DeviceInfoSummary, String> {
     let dev = match device::choose(choice) {
         Ok(Some(d)) => d,
         Ok(None) => {
-            return Err("no OpenCL device (--device cpu or no ICD): nothing to run the chain on".into())
+            return Err(
+                "no OpenCL device (--device cpu or no ICD): nothing to run the chain on".into(),
+            )
         }
         Err(e) => return Err(e.to_string()),
     };
@@ -188,7 +188,9 @@ fn map_copy(gl: &glow::Context, from: glow::Buffer, bytes: usize) -> Result<Mapp
         if e != glow::NO_ERROR {
             gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
             gl.delete_buffer(buffer);
-            return Err(format!("glBufferStorage(PERSISTENT | COHERENT): GL error {e:#x}"));
+            return Err(format!(
+                "glBufferStorage(PERSISTENT | COHERENT): GL error {e:#x}"
+            ));
         }
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
         super::external_memory::gl_copy(gl, from, buffer, bytes);
@@ -246,14 +248,24 @@ fn round_trip(
                 gl.get_buffer_sub_data(glow::COPY_READ_BUFFER, 0, &mut b);
                 gl.bind_buffer(glow::COPY_READ_BUFFER, None);
             }
-            std::array::from_fn(|i| f32::from_ne_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]))
+            std::array::from_fn(|i| {
+                f32::from_ne_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
+            })
         };
         let original = gl_read(gl);
         let mut cl_saw = [0f32; 4];
         // SAFETY: blocking transfers of 4 floats within the buffer, into/from live arrays.
         unsafe {
-            core::enqueue_read_buffer(&cl.queue, mem, true, 0, &mut cl_saw, None::<Event>, None::<&mut Event>)
-                .map_err(|e| e.to_string())?;
+            core::enqueue_read_buffer(
+                &cl.queue,
+                mem,
+                true,
+                0,
+                &mut cl_saw,
+                None::<Event>,
+                None::<&mut Event>,
+            )
+            .map_err(|e| e.to_string())?;
         }
         if cl_saw.map(f32::to_bits) != original.map(f32::to_bits) {
             return Err(format!(
@@ -262,15 +274,31 @@ fn round_trip(
         }
         // SAFETY: as above.
         unsafe {
-            core::enqueue_write_buffer(&cl.queue, mem, true, 0, &SENTINEL, None::<Event>, None::<&mut Event>)
-                .map_err(|e| e.to_string())?;
+            core::enqueue_write_buffer(
+                &cl.queue,
+                mem,
+                true,
+                0,
+                &SENTINEL,
+                None::<Event>,
+                None::<&mut Event>,
+            )
+            .map_err(|e| e.to_string())?;
             core::finish(&cl.queue).map_err(|e| e.to_string())?;
         }
         let gl_saw = gl_read(gl);
         // SAFETY: as above.
         unsafe {
-            core::enqueue_write_buffer(&cl.queue, mem, true, 0, &original, None::<Event>, None::<&mut Event>)
-                .map_err(|e| e.to_string())?;
+            core::enqueue_write_buffer(
+                &cl.queue,
+                mem,
+                true,
+                0,
+                &original,
+                None::<Event>,
+                None::<&mut Event>,
+            )
+            .map_err(|e| e.to_string())?;
             core::finish(&cl.queue).map_err(|e| e.to_string())?;
         }
         if gl_saw.map(f32::to_bits) != SENTINEL.map(f32::to_bits) {
@@ -372,7 +400,10 @@ mod tests {
     fn only_cpu_devices_are_accepted() {
         assert!(refuse_device("pthread-Intel", "CPU").is_ok());
         let e = refuse_device("NVIDIA H100", "GPU").unwrap_err();
-        assert!(e.contains("not a CPU") && e.contains("fix: --device pocl"), "{e}");
+        assert!(
+            e.contains("not a CPU") && e.contains("fix: --device pocl"),
+            "{e}"
+        );
     }
 
     #[test]

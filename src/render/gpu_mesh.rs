@@ -246,7 +246,11 @@ impl GpuMesh {
     /// Replaces the element buffer with `indices` given in the numbering of the mesh as
     /// uploaded (e.g. `RenderVertices::build(mesh).indices`: the file's triangle order), mapped
     /// to the buffers' slots. For comparisons (`bench frame --index-order file`, tests).
-    pub fn set_uploaded_indices(&mut self, gl: &glow::Context, indices: &[u32]) -> Result<(), String> {
+    pub fn set_uploaded_indices(
+        &mut self,
+        gl: &glow::Context,
+        indices: &[u32],
+    ) -> Result<(), String> {
         if indices.len() != self.index_count {
             return Err(format!(
                 "{} indices for an element buffer of {}",
@@ -422,7 +426,7 @@ fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4
 /// vertex order is the smoothing state. Its restarts scan vertices in index order, so after an
 /// RCM renumbering the draw also walks the buffers front to back.
 pub fn cache_order(indices: &mut [u32], vertex_count: usize) {
-    if indices.len() < 6 || indices.len() % 3 != 0 {
+    if indices.len() < 6 || !indices.len().is_multiple_of(3) {
         return;
     }
     let t0 = std::time::Instant::now();
