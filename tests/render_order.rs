@@ -183,3 +183,50 @@ fn dragon_order_figures() {
     }
     assert!(rows[5].1.acmr < 0.8 && rows[1].1.acmr > 2.0);
 }
+
+/// `bench frame --shuffle --index-order file|cache` through the binary: the record names the
+/// draw order and its ACMR, and the GL timer reads a positive time.
+#[test]
+fn bench_frame_records_the_draw_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut acmr = Vec::new();
+    for order in ["file", "cache"] {
+        let out = dir.path().join(order);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+            .args([
+                "bench",
+                "frame",
+                "sphere:4",
+                "--shuffle",
+                "--index-order",
+                order,
+            ])
+            .args([
+                "--frames", "3", "--warmup", "1", "--width", "64", "--height", "36",
+            ])
+            .args(["--device", "pocl", "--out", out.to_str().unwrap()])
+            .output()
+            .expect("run pbrcl");
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(stdout.contains("draw order: "), "{stdout}");
+        let text = std::fs::read_to_string(out.join("frame.json")).unwrap();
+        let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let r = &r[0];
+        assert_eq!(r["shuffled"], true);
+        assert_eq!(r["index_order"], order);
+        assert!(
+            r["gl_render_on_ms"]["median"].as_f64().unwrap() > 0.0,
+            "{r}"
+        );
+        acmr.push(r["draw_order"]["acmr"].as_f64().unwrap());
+    }
+    assert!(
+        acmr[0] > 2.0 && acmr[1] < 1.0,
+        "file vs cache ACMR: {acmr:?}"
+    );
+}

@@ -62,9 +62,10 @@ view() {
     > "$OUT/$name.txt" 2>&1
   local rc=$?
   t1=$(date +%s.%N)
-  echo "$name: rc=$rc wall=$(echo "$t1 - $t0" | bc) s  ($*)"
+  local wall; wall=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.3f", b - a }')
+  echo "$name: rc=$rc wall=$wall s  ($*)"
   grep -E "pbrcl view:|interop|error|warning|FAIL|panicked" "$OUT/$name.txt" | head -12 | sed 's/^/  /'
-  echo "$t1 - $t0" | bc > "$OUT/$name.wall"
+  echo "$wall" > "$OUT/$name.wall"
   return $rc
 }
 
@@ -74,7 +75,8 @@ view view_em_short nvidia --smooth --interop external-memory --device gpu --fram
 view view_em nvidia --smooth --interop external-memory --device gpu --frames $((FRAMES + 30)) \
   --screenshot "$OUT/view_external_memory.png" || fail=1
 if [ -s "$OUT/view_em.wall" ] && [ -s "$OUT/view_em_short.wall" ]; then
-  echo "fps (external-memory, smoothing on, 1920x1080, no vsync): $(echo "$FRAMES / ($(cat "$OUT/view_em.wall") - $(cat "$OUT/view_em_short.wall"))" | bc -l)" \
+  awk -v n="$FRAMES" -v l="$(cat "$OUT/view_em.wall")" -v s="$(cat "$OUT/view_em_short.wall")" \
+    'BEGIN { printf "fps (external-memory, smoothing on, 1920x1080, no vsync, (N2-N1)/(t2-t1)): %.1f\n", n / (l - s) }' \
     | tee "$OUT/viewer_fps.txt"
 fi
 [ -s "$OUT/view_external_memory.png" ] || { echo "FAIL: no screenshot"; fail=1; }

@@ -339,7 +339,18 @@ impl Timer {
     }
     /// The elapsed time in ms (waits for the result).
     fn ms(&self, gl: &glow::Context) -> f64 {
-        unsafe { gl.get_query_parameter_u32(self.0, glow::QUERY_RESULT) as f64 * 1e-6 }
+        // 64 bits: a u32 of nanoseconds caps at 4.29 s, which llvmpipe frames reach.
+        let mut ns: u64 = 0;
+        // SAFETY: with no query buffer bound, the "offset" is the address the result is
+        // written to: a live u64.
+        unsafe {
+            gl.get_query_parameter_u64_with_offset(
+                self.0,
+                glow::QUERY_RESULT,
+                &mut ns as *mut u64 as usize,
+            )
+        };
+        ns as f64 * 1e-6
     }
     fn destroy(&self, gl: &glow::Context) {
         unsafe { gl.delete_query(self.0) }
