@@ -25,22 +25,29 @@ PKGS="xvfb xserver-common x11-xkb-utils xkb-data libxkbfile1
  libxcb-present0 libxcb-randr0 libxcb-shm0 libxcb-sync1 libxcb-xfixes0 libxcb-xkb1 libxshmfence1
  libxcursor1 libxrender1 libxfixes3 libxrandr2 libxext6 libxi6 libxinerama1 libxxf86vm1
  libxkbcommon0 libxkbcommon-x11-0"
-o='-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 -oDir::State::Lists=/tmp/amd64'
-mkdir -p /tmp/amd64/partial .xv
-apt-get $o update >/dev/null
-work=$(mktemp -d)
+# x.tar.xz takes minutes (xz -9, needed to fit the carry limit): kept unless REDO=1.
+if [ -s .xv/x.tar.xz ] && [ -z "${REDO:-}" ]; then
+  echo "keeping .xv/x.tar.xz (REDO=1 rebuilds it)"
+else
+  o='-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 -oDir::State::Lists=/tmp/amd64'
+  mkdir -p /tmp/amd64/partial .xv
+  apt-get $o update >/dev/null
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+  (cd "$work" && apt-get $o download $PKGS 2>&1 | grep -v '^W:' || true)
+  mkdir -p "$work/root"
+  for f in "$work"/*.deb; do dpkg -x "$f" "$work/root"; done
+  rm -rf "$work"/root/usr/share/{doc,man,locale,lintian,bug,info} "$work"/root/usr/lib/x86_64-linux-gnu/{vdpau,gbm}
+  # The megadriver's hardlinks: Xvfb's GLX needs swrast (llvmpipe) only; keep the others as links.
+  tar -C "$work/root" -cf - . | xz -T0 -9 > .xv/x.tar.xz
+  ( cd "$work" && ls *.deb ) > .xv/packages.txt
+fi
+work=${work:-$(mktemp -d)}
 trap 'rm -rf "$work"' EXIT
-(cd "$work" && apt-get $o download $PKGS 2>&1 | grep -v '^W:' || true)
-mkdir -p "$work/root"
-for f in "$work"/*.deb; do dpkg -x "$f" "$work/root"; done
-rm -rf "$work"/root/usr/share/{doc,man,locale,lintian,bug,info} "$work"/root/usr/lib/x86_64-linux-gnu/{vdpau,gbm}
-# The megadriver's hardlinks: Xvfb's GLX needs swrast (llvmpipe) only; keep the others as links.
-tar -C "$work/root" -cf - . | xz -T0 -9 > .xv/x.tar.xz
-( cd "$work" && ls *.deb ) > .xv/packages.txt
 if [ -x target/release/pbrcl ]; then
   strip -o "$work/pbrcl" target/release/pbrcl && xz -T0 -9 -c "$work/pbrcl" > .xv/pbrcl.xz
 else
-  echo "no target/release/pbrcl: cargo build --release, then run this again" >&2
+    echo "no target/release/pbrcl: cargo build --release, then run this again" >&2
 fi
 du -b .xv/* | awk '{printf "%8.1f MiB  %s\n", $1 / 1048576, $2}'
 du -cb .xv .gl assets/big/dragon_vrip.ply.gz 2>/dev/null | tail -1 \

@@ -15,7 +15,7 @@ pub struct InfoArgs {
     /// Headless GL context to test the interop backends with.
     #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
-    /// CL device the host-copy and external-memory backends would use.
+    /// CL device the host-copy, mapped and external-memory backends would use.
     #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
 }
