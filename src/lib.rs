@@ -11,6 +11,7 @@ pub mod compute;
 pub mod engine;
 pub mod interop;
 pub mod mesh;
+pub mod output;
 pub mod params;
 pub mod platform;
 pub mod render;

@@ -26,7 +26,8 @@ pub enum Surface {
 
 #[derive(Subcommand)]
 pub enum MeshCommand {
-    /// Read any supported mesh and write it as OBJ (vertex order kept).
+    /// Read any supported mesh and write it in the format `-o`'s extension names (.obj, .ply
+    /// binary, .ply.gz), vertex order kept.
     Convert {
         input: PathBuf,
         #[arg(short, long)]
@@ -60,7 +61,7 @@ pub enum MeshCommand {
 pub fn run(args: MeshArgs) -> anyhow::Result<()> {
     let (mesh, output) = match args.command {
         MeshCommand::Convert { input, output } => {
-            let out = write::AtomicOutput::create(&output)?;
+            let out = write::MeshOutput::create(&output)?;
             (Mesh::load(&input)?, (out, output))
         }
         MeshCommand::Subdivide {
@@ -74,7 +75,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
                     4u64.pow(levels)
                 );
             }
-            let out = write::AtomicOutput::create(&output)?;
+            let out = write::MeshOutput::create(&output)?;
             let mut m = Mesh::load(&input)?;
             for _ in 0..levels {
                 let (p, t) = subdivide::midpoint(&m.positions, &m.triangles);
@@ -93,7 +94,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             sigma,
             seed,
         } => {
-            let out = write::AtomicOutput::create(&output)?;
+            let out = write::MeshOutput::create(&output)?;
             let m = match surface {
                 Surface::NoisySphere => {
                     if level > 9 {
@@ -119,15 +120,12 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
         NormalWeighting::Area,
     );
     let (out, path) = output;
-    out.commit(|w| {
-        write::write_obj(
-            w,
-            &mesh,
-            &mesh.positions,
-            &normals,
-            &format!("pbrcl mesh: {}", mesh.source),
-        )
-    })?;
+    out.commit(
+        &mesh,
+        &mesh.positions,
+        &normals,
+        &format!("pbrcl mesh: {}", mesh.source),
+    )?;
     println!(
         "wrote {}: {} vertices, {} faces, volume {:.6e}",
         path.display(),

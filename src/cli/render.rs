@@ -20,7 +20,7 @@ use super::smooth::{SmoothParams, MAX_ITERATIONS};
 pub struct RenderArgs {
     /// A scene (.toml) or a mesh (.obj, .ply, .ply.gz); none renders the embedded default scene.
     pub input: Option<PathBuf>,
-    /// Output PNG.
+    /// Output image: .png, or .jpg/.jpeg (written atomically; devices and FIFOs written through).
     #[arg(short, long, default_value = "render.png")]
     pub output: PathBuf,
     #[arg(long, default_value_t = 1920)]
@@ -45,6 +45,8 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    // Claim the output (path and format) before any work.
+    let output = pbrcl::output::ImageOutput::create(&args.output)?;
     if args.width == 0 || args.height == 0 {
         anyhow::bail!(
             "--width and --height must be at least 1 (got {}×{})",
@@ -118,8 +120,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         args.height,
         start.elapsed().as_secs_f64() * 1e3
     );
-    img.save(&args.output)
-        .with_context(|| format!("{}: cannot write the PNG", args.output.display()))?;
+    output.commit(&img)?;
     println!(
         "{}: {}×{} ({}, {})",
         args.output.display(),

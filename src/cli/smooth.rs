@@ -166,7 +166,8 @@ impl SmoothParams {
 pub struct SmoothArgs {
     /// Input mesh (.obj, .ply, .ply.gz); the embedded Stanford bunny when omitted.
     pub input: Option<PathBuf>,
-    /// Output OBJ (positions in the input's order and frame, recomputed `vn`).
+    /// Output mesh: .obj, .ply (binary) or .ply.gz by the extension (positions in the input's
+    /// order and frame, recomputed normals).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Iterations (one Taubin iteration = one λ pass + one μ pass).
@@ -197,7 +198,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     let output = args
         .output
         .as_deref()
-        .map(write::AtomicOutput::create)
+        .map(write::MeshOutput::create)
         .transpose()?;
     let mesh = match &args.input {
         Some(p) => Mesh::load(p)?,
@@ -291,7 +292,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             out.device,
             mesh.source
         );
-        o.commit(|w| write::write_obj(w, &mesh, &out.positions, &out.normals, &header))?;
+        o.commit(&mesh, &out.positions, &out.normals, &header)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -45,6 +45,10 @@ pub struct ViewArgs {
 }
 
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    // The screenshot's path and format are checked before any window opens.
+    if let Some(p) = &args.screenshot {
+        pbrcl::output::check_image_path(p)?;
+    }
     if args.width == 0 || args.height == 0 {
         bail!(
             "--width and --height must be at least 1 (got {}×{})",

@@ -343,7 +343,7 @@ fn resolve_index(word: &str, defined: usize) -> Result<u32, String> {
 /// The material a mesh uses: the `usemtl` one, else the MTL's first. A broken MTL is a
 /// warning, not an error: the mesh still loads with default material constants.
 fn load_material(lib: &Path, usemtl: Option<&str>) -> Option<MtlMaterial> {
-    let (materials, _) = match tobj::load_mtl(lib) {
+    let materials = match read_mtl(lib) {
         Ok(m) => m,
         Err(e) => {
             log::warn!(
@@ -369,6 +369,25 @@ fn load_material(lib: &Path, usemtl: Option<&str>) -> Option<MtlMaterial> {
         metallic: param("Pm").and_then(|s| s.parse().ok()),
         metallic_texture: param("map_Pm").map(|t| dir.join(t)),
     })
+}
+
+/// Reads a material library, capped at [`MAX_LINE_BYTES`] in all (so at most that per line,
+/// as OBJ lines are): `mtllib /dev/zero` or a runaway file is refused, not buffered.
+fn read_mtl(lib: &Path) -> Result<Vec<tobj::Material>, String> {
+    let file = File::open(lib).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    file.take(MAX_LINE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > MAX_LINE_BYTES {
+        return Err(format!(
+            "it is longer than {} MiB, which no material library needs",
+            MAX_LINE_BYTES >> 20
+        ));
+    }
+    tobj::load_mtl_buf(&mut &bytes[..])
+        .map(|(m, _)| m)
+        .map_err(|e| e.to_string())
 }
 
 /// A progress bar that appears only once a load has taken over a second.

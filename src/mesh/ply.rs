@@ -37,22 +37,199 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         done: done.clone(),
     };
     let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
+    // Every member of a multi-member gzip (valid, `zcat` reads them all).
     let inner: Box<dyn Read> = if gz {
-        Box::new(flate2::read::GzDecoder::new(BufReader::new(counted)))
+        Box::new(flate2::read::MultiGzDecoder::new(BufReader::new(counted)))
     } else {
         Box::new(counted)
     };
     let mut reader = BufReader::with_capacity(1 << 20, inner);
     let progress = Progress::new(len, path);
     let tick = || progress.update(done.get());
-    let mesh = parse_with(&mut reader, path, Some(&tick))?;
+    let limits = Limits {
+        // A plain file holds at most its length in elements; a gzip'd one is unknown.
+        elements_hint: if gz || len == 0 { None } else { Some(len) },
+        memory: available_memory(),
+    };
+    let mesh = parse_limited(&mut reader, path, Some(&tick), limits)?;
+    if gz {
+        // The CRC and length of each member are checked only at its end: read to the end.
+        io::copy(&mut reader, &mut io::sink()).map_err(|e| {
+            MeshError::new(
+                path,
+                None,
+                format!("the gzip data is corrupt: {e}"),
+                "the file is damaged (`gzip -t` rejects it too); download or export it again",
+            )
+        })?;
+    }
     progress.finish();
     Ok(mesh)
 }
 
+/// What a load may reserve and grow to.
+#[derive(Clone, Copy, Debug)]
+struct Limits {
+    /// An upper bound on the elements the data can hold (a plain file's byte length).
+    elements_hint: Option<u64>,
+    /// Bytes one array may grow to (the memory available when the load began).
+    memory: Option<u64>,
+}
+
+/// Reserved up front when the data's size is unknown (gzip): beyond it, arrays grow as the
+/// elements arrive, so a header claiming 2³²−1 vertices costs nothing until they come.
+const INITIAL_RESERVE: usize = 1 << 20;
+
+/// Pushes onto a body array, growing it (doubling, up to the declared count first) only as
+/// elements arrive, and failing cleanly rather than aborting when the memory available at
+/// the start would not hold the larger array.
+fn push_within<T>(
+    v: &mut Vec<T>,
+    x: T,
+    limits: Limits,
+    path: &Path,
+    name: &str,
+    declared: usize,
+) -> Result<(), MeshError> {
+    if v.len() == v.capacity() {
+        let cap = v.capacity();
+        let mut want = (cap * 2).max(1024);
+        if cap < declared {
+            want = want.min(declared);
+        }
+        let bytes = (want as u64).saturating_mul(std::mem::size_of::<T>() as u64);
+        let have = v.len();
+        let fail = |extra: String| {
+            MeshError::new(
+                path,
+                None,
+                format!(
+                    "the PLY declares {declared} `{name}` elements; after {have} of them the mesh needs more memory than is available{extra}"
+                ),
+                "the header's count is probably corrupt (check the file, e.g. `gzip -t`), or free memory for a mesh this large",
+            )
+        };
+        if let Some(limit) = limits.memory {
+            if bytes > limit {
+                return Err(fail(format!(
+                    " ({:.2} GiB needed, {:.2} GiB free)",
+                    bytes as f64 / (1u64 << 30) as f64,
+                    limit as f64 / (1u64 << 30) as f64
+                )));
+            }
+        }
+        v.try_reserve_exact(want - v.len())
+            .map_err(|_| fail(String::new()))?;
+    }
+    v.push(x);
+    Ok(())
+}
+
+/// `MemAvailable` from /proc/meminfo, where there is one.
+fn available_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
+}
+
+/// The header, read line by line with the same 16 MiB cap as OBJ lines (for each line and
+/// for the whole header), so a header of endless bytes (/dev/zero, a 3 GB comment, a binary
+/// body with no `end_header`) fails with a message instead of exhausting memory. Also
+/// refuses an element declared twice. Returns the header's bytes and its line count.
+fn read_header_bytes<R: BufRead>(r: &mut R, path: &Path) -> Result<(Vec<u8>, usize), MeshError> {
+    let fix_end = "a PLY header is text lines ending with `end_header`; re-export the file";
+    let magic = r.fill_buf().map_err(|e| {
+        MeshError::new(
+            path,
+            None,
+            format!("read failed: {e}"),
+            "check the file (a .gz must be complete)",
+        )
+    })?;
+    if !(magic.starts_with(b"ply\n") || magic.starts_with(b"ply\r\n") || magic == b"ply") {
+        return Err(MeshError::new(
+            path,
+            Some(1),
+            "not a readable PLY header: the file does not start with a `ply` line",
+            "give an ASCII or binary PLY with `vertex` and `face` elements (gzip allowed)",
+        ));
+    }
+    let mut bytes = Vec::with_capacity(1024);
+    let mut elements: Vec<(String, usize)> = Vec::new();
+    let mut line = 0usize;
+    loop {
+        let start = bytes.len();
+        let budget = MAX_LINE_BYTES + 1 - (start as u64).min(MAX_LINE_BYTES);
+        let n = r
+            .by_ref()
+            .take(budget)
+            .read_until(b'\n', &mut bytes)
+            .map_err(|e| {
+                MeshError::new(
+                    path,
+                    Some(line + 1),
+                    format!("read failed: {e}"),
+                    "check the file (a .gz must be complete)",
+                )
+            })?;
+        if n == 0 {
+            return Err(MeshError::new(
+                path,
+                Some(line),
+                format!(
+                    "the header has no `end_header` line (the file ends at header line {line})"
+                ),
+                fix_end,
+            ));
+        }
+        line += 1;
+        if bytes.len() as u64 > MAX_LINE_BYTES {
+            return Err(MeshError::new(
+                path,
+                Some(line),
+                format!("the header is longer than {} MiB", MAX_LINE_BYTES >> 20),
+                "this is not a PLY header (or it is corrupt); re-export the file",
+            ));
+        }
+        let text = match std::str::from_utf8(&bytes[start..]) {
+            Ok(t) if !t.contains('\0') => t.trim(),
+            _ => {
+                return Err(MeshError::new(
+                    path,
+                    Some(line),
+                    "binary data in the header: there is no `end_header` line before it",
+                    fix_end,
+                ))
+            }
+        };
+        let mut words = text.split_ascii_whitespace();
+        match words.next() {
+            Some("end_header") => return Ok((bytes, line)),
+            Some("element") => {
+                let name = words.next().unwrap_or("").to_string();
+                if let Some((_, first)) = elements.iter().find(|(n, _)| *n == name) {
+                    return Err(MeshError::new(
+                        path,
+                        Some(line),
+                        format!("element `{name}` is declared twice (lines {first} and {line})"),
+                        "each element may appear once in a PLY header; fix or re-export the file",
+                    ));
+                }
+                elements.push((name, line));
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Parses PLY from any reader; `path` only names the file in messages.
 pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError> {
-    parse_with(reader, path, None)
+    let limits = Limits {
+        elements_hint: None,
+        memory: available_memory(),
+    };
+    parse_limited(reader, path, None, limits)
 }
 
 /// Counts the bytes read from the file (compressed, for `.gz`) for the progress bar.
@@ -91,12 +268,14 @@ struct Prop {
 /// Elements are processed every this many for the progress bar.
 const TICK: usize = 1 << 16;
 
-fn parse_with<R: BufRead>(
+fn parse_limited<R: BufRead>(
     reader: &mut R,
     path: &Path,
     tick: Option<&dyn Fn()>,
+    limits: Limits,
 ) -> Result<Mesh, MeshError> {
-    let mut rd = Reader::new(reader);
+    let (header_bytes, header_lines) = read_header_bytes(reader, path)?;
+    let mut rd = Reader::new(&header_bytes[..]);
     let header = Parser::<DefaultElement>::new()
         .read_header(&mut rd)
         .map_err(|e| {
@@ -107,9 +286,6 @@ fn parse_with<R: BufRead>(
                 "give an ASCII or binary PLY with `vertex` and `face` elements (gzip allowed)",
             )
         })?;
-    // The crate's tracker already points at the first body line.
-    let header_lines = rd.line().saturating_sub(1);
-    let reader = rd.get_mut();
 
     let vertex_def = header.elements.get("vertex").ok_or_else(|| {
         MeshError::new(
@@ -144,20 +320,22 @@ fn parse_with<R: BufRead>(
         vertices: 0,
         max_index: None,
         tick,
+        limits,
     };
     for (name, def) in &header.elements {
         let props = plan(path, name, def, has_uv)?;
         match name.as_str() {
             "vertex" => {
-                reserve(&mut mesh.positions, def.count);
+                let n = st.initial(def.count);
+                reserve(&mut mesh.positions, n);
                 if has_uv {
-                    reserve(&mut mesh.texcoords, def.count);
+                    reserve(&mut mesh.texcoords, n);
                 }
                 st.read_vertices(reader, def, &props, &mut mesh)?;
                 st.vertices = def.count;
             }
             "face" => {
-                reserve(&mut mesh.triangles, def.count);
+                reserve(&mut mesh.triangles, st.initial(def.count));
                 st.read_faces(reader, def, &props, &mut mesh.triangles)?;
             }
             _ => st.skip(reader, def, &props)?,
@@ -183,8 +361,8 @@ fn parse_with<R: BufRead>(
     Ok(mesh)
 }
 
-/// Reserves exactly the header's count where the allocator agrees (a corrupt count must
-/// not abort: the vector then grows as elements actually arrive).
+/// Reserves `count` where the allocator agrees (the vector otherwise grows as elements
+/// actually arrive, through [`State::grow`]).
 fn reserve<T>(v: &mut Vec<T>, count: usize) {
     let _ = v.try_reserve_exact(count.min(u32::MAX as usize));
 }
@@ -315,9 +493,24 @@ struct State<'a> {
     /// `face` element may come first).
     max_index: Option<(u64, usize)>,
     tick: Option<&'a dyn Fn()>,
+    limits: Limits,
 }
 
 impl State<'_> {
+    /// How many of `declared` elements to reserve before any arrives: no more than the
+    /// data can hold.
+    fn initial(&self, declared: usize) -> usize {
+        let bound = match self.limits.elements_hint {
+            Some(len) => len.min(usize::MAX as u64) as usize,
+            None => INITIAL_RESERVE,
+        };
+        declared.min(bound)
+    }
+
+    fn push<T>(&self, v: &mut Vec<T>, x: T, name: &str, declared: usize) -> Result<(), MeshError> {
+        push_within(v, x, self.limits, self.path, name, declared)
+    }
+
     fn err(&self, msg: String, fix: &str) -> MeshError {
         MeshError::new(self.path, self.ascii.then_some(self.line), msg, fix)
     }
@@ -552,9 +745,9 @@ impl State<'_> {
                     "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
                 ));
             }
-            mesh.positions.push(p);
+            self.push(&mut mesh.positions, p, "vertex", def.count)?;
             if has_uv {
-                mesh.texcoords.push(uv);
+                self.push(&mut mesh.texcoords, uv, "vertex", def.count)?;
             }
             self.progress(i);
         }
@@ -570,6 +763,7 @@ impl State<'_> {
     ) -> Result<(), MeshError> {
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let mut max_index = self.max_index;
+        let (limits, path) = (self.limits, self.path);
         for f in 0..def.count {
             // Fan triangulation as the indices arrive: (first, previous, current).
             let (mut first, mut prev, mut corners) = (0u32, 0u32, 0usize);
@@ -590,7 +784,7 @@ impl State<'_> {
                 match corners {
                     0 => first = v,
                     1 => {}
-                    _ => triangles.push([first, prev, v]),
+                    _ => push_within(triangles, [first, prev, v], limits, path, "face", def.count)?,
                 }
                 prev = v;
                 corners += 1;
@@ -620,6 +814,10 @@ impl State<'_> {
         def: &ElementDef,
         props: &[Prop],
     ) -> Result<(), MeshError> {
+        if props.is_empty() {
+            // No properties: no bytes (binary) and no values (ASCII), whatever the count.
+            return Ok(());
+        }
         for i in 0..def.count {
             self.element(r, &def.name, i, def.count, props, &mut |_, _, _| Ok(()))?;
             self.progress(i);

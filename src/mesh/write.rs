@@ -1,95 +1,129 @@
-//! Writing meshes: OBJ with recomputed normals, atomically.
+//! Writing meshes: OBJ text or binary PLY (optionally gzip'd), by the output's extension,
+//! atomically (see [`crate::output`]).
 //!
-//! An output path is claimed before any work (an unwritable path fails in milliseconds, not
-//! after a long smoothing run), written to a temporary beside it, and renamed into place only
-//! when complete, so a failed write never leaves a truncated file.
+//! Both writers format on all cores: the vertices and faces are cut into blocks that rayon
+//! formats into byte buffers, written out in order. Floats are printed in their shortest
+//! round-trip form (`zmij`), so reading an OBJ back gives the exact f64 positions.
+//!
+//! PLY positions: `float` when every coordinate is exactly a float32 (a float PLY read back,
+//! half the bytes, nothing lost), else `double` (OBJ text, smoothed output): a conversion
+//! never rounds a position. Normals are `float` (they are recomputed on every load anyway).
 
-use std::fs::{self, File};
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::io::{self, Write};
+use std::path::Path;
+
+use rayon::prelude::*;
 
 use super::{Mesh, MeshError};
+pub use crate::output::MeshFormat;
+use crate::output::Output;
 
-/// A claimed output: the temporary file exists from `create` until `commit` renames it.
-pub struct AtomicOutput {
-    path: PathBuf,
-    temp: PathBuf,
-    file: Option<File>,
+/// The claimed output of a mesh command; kept under its old name for callers.
+pub type AtomicOutput = Output;
+
+/// Elements formatted per parallel task.
+const BLOCK: usize = 1 << 15;
+/// Blocks formatted per round before they are written (bounds the memory in flight).
+const ROUND: usize = 64;
+
+/// A claimed mesh output: its format is known (from the extension) before any work.
+pub struct MeshOutput {
+    out: Output,
+    format: MeshFormat,
 }
 
-impl AtomicOutput {
-    /// Creates the temporary beside `path`, proving the folder is writable.
-    pub fn create(path: &Path) -> Result<AtomicOutput, MeshError> {
-        let name = path.file_name().ok_or_else(|| {
-            MeshError::new(
-                path,
-                None,
-                "not a file path",
-                "name an output file, e.g. -o out.obj",
-            )
-        })?;
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if path.is_dir() {
-            return Err(MeshError::new(
-                path,
-                None,
-                "is a directory",
-                "name an output file inside it",
-            ));
-        }
-        let temp = dir.join(format!(
-            ".{}.{}.tmp",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
-        let file = File::create(&temp).map_err(|e| {
-            MeshError::new(
-                path,
-                None,
-                format!("cannot write here: {e}"),
-                "choose a writable folder for the output (-o), or create it first",
-            )
-        })?;
-        Ok(AtomicOutput {
-            path: path.to_path_buf(),
-            temp,
-            file: Some(file),
+impl MeshOutput {
+    /// Checks the extension ([`MeshFormat::from_path`]) and claims the path.
+    pub fn create(path: &Path) -> Result<MeshOutput, MeshError> {
+        let format = MeshFormat::from_path(path)?;
+        Ok(MeshOutput {
+            out: Output::create(path)?,
+            format,
         })
     }
 
-    /// Writes with `write`, flushes, syncs and renames into place; removes the temporary on error.
+    pub fn format(&self) -> MeshFormat {
+        self.format
+    }
+
+    pub fn path(&self) -> &Path {
+        self.out.path()
+    }
+
+    /// Writes `mesh`'s faces (and UVs) with `positions` and `normals` in the claimed format.
     pub fn commit(
-        mut self,
-        write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+        self,
+        mesh: &Mesh,
+        positions: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        header: &str,
     ) -> Result<(), MeshError> {
-        let file = self.file.take().expect("committed once");
-        let result = (|| {
-            let mut w = BufWriter::with_capacity(1 << 20, file);
-            write(&mut w)?;
-            let f = w.into_inner().map_err(|e| e.into_error())?;
-            f.sync_all()?;
-            fs::rename(&self.temp, &self.path)
-        })();
-        result.map_err(|e| {
-            let _ = fs::remove_file(&self.temp);
-            MeshError::new(
-                &self.path,
-                None,
-                format!("write failed: {e}"),
-                "check free disk space and permissions; nothing was left half-written",
-            )
-        })
+        let format = self.format;
+        self.out
+            .commit(|w| write_mesh(w, format, mesh, positions, normals, header))
     }
 }
 
-impl Drop for AtomicOutput {
-    fn drop(&mut self) {
-        if self.file.is_some() {
-            let _ = fs::remove_file(&self.temp);
+/// Writes in `format`; `header` becomes comment lines.
+pub fn write_mesh(
+    w: &mut dyn Write,
+    format: MeshFormat,
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    normals: &[[f64; 3]],
+    header: &str,
+) -> io::Result<()> {
+    match format {
+        MeshFormat::Obj => write_obj(w, mesh, positions, normals, header),
+        MeshFormat::Ply => write_ply(w, mesh, positions, normals, header),
+        MeshFormat::PlyGz => {
+            // Level 1: several times faster than the default for ~10 % more bytes on meshes.
+            let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::fast());
+            write_ply(&mut gz, mesh, positions, normals, header)?;
+            gz.finish()?.flush()
         }
+    }
+}
+
+/// Formats `items` block by block on all cores and writes the blocks in order.
+fn par_write<T: Sync>(
+    w: &mut dyn Write,
+    items: &[T],
+    bytes_each: usize,
+    format: impl Fn(&mut Vec<u8>, usize, &T) + Sync,
+) -> io::Result<()> {
+    for (r, round) in items.chunks(BLOCK * ROUND).enumerate() {
+        let bufs: Vec<Vec<u8>> = round
+            .par_chunks(BLOCK)
+            .enumerate()
+            .map(|(b, block)| {
+                let mut out = Vec::with_capacity(block.len() * bytes_each);
+                let first = r * BLOCK * ROUND + b * BLOCK;
+                for (k, item) in block.iter().enumerate() {
+                    format(&mut out, first + k, item);
+                }
+                out
+            })
+            .collect();
+        for b in bufs {
+            w.write_all(&b)?;
+        }
+    }
+    Ok(())
+}
+
+/// The per-vertex UVs PLY can carry: only when every corner's UV index is its vertex index.
+fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
+    match &mesh.triangle_texcoords {
+        Some(uv) if mesh.texcoords.len() == n && uv == &mesh.triangles => Some(&mesh.texcoords),
+        Some(_) => {
+            log::warn!(
+                "{}: UV seams (several UVs at one vertex) cannot be stored in a PLY; UVs dropped (write .obj to keep them)",
+                mesh.source
+            );
+            None
+        }
+        None => None,
     }
 }
 
@@ -101,59 +135,138 @@ pub fn write_obj(
     positions: &[[f64; 3]],
     normals: &[[f64; 3]],
     header: &str,
-) -> std::io::Result<()> {
+) -> io::Result<()> {
     for line in header.lines() {
         writeln!(w, "# {line}")?;
     }
-    for p in positions {
-        writeln!(w, "v {} {} {}", p[0], p[1], p[2])?;
+    fn f64s(out: &mut Vec<u8>, tag: &[u8], xs: &[f64]) {
+        let mut b = zmij::Buffer::new();
+        out.extend_from_slice(tag);
+        for &x in xs {
+            out.push(b' ');
+            out.extend_from_slice(b.format(x).as_bytes());
+        }
+        out.push(b'\n');
     }
-    for t in &mesh.texcoords {
-        writeln!(w, "vt {} {}", t[0], t[1])?;
-    }
-    for n in normals {
-        writeln!(w, "vn {} {} {}", n[0] as f32, n[1] as f32, n[2] as f32)?;
-    }
-    match &mesh.triangle_texcoords {
-        Some(uv) => {
-            for (t, u) in mesh.triangles.iter().zip(uv) {
-                write!(w, "f")?;
-                for k in 0..3 {
-                    if u[k] == u32::MAX {
-                        write!(w, " {}//{}", t[k] + 1, t[k] + 1)?;
-                    } else {
-                        write!(w, " {}/{}/{}", t[k] + 1, u[k] + 1, t[k] + 1)?;
-                    }
+    par_write(w, positions, 64, |o, _, p| f64s(o, b"v", p))?;
+    // UVs as the f64 of their f32: reading back (f64, then f32) is exact.
+    par_write(w, &mesh.texcoords, 32, |o, _, t| {
+        f64s(o, b"vt", &[t[0] as f64, t[1] as f64])
+    })?;
+    par_write(w, normals, 40, |o, _, n| {
+        let mut b = zmij::Buffer::new();
+        o.extend_from_slice(b"vn");
+        for &x in n {
+            o.push(b' ');
+            o.extend_from_slice(b.format(x as f32).as_bytes());
+        }
+        o.push(b'\n');
+    })?;
+    let uv = mesh.triangle_texcoords.as_deref();
+    par_write(w, &mesh.triangles, 48, |o, i, t| {
+        let (mut bv, mut bu) = (itoa::Buffer::new(), itoa::Buffer::new());
+        o.push(b'f');
+        for k in 0..3 {
+            let v = bv.format(t[k] as u64 + 1).as_bytes();
+            o.push(b' ');
+            o.extend_from_slice(v);
+            match uv.map(|u| u[i][k]) {
+                Some(u) if u != u32::MAX => {
+                    o.push(b'/');
+                    o.extend_from_slice(bu.format(u as u64 + 1).as_bytes());
+                    o.push(b'/');
                 }
-                writeln!(w)?;
+                _ => o.extend_from_slice(b"//"),
             }
+            o.extend_from_slice(v);
         }
-        None => {
-            for t in &mesh.triangles {
-                writeln!(
-                    w,
-                    "f {}//{} {}//{} {}//{}",
-                    t[0] + 1,
-                    t[0] + 1,
-                    t[1] + 1,
-                    t[1] + 1,
-                    t[2] + 1,
-                    t[2] + 1
-                )?;
-            }
-        }
+        o.push(b'\n');
+    })
+}
+
+/// Writes `mesh` as binary little-endian PLY: `vertex` (x y z as float or double, see the
+/// module docs; nx ny nz float; s t float when UVs are per vertex) and `face` (uchar count,
+/// uint indices), in the input's order.
+pub fn write_ply(
+    w: &mut dyn Write,
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    normals: &[[f64; 3]],
+    header: &str,
+) -> io::Result<()> {
+    if normals.len() != positions.len() {
+        return Err(io::Error::other(format!(
+            "{} normals for {} positions",
+            normals.len(),
+            positions.len()
+        )));
     }
-    Ok(())
+    let exact_f32 = positions
+        .par_iter()
+        .all(|p| p.iter().all(|&x| (x as f32) as f64 == x));
+    let uv = per_vertex_uv(mesh, positions.len());
+    let mut h = String::from("ply\nformat binary_little_endian 1.0\n");
+    for line in header.lines() {
+        // PLY headers are ASCII; keep comments readable rather than exact.
+        let ascii: String = line
+            .chars()
+            .map(|c| match c {
+                '×' => 'x',
+                c if c.is_ascii() && !c.is_ascii_control() => c,
+                _ => '?',
+            })
+            .collect();
+        h += &format!("comment {ascii}\n");
+    }
+    let ty = if exact_f32 { "float" } else { "double" };
+    h += &format!(
+        "element vertex {}\nproperty {ty} x\nproperty {ty} y\nproperty {ty} z\nproperty float nx\nproperty float ny\nproperty float nz\n",
+        positions.len()
+    );
+    if uv.is_some() {
+        h += "property float s\nproperty float t\n";
+    }
+    h += &format!(
+        "element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+        mesh.triangles.len()
+    );
+    w.write_all(h.as_bytes())?;
+    par_write(w, positions, 44, |o, i, p| {
+        for &x in p {
+            if exact_f32 {
+                o.extend_from_slice(&(x as f32).to_le_bytes());
+            } else {
+                o.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        for &x in &normals[i] {
+            o.extend_from_slice(&(x as f32).to_le_bytes());
+        }
+        if let Some(uv) = uv {
+            o.extend_from_slice(&uv[i][0].to_le_bytes());
+            o.extend_from_slice(&uv[i][1].to_le_bytes());
+        }
+    })?;
+    par_write(w, &mesh.triangles, 13, |o, _, t| {
+        o.push(3);
+        for &v in t {
+            o.extend_from_slice(&v.to_le_bytes());
+        }
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
 
     #[test]
     fn unwritable_path_fails_at_create_and_failed_write_leaves_nothing() {
-        assert!(AtomicOutput::create(Path::new("/nonexistent-dir/x.obj")).is_err());
+        assert!(MeshOutput::create(Path::new("/nonexistent-dir/x.obj")).is_err());
         let dir = tempfile::tempdir().unwrap();
+        let e = MeshOutput::create(&dir.path().join("m.stl")).err().unwrap();
+        assert!(e.fix.contains(".ply.gz"), "{e}");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
         let out = dir.path().join("m.obj");
         let o = AtomicOutput::create(&out).unwrap();
         let r = o.commit(|w| {
@@ -163,5 +276,30 @@ mod tests {
         assert!(r.is_err());
         assert!(!out.exists());
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn obj_floats_round_trip_exactly() {
+        let xs = [
+            0.1,
+            -1e-300,
+            1e18,
+            123456.789012345,
+            f64::MIN_POSITIVE,
+            1.0 / 3.0,
+        ];
+        let m = Mesh {
+            positions: vec![[xs[0], xs[1], xs[2]], [xs[3], xs[4], xs[5]]],
+            ..Default::default()
+        };
+        let mut out = Vec::new();
+        write_obj(&mut out, &m, &m.positions, &[[0.0; 3]; 2], "").unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let back: Vec<f64> = text
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .flat_map(|l| l[2..].split(' ').map(|w| w.parse::<f64>().unwrap()))
+            .collect();
+        assert_eq!(back, xs);
     }
 }

@@ -35,9 +35,9 @@ pub fn read_back_buffer(gl: &glow::Context, width: u32, height: u32) -> image::R
     image::imageops::flip_vertical(&img)
 }
 
-/// Writes `img` to `path`.
+/// Writes `img` to `path` (PNG or JPEG by the extension), atomically.
 pub fn save(img: &image::RgbaImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path)
+    crate::output::save_image(path, img)
         .with_context(|| format!("{}: cannot write the screenshot", path.display()))
 }
 

@@ -1,0 +1,502 @@
+//! Output files that never lose what the user had (meshes and images alike).
+//!
+//! An [`Output`] is claimed before any work, so a bad path or an unknown format fails in
+//! milliseconds rather than after a long run. What happens at [`Output::commit`] depends on
+//! what the path names:
+//!
+//! - nothing, or a regular file: the data goes to a temporary beside the *target* and is
+//!   renamed over it only once complete and synced; an existing file's mode (and, where
+//!   allowed, owner) is carried over. A failed write leaves the old file untouched.
+//! - a symlink: it is followed (to any depth) and its target is replaced as above; the link
+//!   itself stays.
+//! - a character/block device or a FIFO (`/dev/null`, `/dev/stdout`, a pipe): the data is
+//!   written through, never replacing the node. A FIFO is opened only at commit, so a
+//!   missing reader cannot stall the claim.
+//!
+//! Temporaries are named `.NAME.PID.N.tmp` and are removed on error, on drop, and on
+//! SIGINT, SIGTERM and SIGHUP (the process then dies of the signal as it would have).
+//! SIGKILL cannot be caught: a `kill -9` mid-write leaves the temporary behind (the target is
+//! still intact); such files are safe to delete.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::os::unix::fs::{FileTypeExt, MetadataExt};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, Once};
+
+use crate::mesh::MeshError;
+
+/// The error type of this module: names the path, what is wrong and the fix.
+pub type OutputError = MeshError;
+
+/// Mesh formats, chosen by the output's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ text (`v`, `vt`, `vn`, `f`).
+    Obj,
+    /// Binary little-endian PLY.
+    Ply,
+    /// Binary little-endian PLY, gzip'd.
+    PlyGz,
+}
+
+/// What `-o` accepts for meshes, for messages.
+pub const MESH_CHOICES: &str = ".obj (text), .ply (binary little-endian), .ply.gz (gzip'd PLY)";
+/// What `-o` accepts for images, for messages.
+pub const IMAGE_CHOICES: &str = ".png, .jpg or .jpeg";
+
+impl MeshFormat {
+    /// The format `path`'s extension names (case-insensitive), or an error listing the choices.
+    pub fn from_path(path: &Path) -> Result<MeshFormat, OutputError> {
+        let name = path.to_string_lossy().to_lowercase();
+        if name.ends_with(".obj") {
+            Ok(MeshFormat::Obj)
+        } else if name.ends_with(".ply") {
+            Ok(MeshFormat::Ply)
+        } else if name.ends_with(".ply.gz") {
+            Ok(MeshFormat::PlyGz)
+        } else {
+            Err(MeshError::new(
+                path,
+                None,
+                "unknown mesh output format",
+                format!("name the output with one of {MESH_CHOICES}"),
+            ))
+        }
+    }
+}
+
+/// Image formats, chosen by the output's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageFormat {
+    Png,
+    /// JPEG (quality 92; alpha dropped, the renders are opaque).
+    Jpeg,
+}
+
+impl ImageFormat {
+    /// The format `path`'s extension names (case-insensitive), or an error listing the choices.
+    pub fn from_path(path: &Path) -> Result<ImageFormat, OutputError> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
+        match ext.as_str() {
+            "png" => Ok(ImageFormat::Png),
+            "jpg" | "jpeg" => Ok(ImageFormat::Jpeg),
+            _ => Err(MeshError::new(
+                path,
+                None,
+                "unknown image output format",
+                format!("name the output with one of {IMAGE_CHOICES}"),
+            )),
+        }
+    }
+}
+
+enum Kind {
+    /// Temporary beside the target, renamed over it at commit.
+    Atomic {
+        temp: PathBuf,
+        file: Option<File>,
+        /// The replaced file's metadata, to keep its mode and owner.
+        old: Option<fs::Metadata>,
+    },
+    /// A device node, opened at claim and written through.
+    Device(Option<File>),
+    /// A FIFO, opened at commit.
+    Fifo,
+}
+
+/// A claimed output file (see the module docs for what each kind of path gets).
+pub struct Output {
+    /// The path as the user gave it (messages).
+    path: PathBuf,
+    /// Where the bytes go (the symlink's final target).
+    target: PathBuf,
+    kind: Kind,
+}
+
+fn err(path: &Path, msg: impl Into<String>, fix: impl Into<String>) -> OutputError {
+    MeshError::new(path, None, msg, fix)
+}
+
+impl Output {
+    /// Claims `path`: follows symlinks, refuses directories, and proves the target's folder
+    /// writable by creating the temporary (or opens the device). Nothing the user has is
+    /// touched until [`commit`](Output::commit).
+    pub fn create(path: &Path) -> Result<Output, OutputError> {
+        if path.file_name().is_none() {
+            return Err(err(
+                path,
+                "not a file path",
+                "name an output file, e.g. -o out.obj",
+            ));
+        }
+        let target = resolve_links(path).map_err(|e| {
+            err(
+                path,
+                format!("cannot follow the symlink: {e}"),
+                "point -o at a file, or fix the link",
+            )
+        })?;
+        let meta = fs::metadata(&target).ok();
+        let kind = match &meta {
+            Some(m) if m.is_dir() => {
+                return Err(err(path, "is a directory", "name an output file inside it"))
+            }
+            Some(m) if m.file_type().is_fifo() => Kind::Fifo,
+            Some(m) if m.file_type().is_char_device() || m.file_type().is_block_device() => {
+                let f = OpenOptions::new().write(true).open(&target).map_err(|e| {
+                    err(
+                        path,
+                        format!("cannot write to the device: {e}"),
+                        "check its permissions, or choose a file for -o",
+                    )
+                })?;
+                Kind::Device(Some(f))
+            }
+            Some(m) if m.file_type().is_socket() => {
+                return Err(err(
+                    path,
+                    "is a socket",
+                    "name a file, a device or a FIFO for -o",
+                ))
+            }
+            _ => {
+                let temp = temp_path(&target);
+                register(&temp);
+                let file = File::create(&temp).map_err(|e| {
+                    unregister(&temp);
+                    err(
+                        path,
+                        format!("cannot write here: {e}"),
+                        "choose a writable folder for the output (-o), or create it first",
+                    )
+                })?;
+                Kind::Atomic {
+                    temp,
+                    file: Some(file),
+                    old: meta,
+                }
+            }
+        };
+        Ok(Output {
+            path: path.to_path_buf(),
+            target,
+            kind,
+        })
+    }
+
+    /// The path as given.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Where the bytes will land: the symlink's target, or the path itself.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// The temporary being written, if this output is replaced atomically (tests, messages).
+    pub fn temp_path(&self) -> Option<&Path> {
+        match &self.kind {
+            Kind::Atomic { temp, .. } => Some(temp),
+            _ => None,
+        }
+    }
+
+    /// Writes with `write` (buffered), flushes and syncs, then renames into place (keeping the
+    /// old file's mode and owner) or finishes the write-through. On error the temporary is
+    /// removed and the old file is untouched.
+    pub fn commit(
+        mut self,
+        write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+    ) -> Result<(), OutputError> {
+        let failed = |e: io::Error, path: &Path| {
+            err(
+                path,
+                format!("write failed: {e}"),
+                "check free disk space and permissions; nothing was left half-written",
+            )
+        };
+        match &mut self.kind {
+            Kind::Atomic { temp, file, old } => {
+                let file = file.take().expect("committed once");
+                let result = (|| {
+                    let mut w = BufWriter::with_capacity(1 << 20, file);
+                    write(&mut w)?;
+                    let f = w.into_inner().map_err(|e| e.into_error())?;
+                    if let Some(old) = old {
+                        keep_mode_and_owner(&f, old)?;
+                    }
+                    f.sync_all()?;
+                    drop(f);
+                    fs::rename(&*temp, &self.target)
+                })();
+                let temp = temp.clone();
+                if result.is_err() {
+                    let _ = fs::remove_file(&temp);
+                }
+                unregister(&temp);
+                result.map_err(|e| failed(e, &self.path))
+            }
+            Kind::Device(file) => {
+                let file = file.take().expect("committed once");
+                write_through(file, write).map_err(|e| failed(e, &self.path))
+            }
+            Kind::Fifo => {
+                let file = OpenOptions::new()
+                    .write(true)
+                    .open(&self.target)
+                    .map_err(|e| failed(e, &self.path))?;
+                write_through(file, write).map_err(|e| failed(e, &self.path))
+            }
+        }
+    }
+}
+
+impl Drop for Output {
+    fn drop(&mut self) {
+        if let Kind::Atomic {
+            temp,
+            file: Some(_),
+            ..
+        } = &self.kind
+        {
+            let _ = fs::remove_file(temp);
+            unregister(temp);
+        }
+    }
+}
+
+fn write_through(
+    file: File,
+    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
+    let mut w = BufWriter::with_capacity(1 << 20, file);
+    write(&mut w)?;
+    w.flush()
+}
+
+/// The carried-over mode and (best effort: only root may give a file away) owner.
+fn keep_mode_and_owner(f: &File, old: &fs::Metadata) -> io::Result<()> {
+    f.set_permissions(old.permissions())?;
+    let now = f.metadata()?;
+    if now.uid() != old.uid() || now.gid() != old.gid() {
+        let _ = std::os::unix::fs::fchown(f, Some(old.uid()), Some(old.gid()));
+    }
+    Ok(())
+}
+
+/// Follows `path` through symlinks (relative links resolve against their own folder).
+fn resolve_links(path: &Path) -> io::Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = fs::read_link(&p)?;
+                p = if link.is_absolute() {
+                    link
+                } else {
+                    p.parent().unwrap_or(Path::new("")).join(link)
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(io::Error::other("too many levels of symbolic links"))
+}
+
+fn temp_path(target: &Path) -> PathBuf {
+    static SERIAL: AtomicUsize = AtomicUsize::new(0);
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let dir = target
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    dir.join(format!(
+        ".{name}.{}.{}.tmp",
+        std::process::id(),
+        SERIAL.fetch_add(1, Ordering::Relaxed)
+    ))
+}
+
+/// Temporaries to remove if the process is interrupted.
+static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn pending() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    PENDING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn register(temp: &Path) {
+    static INSTALL: Once = Once::new();
+    INSTALL.call_once(install_signal_cleanup);
+    pending().push(temp.to_path_buf());
+}
+
+fn unregister(temp: &Path) {
+    pending().retain(|p| p != temp);
+}
+
+/// A thread that, on SIGINT/SIGTERM/SIGHUP, removes the pending temporaries and then lets
+/// the signal do what it would have done (terminate the process with that signal).
+fn install_signal_cleanup() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        log::warn!("cannot install signal handlers: an interrupted write may leave a .tmp file");
+        return;
+    };
+    let spawned = std::thread::Builder::new()
+        .name("pbrcl-output-signals".into())
+        .spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                for p in pending().drain(..) {
+                    let _ = fs::remove_file(p);
+                }
+                let _ = signal_hook::low_level::emulate_default_handler(sig);
+                std::process::exit(128 + sig);
+            }
+        });
+    if spawned.is_err() {
+        log::warn!("cannot start the signal thread: an interrupted write may leave a .tmp file");
+    }
+}
+
+/// A claimed image output: the format is checked at claim, before any rendering.
+pub struct ImageOutput {
+    out: Output,
+    format: ImageFormat,
+}
+
+impl ImageOutput {
+    /// Checks the extension (PNG or JPEG) and claims the path (see [`Output::create`]).
+    pub fn create(path: &Path) -> Result<ImageOutput, OutputError> {
+        let format = ImageFormat::from_path(path)?;
+        Ok(ImageOutput {
+            out: Output::create(path)?,
+            format,
+        })
+    }
+
+    pub fn format(&self) -> ImageFormat {
+        self.format
+    }
+
+    pub fn path(&self) -> &Path {
+        self.out.path()
+    }
+
+    /// Encodes `img` and commits it.
+    pub fn commit(self, img: &image::RgbaImage) -> Result<(), OutputError> {
+        let format = self.format;
+        self.out.commit(|w| encode_image(w, img, format))
+    }
+}
+
+/// Encodes `img` as `format` into `w` (no seeking needed, so devices and pipes work).
+pub fn encode_image(
+    w: &mut dyn Write,
+    img: &image::RgbaImage,
+    format: ImageFormat,
+) -> io::Result<()> {
+    use image::ImageEncoder;
+    let r = match format {
+        ImageFormat::Png => image::codecs::png::PngEncoder::new(w).write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgba8,
+        ),
+        ImageFormat::Jpeg => {
+            let rgb = image::DynamicImage::ImageRgba8(img.clone()).into_rgb8();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(w, 92).write_image(
+                rgb.as_raw(),
+                rgb.width(),
+                rgb.height(),
+                image::ExtendedColorType::Rgb8,
+            )
+        }
+    };
+    r.map_err(|e| match e {
+        image::ImageError::IoError(e) => e,
+        other => io::Error::other(other),
+    })
+}
+
+/// Checks `path` as an image output now (format and a writable folder, by claiming and
+/// releasing it), for commands that write it much later (the viewer's `--screenshot`).
+pub fn check_image_path(path: &Path) -> Result<ImageFormat, OutputError> {
+    Ok(ImageOutput::create(path)?.format())
+}
+
+/// Claims `path` and writes `img` to it (for one-shot callers such as the viewer's
+/// screenshot; commands that work first should claim with [`ImageOutput::create`] up front).
+pub fn save_image(path: &Path, img: &image::RgbaImage) -> Result<(), OutputError> {
+    ImageOutput::create(path)?.commit(img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_from_extensions() {
+        assert_eq!(
+            MeshFormat::from_path(Path::new("a/B.OBJ")).unwrap(),
+            MeshFormat::Obj
+        );
+        assert_eq!(
+            MeshFormat::from_path(Path::new("x.ply")).unwrap(),
+            MeshFormat::Ply
+        );
+        assert_eq!(
+            MeshFormat::from_path(Path::new("x.Ply.GZ")).unwrap(),
+            MeshFormat::PlyGz
+        );
+        for bad in ["x.stl", "x.gz", "x", "x.obj.gz"] {
+            let e = MeshFormat::from_path(Path::new(bad)).unwrap_err();
+            assert!(e.fix.contains(".ply.gz"), "{bad}: {e}");
+        }
+        assert_eq!(
+            ImageFormat::from_path(Path::new("a.JPG")).unwrap(),
+            ImageFormat::Jpeg
+        );
+        let e = ImageFormat::from_path(Path::new("a.bmp")).unwrap_err();
+        assert!(e.fix.contains(".png"), "{e}");
+    }
+
+    #[test]
+    fn failed_write_leaves_old_file_and_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("m.obj");
+        fs::write(&out, b"old").unwrap();
+        let o = Output::create(&out).unwrap();
+        assert!(o.temp_path().unwrap().exists());
+        let r = o.commit(|w| {
+            w.write_all(b"v 0 0 0\n")?;
+            Err(io::Error::other("disk full"))
+        });
+        assert!(r.is_err());
+        assert_eq!(fs::read(&out).unwrap(), b"old");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(pending().is_empty() || !pending().iter().any(|p| p.starts_with(dir.path())));
+        assert!(Output::create(Path::new("/nonexistent-dir/x.obj")).is_err());
+        assert!(Output::create(dir.path()).is_err());
+    }
+
+    #[test]
+    fn dropped_claim_removes_its_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = Output::create(&dir.path().join("x.png")).unwrap();
+        let t = o.temp_path().unwrap().to_path_buf();
+        assert!(t.exists());
+        drop(o);
+        assert!(!t.exists());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}
