@@ -12,6 +12,8 @@ use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use rayon::prelude::*;
+
 use super::{Mesh, MeshError, MtlMaterial};
 
 /// Coordinates beyond ±this are refused (OBJ and PLY): the device stores positions as float32
@@ -40,43 +42,163 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
+/// Bytes read per round; each round is cut at its last newline and parsed on all cores.
+const ROUND_BYTES: u64 = 32 << 20;
+/// Bytes per parallel task (cut at newlines).
+const TASK_BYTES: usize = 1 << 20;
+
 /// Parses OBJ text from any reader; `path` is only used in messages and to resolve `mtllib`.
+///
+/// The text is read in rounds of 32 MiB, cut into line-aligned tasks of ~1 MiB that rayon
+/// parses on all cores, and merged in order: positions keep the file's order, relative
+/// (negative) indices are resolved against the vertices defined before their line, and
+/// every error names the same line (the first bad one) that a line-by-line read would.
 pub fn parse<R: BufRead>(
     reader: &mut R,
     path: &Path,
     progress: Option<&Progress>,
 ) -> Result<Mesh, MeshError> {
-    let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);
-    let mut mesh = Mesh {
-        source: path.display().to_string(),
+    let mut acc = Merged {
+        mesh: Mesh {
+            source: path.display().to_string(),
+            ..Default::default()
+        },
         ..Default::default()
     };
-    let mut corner_uv: Vec<[u32; 3]> = Vec::new();
-    let mut any_uv = false;
-    let mut mtllib: Option<std::path::PathBuf> = None;
-    let mut usemtl: Option<String> = None;
-    let mut buf = Vec::with_capacity(256);
-    let mut polygon: Vec<(u32, u32)> = Vec::with_capacity(8);
-    // Largest positive index seen, and where: positive indices may point forward, so they
-    // are checked once the whole file is read.
-    let (mut max_index, mut max_index_line) = (0u64, 0usize);
-    let (mut max_uv, mut max_uv_line) = (0u64, 0usize);
-    let (mut bytes_read, mut line_no, mut content_lines) = (0u64, 0usize, 0usize);
-    let mut first_unknown: Option<(usize, String)> = None;
-    let mut skipped_elements = 0usize;
-
+    let mut buf: Vec<u8> = Vec::new();
+    let (mut eof, mut first, mut bytes_read) = (false, true, 0u64);
     loop {
-        buf.clear();
-        let n = reader
-            .by_ref()
-            .take(MAX_LINE_BYTES + 1)
-            .read_until(b'\n', &mut buf)
-            .map_err(|e| err(line_no + 1, format!("read failed: {e}"), "check the file"))?;
-        if n == 0 {
+        if !eof {
+            let before = buf.len();
+            reader
+                .by_ref()
+                .take(ROUND_BYTES)
+                .read_to_end(&mut buf)
+                .map_err(|e| {
+                    MeshError::new(
+                        path,
+                        Some(acc.lines + 1),
+                        format!("read failed: {e}"),
+                        "check the file",
+                    )
+                })?;
+            let got = (buf.len() - before) as u64;
+            bytes_read += got;
+            eof = got < ROUND_BYTES;
+        }
+        let cut = if eof {
+            buf.len()
+        } else {
+            match memchr::memrchr(b'\n', &buf) {
+                Some(i) => i + 1,
+                None if buf.len() as u64 > MAX_LINE_BYTES => {
+                    return Err(MeshError::new(
+                        path,
+                        Some(acc.lines + 1),
+                        format!("line is longer than {} MiB", MAX_LINE_BYTES >> 20),
+                        "this is not a text OBJ, or it is corrupt; re-export it",
+                    ))
+                }
+                None => continue,
+            }
+        };
+        if cut == 0 {
             break;
         }
-        line_no += 1;
-        bytes_read += n as u64;
+        let tasks = split_lines(&buf[..cut], TASK_BYTES);
+        let chunks: Vec<Chunk> = tasks
+            .par_iter()
+            .enumerate()
+            .map(|(k, t)| parse_chunk(t, path, first && k == 0))
+            .collect();
+        for c in chunks {
+            acc.merge(c, path)?;
+        }
+        first = false;
+        if let Some(p) = progress {
+            p.update(bytes_read);
+        }
+        buf.drain(..cut);
+        if eof && buf.is_empty() {
+            break;
+        }
+    }
+    acc.finish(path)
+}
+
+/// Cuts `text` into pieces of about `size` bytes, each ending at a newline (or the end).
+fn split_lines(text: &[u8], size: usize) -> Vec<&[u8]> {
+    let mut out = Vec::with_capacity(text.len() / size + 1);
+    let mut start = 0;
+    while start < text.len() {
+        let mut end = (start + size).min(text.len());
+        if end < text.len() {
+            end = memchr::memchr(b'\n', &text[end..]).map_or(text.len(), |i| end + i + 1);
+        }
+        out.push(&text[start..end]);
+        start = end;
+    }
+    out
+}
+
+/// A relative (negative) index, resolved once the vertices before the chunk are counted.
+struct Relative {
+    /// Flat corner index into the chunk's `triangles` (or `corner_uv`).
+    slot: usize,
+    uv: bool,
+    /// The index relative to the chunk's first element (negative: before the chunk).
+    r: i64,
+    /// Chunk-local line.
+    line: usize,
+    /// For the message, when `r` < 0: the corner's text, the index, the chunk's count so far.
+    before: Option<Box<(String, i64, usize)>>,
+}
+
+/// What one task parsed; lines are chunk-local until merged.
+#[derive(Default)]
+struct Chunk {
+    lines: usize,
+    content_lines: usize,
+    positions: Vec<[f64; 3]>,
+    texcoords: Vec<[f32; 2]>,
+    triangles: Vec<[u32; 3]>,
+    corner_uv: Vec<[u32; 3]>,
+    any_uv: bool,
+    relative: Vec<Relative>,
+    /// Largest positive index and its line (positive indices may point forward).
+    max_index: Option<(u64, usize)>,
+    max_uv: Option<(u64, usize)>,
+    mtllib: Option<std::path::PathBuf>,
+    usemtl: Option<String>,
+    first_unknown: Option<(usize, String)>,
+    skipped_elements: usize,
+    /// The chunk's first error (parsing stops there).
+    error: Option<MeshError>,
+}
+
+fn parse_chunk(text: &[u8], path: &Path, file_start: bool) -> Chunk {
+    let mut c = Chunk::default();
+    if let Err(e) = parse_chunk_into(text, path, file_start, &mut c) {
+        c.error = Some(e);
+    }
+    c
+}
+
+fn parse_chunk_into(
+    text: &[u8],
+    path: &Path,
+    file_start: bool,
+    c: &mut Chunk,
+) -> Result<(), MeshError> {
+    let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);
+    let mut polygon: Vec<(u32, Option<i64>, u32, Option<i64>)> = Vec::with_capacity(8);
+    let mut rest = text;
+    while !rest.is_empty() {
+        let n = memchr::memchr(b'\n', rest).map_or(rest.len(), |i| i + 1);
+        let (raw, tail) = rest.split_at(n);
+        rest = tail;
+        c.lines += 1;
+        let line_no = c.lines;
         if n as u64 > MAX_LINE_BYTES {
             return Err(err(
                 line_no,
@@ -84,20 +206,21 @@ pub fn parse<R: BufRead>(
                 "this is not a text OBJ, or it is corrupt; re-export it",
             ));
         }
-        if line_no == 1 {
-            if buf.starts_with(&[0xFF, 0xFE]) || buf.starts_with(&[0xFE, 0xFF]) {
+        let mut bytes = raw;
+        if file_start && line_no == 1 {
+            if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
                 return Err(err(
                     1,
                     "the file is UTF-16 text".into(),
                     "convert it to UTF-8, e.g. `iconv -f UTF-16 -t UTF-8 in.obj > out.obj`",
                 ));
             }
-            if buf.starts_with(&[0xEF, 0xBB, 0xBF]) {
-                buf.drain(..3);
+            if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {
+                bytes = &bytes[3..];
             }
         }
-        if buf.contains(&0) {
-            if line_no == 1 && looks_like_utf16(&buf) {
+        if memchr::memchr(0, bytes).is_some() {
+            if file_start && line_no == 1 && looks_like_utf16(bytes) {
                 return Err(err(
                     1,
                     "the file is UTF-16 text (no byte-order mark)".into(),
@@ -110,17 +233,12 @@ pub fn parse<R: BufRead>(
                 "give a text Wavefront OBJ file",
             ));
         }
-        if line_no % 65536 == 0 {
-            if let Some(p) = progress {
-                p.update(bytes_read);
-            }
-        }
-        let text = String::from_utf8_lossy(&buf);
+        let text = String::from_utf8_lossy(bytes);
         let line = text.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        content_lines += 1;
+        c.content_lines += 1;
         let mut words = line.split_ascii_whitespace();
         let keyword = words.next().unwrap_or("");
         match keyword {
@@ -139,7 +257,7 @@ pub fn parse<R: BufRead>(
                         "rescale the mesh (e.g. to metres): float32 face normals overflow beyond that",
                     ));
                 }
-                mesh.positions.push(p);
+                c.positions.push(p);
             }
             "vt" => {
                 let mut w = words.clone();
@@ -157,7 +275,7 @@ pub fn parse<R: BufRead>(
                         ))
                     }
                 };
-                mesh.texcoords.push([t[0] as f32, t[1] as f32]);
+                c.texcoords.push([t[0] as f32, t[1] as f32]);
             }
             "f" => {
                 polygon.clear();
@@ -165,35 +283,33 @@ pub fn parse<R: BufRead>(
                     let mut parts = word.split('/');
                     let v = parts.next().unwrap_or("");
                     let vt = parts.next().unwrap_or("");
-                    let vi = resolve_index(v, mesh.positions.len()).map_err(|m| {
+                    let (vi, vrel) = chunk_index(v, c.positions.len()).map_err(|m| {
                         err(
                             line_no,
                             format!("face corner `{word}`: {m}"),
                             "OBJ indices start at 1; negative ones count back from the last `v`",
                         )
                     })?;
-                    if vi as u64 >= max_index {
-                        max_index = vi as u64;
-                        max_index_line = line_no;
+                    if vrel.is_none() && c.max_index.is_none_or(|(m, _)| vi as u64 >= m) {
+                        c.max_index = Some((vi as u64, line_no));
                     }
-                    let ti = if vt.is_empty() {
-                        u32::MAX
+                    let (ti, trel) = if vt.is_empty() {
+                        (u32::MAX, None)
                     } else {
-                        any_uv = true;
-                        let ti = resolve_index(vt, mesh.texcoords.len()).map_err(|m| {
+                        c.any_uv = true;
+                        let (ti, trel) = chunk_index(vt, c.texcoords.len()).map_err(|m| {
                             err(
                                 line_no,
                                 format!("face corner `{word}` texture index: {m}"),
                                 "OBJ indices start at 1; negative ones count back from the last `vt`",
                             )
                         })?;
-                        if ti as u64 >= max_uv {
-                            max_uv = ti as u64;
-                            max_uv_line = line_no;
+                        if trel.is_none() && c.max_uv.is_none_or(|(m, _)| ti as u64 >= m) {
+                            c.max_uv = Some((ti as u64, line_no));
                         }
-                        ti
+                        (ti, trel)
                     };
-                    polygon.push((vi, ti));
+                    polygon.push((vi, vrel, ti, trel));
                 }
                 if polygon.len() < 3 {
                     return Err(err(
@@ -202,86 +318,237 @@ pub fn parse<R: BufRead>(
                         "a face needs at least three vertex indices; use `l` for lines",
                     ));
                 }
+                let (vdef, tdef) = (c.positions.len(), c.texcoords.len());
                 for k in 1..polygon.len() - 1 {
-                    let (a, b, c) = (polygon[0], polygon[k], polygon[k + 1]);
-                    mesh.triangles.push([a.0, b.0, c.0]);
-                    corner_uv.push([a.1, b.1, c.1]);
+                    let tri = c.triangles.len();
+                    let corners = [polygon[0], polygon[k], polygon[k + 1]];
+                    c.triangles.push([corners[0].0, corners[1].0, corners[2].0]);
+                    c.corner_uv.push([corners[0].2, corners[1].2, corners[2].2]);
+                    for (slot, corner) in corners.iter().enumerate() {
+                        for (rel, uv, defined) in [(corner.1, false, vdef), (corner.3, true, tdef)]
+                        {
+                            if let Some(r) = rel {
+                                c.relative.push(Relative {
+                                    slot: tri * 3 + slot,
+                                    uv,
+                                    r,
+                                    line: line_no,
+                                    before: (r < 0).then(|| {
+                                        Box::new((line.to_string(), r - defined as i64, defined))
+                                    }),
+                                });
+                            }
+                        }
+                    }
                 }
             }
-            "mtllib" if mtllib.is_none() => {
+            "mtllib" if c.mtllib.is_none() => {
                 let rest = line["mtllib".len()..].trim();
                 if !rest.is_empty() {
                     let dir = path.parent().unwrap_or(Path::new("."));
-                    mtllib = Some(dir.join(rest));
+                    c.mtllib = Some(dir.join(rest));
                 }
             }
-            "usemtl" if usemtl.is_none() => {
-                usemtl = words.next().map(str::to_owned);
+            "usemtl" if c.usemtl.is_none() => {
+                c.usemtl = words.next().map(str::to_owned);
             }
             "vn" | "vp" | "o" | "g" | "s" | "mtllib" | "usemtl" => {}
-            "l" | "p" | "curv" | "curv2" | "surf" => skipped_elements += 1,
+            "l" | "p" | "curv" | "curv2" | "surf" => c.skipped_elements += 1,
             other => {
-                if first_unknown.is_none() {
-                    first_unknown = Some((line_no, other.chars().take(40).collect()));
+                if c.first_unknown.is_none() {
+                    c.first_unknown = Some((line_no, other.chars().take(40).collect()));
                 }
             }
         }
     }
+    Ok(())
+}
 
-    if content_lines == 0 {
-        return Err(MeshError::new(
-            path,
-            None,
-            "the file is empty (no vertices, no faces)",
-            "give an OBJ with `v` and `f` lines",
-        ));
+/// A face index within a chunk: positive → (0-based, None); negative → (0, Some(r)) with `r`
+/// relative to the chunk's first element (`defined` are defined in the chunk so far).
+fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), String> {
+    let i: i64 = word
+        .parse()
+        .map_err(|_| format!("`{word}` is not an integer"))?;
+    if i == 0 {
+        return Err("index 0 (OBJ indices start at 1)".into());
     }
-    if mesh.positions.is_empty() {
-        let what = first_unknown
-            .map(|(l, w)| format!(" (line {l} starts with `{w}`)"))
-            .unwrap_or_default();
-        return Err(MeshError::new(
-            path,
-            None,
-            format!("not an OBJ: no `v` lines{what}"),
-            "give a Wavefront OBJ file with `v` and `f` lines",
-        ));
+    if i < 0 {
+        return Ok((0, Some(defined as i64 + i)));
     }
-    if !mesh.triangles.is_empty() && max_index >= mesh.positions.len() as u64 {
-        return Err(err(
-            max_index_line,
-            format!(
-                "face index {} is out of range: the file has {} vertices",
-                max_index + 1,
-                mesh.positions.len()
-            ),
-            "fix the face's vertex index, or add the missing `v` lines",
-        ));
-    }
-    if any_uv && max_uv >= mesh.texcoords.len() as u64 && max_uv != u32::MAX as u64 {
-        return Err(err(
-            max_uv_line,
-            format!(
-                "texture index {} is out of range: the file has {} `vt` lines",
-                max_uv + 1,
-                mesh.texcoords.len()
-            ),
-            "fix the face's texture index, or add the missing `vt` lines",
-        ));
-    }
-    if skipped_elements > 0 {
-        log::info!(
-            "{}: skipped {skipped_elements} point/line/curve elements (only faces are smoothed)",
-            path.display()
+    u32::try_from(i - 1)
+        .ok()
+        .filter(|&z| z != u32::MAX)
+        .map(|z| (z, None))
+        .ok_or_else(|| format!("index {i} is too large"))
+}
+
+/// The file so far: chunks merged in order.
+#[derive(Default)]
+struct Merged {
+    mesh: Mesh,
+    corner_uv: Vec<[u32; 3]>,
+    any_uv: bool,
+    lines: usize,
+    content_lines: usize,
+    max_index: Option<(u64, usize)>,
+    max_uv: Option<(u64, usize)>,
+    mtllib: Option<std::path::PathBuf>,
+    usemtl: Option<String>,
+    first_unknown: Option<(usize, String)>,
+    skipped_elements: usize,
+}
+
+impl Merged {
+    /// Appends a chunk: resolves its relative indices and reports its first error (a bad
+    /// relative index or a parse error, whichever line comes first) with the file's line.
+    fn merge(&mut self, mut c: Chunk, path: &Path) -> Result<(), MeshError> {
+        let (vbase, tbase, lbase) = (
+            self.mesh.positions.len(),
+            self.mesh.texcoords.len(),
+            self.lines,
         );
+        let mut first_err: Option<MeshError> = c.error.take().map(|mut e| {
+            e.line = e.line.map(|l| l + lbase);
+            e
+        });
+        for f in &c.relative {
+            let base = if f.uv { tbase } else { vbase };
+            let g = base as i64 + f.r;
+            if g < 0 {
+                if first_err
+                    .as_ref()
+                    .is_none_or(|e| e.line.is_none_or(|l| l > f.line + lbase))
+                {
+                    let (word, i, defined) = f
+                        .before
+                        .as_deref()
+                        .cloned()
+                        .unwrap_or_else(|| (String::new(), f.r, 0));
+                    let what = if f.uv { "`vt`" } else { "`v`" };
+                    first_err = Some(MeshError::new(
+                        path,
+                        Some(f.line + lbase),
+                        format!(
+                            "face `{word}`: relative index {i} points before the first element ({} defined so far)",
+                            base + defined
+                        ),
+                        format!("OBJ indices start at 1; negative ones count back from the last {what}"),
+                    ));
+                }
+                break;
+            }
+            let (tri, k) = (f.slot / 3, f.slot % 3);
+            if f.uv {
+                c.corner_uv[tri][k] = g as u32;
+            } else {
+                c.triangles[tri][k] = g as u32;
+            }
+        }
+        if let Some(e) = first_err {
+            return Err(e);
+        }
+        let shift = |m: Option<(u64, usize)>| m.map(|(i, l)| (i, l + lbase));
+        if let Some((i, l)) = shift(c.max_index) {
+            if self.max_index.is_none_or(|(m, _)| i >= m) {
+                self.max_index = Some((i, l));
+            }
+        }
+        if let Some((i, l)) = shift(c.max_uv) {
+            if self.max_uv.is_none_or(|(m, _)| i >= m) {
+                self.max_uv = Some((i, l));
+            }
+        }
+        if self.first_unknown.is_none() {
+            self.first_unknown = c.first_unknown.map(|(l, w)| (l + lbase, w));
+        }
+        self.mtllib = self.mtllib.take().or(c.mtllib);
+        self.usemtl = self.usemtl.take().or(c.usemtl);
+        self.any_uv |= c.any_uv;
+        self.lines += c.lines;
+        self.content_lines += c.content_lines;
+        self.skipped_elements += c.skipped_elements;
+        self.mesh.positions.append(&mut c.positions);
+        self.mesh.texcoords.append(&mut c.texcoords);
+        self.mesh.triangles.append(&mut c.triangles);
+        self.corner_uv.append(&mut c.corner_uv);
+        Ok(())
     }
-    if any_uv {
-        mesh.triangle_texcoords = Some(corner_uv);
+
+    fn finish(self, path: &Path) -> Result<Mesh, MeshError> {
+        let Merged {
+            mut mesh,
+            corner_uv,
+            any_uv,
+            content_lines,
+            max_index,
+            max_uv,
+            mtllib,
+            usemtl,
+            first_unknown,
+            skipped_elements,
+            ..
+        } = self;
+        let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);
+        if content_lines == 0 {
+            return Err(MeshError::new(
+                path,
+                None,
+                "the file is empty (no vertices, no faces)",
+                "give an OBJ with `v` and `f` lines",
+            ));
+        }
+        if mesh.positions.is_empty() {
+            let what = first_unknown
+                .map(|(l, w)| format!(" (line {l} starts with `{w}`)"))
+                .unwrap_or_default();
+            return Err(MeshError::new(
+                path,
+                None,
+                format!("not an OBJ: no `v` lines{what}"),
+                "give a Wavefront OBJ file with `v` and `f` lines",
+            ));
+        }
+        if let Some((m, line)) = max_index {
+            if !mesh.triangles.is_empty() && m >= mesh.positions.len() as u64 {
+                return Err(err(
+                    line,
+                    format!(
+                        "face index {} is out of range: the file has {} vertices",
+                        m + 1,
+                        mesh.positions.len()
+                    ),
+                    "fix the face's vertex index, or add the missing `v` lines",
+                ));
+            }
+        }
+        if let Some((m, line)) = max_uv {
+            if any_uv && m >= mesh.texcoords.len() as u64 {
+                return Err(err(
+                    line,
+                    format!(
+                        "texture index {} is out of range: the file has {} `vt` lines",
+                        m + 1,
+                        mesh.texcoords.len()
+                    ),
+                    "fix the face's texture index, or add the missing `vt` lines",
+                ));
+            }
+        }
+        if skipped_elements > 0 {
+            log::info!(
+                "{}: skipped {skipped_elements} point/line/curve elements (only faces are smoothed)",
+                path.display()
+            );
+        }
+        if any_uv {
+            mesh.triangle_texcoords = Some(corner_uv);
+        }
+        if let Some(lib) = mtllib {
+            mesh.material = load_material(&lib, usemtl.as_deref());
+        }
+        Ok(mesh)
     }
-    if let Some(lib) = mtllib {
-        mesh.material = load_material(&lib, usemtl.as_deref());
-    }
-    Ok(mesh)
 }
 
 /// ASCII text in UTF-16 without a byte-order mark: every other byte is NUL.
@@ -318,26 +585,6 @@ fn parse_floats<const N: usize>(
         *slot = x;
     }
     Ok(out)
-}
-
-/// OBJ index → 0-based: positive counts from 1, negative from the end of what is defined.
-fn resolve_index(word: &str, defined: usize) -> Result<u32, String> {
-    let i: i64 = word
-        .parse()
-        .map_err(|_| format!("`{word}` is not an integer"))?;
-    if i == 0 {
-        return Err("index 0 (OBJ indices start at 1)".into());
-    }
-    let zero_based = if i > 0 { i - 1 } else { defined as i64 + i };
-    if zero_based < 0 {
-        return Err(format!(
-            "relative index {i} points before the first element ({defined} defined so far)"
-        ));
-    }
-    u32::try_from(zero_based)
-        .ok()
-        .filter(|&z| z != u32::MAX)
-        .ok_or_else(|| format!("index {i} is too large"))
 }
 
 /// The material a mesh uses: the `usemtl` one, else the MTL's first. A broken MTL is a
