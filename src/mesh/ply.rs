@@ -504,7 +504,9 @@ impl State<'_> {
             Some(len) => len.min(usize::MAX as u64) as usize,
             None => INITIAL_RESERVE,
         };
-        declared.min(bound)
+        // …and no more than the memory could hold (24 B is the largest element: a position).
+        let memory = self.limits.memory.map_or(usize::MAX, |m| (m / 24) as usize);
+        declared.min(bound).min(memory)
     }
 
     fn push<T>(&self, v: &mut Vec<T>, x: T, name: &str, declared: usize) -> Result<(), MeshError> {
@@ -1035,6 +1037,22 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.message.contains("1e300"), "{e}");
+    }
+
+    #[test]
+    fn growth_past_the_available_memory_is_a_clean_error() {
+        let mut b = binary_quad(false, false);
+        let at = b.windows(8).position(|w| w == b"vertex 4").unwrap();
+        b.splice(at..at + 8, b"vertex 4000000000".iter().copied());
+        b.extend(vec![0u8; 13 * 100_000]);
+        let limits = Limits {
+            elements_hint: None,
+            memory: Some(1 << 20),
+        };
+        let e = parse_limited(&mut &b[..], Path::new("m.ply"), None, limits).unwrap_err();
+        assert!(e.message.contains("more memory than is available"), "{e}");
+        assert!(e.message.contains("4000000000 `vertex`"), "{e}");
+        assert!(e.fix.contains("corrupt"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,377 @@
+//! Hostile files and paths (issue 14 items 2, 4–9, 13's PLY messages): no hang, no abort, no
+//! silently wrong output, no data loss. Each case runs the binary (or the loader) and checks
+//! the exit, the message and what is left on disk.
+
+mod common;
+
+use std::fs;
+use std::io::Write;
+use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use pbrcl::mesh::Mesh;
+
+fn pbrcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args(args)
+        .output()
+        .expect("run pbrcl")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Non-zero exit, names `what`, says `fix:`, no panic.
+fn assert_clean_failure(o: &Output, what: &str) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "should fail: {err}");
+    assert!(err.contains(what), "message should name {what:?}: {err}");
+    assert!(err.contains("fix:"), "message should say the fix: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn temps(dir: &Path) -> Vec<PathBuf> {
+    fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(".tmp"))
+        .collect()
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    gz.write_all(bytes).unwrap();
+    gz.finish().unwrap()
+}
+
+/// A binary little-endian PLY: one triangle, header `extra` lines before `end_header`.
+fn tri_ply(vertices: u64, extra: &str) -> Vec<u8> {
+    let mut b = format!(
+        "ply\nformat binary_little_endian 1.0\nelement vertex {vertices}\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n{extra}end_header\n"
+    )
+    .into_bytes();
+    for p in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]] {
+        for x in p {
+            b.extend(x.to_le_bytes());
+        }
+    }
+    b.push(3);
+    for i in [0i32, 1, 2] {
+        b.extend(i.to_le_bytes());
+    }
+    b
+}
+
+fn load_bytes(dir: &Path, name: &str, bytes: &[u8]) -> Result<Mesh, String> {
+    let p = dir.join(name);
+    fs::write(&p, bytes).unwrap();
+    Mesh::load(&p).map_err(|e| e.to_string())
+}
+
+#[test]
+fn convert_writes_the_format_its_extension_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = common::asset("bunny.obj");
+    let ply = dir.path().join("b.ply");
+    let o = pbrcl(&["mesh", "convert", s(&bunny), "-o", s(&ply)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fs::read(&ply)
+        .unwrap()
+        .starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    // PLY → OBJ gives the same text as OBJ → OBJ: nothing was rounded, the order is kept.
+    let (a, b) = (dir.path().join("a.obj"), dir.path().join("b.obj"));
+    assert!(pbrcl(&["mesh", "convert", s(&bunny), "-o", s(&a)])
+        .status
+        .success());
+    assert!(pbrcl(&["mesh", "convert", s(&ply), "-o", s(&b)])
+        .status
+        .success());
+    let body = |p: &Path| {
+        fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(str::to_owned)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(body(&a), body(&b));
+    let gz = dir.path().join("b.ply.gz");
+    assert!(pbrcl(&["mesh", "convert", s(&ply), "-o", s(&gz)])
+        .status
+        .success());
+    assert_eq!(&fs::read(&gz).unwrap()[..2], &[0x1f, 0x8b]);
+}
+
+#[test]
+fn unknown_output_extensions_fail_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = common::asset("bunny.obj");
+    for out in ["x.stl", "x.obj.gz", "x"] {
+        let o = pbrcl(&["mesh", "convert", s(&bunny), "-o", s(&dir.path().join(out))]);
+        assert_clean_failure(&o, ".ply.gz");
+    }
+    let start = Instant::now();
+    let o = pbrcl(&["render", "-o", s(&dir.path().join("x.bmp"))]);
+    assert_clean_failure(&o, ".jpg");
+    let o = pbrcl(&["render", "-o", "/nonexistent-dir/x.png"]);
+    assert_clean_failure(&o, "cannot write here");
+    // Checked before GL, a scene or a mesh load: well under the time a render takes.
+    assert!(start.elapsed() < Duration::from_secs(20));
+    assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn render_writes_jpeg_and_png_atomically_keeping_the_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let jpg = dir.path().join("r.jpg");
+    let args = |out: &Path| {
+        pbrcl(&[
+            "render",
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--samples",
+            "1",
+            "-o",
+            s(out),
+        ])
+    };
+    let o = args(&jpg);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&fs::read(&jpg).unwrap()[..2], &[0xFF, 0xD8]);
+    let png = dir.path().join("r.png");
+    fs::write(&png, b"old").unwrap();
+    fs::set_permissions(&png, fs::Permissions::from_mode(0o600)).unwrap();
+    let o = args(&png);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    assert_eq!(
+        fs::metadata(&png).unwrap().permissions().mode() & 0o777,
+        0o600
+    );
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+fn symlinks_are_followed_and_modes_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let bunny = common::asset("bunny.obj");
+    let real = dir.path().join("real.obj");
+    fs::write(&real, b"old").unwrap();
+    fs::set_permissions(&real, fs::Permissions::from_mode(0o600)).unwrap();
+    let link = dir.path().join("link.obj");
+    std::os::unix::fs::symlink("real.obj", &link).unwrap();
+    let o = pbrcl(&["mesh", "convert", s(&bunny), "-o", s(&link)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(fs::read_to_string(&real).unwrap().contains("\nv "));
+    assert_eq!(
+        fs::metadata(&real).unwrap().permissions().mode() & 0o777,
+        0o600
+    );
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+#[ignore = "needs root (mknod) — run as root: cargo test --test hostile_files -- --ignored"]
+fn a_device_node_is_written_through_not_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let null = dir.path().join("null.obj");
+    let ok = Command::new("mknod")
+        .args([s(&null), "c", "1", "3"])
+        .status()
+        .unwrap();
+    assert!(ok.success(), "mknod needs root");
+    let o = pbrcl(&[
+        "mesh",
+        "convert",
+        s(&common::asset("bunny.obj")),
+        "-o",
+        s(&null),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fs::metadata(&null).unwrap().file_type().is_char_device());
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+fn a_symlink_to_dev_null_is_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("n.obj");
+    std::os::unix::fs::symlink("/dev/null", &link).unwrap();
+    let o = pbrcl(&[
+        "mesh",
+        "convert",
+        s(&common::asset("bunny.obj")),
+        "-o",
+        s(&link),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+    assert!(fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+}
+
+#[test]
+fn a_fifo_is_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe.obj");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || fs::read_to_string(fifo).unwrap())
+    };
+    let o = pbrcl(&[
+        "mesh",
+        "convert",
+        s(&common::asset("bunny.obj")),
+        "-o",
+        s(&fifo),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = reader.join().unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), 1839);
+    assert!(fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+fn sigterm_and_sigint_remove_the_temporary() {
+    for sig in ["TERM", "INT"] {
+        let dir = tempfile::tempdir().unwrap();
+        // The input is a FIFO nobody writes: the command waits in its load, output claimed.
+        let input = dir.path().join("in.ply");
+        assert!(Command::new("mkfifo")
+            .arg(&input)
+            .status()
+            .unwrap()
+            .success());
+        let out = dir.path().join("out.obj");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+            .args(["mesh", "convert", s(&input), "-o", s(&out)])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while temps(dir.path()).is_empty() {
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "no temporary appeared"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let ok = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let status = child.wait().unwrap();
+        assert!(!status.success());
+        assert_eq!(status.signal(), Some(if sig == "TERM" { 15 } else { 2 }));
+        assert!(temps(dir.path()).is_empty(), "{sig}: temporary left");
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn element_without_properties_and_a_huge_count_does_not_hang() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = load_bytes(
+        dir.path(),
+        "e.ply",
+        &tri_ply(3, "element junk 1000000000000000000\n"),
+    )
+    .unwrap();
+    assert_eq!(m.triangles, vec![[0, 1, 2]]);
+}
+
+#[test]
+fn gzip_claiming_four_billion_vertices_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = tri_ply(u32::MAX as u64, "");
+    b.extend(vec![0u8; 12 << 20]); // 1M more zero vertices
+    let input = dir.path().join("huge.ply.gz");
+    fs::write(&input, gzip(&b)).unwrap();
+    let out = dir.path().join("out.obj");
+    let o = pbrcl(&["mesh", "convert", s(&input), "-o", s(&out)]);
+    assert_clean_failure(&o, "of its 4294967295 `vertex` elements");
+    assert!(!out.exists());
+    assert!(temps(dir.path()).is_empty());
+    let e = load_bytes(dir.path(), "over.ply", &tri_ply(u32::MAX as u64 + 1, "")).unwrap_err();
+    assert!(e.contains("4294967296 vertices"), "{e}");
+}
+
+#[test]
+fn header_lines_are_capped_and_dev_zero_is_not_a_ply() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = load_bytes(
+        dir.path(),
+        "c.ply",
+        &tri_ply(3, &format!("comment {}\n", "x".repeat(17 << 20))),
+    )
+    .unwrap_err();
+    assert!(e.contains("longer than 16 MiB"), "{e}");
+    let z = dir.path().join("z.ply");
+    std::os::unix::fs::symlink("/dev/zero", &z).unwrap();
+    let e = Mesh::load(&z).unwrap_err().to_string();
+    assert!(e.contains("does not start with a `ply` line"), "{e}");
+    assert!(e.contains("fix:"), "{e}");
+}
+
+#[test]
+fn gzip_crc_is_verified_and_multi_member_gzip_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = tri_ply(3, "");
+    let mut gz = gzip(&b);
+    let n = gz.len();
+    gz[n - 8] ^= 0x40; // the CRC32 of the (only) member
+    let e = load_bytes(dir.path(), "crc.ply.gz", &gz).unwrap_err();
+    assert!(e.contains("gzip data is corrupt"), "{e}");
+    let mut two = gzip(&b[..100]);
+    two.extend(gzip(&b[100..]));
+    let m = load_bytes(dir.path(), "two.ply.gz", &two).unwrap();
+    assert_eq!(m.positions.len(), 3);
+    assert_eq!(m.triangles, vec![[0, 1, 2]]);
+}
+
+#[test]
+fn binary_ply_without_end_header_and_duplicate_elements_say_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = tri_ply(3, "");
+    let cut = String::from_utf8_lossy(&b).replace("end_header\n", "");
+    let mut nb = cut.as_bytes()[..cut.find("property list").unwrap()].to_vec();
+    nb.extend(b"property list uchar int vertex_indices\n\x00\x00\x80\x3f\xff\xfe");
+    let e = load_bytes(dir.path(), "noend.ply", &nb).unwrap_err();
+    assert!(e.contains("no `end_header`"), "{e}");
+    let e = load_bytes(dir.path(), "noend2.ply", b"ply\nformat ascii 1.0\n").unwrap_err();
+    assert!(e.contains("no `end_header`"), "{e}");
+    let e = load_bytes(
+        dir.path(),
+        "dup.ply",
+        &tri_ply(3, "element vertex 3\nproperty float x\n"),
+    )
+    .unwrap_err();
+    assert!(e.contains("element `vertex` is declared twice"), "{e}");
+}
