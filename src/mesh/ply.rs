@@ -464,6 +464,45 @@ fn scalar_size(t: &ScalarType) -> usize {
     }
 }
 
+/// Reads until `buf` is full or the data ends; returns the bytes read.
+fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+/// One binary scalar at the start of `b`, as f64 (exact for every PLY type).
+#[inline]
+fn decode(t: &ScalarType, big: bool, b: &[u8]) -> f64 {
+    macro_rules! get {
+        ($ty:ty, $n:expr) => {{
+            let a: [u8; $n] = b[..$n].try_into().unwrap();
+            (if big {
+                <$ty>::from_be_bytes(a)
+            } else {
+                <$ty>::from_le_bytes(a)
+            }) as f64
+        }};
+    }
+    match t {
+        ScalarType::Char => b[0] as i8 as f64,
+        ScalarType::UChar => b[0] as f64,
+        ScalarType::Short => get!(i16, 2),
+        ScalarType::UShort => get!(u16, 2),
+        ScalarType::Int => get!(i32, 4),
+        ScalarType::UInt => get!(u32, 4),
+        ScalarType::Float => get!(f32, 4),
+        ScalarType::Double => get!(f64, 8),
+    }
+}
+
 /// A number from the body: integers stay exact.
 #[derive(Clone, Copy, Debug)]
 enum Num {
@@ -715,6 +754,9 @@ impl State<'_> {
         props: &[Prop],
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
+        if !self.ascii && props.iter().all(|p| p.count.is_none()) {
+            return self.read_vertex_records(r, def, props, mesh);
+        }
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let has_uv = self.has_uv;
         for i in 0..def.count {
@@ -752,6 +794,77 @@ impl State<'_> {
                 self.push(&mut mesh.texcoords, uv, "vertex", def.count)?;
             }
             self.progress(i);
+        }
+        Ok(())
+    }
+
+    /// Binary vertices whose properties are all scalars: fixed-size records, read a batch
+    /// at a time and decoded at precomputed offsets (no per-value calls).
+    fn read_vertex_records<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+        mesh: &mut Mesh,
+    ) -> Result<(), MeshError> {
+        let mut fields = Vec::with_capacity(props.len());
+        let mut rec = 0usize;
+        for p in props {
+            if p.role != Role::Ignore {
+                fields.push((rec, p.item.clone(), p.role));
+            }
+            rec += scalar_size(&p.item);
+        }
+        const BATCH: usize = 1 << 14;
+        let mut buf = vec![0u8; rec * BATCH.min(def.count.max(1))];
+        let (big, has_uv, count) = (self.big, self.has_uv, def.count);
+        let mut i = 0usize;
+        while i < count {
+            let n = (count - i).min(BATCH);
+            let want = n * rec;
+            let got = read_full(r, &mut buf[..want]).map_err(|e| {
+                self.err(
+                    format!("read failed in `vertex` {i}: {e}"),
+                    "check the file (a .gz must be complete)",
+                )
+            })?;
+            for (k, b) in buf[..got - got % rec].chunks_exact(rec).enumerate() {
+                let mut p = [0.0f64; 3];
+                let mut uv = [0.0f32; 2];
+                for (off, ty, role) in &fields {
+                    let x = decode(ty, big, &b[*off..]);
+                    match role {
+                        Role::Coord(a) => {
+                            if !x.is_finite() || x.abs() > MAX_COORDINATE {
+                                let x = if x.is_finite() {
+                                    format!("{x:e}")
+                                } else {
+                                    x.to_string()
+                                };
+                                return Err(self.err(
+                                    format!("vertex {} has {} = {x}", i + k, ["x", "y", "z"][*a]),
+                                    "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
+                                ));
+                            }
+                            p[*a] = x;
+                        }
+                        Role::U => uv[0] = x as f32,
+                        Role::V => uv[1] = x as f32,
+                        _ => {}
+                    }
+                }
+                self.push(&mut mesh.positions, p, "vertex", count)?;
+                if has_uv {
+                    self.push(&mut mesh.texcoords, uv, "vertex", count)?;
+                }
+            }
+            if got < want {
+                return Err(self.truncated("vertex", i + got / rec, count));
+            }
+            i += n;
+            if let Some(t) = self.tick {
+                t();
+            }
         }
         Ok(())
     }
