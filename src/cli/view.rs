@@ -45,6 +45,10 @@ pub struct ViewArgs {
 }
 
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    // The screenshot's path and format are checked before any window opens.
+    if let Some(p) = &args.screenshot {
+        pbrcl::output::check_image_path(p)?;
+    }
     let max = pbrcl::platform::window::MAX_WINDOW_SIDE;
     if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
         bail!(
