@@ -25,6 +25,7 @@ bench: deps
 cycles:
 	tools/cycles/compare.sh
 
-lint:
+## Formatting and clippy with warnings as errors (.ci/run runs it before the tests).
+lint: deps
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings

@@ -8,6 +8,9 @@ packages=(
   ocl-icd-libopencl1 ocl-icd-opencl-dev opencl-c-headers pocl-opencl-icd clinfo
   # OpenGL headless: EGL device platform (Mesa llvmpipe) and OSMesa
   libegl1 libegl-mesa0 libgl1 libglx-mesa0 libgl1-mesa-dri libgles2 libosmesa6
+  # Vulkan: the loader and Mesa's lavapipe, so tests/interop_external_memory.rs runs the Vulkan
+  # export half of the external-memory backend in CI (and asserts where Mesa 22.3's GL stops)
+  libvulkan1 mesa-vulkan-drivers
   # the viewer under X (tests run it in Xvfb)
   libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0 xvfb xauth
   # building the -sys crates
