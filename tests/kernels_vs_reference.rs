@@ -2,7 +2,7 @@
 
 mod common;
 
-use pbrcl::compute::{device, Precision};
+use pbrcl::compute::{device, DeviceInfoSummary, Precision};
 use pbrcl::mesh::{add, generate, norm, reference, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, Layout, SmoothJob};
@@ -24,8 +24,12 @@ const TAUBIN: Method = Method::Taubin {
 /// a sizeable fraction of the ring and no float32 computation is within 1e-4 rad; those
 /// vertices are held to a bound proportional to their conditioning instead, and counted.
 fn compare(mesh: &Mesh, job: &SmoothJob) -> (f64, f64) {
-    let dev = common::pocl();
-    let cl = smoothing::run(mesh, job, Some(&dev)).expect("PoCL run");
+    compare_on(&common::pocl(), mesh, job)
+}
+
+/// `compare` on the OpenCL device `dev`.
+fn compare_on(dev: &DeviceInfoSummary, mesh: &Mesh, job: &SmoothJob) -> (f64, f64) {
+    let cl = smoothing::run(mesh, job, Some(dev)).expect("OpenCL run");
     let reference = smoothing::run(mesh, job, None).expect("reference run");
     assert!(cl.positions.iter().flatten().all(|x| x.is_finite()));
     assert!(cl.normals.iter().flatten().all(|x| x.is_finite()));
@@ -82,6 +86,15 @@ fn translated(mesh: &Mesh, diagonals: f64) -> Mesh {
 }
 
 fn check_precision(precision: Precision, tol_positions: f64, tol_normals: f64) {
+    check_precision_on(&common::pocl(), precision, tol_positions, tol_normals)
+}
+
+fn check_precision_on(
+    dev: &DeviceInfoSummary,
+    precision: Precision,
+    tol_positions: f64,
+    tol_normals: f64,
+) {
     for weights in [Weights::Uniform, Weights::Distance] {
         for base in meshes() {
             // Inverse-edge-length weights are ill-conditioned on the decimated dragons: where
@@ -105,9 +118,10 @@ fn check_precision(precision: Precision, tol_positions: f64, tol_normals: f64) {
                     layout,
                     ..Default::default()
                 };
-                let (d, a) = compare(&mesh, &job);
+                let (d, a) = compare_on(dev, &mesh, &job);
                 println!(
-                    "{precision:?} {weights:?} {layout:?} {:<48} max deviation {d:.3e} × diagonal, normals {a:.3e} rad",
+                    "{} {precision:?} {weights:?} {layout:?} {:<48} max deviation {d:.3e} × diagonal, normals {a:.3e} rad",
+                    dev.name.trim(),
                     mesh.source
                 );
                 assert!(
@@ -138,6 +152,17 @@ fn float64_kernels_match_float64_reference() {
         "PoCL offers cl_khr_fp64; the float64 kernels must be tested"
     );
     check_precision(Precision::F64, 1e-12, 1e-8);
+}
+
+/// The same tolerances on the GPU machine's OpenCL GPU (its own float32 rounding, FMA
+/// contraction and work-group sizes).
+#[test]
+#[ignore = "needs an OpenCL GPU; scripts/device/ignored-tests.sh"]
+fn gpu_float32_kernels_match_float64_reference() {
+    let dev = device::choose(device::DeviceChoice::Gpu)
+        .expect("OpenCL")
+        .expect("a GPU");
+    check_precision_on(&dev, Precision::F32, 1e-6, 1e-4);
 }
 
 #[test]
@@ -271,22 +296,48 @@ fn isolated_vertices_stay_and_degenerate_faces_give_no_nan() {
     }
 }
 
+/// The selection rule on synthetic device lists (PoCL's summary relabelled as a vendor GPU),
+/// so CI checks the GPU case too: auto takes a non-PoCL GPU over PoCL whatever the platform
+/// order, PoCL over a non-GPU platform, and `cpu` is the reference.
 #[test]
 fn auto_device_prefers_a_gpu_and_never_the_first_platform_blindly() {
+    let pocl = common::pocl();
+    let mut gpu = pocl.clone();
+    gpu.platform = "NVIDIA CUDA".into();
+    gpu.name = "Fake GPU".into();
+    gpu.kind = "GPU".into();
+    let mut other_cpu = pocl.clone();
+    other_cpu.platform = "Intel(R) OpenCL".into();
+    other_cpu.kind = "CPU".into();
+    let auto = |list: &[pbrcl::compute::DeviceInfoSummary]| {
+        device::select(device::DeviceChoice::Auto, list)
+            .unwrap()
+            .expect("a device")
+    };
+    for list in [
+        vec![pocl.clone(), gpu.clone()],
+        vec![gpu.clone(), pocl.clone()],
+        vec![other_cpu.clone(), pocl.clone(), gpu.clone()],
+    ] {
+        assert_eq!(auto(&list).name, "Fake GPU", "{list:?}");
+    }
+    assert!(auto(&[other_cpu.clone(), pocl.clone()]).is_pocl());
+    // A PoCL "GPU" (pocl-cuda) is not preferred over PoCL's CPU device as a vendor GPU.
+    let mut pocl_gpu = pocl.clone();
+    pocl_gpu.kind = "GPU".into();
+    assert!(!device::select(device::DeviceChoice::Gpu, &[pocl_gpu]).is_ok_and(|d| d.is_some()));
+    assert!(device::select(device::DeviceChoice::Cpu, &[gpu])
+        .unwrap()
+        .is_none());
+}
+
+/// The same on the GPU machine's real list.
+#[test]
+#[ignore = "needs an OpenCL GPU; scripts/device/ignored-tests.sh"]
+fn auto_device_on_a_gpu_machine_is_the_gpu() {
     let devices = device::list().unwrap();
     let auto = device::select(device::DeviceChoice::Auto, &devices)
         .unwrap()
-        .unwrap();
-    if devices.iter().any(|d| d.is_gpu() && !d.is_pocl()) {
-        assert!(auto.is_gpu());
-    } else {
-        println!(
-            "no OpenCL GPU here: auto picked {} (the GPU case is checked on the device machine)",
-            auto.label()
-        );
-        assert!(auto.is_pocl());
-    }
-    assert!(device::select(device::DeviceChoice::Cpu, &devices)
-        .unwrap()
-        .is_none());
+        .expect("a device");
+    assert!(auto.is_gpu() && !auto.is_pocl(), "{}", auto.label());
 }
