@@ -44,8 +44,12 @@ pub fn max_angle(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// `assets/NAME` of the checkout: `PBRCL_ROOT` where the test binary runs away from the tree it
+/// was built in (scripts/device/ignored-tests.sh on the GPU machine), else the build's own.
 pub fn asset(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+    std::env::var_os("PBRCL_ROOT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into())
         .join("assets")
         .join(name)
 }
