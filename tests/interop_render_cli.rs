@@ -5,17 +5,13 @@ use std::path::Path;
 use std::process::Command;
 
 fn render(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
+    render_at(dir, name, "160", "120", extra)
+}
+
+fn render_at(dir: &Path, name: &str, w: &str, h: &str, extra: &[&str]) -> std::process::Output {
     let out = dir.join(name);
     Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args([
-            "render",
-            "--width",
-            "160",
-            "--height",
-            "120",
-            "--samples",
-            "1",
-        ])
+        .args(["render", "--width", w, "--height", h, "--samples", "1"])
         .args(["--device", "pocl", "-o"])
         .arg(&out)
         .args(extra)
@@ -87,19 +83,22 @@ fn unavailable_interop_is_a_clean_error() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("|μ|"));
 }
 
-/// `--layout ring` and `--layout csr` (the live default) both smooth the picture and give nearly
-/// the same image (the layouts differ only in float32 summation order); the ring layout
-/// cannot pin, so `--layout ring --pin-boundary` is refused with the fix.
+/// `--layout ring` and `--layout csr` both smooth the picture and give nearly the same image
+/// (they differ only in float32 summation order), and the default is ring. At 160 × 120 with 5
+/// frames the two layouts' PNGs are byte-identical, so nothing there could tell them apart:
+/// at 320 × 240 after 50 frames they differ in some pixels, so `default == ring` and
+/// `default != csr` both say which layout ran. The ring layout cannot pin, so
+/// `--layout ring --pin-boundary` is refused with the fix.
 #[test]
-fn both_layouts_render_and_ring_refuses_pinning() {
+fn both_layouts_render_the_default_is_ring_and_ring_refuses_pinning() {
     let dir = tempfile::tempdir().unwrap();
     for (name, extra) in [
-        ("ring.png", &["--smooth", "5", "--layout", "ring"][..]),
-        ("csr.png", &["--smooth", "5", "--layout", "csr"][..]),
-        ("default.png", &["--smooth", "5"][..]),
+        ("ring.png", &["--smooth", "50", "--layout", "ring"][..]),
+        ("csr.png", &["--smooth", "50", "--layout", "csr"][..]),
+        ("default.png", &["--smooth", "50"][..]),
         ("pinned.png", &["--smooth", "5", "--pin-boundary"][..]),
     ] {
-        let o = render(dir.path(), name, extra);
+        let o = render_at(dir.path(), name, "320", "240", extra);
         assert!(
             o.status.success(),
             "{name}: {}",
@@ -111,20 +110,26 @@ fn both_layouts_render_and_ring_refuses_pinning() {
         pixels(&dir.path().join("csr.png")),
         pixels(&dir.path().join("default.png")),
     );
-    assert_eq!(csr, default, "the live default layout is csr");
-    let max = ring
-        .iter()
-        .zip(&csr)
-        .map(|(a, b)| a.abs_diff(*b))
-        .max()
-        .unwrap_or(0);
+    assert_eq!(ring.len(), 320 * 240 * 4);
     let differing = ring
         .chunks_exact(4)
         .zip(csr.chunks_exact(4))
         .filter(|(p, q)| p != q)
         .count();
     assert!(
-        max <= 8 && differing < 200,
+        differing > 0,
+        "ring and csr give identical pixels here: this size no longer tells the layouts apart"
+    );
+    assert!(default == ring, "the live default layout is ring");
+    assert!(default != csr, "the live default layout is not csr");
+    let max = ring
+        .iter()
+        .zip(&csr)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .unwrap_or(0);
+    assert!(
+        max <= 8 && differing < 800,
         "ring vs csr: max |Δ| {max}, {differing} pixels differ"
     );
     let o = render(
