@@ -74,6 +74,36 @@ fn unavailable_interop_is_a_clean_error() {
         );
         assert!(!dir.path().join("x.png").exists());
     }
+    // Without the flag gl-sharing refuses before asking the driver, and says how to ask it.
+    let o = render(
+        dir.path(),
+        "x.png",
+        &["--smooth", "2", "--interop", "gl-sharing"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no OpenCL device lists cl_khr_gl_sharing"),
+        "{err}"
+    );
+    assert!(
+        err.contains("--try-unlisted asks the driver anyway"),
+        "{err}"
+    );
+    // With it, PoCL is asked: it accepts the GL properties (its answer), and pbrcl stops
+    // before PoCL's unimplemented clCreateFromGLBuffer, which would exit the process.
+    let o = render(
+        dir.path(),
+        "x.png",
+        &["--smooth", "2", "--interop", "gl-sharing", "--try-unlisted"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--try-unlisted: clCreateContext with the GL context's properties succeeded"),
+        "{err}"
+    );
+    assert!(err.contains("Portable Computing Language"), "{err}");
+    assert!(!dir.path().join("x.png").exists());
     let o = render(
         dir.path(),
         "y.png",

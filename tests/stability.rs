@@ -226,9 +226,21 @@ fn float32_and_float64_stay_together_over_1e5_iterations() {
     let diag = mesh.diagonal();
     let drift = common::max_deviation(&a.positions, &b.positions) / diag;
     let rho = stability::d_radius(&t, &b.positions) / stability::d_radius(&t, &mesh.positions);
-    // Worst case: every sub-step's float32 rounding (ε = 2⁻²⁴ of the coordinates, which are
-    // ≤ diagonal from the centre) survives, amplified by at most max|f|^N.
-    let bound = 2.0 * n as f64 * f32::EPSILON as f64 / 2.0 * p.max_growth;
+    // What the analysis predicts: each of the 2N sub-steps rounds every coordinate once on
+    // store (and a few times inside the Laplacian), an error of at most u·|p| with u = 2⁻²⁴ and
+    // |p| ≤ diagonal/2 from the centre — about u·diagonal/2 per sub-step. Those roundings are
+    // independent, so they add as a random walk, √(2N)·u·diagonal/2 per coordinate (√3 for
+    // the vector), amplified by at most max|f|^N = ×1.9; the largest of the mesh's 69k
+    // coordinates sits ≈ 4.5 standard deviations out. Estimate:
+    //   4.5 · √3 · √(2·10⁵) · 2⁻²⁴/2 · 1.9 ≈ 2.0e-4 × diagonal   (measured on PoCL: 3.4e-4).
+    // The measurement is 1.7× the estimate because the sub-steps' errors are not independent in
+    // the pass band (f ≈ 1: an error there is carried, not damped); the tolerance is 10× the
+    // estimate, 2.0e-3. The old one, 2N·u·max|f|^N = 2.2e-2, is the every-rounding-aligned worst
+    // case that the measurement is 65× below: drift accumulating coherently (linearly in N)
+    // would now fail.
+    let u = f32::EPSILON as f64 / 2.0;
+    let estimate = 4.5 * 3f64.sqrt() * (2.0 * n as f64).sqrt() * u / 2.0 * p.max_growth;
+    let bound = 10.0 * estimate;
     println!(
         "10⁵ × {method}: float32 vs float64 max deviation {drift:.3e} × diagonal (bound {bound:.3e}); D-radius ×{rho:.5} (predicted ≤ ×{:.4}); {:.3} ms/iteration f32",
         p.max_growth,

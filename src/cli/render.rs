@@ -40,11 +40,16 @@ pub struct RenderArgs {
     /// cannot work here).
     #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
+    /// gl-sharing: ask the driver for a GL-shared CL context even where no device lists
+    /// cl_khr_gl_sharing, and report its answer.
+    #[arg(long)]
+    pub try_unlisted: bool,
     #[command(flatten)]
     pub params: SmoothParams,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    pbrcl::interop::gl_sharing::set_try_unlisted(args.try_unlisted);
     if args.width == 0 || args.height == 0 {
         anyhow::bail!(
             "--width and --height must be at least 1 (got {}×{})",

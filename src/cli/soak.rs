@@ -1,7 +1,11 @@
 //! `pbrcl soak`: a long run (10⁵ Taubin iterations by default) on one mesh, printing resident
-//! memory (/proc/self/statm) and the CL allocations held at the start, every `--report`
-//! iterations and at the end, and checking every position and normal for NaN/Inf.
-//! A benchmark-style command, not a unit test.
+//! memory (/proc/self/statm) at the start, every `--report` iterations and at the end, and
+//! checking every position and normal for NaN/Inf. A benchmark-style command, not a unit test.
+//!
+//! It reports no "CL bytes" over time: OpenCL has no query for what a device has allocated, and
+//! the smoother's own figure is computed once when it is built, so printing it each report would
+//! show a constant, not a measurement. On PoCL the CL buffers are host memory and so inside RSS;
+//! the buffers' total is printed once, labelled as what was allocated at build.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -17,7 +21,8 @@ use super::smooth::{choose_device, SmoothParams};
 
 #[derive(Args)]
 pub struct SoakArgs {
-    /// Input mesh; the 437k Stanford dragon (assets/big/dragon_437k.obj) when omitted.
+    /// Input mesh; when omitted, the 437k Stanford dragon at assets/big/dragon_437k.obj under the
+    /// current directory (scripts/fetch-assets.sh puts it there).
     pub input: Option<PathBuf>,
     #[arg(long, short = 'n', default_value_t = 100_000)]
     pub iterations: usize,
@@ -53,6 +58,10 @@ pub fn resident_bytes() -> Option<u64> {
     Some(pages * page)
 }
 
+/// The soak's mesh when none is given, relative to the current directory (not to the tree the
+/// binary was built in, which a carried or installed binary does not have).
+const DEFAULT_MESH: &str = "assets/big/dragon_437k.obj";
+
 fn mib(b: u64) -> f64 {
     b as f64 / (1u64 << 20) as f64
 }
@@ -62,12 +71,22 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
         bail!("--iterations and --report must be at least 1\n  fix: e.g. -n 100000 --report 10000");
     }
     let job = args.params.job(args.iterations)?;
-    let path = args.input.clone().unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_437k.obj")
-    });
-    let mesh = Mesh::load(&path).with_context(|| {
-        "the default soak mesh comes from scripts/fetch-assets.sh (or give a mesh path)"
-    })?;
+    let mesh = match &args.input {
+        Some(path) => Mesh::load(path)?,
+        None => {
+            let path = PathBuf::from(DEFAULT_MESH);
+            if !path.is_file() {
+                bail!(
+                    "no mesh given, and the default {DEFAULT_MESH} is not under the current directory ({})\n  \
+                     fix: run scripts/fetch-assets.sh in the checkout and soak from there, or give a mesh path",
+                    std::env::current_dir()
+                        .map(|d| d.display().to_string())
+                        .unwrap_or_else(|_| "unknown".into())
+                );
+            }
+            Mesh::load(&path).with_context(|| DEFAULT_MESH.to_string())?
+        }
+    };
     let Some(device) = choose_device(args.params.device)? else {
         bail!("the soak runs on an OpenCL device\n  fix: pass --device pocl or --device gpu");
     };
@@ -100,17 +119,19 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
             p.k_max, p.low_frequency_growth, p.gain_at_k_max
         );
     }
-    let rss0 = resident_bytes().unwrap_or(0);
-    let dev0 = s.device_bytes();
     println!(
-        "{:>10} {:>12} {:>14} {:>10} {:>12} {:>10}",
-        "iteration", "RSS MiB", "CL bytes", "non-finite", "bbox diag", "ms/iter"
+        "CL buffers  {:.1} MiB allocated when the smoother was built (not re-measured)",
+        mib(s.device_bytes())
+    );
+    let rss0 = resident_bytes().unwrap_or(0);
+    println!(
+        "{:>10} {:>12} {:>10} {:>12} {:>10}",
+        "iteration", "RSS MiB", "non-finite", "bbox diag", "ms/iter"
     );
     println!(
-        "{:>10} {:>12.1} {:>14} {:>10} {:>12.6} {:>10}",
+        "{:>10} {:>12.1} {:>10} {:>12.6} {:>10}",
         0,
         mib(rss0),
-        dev0,
         0,
         mesh.diagonal(),
         "-"
@@ -136,10 +157,9 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
         bad_total += bad;
         last_rss = resident_bytes().unwrap_or(0);
         println!(
-            "{:>10} {:>12.1} {:>14} {:>10} {:>12.6} {:>10.3}",
+            "{:>10} {:>12.1} {:>10} {:>12.6} {:>10.3}",
             done,
             mib(last_rss),
-            s.device_bytes(),
             bad,
             mesh::norm(mesh::sub(mesh::bounds(&p).1, mesh::bounds(&p).0)),
             t.elapsed().as_secs_f64() * 1e3 / chunk as f64
@@ -148,11 +168,10 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
     }
     let secs = t0.elapsed().as_secs_f64();
     println!(
-        "done        {done} iterations in {secs:.1} s; RSS {:.1} → {:.1} MiB ({:+.1} MiB), CL bytes {dev0} → {}, non-finite values {bad_total}, bbox diagonal {diag0:.6} at start",
+        "done        {done} iterations in {secs:.1} s; RSS {:.1} → {:.1} MiB ({:+.1} MiB), non-finite values {bad_total}, bbox diagonal {diag0:.6} at start",
         mib(rss0),
         mib(last_rss),
-        mib(last_rss) - mib(rss0),
-        s.device_bytes()
+        mib(last_rss) - mib(rss0)
     );
     if bad_total > 0 {
         bail!("{bad_total} non-finite values appeared\n  fix: the run diverged or overflowed; see the predicted growth above");

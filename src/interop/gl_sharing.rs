@@ -5,15 +5,19 @@
 //! `glFinish` (unless `cl_khr_gl_event`) → `clEnqueueAcquireGLObjects` → chain →
 //! `clEnqueueReleaseGLObjects` → wait for the release, all chained by events.
 //!
-//! No machine here offers the extension (PoCL 3.1 lacks it; the H100's CL refuses the
-//! properties with -59), so everything that can be checked without it is unit-tested: the
-//! property lists, device matching, the sync steps, the refusal.
+//! No machine here offers the extension (PoCL 3.1 lacks it; on the H100 a C probe's
+//! `clCreateContext` with these properties answered -59, CL_INVALID_OPERATION — pbrcl itself
+//! refuses earlier, since no device lists the extension, unless `--try-unlisted` asks the
+//! driver anyway), so everything that can be checked without it is unit-tested: the property
+//! lists, device matching, the refusal, and `acquire`/`release` themselves, run against a
+//! recording stub of the CL calls ([`SharingCalls`]) so that an ordering bug fails a test.
 
 use std::ffi::c_void;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ocl::core::{
-    self, ContextProperties, DeviceId, Event, GlContextInfo, GlContextInfoResult, Mem, MemFlags,
-    PlatformId,
+    self, CommandQueue, ContextProperties, DeviceId, Event, GlContextInfo, GlContextInfoResult,
+    Mem, MemFlags, PlatformId,
 };
 
 use super::{Interop, InteropError, InteropKind};
@@ -125,22 +129,68 @@ pub fn frame_steps(gl_event: bool) -> Vec<SyncStep> {
     v
 }
 
-/// The GL context's CL device, or why there is none.
+/// `--try-unlisted`: ask every platform for a GL-shared context even where no device lists
+/// `cl_khr_gl_sharing`, so the refusal is the driver's own answer (set once by the CLI).
+static TRY_UNLISTED: AtomicBool = AtomicBool::new(false);
+
+/// Sets `--try-unlisted` for the gl-sharing backends made after this.
+pub fn set_try_unlisted(on: bool) {
+    TRY_UNLISTED.store(on, Ordering::Relaxed);
+}
+
+/// The GL context's CL device, or why there is none. With `--try-unlisted`
+/// ([`set_try_unlisted`]) every platform is asked, and where `clGetGLContextInfoKHR` does not
+/// name a device, the platform's GPUs (else its first device) are candidates, so that
+/// `clCreateContext` gives the driver's answer.
 pub fn find_device(
     gl_ctx: &dyn GlContext,
 ) -> Result<(DeviceInfoSummary, ContextProperties), String> {
     let devices = device::list().map_err(|e| e.to_string())?;
-    let platforms = sharing_platforms(&devices)?;
+    let unlisted = TRY_UNLISTED.load(Ordering::Relaxed);
+    let platforms = match sharing_platforms(&devices) {
+        Ok(p) => p,
+        Err(e) if !unlisted => return Err(format!("{e}; --try-unlisted asks the driver anyway")),
+        Err(_) => {
+            let mut all: Vec<PlatformId> = Vec::new();
+            for d in &devices {
+                if !all.contains(&d.platform_id) {
+                    all.push(d.platform_id);
+                }
+            }
+            all
+        }
+    };
     let mut reasons = Vec::new();
     for p in platforms {
         let props = context_properties(p, gl_ctx.raw_handles())?;
         match core::get_gl_context_info_khr(&props, GlContextInfo::CurrentDevice) {
             Ok(GlContextInfoResult::CurrentDevice(id)) => match match_device(id, &devices) {
                 Ok(d) => return Ok((d.clone(), props)),
+                Err(e) if unlisted => {
+                    if let Some(d) = devices.iter().find(|d| d.device_id == id) {
+                        log::warn!("gl-sharing --try-unlisted: {e}; trying it anyway");
+                        return Ok((d.clone(), props));
+                    }
+                    reasons.push(e)
+                }
                 Err(e) => reasons.push(e),
             },
             Ok(other) => reasons.push(format!("unexpected answer {other:?}")),
-            Err(e) => reasons.push(format!("clGetGLContextInfoKHR: {e}")),
+            Err(e) => {
+                reasons.push(format!("clGetGLContextInfoKHR: {e}"));
+                if unlisted {
+                    let on: Vec<&DeviceInfoSummary> =
+                        devices.iter().filter(|d| d.platform_id == p).collect();
+                    if let Some(d) = on.iter().find(|d| d.is_gpu()).or(on.first()) {
+                        log::warn!(
+                            "gl-sharing --try-unlisted: clGetGLContextInfoKHR: {e}; trying \
+                             clCreateContext on {} anyway",
+                            d.label()
+                        );
+                        return Ok(((*d).clone(), props));
+                    }
+                }
+            }
         }
     }
     Err(reasons.join("; "))
@@ -151,6 +201,81 @@ pub fn probe(gl_ctx: &dyn GlContext) -> Result<String, String> {
     find_device(gl_ctx).map(|(d, _)| d.label())
 }
 
+/// The calls `acquire` and `release` make, in the order they make them. [`ClCalls`] is the
+/// real one; tests put a recording stub in ([`GlSharing::with_calls`]), so the real
+/// acquire/release code runs where no driver has `cl_khr_gl_sharing`.
+pub trait SharingCalls {
+    /// `glFinish` (only without `cl_khr_gl_event`).
+    fn gl_finish(&mut self, gl: &glow::Context);
+    /// `clEnqueueAcquireGLObjects` on `mems`; its event.
+    fn acquire(&mut self, queue: &CommandQueue, mems: &[Mem; 2]) -> ocl::core::Result<Event>;
+    /// `clEnqueueReleaseGLObjects` on `mems`, waiting on `after`; its event.
+    fn release(
+        &mut self,
+        queue: &CommandQueue,
+        mems: &[Mem; 2],
+        after: Option<&Event>,
+    ) -> ocl::core::Result<Event>;
+    /// `clWaitForEvents` on one event.
+    fn wait(&mut self, event: &Event) -> ocl::core::Result<()>;
+}
+
+/// The real OpenCL (and GL) calls.
+pub struct ClCalls;
+
+impl SharingCalls for ClCalls {
+    fn gl_finish(&mut self, gl: &glow::Context) {
+        // SAFETY: a plain GL call on the current context.
+        unsafe { glow::HasContext::finish(gl) }
+    }
+    fn acquire(&mut self, queue: &CommandQueue, mems: &[Mem; 2]) -> ocl::core::Result<Event> {
+        let mut event = Event::null();
+        core::enqueue_acquire_gl_objects(queue, mems, None::<Event>, Some(&mut event))?;
+        Ok(event)
+    }
+    fn release(
+        &mut self,
+        queue: &CommandQueue,
+        mems: &[Mem; 2],
+        after: Option<&Event>,
+    ) -> ocl::core::Result<Event> {
+        let mut event = Event::null();
+        core::enqueue_release_gl_objects(queue, mems, after, Some(&mut event))?;
+        Ok(event)
+    }
+    fn wait(&mut self, event: &Event) -> ocl::core::Result<()> {
+        core::wait_for_event(event)
+    }
+}
+
+/// `clCreateContext` called directly: ocl's wrapper refuses GL properties by itself when the
+/// device does not list `cl_khr_gl_sharing`, and `--try-unlisted` wants the driver's answer.
+fn create_shared_context(
+    props: &ContextProperties,
+    device: DeviceId,
+) -> Result<core::Context, String> {
+    let raw = props.to_raw();
+    let dev = device.as_raw();
+    let mut status = 0;
+    // SAFETY: a zero-terminated property list and one device id, both alive for the call; no
+    // callback, so no user data.
+    let ctx = unsafe {
+        cl_sys::clCreateContext(
+            raw.as_ptr(),
+            1,
+            &dev,
+            None,
+            std::ptr::null_mut(),
+            &mut status,
+        )
+    };
+    if status != 0 || ctx.is_null() {
+        return Err(super::external_memory::cl_status_name(status));
+    }
+    // SAFETY: a context clCreateContext just returned, owned by the wrapper from here on.
+    Ok(unsafe { core::Context::from_raw_create_ptr(ctx) })
+}
+
 /// CL views of the GL position and normal VBOs in a GL-shared context.
 pub struct GlSharing {
     cl: ClContext,
@@ -159,30 +284,76 @@ pub struct GlSharing {
     mems: [Mem; 2],
     gl_event: bool,
     acquired: bool,
+    calls: Box<dyn SharingCalls>,
 }
 
 impl GlSharing {
     /// Ties CL to `gl_ctx` and wraps `buffers`' VBOs (read-write).
     pub fn new(gl_ctx: &dyn GlContext, buffers: VertexBuffers) -> Result<GlSharing, InteropError> {
         let (dev, props) = find_device(gl_ctx).map_err(|r| InteropError::unavailable(KIND, r))?;
-        let context = core::create_context(Some(&props), &[dev.device_id], None, None)
-            .map_err(|e| InteropError::unavailable(KIND, format!("clCreateContext: {e}")))?;
+        let unlisted = if dev.gl_sharing {
+            ""
+        } else {
+            " (--try-unlisted: the device does not list cl_khr_gl_sharing; this is the driver's answer)"
+        };
+        let context = create_shared_context(&props, dev.device_id).map_err(|e| {
+            InteropError::unavailable(
+                KIND,
+                format!("clCreateContext on {}: {e}{unlisted}", dev.label()),
+            )
+        })?;
+        if !dev.gl_sharing {
+            // --try-unlisted got this far: the driver accepted the GL properties. Wrapping VBOs
+            // needs the extension the device does not offer (PoCL's clCreateFromGLBuffer exits
+            // the process), so the answer is recorded and the backend refused here.
+            drop(context);
+            return Err(InteropError::unavailable(
+                KIND,
+                format!(
+                    "--try-unlisted: clCreateContext with the GL context's properties succeeded \
+                     on {}, which does not list cl_khr_gl_sharing; pbrcl does not call \
+                     clCreateFromGLBuffer on it",
+                    dev.label()
+                ),
+            ));
+        }
         let cl = ClContext::with_context(&dev, context)?;
         let wrap = |vbo: glow::Buffer| -> Result<Mem, InteropError> {
             // SAFETY: `vbo` is a live buffer of the GL context this CL context shares.
             unsafe {
                 core::create_from_gl_buffer(&cl.context, vbo.0.get(), MemFlags::new().read_write())
             }
-            .map_err(|e| InteropError::unavailable(KIND, format!("clCreateFromGLBuffer: {e}")))
+            .map_err(|e| {
+                InteropError::unavailable(KIND, format!("clCreateFromGLBuffer: {e}{unlisted}"))
+            })
         };
         let mems = [wrap(buffers.position)?, wrap(buffers.normal)?];
-        Ok(GlSharing {
-            gl_event: dev.gl_event,
+        Ok(GlSharing::with_calls(
             cl,
             buffers,
             mems,
+            dev.gl_event,
+            Box::new(ClCalls),
+        ))
+    }
+
+    /// The backend over already-made CL objects with `calls` doing the per-frame work: the
+    /// seam through which tests run the real `acquire`/`release` against a stub.
+    pub fn with_calls(
+        cl: ClContext,
+        buffers: VertexBuffers,
+        mems: [Mem; 2],
+        gl_event: bool,
+        calls: Box<dyn SharingCalls>,
+    ) -> GlSharing {
+        GlSharing {
+            cl,
+            buffers,
+            mems,
+            gl_event,
             acquired: false,
-        })
+            calls,
+        }
     }
 }
 
@@ -207,22 +378,16 @@ impl Interop for GlSharing {
         if self.acquired {
             return Err(InteropError::Misuse("acquire twice without release".into()));
         }
-        let mut event = Event::null();
+        let mut event = None;
         for step in frame_steps(self.gl_event) {
             match step {
-                // SAFETY: a plain GL call on the current context.
-                SyncStep::GlFinish => unsafe { glow::HasContext::finish(gl) },
-                SyncStep::Acquire => core::enqueue_acquire_gl_objects(
-                    &self.cl.queue,
-                    &self.mems,
-                    None::<Event>,
-                    Some(&mut event),
-                )?,
+                SyncStep::GlFinish => self.calls.gl_finish(gl),
+                SyncStep::Acquire => event = Some(self.calls.acquire(&self.cl.queue, &self.mems)?),
                 _ => break,
             }
         }
         self.acquired = true;
-        Ok(Some(event))
+        Ok(event)
     }
 
     fn release(
@@ -233,10 +398,10 @@ impl Interop for GlSharing {
         if !self.acquired {
             return Err(InteropError::Misuse("release without acquire".into()));
         }
-        let mut event = Event::null();
-        core::enqueue_release_gl_objects(&self.cl.queue, &self.mems, after, Some(&mut event))?;
-        core::wait_for_event(&event)?;
+        let event = self.calls.release(&self.cl.queue, &self.mems, after)?;
+        // Released even if the wait fails: the objects are back with GL either way.
         self.acquired = false;
+        self.calls.wait(&event)?;
         Ok(Some(event))
     }
 }
@@ -305,6 +470,207 @@ mod tests {
         .unwrap_err();
         assert!(e.contains("OSMesa"), "{e}");
         assert!(context_properties(fake_platform(), RawGlHandles::Unknown).is_err());
+    }
+
+    /// What the stub saw, with events by handle.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    enum Call {
+        GlFinish,
+        Acquire { mems: [usize; 2], event: usize },
+        Release { after: Option<usize>, event: usize },
+        Wait(usize),
+    }
+
+    /// Records every call; hands out completed user events; fails `acquire` when told to.
+    struct Stub {
+        log: std::rc::Rc<std::cell::RefCell<Vec<Call>>>,
+        context: ocl::core::Context,
+        fail_acquire: bool,
+    }
+
+    fn handle(e: &Event) -> usize {
+        // SAFETY: reads the handle's value only; the event outlives the call.
+        unsafe { *ocl::core::ClEventPtrRef::as_ptr_ref(e) as usize }
+    }
+
+    impl Stub {
+        fn event(&self) -> ocl::core::Result<Event> {
+            let e = core::create_user_event(&self.context)?;
+            core::set_user_event_status(&e, ocl::core::CommandExecutionStatus::Complete)?;
+            Ok(e)
+        }
+    }
+
+    impl SharingCalls for Stub {
+        fn gl_finish(&mut self, _gl: &glow::Context) {
+            self.log.borrow_mut().push(Call::GlFinish);
+        }
+        fn acquire(&mut self, _q: &CommandQueue, mems: &[Mem; 2]) -> ocl::core::Result<Event> {
+            if self.fail_acquire {
+                return Err("stub: CL_INVALID_GL_OBJECT".into());
+            }
+            let e = self.event()?;
+            self.log.borrow_mut().push(Call::Acquire {
+                mems: [mems[0].as_ptr() as usize, mems[1].as_ptr() as usize],
+                event: handle(&e),
+            });
+            Ok(e)
+        }
+        fn release(
+            &mut self,
+            _q: &CommandQueue,
+            _mems: &[Mem; 2],
+            after: Option<&Event>,
+        ) -> ocl::core::Result<Event> {
+            let e = self.event()?;
+            self.log.borrow_mut().push(Call::Release {
+                after: after.map(handle),
+                event: handle(&e),
+            });
+            Ok(e)
+        }
+        fn wait(&mut self, event: &Event) -> ocl::core::Result<()> {
+            self.log.borrow_mut().push(Call::Wait(handle(event)));
+            Ok(())
+        }
+    }
+
+    /// A GlSharing over PoCL with plain CL buffers as its "GL objects" and the stub doing the
+    /// calls, on a real EGL context (llvmpipe in CI) for the `gl` argument.
+    struct Rig {
+        ctx: crate::platform::HeadlessContext,
+        gpu: crate::render::GpuMesh,
+        backend: GlSharing,
+        log: std::rc::Rc<std::cell::RefCell<Vec<Call>>>,
+        mems: [usize; 2],
+    }
+
+    fn rig(gl_event: bool, fail_acquire: bool) -> Rig {
+        let pocl = device::choose(crate::compute::DeviceChoice::Pocl)
+            .expect("OpenCL")
+            .expect("PoCL (CI installs pocl-opencl-icd)");
+        let cl = ClContext::new(&pocl).expect("PoCL context");
+        let ctx = crate::platform::HeadlessContext::new(crate::platform::GlBackend::Egl)
+            .expect("an EGL context (CI: Mesa llvmpipe)");
+        let gpu =
+            crate::render::GpuMesh::upload(ctx.gl(), &crate::mesh::generate::icosphere(1, 1.0))
+                .expect("upload");
+        let buffer = || {
+            // SAFETY: a plain read-write allocation, no host pointer.
+            unsafe {
+                core::create_buffer::<_, f32>(&cl.context, MemFlags::new().read_write(), 64, None)
+            }
+            .expect("CL buffer")
+        };
+        let mems = [buffer(), buffer()];
+        let ids = [mems[0].as_ptr() as usize, mems[1].as_ptr() as usize];
+        let log = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        let stub = Stub {
+            log: log.clone(),
+            context: cl.context.clone(),
+            fail_acquire,
+        };
+        let backend =
+            GlSharing::with_calls(cl, gpu.vertex_buffers(), mems, gl_event, Box::new(stub));
+        Rig {
+            ctx,
+            gpu,
+            backend,
+            log,
+            mems: ids,
+        }
+    }
+
+    impl Drop for Rig {
+        fn drop(&mut self) {
+            self.gpu.destroy(self.ctx.gl());
+        }
+    }
+
+    #[test]
+    fn acquire_finishes_gl_then_acquires_and_release_waits_on_the_chain() {
+        let mut r = rig(false, false);
+        let gl = r.ctx.gl();
+        let acquired = r.backend.acquire(gl).unwrap().expect("acquire's event");
+        // The chain: an event the caller's kernels would end with.
+        let chain = core::create_user_event(&r.backend.cl().context).unwrap();
+        core::set_user_event_status(&chain, ocl::core::CommandExecutionStatus::Complete).unwrap();
+        let released = r
+            .backend
+            .release(gl, Some(&chain))
+            .unwrap()
+            .expect("release's event");
+        assert_eq!(
+            *r.log.borrow(),
+            vec![
+                Call::GlFinish,
+                Call::Acquire {
+                    mems: r.mems,
+                    event: handle(&acquired)
+                },
+                Call::Release {
+                    after: Some(handle(&chain)),
+                    event: handle(&released)
+                },
+                Call::Wait(handle(&released)),
+            ],
+            "glFinish → acquire (both VBOs, its event returned) → release after the chain → wait"
+        );
+        // A second frame repeats the same sequence.
+        r.backend.acquire(gl).unwrap();
+        r.backend.release(gl, None).unwrap();
+        let log = r.log.borrow();
+        assert_eq!(log.len(), 8);
+        assert_eq!(log[4], Call::GlFinish);
+        assert!(matches!(log[6], Call::Release { after: None, .. }));
+    }
+
+    #[test]
+    fn with_gl_event_acquire_does_not_finish_gl() {
+        let mut r = rig(true, false);
+        let gl = r.ctx.gl();
+        r.backend.acquire(gl).unwrap();
+        r.backend.release(gl, None).unwrap();
+        let log = r.log.borrow();
+        assert!(!log.contains(&Call::GlFinish), "{log:?}");
+        assert!(matches!(log[0], Call::Acquire { .. }), "{log:?}");
+        assert!(matches!(log[1], Call::Release { .. }), "{log:?}");
+        assert!(matches!(log[2], Call::Wait(_)), "{log:?}");
+    }
+
+    #[test]
+    fn misuse_is_refused_before_any_cl_call() {
+        let mut r = rig(false, false);
+        let gl = r.ctx.gl();
+        let e = r
+            .backend
+            .release(gl, None)
+            .err()
+            .expect("release without acquire");
+        assert!(matches!(e, InteropError::Misuse(_)), "{e}");
+        assert!(r.log.borrow().is_empty(), "{:?}", r.log.borrow());
+        r.backend.acquire(gl).unwrap();
+        let n = r.log.borrow().len();
+        let e = r.backend.acquire(gl).err().expect("acquire twice");
+        assert!(matches!(e, InteropError::Misuse(_)), "{e}");
+        assert_eq!(r.log.borrow().len(), n, "a refused acquire made CL calls");
+        r.backend.release(gl, None).unwrap();
+    }
+
+    #[test]
+    fn a_failed_acquire_is_an_error_and_leaves_nothing_acquired() {
+        let mut r = rig(false, true);
+        let gl = r.ctx.gl();
+        let e = r.backend.acquire(gl).err().expect("the stub refuses");
+        assert!(e.to_string().contains("CL_INVALID_GL_OBJECT"), "{e}");
+        // Not acquired: release is misuse, not a CL call on objects CL does not hold.
+        let e = r
+            .backend
+            .release(gl, None)
+            .err()
+            .expect("nothing to release");
+        assert!(matches!(e, InteropError::Misuse(_)), "{e}");
+        assert_eq!(*r.log.borrow(), vec![Call::GlFinish]);
     }
 
     #[test]

@@ -37,7 +37,8 @@ derived TOML written into the work folder (paths made absolute).
 Writes docs/img/cycles_NAME[_comp_on|_comp_off].png (ours | Cycles | |Δ| × 4) and appends the
 numbers to docs/img/cycles_results.json: mean |Δ| of display values (0–1) over the frame and
 over the pixels fully covered by geometry, per channel, the signed mean (ours − Cycles) and the
-noise floor (two Cycles renders of different seeds).
+noise floor (two Cycles renders of different seeds). It leaves the display images in the work
+folder (NAME_pair.npz) for tools/cycles/flip.py, which adds FLIP to the same JSON.
 """
 import argparse
 import json
@@ -479,6 +480,12 @@ def main():
             "image": f"docs/img/cycles_{args.name}{suffix}.png",
         }
         results.append(res)
+        # The display images (0–1, sRGB-encoded) and the coverage mask, for tools/cycles/flip.py
+        # (NVIDIA's flip-evaluator runs outside Blender's Python).
+        np.savez_compressed(
+            os.path.join(args.work, f"{args.name}{suffix}_pair.npz"),
+            ours=ours.astype(np.float32), cycles=cycles_disp.astype(np.float32),
+            cycles_seed2=cycles_disp2.astype(np.float32), mask=mask)
         side = np.concatenate([ours, np.ones((args.height, 2, 3)), cycles_disp, np.ones((args.height, 2, 3)), heat(ad)], axis=1)
         save_png(side, os.path.join(args.out, f"cycles_{args.name}{suffix}.png"))
         print("RESULT " + json.dumps(res))
