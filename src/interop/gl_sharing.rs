@@ -645,13 +645,12 @@ mod tests {
         let e = r
             .backend
             .release(gl, None)
-            .err()
-            .expect("release without acquire");
+            .expect_err("release without acquire");
         assert!(matches!(e, InteropError::Misuse(_)), "{e}");
         assert!(r.log.borrow().is_empty(), "{:?}", r.log.borrow());
         r.backend.acquire(gl).unwrap();
         let n = r.log.borrow().len();
-        let e = r.backend.acquire(gl).err().expect("acquire twice");
+        let e = r.backend.acquire(gl).expect_err("acquire twice");
         assert!(matches!(e, InteropError::Misuse(_)), "{e}");
         assert_eq!(r.log.borrow().len(), n, "a refused acquire made CL calls");
         r.backend.release(gl, None).unwrap();
@@ -661,14 +660,10 @@ mod tests {
     fn a_failed_acquire_is_an_error_and_leaves_nothing_acquired() {
         let mut r = rig(false, true);
         let gl = r.ctx.gl();
-        let e = r.backend.acquire(gl).err().expect("the stub refuses");
+        let e = r.backend.acquire(gl).expect_err("the stub refuses");
         assert!(e.to_string().contains("CL_INVALID_GL_OBJECT"), "{e}");
         // Not acquired: release is misuse, not a CL call on objects CL does not hold.
-        let e = r
-            .backend
-            .release(gl, None)
-            .err()
-            .expect("nothing to release");
+        let e = r.backend.release(gl, None).expect_err("nothing to release");
         assert!(matches!(e, InteropError::Misuse(_)), "{e}");
         assert_eq!(*r.log.borrow(), vec![Call::GlFinish]);
     }
