@@ -54,9 +54,10 @@ run() {
       "$bin" --ignored --test-threads=1 2>&1 || fail=1
     done
     echo "== overall: $([ $fail = 0 ] && echo ok || echo FAILED)"
-  } 2>&1 | tee "$log"
+  } > "$log" 2>&1
+  cat "$log"
   echo "wrote $log"
-  exit $fail
+  grep -q '^== overall: ok' "$log"
 }
 
 case "${1:-}" in
