@@ -9,6 +9,11 @@ Conventions, matched to ours (one iteration = a λ pass then a μ pass):
     `pbrcl smooth --weights distance` (and uniform shown too).
   * PyMeshLab apply_coord_taubin_smoothing treats boundaries differently: the mesh is closed.
 Run through bench/peers.sh, which makes the virtualenv.
+
+End-to-end mode (`--e2e`): whole processes as a user times them. Each peer is a child
+process that loads the file, smooths it and saves it (the few-line script a user would
+write); pbrcl is `pbrcl smooth IN -n N -o OUT`. Runs alternate A B A B … (pbrcl, peer), so
+drift hits both; the ratio is taken pair by pair and its median reported.
 """
 import argparse
 import json
@@ -75,6 +80,73 @@ def run_pbrcl(pbrcl, path, lam, mu, it, weights, device, layout):
     return j["ms_per_iteration"], j.get("device", device)
 
 
+# The scripts a user would write: load, smooth (λ, μ, N of our iterations), save.
+E2E_SCRIPTS = {
+    "trimesh": """
+import sys, trimesh
+from trimesh import smoothing
+m = trimesh.load(sys.argv[1], process=False, force="mesh")
+smoothing.filter_taubin(m, lamb={lam}, nu={nu}, iterations={two_n})
+m.export(sys.argv[2])
+""",
+    "open3d": """
+import sys, open3d as o3d
+m = o3d.io.read_triangle_mesh(sys.argv[1])
+m = m.filter_smooth_taubin(number_of_iterations={n}, lambda_filter={lam}, mu={mu})
+m.compute_vertex_normals()
+o3d.io.write_triangle_mesh(sys.argv[2], m)
+""",
+    "pymeshlab": """
+import sys, pymeshlab
+ms = pymeshlab.MeshSet()
+ms.load_new_mesh(sys.argv[1])
+ms.apply_coord_taubin_smoothing(lambda_={lam}, mu={mu}, stepsmoothnum={n})
+ms.save_current_mesh(sys.argv[2])
+""",
+}
+
+
+def wall_ms(cmd):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return (time.perf_counter() - t0) * 1e3
+
+
+def main_e2e(a, path):
+    import statistics
+    cores = os.cpu_count()
+    rows = []
+    ours = [a.pbrcl, "smooth", path, "-n", str(a.iterations), "--lambda", str(a.lam), "--mu", str(a.mu),
+            "--device", a.device, "-o", "/tmp/pbrcl_e2e_ours.obj"]
+    for name in a.only.split(","):
+        code = E2E_SCRIPTS[name].format(lam=a.lam, mu=a.mu, nu=-a.mu, n=a.iterations, two_n=2 * a.iterations)
+        theirs = [sys.executable, "-c", code, path, f"/tmp/pbrcl_e2e_{name}.obj"]
+        print(f"peers e2e: pbrcl vs {name}, {a.runs} pairs …", file=sys.stderr, flush=True)
+        wall_ms(ours), wall_ms(theirs)  # warm-up: file cache, PoCL's kernel cache, imports
+        pa, pb = [], []
+        for _ in range(a.runs):
+            pa.append(wall_ms(ours))
+            pb.append(wall_ms(theirs))
+        ratios = [b / x for x, b in zip(pa, pb)]
+        rows.append({"peer": name, "pbrcl_ms": statistics.median(pa), "peer_ms": statistics.median(pb),
+                     "peer_over_pbrcl": statistics.median(ratios), "ratio_min": min(ratios), "ratio_max": max(ratios),
+                     "runs": a.runs, "mesh": path, "iterations": a.iterations, "lambda": a.lam, "mu": a.mu,
+                     "device": a.device, "cores": cores, "host_cpu": cpu_name(), "commit": git_commit()})
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, "peers_e2e.json"), "w") as fh:
+        json.dump(rows, fh, indent=2)
+    keys = list(rows[0].keys())
+    with open(os.path.join(a.out, "peers_e2e.csv"), "w") as fh:
+        fh.write(",".join(keys) + "\n")
+        for r in rows:
+            fh.write(",".join('"%s"' % r[k] if "," in str(r[k]) else str(r[k]) for k in keys) + "\n")
+    print(f"end to end on {path}, {a.iterations} iterations, {a.runs} pairs A B A B, {cores} cores ({cpu_name()})")
+    print(f"{'peer':<10} {'pbrcl ms':>10} {'peer ms':>10} {'peer ÷ pbrcl (median of pairs, min–max)':>42}")
+    for r in rows:
+        print(f"{r['peer']:<10} {r['pbrcl_ms']:>10.0f} {r['peer_ms']:>10.0f} "
+              f"{r['peer_over_pbrcl']:>20.2f}× ({r['ratio_min']:.2f}–{r['ratio_max']:.2f})")
+
+
 def git_commit():
     try:
         return subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
@@ -103,6 +175,8 @@ def main():
     ap.add_argument("--device", default="pocl")
     ap.add_argument("--only", default="trimesh,open3d,pymeshlab")
     ap.add_argument("--out", default="results")
+    ap.add_argument("--e2e", action="store_true", help="whole processes: load, smooth, save (paired A B A B)")
+    ap.add_argument("--runs", type=int, default=5, help="pairs in --e2e mode")
     a = ap.parse_args()
     path = a.mesh
     if path is None:
@@ -110,6 +184,8 @@ def main():
         if not os.path.exists(path):
             subprocess.run([a.pbrcl, "mesh", "generate", "noisy-sphere", "--level", "8", "-o", path],
                            check=True, capture_output=True)
+    if a.e2e:
+        return main_e2e(a, path)
     v, f = load(path)
     n = len(v)
     # 1-ring entries: each undirected edge twice.

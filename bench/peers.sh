@@ -3,6 +3,11 @@
 # to `pbrcl smooth`, on the same mesh, the same cores, λ=0.5, μ=−0.53, 100 iterations.
 #
 #   bench/peers.sh [MESH.obj] [--iterations N] [--out DIR]
+#   bench/peers.sh [MESH.obj] --e2e [--runs 5] [--only trimesh] [--iterations N] [--out DIR]
+#
+# --e2e: whole processes, each peer a child that loads, smooths and saves, paired A B A B
+# against `pbrcl smooth IN -n N -o OUT` (peers_e2e.json/.csv). PEERS=trimesh installs only
+# the peers named (comma-separated; default all three).
 #
 # Makes a virtualenv (default bench/.venv, or $PEERS_VENV) and pip-installs open3d, pymeshlab,
 # trimesh and scipy from PyPI the first time (large downloads: ~700 MB), builds nothing else.
@@ -20,12 +25,13 @@ if [ "${1:-}" = "--install-only" ]; then install_only=1; shift; else install_onl
 if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
-if ! "$VENV/bin/python" -c 'import open3d, pymeshlab, trimesh, scipy' 2>/dev/null; then
+PEERS=${PEERS:-open3d,pymeshlab,trimesh}
+if ! "$VENV/bin/python" -c "import ${PEERS}, scipy" 2>/dev/null; then
   "$VENV/bin/pip" install --quiet --upgrade pip
-  "$VENV/bin/pip" install --quiet open3d pymeshlab trimesh scipy
+  "$VENV/bin/pip" install --quiet ${PEERS//,/ } scipy
 fi
 # Open3D's wheel links libusb-1.0 (Debian: libusb-1.0-0), which a bare machine lacks.
-if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+if [[ ,$PEERS, == *,open3d,* ]] && ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q libusb-1.0-0 >/dev/null; }
   else

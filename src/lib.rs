@@ -13,6 +13,7 @@ pub mod interop;
 pub mod mesh;
 pub mod params;
 pub mod platform;
+pub mod progress;
 pub mod render;
 pub mod smoothing;
 pub mod stability;

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::compute::smoother::{ms_since, SetupTimes};
 use crate::compute::variants::{NormalsLayout, Variant, VariantSmoother};
 use crate::compute::{
     smoother::ClContext, ComputeError, DeviceInfoSummary, Precision, Smoother, Timings,
@@ -12,6 +13,7 @@ use crate::compute::{
 use crate::mesh::reorder::Order;
 use crate::mesh::{add, reference, sub, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
+use crate::progress;
 use ocl::core::Event;
 
 /// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
@@ -107,6 +109,76 @@ impl SmoothJob {
     }
 }
 
+/// Host wall milliseconds of each stage of a whole command, start to end (`smooth --json`
+/// carries them; `render --smooth` and `view` log them). Stages a command does not run stay 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    /// Reading and welding the input file.
+    pub read_ms: f64,
+    /// The 1-ring and vertex→face CSRs (and the pinned rows).
+    pub topology_ms: f64,
+    /// The λ/μ stability check.
+    pub stability_ms: f64,
+    /// Reordering (RCM) and the ring layout.
+    pub layout_ms: f64,
+    /// The CL context and queue.
+    pub context_ms: f64,
+    /// Building the kernels' program.
+    pub program_build_ms: f64,
+    /// Creating and filling the device buffers.
+    pub upload_ms: f64,
+    /// Enqueue to finish of the iterations and the normals (wall, not CL events).
+    pub kernels_ms: f64,
+    /// Reading positions and normals back, in the input's order.
+    pub read_back_ms: f64,
+    /// Writing the output file.
+    pub write_ms: f64,
+    /// The whole command (includes what the stages above do not name).
+    pub total_ms: f64,
+}
+
+impl StageTimes {
+    /// One line: `read 120 ms, topology 30 ms, …, total 900 ms` (stages that did not run are
+    /// left out).
+    pub fn line(&self) -> String {
+        let mut parts: Vec<String> = self
+            .named()
+            .into_iter()
+            .filter(|(_, v)| *v > 0.0)
+            .map(|(k, v)| format!("{k} {}", fmt_ms(v)))
+            .collect();
+        parts.push(format!("total {}", fmt_ms(self.total_ms)));
+        parts.join(", ")
+    }
+
+    /// (name, ms) of every stage but the total, in pipeline order.
+    pub fn named(&self) -> [(&'static str, f64); 10] {
+        [
+            ("read", self.read_ms),
+            ("topology", self.topology_ms),
+            ("stability", self.stability_ms),
+            ("layout", self.layout_ms),
+            ("context", self.context_ms),
+            ("program", self.program_build_ms),
+            ("upload", self.upload_ms),
+            ("kernels", self.kernels_ms),
+            ("read-back", self.read_back_ms),
+            ("write", self.write_ms),
+        ]
+    }
+}
+
+/// Milliseconds with about three significant digits.
+pub fn fmt_ms(v: f64) -> String {
+    if v >= 100.0 {
+        format!("{v:.0} ms")
+    } else if v >= 10.0 {
+        format!("{v:.1} ms")
+    } else {
+        format!("{v:.2} ms")
+    }
+}
+
 /// The result: positions in the file frame, unit normals, and how long it took.
 #[derive(Clone, Debug)]
 pub struct SmoothOutput {
@@ -121,17 +193,20 @@ pub struct SmoothOutput {
     pub timings: Timings,
     /// Wall time of the smoothing iterations (the reference has no CL events).
     pub wall_ms: f64,
+    /// Wall time of the stages this run did (topology to read-back).
+    pub stages: StageTimes,
 }
 
 /// Topology for a job: the mesh's CSR, with open-boundary rows emptied when pinning.
 pub fn topology_for(mesh: &Mesh, pin_boundary: bool) -> (Topology, Topology) {
     let full = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let smoothing = if pin_boundary {
-        full.with_pinned(&full.boundary_vertices(&mesh.triangles))
-    } else {
-        full.clone()
-    };
+    let smoothing = pinned_for(&full, mesh, pin_boundary).unwrap_or_else(|| full.clone());
     (full, smoothing)
+}
+
+/// The smoothing CSR when pinning (open-boundary rows emptied); `None`: use `full` itself.
+pub fn pinned_for(full: &Topology, mesh: &Mesh, pin_boundary: bool) -> Option<Topology> {
+    pin_boundary.then(|| full.with_pinned(&full.boundary_vertices(&mesh.triangles)))
 }
 
 /// Runs `job` on `device` (`None`: the float64 reference).
@@ -140,15 +215,40 @@ pub fn run(
     job: &SmoothJob,
     device: Option<&DeviceInfoSummary>,
 ) -> Result<SmoothOutput, ComputeError> {
+    run_with(mesh, job, device, None)
+}
+
+/// As [`run`], reusing the mesh's full topology when the caller has it (`None`: built here,
+/// once) and a context when it has one.
+pub fn run_with(
+    mesh: &Mesh,
+    job: &SmoothJob,
+    device: Option<&DeviceInfoSummary>,
+    topology: Option<&Topology>,
+) -> Result<SmoothOutput, ComputeError> {
+    let mut stages = StageTimes::default();
+    let t = Instant::now();
+    let built;
+    let full = match topology {
+        Some(t) => t,
+        None => {
+            built = progress::stage("building the topology", || {
+                Topology::build(mesh.positions.len(), &mesh.triangles)
+            });
+            &built
+        }
+    };
+    let pinned = pinned_for(full, mesh, job.pin_boundary);
+    let smoothing_topology = pinned.as_ref().unwrap_or(full);
+    stages.topology_ms = ms_since(t);
     let Some(device) = device else {
-        let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
         // Relative to the centre, like the device: far from the origin even float64 would
         // otherwise lose digits the kernels keep.
         let c = mesh.centre();
         let t0 = Instant::now();
         let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
         reference::smooth(
-            &smoothing_topology,
+            smoothing_topology,
             job.weights,
             job.method,
             job.iterations,
@@ -160,12 +260,13 @@ pub fn run(
         reference::vertex_normals_into(
             &p,
             &mesh.triangles,
-            &full,
+            full,
             job.normal_weighting,
             reference::min_cross(mesh.diagonal()),
             &mut normals,
         );
         let p: Vec<[f64; 3]> = p.into_iter().map(|q| add(q, c)).collect();
+        stages.kernels_ms = ms_since(t0);
         return Ok(SmoothOutput {
             positions: p,
             normals,
@@ -173,23 +274,66 @@ pub fn run(
             layout: None,
             timings: Timings::default(),
             wall_ms,
+            stages,
         });
     };
+    let t = Instant::now();
     let ctx = ClContext::new(device)?;
-    let mut s = DeviceSmoother::for_job(&ctx, mesh, job)?;
+    stages.context_ms = ms_since(t);
+    let mut s = progress::stage("preparing the device", || {
+        DeviceSmoother::with_topologies(&ctx, mesh, job, full, smoothing_topology)
+    })?;
+    let setup = s.setup();
+    stages.layout_ms = setup.layout_ms;
+    stages.program_build_ms = setup.program_build_ms;
+    stages.upload_ms = setup.upload_ms;
     let t0 = Instant::now();
-    s.iterate(job.method, job.iterations)?;
+    iterate_with_progress(&mut s, job.method, job.iterations)?;
     s.recompute_normals()?;
     s.finish()?;
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    stages.kernels_ms = wall_ms;
+    let t = Instant::now();
+    let positions = s.read_positions()?;
+    let normals = s.read_normals()?;
+    stages.read_back_ms = ms_since(t);
     Ok(SmoothOutput {
-        positions: s.read_positions()?,
-        normals: s.read_normals()?,
+        positions,
+        normals,
         device: device.label(),
         layout: Some(s.layout()),
         timings: s.timings(),
         wall_ms,
+        stages,
     })
+}
+
+/// `n` iterations; on a terminal, in chunks of about a tenth of a second (each waited for)
+/// under a progress bar. The chunks enqueue the same kernels in the same order, so the result
+/// is the same bit for bit; without a terminal it is one enqueue, as before.
+pub fn iterate_with_progress(
+    s: &mut DeviceSmoother,
+    method: Method,
+    n: usize,
+) -> Result<(), ComputeError> {
+    let mut bar = progress::Bar::new(n as u64, "smoothing");
+    if !bar.is_live() {
+        return s.iterate(method, n);
+    }
+    let (mut done, mut chunk) = (0usize, 1usize);
+    while done < n {
+        let c = chunk.min(n - done);
+        let t = Instant::now();
+        s.iterate(method, c)?;
+        s.finish()?;
+        done += c;
+        bar.set(done as u64);
+        if ms_since(t) < 100.0 {
+            chunk *= 2;
+        }
+    }
+    bar.finish();
+    Ok(())
 }
 
 /// The device chain of a job in its layout: the one dispatch point for `smooth`, the soak and
@@ -207,29 +351,49 @@ impl DeviceSmoother {
         mesh: &Mesh,
         job: &SmoothJob,
     ) -> Result<DeviceSmoother, ComputeError> {
+        let full = Topology::build(mesh.positions.len(), &mesh.triangles);
+        let pinned = pinned_for(&full, mesh, job.pin_boundary);
+        Self::with_topologies(ctx, mesh, job, &full, pinned.as_ref().unwrap_or(&full))
+    }
+
+    /// As [`DeviceSmoother::for_job`] with the mesh's topologies already built (`full`, and
+    /// `smoothing`: `full` or its pinned copy); nothing is built twice.
+    pub fn with_topologies(
+        ctx: &ClContext,
+        mesh: &Mesh,
+        job: &SmoothJob,
+        full: &Topology,
+        smoothing: &Topology,
+    ) -> Result<DeviceSmoother, ComputeError> {
         Ok(match job.device_layout() {
-            Layout::Csr => {
-                let (full, smoothing_topology) = topology_for(mesh, job.pin_boundary);
-                DeviceSmoother::Csr(Box::new(Smoother::with_topologies(
-                    ctx,
-                    &mesh.positions,
-                    mesh.centre(),
-                    &smoothing_topology,
-                    &full,
-                    &mesh.triangles,
-                    job.precision,
-                    job.weights,
-                    job.normal_weighting,
-                )?))
-            }
-            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::new(
+            Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::with_topologies(
+                ctx,
+                &mesh.positions,
+                mesh.centre(),
+                smoothing,
+                full,
+                &mesh.triangles,
+                job.precision,
+                job.weights,
+                job.normal_weighting,
+            )?)),
+            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::with_topology(
                 ctx,
                 &mesh.positions,
                 mesh.centre(),
                 &mesh.triangles,
+                full,
                 ring_variant(job.precision, job.weights, job.normal_weighting),
             )?)),
         })
+    }
+
+    /// Host wall time of building it (program, layout, upload).
+    pub fn setup(&self) -> SetupTimes {
+        match self {
+            DeviceSmoother::Csr(s) => s.setup,
+            DeviceSmoother::Ring(s) => s.setup,
+        }
     }
 
     pub fn layout(&self) -> Layout {
@@ -366,6 +530,8 @@ pub struct Summary {
     pub predicted_low_frequency_growth: Option<f64>,
     /// f(k_max)^N: the predicted gain of the highest frequency.
     pub predicted_gain_at_k_max: Option<f64>,
+    /// Wall ms of every stage of the command, read to write.
+    pub stages: StageTimes,
 }
 
 /// Max position distance and max normal angle (radians) between two runs of one mesh.

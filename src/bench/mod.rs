@@ -2,6 +2,7 @@
 //! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
 //! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
 
+pub mod e2e;
 pub mod frame;
 pub mod memory;
 pub mod record;

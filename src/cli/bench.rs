@@ -27,6 +27,8 @@ pub enum BenchCommand {
     Ladder(pbrcl::bench::variants::LadderArgs),
     /// Host peak RSS while loading + preparing, device bytes per vertex of each layout.
     Memory(pbrcl::bench::memory::MemoryArgs),
+    /// Whole commands as child processes, A B A B …: median wall time and each stage.
+    E2e(pbrcl::bench::e2e::E2eArgs),
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -36,6 +38,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         Some(BenchCommand::Variants(a)) => pbrcl::bench::variants::run(&a),
         Some(BenchCommand::Ladder(a)) => pbrcl::bench::variants::ladder(&a),
         Some(BenchCommand::Memory(a)) => pbrcl::bench::memory::run(&a),
+        Some(BenchCommand::E2e(a)) => pbrcl::bench::e2e::run(&a),
         None if args.ladder => {
             pbrcl::bench::variants::ladder(&pbrcl::bench::variants::LadderArgs {
                 device: args.frame.device,

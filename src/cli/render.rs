@@ -104,10 +104,14 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         if n == 0 {
             anyhow::bail!("--smooth: the scene has no mesh to smooth");
         }
-        let frames = smooth_frames(gl, &mut scene.root, args.smooth)?;
+        let mut bar = pbrcl::progress::Bar::new(args.smooth as u64, "smoothing frames");
+        let frames = smooth_frames(gl, &mut scene.root, args.smooth, &mut bar)?;
+        bar.finish();
         log::info!("smoothed {n} mesh(es) for {} frames", args.smooth);
-        for line in frames {
-            log::info!("{line}");
+        // The main job says what it did, without RUST_LOG: one line a smoothed mesh.
+        for f in frames {
+            log::info!("actor \"{}\" stages: {}", f.actor, f.stages.line());
+            println!("{}", f.summary());
         }
     }
     let start = std::time::Instant::now();
@@ -168,33 +172,77 @@ fn attach_smoothing(
     Ok(n)
 }
 
+/// What one MeshSmoothing did over the frames: the summary line's facts.
+struct SmoothedMesh {
+    actor: String,
+    vertices: usize,
+    triangles: usize,
+    device: String,
+    backend: String,
+    layout: String,
+    frames: usize,
+    kernels_ms: f64,
+    frame_ms: f64,
+    stages: pbrcl::smoothing::StageTimes,
+}
+
+impl SmoothedMesh {
+    fn summary(&self) -> String {
+        format!(
+            "smoothed \"{}\" ({} vertices, {} triangles) on {}, interop {}, {} layout: {} frames, median kernels {:.3} ms, frame {:.3} ms; set-up {}",
+            self.actor,
+            self.vertices,
+            self.triangles,
+            self.device,
+            self.backend,
+            self.layout,
+            self.frames,
+            self.kernels_ms,
+            self.frame_ms,
+            pbrcl::smoothing::fmt_ms(self.stages.named().iter().map(|(_, v)| v).sum()),
+        )
+    }
+}
+
 /// Steps every MeshSmoothing `frames` times, then disables it (so the render's own update
-/// adds nothing); returns a timing line per component.
+/// adds nothing); returns what each did. The bar counts the frames of all meshes.
 fn smooth_frames(
     gl: &glow::Context,
     actor: &mut Actor,
     frames: usize,
-) -> anyhow::Result<Vec<String>> {
-    let mut lines = Vec::new();
+    bar: &mut pbrcl::progress::Bar,
+) -> anyhow::Result<Vec<SmoothedMesh>> {
+    let mut out = Vec::new();
     let name = actor.name.clone();
+    let counts = actor
+        .component::<MeshRenderer>()
+        .map(|mr| (mr.mesh.welded_count, mr.mesh.index_count / 3));
     if let Some(c) = actor.component_mut::<MeshSmoothing>() {
         let mut kernels = Vec::with_capacity(frames);
-        let mut overhead = Vec::with_capacity(frames);
-        for _ in 0..frames {
+        let mut wall = Vec::with_capacity(frames);
+        for k in 0..frames {
             let t = c.step(gl)?;
             kernels.push(t.kernels_ms());
-            overhead.push(t.overhead_ms());
+            wall.push(t.wall_ms);
+            bar.set(k as u64 + 1);
         }
         c.set_enabled(false);
-        lines.push(format!(
-            "actor \"{name}\" ({}): median kernels {:.3} ms, interop {:.3} ms a frame",
-            c.backend(),
-            pbrcl::compute::median(&kernels),
-            pbrcl::compute::median(&overhead)
-        ));
+        let (vertices, triangles) = counts.unwrap_or_default();
+        out.push(SmoothedMesh {
+            actor: name,
+            vertices,
+            triangles,
+            device: c.device(),
+            backend: c.backend().to_string(),
+            layout: format!("{:?}", c.layout()).to_lowercase(),
+            frames,
+            kernels_ms: pbrcl::compute::median(&kernels),
+            frame_ms: pbrcl::compute::median(&wall),
+            stages: c.stages(),
+        });
     }
     for child in &mut actor.children {
-        lines.extend(smooth_frames(gl, child, frames)?);
+        out.extend(smooth_frames(gl, child, frames, bar)?);
     }
-    Ok(lines)
+    Ok(out)
 }

@@ -1,6 +1,7 @@
 //! `pbrcl smooth`: smooth a mesh, write it with recomputed normals, print a summary.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
@@ -9,7 +10,7 @@ use pbrcl::compute::{device, median, smoother::ClContext, spectral, DeviceChoice
 use pbrcl::compute::{ComputeError, DeviceInfoSummary};
 use pbrcl::mesh::{self, write, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, Layout, SmoothJob, Summary};
+use pbrcl::smoothing::{self, Layout, SmoothJob, StageTimes, Summary};
 use pbrcl::stability::{self, Prediction};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -186,6 +187,10 @@ pub struct SmoothArgs {
 pub const MAX_ITERATIONS: usize = 10_000_000;
 
 pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    if args.json {
+        pbrcl::progress::set_quiet(true);
+    }
     if args.iterations == 0 || args.iterations > MAX_ITERATIONS {
         bail!(
             "--iterations {} is out of range\n  fix: give 1 to {MAX_ITERATIONS} iterations",
@@ -199,15 +204,22 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(write::AtomicOutput::create)
         .transpose()?;
+    let t = Instant::now();
     let mesh = match &args.input {
-        Some(p) => Mesh::load(p)?,
+        Some(p) => pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?,
         None => mesh::default_mesh(),
     };
+    let read_ms = ms_since(t);
+    let t = Instant::now();
     let device = choose_device(args.params.device)?;
-    let prediction = args
-        .params
-        .stability(&mesh, device.as_ref(), job.iterations)
-        .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
+    let choose_ms = ms_since(t);
+    let t = Instant::now();
+    let prediction = pbrcl::progress::stage("checking λ/μ", || {
+        args.params
+            .stability(&mesh, device.as_ref(), job.iterations)
+    })
+    .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
+    let stability_ms = ms_since(t);
     let before = mesh.bounds();
     let out = smoothing::run(&mesh, &job, device.as_ref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
@@ -262,6 +274,13 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         k_pass_band: prediction.and_then(|p| p.k_pass_band),
         predicted_low_frequency_growth: prediction.map(|p| p.low_frequency_growth),
         predicted_gain_at_k_max: prediction.map(|p| p.gain_at_k_max),
+        stages: StageTimes {
+            read_ms,
+            stability_ms,
+            // Finding the device (platforms, their devices) is part of setting it up.
+            context_ms: out.stages.context_ms + choose_ms,
+            ..out.stages
+        },
     };
     if args.check {
         let reference = smoothing::run(&mesh, &job, None)?;
@@ -282,7 +301,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             if args.params.force { " under --force" } else { "" }
         );
     }
-    if let Some(o) = output {
+    if let (Some(o), Some(path)) = (output, &args.output) {
         let header = format!(
             "smoothed by pbrcl {}: {} × {} on {}\nsource: {}",
             env!("CARGO_PKG_VERSION"),
@@ -291,14 +310,24 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             out.device,
             mesh.source
         );
-        o.commit(|w| write::write_obj(w, &mesh, &out.positions, &out.normals, &header))?;
+        let t = Instant::now();
+        pbrcl::progress::stage(&format!("writing {}", path.display()), || {
+            o.commit(|w| write::write_obj(w, &mesh, &out.positions, &out.normals, &header))
+        })?;
+        summary.stages.write_ms = ms_since(t);
     }
+    summary.stages.total_ms = ms_since(start);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// Milliseconds since `t`.
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 fn print_summary(s: &Summary) {
@@ -351,4 +380,5 @@ fn print_summary(s: &Summary) {
     ) {
         println!("vs float64  max deviation {d:.3e} × diagonal, max normal angle {a:.3e} rad");
     }
+    println!("stages      {}", s.stages.line());
 }

@@ -56,6 +56,22 @@ pub const KERNEL_SOURCES: [(&str, &str); 4] = [
     ("kernels/seams.cl", include_str!("../../kernels/seams.cl")),
 ];
 
+/// Host wall time of setting a smoother up, by stage (ms): the stage table of `pbrcl smooth`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SetupTimes {
+    /// `clCreateProgramWithSource` + `clBuildProgram` + the kernels.
+    pub program_build_ms: f64,
+    /// Host layout work inside the smoother: reordering, the ring, the device arrays.
+    pub layout_ms: f64,
+    /// Creating and filling the device buffers.
+    pub upload_ms: f64,
+}
+
+/// Milliseconds since `t`.
+pub fn ms_since(t: std::time::Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
 /// A context and an in-order, profiling command queue on one device.
 pub struct ClContext {
     pub device: DeviceInfoSummary,
@@ -219,6 +235,8 @@ pub struct Smoother {
     pub timings: Timings,
     /// Set when `positions[0]` and `normals` belong to an interop backend.
     shared: Option<Shared>,
+    /// Host wall time of building it (program, upload).
+    pub setup: SetupTimes,
 }
 
 /// What a smoother on shared buffers needs beyond the plain one (both layouts use it).
@@ -460,7 +478,10 @@ impl Smoother {
                 available: dev.global_mem_bytes,
             });
         }
+        let t = std::time::Instant::now();
         let kernels = Kernels::build(ctx, precision)?;
+        let program_build_ms = ms_since(t);
+        let t = std::time::Instant::now();
         let real4 = |data: &[[f64; 3]], origin: [f64; 3]| -> Result<Mem, ComputeError> {
             upload_real4(&ctx.context, precision, data, origin)
         };
@@ -469,6 +490,16 @@ impl Smoother {
         let normals = real4(&vec![[0.0, 0.0, 1.0]; n], [0.0; 3])?;
         let face_normals = real4(&vec![[0.0; 3]; nf], [0.0; 3])?;
         let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        let neighbour_offsets = upload_u32(&ctx.context, &smoothing.neighbour_offsets)?;
+        let neighbours = upload_u32(&ctx.context, &smoothing.neighbours)?;
+        let triangles = upload_u32(&ctx.context, &flat)?;
+        let face_offsets = upload_u32(&ctx.context, &topology.face_offsets)?;
+        let faces = upload_u32(&ctx.context, &topology.faces)?;
+        let setup = SetupTimes {
+            program_build_ms,
+            layout_ms: 0.0,
+            upload_ms: ms_since(t),
+        };
         Ok(Smoother {
             precision,
             weights,
@@ -480,11 +511,11 @@ impl Smoother {
             centre,
             positions: [pos, pos_b],
             current: 0,
-            neighbour_offsets: upload_u32(&ctx.context, &smoothing.neighbour_offsets)?,
-            neighbours: upload_u32(&ctx.context, &smoothing.neighbours)?,
-            triangles: upload_u32(&ctx.context, &flat)?,
-            face_offsets: upload_u32(&ctx.context, &topology.face_offsets)?,
-            faces: upload_u32(&ctx.context, &topology.faces)?,
+            neighbour_offsets,
+            neighbours,
+            triangles,
+            face_offsets,
+            faces,
             face_normals,
             normals,
             device_bytes: total,
@@ -494,6 +525,7 @@ impl Smoother {
             pending: Vec::new(),
             timings: Timings::default(),
             shared: None,
+            setup,
         })
     }
 

@@ -17,15 +17,17 @@
 //! program of its own; [`super::Smoother`] is untouched.
 
 use std::ffi::CString;
+use std::time::Instant;
 
 use ocl::core::{
     self, ArgVal, CommandQueue, Event, Kernel, Mem, MemInfo, MemInfoResult, ProfilingInfo, Program,
 };
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::smoother::{
-    check_shared, read_real4, upload_real4, upload_u32, ClContext, Shared, SharedBuffers,
-    KERNEL_SOURCES,
+    check_shared, ms_since, read_real4, upload_real4, upload_u32, ClContext, SetupTimes, Shared,
+    SharedBuffers, KERNEL_SOURCES,
 };
 use super::{ComputeError, Precision};
 use crate::mesh::reorder::{self, Order, Permutation};
@@ -178,44 +180,78 @@ fn other_corners(t: [u32; 3], i: u32) -> [u32; 2] {
 impl RingLayout {
     /// Orders each vertex's 1-ring into its fan where it is one consistently wound fan
     /// (closed, or open at a boundary); other vertices keep the plain ring and go to the list.
+    ///
+    /// Chunks of vertices run on all cores, each into its own pieces, joined in vertex order:
+    /// the layout does not depend on the schedule.
     pub fn build(topology: &Topology, triangles: &[[u32; 3]]) -> RingLayout {
         let n = topology.vertex_count();
         assert!(
             topology.neighbours.len() < RING_OFFSET_MASK as usize,
             "too many 1-ring entries for the ring layout"
         );
+        /// One chunk's share: ring offsets relative to the chunk, its ring, its list.
+        #[derive(Default)]
+        struct Piece {
+            offsets: Vec<u32>,
+            ring: Vec<u32>,
+            list: Vec<u32>,
+            list_lengths: Vec<u32>,
+            list_fan: Vec<[u32; 2]>,
+        }
+        const CHUNK: usize = 1 << 12;
+        let pieces: Vec<Piece> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut p = Piece::default();
+                let mut scratch = FanScratch::default();
+                let mut pairs: Vec<[u32; 2]> = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    pairs.clear();
+                    pairs.extend(
+                        topology
+                            .faces_of(i)
+                            .iter()
+                            .map(|&f| other_corners(triangles[f as usize], i as u32)),
+                    );
+                    let start = p.ring.len() as u32;
+                    let ring = topology.neighbours_of(i);
+                    let kind = match fan_chain(i as u32, &pairs, ring.len(), &mut scratch) {
+                        Some(kind) => {
+                            p.ring.extend_from_slice(&scratch.chain);
+                            kind
+                        }
+                        None => {
+                            p.ring.extend_from_slice(ring);
+                            p.list.push(i as u32);
+                            p.list_fan.extend_from_slice(&pairs);
+                            p.list_lengths.push(pairs.len() as u32);
+                            KIND_IRREGULAR
+                        }
+                    };
+                    p.offsets.push(start | kind << RING_KIND_SHIFT);
+                }
+                p
+            })
+            .collect();
         let mut out = RingLayout {
             offsets: Vec::with_capacity(n + 1),
             ring: Vec::with_capacity(topology.neighbours.len()),
             list_offsets: vec![0],
             ..Default::default()
         };
-        let mut pairs: Vec<[u32; 2]> = Vec::new();
-        let mut chain: Vec<u32> = Vec::new();
-        for i in 0..n {
-            pairs.clear();
-            pairs.extend(
-                topology
-                    .faces_of(i)
-                    .iter()
-                    .map(|&f| other_corners(triangles[f as usize], i as u32)),
-            );
-            let start = out.ring.len() as u32;
-            let ring = topology.neighbours_of(i);
-            let kind = match fan_chain(i as u32, &pairs, ring.len(), &mut chain) {
-                Some(kind) => {
-                    out.ring.extend_from_slice(&chain);
-                    kind
-                }
-                None => {
-                    out.ring.extend_from_slice(ring);
-                    out.list.push(i as u32);
-                    out.list_fan.extend_from_slice(&pairs);
-                    out.list_offsets.push(out.list_fan.len() as u32);
-                    KIND_IRREGULAR
-                }
-            };
-            out.offsets.push(start | kind << RING_KIND_SHIFT);
+        for p in pieces {
+            let base = out.ring.len() as u32;
+            out.offsets.extend(p.offsets.iter().map(|&o| {
+                let (kind, off) = (o >> RING_KIND_SHIFT, o & RING_OFFSET_MASK);
+                (base + off) | kind << RING_KIND_SHIFT
+            }));
+            out.ring.extend_from_slice(&p.ring);
+            out.list.extend_from_slice(&p.list);
+            for len in p.list_lengths {
+                let last = *out.list_offsets.last().expect("starts with 0");
+                out.list_offsets.push(last + len);
+            }
+            out.list_fan.extend_from_slice(&p.list_fan);
         }
         out.offsets.push(out.ring.len() as u32);
         out
@@ -226,10 +262,29 @@ impl RingLayout {
     }
 }
 
-/// The fan of vertex `i` as a chain of neighbours, if its faces form exactly one fan that
-/// visits each of its `ring_len` neighbours once: `Some(KIND_CLOSED)` with `d` vertices for
-/// `d` faces around, `Some(KIND_OPEN)` with `d + 1` for a boundary fan.
-fn fan_chain(i: u32, pairs: &[[u32; 2]], ring_len: usize, chain: &mut Vec<u32>) -> Option<u32> {
+/// Reused buffers of [`fan_chain`] (one set per worker, not one per vertex).
+#[derive(Default)]
+struct FanScratch {
+    /// The pairs sorted by their first corner: `next(b)` is a binary search.
+    by_b: Vec<[u32; 2]>,
+    cs: Vec<u32>,
+    seen: Vec<u32>,
+    /// The result.
+    chain: Vec<u32>,
+}
+
+/// The fan of vertex `i` as a chain of neighbours (in `scratch.chain`), if its faces form
+/// exactly one fan that visits each of its `ring_len` neighbours once: `Some(KIND_CLOSED)`
+/// with `d` vertices for `d` faces around, `Some(KIND_OPEN)` with `d + 1` for a boundary fan.
+/// O(d log d) for `d` faces around (sorts and binary searches), so one vertex of valence
+/// 10⁶ costs milliseconds, not the O(d²) of a linear search per step.
+fn fan_chain(i: u32, pairs: &[[u32; 2]], ring_len: usize, scratch: &mut FanScratch) -> Option<u32> {
+    let FanScratch {
+        by_b,
+        cs,
+        seen,
+        chain,
+    } = scratch;
     chain.clear();
     let d = pairs.len();
     if d == 0 {
@@ -239,23 +294,28 @@ fn fan_chain(i: u32, pairs: &[[u32; 2]], ring_len: usize, chain: &mut Vec<u32>) 
         return None;
     }
     // Each b and each c at most once (one consistently wound fan).
-    let mut bs: Vec<u32> = pairs.iter().map(|p| p[0]).collect();
-    let mut cs: Vec<u32> = pairs.iter().map(|p| p[1]).collect();
-    bs.sort_unstable();
+    by_b.clear();
+    by_b.extend_from_slice(pairs);
+    by_b.sort_unstable_by_key(|p| p[0]);
+    cs.clear();
+    cs.extend(pairs.iter().map(|p| p[1]));
     cs.sort_unstable();
-    if bs.windows(2).any(|w| w[0] == w[1]) || cs.windows(2).any(|w| w[0] == w[1]) {
+    if by_b.windows(2).any(|w| w[0][0] == w[1][0]) || cs.windows(2).any(|w| w[0] == w[1]) {
         return None;
     }
-    let starts: Vec<u32> = bs
+    let mut starts = by_b
         .iter()
-        .copied()
-        .filter(|b| cs.binary_search(b).is_err())
-        .collect();
-    let next = |b: u32| pairs.iter().find(|p| p[0] == b).map(|p| p[1]);
-    let (kind, first) = match starts.len() {
-        0 => (KIND_CLOSED, pairs[0][0]),
-        1 => (KIND_OPEN, starts[0]),
+        .map(|p| p[0])
+        .filter(|b| cs.binary_search(b).is_err());
+    let (kind, first) = match (starts.next(), starts.next()) {
+        (None, _) => (KIND_CLOSED, pairs[0][0]),
+        (Some(s), None) => (KIND_OPEN, s),
         _ => return None,
+    };
+    let next = |b: u32| {
+        by_b.binary_search_by_key(&b, |p| p[0])
+            .ok()
+            .map(|k| by_b[k][1])
     };
     chain.push(first);
     let mut v = first;
@@ -269,7 +329,8 @@ fn fan_chain(i: u32, pairs: &[[u32; 2]], ring_len: usize, chain: &mut Vec<u32>) 
             return None;
         }
     }
-    let mut seen = chain.clone();
+    seen.clear();
+    seen.extend_from_slice(chain);
     seen.sort_unstable();
     if seen.windows(2).any(|w| w[0] == w[1]) || seen.len() != ring_len {
         return None;
@@ -403,6 +464,8 @@ pub struct VariantSmoother {
     /// Per publish (copy back + seam gather on shared buffers), ms from CL events.
     pub publish_ms: Vec<f64>,
     shared: Option<Shared>,
+    /// Host wall time of building it (program, layout, upload).
+    pub setup: SetupTimes,
 }
 
 fn mem_size(m: &Mem) -> u64 {
@@ -430,24 +493,62 @@ impl VariantSmoother {
         triangles: &[[u32; 3]],
         variant: Variant,
     ) -> Result<VariantSmoother, ComputeError> {
+        let t0 = Instant::now();
+        let topology = Topology::build(positions.len(), triangles);
+        let topology_ms = ms_since(t0);
+        let mut s = Self::with_topology(ctx, positions, centre, triangles, &topology, variant)?;
+        s.setup.layout_ms += topology_ms;
+        Ok(s)
+    }
+
+    /// As [`VariantSmoother::new`], with the mesh's topology (in the given order) already
+    /// built: the caller that also needs it (the stability check, csr) builds it once. A
+    /// reordered variant permutes it instead of building it again.
+    pub fn with_topology(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        triangles: &[[u32; 3]],
+        topology: &Topology,
+        variant: Variant,
+    ) -> Result<VariantSmoother, ComputeError> {
         let (n, nf) = (positions.len(), triangles.len());
+        let mut setup = SetupTimes::default();
+        let t = Instant::now();
         let kernels = VariantKernels::build(ctx, variant.precision)?;
+        setup.program_build_ms = ms_since(t);
+        let t = Instant::now();
+        let reordered;
         let (perm, pos, tris, topo) = if variant.order == Order::None {
             (
                 Permutation::identity(n),
-                positions.to_vec(),
-                triangles.to_vec(),
-                Topology::build(n, triangles),
+                std::borrow::Cow::Borrowed(positions),
+                std::borrow::Cow::Borrowed(triangles),
+                topology,
             )
         } else {
-            let t0 = Topology::build(n, triangles);
-            let perm = reorder::permutation(variant.order, positions, &t0);
-            drop(t0);
+            let perm = reorder::permutation(variant.order, positions, topology);
+            let face_new_to_old = perm.triangle_order(triangles);
+            let mut face_old_to_new = vec![0u32; nf];
+            for (k, &f) in face_new_to_old.iter().enumerate() {
+                face_old_to_new[f as usize] = k as u32;
+            }
+            let tris: Vec<[u32; 3]> = face_new_to_old
+                .iter()
+                .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
+                .collect();
+            reordered = topology.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
             let pos = perm.apply(positions);
-            let tris = perm.triangles(triangles);
-            let topo = Topology::build(n, &tris);
-            (perm, pos, tris, topo)
+            (
+                perm,
+                std::borrow::Cow::Owned(pos),
+                std::borrow::Cow::Owned(tris),
+                &reordered,
+            )
         };
+        let ring = (variant.layout == NormalsLayout::Ring).then(|| RingLayout::build(topo, &tris));
+        setup.layout_ms = ms_since(t);
+        let t = Instant::now();
         let mut buffers: Vec<(&'static str, u64)> = Vec::new();
         let mut keep = |name: &'static str, m: Mem| -> Mem {
             buffers.push((name, mem_size(&m)));
@@ -490,13 +591,13 @@ impl VariantSmoother {
                 } else {
                     NormalsState::Fan {
                         face_offsets: fo,
-                        fan: keep("fan corners", upload_pairs(ctx, &fan_pairs(&topo, &tris))?),
+                        fan: keep("fan corners", upload_pairs(ctx, &fan_pairs(topo, &tris))?),
                     }
                 };
                 (off, nb, state)
             }
             NormalsLayout::Ring => {
-                let r = RingLayout::build(&topo, &tris);
+                let r = ring.expect("built above for the ring layout");
                 irregular = r.irregular();
                 irregular_faces = r.list_fan.len();
                 let off = keep("ring offsets", upload_u32(&ctx.context, &r.offsets)?);
@@ -553,6 +654,10 @@ impl VariantSmoother {
             normals_ms: Vec::new(),
             publish_ms: Vec::new(),
             shared: None,
+            setup: SetupTimes {
+                upload_ms: ms_since(t),
+                ..setup
+            },
         })
     }
 
@@ -572,6 +677,22 @@ impl VariantSmoother {
         variant: Variant,
         shared: SharedBuffers,
     ) -> Result<VariantSmoother, ComputeError> {
+        let topology = Topology::build(positions.len(), triangles);
+        Self::on_shared_with_topology(
+            ctx, positions, centre, triangles, &topology, variant, shared,
+        )
+    }
+
+    /// As [`VariantSmoother::on_shared`], with the topology of `triangles` already built.
+    pub fn on_shared_with_topology(
+        ctx: &ClContext,
+        positions: &[[f64; 3]],
+        centre: [f64; 3],
+        triangles: &[[u32; 3]],
+        topology: &Topology,
+        variant: Variant,
+        shared: SharedBuffers,
+    ) -> Result<VariantSmoother, ComputeError> {
         if variant.precision != Precision::F32 {
             return Err(ComputeError::Unsupported(
                 "the GL vertex buffers hold float32: interop smoothing needs --precision f32 \
@@ -587,7 +708,7 @@ impl VariantSmoother {
             )));
         }
         check_shared(positions.len(), &shared)?;
-        let mut s = Self::new(ctx, positions, centre, triangles, variant)?;
+        let mut s = Self::with_topology(ctx, positions, centre, triangles, topology, variant)?;
         // The GL buffers replace the smoother's own positions and normals (freed here).
         s.positions[0] = shared.positions.clone();
         s.normals = shared.normals.clone();
@@ -1033,6 +1154,58 @@ mod tests {
         let topo = Topology::build(3, &tris);
         let r = RingLayout::build(&topo, &tris);
         assert!(r.list.contains(&0));
+    }
+
+    /// The ring of vertex `i` and its kind.
+    fn ring_of(r: &RingLayout, i: usize) -> (u32, &[u32]) {
+        let b = (r.offsets[i] & RING_OFFSET_MASK) as usize;
+        let e = (r.offsets[i + 1] & RING_OFFSET_MASK) as usize;
+        (r.offsets[i] >> RING_KIND_SHIFT, &r.ring[b..e])
+    }
+
+    #[test]
+    fn a_200k_triangle_fan_vertex_is_ordered_in_fan_order() {
+        // Issue 14 item 3: vertex 0 with 200,000 triangles around it (closed fan, a cone
+        // without its base), listed in a shuffled face order so the chain must be found. The
+        // old linear search per step took 14.7 s here; the time is the benchmark's, this
+        // checks the order.
+        let d = 200_000u32;
+        let mut tris: Vec<[u32; 3]> = (0..d).map(|k| [0, 1 + k, 1 + (k + 1) % d]).collect();
+        let mut rng = generate::Rng::new(3);
+        for k in (1..tris.len()).rev() {
+            tris.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
+        }
+        let topo = Topology::build(d as usize + 1, &tris);
+        let r = RingLayout::build(&topo, &tris);
+        let (kind, ring) = ring_of(&r, 0);
+        assert_eq!(kind, KIND_CLOSED);
+        assert_eq!(ring.len(), d as usize);
+        // Consecutive in the file's winding: each entry is followed by the next rim vertex.
+        for w in 0..ring.len() {
+            let (x, y) = (ring[w], ring[(w + 1) % ring.len()]);
+            assert_eq!(y, 1 + x % d, "after {x} comes {y}");
+        }
+        // Rim vertices see 0 and two rim neighbours: an open fan each (the rim is a boundary).
+        let (kind, ring) = ring_of(&r, 1);
+        assert_eq!(kind, KIND_OPEN);
+        assert_eq!(ring, &[2, 0, d]);
+        assert_eq!(r.irregular(), 0);
+    }
+
+    #[test]
+    fn a_100k_gon_fan_triangulated_gives_its_first_corner_one_open_fan() {
+        // One 100,000-gon face, fan-triangulated from corner 0 as the OBJ reader does.
+        let n = 100_000u32;
+        let tris: Vec<[u32; 3]> = (1..n - 1).map(|k| [0, k, k + 1]).collect();
+        let topo = Topology::build(n as usize, &tris);
+        let r = RingLayout::build(&topo, &tris);
+        let (kind, ring) = ring_of(&r, 0);
+        assert_eq!(kind, KIND_OPEN);
+        assert_eq!(ring, (1..n).collect::<Vec<_>>().as_slice());
+        assert_eq!(r.irregular(), 0);
+        // All of it is boundary but the fan's centre sees every corner.
+        let b = topo.boundary_vertices(&tris);
+        assert!(b.iter().all(|&x| x));
     }
 
     #[test]

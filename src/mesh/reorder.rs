@@ -12,6 +12,8 @@
 //! Faces are renumbered too (sorted by their smallest new vertex index), so per-face and
 //! per-vertex-fan reads walk memory forwards.
 
+use rayon::prelude::*;
+
 use super::Topology;
 
 /// A vertex ordering.
@@ -81,12 +83,35 @@ impl Permutation {
     /// Triangles with renumbered vertices, sorted by their smallest new vertex (stable, so
     /// equal keys keep the file's order); corner order, hence orientation, is kept.
     pub fn triangles(&self, triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
-        let mut t: Vec<[u32; 3]> = triangles
-            .iter()
-            .map(|t| t.map(|v| self.old_to_new[v as usize]))
-            .collect();
-        t.sort_by_key(|t| *t.iter().min().expect("three corners"));
-        t
+        self.triangle_order(triangles)
+            .into_iter()
+            .map(|f| triangles[f as usize].map(|v| self.old_to_new[v as usize]))
+            .collect()
+    }
+
+    /// The face order of [`Permutation::triangles`]: `out[k]` is the old index of new face
+    /// `k`. A counting sort on the smallest new corner (O(faces + vertices), stable).
+    pub fn triangle_order(&self, triangles: &[[u32; 3]]) -> Vec<u32> {
+        let key = |t: &[u32; 3]| {
+            t.iter()
+                .map(|&v| self.old_to_new[v as usize])
+                .min()
+                .expect("three corners") as usize
+        };
+        let mut start = vec![0u32; self.len() + 1];
+        for t in triangles {
+            start[key(t) + 1] += 1;
+        }
+        for k in 0..self.len() {
+            start[k + 1] += start[k];
+        }
+        let mut out = vec![0u32; triangles.len()];
+        for (f, t) in triangles.iter().enumerate() {
+            let c = &mut start[key(t)];
+            out[*c as usize] = f as u32;
+            *c += 1;
+        }
+        out
     }
 }
 
@@ -107,7 +132,8 @@ pub fn rcm(topology: &Topology) -> Permutation {
     let mut order: Vec<u32> = Vec::with_capacity(n);
     // Start each component at its lowest-degree unvisited vertex: scan vertices by degree.
     let mut by_degree: Vec<u32> = (0..n as u32).collect();
-    by_degree.sort_by_key(|&i| (degree(i as usize), i));
+    // (degree, index) keys are unique: an unstable parallel sort gives the one order.
+    by_degree.par_sort_unstable_by_key(|&i| (degree(i as usize), i));
     let mut ring: Vec<u32> = Vec::new();
     for &start in &by_degree {
         if seen[start as usize] {
@@ -254,6 +280,20 @@ mod tests {
                 "{order:?}: mean |i−j| {after:.0} vs shuffled {before:.0}"
             );
         }
+    }
+
+    #[test]
+    fn triangle_order_is_the_stable_sort_by_smallest_new_corner() {
+        let (pos, tris) = shuffled_sphere();
+        let p = rcm(&Topology::build(pos.len(), &tris));
+        let mut want: Vec<u32> = (0..tris.len() as u32).collect();
+        want.sort_by_key(|&f| {
+            tris[f as usize]
+                .iter()
+                .map(|&v| p.old_to_new[v as usize])
+                .min()
+        });
+        assert_eq!(p.triangle_order(&tris), want);
     }
 
     #[test]

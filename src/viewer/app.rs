@@ -48,6 +48,9 @@ struct Running {
     saved_final: bool,
     /// A message for the title (a refused key, a saved screenshot) and when it was shown.
     note: Option<(String, Instant)>,
+    /// Every frame's wall time and every smoothing frame's kernel time (ms), for the summary.
+    frame_samples: Vec<f64>,
+    kernel_samples: Vec<f64>,
 }
 
 impl App {
@@ -68,6 +71,8 @@ impl App {
     /// Frees GL objects while the context is still current, then leaves the loop.
     fn shutdown(&mut self, event_loop: &ActiveEventLoop) {
         if let Some(mut s) = self.state.take() {
+            // The main job says what it did, without RUST_LOG.
+            println!("{}", s.summary());
             let gl = s.ctx.gl();
             s.scene.destroy(gl);
             s.pass.destroy(gl);
@@ -268,7 +273,28 @@ impl Running {
             screenshot_request: None,
             saved_final: false,
             note: None,
+            frame_samples: Vec::new(),
+            kernel_samples: Vec::new(),
         })
+    }
+
+    /// One line: scene, smoothing set-up, frames, median frame and kernel time.
+    fn summary(&self) -> String {
+        let med = |v: &[f64]| {
+            if v.is_empty() {
+                "n/a".to_string()
+            } else {
+                format!("{:.3} ms", crate::compute::median(v))
+            }
+        };
+        format!(
+            "pbrcl view: {}: {}; {} frames, median frame {}, median kernels {}",
+            self.scene_name,
+            self.smoothing.description(),
+            self.frames,
+            med(&self.frame_samples),
+            med(&self.kernel_samples)
+        )
     }
 
     /// Shows `msg` in the title for a few seconds and on the terminal.
@@ -378,6 +404,8 @@ impl Running {
         };
         if self.frames > 1 {
             self.stats.add(dt * 1e3, kernels);
+            self.frame_samples.push(dt * 1e3);
+            self.kernel_samples.extend(kernels);
         }
         self.refresh_title(now);
         Ok(if last { Flow::Quit } else { Flow::Continue })

@@ -37,6 +37,8 @@ pub struct SmoothingHook {
     applied: Option<SmoothingControls>,
     /// k_max the component measured (uniform weights).
     k_max: Option<f64>,
+    /// Mesh, device, interop backend and layout, for the summary at exit.
+    description: String,
 }
 
 impl SmoothingHook {
@@ -78,6 +80,14 @@ impl SmoothingHook {
         let short = device.split(" (").next().unwrap_or(&device);
         let backend = format!("{} on {short}", smoothing.backend());
         let k_max = smoothing.k_max();
+        let description = format!(
+            "{} vertices, {} triangles on {device}, interop {}, {} layout",
+            gpu_mesh.welded_count,
+            gpu_mesh.index_count / 3,
+            smoothing.backend(),
+            format!("{:?}", smoothing.layout()).to_lowercase()
+        );
+        log::info!("smoothing set-up stages: {}", smoothing.stages().line());
         actor.components.push(Box::new(smoothing));
         Ok(SmoothingHook {
             path,
@@ -85,6 +95,7 @@ impl SmoothingHook {
             backend,
             applied: Some(*controls),
             k_max,
+            description,
         })
     }
 
@@ -96,6 +107,7 @@ impl SmoothingHook {
             backend: "no smoothing".into(),
             applied: None,
             k_max: None,
+            description: "no smoothing".into(),
         }
     }
 
@@ -143,6 +155,11 @@ impl SmoothingHook {
     pub fn last_kernel_ms(&self, scene: &mut Scene) -> Option<f64> {
         let s = self.component(scene)?;
         (s.last_timings().sub_steps > 0).then(|| s.last_timings().kernels_ms())
+    }
+
+    /// Mesh, device, interop backend and layout (or "no smoothing"), for the exit summary.
+    pub fn description(&self) -> &str {
+        &self.description
     }
 
     /// The interop backend and CL device, for the title.

@@ -45,7 +45,7 @@ use crate::mesh::{Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::GlContext;
 use crate::render::GpuMesh;
-use crate::smoothing::{self, DeviceSmoother, Layout};
+use crate::smoothing::{self, DeviceSmoother, Layout, StageTimes};
 
 /// What the component does each frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -134,6 +134,8 @@ pub struct MeshSmoothing {
     frames: u64,
     /// Top frequency of the smoothing Laplacian (uniform weights only), for the stability check.
     k_max: Option<f64>,
+    /// Host wall time of setting it up, by stage (topology … upload, the k_max check).
+    stages: StageTimes,
 }
 
 /// Power iterations for the component's k_max (as `pbrcl smooth`).
@@ -198,23 +200,42 @@ impl MeshSmoothing {
         device: DeviceChoice,
     ) -> anyhow::Result<MeshSmoothing> {
         settings.method.validate()?;
+        let mut stages = StageTimes::default();
         // The ring keeps its vertices in RCM order: renumber the GL buffers the same way, so
         // its state can live in them (no per-frame gather), before a backend takes them.
         // `full` stays in the mesh's order: csr runs in it, and the ring's only other use of
         // it, k_max, does not depend on the order.
+        let t = Instant::now();
         let full = Topology::build(positions.len(), triangles);
+        stages.topology_ms = ms_since(t);
+        let t = Instant::now();
         let renumbered;
-        let (positions, triangles) = if settings.device_layout() == Layout::Ring {
+        let (positions, triangles, ring_topology) = if settings.device_layout() == Layout::Ring {
             let perm = reorder::permutation(Order::Rcm, positions, &full);
             gpu_mesh
                 .renumber_welded(gl_ctx.gl(), &perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
-            renumbered = (perm.apply(positions), perm.triangles(triangles));
-            (&renumbered.0[..], &renumbered.1[..])
+            // The renumbered mesh's topology is `full` permuted, not built again.
+            let face_new_to_old = perm.triangle_order(triangles);
+            let mut face_old_to_new = vec![0u32; face_new_to_old.len()];
+            for (k, &f) in face_new_to_old.iter().enumerate() {
+                face_old_to_new[f as usize] = k as u32;
+            }
+            let tris: Vec<[u32; 3]> = face_new_to_old
+                .iter()
+                .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
+                .collect();
+            let topo = full.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
+            renumbered = (perm.apply(positions), tris);
+            (&renumbered.0[..], &renumbered.1[..], Some(topo))
         } else {
-            (positions, triangles)
+            (positions, triangles, None)
         };
+        stages.layout_ms = ms_since(t);
+        let t = Instant::now();
         let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
+        stages.context_ms = ms_since(t);
+        let t = Instant::now();
         let pinned;
         let smoothing = if settings.pin_boundary {
             pinned = full.with_pinned(&full.boundary_vertices(triangles));
@@ -222,13 +243,33 @@ impl MeshSmoothing {
         } else {
             &full
         };
+        stages.topology_ms += ms_since(t);
         let shared = SharedBuffers {
             positions: interop.cl_positions(),
             normals: interop.cl_normals(),
             position_of: &gpu_mesh.position_of,
         };
-        let smoother = match settings.device_layout() {
-            Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::on_shared(
+        let smoother = match (settings.device_layout(), &ring_topology) {
+            (Layout::Ring, Some(topo)) => {
+                DeviceSmoother::Ring(Box::new(VariantSmoother::on_shared_with_topology(
+                    interop.cl(),
+                    positions,
+                    centre,
+                    triangles,
+                    topo,
+                    // Already in RCM order (renumbered above): the buffers' order is the ring's.
+                    Variant {
+                        order: Order::None,
+                        ..smoothing::ring_variant(
+                            Precision::F32,
+                            settings.weights,
+                            settings.normal_weighting,
+                        )
+                    },
+                    shared,
+                )?))
+            }
+            _ => DeviceSmoother::Csr(Box::new(Smoother::on_shared(
                 interop.cl(),
                 positions,
                 centre,
@@ -240,31 +281,21 @@ impl MeshSmoothing {
                 settings.normal_weighting,
                 shared,
             )?)),
-            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::on_shared(
-                interop.cl(),
-                positions,
-                centre,
-                triangles,
-                // Already in RCM order (renumbered above): the buffers' order is the ring's.
-                Variant {
-                    order: Order::None,
-                    ..smoothing::ring_variant(
-                        Precision::F32,
-                        settings.weights,
-                        settings.normal_weighting,
-                    )
-                },
-                shared,
-            )?)),
         };
+        let setup = smoother.setup();
+        stages.layout_ms += setup.layout_ms;
+        stages.program_build_ms = setup.program_build_ms;
+        stages.upload_ms = setup.upload_ms;
         // The transfer function needs k_max of the Laplacian that runs; distance weights are
         // nonlinear and get no prediction.
+        let t = Instant::now();
         let k_max = match settings.weights {
             Weights::Uniform => Some(
                 spectral::k_max(interop.cl(), smoothing, Precision::F32, POWER_ITERATIONS)?.k_max,
             ),
             _ => None,
         };
+        stages.stability_ms = ms_since(t);
         let mut s = MeshSmoothing {
             settings,
             interop,
@@ -274,9 +305,15 @@ impl MeshSmoothing {
             reset_pending: true,
             frames: 0,
             k_max,
+            stages,
         };
         s.run_frame(gl_ctx.gl(), 0)?;
         Ok(s)
+    }
+
+    /// Host wall time of setting the component up, by stage (read, kernels, write stay 0).
+    pub fn stages(&self) -> StageTimes {
+        self.stages
     }
 
     /// Runs one frame now: a pending reset, then (if enabled) the chain. Returns its timings.
