@@ -14,6 +14,7 @@ pub mod mesh;
 pub mod output;
 pub mod params;
 pub mod platform;
+pub mod progress;
 pub mod render;
 pub mod smoothing;
 pub mod stability;
