@@ -10,7 +10,7 @@
 #           source .gl/prepare.sh; bash scripts/device/ignored-tests.sh run
 #           runs each binary with `--ignored --test-threads=1` from the repository root
 #           (PBRCL_ROOT points the tests' asset paths there) and writes everything to
-#           $OUT/docs/results/<card>-<date>/ignored-tests.txt; exit status 1 if any failed.
+#           docs/results/<card>-<date>/ignored-tests.txt (RESULTS_DIR overrides docs/results); exit 1 if any failed.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 CARRY=${CARRY:-.carry/tests}
@@ -40,7 +40,7 @@ for line in sys.stdin:
 
 run() {
   card=$(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | head -1 | tr ' ' '-' | tr -cd 'A-Za-z0-9-')
-  dir="${OUT:-.}/docs/results/${card:-nogpu}-$(date -u +%Y-%m-%d)"
+  dir="${RESULTS_DIR:-docs/results}/${card:-nogpu}-$(date -u +%Y-%m-%d)"
   mkdir -p "$dir"
   log="$dir/ignored-tests.txt"
   export PBRCL_ROOT=$PWD

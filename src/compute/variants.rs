@@ -548,7 +548,7 @@ impl VariantSmoother {
         };
         // The device's single-allocation limit, as `Smoother` checks it (this check used to
         // happen, by accident, in the k_max power iteration that ran first).
-        let (_, largest) = super::smoother::device_bytes(variant.precision, n, nf, &topo);
+        let (_, largest) = super::smoother::device_bytes(variant.precision, n, nf, topo);
         if ctx.device.max_alloc_bytes > 0 && largest > ctx.device.max_alloc_bytes {
             return Err(ComputeError::TooLarge {
                 device: ctx.device.label(),
