@@ -7,6 +7,7 @@
 
 use glam::DVec3;
 use glow::HasContext;
+use rayon::prelude::*;
 
 use crate::mesh::reorder::Permutation;
 use crate::mesh::{reference, Mesh, RenderVertices, Topology};
@@ -104,6 +105,7 @@ impl GpuMesh {
         // Tangents from the file's triangle order (their sums do not depend on the draw order).
         let tangents = tangents(&positions, &normals4, &uvs, &rv.indices);
         let mut indices = rv.indices.clone();
+        spatial_order(&mut indices, &positions);
         cache_order(&mut indices, rv.len());
         // SAFETY: buffers are created, bound and filled on the current context; attribute
         // layouts match the arrays' element types.
@@ -430,12 +432,90 @@ pub fn cache_order(indices: &mut [u32], vertex_count: usize) {
         return;
     }
     let t0 = std::time::Instant::now();
-    meshopt::optimize_vertex_cache_in_place(indices, vertex_count);
+    let triangles = indices.len() / 3;
+    if triangles <= PARALLEL_CACHE_ORDER_ABOVE {
+        meshopt::optimize_vertex_cache_in_place(indices, vertex_count);
+    } else {
+        // Blocks of spatially local triangles ordered independently on all cores: the cache
+        // holds 16–32 vertices, so a block of 65k triangles loses only its seams, and the
+        // serial pass (seconds on a 14M-triangle mesh) would dwarf the frame it serves.
+        indices
+            .par_chunks_mut(3 * CACHE_BLOCK_TRIANGLES)
+            .for_each(|block| {
+                let mut ids = block.to_vec();
+                ids.sort_unstable();
+                ids.dedup();
+                let mut local: Vec<u32> = block
+                    .iter()
+                    .map(|v| ids.binary_search(v).unwrap_or_else(|i| i) as u32)
+                    .collect();
+                meshopt::optimize_vertex_cache_in_place(&mut local, ids.len());
+                for (d, l) in block.iter_mut().zip(&local) {
+                    *d = ids[*l as usize];
+                }
+            });
+    }
     log::debug!(
-        "vertex-cache order of {} triangles: {:.1} ms",
-        indices.len() / 3,
+        "vertex-cache order of {triangles} triangles: {:.1} ms",
         t0.elapsed().as_secs_f64() * 1e3
     );
+}
+
+/// Above this many triangles [`cache_order`] works in blocks on all cores.
+pub const PARALLEL_CACHE_ORDER_ABOVE: usize = 4 * CACHE_BLOCK_TRIANGLES;
+/// Triangles per independently ordered block of [`cache_order`].
+pub const CACHE_BLOCK_TRIANGLES: usize = 1 << 16;
+
+/// Sorts whole triangles (corners and winding kept) by the Morton code of their centroid, so
+/// that contiguous blocks are spatially local whatever order the file had (what the blocked
+/// [`cache_order`] needs). Only worth it above [`PARALLEL_CACHE_ORDER_ABOVE`].
+pub fn spatial_order(indices: &mut [u32], positions: &[[f32; 4]]) {
+    if indices.len() / 3 <= PARALLEL_CACHE_ORDER_ABOVE {
+        return;
+    }
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in positions {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let scale: [f32; 3] = std::array::from_fn(|a| {
+        let e = hi[a] - lo[a];
+        if e > 0.0 && e.is_finite() {
+            1023.0 / e
+        } else {
+            0.0
+        }
+    });
+    let spread = |mut x: u64| {
+        // 10 bits → every third bit (the classic Morton spread).
+        x &= 0x3ff;
+        x = (x | (x << 16)) & 0x030000ff;
+        x = (x | (x << 8)) & 0x0300f00f;
+        x = (x | (x << 4)) & 0x030c30c3;
+        (x | (x << 2)) & 0x09249249
+    };
+    let mut keyed: Vec<(u32, [u32; 3])> = indices
+        .par_chunks_exact(3)
+        .map(|t| {
+            let mut code = 0u64;
+            for a in 0..3 {
+                let c = t
+                    .iter()
+                    .map(|&v| positions.get(v as usize).map_or(0.0, |p| p[a]))
+                    .sum::<f32>()
+                    / 3.0;
+                let q = ((c - lo[a]) * scale[a]).clamp(0.0, 1023.0) as u64;
+                code |= spread(q) << a;
+            }
+            (code as u32, [t[0], t[1], t[2]])
+        })
+        .collect();
+    keyed.par_sort_by_key(|k| k.0);
+    for (d, (_, t)) in indices.chunks_exact_mut(3).zip(&keyed) {
+        d.copy_from_slice(t);
+    }
 }
 
 /// Machine-independent figures of a draw order (meshoptimizer's analyzers).
