@@ -1272,8 +1272,13 @@ pub fn run_grid(
         NormalWeighting::Area,
     )?;
     let mut cells = Vec::with_capacity(lambdas.len() * mus.len());
+    let mut bar = crate::progress::Bar::new(
+        (lambdas.len() * mus.len()) as u64,
+        &format!("stability grid on {}", mesh.source),
+    );
     for &lambda in lambdas {
         for &mu in mus {
+            bar.set(cells.len() as u64);
             let method = grid_method(lambda, mu);
             reset_positions(&ctx, &mut smoother, &mesh.positions, precision)?;
             smoother.iterate(method, iterations)?;
@@ -1310,6 +1315,7 @@ pub fn run_grid(
             });
         }
     }
+    bar.finish();
     Ok(Grid {
         mesh: mesh.source.clone(),
         vertices: mesh.positions.len(),

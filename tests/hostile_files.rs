@@ -185,9 +185,14 @@ fn symlinks_are_followed_and_modes_kept() {
     assert!(temps(dir.path()).is_empty());
 }
 
+/// Needs root for mknod: CI runs as root, so it runs there; a developer who is not root is told.
 #[test]
-#[ignore = "needs root (mknod) — run as root: cargo test --test hostile_files -- --ignored"]
 fn a_device_node_is_written_through_not_replaced() {
+    let uid = Command::new("id").arg("-u").output().unwrap();
+    if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
+        eprintln!("NOT RUN: needs root for mknod (CI runs as root); rerun as root to check it");
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let null = dir.path().join("null.obj");
     let ok = Command::new("mknod")

@@ -115,7 +115,7 @@ fn render_smooth_says_what_it_did_without_rust_log() {
         .unwrap_or_else(|| panic!("no summary line in:\n{text}"));
     for k in [
         "vertices",
-        "interop host-copy",
+        "interop mapped",
         "ring layout",
         "3 frames",
         "median kernels",

@@ -37,6 +37,10 @@ pub struct ViewArgs {
     /// CL↔GL interop backend.
     #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
+    /// gl-sharing: ask the driver for a GL-shared CL context even where no device lists
+    /// cl_khr_gl_sharing, and report its answer.
+    #[arg(long)]
+    pub try_unlisted: bool,
     /// Smoothing iterations per frame (+/− double and halve it).
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub iterations_per_frame: usize,
@@ -45,6 +49,7 @@ pub struct ViewArgs {
 }
 
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    pbrcl::interop::gl_sharing::set_try_unlisted(args.try_unlisted);
     // The screenshot's path and format are checked before any window opens.
     if let Some(p) = &args.screenshot {
         pbrcl::output::check_image_path(p)?;

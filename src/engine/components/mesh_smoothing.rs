@@ -198,6 +198,7 @@ impl MeshSmoothing {
         device: DeviceChoice,
     ) -> anyhow::Result<MeshSmoothing> {
         settings.method.validate()?;
+        let start = Instant::now();
         let mut stages = StageTimes::default();
         // The ring keeps its vertices in RCM order: renumber the GL buffers the same way, so
         // its state can live in them (no per-frame gather), before a backend takes them.
@@ -292,6 +293,8 @@ impl MeshSmoothing {
             _ => None,
         };
         stages.stability_ms = ms_since(t);
+        // The component's whole set-up (what the stages above do not name included).
+        stages.total_ms = ms_since(start);
         let mut s = MeshSmoothing {
             settings,
             interop,
