@@ -46,6 +46,11 @@ pub enum NormalWeighting {
     Angle,
 }
 
+/// Taubin's λ, the default everywhere (the thesis' value).
+pub const DEFAULT_LAMBDA: f64 = 0.5;
+/// Taubin's μ, the default everywhere: k_PB = 1/λ + 1/μ ≈ 0.113, f(k*) = 1.00085.
+pub const DEFAULT_MU: f64 = -0.53;
+
 /// The smoothing method: Taubin's λ|μ (eq. 2.3–2.4) or plain Gaussian/Laplacian steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
@@ -56,6 +61,12 @@ pub enum Method {
 }
 
 impl Method {
+    /// Taubin with [`DEFAULT_LAMBDA`] and [`DEFAULT_MU`]: what every command runs by default.
+    pub const DEFAULT: Method = Method::Taubin {
+        lambda: DEFAULT_LAMBDA,
+        mu: DEFAULT_MU,
+    };
+
     /// The scale factors of one iteration's sub-steps.
     pub fn sub_steps(&self) -> Vec<f64> {
         match *self {

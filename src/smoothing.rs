@@ -20,15 +20,14 @@ use ocl::core::Event;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {
-    /// The 1-ring CSR in the file's order, two-pass normals ([`Smoother`], the thesis' layout).
+    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
+    /// then vertex). The only layout that can pin boundaries.
     Csr,
-    /// The 1-ring in fan order, vertices in reverse Cuthill–McKee order, one fused normals
-    /// pass ([`VariantSmoother`]): 2.5–3× faster per frame on meshes beyond the caches,
-    /// 44 instead of 128 device bytes a vertex beyond positions + normals, the same error
-    /// against the float64 reference. The order is undone on read-back (live, the GL
-    /// buffers are renumbered in RCM order instead: `GpuMesh::renumber_welded`). It cannot
-    /// pin boundaries (one ring serves the Laplacian and the normals): pinned jobs run `Csr`.
-    /// The default everywhere, the live path included (docs/RESULTS.md §3).
+    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
+    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
+    /// instead of 128 device bytes a vertex, the same error against the float64 reference
+    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
+    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
     #[default]
     Ring,
 }
@@ -84,10 +83,7 @@ pub struct SmoothJob {
 impl Default for SmoothJob {
     fn default() -> Self {
         SmoothJob {
-            method: Method::Taubin {
-                lambda: 0.5,
-                mu: -0.53,
-            },
+            method: Method::DEFAULT,
             iterations: 10,
             weights: Weights::Uniform,
             normal_weighting: NormalWeighting::Area,

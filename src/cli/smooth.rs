@@ -26,10 +26,10 @@ pub struct SmoothParams {
     #[arg(long, value_enum, default_value_t = MethodName::Taubin)]
     pub method: MethodName,
     /// λ, the shrinking step (0 < λ).
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = pbrcl::params::DEFAULT_LAMBDA, allow_hyphen_values = true)]
     pub lambda: f64,
     /// μ, the inflating step (μ < −λ).
-    #[arg(long, default_value_t = -0.53, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
     #[arg(long, value_enum, default_value_t = Weights::Uniform)]

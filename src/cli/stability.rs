@@ -21,10 +21,10 @@ pub struct StabilityArgs {
     /// A mesh to analyse (.obj, .ply, .ply.gz); the embedded bunny when omitted.
     pub input: Option<PathBuf>,
     /// λ of the method to predict.
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = pbrcl::params::DEFAULT_LAMBDA, allow_hyphen_values = true)]
     pub lambda: f64,
     /// μ (0 for Gaussian).
-    #[arg(long, default_value_t = -0.53, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     #[arg(
         long,

@@ -144,7 +144,13 @@ mod tests {
     use super::*;
 
     fn controls() -> SmoothingControls {
-        SmoothingControls::new(MethodKind::Taubin, 0.5, -0.53, 1, false)
+        SmoothingControls::new(
+            MethodKind::Taubin,
+            crate::params::DEFAULT_LAMBDA,
+            crate::params::DEFAULT_MU,
+            1,
+            false,
+        )
     }
 
     #[test]

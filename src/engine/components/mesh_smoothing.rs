@@ -79,10 +79,7 @@ impl SmoothingSettings {
 impl Default for SmoothingSettings {
     fn default() -> Self {
         SmoothingSettings {
-            method: Method::Taubin {
-                lambda: 0.5,
-                mu: -0.53,
-            },
+            method: Method::DEFAULT,
             weights: Weights::Uniform,
             normal_weighting: NormalWeighting::Area,
             iterations_per_frame: 1,
