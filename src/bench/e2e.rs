@@ -17,23 +17,18 @@ use serde::Serialize;
 use super::record::{self, Stat};
 use crate::progress;
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct E2eArgs {
+#[derive(Clone, Debug)]
+pub struct E2eOptions {
     /// A command to time (repeatable): pbrcl's own arguments (`smooth IN -n 100 -o OUT`), or
     /// a program path and its arguments. Split on whitespace; no shell.
-    #[arg(long = "cmd", required = true)]
     pub commands: Vec<String>,
     /// Timed runs of each command (after one untimed warm-up run each).
-    #[arg(long, default_value_t = 5)]
     pub runs: usize,
     /// Untimed runs first (file cache, PoCL's kernel cache).
-    #[arg(long, default_value_t = 1)]
     pub warmup: usize,
     /// Write the records (e2e.json / e2e.csv) into this folder.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the records as JSON.
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -123,7 +118,7 @@ fn median_stages(all: &[crate::smoothing::StageTimes]) -> crate::smoothing::Stag
     }
 }
 
-pub fn run(a: &E2eArgs) -> anyhow::Result<()> {
+pub fn run(a: &E2eOptions) -> anyhow::Result<()> {
     if a.runs == 0 {
         bail!("--runs 0: nothing to time\n  fix: give --runs 1 or more (5 is the default)");
     }

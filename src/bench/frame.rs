@@ -33,64 +33,47 @@ use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
 use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct FrameArgs {
+#[derive(Clone, Debug)]
+pub struct FrameOptions {
     /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
     /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
     /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
     pub mesh: Option<String>,
     /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
     /// Timed frames per phase.
-    #[arg(long, default_value_t = 300)]
     pub frames: usize,
     /// Untimed frames before each phase.
-    #[arg(long, default_value_t = 30)]
     pub warmup: usize,
-    #[arg(long, default_value_t = 1920)]
     pub width: u32,
-    #[arg(long, default_value_t = 1080)]
     pub height: u32,
     /// MSAA samples of the framebuffer (1 = off, as a plain window).
-    #[arg(long, default_value_t = 1)]
     pub samples: u32,
     /// Taubin iterations (λ + μ) per frame.
-    #[arg(long, default_value_t = 1)]
     pub iterations_per_frame: usize,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
     /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    #[arg(long, value_enum, default_value_t = crate::smoothing::Layout::default())]
     pub layout: Layout,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
-    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
-    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Kernels alone only (no GL).
-    #[arg(long)]
     pub no_render: bool,
     /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
-    #[arg(long)]
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
     /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
-    #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the JSON record instead of the table.
-    #[arg(long)]
     pub json: bool,
 }
 
 /// The triangle order `bench frame` draws in.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IndexOrder {
     /// `gpu_mesh::cache_order` (what every command draws).
@@ -98,6 +81,15 @@ pub enum IndexOrder {
     Cache,
     /// The file's face order.
     File,
+}
+
+impl std::fmt::Display for IndexOrder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            IndexOrder::Cache => "cache",
+            IndexOrder::File => "file",
+        })
+    }
 }
 
 /// One §6.1 table.
@@ -259,7 +251,7 @@ fn kernels_alone(
     ctx: &ClContext,
     mesh: &Mesh,
     topo: &Topology,
-    args: &FrameArgs,
+    args: &FrameOptions,
 ) -> anyhow::Result<Alone> {
     let n = mesh.positions.len();
     let mut s = match args.layout {
@@ -399,7 +391,7 @@ fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
 }
 
 fn render_phases(
-    args: &FrameArgs,
+    args: &FrameOptions,
     mesh: &Mesh,
     prov: &mut Provenance,
 ) -> anyhow::Result<(RenderSamples, RenderSamples, OrderStats)> {
@@ -476,7 +468,7 @@ fn render_phases(
 }
 
 /// Runs the three phases on `mesh`.
-pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
+pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
     anyhow::ensure!(args.frames >= 1, "--frames must be at least 1");
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
@@ -553,7 +545,7 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
 }
 
 /// `pbrcl bench frame`.
-pub fn run(args: &FrameArgs) -> anyhow::Result<()> {
+pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
     let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
     if args.shuffle {
         mesh = shuffled(&mesh, 1);

@@ -13,18 +13,14 @@ use crate::compute::{device, DeviceChoice};
 use crate::mesh::reorder::{self, Order};
 use crate::mesh::Topology;
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct MemoryArgs {
+#[derive(Clone, Debug)]
+pub struct MemoryOptions {
     /// Mesh (path or `sphere:L`); default the 437k dragon subdivided twice (7M vertices).
     pub mesh: Option<String>,
     /// Midpoint subdivisions (default 2 for the default mesh, else 0).
-    #[arg(long)]
     pub subdivide: Option<u32>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -64,7 +60,7 @@ pub struct MemoryRecord {
     pub layouts: Vec<LayoutMemory>,
 }
 
-pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
+pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
     let levels = args
         .subdivide
         .unwrap_or(if args.mesh.is_none() { 2 } else { 0 });

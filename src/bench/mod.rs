@@ -18,28 +18,21 @@ use crate::compute::{device, median, percentile, ComputeError, DeviceChoice, Pre
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct KernelBenchArgs {
+#[derive(Clone, Debug)]
+pub struct KernelBenchOptions {
     /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
     pub meshes: Vec<PathBuf>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Timed repetitions of each kernel (after one warm-up).
-    #[arg(long, default_value_t = 30)]
     pub repeat: usize,
     /// Work-group size.
-    #[arg(long, default_value_t = 64)]
     pub work_group: usize,
     /// Also time each mesh midpoint-subdivided 1..=N times (437k → 1.75M → 7M vertices),
     /// made in memory so big meshes need not be shipped.
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
     /// Print JSON records instead of the table.
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -133,7 +126,7 @@ pub fn copy_bandwidth(ctx: &ClContext, bytes: usize, repeat: usize) -> Result<f6
 pub fn time_mesh(
     ctx: &ClContext,
     mesh: &Mesh,
-    args: &KernelBenchArgs,
+    args: &KernelBenchOptions,
     copy_gbps: f64,
 ) -> Result<KernelRecord, ComputeError> {
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
@@ -199,7 +192,7 @@ pub fn time_mesh(
 }
 
 /// `pbrcl bench kernels`.
-pub fn kernels(args: &KernelBenchArgs) -> anyhow::Result<()> {
+pub fn kernels(args: &KernelBenchOptions) -> anyhow::Result<()> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
             "the kernel benchmark needs an OpenCL device\n  fix: use --device auto, gpu or pocl"

@@ -1,7 +1,20 @@
 //! `pbrcl bench`: benchmarks (not tests). With no subcommand: the §6.1 frame table
 //! (`bench frame`); `--ladder` runs the mesh ladder instead.
+//!
+//! The arguments are clap structs here; each converts into the library's plain options.
+
+use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+use pbrcl::bench::frame::{self, IndexOrder};
+use pbrcl::bench::{e2e, memory, KernelBenchOptions};
+use pbrcl::compute::{DeviceChoice, Precision};
+use pbrcl::interop::InteropChoice;
+use pbrcl::params::Weights;
+use pbrcl::platform::GlBackend;
+use pbrcl::smoothing::Layout;
+
+use super::value_enum::value_enum;
 
 #[derive(Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -12,33 +25,33 @@ pub struct BenchArgs {
     #[arg(long)]
     pub ladder: bool,
     #[command(flatten)]
-    pub frame: pbrcl::bench::frame::FrameArgs,
+    pub frame: FrameArgs,
 }
 
 #[derive(Subcommand)]
 pub enum BenchCommand {
     /// The thesis' §6.1 table: kernels with and without rendering, fps, interop overhead.
-    Frame(pbrcl::bench::frame::FrameArgs),
+    Frame(FrameArgs),
     /// Kernels alone: ms per Laplacian sub-step and per normals pass, effective bandwidth.
-    Kernels(pbrcl::bench::KernelBenchArgs),
+    Kernels(KernelBenchArgs),
     /// Every layout variant's speed and accuracy (the chart's points).
     Variants(pbrcl::bench::variants::VariantArgs),
     /// The mesh ladder: cost vs size.
     Ladder(pbrcl::bench::variants::LadderArgs),
     /// Host peak RSS while loading + preparing, device bytes per vertex of each layout.
-    Memory(pbrcl::bench::memory::MemoryArgs),
+    Memory(MemoryArgs),
     /// Whole commands as child processes, A B A B …: median wall time and each stage.
-    E2e(pbrcl::bench::e2e::E2eArgs),
+    E2e(E2eArgs),
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.command {
-        Some(BenchCommand::Frame(a)) => pbrcl::bench::frame::run(&a),
-        Some(BenchCommand::Kernels(a)) => pbrcl::bench::kernels(&a),
+        Some(BenchCommand::Frame(a)) => frame::run(&a.into()),
+        Some(BenchCommand::Kernels(a)) => pbrcl::bench::kernels(&a.into()),
         Some(BenchCommand::Variants(a)) => pbrcl::bench::variants::run(&a),
         Some(BenchCommand::Ladder(a)) => pbrcl::bench::variants::ladder(&a),
-        Some(BenchCommand::Memory(a)) => pbrcl::bench::memory::run(&a),
-        Some(BenchCommand::E2e(a)) => pbrcl::bench::e2e::run(&a),
+        Some(BenchCommand::Memory(a)) => memory::run(&a.into()),
+        Some(BenchCommand::E2e(a)) => e2e::run(&a.into()),
         None if args.ladder => {
             pbrcl::bench::variants::ladder(&pbrcl::bench::variants::LadderArgs {
                 device: args.frame.device,
@@ -49,6 +62,190 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 json: args.frame.json,
             })
         }
-        None => pbrcl::bench::frame::run(&args.frame),
+        None => frame::run(&args.frame.into()),
+    }
+}
+
+/// `pbrcl bench frame` (and plain `pbrcl bench`).
+#[derive(Args, Clone, Debug)]
+pub struct FrameArgs {
+    /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
+    /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
+    /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
+    pub mesh: Option<String>,
+    /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
+    #[arg(long, default_value_t = 0)]
+    pub subdivide: u32,
+    /// Timed frames per phase.
+    #[arg(long, default_value_t = 300)]
+    pub frames: usize,
+    /// Untimed frames before each phase.
+    #[arg(long, default_value_t = 30)]
+    pub warmup: usize,
+    #[arg(long, default_value_t = 1920)]
+    pub width: u32,
+    #[arg(long, default_value_t = 1080)]
+    pub height: u32,
+    /// MSAA samples of the framebuffer (1 = off, as a plain window).
+    #[arg(long, default_value_t = 1)]
+    pub samples: u32,
+    /// Taubin iterations (λ + μ) per frame.
+    #[arg(long, default_value_t = 1)]
+    pub iterations_per_frame: usize,
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    pub weights: Weights,
+    /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
+    /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
+    #[arg(long, value_enum, default_value_t = Layout::default())]
+    pub layout: Layout,
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    /// Interop backend for the with-rendering phase.
+    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::Auto)]
+    pub interop: InteropChoice,
+    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Auto)]
+    pub gl: GlBackend,
+    /// Kernels alone only (no GL).
+    #[arg(long)]
+    pub no_render: bool,
+    /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
+    #[arg(long)]
+    pub shuffle: bool,
+    /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
+    /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
+    #[arg(long, value_parser = value_enum::<IndexOrder>(), default_value_t = IndexOrder::Cache)]
+    pub index_order: IndexOrder,
+    /// Results folder: frame.json and frame.csv go there.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the JSON record instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl From<FrameArgs> for frame::FrameOptions {
+    fn from(a: FrameArgs) -> Self {
+        frame::FrameOptions {
+            mesh: a.mesh,
+            subdivide: a.subdivide,
+            frames: a.frames,
+            warmup: a.warmup,
+            width: a.width,
+            height: a.height,
+            samples: a.samples,
+            iterations_per_frame: a.iterations_per_frame,
+            weights: a.weights,
+            layout: a.layout,
+            device: a.device,
+            interop: a.interop,
+            gl: a.gl,
+            no_render: a.no_render,
+            shuffle: a.shuffle,
+            index_order: a.index_order,
+            out: a.out,
+            json: a.json,
+        }
+    }
+}
+
+/// `pbrcl bench kernels`.
+#[derive(Args, Clone, Debug)]
+pub struct KernelBenchArgs {
+    /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
+    pub meshes: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    pub precision: Precision,
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    pub weights: Weights,
+    /// Timed repetitions of each kernel (after one warm-up).
+    #[arg(long, default_value_t = 30)]
+    pub repeat: usize,
+    /// Work-group size.
+    #[arg(long, default_value_t = 64)]
+    pub work_group: usize,
+    /// Also time each mesh midpoint-subdivided 1..=N times (437k → 1.75M → 7M vertices),
+    /// made in memory so big meshes need not be shipped.
+    #[arg(long, default_value_t = 0)]
+    pub subdivide: u32,
+    /// Print JSON records instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl From<KernelBenchArgs> for KernelBenchOptions {
+    fn from(a: KernelBenchArgs) -> Self {
+        KernelBenchOptions {
+            meshes: a.meshes,
+            device: a.device,
+            precision: a.precision,
+            weights: a.weights,
+            repeat: a.repeat,
+            work_group: a.work_group,
+            subdivide: a.subdivide,
+            json: a.json,
+        }
+    }
+}
+
+/// `pbrcl bench memory`.
+#[derive(Args, Clone, Debug)]
+pub struct MemoryArgs {
+    /// Mesh (path or `sphere:L`); default the 437k dragon subdivided twice (7M vertices).
+    pub mesh: Option<String>,
+    /// Midpoint subdivisions (default 2 for the default mesh, else 0).
+    #[arg(long)]
+    pub subdivide: Option<u32>,
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl From<MemoryArgs> for memory::MemoryOptions {
+    fn from(a: MemoryArgs) -> Self {
+        memory::MemoryOptions {
+            mesh: a.mesh,
+            subdivide: a.subdivide,
+            device: a.device,
+            out: a.out,
+            json: a.json,
+        }
+    }
+}
+
+/// `pbrcl bench e2e`.
+#[derive(Args, Clone, Debug)]
+pub struct E2eArgs {
+    /// A command to time (repeatable): pbrcl's own arguments (`smooth IN -n 100 -o OUT`), or
+    /// a program path and its arguments. Split on whitespace; no shell.
+    #[arg(long = "cmd", required = true)]
+    pub commands: Vec<String>,
+    /// Timed runs of each command (after one untimed warm-up run each).
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Untimed runs first (file cache, PoCL's kernel cache).
+    #[arg(long, default_value_t = 1)]
+    pub warmup: usize,
+    /// Write the records (e2e.json / e2e.csv) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the records as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl From<E2eArgs> for e2e::E2eOptions {
+    fn from(a: E2eArgs) -> Self {
+        e2e::E2eOptions {
+            commands: a.commands,
+            runs: a.runs,
+            warmup: a.warmup,
+            out: a.out,
+            json: a.json,
+        }
     }
 }

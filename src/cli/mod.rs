@@ -1,4 +1,5 @@
-//! One module per subcommand; each turns its arguments into library calls and prints.
+//! The command line: one module per subcommand; each turns its arguments into library calls
+//! and prints. Only this module knows clap.
 
 pub mod bench;
 pub mod chart;
@@ -10,4 +11,59 @@ pub mod smooth;
 pub mod soak;
 pub mod stability;
 pub mod value_enum;
+pub mod values;
 pub mod view;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "pbrcl",
+    version,
+    about = "OpenCL mesh smoothing on a physically based OpenGL renderer"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Smooth a mesh (Taubin or Gaussian) and write it with recomputed normals.
+    Smooth(smooth::SmoothArgs),
+    /// List OpenCL platforms and devices with the extensions that matter here.
+    Info(info::InfoArgs),
+    /// Benchmarks: the §6.1 frame table (default), kernels, variants, ladder, memory.
+    Bench(bench::BenchArgs),
+    /// Charts from benchmark records: speed vs accuracy (per device) and the ladder.
+    Chart(chart::ChartArgs),
+    /// Mesh utilities: convert, midpoint-subdivide, generate test surfaces.
+    Mesh(meshtool::MeshArgs),
+    /// Render a scene (TOML), a mesh, or the embedded default scene headless into a PNG.
+    Render(render::RenderArgs),
+    /// k_max and the transfer function's prediction; `--grid`: predicted vs measured chart.
+    Stability(stability::StabilityArgs),
+    /// A long run (10⁵ iterations) printing resident memory, CL allocations and a NaN check.
+    Soak(soak::SoakArgs),
+    /// Show a scene or mesh in a window with live smoothing (mouse orbit, keys; see --help).
+    View(view::ViewArgs),
+    /// GPU-machine check of an interop backend: bit-exactness and acquire/release overhead.
+    #[command(hide = true)]
+    InteropProbe(interop_probe::InteropProbeArgs),
+}
+
+/// Parses the process' arguments (exiting with clap's message on bad ones) and runs the command.
+pub fn run() -> anyhow::Result<()> {
+    match Cli::parse().command {
+        Command::Smooth(a) => smooth::run(a),
+        Command::Info(a) => info::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Chart(a) => chart::run(a),
+        Command::Mesh(a) => meshtool::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Stability(a) => stability::run(a),
+        Command::Soak(a) => soak::run(a),
+        Command::View(a) => view::run(a),
+        Command::InteropProbe(a) => interop_probe::run(a),
+    }
+}

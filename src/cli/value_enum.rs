@@ -31,17 +31,6 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 pub trait CliValueEnum: Sized + Clone + Send + Sync + 'static {
     /// Each offered value with its CLI name and help lines (empty: no help), in `--help` order.
     const VALUES: &'static [(Self, &'static str, &'static [&'static str])];
-
-    /// The CLI name of `self`, `None` for a value the CLI does not offer.
-    fn cli_name(&self) -> Option<&'static str>
-    where
-        Self: PartialEq,
-    {
-        Self::VALUES
-            .iter()
-            .find(|(v, _, _)| v == self)
-            .map(|(_, name, _)| *name)
-    }
 }
 
 /// Implements [`CliValueEnum`] for a library enum: `cli_value_enum!(Type { Variant => "name", … })`,
@@ -90,7 +79,9 @@ impl<T: CliValueEnum> TypedValueParser for EnumParser<T> {
         value: &OsStr,
     ) -> Result<T, clap::Error> {
         // clap's own parser gives the same errors as a derived `ValueEnum`.
-        let names = T::VALUES.iter().map(|(_, name, _)| PossibleValue::new(*name));
+        let names = T::VALUES
+            .iter()
+            .map(|(_, name, _)| PossibleValue::new(*name));
         let text = PossibleValuesParser::new(names).parse_ref(cmd, arg, value)?;
         let ignore_case = arg.is_some_and(|a| a.is_ignore_case_set());
         let found = T::VALUES
@@ -104,7 +95,9 @@ impl<T: CliValueEnum> TypedValueParser for EnumParser<T> {
 
     fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
         Some(Box::new(
-            T::VALUES.iter().map(|(_, name, doc)| possible_value(name, doc)),
+            T::VALUES
+                .iter()
+                .map(|(_, name, doc)| possible_value(name, doc)),
         ))
     }
 }
@@ -124,7 +117,11 @@ mod tests {
 
     impl std::fmt::Display for Colour {
         fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            f.write_str(self.cli_name().unwrap_or("hidden"))
+            f.write_str(match self {
+                Colour::Red => "red",
+                Colour::DarkBlue => "dark-blue",
+                Colour::Hidden => "hidden",
+            })
         }
     }
 
@@ -146,7 +143,7 @@ mod tests {
         let a = Args::try_parse_from(["x", "--colour", "dark-blue"]).unwrap();
         assert_eq!(a.colour, Colour::DarkBlue);
         assert_eq!(Args::try_parse_from(["x"]).unwrap().colour, Colour::Red);
-        assert_eq!(Colour::Hidden.cli_name(), None);
+        assert!(Colour::VALUES.iter().all(|(v, _, _)| *v != Colour::Hidden));
     }
 
     #[test]

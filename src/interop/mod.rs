@@ -83,7 +83,7 @@ impl fmt::Display for InteropKind {
 }
 
 /// What `--interop` asks for.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum InteropChoice {
     /// gl-sharing, then external-memory, then mapped, then host-copy: the first that works.
@@ -270,15 +270,12 @@ mod tests {
 
     #[test]
     fn names_match_the_cli() {
-        use clap::ValueEnum;
         for (kind, choice) in [
             (InteropKind::GlSharing, InteropChoice::GlSharing),
             (InteropKind::ExternalMemory, InteropChoice::ExternalMemory),
             (InteropKind::Mapped, InteropChoice::Mapped),
             (InteropKind::HostCopy, InteropChoice::HostCopy),
         ] {
-            let pv = choice.to_possible_value().expect("not skipped");
-            assert_eq!(pv.get_name(), kind.to_string());
             assert_eq!(choice.to_string(), kind.to_string());
             assert_eq!(choice.candidates(), &[kind]);
         }

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use super::Topology;
 
 /// A vertex ordering.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Order {
     /// The file's order.

@@ -14,7 +14,7 @@ use std::fmt;
 pub use version::{GlInfo, GlVersion, REQUIRED_GL};
 
 /// Which headless GL implementation to use (`--gl`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GlBackend {
     /// EGL device platform first, then OSMesa.
     #[default]
@@ -24,7 +24,6 @@ pub enum GlBackend {
     /// Mesa's off-screen library, `libOSMesa.so.8`, loaded at run time.
     Osmesa,
     /// GLX on an X11 window (the viewer's window context; not a headless choice).
-    #[value(skip)]
     Glx,
 }
 
