@@ -23,11 +23,10 @@ fn context() -> HeadlessContext {
 
 /// An RGBA32F texture of w×h texels, sampled with texelFetch.
 fn float_texture(gl: &glow::Context, w: i32, h: i32, data: &[[f32; 4]]) -> glow::Texture {
-    let bytes: Vec<u8> = data
-        .iter()
-        .flatten()
-        .flat_map(|f| f.to_ne_bytes())
-        .collect();
+    assert_eq!(data.len(), (w * h) as usize, "one RGBA texel per pixel");
+    let bytes: &[u8] = bytemuck::cast_slice(data);
+    // SAFETY: `bytes` holds exactly w·h RGBA32F texels (asserted above), alive through the
+    // upload, which copies it; the texture is made and bound on this current context.
     unsafe {
         let t = gl.create_texture().unwrap();
         gl.bind_texture(glow::TEXTURE_2D, Some(t));
@@ -40,7 +39,7 @@ fn float_texture(gl: &glow::Context, w: i32, h: i32, data: &[[f32; 4]]) -> glow:
             0,
             glow::RGBA,
             glow::FLOAT,
-            glow::PixelUnpackData::Slice(Some(&bytes)),
+            glow::PixelUnpackData::Slice(Some(bytes)),
         );
         gl.tex_parameter_i32(
             glow::TEXTURE_2D,
@@ -60,6 +59,8 @@ fn float_texture(gl: &glow::Context, w: i32, h: i32, data: &[[f32; 4]]) -> glow:
 fn full_screen(gl: &glow::Context, shader: &Shader, fb: &Framebuffer) {
     let target = pbrcl::render::RenderTarget::Offscreen(fb);
     target.bind(gl);
+    // SAFETY: objects of this current context only; no client pointers (the triangle comes
+    // from gl_VertexID, the empty VAO is deleted after the draw).
     unsafe {
         gl.disable(glow::DEPTH_TEST);
         let vao = gl.create_vertex_array().unwrap();
@@ -113,6 +114,7 @@ fn glsl_brdf_agrees_with_the_rust_mirror() {
         Shader::from_embedded(gl, "fullscreen.vert", "brdf_probe.frag").expect("probe shader");
     let fb =
         Framebuffer::new(gl, w as u32, h as u32, 1, ColorFormat::Rgba32f, 2).expect("float target");
+    // SAFETY: binds two live textures of this current context to units 0 and 1.
     unsafe {
         gl.active_texture(glow::TEXTURE0);
         gl.bind_texture(glow::TEXTURE_2D, Some(t_angles));

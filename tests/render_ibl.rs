@@ -38,10 +38,12 @@ use common::golden::{self, context};
 fn read_dfg(gl: &glow::Context, env: &Environment) -> Vec<[f32; 2]> {
     let n = (DFG_SIZE * DFG_SIZE) as usize;
     let mut px = vec![0f32; n * 2];
+    // SAFETY: `px` holds n RG float texels = n·8 bytes, the DFG texture's whole level 0
+    // (DFG_SIZE² texels; PACK_ALIGNMENT 4 divides the 8-byte rows), so the read stays in it.
     unsafe {
         gl.bind_texture(glow::TEXTURE_2D, Some(env.dfg));
         gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
-        let bytes = std::slice::from_raw_parts_mut(px.as_mut_ptr().cast::<u8>(), n * 8);
+        let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut px);
         gl.get_tex_image(
             glow::TEXTURE_2D,
             0,

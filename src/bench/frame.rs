@@ -324,9 +324,12 @@ impl Timer {
         unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
     }
     fn begin(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a live query of `gl` (made by `new`, deleted only by
+        // `destroy`), and this pass opens no other TIME_ELAPSED query.
         unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
     }
     fn end(&self, gl: &glow::Context) {
+        // SAFETY: closes the TIME_ELAPSED query `begin` opened on the same context.
         unsafe { gl.end_query(glow::TIME_ELAPSED) }
     }
     /// The elapsed time in ms (waits for the result).
@@ -345,6 +348,7 @@ impl Timer {
         ns as f64 * 1e-6
     }
     fn destroy(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a query of `gl`; the timer is not used after this.
         unsafe { gl.delete_query(self.0) }
     }
 }
@@ -440,6 +444,7 @@ fn render_phases(
             scene.render(gl, &pass, &target)?;
             target.finish(gl);
             timer.end(gl);
+            // SAFETY: glFinish takes no pointers; `gl` is the current context.
             unsafe { gl.finish() };
             let wall = t0.elapsed().as_secs_f64() * 1e3;
             let gl_ms = timer.ms(gl);

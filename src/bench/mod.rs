@@ -1,6 +1,7 @@
 //! Kernel benchmarks: time per Laplacian sub-step and per normals pass from CL profiling
 //! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
 //! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod e2e;
 pub mod frame;
@@ -83,6 +84,8 @@ pub struct KernelRecord {
 pub fn copy_bandwidth(ctx: &ClContext, bytes: usize, repeat: usize) -> Result<f64, ComputeError> {
     let words = bytes / 4;
     let flags = MemFlags::new().read_write();
+    // SAFETY: no host pointer is passed (`None`), so the buffers own their storage; `words`
+    // u32s of `ctx.context`, used only on its queue while `a` and `b` live.
     let (a, b) = unsafe {
         (
             core::create_buffer::<_, u32>(&ctx.context, flags, words, None)?,

@@ -88,7 +88,9 @@ fn gl_works(ctx: &HeadlessContext) -> String {
     // SAFETY: a VAO of the current context, deleted at once.
     match unsafe { gl.create_vertex_array() } {
         Ok(v) => {
+            // SAFETY: `v` was just made by this current context and is not used again.
             unsafe { gl.delete_vertex_array(v) };
+            // SAFETY: glGetError takes no arguments and only reads the context's error flag.
             match unsafe { gl.get_error() } {
                 glow::NO_ERROR => "ok".into(),
                 e => format!("glGetError 0x{e:04x}"),

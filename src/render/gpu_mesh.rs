@@ -112,19 +112,20 @@ impl GpuMesh {
         unsafe {
             let vao = gl.create_vertex_array()?;
             gl.bind_vertex_array(Some(vao));
-            let position_vbo = array_buffer(gl, bytes_of(&positions), glow::DYNAMIC_DRAW)?;
+            let position_vbo =
+                array_buffer(gl, bytemuck::cast_slice(&positions), glow::DYNAMIC_DRAW)?;
             attribute(gl, 0, 4);
-            let normal_vbo = array_buffer(gl, bytes_of(&normals4), glow::DYNAMIC_DRAW)?;
+            let normal_vbo = array_buffer(gl, bytemuck::cast_slice(&normals4), glow::DYNAMIC_DRAW)?;
             attribute(gl, 1, 4);
-            let uv_vbo = array_buffer(gl, bytes_of(&uvs), glow::STATIC_DRAW)?;
+            let uv_vbo = array_buffer(gl, bytemuck::cast_slice(&uvs), glow::STATIC_DRAW)?;
             attribute(gl, 2, 2);
-            let tangent_vbo = array_buffer(gl, bytes_of(&tangents), glow::STATIC_DRAW)?;
+            let tangent_vbo = array_buffer(gl, bytemuck::cast_slice(&tangents), glow::STATIC_DRAW)?;
             attribute(gl, 3, 4);
             let index_buffer = gl.create_buffer()?;
             gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
             gl.buffer_data_u8_slice(
                 glow::ELEMENT_ARRAY_BUFFER,
-                bytes_of(&indices),
+                bytemuck::cast_slice(&indices),
                 glow::STATIC_DRAW,
             );
             gl.bind_vertex_array(None);
@@ -213,7 +214,7 @@ impl GpuMesh {
             // Same triangles; the cache order's restarts follow the new (RCM) numbering, so
             // the draw also walks the vertex buffers in order (fetch locality).
             cache_order(&mut new, self.vertex_count);
-            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&new));
+            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytemuck::cast_slice(&new));
             gl.bind_vertex_array(None);
         }
         for (k, p) in self.position_of.iter_mut().enumerate() {
@@ -274,7 +275,11 @@ impl GpuMesh {
         // SAFETY: same size as the element buffer; reached through the VAO.
         unsafe {
             gl.bind_vertex_array(Some(self.vao));
-            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&mapped));
+            gl.buffer_sub_data_u8_slice(
+                glow::ELEMENT_ARRAY_BUFFER,
+                0,
+                bytemuck::cast_slice(&mapped),
+            );
             gl.bind_vertex_array(None);
         }
         Ok(())
@@ -416,7 +421,7 @@ fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4
         gl.buffer_sub_data_u8_slice(
             glow::ARRAY_BUFFER,
             (first * VEC4_BYTES) as i32,
-            bytes_of(data),
+            bytemuck::cast_slice(data),
         );
         gl.bind_buffer(glow::ARRAY_BUFFER, None);
     }
@@ -540,11 +545,6 @@ impl OrderStats {
             overfetch: f.overfetch as f64,
         }
     }
-}
-
-fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
-    // SAFETY: T is plain f32/u32 data without padding; u8 has alignment 1.
-    unsafe { std::slice::from_raw_parts(v.as_ptr().cast(), std::mem::size_of_val(v)) }
 }
 
 unsafe fn array_buffer(
