@@ -7,7 +7,7 @@ mod common;
 use pbrcl::mesh::reorder::{self, Order};
 use pbrcl::mesh::{generate, Mesh, RenderVertices, Topology};
 use pbrcl::platform::GlContext;
-use pbrcl::render::gpu_mesh::{cache_order, OrderStats};
+use pbrcl::render::gpu_mesh::{cache_order, GpuMeshError, OrderStats};
 
 use common::golden::{compare, MIN_FRACTION};
 
@@ -138,7 +138,14 @@ fn the_cache_order_leaves_the_image_unchanged() {
     assert_eq!(gpu.read_indices(gl), file_order);
     // Wrong indices are refused, not drawn.
     let e = gpu.set_uploaded_indices(gl, &file_order[3..]).unwrap_err();
-    assert!(e.contains("indices for an element buffer"), "{e}");
+    assert!(
+        matches!(e, GpuMeshError::IndexCount { given, .. } if given == file_order.len() - 3),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("indices for an element buffer"),
+        "{e}"
+    );
     let before = file_scene.render_to_image(gl, &pass, 320, 240, 4).unwrap();
     let differing = before
         .pixels()

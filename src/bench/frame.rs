@@ -403,7 +403,7 @@ fn render_phases(
     prov.gl_renderer = format!("{} ({})", ctx.info().renderer, ctx.backend());
     let gl = ctx.gl();
     let pass = PbrPass::new(gl)?;
-    let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
+    let mut gpu = GpuMesh::upload(gl, mesh)?;
     let settings = SmoothingSettings {
         method: TAUBIN,
         weights: args.weights,
@@ -417,8 +417,7 @@ fn render_phases(
             .context("the MeshSmoothing component")?;
     prov.backend = smoothing.backend().to_string();
     if args.index_order == IndexOrder::File {
-        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)
-            .map_err(anyhow::Error::msg)?;
+        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)?;
     }
     let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
@@ -429,8 +428,7 @@ fn render_phases(
         args.samples,
         ColorFormat::Rgba8,
         1,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {

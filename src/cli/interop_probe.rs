@@ -171,7 +171,6 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let mut alive: Vec<(String, MeshSmoothing, GpuMesh)> = Vec::new();
     for choice in [args.interop, InteropChoice::HostCopy] {
         let mut gpu = GpuMesh::upload(gl, &mesh)
-            .map_err(anyhow::Error::msg)
             .with_context(|| format!("uploading the mesh to GL for --interop {choice}"))?;
         let mut c = MeshSmoothing::new(&ctx, &mut gpu, &mesh, settings, choice, args.device)
             .with_context(|| format!("--interop {choice}"))?;
@@ -196,7 +195,6 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
 
     // The bare bracket, nothing between acquire and release.
     let mut gpu = GpuMesh::upload(gl, &mesh)
-        .map_err(anyhow::Error::msg)
         .context("uploading the mesh to GL for the bare acquire/release cycles")?;
     let (mut backend, _) = interop::create(args.interop, &ctx, args.device, &mut gpu)?;
     let mut cycle = Vec::with_capacity(args.cycles);

@@ -246,7 +246,7 @@ fn parse_chunk_into(
                 let p = parse_floats::<3>(&mut words).map_err(|bad| {
                     err(
                         line_no,
-                        format!("vertex position {bad:?} is not a finite number"),
+                        format!("vertex position {bad} is not a finite number"),
                         "a `v` line needs three finite numbers: `v x y z`",
                     )
                 })?;
@@ -270,7 +270,7 @@ fn parse_chunk_into(
                     Err(bad) => {
                         return Err(err(
                             line_no,
-                            format!("texture coordinate {bad:?} is not a finite number"),
+                            format!("texture coordinate {bad} is not a finite number"),
                             "a `vt` line needs finite numbers: `vt u v`",
                         ))
                     }
@@ -366,12 +366,12 @@ fn parse_chunk_into(
 
 /// A face index within a chunk: positive → (0-based, None); negative → (0, Some(r)) with `r`
 /// relative to the chunk's first element (`defined` are defined in the chunk so far).
-fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), String> {
+fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), BadIndex> {
     let i: i64 = word
         .parse()
-        .map_err(|_| format!("`{word}` is not an integer"))?;
+        .map_err(|_| BadIndex::NotInteger(word.to_string()))?;
     if i == 0 {
-        return Err("index 0 (OBJ indices start at 1)".into());
+        return Err(BadIndex::Zero);
     }
     if i < 0 {
         return Ok((0, Some(defined as i64 + i)));
@@ -380,7 +380,18 @@ fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), String>
         .ok()
         .filter(|&z| z != u32::MAX)
         .map(|z| (z, None))
-        .ok_or_else(|| format!("index {i} is too large"))
+        .ok_or(BadIndex::TooLarge(i))
+}
+
+/// Why a face corner's index is unusable; the caller adds the line and the fix.
+#[derive(Debug, thiserror::Error)]
+enum BadIndex {
+    #[error("`{0}` is not an integer")]
+    NotInteger(String),
+    #[error("index 0 (OBJ indices start at 1)")]
+    Zero,
+    #[error("index {0} is too large")]
+    TooLarge(i64),
 }
 
 /// The file so far: chunks merged in order.
@@ -574,17 +585,26 @@ fn looks_like_utf16(line: &[u8]) -> bool {
 /// Parses exactly `N` leading finite floats; on failure returns the offending word.
 fn parse_floats<const N: usize>(
     words: &mut std::str::SplitAsciiWhitespace,
-) -> Result<[f64; N], String> {
+) -> Result<[f64; N], BadFloat> {
     let mut out = [0.0; N];
     for slot in out.iter_mut() {
-        let w = words.next().ok_or_else(|| "(missing)".to_string())?;
-        let x: f64 = w.parse().map_err(|_| w.to_string())?;
+        let w = words.next().ok_or(BadFloat::Missing)?;
+        let x: f64 = w.parse().map_err(|_| BadFloat::Word(w.to_string()))?;
         if !x.is_finite() {
-            return Err(w.to_string());
+            return Err(BadFloat::Word(w.to_string()));
         }
         *slot = x;
     }
     Ok(out)
+}
+
+/// The word that is not a finite float (quoted, as messages show it), or none at all.
+#[derive(Debug, thiserror::Error)]
+enum BadFloat {
+    #[error("\"(missing)\"")]
+    Missing,
+    #[error("{0:?}")]
+    Word(String),
 }
 
 /// The material a mesh uses: the `usemtl` one, else the MTL's first. A broken MTL is a
@@ -620,21 +640,27 @@ fn load_material(lib: &Path, usemtl: Option<&str>) -> Option<MtlMaterial> {
 
 /// Reads a material library, capped at [`MAX_LINE_BYTES`] in all (so at most that per line,
 /// as OBJ lines are): `mtllib /dev/zero` or a runaway file is refused, not buffered.
-fn read_mtl(lib: &Path) -> Result<Vec<tobj::Material>, String> {
-    let file = File::open(lib).map_err(|e| e.to_string())?;
+fn read_mtl(lib: &Path) -> Result<Vec<tobj::Material>, MtlError> {
+    let file = File::open(lib)?;
     let mut bytes = Vec::new();
-    file.take(MAX_LINE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| e.to_string())?;
+    file.take(MAX_LINE_BYTES + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > MAX_LINE_BYTES {
-        return Err(format!(
-            "it is longer than {} MiB, which no material library needs",
-            MAX_LINE_BYTES >> 20
-        ));
+        return Err(MtlError::TooLong {
+            limit_mib: MAX_LINE_BYTES >> 20,
+        });
     }
-    tobj::load_mtl_buf(&mut &bytes[..])
-        .map(|(m, _)| m)
-        .map_err(|e| e.to_string())
+    Ok(tobj::load_mtl_buf(&mut &bytes[..])?.0)
+}
+
+/// Why a material library was not loaded (a warning: the mesh loads without it).
+#[derive(Debug, thiserror::Error)]
+enum MtlError {
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("it is longer than {limit_mib} MiB, which no material library needs")]
+    TooLong { limit_mib: u64 },
+    #[error("{0}")]
+    Parse(#[from] tobj::LoadError),
 }
 
 /// A progress bar that appears only once a load has taken over a second.
@@ -690,6 +716,33 @@ mod tests {
 
     fn parse_str(s: &str) -> Result<Mesh, MeshError> {
         parse(&mut s.as_bytes(), Path::new("t.obj"), None)
+    }
+
+    /// The helpers' typed errors print what the messages always said.
+    #[test]
+    fn bad_words_read_as_before() {
+        assert_eq!(
+            chunk_index("x", 0).unwrap_err().to_string(),
+            "`x` is not an integer"
+        );
+        assert_eq!(
+            chunk_index("0", 0).unwrap_err().to_string(),
+            "index 0 (OBJ indices start at 1)"
+        );
+        assert_eq!(
+            chunk_index("4294967297", 0).unwrap_err().to_string(),
+            "index 4294967297 is too large"
+        );
+        let e = parse_str("v 1 nan 0\n").unwrap_err();
+        assert!(e.message.contains("vertex position \"nan\" is not"), "{e}");
+        let e = parse_str("v 1 2\n").unwrap_err();
+        assert!(
+            e.message.contains("vertex position \"(missing)\" is not"),
+            "{e}"
+        );
+        let e = parse_str("v 0 0 0\nf 1 0 1\n").unwrap_err();
+        assert_eq!(e.line, Some(2));
+        assert!(e.message.contains("`0`: index 0 (OBJ"), "{e}");
     }
 
     #[test]

@@ -105,11 +105,24 @@ impl SourceMap {
     }
 }
 
+/// An `#include` that cannot be expanded, named by the including file and line.
+#[derive(Debug, thiserror::Error)]
+pub enum IncludeError {
+    #[error("{file}: #include nested too deep")]
+    TooDeep { file: String },
+    #[error("glsl/{file}:{line}: #include \"{name}\": no such file in glsl/")]
+    Missing {
+        file: String,
+        line: usize,
+        name: String,
+    },
+}
+
 /// Expands `#include "x.glsl"` (one level deep is all the shaders need, but nesting works)
 /// from the embedded files, and puts [`DEFINES`] after the top file's `#version` line (a
 /// `#line` directive keeps the driver's line numbers those of the file). An unknown include
 /// is an error naming the including line.
-pub fn preprocess(source: &ShaderSource) -> Result<(String, SourceMap), String> {
+pub fn preprocess(source: &ShaderSource) -> Result<(String, SourceMap), IncludeError> {
     let mut map = SourceMap {
         files: vec![source.name.clone()],
     };
@@ -124,20 +137,20 @@ fn expand(
     map: &mut SourceMap,
     out: &mut String,
     depth: usize,
-) -> Result<(), String> {
+) -> Result<(), IncludeError> {
     if depth > 8 {
-        return Err(format!("{}: #include nested too deep", map.files[index]));
+        return Err(IncludeError::TooDeep {
+            file: map.files[index].clone(),
+        });
     }
     for (i, line) in text.lines().enumerate() {
         let trimmed = line.trim_start();
         if let Some(rest) = trimmed.strip_prefix("#include") {
             let name = rest.trim().trim_matches('"');
-            let body = embedded(name).ok_or_else(|| {
-                format!(
-                    "glsl/{}:{}: #include \"{name}\": no such file in glsl/",
-                    map.files[index],
-                    i + 1
-                )
+            let body = embedded(name).ok_or_else(|| IncludeError::Missing {
+                file: map.files[index].clone(),
+                line: i + 1,
+                name: name.to_string(),
             })?;
             let child = map.files.len();
             map.files.push(name.to_string());
@@ -208,5 +221,27 @@ fn parse_location(t: &str) -> Option<(usize, usize, &str)> {
         Some((string, line, after))
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unknown_include_names_the_including_file_and_line() {
+        let src = ShaderSource {
+            name: "probe.frag".into(),
+            text: "#version 450 core\n\n#include \"nope.glsl\"\n".into(),
+        };
+        let e = preprocess(&src).unwrap_err();
+        assert!(
+            matches!(&e, IncludeError::Missing { file, line: 3, name } if file == "probe.frag" && name == "nope.glsl"),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "glsl/probe.frag:3: #include \"nope.glsl\": no such file in glsl/"
+        );
     }
 }

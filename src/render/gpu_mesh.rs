@@ -52,10 +52,34 @@ pub struct GpuMesh {
     pub diagonal: f64,
 }
 
+/// Why a mesh could not be uploaded or its buffers changed: the sizes that disagree, or
+/// the GL object the driver would not create.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuMeshError {
+    #[error("{normals} normals for {positions} positions")]
+    NormalCount { normals: usize, positions: usize },
+    #[error("a permutation of {len} vertices for {welded} welded positions")]
+    PermutationLength { len: usize, welded: usize },
+    #[error("{given} indices for an element buffer of {count}")]
+    IndexCount { given: usize, count: usize },
+    #[error("index {index} past the {vertices} vertices")]
+    IndexRange { index: u32, vertices: usize },
+    /// glow's message.
+    #[error("{0}")]
+    Gl(String),
+}
+
+impl From<String> for GpuMeshError {
+    /// glow's `create_*` calls fail with a `String`.
+    fn from(message: String) -> Self {
+        GpuMeshError::Gl(message)
+    }
+}
+
 impl GpuMesh {
     /// Builds render vertices, area-weighted vertex normals (the float64 reference), tangents
     /// from the UVs, and uploads all of it.
-    pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, String> {
+    pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, GpuMeshError> {
         let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
         let normals = reference::vertex_normals(
             &mesh.positions,
@@ -71,13 +95,12 @@ impl GpuMesh {
         gl: &glow::Context,
         mesh: &Mesh,
         normals: &[[f64; 3]],
-    ) -> Result<GpuMesh, String> {
+    ) -> Result<GpuMesh, GpuMeshError> {
         if normals.len() != mesh.positions.len() {
-            return Err(format!(
-                "{} normals for {} positions",
-                normals.len(),
-                mesh.positions.len()
-            ));
+            return Err(GpuMeshError::NormalCount {
+                normals: normals.len(),
+                positions: mesh.positions.len(),
+            });
         }
         let rv = RenderVertices::build(mesh);
         let centre = DVec3::from(mesh.centre());
@@ -158,13 +181,13 @@ impl GpuMesh {
         &mut self,
         gl: &glow::Context,
         perm: &Permutation,
-    ) -> Result<(), String> {
+    ) -> Result<(), GpuMeshError> {
         let n = self.welded_count;
         if perm.len() != n {
-            return Err(format!(
-                "a permutation of {} vertices for {n} welded positions",
-                perm.len()
-            ));
+            return Err(GpuMeshError::PermutationLength {
+                len: perm.len(),
+                welded: n,
+            });
         }
         // Slot k < n takes slot new_to_old[k]; seam copies stay.
         let source = |k: usize| {
@@ -253,13 +276,12 @@ impl GpuMesh {
         &mut self,
         gl: &glow::Context,
         indices: &[u32],
-    ) -> Result<(), String> {
+    ) -> Result<(), GpuMeshError> {
         if indices.len() != self.index_count {
-            return Err(format!(
-                "{} indices for an element buffer of {}",
-                indices.len(),
-                self.index_count
-            ));
+            return Err(GpuMeshError::IndexCount {
+                given: indices.len(),
+                count: self.index_count,
+            });
         }
         let mut slot_of = vec![0u32; self.vertex_count];
         for r in 0..self.vertex_count {
@@ -269,7 +291,12 @@ impl GpuMesh {
         for &i in indices {
             match slot_of.get(i as usize) {
                 Some(&s) => mapped.push(s),
-                None => return Err(format!("index {i} past the {} vertices", self.vertex_count)),
+                None => {
+                    return Err(GpuMeshError::IndexRange {
+                        index: i,
+                        vertices: self.vertex_count,
+                    })
+                }
             }
         }
         // SAFETY: same size as the element buffer; reached through the VAO.
@@ -551,7 +578,7 @@ unsafe fn array_buffer(
     gl: &glow::Context,
     data: &[u8],
     usage: u32,
-) -> Result<glow::Buffer, String> {
+) -> Result<glow::Buffer, GpuMeshError> {
     let b = gl.create_buffer()?;
     gl.bind_buffer(glow::ARRAY_BUFFER, Some(b));
     gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, data, usage);

@@ -243,7 +243,7 @@ unsafe fn compile(
     kind: u32,
     stage: &'static str,
 ) -> Result<(glow::Shader, String), ShaderError> {
-    let (text, map) = preprocess(src).map_err(ShaderError::Include)?;
+    let (text, map) = preprocess(src).map_err(|e| ShaderError::Include(e.to_string()))?;
     let shader = gl.create_shader(kind).map_err(ShaderError::Gl)?;
     gl.shader_source(shader, &text);
     gl.compile_shader(shader);

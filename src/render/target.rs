@@ -21,6 +21,60 @@ impl ColorFormat {
     }
 }
 
+/// Why a frame size or a framebuffer cannot be had on this GL. The CLI adds the fix in
+/// terms of its flags where the size came from one (`--width`, `--samples`).
+#[derive(Debug, thiserror::Error)]
+pub enum TargetError {
+    #[error(
+        "{width}×{height} px: this GL allows 1 to {} px wide and 1 to {} px high \
+         (GL_MAX_RENDERBUFFER_SIZE {}, GL_MAX_TEXTURE_SIZE {}, GL_MAX_VIEWPORT_DIMS {}×{})",
+        limits.max_size().0,
+        limits.max_size().1,
+        limits.max_renderbuffer_size,
+        limits.max_texture_size,
+        limits.max_viewport_dims.0,
+        limits.max_viewport_dims.1
+    )]
+    Size {
+        width: u32,
+        height: u32,
+        limits: SizeLimits,
+    },
+    #[error("{samples} MSAA samples: this GL allows 1 (off) to {max} (GL_MAX_SAMPLES)")]
+    Samples { samples: u32, max: u32 },
+    #[error("framebuffer size {width}×{height}: both must be at least 1")]
+    Empty { width: u32, height: u32 },
+    /// The driver refused the storage: `bytes` in all (see [`incomplete`]).
+    #[error(
+        "{what} of {width}×{height} px with {samples} sample(s) is incomplete (status \
+         0x{status:x}{}): it needs about {:.1} GiB, more than the driver gives one buffer \
+         or has free\n  fix: render smaller (--width, --height) or with fewer --samples",
+        if *out_of_memory { ", GL_OUT_OF_MEMORY" } else { "" },
+        *bytes as f64 / (1u64 << 30) as f64
+    )]
+    Incomplete {
+        what: String,
+        width: u32,
+        height: u32,
+        samples: u32,
+        status: u32,
+        out_of_memory: bool,
+        bytes: u64,
+    },
+    /// A GL object the driver would not create (glow's message).
+    #[error("{0}")]
+    Gl(String),
+    #[error("no depth buffer")]
+    NoDepth,
+}
+
+impl From<String> for TargetError {
+    /// glow's `create_*` calls fail with a `String`.
+    fn from(message: String) -> Self {
+        TargetError::Gl(message)
+    }
+}
+
 /// What this GL context allows a frame: the renderer draws into renderbuffers and the
 /// post pass's HDR texture through a viewport, so all four limits apply.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,57 +111,62 @@ impl SizeLimits {
     }
 
     /// `width`×`height` against [`SizeLimits::max_size`]; the message names the limits.
-    pub fn check_size(&self, width: u32, height: u32) -> Result<(), String> {
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), TargetError> {
         let (mw, mh) = self.max_size();
         if (1..=mw).contains(&width) && (1..=mh).contains(&height) {
             return Ok(());
         }
-        Err(format!(
-            "{width}×{height} px: this GL allows 1 to {mw} px wide and 1 to {mh} px high \
-             (GL_MAX_RENDERBUFFER_SIZE {}, GL_MAX_TEXTURE_SIZE {}, GL_MAX_VIEWPORT_DIMS {}×{})",
-            self.max_renderbuffer_size,
-            self.max_texture_size,
-            self.max_viewport_dims.0,
-            self.max_viewport_dims.1
-        ))
+        Err(TargetError::Size {
+            width,
+            height,
+            limits: *self,
+        })
     }
 
     /// `samples` (1 = no MSAA) against GL_MAX_SAMPLES.
-    pub fn check_samples(&self, samples: u32) -> Result<(), String> {
+    pub fn check_samples(&self, samples: u32) -> Result<(), TargetError> {
         if (1..=self.max_samples).contains(&samples) {
             return Ok(());
         }
-        Err(format!(
-            "{samples} MSAA samples: this GL allows 1 (off) to {} (GL_MAX_SAMPLES)",
-            self.max_samples
-        ))
+        Err(TargetError::Samples {
+            samples,
+            max: self.max_samples,
+        })
     }
 }
 
 /// Why a framebuffer could not be completed, in terms a user can act on: its size, the
 /// memory it needs, and the GL error (an allocation the driver refused gives
 /// GL_FRAMEBUFFER_INCOMPLETE_ATTACHMENT, 0x8cd6, and often GL_OUT_OF_MEMORY).
-pub fn incomplete_message(
+pub fn incomplete(
     gl: &glow::Context,
     what: &str,
     status: u32,
     (width, height, samples): (u32, u32, u32),
     bytes_per_sample: u64,
-) -> String {
+) -> TargetError {
     // SAFETY: a plain query on the current context.
     let error = unsafe { gl.get_error() };
-    let oom = if error == glow::OUT_OF_MEMORY {
-        ", GL_OUT_OF_MEMORY"
-    } else {
-        ""
-    };
-    let bytes = width as u64 * height as u64 * samples.max(1) as u64 * bytes_per_sample;
-    format!(
-        "{what} of {width}×{height} px with {samples} sample(s) is incomplete (status \
-         0x{status:x}{oom}): it needs about {:.1} GiB, more than the driver gives one buffer \
-         or has free\n  fix: render smaller (--width, --height) or with fewer --samples",
-        bytes as f64 / (1u64 << 30) as f64
-    )
+    TargetError::Incomplete {
+        what: what.to_string(),
+        width,
+        height,
+        samples,
+        status,
+        out_of_memory: error == glow::OUT_OF_MEMORY,
+        bytes: width as u64 * height as u64 * samples.max(1) as u64 * bytes_per_sample,
+    }
+}
+
+/// [`incomplete`] as text (for errors that carry a message).
+pub fn incomplete_message(
+    gl: &glow::Context,
+    what: &str,
+    status: u32,
+    size: (u32, u32, u32),
+    bytes_per_sample: u64,
+) -> String {
+    incomplete(gl, what, status, size, bytes_per_sample).to_string()
 }
 
 /// An offscreen framebuffer: colour attachments plus depth. With `samples > 1` it draws into
@@ -172,11 +231,9 @@ impl Framebuffer {
         samples: u32,
         format: ColorFormat,
         attachments: usize,
-    ) -> Result<Framebuffer, String> {
+    ) -> Result<Framebuffer, TargetError> {
         if width == 0 || height == 0 {
-            return Err(format!(
-                "framebuffer size {width}×{height}: both must be at least 1"
-            ));
+            return Err(TargetError::Empty { width, height });
         }
         let limits = SizeLimits::query(gl);
         limits.check_size(width, height)?;
@@ -195,7 +252,7 @@ impl Framebuffer {
             } else {
                 None
             };
-            let depth = depth.ok_or("no depth buffer")?;
+            let depth = depth.ok_or(TargetError::NoDepth)?;
             gl.bind_framebuffer(glow::FRAMEBUFFER, None);
             Ok(Framebuffer {
                 width,
@@ -333,10 +390,10 @@ unsafe fn make_fbo(
     format: ColorFormat,
     attachments: usize,
     with_depth: bool,
-) -> Result<FboParts, String> {
+) -> Result<FboParts, TargetError> {
     let fbo = gl.create_framebuffer()?;
     gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
-    let storage = |internal: u32| -> Result<glow::Renderbuffer, String> {
+    let storage = |internal: u32| -> Result<glow::Renderbuffer, TargetError> {
         let rb = gl.create_renderbuffer()?;
         gl.bind_renderbuffer(glow::RENDERBUFFER, Some(rb));
         if samples > 1 {
@@ -387,7 +444,7 @@ unsafe fn make_fbo(
             ColorFormat::Rgba32f => 16,
         } * attachments as u64;
         let depth = if with_depth { 4 } else { 0 };
-        return Err(incomplete_message(
+        return Err(incomplete(
             gl,
             "the framebuffer",
             status,

@@ -332,8 +332,8 @@ impl Running {
                 c.running = !c.running;
                 Ok(())
             }
-            Action::Taubin => c.set_kind(MethodKind::Taubin),
-            Action::Gaussian => c.set_kind(MethodKind::Gaussian),
+            Action::Taubin => c.set_kind(MethodKind::Taubin).map_err(|e| e.to_string()),
+            Action::Gaussian => c.set_kind(MethodKind::Gaussian).map_err(|e| e.to_string()),
             Action::MoreIterations => {
                 c.step_iterations(true);
                 Ok(())
@@ -342,10 +342,10 @@ impl Running {
                 c.step_iterations(false);
                 Ok(())
             }
-            Action::LambdaDown => c.step_lambda(-1),
-            Action::LambdaUp => c.step_lambda(1),
-            Action::MuDown => c.step_mu(-1),
-            Action::MuUp => c.step_mu(1),
+            Action::LambdaDown => c.step_lambda(-1).map_err(|e| e.to_string()),
+            Action::LambdaUp => c.step_lambda(1).map_err(|e| e.to_string()),
+            Action::MuDown => c.step_mu(-1).map_err(|e| e.to_string()),
+            Action::MuUp => c.step_mu(1).map_err(|e| e.to_string()),
             Action::ResetMesh => self
                 .smoothing
                 .reset(&mut self.scene)

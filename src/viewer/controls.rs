@@ -2,8 +2,21 @@
 //! 0 < λ < −μ, or that the transfer function predicts to diverge on this mesh
 //! (`stability::check`), is refused with the reason instead of reaching the kernels.
 
-use crate::params::Method;
-use crate::stability;
+use crate::params::{Method, ParamError};
+use crate::stability::{self, StabilityError};
+
+/// Why a key's change was refused; the viewer shows it in the title bar.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// The change breaks 0 < λ < −μ (or another rule of the method).
+    #[error(transparent)]
+    Invalid(#[from] ParamError),
+    /// The transfer function predicts the change to diverge on this mesh.
+    #[error(transparent)]
+    Unstable(#[from] StabilityError),
+    #[error("μ only applies to Taubin (press T)")]
+    MuIsTaubinOnly,
+}
 
 /// Which method the keys selected; λ and μ are kept for both so T/G round-trips.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,11 +67,9 @@ impl SmoothingControls {
 
     /// The current method against the mesh's k_max: `Err` with the prediction when it
     /// diverges (or amplifies every frequency), `Ok(None)` when k_max is unknown.
-    pub fn stability(&self) -> Result<Option<stability::Prediction>, String> {
+    pub fn stability(&self) -> Result<Option<stability::Prediction>, StabilityError> {
         match self.k_max {
-            Some(k) => stability::check(self.method(), k)
-                .map(Some)
-                .map_err(|e| e.to_string()),
+            Some(k) => stability::check(self.method(), k).map(Some),
             None => Ok(None),
         }
     }
@@ -76,19 +87,19 @@ impl SmoothingControls {
     }
 
     /// Switches method; Taubin refuses if the current λ, μ don't satisfy 0 < λ < −μ.
-    pub fn set_kind(&mut self, kind: MethodKind) -> Result<(), String> {
+    pub fn set_kind(&mut self, kind: MethodKind) -> Result<(), ControlError> {
         self.try_change(|c| c.kind = kind)
     }
 
     /// Moves λ by `steps` × [`STEP`].
-    pub fn step_lambda(&mut self, steps: i32) -> Result<(), String> {
+    pub fn step_lambda(&mut self, steps: i32) -> Result<(), ControlError> {
         self.try_change(|c| c.lambda = round(c.lambda + steps as f64 * STEP))
     }
 
     /// Moves μ by `steps` × [`STEP`] (negative steps make it more negative); Taubin only.
-    pub fn step_mu(&mut self, steps: i32) -> Result<(), String> {
+    pub fn step_mu(&mut self, steps: i32) -> Result<(), ControlError> {
         if self.kind == MethodKind::Gaussian {
-            return Err("μ only applies to Taubin (press T)".into());
+            return Err(ControlError::MuIsTaubinOnly);
         }
         self.try_change(|c| c.mu = round(c.mu + steps as f64 * STEP))
     }
@@ -104,13 +115,13 @@ impl SmoothingControls {
     }
 
     /// Applies `f` to a copy and keeps it only if the method it gives is valid.
-    fn try_change(&mut self, f: impl FnOnce(&mut SmoothingControls)) -> Result<(), String> {
+    fn try_change(&mut self, f: impl FnOnce(&mut SmoothingControls)) -> Result<(), ControlError> {
         let mut next = *self;
         f(&mut next);
-        next.method().validate().map_err(|e| e.to_string())?;
+        next.method().validate()?;
         if let Err(e) = next.stability() {
             if !next.force {
-                return Err(e);
+                return Err(e.into());
             }
             log::warn!("--force: {e}");
         }
@@ -159,7 +170,8 @@ mod tests {
         assert!(c.step_lambda(2).is_ok());
         assert_eq!(c.lambda, 0.52);
         let err = c.step_lambda(1).unwrap_err();
-        assert!(err.contains("must exceed"), "{err}");
+        assert!(matches!(err, ControlError::Invalid(_)), "{err:?}");
+        assert!(err.to_string().contains("must exceed"), "{err}");
         assert_eq!(c.lambda, 0.52);
         assert!(c.step_mu(-3).is_ok());
         assert_eq!(c.mu, -0.56);
@@ -174,7 +186,7 @@ mod tests {
         let mut c = controls();
         c.set_kind(MethodKind::Gaussian).unwrap();
         assert!(matches!(c.method(), Method::Gaussian { lambda } if lambda == 0.5));
-        assert!(c.step_mu(-1).is_err());
+        assert!(matches!(c.step_mu(-1), Err(ControlError::MuIsTaubinOnly)));
         c.step_lambda(20).unwrap();
         assert!(c.set_kind(MethodKind::Taubin).is_err());
         assert_eq!(c.kind, MethodKind::Gaussian);
@@ -191,7 +203,11 @@ mod tests {
         assert!(c.stability().unwrap().is_some());
         c.step_mu(-47).unwrap(); // μ = −1.0: f(2) = 0 · 3 = 0, still stable
         let err = c.step_lambda(49).unwrap_err(); // λ = 0.99 would diverge
-        assert!(err.contains("diverges"), "{err}");
+        assert!(
+            matches!(err, ControlError::Unstable(StabilityError::Diverges(_))),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("diverges"), "{err}");
         assert_eq!(c.lambda, 0.5);
         c.force = true;
         c.step_lambda(49).unwrap();

@@ -19,7 +19,7 @@ use std::path::PathBuf;
 
 use winit::event_loop::EventLoop;
 
-pub use controls::{MethodKind, SmoothingControls};
+pub use controls::{ControlError, MethodKind, SmoothingControls};
 pub use smoothing::SmoothingSetup;
 
 /// The message for a machine without a display server.
