@@ -5,42 +5,12 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use common::cli::{assert_clean_failure, pbrcl, pbrcl_env, stderr};
 use pbrcl::compute::smoother::{ClContext, Kernels};
 use pbrcl::compute::{ComputeError, Precision, Smoother};
 use pbrcl::mesh::{generate, Topology};
 use pbrcl::params::{NormalWeighting, Weights};
-
-fn pbrcl_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_pbrcl"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().expect("run pbrcl")
-}
-
-fn pbrcl(args: &[&str]) -> Output {
-    pbrcl_env(args, &[])
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Non-zero exit, the message names `what` and says `fix:`, no panic.
-fn assert_clean_failure(o: &Output, what: &str) {
-    let err = stderr(o);
-    println!("--- {what}\n{}", err.trim());
-    assert!(!o.status.success(), "should fail: {err}");
-    assert!(err.contains(what), "message should name {what:?}: {err}");
-    assert!(
-        err.contains("fix:"),
-        "message should say how to fix it: {err}"
-    );
-    assert!(!err.contains("panicked"), "must not panic: {err}");
-}
 
 /// Runs `pbrcl smooth <input> -o <dir>/out.obj …` expecting a clean failure naming `what`,
 /// and checks that nothing was written.
@@ -56,7 +26,7 @@ fn smooth_fails(dir: &Path, input: &Path, extra: &[&str], what: &str) {
     ];
     args.extend_from_slice(extra);
     let o = pbrcl(&args);
-    assert_clean_failure(&o, what);
+    assert_clean_failure(&o, &[what]);
     assert_nothing_written(dir, &out);
 }
 
@@ -368,7 +338,7 @@ fn bad_parameters_fail_with_the_value_and_the_fix() {
         a.push(out.to_str().unwrap());
         a.extend(args);
         let o = pbrcl(&a);
-        assert_clean_failure(&o, what);
+        assert_clean_failure(&o, &[what]);
         assert_nothing_written(dir.path(), &out);
     }
     // Values clap itself rejects: non-zero exit naming the value, no panic.
@@ -388,9 +358,9 @@ fn bad_parameters_fail_with_the_value_and_the_fix() {
     }
     // NaN in the other commands' float flags too.
     let o = pbrcl(&["stability", i, "--device", "cpu", "--lambda", "nan"]);
-    assert_clean_failure(&o, "λ = NaN");
+    assert_clean_failure(&o, &["λ = NaN"]);
     let o = pbrcl(&["soak", i, "--device", "pocl", "--mu", "NaN", "-n", "10"]);
-    assert_clean_failure(&o, "not a finite number");
+    assert_clean_failure(&o, &["not a finite number"]);
 }
 
 #[test]
@@ -426,7 +396,7 @@ fn force_runs_a_refused_method_and_never_writes_non_finite_output() {
     // Enough to overflow float32: refused after the run, nothing written.
     let a = args("2000");
     let o = pbrcl(&a.iter().map(String::as_str).collect::<Vec<_>>());
-    assert_clean_failure(&o, "non-finite");
+    assert_clean_failure(&o, &["non-finite"]);
     assert_nothing_written(dir.path(), &out);
 }
 
@@ -515,7 +485,7 @@ fn a_mesh_larger_than_the_device_allows_is_refused_before_allocating() {
         ],
         &[("PBRCL_FAKE_MAX_ALLOC_BYTES", "10000")],
     );
-    assert_clean_failure(&o, "allows 10000");
+    assert_clean_failure(&o, &["allows 10000"]);
     assert!(stderr(&o).contains("bytes"));
     assert_nothing_written(dir.path(), &out);
 }
@@ -533,7 +503,7 @@ fn no_opencl_platform_names_the_package() {
         &["smooth", "--device", "pocl", "-n", "1"],
         &[("OCL_ICD_VENDORS", empty.path().to_str().unwrap())],
     );
-    assert_clean_failure(&o, "pocl-opencl-icd");
+    assert_clean_failure(&o, &["pocl-opencl-icd"]);
     // `--device auto` falls back to the float64 reference instead of failing.
     let o = pbrcl_env(
         &["smooth", "-n", "1"],

@@ -85,7 +85,7 @@ fn reference_for(
 fn every_layout_and_order_matches_the_float64_reference() {
     let ctx = ClContext::new(&common::pocl()).unwrap();
     for name in ["bunny.obj", "dragon_23k.obj"] {
-        let mesh = Mesh::load(&common::asset(name)).unwrap();
+        let mesh = common::load_asset(name);
         let r = reference_for(&mesh, Weights::Uniform, NormalWeighting::Area, 100);
         // The reference really moved the mesh: a variant that wrote nothing would fail.
         let moved = common::max_deviation(&r.positions, &mesh.positions) / mesh.diagonal();
@@ -116,7 +116,7 @@ fn every_layout_and_order_matches_the_float64_reference() {
 #[test]
 fn work_group_sizes_and_normal_weightings_match() {
     let ctx = ClContext::new(&common::pocl()).unwrap();
-    let mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let mesh = common::load_asset("dragon_5k.obj");
     for nw in [
         NormalWeighting::Area,
         NormalWeighting::Uniform,
@@ -146,7 +146,7 @@ fn work_group_sizes_and_normal_weightings_match() {
 #[test]
 fn float64_and_distance_weights_in_the_ring_layout() {
     let ctx = ClContext::new(&common::pocl()).unwrap();
-    let mesh = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let mesh = common::load_asset("bunny.obj");
     let r = reference_for(&mesh, Weights::Distance, NormalWeighting::Area, 100);
     for (precision, tol_p, tol_n) in [(Precision::F32, 1e-6, 1e-4), (Precision::F64, 1e-12, 1e-8)] {
         let v = Variant {
@@ -167,7 +167,7 @@ fn the_ring_layout_handles_boundaries_and_non_manifold_vertices() {
     // The bunny is open (holes at the base); add a second fan glued at one vertex and a
     // degenerate face so the irregular list is exercised.
     let ctx = ClContext::new(&common::pocl()).unwrap();
-    let mut mesh = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let mut mesh = common::load_asset("bunny.obj");
     let n = mesh.positions.len() as u32;
     let p0 = mesh.positions[0];
     mesh.positions.push([p0[0] + 0.01, p0[1], p0[2]]);

@@ -3,14 +3,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn pbrcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(args)
-        .output()
-        .expect("run pbrcl")
-}
+use common::cli::{assert_clean_failure, pbrcl};
 
 fn v_lines(path: &Path) -> Vec<[f64; 3]> {
     std::fs::read_to_string(path)
@@ -22,19 +16,6 @@ fn v_lines(path: &Path) -> Vec<[f64; 3]> {
             [v[0], v[1], v[2]]
         })
         .collect()
-}
-
-/// A failure a user can act on: non-zero exit, a message naming `what`, a fix, no panic.
-fn assert_clean_failure(out: &Output, what: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    println!("{}", err.trim());
-    assert!(!out.status.success(), "should fail: {err}");
-    assert!(err.contains(what), "message should name {what:?}: {err}");
-    assert!(
-        err.contains("fix:"),
-        "message should say how to fix it: {err}"
-    );
-    assert!(!err.contains("panicked"), "must not panic: {err}");
 }
 
 #[test]
@@ -83,17 +64,17 @@ fn smooth_keeps_vertex_count_and_order() {
 fn bad_paths_and_malformed_files_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let o = pbrcl(&["smooth", "/no/such/mesh.obj"]);
-    assert_clean_failure(&o, "/no/such/mesh.obj");
+    assert_clean_failure(&o, &["/no/such/mesh.obj"]);
 
     let bad = dir.path().join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
     let o = pbrcl(&["smooth", bad.to_str().unwrap()]);
-    assert_clean_failure(&o, "bad.obj:4");
+    assert_clean_failure(&o, &["bad.obj:4"]);
 
     let out = dir.path().join("none.obj");
     std::fs::write(&bad, "v 0 0 nan\n").unwrap();
     let o = pbrcl(&["smooth", bad.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    assert_clean_failure(&o, "bad.obj:1");
+    assert_clean_failure(&o, &["bad.obj:1"]);
     assert!(!out.exists(), "no output may be left after a failure");
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
@@ -102,7 +83,7 @@ fn bad_paths_and_malformed_files_fail_cleanly() {
     );
 
     let o = pbrcl(&["smooth", "-o", "/nonexistent-dir/out.obj"]);
-    assert_clean_failure(&o, "/nonexistent-dir/out.obj");
+    assert_clean_failure(&o, &["/nonexistent-dir/out.obj"]);
 }
 
 #[test]
@@ -145,7 +126,7 @@ fn smooth_layouts_agree_vertex_by_vertex_and_pinning_picks_csr() {
         "--layout",
         "ring",
     ]);
-    assert_clean_failure(&o, "--layout ring");
+    assert_clean_failure(&o, &["--layout ring"]);
 }
 
 #[test]
@@ -174,8 +155,8 @@ fn ply_inputs_load_and_a_truncated_one_fails_cleanly() {
     let cut = dir.path().join("cut.ply");
     std::fs::write(&cut, format!("{header}{}", &body[..40])).unwrap();
     let o = pbrcl(&["smooth", cut.to_str().unwrap()]);
-    assert_clean_failure(&o, "cut.ply:");
-    assert_clean_failure(&o, "`face`");
+    assert_clean_failure(&o, &["cut.ply:"]);
+    assert_clean_failure(&o, &["`face`"]);
 }
 
 #[test]

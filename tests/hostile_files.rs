@@ -9,33 +9,14 @@ use std::io::Write;
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use common::cli::{assert_clean_failure, pbrcl, stderr};
 use pbrcl::mesh::Mesh;
-
-fn pbrcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(args)
-        .output()
-        .expect("run pbrcl")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-/// Non-zero exit, names `what`, says `fix:`, no panic.
-fn assert_clean_failure(o: &Output, what: &str) {
-    let err = stderr(o);
-    assert!(!o.status.success(), "should fail: {err}");
-    assert!(err.contains(what), "message should name {what:?}: {err}");
-    assert!(err.contains("fix:"), "message should say the fix: {err}");
-    assert!(!err.contains("panicked"), "{err}");
 }
 
 fn temps(dir: &Path) -> Vec<PathBuf> {
@@ -117,13 +98,13 @@ fn unknown_output_extensions_fail_before_any_work() {
     let bunny = common::asset("bunny.obj");
     for out in ["x.stl", "x.obj.gz", "x"] {
         let o = pbrcl(&["mesh", "convert", s(&bunny), "-o", s(&dir.path().join(out))]);
-        assert_clean_failure(&o, ".ply.gz");
+        assert_clean_failure(&o, &[".ply.gz"]);
     }
     let start = Instant::now();
     let o = pbrcl(&["render", "-o", s(&dir.path().join("x.bmp"))]);
-    assert_clean_failure(&o, ".jpg");
+    assert_clean_failure(&o, &[".jpg"]);
     let o = pbrcl(&["render", "-o", "/nonexistent-dir/x.png"]);
-    assert_clean_failure(&o, "cannot write here");
+    assert_clean_failure(&o, &["cannot write here"]);
     // Checked before GL, a scene or a mesh load: well under the time a render takes.
     assert!(start.elapsed() < Duration::from_secs(20));
     assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
@@ -321,7 +302,7 @@ fn gzip_claiming_four_billion_vertices_fails_cleanly() {
     fs::write(&input, gzip(&b)).unwrap();
     let out = dir.path().join("out.obj");
     let o = pbrcl(&["mesh", "convert", s(&input), "-o", s(&out)]);
-    assert_clean_failure(&o, "of its 4294967295 `vertex` elements");
+    assert_clean_failure(&o, &["of its 4294967295 `vertex` elements"]);
     assert!(!out.exists());
     assert!(temps(dir.path()).is_empty());
     let e = load_bytes(dir.path(), "over.ply", &tri_ply(u32::MAX as u64 + 1, "")).unwrap_err();

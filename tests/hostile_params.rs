@@ -4,38 +4,23 @@
 //! twice. Every case: a clear error naming the value and the allowed range, a "fix:" line, a
 //! non-zero exit, no panic, nothing written.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use common::cli::{assert_clean_failure, stderr};
+use common::xvfb::Xvfb;
 
 use pbrcl::engine::scene_file;
 
+/// The binary with no display at all (no Wayland, an empty `DISPLAY`).
 fn pbrcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(args)
+    common::cli::command(args)
         .env_remove("WAYLAND_DISPLAY")
         .env("DISPLAY", "")
         .output()
         .expect("run pbrcl")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Non-zero exit, the message names every one of `what`, says `fix:`, no panic, no clap tip.
-fn assert_clean_failure(o: &Output, what: &[&str]) {
-    let err = stderr(o);
-    println!("--- {what:?}\n{}", err.trim());
-    assert!(!o.status.success(), "should fail: {err}");
-    for w in what {
-        assert!(err.contains(w), "message should name {w:?}: {err}");
-    }
-    assert!(
-        err.contains("fix:"),
-        "message should say how to fix it: {err}"
-    );
-    assert!(!err.contains("panicked"), "must not panic: {err}");
-    assert!(!err.contains("tip: to pass"), "clap's '-- -1' tip: {err}");
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -121,75 +106,17 @@ fn view_wider_than_the_window_system_allows_is_refused_before_winit() {
 /// window opens, and the viewer refuses it with the GL limits before the first frame.
 #[test]
 fn view_wider_than_gl_allows_is_refused_with_the_limits() {
-    let xvfb = xvfb::Xvfb::start();
-    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args([
-            "view", "--width", "20000", "--height", "64", "--frames", "1",
-        ])
-        .env_remove("WAYLAND_DISPLAY")
-        .env_remove("WAYLAND_SOCKET")
-        .env("DISPLAY", &xvfb.display)
-        .env("LIBGL_ALWAYS_SOFTWARE", "1")
-        .output()
-        .expect("run pbrcl view");
+    let xvfb = Xvfb::with_screen("640x480x24");
+    let o = common::cli::command(&[
+        "view", "--width", "20000", "--height", "64", "--frames", "1",
+    ])
+    .env_remove("WAYLAND_DISPLAY")
+    .env_remove("WAYLAND_SOCKET")
+    .env("DISPLAY", &xvfb.display)
+    .env("LIBGL_ALWAYS_SOFTWARE", "1")
+    .output()
+    .expect("run pbrcl view");
     assert_clean_failure(&o, &["20000×64", "GL_MAX_RENDERBUFFER_SIZE"]);
-}
-
-/// A private Xvfb (as in tests/viewer.rs): `-displayfd` picks a free display; killed on drop.
-mod xvfb {
-    use std::io::{BufRead, BufReader};
-    use std::process::{Child, Command, Stdio};
-    use std::sync::mpsc;
-    use std::time::Duration;
-
-    pub struct Xvfb {
-        child: Child,
-        pub display: String,
-    }
-
-    impl Xvfb {
-        pub fn start() -> Xvfb {
-            let mut child = Command::new("Xvfb")
-                .args([
-                    "-displayfd",
-                    "1",
-                    "-screen",
-                    "0",
-                    "640x480x24",
-                    "-nolisten",
-                    "tcp",
-                ])
-                .stdout(Stdio::piped())
-                .stderr(Stdio::null())
-                .spawn()
-                .expect("Xvfb did not start: install the Debian package `xvfb`");
-            let stdout = child.stdout.take().expect("piped stdout");
-            let (tx, rx) = mpsc::channel();
-            std::thread::spawn(move || {
-                let mut line = String::new();
-                let _ = BufReader::new(stdout).read_line(&mut line);
-                let _ = tx.send(line);
-            });
-            match rx.recv_timeout(Duration::from_secs(30)) {
-                Ok(l) if !l.trim().is_empty() => Xvfb {
-                    child,
-                    display: format!(":{}", l.trim()),
-                },
-                other => {
-                    let _ = child.kill();
-                    let _ = child.wait();
-                    panic!("Xvfb gave no display number within 30 s ({other:?})");
-                }
-            }
-        }
-    }
-
-    impl Drop for Xvfb {
-        fn drop(&mut self) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
 }
 
 // ---------------------------------------------------------------------------------------------

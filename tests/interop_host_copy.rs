@@ -13,19 +13,9 @@ use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
 use pbrcl::mesh::{generate, Mesh, Topology};
 use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
+use pbrcl::platform::GlContext;
 use pbrcl::render::GpuMesh;
 use pbrcl::smoothing::{self, Layout};
-
-fn context() -> HeadlessContext {
-    let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
-        Ok("egl") => GlBackend::Egl,
-        Ok("osmesa") => GlBackend::Osmesa,
-        _ => GlBackend::Auto,
-    };
-    HeadlessContext::new(backend)
-        .expect("a headless GL 4.5 context (install libegl-mesa0 or libosmesa6)")
-}
 
 /// Records every log line, so a test can see what `auto` logged.
 struct Recorder(Mutex<Vec<String>>);
@@ -95,7 +85,7 @@ fn settings_in(layout: Layout, method: Method, iterations_per_frame: usize) -> S
 /// Runs `frames` frames through host-copy in `layout` and compares the GL buffers with the
 /// kernels alone of the same layout.
 fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usize) {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = seamed_mesh();
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
@@ -121,34 +111,9 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     }
     let t = c.last_timings();
     assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
-    let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
-    let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
-    let cl = ClContext::new(&common::pocl()).unwrap();
     let settings = settings_in(layout, method, per_frame);
-    let (ref_p, ref_n) = MeshSmoothing::kernels_alone(&cl, &mesh, &settings, frames).unwrap();
-    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
-    let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
-    // The ring renumbers the welded slots in RCM order; csr leaves them in the file's.
-    assert_eq!(gpu.welded_order.is_some(), layout == Layout::Ring);
-    for r in 0..render {
-        // Slot r shows mesh vertex w (welded or a seam copy of it).
-        let w = gpu.mesh_vertex(r);
-        assert_eq!(
-            pos[4 * r..4 * r + 4],
-            ref_p[4 * w..4 * w + 4],
-            "position in slot {r} (mesh vertex {w}, {welded} welded)"
-        );
-        assert_eq!(
-            nrm[4 * r..4 * r + 4],
-            ref_n[4 * w..4 * w + 4],
-            "normal in slot {r} (mesh vertex {w})"
-        );
-    }
-    assert_ne!(
-        pos[..4 * welded],
-        before[..4 * welded],
-        "nothing was smoothed"
-    );
+    let (pos, nrm) =
+        common::assert_gl_matches_kernels_alone(gl, &gpu, &mesh, &settings, frames, &before);
     assert!(pos
         .iter()
         .chain(&nrm)
@@ -222,7 +187,7 @@ fn ring_layout_is_bit_exact_after_odd_sub_steps_gaussian() {
 #[test]
 fn ring_and_csr_components_agree() {
     const FRAMES: usize = 10;
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = seamed_mesh();
     let method = Method::Taubin {
@@ -307,7 +272,7 @@ fn ring_and_csr_components_agree() {
 #[test]
 fn auto_falls_back_to_mapped_and_logs_why() {
     let rec = recorder();
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = generate::icosphere(2, 1.0);
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
@@ -336,7 +301,7 @@ fn auto_falls_back_to_mapped_and_logs_why() {
 
 #[test]
 fn explicit_unavailable_backends_are_clear_errors() {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = generate::icosphere(2, 1.0);
     for (choice, kind) in [
@@ -429,7 +394,7 @@ fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
         mu: -0.53,
     };
     let mesh = generate::noisy_sphere(6, 1.0, 0.01, 3);
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
     let mut c = MeshSmoothing::new(

@@ -5,9 +5,6 @@
 
 mod common;
 
-use std::process::Command;
-
-use pbrcl::compute::smoother::ClContext;
 use pbrcl::compute::DeviceChoice;
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
@@ -58,7 +55,7 @@ fn settings(layout: Layout, method: Method, iterations_per_frame: usize) -> Smoo
 
 /// `frames` frames through the mapped backend, then slot by slot against the kernels alone.
 fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usize) {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = seamed_mesh();
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
@@ -82,31 +79,7 @@ fn check_bit_exact(layout: Layout, method: Method, per_frame: usize, frames: usi
     for _ in 0..frames {
         c.step(gl).unwrap();
     }
-    let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
-    let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
-    let cl = ClContext::new(&common::pocl()).unwrap();
-    let (ref_p, ref_n) = MeshSmoothing::kernels_alone(&cl, &mesh, &s, frames).unwrap();
-    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
-    let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
-    assert_eq!(gpu.welded_order.is_some(), layout == Layout::Ring);
-    for r in 0..render {
-        let w = gpu.mesh_vertex(r);
-        assert_eq!(
-            pos[4 * r..4 * r + 4],
-            ref_p[4 * w..4 * w + 4],
-            "position in slot {r} (mesh vertex {w})"
-        );
-        assert_eq!(
-            nrm[4 * r..4 * r + 4],
-            ref_n[4 * w..4 * w + 4],
-            "normal in slot {r} (mesh vertex {w})"
-        );
-    }
-    assert_ne!(
-        pos[..4 * welded],
-        before[..4 * welded],
-        "nothing was smoothed"
-    );
+    common::assert_gl_matches_kernels_alone(gl, &gpu, &mesh, &s, frames, &before);
     // No copy happens on release: the release is a clFinish, no transfer event.
     let t = c.last_timings();
     assert_eq!(t.sub_steps, per_frame * method.sub_steps().len());
@@ -137,7 +110,7 @@ fn mapped_is_bit_exact_ring_odd_gaussian() {
 /// `auto` on PoCL + llvmpipe: gl-sharing and external-memory refuse, mapped works.
 #[test]
 fn auto_picks_mapped_here_and_the_bracket_is_checked() {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mesh = generate::icosphere(3, 1.0);
     let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
@@ -197,24 +170,21 @@ fn auto_picks_mapped_here_and_the_bracket_is_checked() {
 #[test]
 fn interop_probe_through_mapped_is_bit_exact() {
     for layout in ["csr", "ring"] {
-        let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-            .args([
-                "interop-probe",
-                "assets/dragon_5k.obj",
-                "--interop",
-                "mapped",
-            ])
-            .args(["--device", "pocl", "--frames", "3", "--cycles", "5"])
-            .args(["--layout", layout])
-            .output()
-            .expect("run pbrcl");
-        let stdout = String::from_utf8_lossy(&o.stdout);
-        assert!(
-            o.status.success(),
-            "{layout}: {stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let r: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+        let o = common::cli::pbrcl(&[
+            "interop-probe",
+            "assets/dragon_5k.obj",
+            "--interop",
+            "mapped",
+            "--device",
+            "pocl",
+            "--frames",
+            "3",
+            "--cycles",
+            "5",
+            "--layout",
+            layout,
+        ]);
+        let r = common::cli::json_of(&o, layout);
         assert_eq!(r["mapped_vs_kernels_alone"]["bit_exact"], true, "{r}");
         assert_eq!(r["gl_survives_teardown"], true, "{r}");
     }

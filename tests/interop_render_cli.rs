@@ -1,8 +1,9 @@
 //! `pbrcl render --smooth`: the picture changes with smoothing, is the same across runs, and
 //! an interop backend that cannot work here is a clean error, not a panic.
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
 
 fn render(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
     render_at(dir, name, "160", "120", extra)
@@ -10,8 +11,7 @@ fn render(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
 
 fn render_at(dir: &Path, name: &str, w: &str, h: &str, extra: &[&str]) -> std::process::Output {
     let out = dir.join(name);
-    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(["render", "--width", w, "--height", h, "--samples", "1"])
+    common::cli::command(&["render", "--width", w, "--height", h, "--samples", "1"])
         .args(["--device", "pocl", "-o"])
         .arg(&out)
         .args(extra)
@@ -179,26 +179,23 @@ fn both_layouts_render_the_default_is_ring_and_ring_refuses_pinning() {
 #[test]
 fn interop_probe_is_bit_exact_and_gl_survives_teardown_here() {
     for layout in ["csr", "ring"] {
-        let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-            .args([
-                "interop-probe",
-                "assets/dragon_5k.obj",
-                "--interop",
-                "host-copy",
-            ])
-            .args([
-                "--device", "pocl", "--gl", "auto", "--frames", "3", "--cycles", "5",
-            ])
-            .args(["--layout", layout])
-            .output()
-            .expect("run pbrcl");
-        let stdout = String::from_utf8_lossy(&o.stdout);
-        assert!(
-            o.status.success(),
-            "{layout}: {stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let r: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+        let o = common::cli::pbrcl(&[
+            "interop-probe",
+            "assets/dragon_5k.obj",
+            "--interop",
+            "host-copy",
+            "--device",
+            "pocl",
+            "--gl",
+            "auto",
+            "--frames",
+            "3",
+            "--cycles",
+            "5",
+            "--layout",
+            layout,
+        ]);
+        let r = common::cli::json_of(&o, layout);
         assert_eq!(r["layout"], layout);
         assert_eq!(r["host-copy_vs_kernels_alone"]["bit_exact"], true, "{r}");
         assert_eq!(r["gl_survives_teardown"], true, "{r}");

@@ -252,7 +252,7 @@ fn meshes() -> Vec<Mesh> {
         .map(|seed| generate::random_closed(4, seed))
         .collect();
     for name in ["bunny.obj", "dragon_5k.obj", "dragon_23k.obj"] {
-        v.push(Mesh::load(&common::asset(name)).expect("asset"));
+        v.push(common::load_asset(name));
     }
     v
 }
@@ -349,7 +349,7 @@ fn gpu_float32_kernels_match_float64_reference() {
 
 #[test]
 fn every_normal_weighting_matches() {
-    let mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let mesh = common::load_asset("dragon_5k.obj");
     for nw in [
         NormalWeighting::Area,
         NormalWeighting::Uniform,
@@ -372,7 +372,7 @@ fn every_normal_weighting_matches() {
 #[test]
 fn two_runs_are_bit_identical() {
     let dev = common::pocl();
-    let mesh = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
+    let mesh = common::load_asset("dragon_23k.obj");
     for layout in LAYOUTS {
         let job = SmoothJob {
             iterations: 20,
@@ -392,7 +392,7 @@ fn two_runs_are_bit_identical() {
 #[test]
 fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
     let dev = common::pocl();
-    let mut mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let mut mesh = common::load_asset("dragon_5k.obj");
     let job = SmoothJob::default();
     assert_eq!(job.layout, Layout::Ring);
     let ring = smoothing::run(&mesh, &job, Some(&dev)).unwrap();

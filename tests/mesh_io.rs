@@ -31,7 +31,7 @@ fn ply_of(b: &[u8]) -> Mesh {
 
 #[test]
 fn obj_to_ply_to_obj_is_exact_and_keeps_order() {
-    let src = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let src = common::load_asset("dragon_5k.obj");
     let ply_bytes = to_bytes(&src, MeshFormat::Ply);
     assert!(ply_bytes.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
     let text = String::from_utf8_lossy(&ply_bytes[..600]);
@@ -48,7 +48,7 @@ fn obj_to_ply_to_obj_is_exact_and_keeps_order() {
 #[test]
 fn float_ply_to_obj_to_ply_is_exact_and_stays_float() {
     // A scan stored as float32 (as the Stanford PLYs are): the dragon rounded to f32.
-    let mut f = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
+    let mut f = common::load_asset("dragon_23k.obj");
     for p in &mut f.positions {
         *p = p.map(|x| x as f32 as f64);
     }
@@ -82,7 +82,7 @@ fn per_vertex_uvs_survive_ply_and_obj() {
 #[test]
 fn output_files_by_extension_round_trip_through_load() {
     let dir = tempfile::tempdir().unwrap();
-    let src = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let src = common::load_asset("bunny.obj");
     for (name, magic) in [
         ("b.obj", &b"# test"[..]),
         ("b.ply", &b"ply\n"[..]),

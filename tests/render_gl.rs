@@ -1,25 +1,15 @@
 //! The GLSL against its Rust mirror, texture colour spaces, and bad input, on a headless
 //! context (EGL device platform or OSMesa; `PBRCL_TEST_GL=egl|osmesa` picks one).
 
+mod common;
+
 use glow::HasContext;
-use pbrcl::platform::{
-    version, GlBackend, GlContext, GlInfo, GlVersion, HeadlessContext, PlatformError, REQUIRED_GL,
-};
+use pbrcl::platform::{version, GlContext, GlInfo, GlVersion, PlatformError, REQUIRED_GL};
 use pbrcl::render::brdf::{self, Cosines};
 use pbrcl::render::glsl::ShaderSource;
 use pbrcl::render::{
     tonemap, ColorFormat, ColorSpace, Framebuffer, PbrPass, Shader, ShaderError, Texture,
 };
-
-fn context() -> HeadlessContext {
-    let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
-        Ok("egl") => GlBackend::Egl,
-        Ok("osmesa") => GlBackend::Osmesa,
-        _ => GlBackend::Auto,
-    };
-    HeadlessContext::new(backend)
-        .expect("a headless GL 4.5 context (install libegl-mesa0 or libosmesa6)")
-}
 
 /// An RGBA32F texture of w×h texels, sampled with texelFetch.
 fn float_texture(gl: &glow::Context, w: i32, h: i32, data: &[[f32; 4]]) -> glow::Texture {
@@ -75,7 +65,7 @@ fn full_screen(gl: &glow::Context, shader: &Shader, fb: &Framebuffer) {
 
 #[test]
 fn glsl_brdf_agrees_with_the_rust_mirror() {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let (w, h) = (64i32, 48i32);
     let n = (w * h) as usize;
@@ -205,7 +195,7 @@ fn sample_png(gl: &glow::Context, value: u8, space: ColorSpace) -> f32 {
 
 #[test]
 fn srgb_albedo_is_decoded_to_linear_and_data_maps_are_not() {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let srgb = sample_png(gl, 128, ColorSpace::Srgb);
     let linear = sample_png(gl, 128, ColorSpace::Linear);
@@ -221,7 +211,7 @@ fn srgb_albedo_is_decoded_to_linear_and_data_maps_are_not() {
 
 #[test]
 fn a_shader_error_names_the_glsl_file_and_line() {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let vs = ShaderSource::embedded("fullscreen.vert").unwrap();
     let broken = ShaderSource::new(
@@ -257,7 +247,7 @@ fn a_shader_error_names_the_glsl_file_and_line() {
 
 #[test]
 fn gl_version_check_says_found_and_needed() {
-    let ctx = context();
+    let ctx = common::gl_context();
     assert!(ctx.info().version >= REQUIRED_GL, "{:?}", ctx.info());
     assert!(version::require(ctx.info(), REQUIRED_GL).is_ok());
     let old = GlInfo {
@@ -282,7 +272,7 @@ fn gl_version_check_says_found_and_needed() {
 
 #[test]
 fn a_missing_texture_warns_by_name_and_the_constant_is_used() {
-    let ctx = context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let toml = r#"
         [[actor]]

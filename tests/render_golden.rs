@@ -38,31 +38,21 @@ fn the_comparison_fails_on_a_changed_image() {
     assert_eq!(f, 1.0);
 }
 
-/// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
-fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
-    use pbrcl::engine::components::MeshRenderer;
-    if actor.component_mut::<MeshRenderer>().is_some() {
-        let mr = actor.component_mut::<MeshRenderer>()?;
-        return std::rc::Rc::get_mut(&mut mr.mesh);
-    }
-    actor.children.iter_mut().find_map(first_mesh)
-}
-
 /// The ring layout renumbers a GpuMesh's welded vertices in RCM order: the same triangles over
 /// the same vertex values in other slots must give the very same image.
 #[test]
 fn renumbering_the_welded_vertices_leaves_the_image_unchanged() {
     use pbrcl::mesh::reorder::{self, Order};
-    use pbrcl::mesh::{Mesh, Topology};
-    let ctx = common::golden::context();
+    use pbrcl::mesh::Topology;
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let pass = pbrcl::render::PbrPass::new(gl).unwrap();
     let mut plain = scene_file::default_scene(gl).unwrap();
     let before = plain.render_to_image(gl, &pass, 320, 240, 4).unwrap();
     let mut scene = scene_file::default_scene(gl).unwrap();
-    let gpu = first_mesh(&mut scene.root).expect("the default scene draws a mesh");
+    let gpu = common::first_mesh(&mut scene.root).expect("the default scene draws a mesh");
     // The same permutation the ring layout would take, from the bunny as loaded.
-    let bunny = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let bunny = common::load_asset("bunny.obj");
     assert_eq!(bunny.positions.len(), gpu.welded_count);
     let topo = Topology::build(bunny.positions.len(), &bunny.triangles);
     let perm = reorder::permutation(Order::Rcm, &bunny.positions, &topo);
@@ -86,7 +76,7 @@ fn renumbering_the_welded_vertices_leaves_the_image_unchanged() {
     // A wrong renumbering (slots moved, indices not) must show: swap two far-apart slots'
     // positions by hand and the image changes.
     let mut wrong = scene_file::default_scene(gl).unwrap();
-    let g = first_mesh(&mut wrong.root).unwrap();
+    let g = common::first_mesh(&mut wrong.root).unwrap();
     let far = [[0.3f32, 0.3, 0.3, 1.0]; 64];
     g.write_positions(gl, 0, &far);
     let broken = wrong.render_to_image(gl, &pass, 320, 240, 4).unwrap();

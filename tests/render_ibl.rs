@@ -28,7 +28,8 @@ use pbrcl::render::{
     GpuMesh, Material, PbrPass, PostSettings, Projection, RenderTarget,
 };
 
-use common::golden::{self, context};
+use common::gl_context as context;
+use common::golden;
 
 // ---------------------------------------------------------------------------------------------
 // DFG table

@@ -102,38 +102,28 @@ fn a_shuffled_mesh_and_its_original_reach_the_same_acmr() {
     assert_ne!(idx, flat(&mixed));
 }
 
-/// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
-fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
-    use pbrcl::engine::components::MeshRenderer;
-    if actor.component_mut::<MeshRenderer>().is_some() {
-        let mr = actor.component_mut::<MeshRenderer>()?;
-        return std::rc::Rc::get_mut(&mut mr.mesh);
-    }
-    actor.children.iter_mut().find_map(first_mesh)
-}
-
 /// The default scene's bunny drawn in cache order (the upload's) and in the file's face order
 /// gives the same picture: the triangles are the same, only the order of equal-depth ties
 /// could differ.
 #[test]
 fn the_cache_order_leaves_the_image_unchanged() {
     use pbrcl::engine::scene_file;
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let pass = pbrcl::render::PbrPass::new(gl).unwrap();
     let mut ordered_scene = scene_file::default_scene(gl).unwrap();
-    let drawn = first_mesh(&mut ordered_scene.root)
+    let drawn = common::first_mesh(&mut ordered_scene.root)
         .expect("the default scene draws a mesh")
         .read_indices(gl);
     let after = ordered_scene
         .render_to_image(gl, &pass, 320, 240, 4)
         .unwrap();
-    let bunny = Mesh::load(&common::asset("bunny.obj")).unwrap();
+    let bunny = common::load_asset("bunny.obj");
     let file_order = RenderVertices::build(&bunny).indices;
     assert_ne!(drawn, file_order, "the upload reordered nothing");
     assert!(same_triangles(&drawn, &file_order));
     let mut file_scene = scene_file::default_scene(gl).unwrap();
-    let gpu = first_mesh(&mut file_scene.root).unwrap();
+    let gpu = common::first_mesh(&mut file_scene.root).unwrap();
     gpu.set_uploaded_indices(gl, &file_order).unwrap();
     assert_eq!(gpu.read_indices(gl), file_order);
     // Wrong indices are refused, not drawn.
@@ -199,27 +189,27 @@ fn bench_frame_records_the_draw_order() {
     let mut acmr = Vec::new();
     for order in ["file", "cache"] {
         let out = dir.path().join(order);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-            .args([
-                "bench",
-                "frame",
-                "sphere:4",
-                "--shuffle",
-                "--index-order",
-                order,
-            ])
-            .args([
-                "--frames", "3", "--warmup", "1", "--width", "64", "--height", "36",
-            ])
-            .args(["--device", "pocl", "--out", out.to_str().unwrap()])
-            .output()
-            .expect("run pbrcl");
-        let stdout = String::from_utf8_lossy(&o.stdout);
-        assert!(
-            o.status.success(),
-            "{stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let o = common::cli::pbrcl(&[
+            "bench",
+            "frame",
+            "sphere:4",
+            "--shuffle",
+            "--index-order",
+            order,
+            "--frames",
+            "3",
+            "--warmup",
+            "1",
+            "--width",
+            "64",
+            "--height",
+            "36",
+            "--device",
+            "pocl",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stdout = common::cli::success_stdout(&o, order);
         assert!(stdout.contains("draw order: "), "{stdout}");
         let text = std::fs::read_to_string(out.join("frame.json")).unwrap();
         let r: serde_json::Value = serde_json::from_str(&text).unwrap();

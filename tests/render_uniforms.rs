@@ -35,7 +35,7 @@ fn declared_names_are_read_from_uniform_lines_only() {
 
 #[test]
 fn struct_members_and_array_elements_have_cached_locations() {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let s = probe(gl, PROBE);
     for name in ["u_s.a", "u_s.b[1]", "u_v[0]", "u_v[3]", "u_v"] {
@@ -53,7 +53,7 @@ fn struct_members_and_array_elements_have_cached_locations() {
 #[test]
 #[should_panic(expected = "no uniform \"u_vv[3]\"")]
 fn a_misspelled_uniform_name_panics_naming_it() {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let s = probe(gl, PROBE);
     s.bind(gl);
@@ -63,7 +63,7 @@ fn a_misspelled_uniform_name_panics_naming_it() {
 #[test]
 #[should_panic(expected = "no uniform \"u_has_albedo_map\"")]
 fn the_pbr_pass_refuses_its_old_loose_uniform_names() {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let pass = pbrcl::render::PbrPass::new(gl).expect("pbr shader");
     assert!(pass.shader.has_uniform("u_material.has_albedo_map"));
@@ -92,7 +92,7 @@ fn defines_come_from_the_rust_table_and_keep_line_numbers() {
     assert_ne!(LightKind::Point.glsl(), LightKind::Directional.glsl());
 
     // An error on line 3 of a file is still reported at line 3.
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let vs = ShaderSource::embedded("fullscreen.vert").unwrap();
     let bad = ShaderSource::new(

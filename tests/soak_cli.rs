@@ -2,13 +2,12 @@
 //! binary was built in), a missing one is a clean error with the fix, and a short run prints
 //! measured columns only (no constant "CL bytes" column posing as a measurement).
 
-use std::process::Command;
+mod common;
 
 #[test]
 fn soak_without_a_mesh_looks_in_the_current_directory_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(["soak", "--device", "pocl", "-n", "1"])
+    let o = common::cli::command(&["soak", "--device", "pocl", "-n", "1"])
         .current_dir(dir.path())
         .output()
         .expect("run pbrcl");
@@ -30,18 +29,10 @@ fn soak_without_a_mesh_looks_in_the_current_directory_and_says_so() {
 #[test]
 fn a_short_soak_reports_rss_and_no_constant_cl_bytes_column() {
     let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/dragon_5k.obj");
-    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args([
-            "soak", mesh, "--device", "pocl", "-n", "20", "--report", "10",
-        ])
-        .output()
-        .expect("run pbrcl");
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{out}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = common::cli::pbrcl(&[
+        "soak", mesh, "--device", "pocl", "-n", "20", "--report", "10",
+    ]);
+    let out = common::cli::success_stdout(&o, "soak");
     assert!(!out.contains("CL bytes"), "{out}");
     assert!(
         out.contains("allocated when the smoother was built (not re-measured)"),

@@ -16,10 +16,6 @@ const DEFAULT: Method = Method::Taubin {
     mu: -0.53,
 };
 
-fn load(name: &str) -> Mesh {
-    Mesh::load(&common::asset(name)).unwrap()
-}
-
 fn topo(m: &Mesh) -> Topology {
     Topology::build(m.positions.len(), &m.triangles)
 }
@@ -35,8 +31,8 @@ fn device_power_iteration_agrees_with_the_cpu_reference() {
     let meshes = [
         generate::icosphere(4, 1.0),
         generate::height_field(40, 0.01, 2),
-        load("dragon_5k.obj"),
-        load("dragon_23k.obj"),
+        common::load_asset("dragon_5k.obj"),
+        common::load_asset("dragon_23k.obj"),
     ];
     for m in &meshes {
         let t = topo(m);
@@ -81,7 +77,10 @@ fn device_power_iteration_agrees_with_the_cpu_reference() {
 #[test]
 fn grid_predicted_class_equals_measured_class_on_a_sphere_and_a_dragon() {
     let dev = common::pocl();
-    for mesh in [stability::grid_sphere(), load("dragon_23k.obj")] {
+    for mesh in [
+        stability::grid_sphere(),
+        common::load_asset("dragon_23k.obj"),
+    ] {
         let g = stability::run_grid(
             &mesh,
             &dev,
@@ -195,7 +194,7 @@ fn taubin_volume_drift_over_1000_iterations_is_within_the_predicted_bound() {
 #[test]
 fn float32_and_float64_stay_together_over_1e5_iterations() {
     let dev = common::pocl();
-    let mesh = load("dragon_23k.obj");
+    let mesh = common::load_asset("dragon_23k.obj");
     let t = topo(&mesh);
     let n = 100_000;
     let k_max = stability::k_max(&t, 1000);
@@ -256,7 +255,7 @@ fn float32_and_float64_stay_together_over_1e5_iterations() {
 /// more than the uniform Laplacian would allow, and float64 itself blows up.
 #[test]
 fn distance_weights_are_ill_conditioned_on_dragon_5k() {
-    let mesh = load("dragon_5k.obj");
+    let mesh = common::load_asset("dragon_5k.obj");
     let t = topo(&mesh);
     let diag = mesh.diagonal();
     let c = mesh.centre();

@@ -6,9 +6,7 @@
 
 mod common;
 
-use std::process::Command;
-
-use pbrcl::mesh::{generate, Mesh, Topology};
+use pbrcl::mesh::{generate, Topology};
 use pbrcl::params::Method;
 use pbrcl::stability::{self, BoundSource, KMax, KMaxBounds, StabilityError};
 
@@ -20,7 +18,7 @@ const DEFAULT: Method = Method::Taubin {
 /// An irregular patch: the triangles of the 5k dragon among its first `n` vertices (open
 /// boundaries, uneven valences, possibly several pieces).
 fn patch(n: u32) -> Topology {
-    let m = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
+    let m = common::load_asset("dragon_5k.obj");
     let tris: Vec<[u32; 3]> = m
         .triangles
         .iter()
@@ -223,7 +221,7 @@ fn just_past_the_line_is_refused_and_just_inside_is_accepted() {
 /// plus its residual (1.40) would have accepted it. The check refuses it.
 #[test]
 fn a_diverging_lambda_mu_on_the_23k_dragon_is_refused() {
-    let m = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
+    let m = common::load_asset("dragon_23k.obj");
     let t = generate::topology(&m);
     let reference = stability::k_max(&t, 2000); // a lower bound of k_max
     let method = Method::Taubin {
@@ -309,8 +307,7 @@ fn distance_weights_say_what_is_and_is_not_checked() {
 }
 
 fn pbrcl(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pbrcl"))
-        .args(args)
+    common::cli::command(args)
         .env("RUST_LOG", "info")
         .output()
         .expect("run pbrcl")

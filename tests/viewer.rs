@@ -1,77 +1,13 @@
 //! `pbrcl view` in a real window: under Xvfb with Mesa llvmpipe (GLX), and its clean failure
 //! without a display. Xvfb missing fails the test with the package to install — never a skip.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::mpsc;
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// A private Xvfb server, killed (this child only) on drop.
-struct Xvfb {
-    child: Child,
-    display: String,
-}
-
-impl Xvfb {
-    /// Starts `Xvfb -displayfd 1`: the server picks a free display number and prints it once
-    /// it accepts connections, so there is no race with other servers or tests.
-    fn start() -> Xvfb {
-        let bin = find_in_path("Xvfb").unwrap_or_else(|| {
-            panic!(
-                "Xvfb is not installed: the viewer tests need the Debian package `xvfb` \
-                 (apt-get install xvfb; `make test` installs it)"
-            )
-        });
-        let mut child = Command::new(bin)
-            .args([
-                "-displayfd",
-                "1",
-                "-screen",
-                "0",
-                "1280x720x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb is installed but did not start");
-        let stdout = child.stdout.take().expect("piped stdout");
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || {
-            let mut line = String::new();
-            let _ = BufReader::new(stdout).read_line(&mut line);
-            let _ = tx.send(line);
-        });
-        let line = match rx.recv_timeout(Duration::from_secs(30)) {
-            Ok(l) if !l.trim().is_empty() => l,
-            other => {
-                let _ = child.kill();
-                let _ = child.wait();
-                panic!("Xvfb gave no display number within 30 s ({other:?})");
-            }
-        };
-        Xvfb {
-            child,
-            display: format!(":{}", line.trim()),
-        }
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn find_in_path(name: &str) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|d| d.join(name))
-        .find(|p| p.is_file())
-}
+use common::xvfb::Xvfb;
 
 /// `pbrcl view ARGS` with only `display` set (no Wayland), killed after `limit`.
 fn view(display: Option<&str>, args: &[&str], limit: Duration) -> Output {
@@ -84,7 +20,7 @@ fn view_with(
     env: &[(&str, &str)],
     limit: Duration,
 ) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_pbrcl"));
+    let mut cmd = common::cli::command(&[]);
     cmd.envs(env.iter().copied());
     cmd.arg("view")
         .args(args)

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use pbrcl::engine::Scene;
-use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
+use pbrcl::platform::GlContext;
 use pbrcl::render::PbrPass;
 
 pub const TOLERANCE: u8 = 5;
@@ -14,17 +14,6 @@ pub const MIN_FRACTION: f64 = 0.999;
 
 pub fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
-}
-
-/// The headless context the render tests use (`PBRCL_TEST_GL=egl|osmesa` picks one).
-pub fn context() -> HeadlessContext {
-    let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
-        Ok("egl") => GlBackend::Egl,
-        Ok("osmesa") => GlBackend::Osmesa,
-        _ => GlBackend::Auto,
-    };
-    HeadlessContext::new(backend)
-        .expect("a headless GL 4.5 context (install libegl-mesa0 or libosmesa6)")
 }
 
 /// Fraction of pixels within tolerance, the largest channel difference, and a difference image
@@ -65,7 +54,7 @@ pub fn check(
     width: u32,
     height: u32,
 ) {
-    let ctx = context();
+    let ctx = super::gl_context();
     let gl = ctx.gl();
     let pass = PbrPass::new(gl).unwrap();
     let mut scene = make(gl).unwrap();

@@ -1,9 +1,40 @@
 //! Shared test helpers.
 #![allow(dead_code)]
 
+pub mod cli;
 pub mod golden;
+pub mod xvfb;
 
 use pbrcl::compute::{device, DeviceChoice, DeviceInfoSummary};
+use pbrcl::mesh::Mesh;
+use pbrcl::platform::{GlBackend, HeadlessContext};
+
+/// The headless context the GL tests use (`PBRCL_TEST_GL=egl|osmesa` picks one).
+pub fn gl_context() -> HeadlessContext {
+    let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
+        Ok("egl") => GlBackend::Egl,
+        Ok("osmesa") => GlBackend::Osmesa,
+        _ => GlBackend::Auto,
+    };
+    HeadlessContext::new(backend)
+        .expect("a headless GL 4.5 context (install libegl-mesa0 or libosmesa6)")
+}
+
+/// `assets/NAME` loaded; a missing or broken asset fails the test naming it.
+pub fn load_asset(name: &str) -> Mesh {
+    let path = asset(name);
+    Mesh::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
+pub fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
+    use pbrcl::engine::components::MeshRenderer;
+    if actor.component_mut::<MeshRenderer>().is_some() {
+        let mr = actor.component_mut::<MeshRenderer>()?;
+        return std::rc::Rc::get_mut(&mut mr.mesh);
+    }
+    actor.children.iter_mut().find_map(first_mesh)
+}
 
 /// The PoCL device the test command installs (`make test` installs `pocl-opencl-icd`).
 /// A missing device fails the test with the fix, rather than skipping silently.
@@ -52,4 +83,50 @@ pub fn asset(name: &str) -> std::path::PathBuf {
         .unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into())
         .join("assets")
         .join(name)
+}
+
+/// After `frames` frames of `settings` through an interop backend: the GL buffers of `gpu`,
+/// slot by slot, bit for bit against the kernels alone of the same settings on PoCL (slot r
+/// shows mesh vertex `gpu.mesh_vertex(r)`, welded or a seam copy), and the welded positions
+/// moved from `before`. Returns the positions' and normals' words as GL has them.
+pub fn assert_gl_matches_kernels_alone(
+    gl: &glow::Context,
+    gpu: &pbrcl::render::GpuMesh,
+    mesh: &Mesh,
+    settings: &pbrcl::engine::components::SmoothingSettings,
+    frames: usize,
+    before: &[u32],
+) -> (Vec<u32>, Vec<u32>) {
+    use pbrcl::engine::components::MeshSmoothing;
+    let (welded, render) = (gpu.welded_count, gpu.vertex_count);
+    let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
+    let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
+    let cl = pbrcl::compute::smoother::ClContext::new(&pocl()).unwrap();
+    let (ref_p, ref_n) = MeshSmoothing::kernels_alone(&cl, mesh, settings, frames).unwrap();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+    let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
+    // The ring renumbers the welded slots in RCM order; csr leaves them in the file's.
+    assert_eq!(
+        gpu.welded_order.is_some(),
+        settings.layout == pbrcl::smoothing::Layout::Ring
+    );
+    for r in 0..render {
+        let w = gpu.mesh_vertex(r);
+        assert_eq!(
+            pos[4 * r..4 * r + 4],
+            ref_p[4 * w..4 * w + 4],
+            "position in slot {r} (mesh vertex {w}, {welded} welded)"
+        );
+        assert_eq!(
+            nrm[4 * r..4 * r + 4],
+            ref_n[4 * w..4 * w + 4],
+            "normal in slot {r} (mesh vertex {w})"
+        );
+    }
+    assert_ne!(
+        pos[..4 * welded],
+        before[..4 * welded],
+        "nothing was smoothed"
+    );
+    (pos, nrm)
 }
