@@ -7,6 +7,7 @@ use clap::Args;
 
 use super::value_enum::value_enum;
 use pbrcl::interop::InteropChoice;
+use pbrcl::platform::PlatformError;
 use pbrcl::viewer::{self, MethodKind, SmoothingControls, SmoothingSetup, ViewerOptions};
 
 use super::smooth::{MethodName, SmoothParams};
@@ -103,4 +104,22 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             layout: p.layout()?,
         },
     })
+    .map_err(window_fix)
+}
+
+/// The fix, in this command's flags, for a window the platform refused for its size.
+fn window_fix(e: anyhow::Error) -> anyhow::Error {
+    let fix = match e.downcast_ref::<PlatformError>() {
+        Some(PlatformError::WindowTooLarge { .. }) => "a smaller --width and --height".to_string(),
+        Some(PlatformError::DrawableTooLarge {
+            max: (mw, mh),
+            scale,
+            ..
+        }) => format!(
+            "a window within {mw}×{mh} physical px (--width and --height are logical px: \
+             divide by the scale factor {scale})"
+        ),
+        _ => return e,
+    };
+    anyhow::anyhow!("{e:#}\n  fix: {fix}")
 }

@@ -49,6 +49,26 @@ pub enum PlatformError {
     /// A window's context (GLX or EGL on a window surface): see [`window::WindowContext`].
     #[error("window GL context: {0}")]
     Window(String),
+    /// The window asked for is beyond the window system's side ([`window::MAX_WINDOW_SIDE`]),
+    /// in physical px. The CLI adds the fix in terms of its flags.
+    #[error(
+        "window GL context: a window of {width:.0}×{height:.0} physical px (scale factor \
+         {scale}): the window system allows 1 to {max_side} px a side"
+    )]
+    WindowTooLarge {
+        width: f64,
+        height: f64,
+        scale: f64,
+        max_side: u32,
+    },
+    /// The window's drawable is beyond what this GL can render into. The CLI adds the fix.
+    #[error("window GL context: the window's drawable is {limit}")]
+    DrawableTooLarge {
+        limit: crate::render::target::TargetError,
+        /// The largest drawable, physical px.
+        max: (u32, u32),
+        scale: f64,
+    },
     #[error(
         "OpenGL {found} ({renderer}) is too old: pbrcl needs OpenGL {needed} core (GLSL 450)\n  \
          fix: use a driver with GL {needed} (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"

@@ -44,11 +44,12 @@ fn check_requested_size(
     if p.width.is_finite() && p.height.is_finite() && p.width <= max && p.height <= max {
         return Ok(());
     }
-    Err(werr(format!(
-        "a window of {:.0}×{:.0} physical px (scale factor {scale}): the window system \
-         allows 1 to {MAX_WINDOW_SIDE} px a side\n  fix: a smaller --width and --height",
-        p.width, p.height
-    )))
+    Err(PlatformError::WindowTooLarge {
+        width: p.width,
+        height: p.height,
+        scale,
+        max_side: MAX_WINDOW_SIDE,
+    })
 }
 
 /// Which window-system GL API glutin opened.
@@ -167,14 +168,13 @@ impl WindowContext {
         version::require(&info, REQUIRED_GL)?;
         let size = window.inner_size();
         let limits = crate::render::target::SizeLimits::query(&gl);
-        limits.check_size(size.width, size.height).map_err(|e| {
-            let (mw, mh) = limits.max_size();
-            werr(format!(
-                "the window's drawable is {e}\n  fix: a window within {mw}×{mh} physical px \
-                 (--width and --height are logical px: divide by the scale factor {})",
-                window.scale_factor()
-            ))
-        })?;
+        limits
+            .check_size(size.width, size.height)
+            .map_err(|limit| PlatformError::DrawableTooLarge {
+                limit,
+                max: limits.max_size(),
+                scale: window.scale_factor(),
+            })?;
         Ok(WindowContext {
             gl,
             info,
