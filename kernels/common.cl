@@ -1,4 +1,5 @@
-// Shared definitions. The host prepends `#define PBRCL_FP64 1` for the float64 build.
+// Shared definitions. The host passes `-D PBRCL_FP64=1` for the float64 build, and the
+// constants of compute::program::DEFINES (PBRCL_WEIGHT_*, RING_*) to every build.
 #ifdef PBRCL_FP64
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 typedef double real;

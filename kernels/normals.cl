@@ -35,8 +35,8 @@ static real corner_angle(__global const real4* pos, __global const uint* tris, u
 }
 
 // min_cross: faces with |(b-a)x(c-a)| <= min_cross (1e-12 diagonal^2) are skipped.
-// weighting: 0 = area (sum of raw cross products), 1 = uniform (unit face normals),
-// 2 = angle (unit face normals times the corner angle). A vertex whose sum is zero keeps
+// weighting: PBRCL_WEIGHT_AREA (sum of raw cross products), PBRCL_WEIGHT_UNIFORM (unit face
+// normals), PBRCL_WEIGHT_ANGLE (unit face normals times the corner angle); -D defines. A vertex whose sum is zero keeps
 // the normal it had, so no NaN ever reaches the buffer.
 __kernel void vertex_normals(__global const real4* restrict face_n,
                              __global const uint* restrict vf_offsets,
@@ -57,12 +57,12 @@ __kernel void vertex_normals(__global const real4* restrict face_n,
         const real4 fn = face_n[f];
         const real len = sqrt(fn.x * fn.x + fn.y * fn.y + fn.z * fn.z);
         if (len <= min_cross) continue;   // degenerate at float32's resolution of the mesh
-        if (weighting == 0) {
+        if (weighting == PBRCL_WEIGHT_AREA) {
             sum += fn;
             magnitude += len;
         } else {
             real w = (real)1 / len;
-            if (weighting == 2) w *= corner_angle(pos, tris, f, i);
+            if (weighting == PBRCL_WEIGHT_ANGLE) w *= corner_angle(pos, tris, f, i);
             sum += w * fn;
             magnitude += w * len;
         }

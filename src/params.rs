@@ -46,6 +46,138 @@ pub enum NormalWeighting {
     Angle,
 }
 
+impl NormalWeighting {
+    /// The kernels' code for it (`PBRCL_WEIGHT_*`, passed to every build as a `-D` define
+    /// from `compute::program::DEFINES`).
+    pub const fn code(self) -> u32 {
+        match self {
+            NormalWeighting::Area => 0,
+            NormalWeighting::Uniform => 1,
+            NormalWeighting::Angle => 2,
+        }
+    }
+}
+
+/// Floating-point width of the device state.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    #[default]
+    F32,
+    F64,
+}
+
+impl Precision {
+    /// Bytes of one `real4`.
+    pub fn real4_bytes(self) -> usize {
+        match self {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        }
+    }
+}
+
+/// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
+    /// then vertex). The only layout that can pin boundaries.
+    Csr,
+    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
+    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
+    /// instead of 128 device bytes a vertex, the same error against the float64 reference
+    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
+    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
+    #[default]
+    Ring,
+}
+
+/// An explicit ring layout with pinned boundaries: one fan-ordered ring serves the
+/// Laplacian and the normals, so its rows cannot be emptied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the ring layout cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)")]
+pub struct RingCannotPin;
+
+impl Layout {
+    /// The layout that runs when `requested` is asked for (`None`: the default) with
+    /// `pin_boundary`: pinning needs [`Layout::Csr`], so an explicit ring is refused and the
+    /// default falls back to it.
+    pub fn resolve(requested: Option<Layout>, pin_boundary: bool) -> Result<Layout, RingCannotPin> {
+        match (requested, pin_boundary) {
+            (Some(Layout::Ring), true) => Err(RingCannotPin),
+            (Some(layout), _) => Ok(layout),
+            (None, true) => Ok(Layout::Csr),
+            (None, false) => Ok(Layout::default()),
+        }
+    }
+}
+
+/// What smoothing computes, wherever it runs (`pbrcl smooth`, the live component, the
+/// viewer, the benchmarks): declared once, defaults here. A run adds its iterations
+/// (`smoothing::SmoothJob`); the live component adds iterations per frame and `enabled`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SmoothingParams {
+    /// Taubin λ|μ or Gaussian λ (not serialised: the caller reports it as text).
+    #[serde(skip)]
+    pub method: Method,
+    pub weights: Weights,
+    pub normal_weighting: NormalWeighting,
+    pub precision: Precision,
+    /// The layout asked for; pinning runs [`Layout::Csr`] (see [`SmoothingParams::device_layout`]).
+    pub layout: Layout,
+    /// Keep open-boundary vertices in place.
+    pub pin_boundary: bool,
+}
+
+impl SmoothingParams {
+    /// The defaults: Taubin λ 0.5, μ −0.53, uniform weights, area-weighted normals, float32,
+    /// the ring layout, nothing pinned.
+    pub const DEFAULT: SmoothingParams = SmoothingParams {
+        method: Method::DEFAULT,
+        weights: Weights::Uniform,
+        normal_weighting: NormalWeighting::Area,
+        precision: Precision::F32,
+        layout: Layout::Ring,
+        pin_boundary: false,
+    };
+
+    /// The layout a device run uses: `layout`, or csr when pinning (the ring cannot pin).
+    pub fn device_layout(&self) -> Layout {
+        if self.pin_boundary {
+            Layout::Csr
+        } else {
+            self.layout
+        }
+    }
+}
+
+impl Default for SmoothingParams {
+    fn default() -> Self {
+        SmoothingParams::DEFAULT
+    }
+}
+
 /// Taubin's λ, the default everywhere (the thesis' value).
 pub const DEFAULT_LAMBDA: f64 = 0.5;
 /// Taubin's μ, the default everywhere: k_PB = 1/λ + 1/μ ≈ 0.113, f(k*) = 1.00085.

@@ -5,103 +5,40 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::compute::smoother::{ms_since, SetupTimes};
-use crate::compute::variants::{NormalsLayout, Variant, VariantSmoother};
+use crate::compute::chain::MeshInput;
 use crate::compute::{
-    smoother::ClContext, ComputeError, DeviceInfoSummary, Precision, Smoother, Timings,
+    ms_since, Chain, ChainConfig, ClContext, ComputeError, DeviceInfoSummary, Timings,
 };
-use crate::mesh::reorder::Order;
 use crate::mesh::{add, reference, sub, Mesh, Topology};
-use crate::params::{Method, NormalWeighting, Weights};
+pub use crate::params::Layout;
+use crate::params::{Method, SmoothingParams};
 use crate::progress;
-use ocl::core::Event;
 
-/// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Layout {
-    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
-    /// then vertex). The only layout that can pin boundaries.
-    Csr,
-    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
-    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
-    /// instead of 128 device bytes a vertex, the same error against the float64 reference
-    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
-    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
-    #[default]
-    Ring,
-}
-
-/// Work-group size of the ring layout: the cheapest invisible variant of the chart.
-pub const RING_WORK_GROUP: usize = 64;
-
-/// The variant [`Layout::Ring`] runs: fan-ordered 1-ring, RCM order, work group
-/// [`RING_WORK_GROUP`] (`pbrcl smooth` and the MeshSmoothing component share it).
-pub fn ring_variant(
-    precision: Precision,
-    weights: Weights,
-    normal_weighting: NormalWeighting,
-) -> Variant {
-    Variant {
-        precision,
-        weights,
-        normals: normal_weighting,
-        layout: NormalsLayout::Ring,
-        order: Order::Rcm,
-        work_group: RING_WORK_GROUP,
-    }
-}
-
-impl Layout {
-    /// The layout that runs when `requested` is asked for (`None`: the default) with
-    /// `pin_boundary`: pinning needs [`Layout::Csr`], so an explicit ring is refused and the
-    /// default falls back to it.
-    pub fn resolve(requested: Option<Layout>, pin_boundary: bool) -> Result<Layout, String> {
-        match (requested, pin_boundary) {
-            (Some(Layout::Ring), true) => Err("--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr".into()),
-            (Some(layout), _) => Ok(layout),
-            (None, true) => Ok(Layout::Csr),
-            (None, false) => Ok(Layout::default()),
-        }
-    }
-}
-
-/// Everything a smoothing run is asked to do.
-#[derive(Clone, Debug)]
+/// One smoothing run: the parameters and how many iterations.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmoothJob {
-    pub method: Method,
+    pub params: SmoothingParams,
     pub iterations: usize,
-    pub weights: Weights,
-    pub normal_weighting: NormalWeighting,
-    pub precision: Precision,
-    /// Keep open-boundary vertices in place.
-    pub pin_boundary: bool,
-    /// Device layout (the reference ignores it; pinning runs [`Layout::Csr`]).
-    pub layout: Layout,
 }
 
 impl Default for SmoothJob {
     fn default() -> Self {
         SmoothJob {
-            method: Method::DEFAULT,
+            params: SmoothingParams::DEFAULT,
             iterations: 10,
-            weights: Weights::Uniform,
-            normal_weighting: NormalWeighting::Area,
-            precision: Precision::F32,
-            pin_boundary: false,
-            layout: Layout::Ring,
         }
     }
 }
 
 impl SmoothJob {
+    /// `iterations` of `params`.
+    pub fn new(params: SmoothingParams, iterations: usize) -> SmoothJob {
+        SmoothJob { params, iterations }
+    }
+
     /// The layout a device run of this job uses.
     pub fn device_layout(&self) -> Layout {
-        if self.pin_boundary {
-            Layout::Csr
-        } else {
-            self.layout
-        }
+        self.params.device_layout()
     }
 }
 
@@ -234,7 +171,8 @@ pub fn run_with(
             &built
         }
     };
-    let pinned = pinned_for(full, mesh, job.pin_boundary);
+    let params = &job.params;
+    let pinned = pinned_for(full, mesh, params.pin_boundary);
     let smoothing_topology = pinned.as_ref().unwrap_or(full);
     stages.topology_ms = ms_since(t);
     let Some(device) = device else {
@@ -245,8 +183,8 @@ pub fn run_with(
         let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
         reference::smooth(
             smoothing_topology,
-            job.weights,
-            job.method,
+            params.weights,
+            params.method,
             job.iterations,
             &mut p,
         );
@@ -257,7 +195,7 @@ pub fn run_with(
             &p,
             &mesh.triangles,
             full,
-            job.normal_weighting,
+            params.normal_weighting,
             reference::min_cross(mesh.diagonal()),
             &mut normals,
         );
@@ -277,14 +215,14 @@ pub fn run_with(
     let ctx = ClContext::new(device)?;
     stages.context_ms = ms_since(t);
     let mut s = progress::stage("preparing the device", || {
-        DeviceSmoother::with_topologies(&ctx, mesh, job, full, smoothing_topology)
+        chain_with_topology(&ctx, mesh, params, full, pinned.as_ref())
     })?;
-    let setup = s.setup();
+    let setup = s.setup;
     stages.layout_ms = setup.layout_ms;
     stages.program_build_ms = setup.program_build_ms;
     stages.upload_ms = setup.upload_ms;
     let t0 = Instant::now();
-    iterate_with_progress(&mut s, job.method, job.iterations)?;
+    iterate_with_progress(&mut s, params.method, job.iterations)?;
     s.recompute_normals()?;
     s.finish()?;
     let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -298,7 +236,7 @@ pub fn run_with(
         normals,
         device: device.label(),
         layout: Some(s.layout()),
-        timings: s.timings(),
+        timings: s.timings().clone(),
         wall_ms,
         stages,
     })
@@ -307,11 +245,7 @@ pub fn run_with(
 /// `n` iterations; on a terminal, in chunks of about a tenth of a second (each waited for)
 /// under a progress bar. The chunks enqueue the same kernels in the same order, so the result
 /// is the same bit for bit; without a terminal it is one enqueue, as before.
-pub fn iterate_with_progress(
-    s: &mut DeviceSmoother,
-    method: Method,
-    n: usize,
-) -> Result<(), ComputeError> {
+pub fn iterate_with_progress(s: &mut Chain, method: Method, n: usize) -> Result<(), ComputeError> {
     let mut bar = progress::Bar::new(n as u64, "smoothing");
     if !bar.is_live() {
         return s.iterate(method, n);
@@ -332,202 +266,35 @@ pub fn iterate_with_progress(
     Ok(())
 }
 
-/// The device chain of a job in its layout: the one dispatch point for `smooth`, the soak and
-/// the live component (which builds it on shared buffers), so each caller is written once.
-pub enum DeviceSmoother {
-    Csr(Box<Smoother>),
-    Ring(Box<VariantSmoother>),
+/// The device chain of `job` on plain CL buffers of `ctx`, in `job.device_layout()`: the
+/// Laplacian reads the (possibly pinned) smoothing CSR, normals the full one. The one
+/// constructor `smooth`, the soak and the kernels-alone references share.
+pub fn chain_for_job(ctx: &ClContext, mesh: &Mesh, job: &SmoothJob) -> Result<Chain, ComputeError> {
+    let full = Topology::build(mesh.positions.len(), &mesh.triangles);
+    let pinned = pinned_for(&full, mesh, job.params.pin_boundary);
+    chain_with_topology(ctx, mesh, &job.params, &full, pinned.as_ref())
 }
 
-impl DeviceSmoother {
-    /// Plain CL buffers for `job` in `job.device_layout()`: the Laplacian reads the (possibly
-    /// pinned) smoothing CSR, normals the full one.
-    pub fn for_job(
-        ctx: &ClContext,
-        mesh: &Mesh,
-        job: &SmoothJob,
-    ) -> Result<DeviceSmoother, ComputeError> {
-        let full = Topology::build(mesh.positions.len(), &mesh.triangles);
-        let pinned = pinned_for(&full, mesh, job.pin_boundary);
-        Self::with_topologies(ctx, mesh, job, &full, pinned.as_ref().unwrap_or(&full))
-    }
-
-    /// As [`DeviceSmoother::for_job`] with the mesh's topologies already built (`full`, and
-    /// `smoothing`: `full` or its pinned copy); nothing is built twice.
-    pub fn with_topologies(
-        ctx: &ClContext,
-        mesh: &Mesh,
-        job: &SmoothJob,
-        full: &Topology,
-        smoothing: &Topology,
-    ) -> Result<DeviceSmoother, ComputeError> {
-        Ok(match job.device_layout() {
-            Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::with_topologies(
-                ctx,
-                &mesh.positions,
-                mesh.centre(),
-                smoothing,
-                full,
-                &mesh.triangles,
-                job.precision,
-                job.weights,
-                job.normal_weighting,
-            )?)),
-            Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::with_topology(
-                ctx,
-                &mesh.positions,
-                mesh.centre(),
-                &mesh.triangles,
-                full,
-                ring_variant(job.precision, job.weights, job.normal_weighting),
-            )?)),
-        })
-    }
-
-    /// Host wall time of building it (program, layout, upload).
-    pub fn setup(&self) -> SetupTimes {
-        match self {
-            DeviceSmoother::Csr(s) => s.setup,
-            DeviceSmoother::Ring(s) => s.setup,
-        }
-    }
-
-    pub fn layout(&self) -> Layout {
-        match self {
-            DeviceSmoother::Csr(_) => Layout::Csr,
-            DeviceSmoother::Ring(_) => Layout::Ring,
-        }
-    }
-    pub fn iterate(&mut self, method: Method, n: usize) -> Result<(), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.iterate(method, n),
-            DeviceSmoother::Ring(s) => s.iterate(method, n),
-        }
-    }
-    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.recompute_normals(),
-            DeviceSmoother::Ring(s) => s.recompute_normals(),
-        }
-    }
-    pub fn finish(&mut self) -> Result<(), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.finish(),
-            DeviceSmoother::Ring(s) => s.finish(),
-        }
-    }
-    pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.read_positions(),
-            DeviceSmoother::Ring(s) => s.read_positions(),
-        }
-    }
-    pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.read_normals(),
-            DeviceSmoother::Ring(s) => s.read_normals(),
-        }
-    }
-    /// Raw float32 words of positions and normals in the mesh's order (4 a vertex, relative
-    /// to the centre), as the GL buffers take them.
-    pub fn read_raw_f32(&mut self) -> Result<(Vec<f32>, Vec<f32>), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.read_raw_f32(),
-            DeviceSmoother::Ring(s) => s.read_raw_f32().map(|(p, n)| (p.concat(), n.concat())),
-        }
-    }
-    pub fn device_bytes(&self) -> u64 {
-        match self {
-            DeviceSmoother::Csr(s) => s.device_bytes(),
-            DeviceSmoother::Ring(s) => s.device_bytes(),
-        }
-    }
-    pub fn clear_timings(&mut self) {
-        match self {
-            DeviceSmoother::Csr(s) => s.timings.clear(),
-            DeviceSmoother::Ring(s) => s.clear_timings(),
-        }
-    }
-    /// Makes the next launch wait on `event` (an interop acquire).
-    pub fn wait_for(&mut self, event: &Event) {
-        match self {
-            DeviceSmoother::Csr(s) => s.wait_for(event),
-            DeviceSmoother::Ring(s) => s.wait_for(event),
-        }
-    }
-    pub fn last_event(&self) -> Option<&Event> {
-        match self {
-            DeviceSmoother::Csr(s) => s.last_event(),
-            DeviceSmoother::Ring(s) => s.last_event(),
-        }
-    }
-    /// Shared smoothers only: the original positions, normals recomputed and published.
-    pub fn reset(&mut self) -> Result<(), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.reset(),
-            DeviceSmoother::Ring(s) => s.reset(),
-        }
-    }
-    /// Shared smoothers only: the results into the interop backend's GL buffers.
-    pub fn publish(&mut self) -> Result<(), ComputeError> {
-        match self {
-            DeviceSmoother::Csr(s) => s.publish(),
-            DeviceSmoother::Ring(s) => s.publish(),
-        }
-    }
-    /// CL-event timings in the CSR layout's shape. The ring layout has no face-normal pass:
-    /// its fused normals launch is in `vertex_normals_ms` (with a 0 in `face_normals_ms` per
-    /// call), its publish gather in `seams_ms`.
-    pub fn timings(&self) -> Timings {
-        match self {
-            DeviceSmoother::Csr(s) => s.timings.clone(),
-            DeviceSmoother::Ring(s) => Timings {
-                laplacian_ms: s.laplacian_ms.clone(),
-                face_normals_ms: vec![0.0; s.normals_ms.len()],
-                vertex_normals_ms: s.normals_ms.clone(),
-                seams_ms: s.publish_ms.clone(),
-                ..Default::default()
-            },
-        }
-    }
-}
-
-/// A summary of a run, as `pbrcl smooth` prints it (and `--json` serialises it).
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    pub input: String,
-    pub output: Option<String>,
-    pub vertices: usize,
-    pub faces: usize,
-    pub device: String,
-    pub method: String,
-    pub weights: Weights,
-    pub precision: Precision,
-    /// The device layout that ran (none for the reference).
-    pub layout: Option<Layout>,
-    pub iterations: usize,
-    /// Median time of one iteration (λ+μ, or λ) from CL events; wall time for the reference.
-    pub ms_per_iteration: f64,
-    pub ms_per_normals: f64,
-    pub volume_before: f64,
-    pub volume_after: f64,
-    pub volume_change_percent: f64,
-    pub bbox_before: [[f64; 3]; 2],
-    pub bbox_after: [[f64; 3]; 2],
-    /// With `--check`: max |p − p_ref| / diagonal against the float64 reference.
-    pub max_deviation_vs_reference: Option<f64>,
-    /// With `--check`: max angle (rad) between device and reference vertex normals.
-    pub max_normal_angle_vs_reference: Option<f64>,
-    /// Largest eigenvalue of K = I − W (power iteration; uniform weights only).
-    pub k_max: Option<f64>,
-    /// Taubin's pass band 1/λ + 1/μ (none for Gaussian or |μ| ≤ λ).
-    pub k_pass_band: Option<f64>,
-    /// max f on [0, k_PB] to the N: the predicted growth of the most amplified low frequency.
-    pub predicted_low_frequency_growth: Option<f64>,
-    /// f(k_max)^N: the predicted gain of the highest frequency.
-    pub predicted_gain_at_k_max: Option<f64>,
-    /// Wall ms of every stage of the command, read to write.
-    pub stages: StageTimes,
+/// As [`chain_for_job`] with the mesh's topologies already built (`full`, and `pinned`
+/// when pinning); nothing is built twice.
+pub fn chain_with_topology(
+    ctx: &ClContext,
+    mesh: &Mesh,
+    params: &SmoothingParams,
+    full: &Topology,
+    pinned: Option<&Topology>,
+) -> Result<Chain, ComputeError> {
+    Chain::new(
+        ctx,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology: full,
+            pinned,
+        },
+        ChainConfig::of(params),
+    )
 }
 
 /// Max position distance and max normal angle (radians) between two runs of one mesh.

@@ -7,9 +7,11 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use pbrcl::compute::smoother::{ClContext, Kernels};
-use pbrcl::compute::{ComputeError, Precision, Smoother};
+use pbrcl::compute::chain::MeshInput;
+use pbrcl::compute::{program, Chain, ChainConfig, ClContext, Strategy};
+use pbrcl::compute::{ComputeError, Precision};
 use pbrcl::mesh::{generate, Topology};
+use pbrcl::params::Layout;
 use pbrcl::params::{NormalWeighting, Weights};
 
 fn pbrcl_env(args: &[&str], env: &[(&str, &str)]) -> Output {
@@ -451,7 +453,7 @@ fn kernel_build_failure_prints_the_build_log() {
     let dev = common::pocl();
     let ctx = ClContext::new(&dev).unwrap();
     let broken = "__kernel void laplacian_uniform(__global float* p) { p[0] = undeclared_thing; }";
-    let e = match Kernels::build_source(&ctx, broken) {
+    let e = match program::build_text(&ctx, broken, "-cl-std=CL1.2") {
         Err(e) => e,
         Ok(_) => panic!("broken source built"),
     };
@@ -474,15 +476,21 @@ fn a_mesh_larger_than_the_device_allows_is_refused_before_allocating() {
     let m = generate::icosphere(3, 1.0);
     let t = Topology::build(m.positions.len(), &m.triangles);
     let ctx = ClContext::new(&dev).unwrap();
-    let e = match Smoother::new(
+    let e = match Chain::new(
         &ctx,
-        &m.positions,
-        m.centre(),
-        &t,
-        &m.triangles,
-        Precision::F32,
-        Weights::Uniform,
-        NormalWeighting::Area,
+        MeshInput {
+            positions: &m.positions,
+            centre: m.centre(),
+            triangles: &m.triangles,
+            topology: &t,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Csr),
+        },
     ) {
         Err(e) => e,
         Ok(_) => panic!("a 642-vertex mesh fit in 4096 bytes"),

@@ -1,15 +1,16 @@
-//! Every layout variant of `compute::variants` (on PoCL) against the float64 reference, held
+//! Every layout variant of `bench::variant_chain` (on PoCL) against the float64 reference, held
 //! to the same bounds as the baseline kernels (tests/kernels_vs_reference.rs): float32
 //! positions within 1e-6 × diagonal after 100 Taubin iterations (uniform weights), normals
 //! within 1e-4 rad on well-resolved vertices (ring ≥ 1e-3 × diagonal, faces not cancelling).
 
 mod common;
 
-use pbrcl::compute::smoother::ClContext;
-use pbrcl::compute::variants::{self, NormalsLayout, Variant};
+use pbrcl::bench::variant_chain::{self as variants, NormalsLayout, Variant};
+use pbrcl::compute::ClContext;
 use pbrcl::compute::Precision;
 use pbrcl::mesh::reorder::Order;
 use pbrcl::mesh::{add, norm, reference, Mesh, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, SmoothJob};
 
@@ -70,13 +71,15 @@ fn reference_for(
     it: usize,
 ) -> smoothing::SmoothOutput {
     let job = SmoothJob {
-        method: TAUBIN,
+        params: SmoothingParams {
+            method: TAUBIN,
+            weights,
+            normal_weighting: nw,
+            precision: Precision::F64,
+            pin_boundary: false,
+            ..Default::default()
+        },
         iterations: it,
-        weights,
-        normal_weighting: nw,
-        precision: Precision::F64,
-        pin_boundary: false,
-        ..Default::default()
     };
     smoothing::run(mesh, &job, None).expect("reference")
 }

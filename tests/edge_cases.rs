@@ -4,8 +4,10 @@
 
 mod common;
 
-use pbrcl::compute::{smoother::ClContext, spectral, Precision, Smoother};
+use pbrcl::compute::chain::MeshInput;
+use pbrcl::compute::{spectral, Chain, ChainConfig, ClContext, Precision, Strategy};
 use pbrcl::mesh::{self, generate, Mesh, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, Layout, SmoothJob};
 use pbrcl::stability;
@@ -152,13 +154,16 @@ fn no_edge_case_produces_nan_or_inf() {
                         Some((Precision::F64, Layout::Ring)),
                     ] {
                         let job = SmoothJob {
-                            method,
+                            params: SmoothingParams {
+                                method,
+                                weights,
+                                normal_weighting: normals,
+                                precision: device.map_or(Precision::F32, |d| d.0),
+                                pin_boundary: false,
+                                layout: device.map_or(Layout::Ring, |d| d.1),
+                                ..Default::default()
+                            },
                             iterations: 20,
-                            weights,
-                            normal_weighting: normals,
-                            precision: device.map_or(Precision::F32, |d| d.0),
-                            pin_boundary: false,
-                            layout: device.map_or(Layout::Ring, |d| d.1),
                         };
                         let out =
                             smoothing::run(&m, &job, device.map(|_| &dev)).unwrap_or_else(|e| {
@@ -190,15 +195,21 @@ fn raw_device_buffers_stay_finite_and_vertices_without_faces_stay_put() {
     let ctx = ClContext::new(&dev).unwrap();
     for m in cases() {
         let t = Topology::build(m.positions.len(), &m.triangles);
-        let mut s = Smoother::new(
+        let mut s = Chain::new(
             &ctx,
-            &m.positions,
-            m.centre(),
-            &t,
-            &m.triangles,
-            Precision::F32,
-            Weights::Distance,
-            NormalWeighting::Angle,
+            MeshInput {
+                positions: &m.positions,
+                centre: m.centre(),
+                triangles: &m.triangles,
+                topology: &t,
+                pinned: None,
+            },
+            ChainConfig {
+                precision: Precision::F32,
+                weights: Weights::Distance,
+                normal_weighting: NormalWeighting::Angle,
+                strategy: Strategy::of(Layout::Csr),
+            },
         )
         .unwrap();
         s.iterate(
@@ -258,9 +269,11 @@ fn open_boundary_shrinks_inward_unless_pinned() {
         |p: &[[f64; 3]]| (p.iter().map(|q| q[2] * q[2]).sum::<f64>() / p.len() as f64).sqrt();
     let run = |pin, iterations, device: bool| {
         let job = SmoothJob {
+            params: SmoothingParams {
+                pin_boundary: pin,
+                ..Default::default()
+            },
             iterations,
-            pin_boundary: pin,
-            ..Default::default()
         };
         smoothing::run(&m, &job, device.then_some(&dev)).unwrap()
     };
@@ -349,9 +362,11 @@ fn non_manifold_spine_is_pulled_toward_the_fins_average() {
     }
     for pin in [false, true] {
         let job = SmoothJob {
+            params: SmoothingParams {
+                pin_boundary: pin,
+                ..Default::default()
+            },
             iterations: 50,
-            pin_boundary: pin,
-            ..Default::default()
         };
         let out = smoothing::run(&m, &job, Some(&dev)).unwrap();
         assert!(finite(&out.positions) && finite(&out.normals));
@@ -393,7 +408,10 @@ fn the_component_handles_every_edge_case_in_both_layouts() {
         for layout in [Layout::Ring, Layout::Csr] {
             let mut gpu = GpuMesh::upload(gl, &m).unwrap();
             let settings = SmoothingSettings {
-                layout,
+                params: SmoothingParams {
+                    layout,
+                    ..Default::default()
+                },
                 iterations_per_frame: 2,
                 ..SmoothingSettings::default()
             };

@@ -23,8 +23,10 @@ static REFUSED: AtomicUsize = AtomicUsize::new(0);
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-use pbrcl::compute::{smoother::ClContext, Precision, Smoother};
+use pbrcl::compute::chain::MeshInput;
+use pbrcl::compute::{Chain, ChainConfig, ClContext, Precision};
 use pbrcl::mesh::{obj, reference, Topology};
+use pbrcl::params::Layout;
 use pbrcl::params::{Method, NormalWeighting, Weights};
 
 /// Hand-picked seeds: each once broke (or nearly broke) some OBJ reader.
@@ -211,15 +213,21 @@ fn check(ctx: &ClContext, bytes: &[u8]) -> Result<(), TestCaseError> {
         let normals = reference::vertex_normals(&out, &mesh.triangles, &t, NormalWeighting::Angle);
         prop_assert!(normals.iter().flatten().all(|x| x.is_finite()));
     }
-    let mut s = Smoother::new(
+    let mut s = Chain::new(
         ctx,
-        &mesh.positions,
-        c,
-        &t,
-        &mesh.triangles,
-        Precision::F32,
-        Weights::Uniform,
-        NormalWeighting::Area,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: c,
+            triangles: &mesh.triangles,
+            topology: &t,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: pbrcl::compute::Strategy::of(Layout::Csr),
+        },
     )
     .map_err(|e| TestCaseError::fail(e.to_string()))?;
     s.iterate(

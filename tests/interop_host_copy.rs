@@ -6,16 +6,19 @@ mod common;
 
 use std::sync::{Mutex, OnceLock};
 
-use pbrcl::compute::smoother::ClContext;
-use pbrcl::compute::variants::VariantSmoother;
-use pbrcl::compute::{median, DeviceChoice, Precision, Smoother};
+use pbrcl::compute::chain::MeshInput;
+use pbrcl::compute::ClContext;
+use pbrcl::compute::{
+    median, Chain, ChainConfig, DeviceChoice, Precision, SharedBuffers, Strategy,
+};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
 use pbrcl::mesh::{generate, Mesh, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::GpuMesh;
-use pbrcl::smoothing::{self, Layout};
+use pbrcl::smoothing::Layout;
 
 fn context() -> HeadlessContext {
     let backend = match std::env::var("PBRCL_TEST_GL").as_deref() {
@@ -79,16 +82,20 @@ fn seamed_mesh() -> Mesh {
 
 fn settings(method: Method, iterations_per_frame: usize) -> SmoothingSettings {
     SmoothingSettings {
-        method,
+        params: SmoothingParams {
+            method,
+            ..Default::default()
+        },
         iterations_per_frame,
         ..SmoothingSettings::default()
     }
 }
 
 fn settings_in(layout: Layout, method: Method, iterations_per_frame: usize) -> SmoothingSettings {
+    let s = settings(method, iterations_per_frame);
     SmoothingSettings {
-        layout,
-        ..settings(method, iterations_per_frame)
+        params: SmoothingParams { layout, ..s.params },
+        ..s
     }
 }
 
@@ -195,11 +202,11 @@ fn host_copy_is_bit_exact_after_odd_sub_steps_gaussian() {
 }
 
 /// The ring layout (the live default): the GL buffers, renumbered in RCM order, are the ring's
-/// state; slot by slot (seam copies included) they equal a kernels-alone VariantSmoother of the
-/// same variant bit for bit.
+/// state; slot by slot (seam copies included) they equal a kernels-alone plain Chain of the
+/// same layout bit for bit.
 #[test]
 fn ring_layout_leaves_the_kernels_result_in_the_gl_buffers_taubin() {
-    assert_eq!(SmoothingSettings::default().layout, Layout::Ring);
+    assert_eq!(SmoothingSettings::default().params.layout, Layout::Ring);
     check_bit_exact(
         Layout::Ring,
         Method::Taubin {
@@ -293,7 +300,10 @@ fn ring_and_csr_components_agree() {
         &mut gpu,
         &mesh,
         SmoothingSettings {
-            pin_boundary: true,
+            params: SmoothingParams {
+                pin_boundary: true,
+                ..settings_in(Layout::Ring, method, 1).params
+            },
             ..settings_in(Layout::Ring, method, 1)
         },
         InteropChoice::HostCopy,
@@ -363,17 +373,23 @@ fn explicit_unavailable_backends_are_clear_errors() {
     let (backend, _) =
         interop::create(InteropChoice::HostCopy, &ctx, DeviceChoice::Pocl, &mut gpu).unwrap();
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let err = Smoother::on_shared(
+    let input = MeshInput {
+        positions: &mesh.positions,
+        centre: mesh.centre(),
+        triangles: &mesh.triangles,
+        topology: &topo,
+        pinned: None,
+    };
+    let err = Chain::on_shared(
         backend.cl(),
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &topo,
-        &mesh.triangles,
-        Precision::F64,
-        Weights::Uniform,
-        NormalWeighting::Area,
-        pbrcl::compute::smoother::SharedBuffers {
+        input,
+        ChainConfig {
+            precision: Precision::F64,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Csr),
+        },
+        SharedBuffers {
             positions: backend.cl_positions(),
             normals: backend.cl_normals(),
             position_of: &gpu.position_of,
@@ -384,13 +400,16 @@ fn explicit_unavailable_backends_are_clear_errors() {
     assert!(err.to_string().contains("float32"), "{err}");
     // A ring smoother in RCM order cannot work in buffers of the file's order: refused, naming
     // the renumbering that makes the orders agree.
-    let err = VariantSmoother::on_shared(
+    let err = Chain::on_shared(
         backend.cl(),
-        &mesh.positions,
-        mesh.centre(),
-        &mesh.triangles,
-        smoothing::ring_variant(Precision::F32, Weights::Uniform, NormalWeighting::Area),
-        pbrcl::compute::smoother::SharedBuffers {
+        input,
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Ring),
+        },
+        SharedBuffers {
             positions: backend.cl_positions(),
             normals: backend.cl_normals(),
             position_of: &gpu.position_of,
@@ -436,7 +455,7 @@ fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
         &ctx,
         &mut gpu,
         &mesh,
-        // The csr layout, as the plain-buffer Smoother below: like for like.
+        // The csr layout, as the plain-buffer Chain below: like for like.
         settings_in(Layout::Csr, method, 1),
         InteropChoice::HostCopy,
         DeviceChoice::Pocl,
@@ -453,25 +472,31 @@ fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
     }
     let cl = ClContext::new(&common::pocl()).unwrap();
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut s = Smoother::new(
+    let mut s = Chain::new(
         &cl,
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &mesh.triangles,
-        Precision::F32,
-        Weights::Uniform,
-        NormalWeighting::Area,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology: &topo,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Csr),
+        },
     )
     .unwrap();
     let mut k_plain = Vec::new();
     for _ in 0..FRAMES {
-        s.timings.clear();
+        s.clear_timings();
         s.iterate(method, 1).unwrap();
         s.recompute_normals().unwrap();
         s.publish().unwrap();
         s.finish().unwrap();
-        let t = &s.timings;
+        let t = s.timings();
         k_plain.push(
             [
                 &t.laplacian_ms,

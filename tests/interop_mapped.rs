@@ -7,12 +7,13 @@ mod common;
 
 use std::process::Command;
 
-use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::ClContext;
 use pbrcl::compute::DeviceChoice;
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
 use pbrcl::mesh::{generate, Mesh};
 use pbrcl::params::Method;
+use pbrcl::params::SmoothingParams;
 use pbrcl::platform::GlContext;
 use pbrcl::render::GpuMesh;
 use pbrcl::smoothing::Layout;
@@ -49,8 +50,11 @@ fn seamed_mesh() -> Mesh {
 
 fn settings(layout: Layout, method: Method, iterations_per_frame: usize) -> SmoothingSettings {
     SmoothingSettings {
-        layout,
-        method,
+        params: SmoothingParams {
+            layout,
+            method,
+            ..Default::default()
+        },
         iterations_per_frame,
         ..SmoothingSettings::default()
     }

@@ -4,6 +4,7 @@ mod common;
 
 use pbrcl::compute::{device, DeviceInfoSummary, Precision};
 use pbrcl::mesh::{add, generate, norm, reference, Mesh, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, NormalWeighting, Weights};
 use pbrcl::smoothing::{self, Layout, SmoothJob};
 
@@ -50,16 +51,16 @@ fn compare_on(dev: &DeviceInfoSummary, mesh: &Mesh, job: &SmoothJob) -> (f64, f6
             &mesh.triangles,
             &reference.positions,
             &cl.positions,
-            job.normal_weighting,
+            job.params.normal_weighting,
             min_cross,
-            job.precision,
+            job.params.precision,
         )
         .unwrap_or_else(|why| {
             // Rounding could put either side on either side of the cancellation rule; what
             // the kernels do there is keep the previous normal exactly as the reference does
             // (their faces cancel: duplicates of opposite winding). Held to that.
             undetermined.push(why);
-            4.0 * (unit_roundoff(job.precision) + unit_roundoff(Precision::F64))
+            4.0 * (unit_roundoff(job.params.precision) + unit_roundoff(Precision::F64))
         });
         assert!(
             a <= bound,
@@ -293,12 +294,14 @@ fn check_precision_on(
                 .flat_map(|m| LAYOUTS.map(|l| (m.clone(), l)))
             {
                 let job = SmoothJob {
-                    method: TAUBIN,
+                    params: SmoothingParams {
+                        method: TAUBIN,
+                        weights,
+                        precision,
+                        layout,
+                        ..Default::default()
+                    },
                     iterations: 100,
-                    weights,
-                    precision,
-                    layout,
-                    ..Default::default()
                 };
                 let (d, a) = compare_on(dev, &mesh, &job);
                 println!(
@@ -357,10 +360,12 @@ fn every_normal_weighting_matches() {
     ] {
         for layout in LAYOUTS {
             let job = SmoothJob {
+                params: SmoothingParams {
+                    normal_weighting: nw,
+                    layout,
+                    ..Default::default()
+                },
                 iterations: 5,
-                normal_weighting: nw,
-                layout,
-                ..Default::default()
             };
             let (_, a) = compare(&mesh, &job);
             println!("normals {nw:?} {layout:?}: {a:.3e} rad");
@@ -375,10 +380,12 @@ fn two_runs_are_bit_identical() {
     let mesh = Mesh::load(&common::asset("dragon_23k.obj")).unwrap();
     for layout in LAYOUTS {
         let job = SmoothJob {
+            params: SmoothingParams {
+                weights: Weights::Distance,
+                layout,
+                ..Default::default()
+            },
             iterations: 20,
-            weights: Weights::Distance,
-            layout,
-            ..Default::default()
         };
         let a = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
         let b = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
@@ -394,7 +401,7 @@ fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
     let dev = common::pocl();
     let mut mesh = Mesh::load(&common::asset("dragon_5k.obj")).unwrap();
     let job = SmoothJob::default();
-    assert_eq!(job.layout, Layout::Ring);
+    assert_eq!(job.params.layout, Layout::Ring);
     let ring = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
     assert_eq!(ring.layout, Some(Layout::Ring));
     // One Laplacian event per sub-step, one (fused) normals launch, face pass reported as 0.
@@ -406,7 +413,10 @@ fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
     let csr = smoothing::run(
         &mesh,
         &SmoothJob {
-            layout: Layout::Csr,
+            params: SmoothingParams {
+                layout: Layout::Csr,
+                ..job.clone().params
+            },
             ..job.clone()
         },
         Some(&dev),
@@ -418,7 +428,10 @@ fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
     // Pinned boundaries: the ring layout cannot pin, the CSR one runs and keeps them.
     mesh.triangles.truncate(mesh.triangles.len() - 40);
     let pinned = SmoothJob {
-        pin_boundary: true,
+        params: SmoothingParams {
+            pin_boundary: true,
+            ..job.params
+        },
         ..job
     };
     assert_eq!(pinned.device_layout(), Layout::Csr);
@@ -456,12 +469,14 @@ fn isolated_vertices_stay_and_degenerate_faces_give_no_nan() {
             ] {
                 for layout in LAYOUTS {
                     let job = SmoothJob {
+                        params: SmoothingParams {
+                            weights,
+                            precision,
+                            normal_weighting: nw,
+                            layout,
+                            ..Default::default()
+                        },
                         iterations: 10,
-                        weights,
-                        precision,
-                        normal_weighting: nw,
-                        layout,
-                        ..Default::default()
                     };
                     let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
                     assert!(out.positions.iter().flatten().all(|x| x.is_finite()));

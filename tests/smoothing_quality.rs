@@ -3,6 +3,7 @@
 mod common;
 
 use pbrcl::mesh::{generate, reference, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, Weights};
 use pbrcl::smoothing::{self, SmoothJob};
 
@@ -18,12 +19,14 @@ fn taubin_removes_noise_without_shrinking() {
     let dev = common::pocl();
     let mesh = noisy_sphere();
     let job = SmoothJob {
-        method: Method::Taubin {
-            lambda: 0.5,
-            mu: -0.53,
+        params: SmoothingParams {
+            method: Method::Taubin {
+                lambda: 0.5,
+                mu: -0.53,
+            },
+            ..Default::default()
         },
         iterations: 50,
-        ..Default::default()
     };
     let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
     let before = generate::rms_radial_error(&mesh.positions, 1.0);
@@ -32,11 +35,11 @@ fn taubin_removes_noise_without_shrinking() {
     let v1 = pbrcl::mesh::volume(&out.positions, &mesh.triangles);
     let dv = (v1 - v0) / v0;
     let measured = before / after;
-    let predicted = pbrcl::stability::lattice_noise_reduction(job.method, 50, 256);
+    let predicted = pbrcl::stability::lattice_noise_reduction(job.params.method, 50, 256);
     // The best any N can do: Taubin passes every k below k_PB (and slightly inflates it).
     let best = (1..=1000)
         .step_by(25)
-        .map(|n| pbrcl::stability::lattice_noise_reduction(job.method, n, 128))
+        .map(|n| pbrcl::stability::lattice_noise_reduction(job.params.method, n, 128))
         .fold(0.0, f64::max);
     println!(
         "Taubin 50: RMS radial error {before:.3e} → {after:.3e}: {measured:.2}× lower \
@@ -79,9 +82,11 @@ fn gaussian_shrinks_as_eq_2_2_predicts() {
     let (lambda, steps) = (0.5, 100); // the same number of passes as Taubin × 50
     let predicted = (1.0 - lambda * k1).powi(3 * steps) - 1.0;
     let job = SmoothJob {
-        method: Method::Gaussian { lambda },
+        params: SmoothingParams {
+            method: Method::Gaussian { lambda },
+            ..Default::default()
+        },
         iterations: steps as usize,
-        ..Default::default()
     };
     let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
     let v0 = mesh.volume();

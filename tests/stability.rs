@@ -5,8 +5,9 @@
 
 mod common;
 
-use pbrcl::compute::{smoother::ClContext, spectral, Precision};
+use pbrcl::compute::{spectral, ClContext, Precision};
 use pbrcl::mesh::{self, generate, reference, Mesh, Topology};
+use pbrcl::params::SmoothingParams;
 use pbrcl::params::{Method, Weights};
 use pbrcl::smoothing::{self, SmoothJob};
 use pbrcl::stability::{self, Class, StabilityError};
@@ -82,7 +83,7 @@ fn device_power_iteration_agrees_with_the_cpu_reference() {
 fn grid_predicted_class_equals_measured_class_on_a_sphere_and_a_dragon() {
     let dev = common::pocl();
     for mesh in [stability::grid_sphere(), load("dragon_23k.obj")] {
-        let g = stability::run_grid(
+        let g = pbrcl::bench::stability_grid::run_grid(
             &mesh,
             &dev,
             &stability::GRID_LAMBDAS,
@@ -137,15 +138,17 @@ fn gaussian_volume_loss_matches_the_prediction() {
     let k1 = stability::shape_frequency(&topo(&clean), &clean.positions);
     let (lambda, n) = (0.5, 100);
     let job = SmoothJob {
-        method: Method::Gaussian { lambda },
+        params: SmoothingParams {
+            method: Method::Gaussian { lambda },
+            ..Default::default()
+        },
         iterations: n,
-        ..Default::default()
     };
     let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
     let measured = mesh::volume(&out.positions, &mesh.triangles) / mesh.volume();
     let predicted = stability::gaussian_shrink(lambda, k1, n).powi(3);
     let quadrature = stability::SpectralMeasure::of_shape(&topo(&mesh), &mesh.positions, 60)
-        .radius_ratio(job.method, n)
+        .radius_ratio(job.params.method, n)
         .powi(3);
     println!(
         "Gaussian λ={lambda} × {n}: k₁ = {k1:.5e}; volume ×{measured:.6} measured, ×{predicted:.6} = (1 − λk₁)^3N, ×{quadrature:.6} by quadrature"
@@ -165,9 +168,11 @@ fn taubin_volume_drift_over_1000_iterations_is_within_the_predicted_bound() {
     let t = topo(&mesh);
     let n = 1000;
     let job = SmoothJob {
-        method: DEFAULT,
+        params: SmoothingParams {
+            method: DEFAULT,
+            ..Default::default()
+        },
         iterations: n,
-        ..Default::default()
     };
     let out = smoothing::run(&mesh, &job, Some(&dev)).unwrap();
     let v = mesh::volume(&out.positions, &mesh.triangles) / mesh.volume();
@@ -209,10 +214,12 @@ fn float32_and_float64_stay_together_over_1e5_iterations() {
     assert!(p.max_growth < 2.0, "{}", p.max_growth);
     let run = |precision| {
         let job = SmoothJob {
-            method,
+            params: SmoothingParams {
+                method,
+                precision,
+                ..Default::default()
+            },
             iterations: n,
-            precision,
-            ..Default::default()
         };
         smoothing::run(&mesh, &job, Some(&dev)).unwrap()
     };

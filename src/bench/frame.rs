@@ -19,19 +19,18 @@ use glow::HasContext;
 use serde::Serialize;
 
 use super::record::{self, Provenance, Stat};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::VariantSmoother;
-use crate::compute::{device, DeviceChoice, Precision, Smoother};
+use super::variant_chain::{NormalsLayout, Variant, VariantChain};
+use crate::compute::{device, ClContext, DeviceChoice, Precision};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
 use crate::engine::{scene_file, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
 use crate::mesh::RenderVertices;
 use crate::mesh::{generate, subdivide, Mesh, Topology};
+use crate::params::{Layout, SmoothingParams};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlBackend, GlContext, HeadlessContext};
 use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
-use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct FrameArgs {
@@ -236,10 +235,7 @@ pub fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
     }
 }
 
-const TAUBIN: Method = Method::Taubin {
-    lambda: 0.5,
-    mu: -0.53,
-};
+const TAUBIN: Method = Method::DEFAULT;
 
 /// What the kernels-alone phase measured.
 struct Alone {
@@ -261,26 +257,18 @@ fn kernels_alone(
     topo: &Topology,
     args: &FrameArgs,
 ) -> anyhow::Result<Alone> {
-    let n = mesh.positions.len();
-    let mut s = match args.layout {
-        Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::new(
-            ctx,
-            &mesh.positions,
-            mesh.centre(),
-            topo,
-            &mesh.triangles,
-            Precision::F32,
-            args.weights,
-            NormalWeighting::Area,
-        )?)),
-        Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::new(
-            ctx,
-            &mesh.positions,
-            mesh.centre(),
-            &mesh.triangles,
-            ring_variant(Precision::F32, args.weights, NormalWeighting::Area),
-        )?)),
+    let variant = Variant {
+        precision: Precision::F32,
+        weights: args.weights,
+        normals: NormalWeighting::Area,
+        layout: match args.layout {
+            Layout::Csr => NormalsLayout::TwoPass,
+            Layout::Ring => NormalsLayout::Ring,
+        },
+        order: crate::compute::Strategy::of(args.layout).order,
+        work_group: crate::compute::chain::WORK_GROUP,
     };
+    let mut s = VariantChain::with_topology(ctx, mesh, topo, variant)?;
     let sum = |v: &[f64]| v.iter().sum::<f64>();
     let (mut lap, mut nrm) = (Vec::new(), Vec::new());
     for f in 0..args.warmup + args.frames {
@@ -289,37 +277,18 @@ fn kernels_alone(
         s.recompute_normals()?;
         s.finish()?;
         if f >= args.warmup {
-            let t = s.timings();
+            let t = s.chain.timings();
             debug_assert_eq!(t.laplacian_ms.len(), 2 * args.iterations_per_frame);
             lap.push(sum(&t.laplacian_ms));
             nrm.push(sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms));
         }
     }
-    Ok(match &s {
-        DeviceSmoother::Csr(c) => {
-            let bytes = super::kernel_bytes(
-                Precision::F32,
-                n as u64,
-                mesh.triangles.len() as u64,
-                topo.neighbours.len() as u64,
-                topo.faces.len() as u64,
-            );
-            Alone {
-                laplacian_ms: lap,
-                normals_ms: nrm,
-                state_bytes_per_vertex: (c.device_bytes() as f64 - 2.0 * 16.0 * n as f64)
-                    / n.max(1) as f64,
-                laplacian_bytes: bytes.laplacian,
-                normals_bytes: bytes.face_normals + bytes.vertex_normals,
-            }
-        }
-        DeviceSmoother::Ring(r) => Alone {
-            laplacian_ms: lap,
-            normals_ms: nrm,
-            state_bytes_per_vertex: r.state_bytes_per_vertex(),
-            laplacian_bytes: r.bytes.laplacian,
-            normals_bytes: r.bytes.normals,
-        },
+    Ok(Alone {
+        laplacian_ms: lap,
+        normals_ms: nrm,
+        state_bytes_per_vertex: s.state_bytes_per_vertex(),
+        laplacian_bytes: s.bytes.laplacian,
+        normals_bytes: s.bytes.normals,
     })
 }
 
@@ -409,12 +378,14 @@ fn render_phases(
     let pass = PbrPass::new(gl)?;
     let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
     let settings = SmoothingSettings {
-        method: TAUBIN,
-        weights: args.weights,
+        params: SmoothingParams {
+            method: TAUBIN,
+            weights: args.weights,
+            layout: args.layout,
+            ..Default::default()
+        },
         iterations_per_frame: args.iterations_per_frame,
         enabled: false,
-        layout: args.layout,
-        ..Default::default()
     };
     let mut smoothing =
         MeshSmoothing::new(&ctx, &mut gpu, mesh, settings, args.interop, args.device)

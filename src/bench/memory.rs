@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::record::{self, Provenance};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::{NormalsLayout, RingLayout, Variant, VariantSmoother};
+use super::variant_chain::{NormalsLayout, Variant, VariantChain};
+use crate::compute::chain::RingLayout;
+use crate::compute::ClContext;
 use crate::compute::{device, DeviceChoice};
 use crate::mesh::reorder::{self, Order};
 use crate::mesh::Topology;
@@ -117,7 +118,7 @@ pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
             layout,
             ..Default::default()
         };
-        let s = VariantSmoother::new(&ctx, &mesh.positions, mesh.centre(), &mesh.triangles, v)?;
+        let s = VariantChain::new(&ctx, &mesh, v)?;
         layouts.push(LayoutMemory {
             layout,
             device_bytes: s.device_bytes(),

@@ -6,6 +6,8 @@ pub mod e2e;
 pub mod frame;
 pub mod memory;
 pub mod record;
+pub mod stability_grid;
+pub mod variant_chain;
 pub mod variants;
 
 use std::path::PathBuf;
@@ -13,8 +15,11 @@ use std::path::PathBuf;
 use ocl::core::{self, Event, MemFlags, ProfilingInfo};
 use serde::Serialize;
 
-use crate::compute::smoother::ClContext;
-use crate::compute::{device, median, percentile, ComputeError, DeviceChoice, Precision, Smoother};
+use crate::compute::chain::MeshInput;
+use crate::compute::{
+    device, median, percentile, Chain, ChainConfig, ClContext, ComputeError, DeviceChoice,
+    Precision, Strategy,
+};
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
@@ -137,37 +142,37 @@ pub fn time_mesh(
     copy_gbps: f64,
 ) -> Result<KernelRecord, ComputeError> {
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut s = Smoother::new(
+    let mut s = Chain::new(
         ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &mesh.triangles,
-        args.precision,
-        args.weights,
-        NormalWeighting::Area,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology: &topo,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: args.precision,
+            weights: args.weights,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy {
+                work_group: args.work_group,
+                ..Strategy::of(crate::params::Layout::Csr)
+            },
+        },
     )?;
-    s.work_group = args.work_group;
-    let method = Method::Taubin {
-        lambda: 0.5,
-        mu: -0.53,
-    };
+    let method = Method::DEFAULT;
     s.iterate(method, 1)?;
     s.recompute_normals()?;
     s.finish()?;
-    s.timings.clear();
+    s.clear_timings();
     for _ in 0..args.repeat {
         s.iterate(method, 1)?;
         s.recompute_normals()?;
         s.finish()?;
     }
-    let t = &s.timings;
-    let normals: Vec<f64> = t
-        .face_normals_ms
-        .iter()
-        .zip(&t.vertex_normals_ms)
-        .map(|(a, b)| a + b)
-        .collect();
+    let t = s.timings();
+    let normals = t.normals_ms();
     let bytes = kernel_bytes(
         args.precision,
         mesh.positions.len() as u64,

@@ -6,18 +6,15 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::record::{self, Provenance, Stat};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::{self, NormalsLayout, Variant, VariantSmoother};
-use crate::compute::{device, median, DeviceChoice, Precision};
+use super::variant_chain::{self as variants, NormalsLayout, Variant, VariantChain};
+use crate::compute::{device, median, ClContext, DeviceChoice, Precision};
 use crate::mesh::reorder::Order;
 use crate::mesh::{generate, Mesh};
-use crate::params::{Method, NormalWeighting, Weights};
+use crate::params::{Method, NormalWeighting, SmoothingParams, Weights};
 use crate::smoothing::{self, SmoothJob};
 
-const TAUBIN: Method = Method::Taubin {
-    lambda: 0.5,
-    mu: -0.53,
-};
+/// The benchmarks' method: the defaults (Taubin λ 0.5, μ −0.53).
+const TAUBIN: Method = Method::DEFAULT;
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct VariantArgs {
@@ -157,14 +154,8 @@ pub fn time_variant(
     mesh: &Mesh,
     variant: Variant,
     repeat: usize,
-) -> anyhow::Result<(Vec<f64>, Vec<f64>, VariantSmoother)> {
-    let mut s = VariantSmoother::new(
-        ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &mesh.triangles,
-        variant,
-    )?;
+) -> anyhow::Result<(Vec<f64>, Vec<f64>, VariantChain)> {
+    let mut s = VariantChain::new(ctx, mesh, variant)?;
     s.iterate(TAUBIN, 1)?;
     s.recompute_normals()?;
     s.finish()?;
@@ -174,7 +165,7 @@ pub fn time_variant(
         s.recompute_normals()?;
         s.finish()?;
     }
-    Ok((s.laplacian_ms.clone(), s.normals_ms.clone(), s))
+    Ok((s.laplacian_ms(), s.normals_ms(), s))
 }
 
 /// The noisy sphere's radius if `mesh` is one (source starts with "noisy sphere").
@@ -215,15 +206,16 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
     for (variant, ipfs) in grid(args.quick, dev.fp64) {
         let key = (variant.weights, variant.normals);
         if !refs.iter().any(|(k, _)| *k == key) {
-            let job = SmoothJob {
-                method: TAUBIN,
-                iterations: args.iterations,
-                weights: variant.weights,
-                normal_weighting: variant.normals,
-                precision: Precision::F64,
-                pin_boundary: false,
-                ..Default::default()
-            };
+            let job = SmoothJob::new(
+                SmoothingParams {
+                    method: TAUBIN,
+                    weights: variant.weights,
+                    normal_weighting: variant.normals,
+                    precision: Precision::F64,
+                    ..Default::default()
+                },
+                args.iterations,
+            );
             refs.push((key, smoothing::run(mesh, &job, None)?));
         }
         let r = &refs.iter().find(|(k, _)| *k == key).expect("computed").1;
@@ -269,7 +261,7 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
                 error_vs_sphere: sphere,
                 device_bytes_per_vertex: s.device_bytes() as f64 / n.max(1) as f64,
                 state_bytes_per_vertex: s.state_bytes_per_vertex(),
-                irregular_vertices: s.irregular,
+                irregular_vertices: s.irregular(),
             });
             eprintln!(
                 "  {:<48} step {:>8.3} ms  normals {:>8.3} ms  err {:.1e}  {:.1e} rad",

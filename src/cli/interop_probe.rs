@@ -3,8 +3,8 @@
 //! 1. Runs `--frames` frames of MeshSmoothing through `--interop` (default external-memory)
 //!    and through host-copy, reads each GL position/normal VBO back, and compares both bit for
 //!    bit with the kernels alone on plain CL buffers (same device, same calls, the layout the
-//!    component runs: `--layout`, ring by default, against a `VariantSmoother` of the same
-//!    variant; csr against a `Smoother`).
+//!    component runs: `--layout`, ring by default, against a plain `Chain` of the same
+//!    layout).
 //!    The kernels alone run after every GL phase.
 //! 2. Times the bare bracket: `acquire` (glFinish + acquire) → `release` (release + wait),
 //!    nothing between, `--cycles` times, and prints the median and p95.
@@ -21,7 +21,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use glow::HasContext;
 
-use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::ClContext;
 use pbrcl::compute::{median, percentile, DeviceChoice};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice};
@@ -146,7 +146,10 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
     let settings = SmoothingSettings {
-        layout: args.layout,
+        params: pbrcl::params::SmoothingParams {
+            layout: args.layout,
+            ..Default::default()
+        },
         ..SmoothingSettings::default()
     };
 

@@ -75,7 +75,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     }
     let settings = if args.smooth > 0 {
         let job = args.params.job(args.smooth)?;
-        if job.precision != pbrcl::compute::Precision::F32 {
+        if job.params.precision != pbrcl::compute::Precision::F32 {
             anyhow::bail!(
                 "--smooth runs on the GL vertex buffers, which hold float32: drop --precision f64"
             );
@@ -87,13 +87,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             );
         }
         Some(SmoothingSettings {
-            method: job.method,
-            weights: job.weights,
-            normal_weighting: job.normal_weighting,
+            params: job.params,
             iterations_per_frame: 1,
             enabled: true,
-            pin_boundary: job.pin_boundary,
-            layout: args.params.layout()?,
         })
     } else {
         None

@@ -9,9 +9,10 @@ use clap::{Args, ValueEnum};
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
-use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, Layout, SmoothJob, StageTimes, Summary};
+use pbrcl::params::{Layout, Method, NormalWeighting, SmoothingParams, Weights};
+use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
+use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
@@ -147,7 +148,24 @@ impl SmoothParams {
     /// The device layout that runs: `--layout`, else ring, else csr when pinning (an explicit
     /// ring with --pin-boundary is refused).
     pub fn layout(&self) -> anyhow::Result<Layout> {
-        Layout::resolve(self.layout, self.pin_boundary).map_err(anyhow::Error::msg)
+        Layout::resolve(self.layout, self.pin_boundary).map_err(|e| {
+            anyhow::anyhow!(
+                "--layout ring: {e}\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
+            )
+        })
+    }
+
+    /// The parameters as the library takes them (the method as given, not yet validated:
+    /// [`SmoothParams::job`] validates it; the viewer's keys replace it).
+    pub fn params(&self) -> anyhow::Result<SmoothingParams> {
+        Ok(SmoothingParams {
+            method: self.method(),
+            weights: self.weights,
+            normal_weighting: self.normals,
+            precision: self.precision,
+            layout: self.layout()?,
+            pin_boundary: self.pin_boundary,
+        })
     }
 
     pub fn method(&self) -> Method {
@@ -173,15 +191,7 @@ impl SmoothParams {
             };
             anyhow::anyhow!("{e}\n  fix: {fix}")
         })?;
-        Ok(SmoothJob {
-            method,
-            iterations,
-            weights: self.weights,
-            normal_weighting: self.normals,
-            precision: self.precision,
-            pin_boundary: self.pin_boundary,
-            layout: self.layout()?,
-        })
+        Ok(SmoothJob::new(self.params()?, iterations))
     }
 }
 
@@ -246,7 +256,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     let before = mesh.bounds();
     let out = smoothing::run(&mesh, &job, device.as_ref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
-    let steps = job.method.sub_steps().len();
+    let steps = job.params.method.sub_steps().len();
     let per_iteration: Vec<f64> = out
         .timings
         .laplacian_ms
@@ -258,13 +268,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     } else {
         median(&per_iteration)
     };
-    let normals_ms: Vec<f64> = out
-        .timings
-        .face_normals_ms
-        .iter()
-        .zip(&out.timings.vertex_normals_ms)
-        .map(|(a, b)| a + b)
-        .collect();
+    let normals_ms = out.timings.normals_ms();
     let volume_before = mesh.volume();
     let volume_after = mesh::volume(&out.positions, &mesh.triangles);
     let after = mesh::bounds(&out.positions);
@@ -274,9 +278,9 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         vertices: mesh.positions.len(),
         faces: mesh.triangles.len(),
         device: out.device.clone(),
-        method: job.method.to_string(),
-        weights: job.weights,
-        precision: job.precision,
+        method: job.params.method.to_string(),
+        weights: job.params.weights,
+        precision: job.params.precision,
         layout: out.layout,
         iterations: job.iterations,
         ms_per_iteration,
@@ -329,7 +333,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             "smoothed by pbrcl {}: {} × {} on {}\nsource: {}",
             env!("CARGO_PKG_VERSION"),
             job.iterations,
-            job.method,
+            job.params.method,
             out.device,
             mesh.source
         );
@@ -346,6 +350,44 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// A summary of a run, as `pbrcl smooth` prints it (and `--json` serialises it).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub input: String,
+    pub output: Option<String>,
+    pub vertices: usize,
+    pub faces: usize,
+    pub device: String,
+    pub method: String,
+    pub weights: Weights,
+    pub precision: Precision,
+    /// The device layout that ran (none for the reference).
+    pub layout: Option<Layout>,
+    pub iterations: usize,
+    /// Median time of one iteration (λ+μ, or λ) from CL events; wall time for the reference.
+    pub ms_per_iteration: f64,
+    pub ms_per_normals: f64,
+    pub volume_before: f64,
+    pub volume_after: f64,
+    pub volume_change_percent: f64,
+    pub bbox_before: [[f64; 3]; 2],
+    pub bbox_after: [[f64; 3]; 2],
+    /// With `--check`: max |p − p_ref| / diagonal against the float64 reference.
+    pub max_deviation_vs_reference: Option<f64>,
+    /// With `--check`: max angle (rad) between device and reference vertex normals.
+    pub max_normal_angle_vs_reference: Option<f64>,
+    /// Largest eigenvalue of K = I − W (power iteration; uniform weights only).
+    pub k_max: Option<f64>,
+    /// Taubin's pass band 1/λ + 1/μ (none for Gaussian or |μ| ≤ λ).
+    pub k_pass_band: Option<f64>,
+    /// max f on [0, k_PB] to the N: the predicted growth of the most amplified low frequency.
+    pub predicted_low_frequency_growth: Option<f64>,
+    /// f(k_max)^N: the predicted gain of the highest frequency.
+    pub predicted_gain_at_k_max: Option<f64>,
+    /// Wall ms of every stage of the command, read to write.
+    pub stages: StageTimes,
 }
 
 /// Milliseconds since `t`.

@@ -13,9 +13,9 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Args;
 
-use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::ClContext;
 use pbrcl::mesh::{self, Mesh};
-use pbrcl::smoothing::{DeviceSmoother, Layout};
+use pbrcl::smoothing::{self, Layout};
 
 use super::smooth::{choose_device, SmoothParams};
 
@@ -99,7 +99,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
         .params
         .stability(&mesh, Some(&device), job.iterations)?;
     let ctx = ClContext::new(&device)?;
-    let mut s = DeviceSmoother::for_job(&ctx, &mesh, &job)?;
+    let mut s = smoothing::chain_for_job(&ctx, &mesh, &job)?;
     let layout = s.layout();
     println!(
         "soak        {} ({} v, {} f) on {}",
@@ -110,9 +110,9 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
     );
     println!(
         "method      {} × {} iterations, {:?}, {} layout",
-        job.method,
+        job.params.method,
         job.iterations,
-        job.precision,
+        job.params.precision,
         match layout {
             Layout::Ring => "ring",
             Layout::Csr => "csr",
@@ -148,7 +148,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<()> {
     while done < job.iterations {
         let chunk = args.report.min(job.iterations - done);
         let t = Instant::now();
-        s.iterate(job.method, chunk)?;
+        s.iterate(job.params.method, chunk)?;
         s.recompute_normals()?;
         let p = s.read_positions()?;
         let n = s.read_normals()?;

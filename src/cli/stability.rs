@@ -132,7 +132,7 @@ fn run_grid(args: &StabilityArgs) -> anyhow::Result<()> {
     let meshes = [stability::grid_sphere(), Mesh::load(&dragon)?];
     let mut grids = Vec::new();
     for m in &meshes {
-        let g = stability::run_grid(
+        let g = pbrcl::bench::stability_grid::run_grid(
             m,
             &device,
             &GRID_LAMBDAS,

@@ -95,11 +95,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         setup: SmoothingSetup {
             interop: args.interop,
             device: p.device,
-            weights: p.weights,
-            normals: p.normals,
-            precision: p.precision,
-            pin_boundary: p.pin_boundary,
-            layout: p.layout()?,
+            params: p.params()?,
         },
     })
 }

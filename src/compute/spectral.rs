@@ -1,21 +1,16 @@
 //! k_max of the actual mesh on the CL device: power iteration on K = I − W (uniform weights)
 //! in the D-weighted inner product (`kernels/spectral.cl`). The float64 CPU reference is
-//! `stability::power_iteration`; `tests/stability.rs` holds both to each other.
+//! `stability::spectrum::power_iteration`; `tests/stability.rs` holds both to each other.
 //!
 //! Its own small program (kernels/common.cl + kernels/spectral.cl), so it needs nothing from
 //! the smoothing chain but the device context.
 
-use std::ffi::CString;
-
 use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
 
-use super::smoother::{upload_u32, ClContext};
-use super::{ComputeError, Precision};
+use super::buffers::{self, upload_u32};
+use super::{program, ClContext, ComputeError, Precision};
 use crate::mesh::Topology;
-use crate::stability;
-
-const COMMON: &str = include_str!("../../kernels/common.cl");
-const SPECTRAL: &str = include_str!("../../kernels/spectral.cl");
+use crate::stability::spectrum;
 
 /// Work-group size of both kernels (a power of two; the reduction trees need it).
 const GROUP: usize = 64;
@@ -39,60 +34,34 @@ struct SpectralKernels {
 }
 
 fn build(ctx: &ClContext, precision: Precision) -> Result<SpectralKernels, ComputeError> {
-    if precision == Precision::F64 && !ctx.device.fp64 {
-        return Err(ComputeError::NoFp64(ctx.device.name.clone()));
-    }
-    let mut src = String::new();
-    if precision == Precision::F64 {
-        src.push_str("#define PBRCL_FP64 1\n");
-    }
-    src.push_str(&format!(
-        "// ---- kernels/common.cl\n{COMMON}\n// ---- kernels/spectral.cl\n{SPECTRAL}\n"
-    ));
-    let device = ctx.device.device_id;
-    let program = core::create_program_with_source(
-        &ctx.context,
-        &[CString::new(src).expect("kernel source has no NUL")],
-    )?;
-    let opts = CString::new("-cl-std=CL1.2").expect("static");
-    if let Err(e) = core::build_program(&program, Some(&[device]), &opts, None, None) {
-        let log = core::get_program_build_info(&program, device, core::ProgramBuildInfo::BuildLog)
-            .map(|l| l.to_string())
-            .unwrap_or_else(|_| e.to_string());
-        return Err(ComputeError::Build {
-            device: ctx.device.label(),
-            log,
-        });
-    }
+    let program = program::build(ctx, &[program::COMMON, program::SPECTRAL], precision)?;
     Ok(SpectralKernels {
-        step: core::create_kernel(&program, "power_step")?,
-        reduce: core::create_kernel(&program, "power_reduce")?,
+        step: program::kernel(&program, "power_step")?,
+        reduce: program::kernel(&program, "power_reduce")?,
         _program: program,
     })
 }
 
-/// A real buffer of `len` (≥ 1) elements initialised from float64 values.
+/// A real buffer of `len` (≥ 1) elements initialised from float64 values (zeros beyond).
 fn upload_real(
     ctx: &ClContext,
     precision: Precision,
     data: &[f64],
     len: usize,
 ) -> Result<Mem, ComputeError> {
-    let flags = MemFlags::new().read_write().copy_host_ptr();
+    let flags = MemFlags::new().read_write();
     let len = len.max(1);
-    unsafe {
-        Ok(match precision {
-            Precision::F32 => {
-                let mut v: Vec<f32> = data.iter().map(|&x| x as f32).collect();
-                v.resize(len, 0.0);
-                core::create_buffer(&ctx.context, flags, len, Some(&v))?
-            }
-            Precision::F64 => {
-                let mut v = data.to_vec();
-                v.resize(len, 0.0);
-                core::create_buffer(&ctx.context, flags, len, Some(&v))?
-            }
-        })
+    match precision {
+        Precision::F32 => {
+            let mut v: Vec<f32> = data.iter().map(|&x| x as f32).collect();
+            v.resize(len, 0.0);
+            buffers::upload(&ctx.context, flags, &v)
+        }
+        Precision::F64 => {
+            let mut v = data.to_vec();
+            v.resize(len, 0.0);
+            buffers::upload(&ctx.context, flags, &v)
+        }
     }
 }
 
@@ -102,39 +71,13 @@ fn read_real(
     mem: &Mem,
     len: usize,
 ) -> Result<Vec<f64>, ComputeError> {
-    if len == 0 {
-        return Ok(Vec::new());
-    }
-    unsafe {
-        Ok(match precision {
-            Precision::F32 => {
-                let mut v = vec![0f32; len];
-                core::enqueue_read_buffer(
-                    &ctx.queue,
-                    mem,
-                    true,
-                    0,
-                    &mut v,
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-                v.into_iter().map(f64::from).collect()
-            }
-            Precision::F64 => {
-                let mut v = vec![0f64; len];
-                core::enqueue_read_buffer(
-                    &ctx.queue,
-                    mem,
-                    true,
-                    0,
-                    &mut v,
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-                v
-            }
-        })
-    }
+    Ok(match precision {
+        Precision::F32 => buffers::read::<f32>(&ctx.queue, mem, len)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        Precision::F64 => buffers::read::<f64>(&ctx.queue, mem, len)?,
+    })
 }
 
 fn local_real(precision: Precision, len: usize) -> ArgVal<'static> {
@@ -158,7 +101,7 @@ pub fn k_max(
         .windows(2)
         .map(|w| (w[1] - w[0]) as f64)
         .collect();
-    let start: Vec<f64> = (0..n).map(stability::power_start).collect();
+    let start: Vec<f64> = (0..n).map(spectrum::power_start).collect();
     let norm: f64 = start
         .iter()
         .zip(&degrees)
@@ -214,6 +157,9 @@ pub fn k_max(
         core::set_kernel_arg(&k.step, 0, ArgVal::mem(&x[current]))?;
         core::set_kernel_arg(&k.step, 1, ArgVal::mem(&x[1 - current]))?;
         core::set_kernel_arg(&k.reduce, 4, ArgVal::scalar(&(it as u32)))?;
+        // SAFETY: both kernels' arguments are set above to live buffers of this context sized
+        // for `groups` work-groups of GROUP items (and their local scratch), and the kernels
+        // check their index against `n` / `groups` before touching memory.
         unsafe {
             core::enqueue_kernel(
                 &ctx.queue,

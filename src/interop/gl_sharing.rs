@@ -21,7 +21,7 @@ use ocl::core::{
 };
 
 use super::{Interop, InteropError, InteropKind};
-use crate::compute::{device, smoother::ClContext, DeviceInfoSummary};
+use crate::compute::{device, ClContext, DeviceInfoSummary};
 use crate::platform::{GlContext, RawGlHandles};
 use crate::render::VertexBuffers;
 

@@ -5,7 +5,7 @@
 use ocl::core::{self, Event, Mem, MemFlags};
 
 use super::{Interop, InteropError, InteropKind};
-use crate::compute::{device, smoother::ClContext, DeviceChoice};
+use crate::compute::{device, ClContext, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::VertexBuffers;
 

@@ -20,7 +20,7 @@ use glow::HasContext;
 use ocl::core::{self, Event, Mem, MemFlags};
 
 use super::{Interop, InteropError, InteropKind};
-use crate::compute::{device, smoother::ClContext, DeviceChoice, DeviceInfoSummary};
+use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 

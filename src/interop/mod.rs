@@ -38,7 +38,7 @@ use std::fmt;
 
 use ocl::core::Event;
 
-use crate::compute::{smoother::ClContext, ComputeError, DeviceChoice};
+use crate::compute::{ClContext, ComputeError, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 

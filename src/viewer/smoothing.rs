@@ -11,7 +11,7 @@ use crate::compute::{DeviceChoice, Precision};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
 use crate::engine::{Actor, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
-use crate::params::{NormalWeighting, Weights};
+use crate::params::SmoothingParams;
 use crate::platform::window::WindowContext;
 
 /// What the command line asked of the smoothing (besides the keys' parameters).
@@ -19,12 +19,9 @@ use crate::platform::window::WindowContext;
 pub struct SmoothingSetup {
     pub interop: InteropChoice,
     pub device: DeviceChoice,
-    pub weights: Weights,
-    pub normals: NormalWeighting,
-    pub precision: Precision,
-    pub pin_boundary: bool,
-    /// Device layout of the component (pinning runs csr).
-    pub layout: crate::smoothing::Layout,
+    /// Weights, normals, precision, layout and pinning (the method comes from the keys'
+    /// [`SmoothingControls`]).
+    pub params: SmoothingParams,
 }
 
 /// Live smoothing on the scene's mesh, or the reason there is none.
@@ -50,7 +47,7 @@ impl SmoothingHook {
         setup: &SmoothingSetup,
         controls: &SmoothingControls,
     ) -> anyhow::Result<SmoothingHook> {
-        if setup.precision != Precision::F32 {
+        if setup.params.precision != Precision::F32 {
             bail!("live smoothing runs in float32 (the GL buffers are vec4 f32): drop --precision");
         }
         let path = mesh_actor_path(&scene.root)
@@ -65,13 +62,12 @@ impl SmoothingHook {
             )
         })?;
         let settings = SmoothingSettings {
-            method: controls.method(),
-            weights: setup.weights,
-            normal_weighting: setup.normals,
+            params: SmoothingParams {
+                method: controls.method(),
+                ..setup.params
+            },
             iterations_per_frame: controls.iterations_per_frame,
             enabled: controls.running,
-            pin_boundary: setup.pin_boundary,
-            layout: setup.layout,
         };
         let mut smoothing =
             MeshSmoothing::from_gpu_mesh(ctx, gpu_mesh, settings, setup.interop, setup.device)?;

@@ -11,12 +11,12 @@
 //!   `Rc` (external-memory may swap its VBOs).
 //! * Per frame, [`Component::update`] (or [`MeshSmoothing::step`] directly): acquire →
 //!   (λ → μ) × `iterations_per_frame` → normals → publish → release.
-//! * Two device layouts ([`SmoothingSettings::layout`], [`MeshSmoothing::layout`]):
-//!   [`Layout::Ring`] (the chart's pick: fan-ordered 1-ring in RCM order, one fused normals
-//!   pass, [`VariantSmoother::on_shared`]): the component first renumbers the GpuMesh's welded
-//!   vertices in RCM order ([`GpuMesh::renumber_welded`]; same image, `welded_order` records
-//!   it), so the ring's state is the GL buffers themselves. [`Layout::Csr`], the thesis'
-//!   layout ([`Smoother::on_shared`]), in the file's order. In both the GL buffers are the
+//! * One [`Chain`] ([`Chain::on_shared`]) in either device layout
+//!   ([`SmoothingParams::layout`], [`MeshSmoothing::layout`]): [`Layout::Ring`] (the chart's
+//!   pick: fan-ordered 1-ring in RCM order, one fused normals pass): the component first
+//!   renumbers the GpuMesh's welded vertices in RCM order ([`GpuMesh::renumber_welded`]; same
+//!   image, `welded_order` records it), so the ring's state is the GL buffers themselves.
+//!   [`Layout::Csr`], the thesis' layout, in the file's order. In both the GL buffers are the
 //!   ping buffer and the normals, and publish is a copy back after an odd number of sub-steps
 //!   plus the UV-seam gather. Pinning runs `Csr`. The default is the ring.
 //!   Nothing runs while `enabled` is false, except a pending reset.
@@ -35,57 +35,44 @@ use anyhow::{anyhow, Context as _};
 use glow::HasContext;
 use serde::Serialize;
 
-use crate::compute::smoother::{ClContext, SharedBuffers};
-use crate::compute::variants::{Variant, VariantSmoother};
-use crate::compute::{DeviceChoice, Precision, Smoother};
+use crate::compute::chain::{permute_mesh, MeshInput};
+use crate::compute::{
+    ms_since, Chain, ChainConfig, ClContext, DeviceChoice, Precision, SharedBuffers, Strategy,
+};
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::reorder::{self, Order};
 use crate::mesh::{Mesh, Topology};
-use crate::params::{Method, NormalWeighting, Weights};
+use crate::params::{Layout, Method, SmoothingParams, Weights};
 use crate::platform::GlContext;
 use crate::render::GpuMesh;
-use crate::smoothing::{self, DeviceSmoother, Layout, StageTimes};
+use crate::smoothing::{self, StageTimes};
 
-/// What the component does each frame.
+/// What the component does each frame: the smoothing parameters (fixed when it is made:
+/// layout, pinning, precision, normal weighting; live: method and weights) and what only a
+/// live component has.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SmoothingSettings {
-    #[serde(skip)]
-    pub method: Method,
-    pub weights: Weights,
-    pub normal_weighting: NormalWeighting,
+    #[serde(flatten)]
+    pub params: SmoothingParams,
     /// Taubin iterations (λ and μ) or Gaussian steps per frame.
     pub iterations_per_frame: usize,
     pub enabled: bool,
-    /// Keep open-boundary vertices in place (fixed when the component is made).
-    pub pin_boundary: bool,
-    /// Device layout (fixed when the component is made; default ring): [`Layout::Csr`] (the thesis' layout, file order) or
-    /// [`Layout::Ring`] (the fan-ordered 1-ring, fused normals, the GL buffers renumbered in
-    /// RCM order). Both work in place in the GL buffers. Pinning always runs `Csr`.
-    pub layout: Layout,
 }
 
 impl SmoothingSettings {
-    /// The layout that runs: `layout`, or `Csr` when pinning (the ring cannot pin).
+    /// The layout that runs: `params.layout`, or `Csr` when pinning (the ring cannot pin).
     pub fn device_layout(&self) -> Layout {
-        if self.pin_boundary {
-            Layout::Csr
-        } else {
-            self.layout
-        }
+        self.params.device_layout()
     }
 }
 
 impl Default for SmoothingSettings {
     fn default() -> Self {
         SmoothingSettings {
-            method: Method::DEFAULT,
-            weights: Weights::Uniform,
-            normal_weighting: NormalWeighting::Area,
+            params: SmoothingParams::DEFAULT,
             iterations_per_frame: 1,
             enabled: true,
-            pin_boundary: false,
-            layout: Layout::default(),
         }
     }
 }
@@ -124,7 +111,7 @@ impl FrameTimings {
 pub struct MeshSmoothing {
     settings: SmoothingSettings,
     interop: Box<dyn Interop>,
-    smoother: DeviceSmoother,
+    smoother: Chain,
     refused: Vec<String>,
     last: FrameTimings,
     reset_pending: bool,
@@ -194,7 +181,7 @@ impl MeshSmoothing {
         interop_choice: InteropChoice,
         device: DeviceChoice,
     ) -> anyhow::Result<MeshSmoothing> {
-        settings.method.validate()?;
+        settings.params.method.validate()?;
         let start = Instant::now();
         let mut stages = StageTimes::default();
         // The ring keeps its vertices in RCM order: renumber the GL buffers the same way, so
@@ -212,16 +199,7 @@ impl MeshSmoothing {
                 .renumber_welded(gl_ctx.gl(), &perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
             // The renumbered mesh's topology is `full` permuted, not built again.
-            let face_new_to_old = perm.triangle_order(triangles);
-            let mut face_old_to_new = vec![0u32; face_new_to_old.len()];
-            for (k, &f) in face_new_to_old.iter().enumerate() {
-                face_old_to_new[f as usize] = k as u32;
-            }
-            let tris: Vec<[u32; 3]> = face_new_to_old
-                .iter()
-                .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
-                .collect();
-            let topo = full.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
+            let (tris, topo) = permute_mesh(&perm, triangles, &full);
             renumbered = (perm.apply(positions), tris);
             (&renumbered.0[..], &renumbered.1[..], Some(topo))
         } else {
@@ -232,60 +210,46 @@ impl MeshSmoothing {
         let (interop, refused) = interop::create(interop_choice, gl_ctx, device, gpu_mesh)?;
         stages.context_ms = ms_since(t);
         let t = Instant::now();
-        let pinned;
-        let smoothing = if settings.pin_boundary {
-            pinned = full.with_pinned(&full.boundary_vertices(triangles));
-            &pinned
-        } else {
-            &full
-        };
+        let pinned = settings
+            .params
+            .pin_boundary
+            .then(|| full.with_pinned(&full.boundary_vertices(triangles)));
+        let smoothing = pinned.as_ref().unwrap_or(&full);
         stages.topology_ms += ms_since(t);
         let shared = SharedBuffers {
             positions: interop.cl_positions(),
             normals: interop.cl_normals(),
             position_of: &gpu_mesh.position_of,
         };
-        let smoother = match (settings.device_layout(), &ring_topology) {
-            (Layout::Ring, Some(topo)) => {
-                DeviceSmoother::Ring(Box::new(VariantSmoother::on_shared_with_topology(
-                    interop.cl(),
-                    positions,
-                    centre,
-                    triangles,
-                    topo,
-                    // Already in RCM order (renumbered above): the buffers' order is the ring's.
-                    Variant {
-                        order: Order::None,
-                        ..smoothing::ring_variant(
-                            Precision::F32,
-                            settings.weights,
-                            settings.normal_weighting,
-                        )
-                    },
-                    shared,
-                )?))
-            }
-            _ => DeviceSmoother::Csr(Box::new(Smoother::on_shared(
-                interop.cl(),
+        let smoother = Chain::on_shared(
+            interop.cl(),
+            MeshInput {
                 positions,
                 centre,
-                smoothing,
-                &full,
                 triangles,
-                Precision::F32,
-                settings.weights,
-                settings.normal_weighting,
-                shared,
-            )?)),
-        };
-        let setup = smoother.setup();
+                // The ring's topology is the renumbered one; csr runs in the mesh's order.
+                topology: ring_topology.as_ref().unwrap_or(&full),
+                pinned: pinned.as_ref(),
+            },
+            ChainConfig {
+                precision: Precision::F32,
+                // Already in the buffers' order (renumbered above for the ring).
+                strategy: Strategy {
+                    order: Order::None,
+                    ..Strategy::of(settings.device_layout())
+                },
+                ..ChainConfig::of(&settings.params)
+            },
+            shared,
+        )?;
+        let setup = smoother.setup;
         stages.layout_ms += setup.layout_ms;
         stages.program_build_ms = setup.program_build_ms;
         stages.upload_ms = setup.upload_ms;
         // The transfer function needs k_max of the Laplacian that runs; distance weights are
         // nonlinear and get no prediction. Nothing is measured here (see `stability`).
         let t = Instant::now();
-        let k_max = match settings.weights {
+        let k_max = match settings.params.weights {
             Weights::Uniform => Some(crate::stability::KMax::new(smoothing.clone())),
             _ => None,
         };
@@ -375,7 +339,8 @@ impl MeshSmoothing {
             self.reset_pending = false;
         }
         if iterations > 0 {
-            self.smoother.iterate(self.settings.method, iterations)?;
+            self.smoother
+                .iterate(self.settings.params.method, iterations)?;
             self.smoother.recompute_normals()?;
             self.smoother.publish()?;
         }
@@ -392,19 +357,17 @@ impl MeshSmoothing {
         settings: &SmoothingSettings,
         frames: usize,
     ) -> anyhow::Result<(Vec<f32>, Vec<f32>)> {
-        let job = smoothing::SmoothJob {
-            method: settings.method,
-            weights: settings.weights,
-            normal_weighting: settings.normal_weighting,
-            precision: Precision::F32,
-            pin_boundary: settings.pin_boundary,
-            layout: settings.layout,
-            ..smoothing::SmoothJob::default()
-        };
-        let mut s = DeviceSmoother::for_job(cl, mesh, &job)?;
+        let job = smoothing::SmoothJob::new(
+            SmoothingParams {
+                precision: Precision::F32,
+                ..settings.params
+            },
+            0,
+        );
+        let mut s = smoothing::chain_for_job(cl, mesh, &job)?;
         s.recompute_normals()?;
         for _ in 0..frames {
-            s.iterate(settings.method, settings.iterations_per_frame)?;
+            s.iterate(settings.params.method, settings.iterations_per_frame)?;
             s.recompute_normals()?;
         }
         Ok(s.read_raw_f32()?)
@@ -419,7 +382,7 @@ impl MeshSmoothing {
     /// Changes the method; an invalid λ/μ is refused with the reason and nothing changes.
     pub fn set_method(&mut self, method: Method) -> Result<(), crate::params::ParamError> {
         method.validate()?;
-        self.settings.method = method;
+        self.settings.params.method = method;
         Ok(())
     }
 
@@ -441,11 +404,8 @@ impl MeshSmoothing {
     }
 
     pub fn set_weights(&mut self, weights: Weights) {
-        self.settings.weights = weights;
-        match &mut self.smoother {
-            DeviceSmoother::Csr(s) => s.weights = weights,
-            DeviceSmoother::Ring(s) => s.variant.weights = weights,
-        }
+        self.settings.params.weights = weights;
+        self.smoother.set_weights(weights);
     }
 
     pub fn set_iterations_per_frame(&mut self, n: usize) {
@@ -469,13 +429,19 @@ impl MeshSmoothing {
     /// csr, its pong buffer, face normals and CSRs; ring, its pong buffer, the ring and the
     /// seam sources.
     pub fn state_bytes(&self) -> u64 {
-        match &self.smoother {
-            // Its ping buffer and normals are the shared ones: what it allocated beyond them.
-            DeviceSmoother::Csr(s) => s
-                .device_bytes()
-                .saturating_sub(32 * s.vertex_count() as u64),
-            DeviceSmoother::Ring(s) => s.device_bytes(),
-        }
+        // Its ping buffer and normals are the shared ones: what it allocated is beyond them.
+        self.smoother.device_bytes()
+    }
+
+    /// The device chain (the seam for clients that add kernels on the same buffers; see
+    /// `compute::chain`).
+    pub fn chain(&self) -> &Chain {
+        &self.smoother
+    }
+
+    /// The device chain, mutably (to enqueue on it between frames' acquire and release).
+    pub fn chain_mut(&mut self) -> &mut Chain {
+        &mut self.smoother
     }
 
     /// Timings of the last frame that ran the chain.
@@ -524,7 +490,7 @@ impl Component for MeshSmoothing {
 }
 
 /// The kernel part of a frame's timings, from the finished launches' CL events.
-fn kernel_timings(chain: &DeviceSmoother) -> FrameTimings {
+fn kernel_timings(chain: &Chain) -> FrameTimings {
     // A fold from +0.0: an empty sum (no launch of that kind) is 0, not -0.
     let sum = |v: &[f64]| v.iter().fold(0.0, |a, x| a + x);
     let t = chain.timings();
@@ -535,10 +501,6 @@ fn kernel_timings(chain: &DeviceSmoother) -> FrameTimings {
         publish_ms: sum(&t.copy_back_ms) + sum(&t.seams_ms),
         ..Default::default()
     }
-}
-
-fn ms_since(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// The welded positions (relative to the centre, as float64) and the triangles over them,

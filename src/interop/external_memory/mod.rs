@@ -46,7 +46,7 @@ pub use gl::{
 
 use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice};
 use super::{Interop, InteropError, InteropKind};
-use crate::compute::{device, smoother::ClContext, DeviceChoice, DeviceInfoSummary};
+use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 use cl::cl_error;

@@ -1,18 +1,14 @@
-// Layout variants that move fewer bytes than the two-pass normals of normals.cl (issue 7).
+// The ring layout (the default): fewer bytes than the two-pass normals of normals.cl.
 // Built after common.cl (real, real4), laplacian.cl and normals.cl (NORMAL_CANCELLATION).
+// RING_KIND_*, RING_KIND_SHIFT, RING_OFFSET_MASK and PBRCL_WEIGHT_* come from the host as
+// -D defines (compute::program::DEFINES), the one table Rust and OpenCL share.
 //
-// * "fan": vertex normals in one pass per vertex, each incident face's cross product
-//   computed on the fly from positions; the face list is a per-vertex CSR of the two other
-//   corners (uint2, in the face's winding), so no face-normal buffer is written or re-read.
-// * "ring": the same, but a manifold vertex's faces are implied by its 1-ring stored in fan
-//   order, (i, r_k, r_k+1) — the Laplacian's CSR doubles as the face list and the normals
-//   pass reads nothing but positions and that CSR. The top two bits of a vertex's row start
-//   give its kind: 0 closed fan (faces wrap around), 1 open fan (a boundary vertex), 2
-//   irregular (non-manifold, degenerate faces: the ring is plain and the "list" kernel
-//   handles its faces from a fan CSR of its own).
-
-#define RING_KIND_SHIFT 30
-#define RING_OFFSET_MASK 0x3fffffffu
+// A manifold vertex's faces are implied by its 1-ring stored in fan order, (i, r_k, r_k+1):
+// the Laplacian's CSR doubles as the face list and the normals pass reads nothing but
+// positions and that CSR. The top two bits of a vertex's row start give its kind:
+// RING_KIND_CLOSED (faces wrap around), RING_KIND_OPEN (a boundary vertex),
+// RING_KIND_IRREGULAR (non-manifold, degenerate faces: the ring is plain and the "list"
+// kernel handles its faces from a fan CSR of its own).
 
 __kernel void laplacian_uniform_ring(__global const real4* restrict in,
                                      __global real4* restrict out,
@@ -59,19 +55,19 @@ __kernel void laplacian_distance_ring(__global const real4* restrict in,
 }
 
 // Adds face (p, b, c)'s contribution with u = b - p, v = c - p: the same weights as
-// vertex_normals in normals.cl (0 area, 1 uniform, 2 angle), the same degeneracy rule.
+// vertex_normals in normals.cl (PBRCL_WEIGHT_*), the same degeneracy rule.
 static inline void add_face(const real4 u, const real4 v, const uint weighting,
                             const real min_cross, real4* sum, real* magnitude)
 {
     const real4 fn = (real4)(u.y * v.z - u.z * v.y, u.z * v.x - u.x * v.z, u.x * v.y - u.y * v.x, 0);
     const real len = sqrt(fn.x * fn.x + fn.y * fn.y + fn.z * fn.z);
     if (len <= min_cross) return;
-    if (weighting == 0) {
+    if (weighting == PBRCL_WEIGHT_AREA) {
         *sum += fn;
         *magnitude += len;
     } else {
         real w = (real)1 / len;
-        if (weighting == 2) {
+        if (weighting == PBRCL_WEIGHT_ANGLE) {
             const real l1 = sqrt(u.x * u.x + u.y * u.y + u.z * u.z);
             const real l2 = sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
             real a = 0;
@@ -91,28 +87,6 @@ static inline void store_normal(__global real4* normals, const uint i, const rea
     if (len > (real)NORMAL_CANCELLATION * magnitude && isfinite(len)) normals[i] = sum / len;
 }
 
-// One pass: fan[k] = (b, c) for each face (i, b, c) around vertex i, rows by vf_offsets.
-__kernel void vertex_normals_fan(__global const real4* restrict pos,
-                                 __global const uint* restrict vf_offsets,
-                                 __global const uint2* restrict fan,
-                                 __global real4* restrict normals,
-                                 const uint n,
-                                 const uint weighting,
-                                 const real min_cross)
-{
-    const uint i = get_global_id(0);
-    if (i >= n) return;
-    const real4 p = pos[i];
-    real4 sum = (real4)(0);
-    real magnitude = 0;
-    const uint e = vf_offsets[i + 1];
-    for (uint k = vf_offsets[i]; k < e; ++k) {
-        const uint2 bc = fan[k];
-        add_face(pos[bc.x] - p, pos[bc.y] - p, weighting, min_cross, &sum, &magnitude);
-    }
-    store_normal(normals, i, sum, magnitude);
-}
-
 // One pass over the Laplacian's CSR in fan order; irregular vertices are left to the list kernel.
 __kernel void vertex_normals_ring(__global const real4* restrict pos,
                                   __global const uint* restrict offsets,
@@ -128,7 +102,7 @@ __kernel void vertex_normals_ring(__global const real4* restrict pos,
     const uint kind = o >> RING_KIND_SHIFT;
     const uint b = o & RING_OFFSET_MASK;
     const uint e = offsets[i + 1] & RING_OFFSET_MASK;
-    if (kind == 2 || e - b < 2) return;
+    if (kind == RING_KIND_IRREGULAR || e - b < 2) return;
     const real4 p = pos[i];
     const real4 first = pos[ring[b]] - p;
     real4 prev = first;
@@ -139,7 +113,7 @@ __kernel void vertex_normals_ring(__global const real4* restrict pos,
         add_face(prev, cur, weighting, min_cross, &sum, &magnitude);
         prev = cur;
     }
-    if (kind == 0) add_face(prev, first, weighting, min_cross, &sum, &magnitude);
+    if (kind == RING_KIND_CLOSED) add_face(prev, first, weighting, min_cross, &sum, &magnitude);
     store_normal(normals, i, sum, magnitude);
 }
 

@@ -1,0 +1,152 @@
+//! Device buffers from host slices and back, through bytemuck's `Pod` (no hand-rolled byte
+//! views). OpenCL has no zero-sized buffers: an empty upload gets one zeroed element.
+
+use bytemuck::Pod;
+use ocl::core::{self, CommandQueue, Context, Event, Mem, MemFlags, MemInfo, MemInfoResult};
+
+use super::{ComputeError, Precision};
+
+/// A device buffer holding a copy of `data` (`Pod`: any bit pattern is a valid value).
+pub fn upload<T: Pod + ocl::OclPrm>(
+    context: &Context,
+    flags: MemFlags,
+    data: &[T],
+) -> Result<Mem, ComputeError> {
+    let one = [T::zeroed()];
+    let d = if data.is_empty() { &one[..] } else { data };
+    // SAFETY: `copy_host_ptr` copies `d.len()` elements from a live slice during the call;
+    // the buffer keeps no pointer to it.
+    unsafe {
+        Ok(core::create_buffer(
+            context,
+            flags | MemFlags::new().copy_host_ptr(),
+            d.len(),
+            Some(d),
+        )?)
+    }
+}
+
+/// A read-only index buffer.
+pub fn upload_u32(context: &Context, data: &[u32]) -> Result<Mem, ComputeError> {
+    upload(context, MemFlags::new().read_only(), data)
+}
+
+/// A read-only buffer of index pairs (`uint2`).
+pub fn upload_pairs(context: &Context, data: &[[u32; 2]]) -> Result<Mem, ComputeError> {
+    upload_u32(context, bytemuck::cast_slice(data))
+}
+
+/// Float64 points minus `origin` as `real4` words (w = 0) of `precision`.
+pub fn real4_words<R: Pod>(data: &[[f64; 3]], origin: [f64; 3], cast: fn(f64) -> R) -> Vec<R> {
+    let zero = cast(0.0);
+    data.iter()
+        .flat_map(|p| {
+            [
+                cast(p[0] - origin[0]),
+                cast(p[1] - origin[1]),
+                cast(p[2] - origin[2]),
+                zero,
+            ]
+        })
+        .collect()
+}
+
+/// A read-write buffer of `real4` from float64 points minus `origin` (w = 0).
+pub fn upload_real4(
+    context: &Context,
+    precision: Precision,
+    data: &[[f64; 3]],
+    origin: [f64; 3],
+) -> Result<Mem, ComputeError> {
+    let flags = MemFlags::new().read_write();
+    match precision {
+        Precision::F32 => upload(context, flags, &real4_words(data, origin, |x| x as f32)),
+        Precision::F64 => upload(context, flags, &real4_words(data, origin, |x| x)),
+    }
+}
+
+/// Blocking write of float64 points minus `origin` as `real4` into `mem` from its start.
+pub fn write_real4(
+    queue: &CommandQueue,
+    mem: &Mem,
+    precision: Precision,
+    data: &[[f64; 3]],
+    origin: [f64; 3],
+) -> Result<(), ComputeError> {
+    match precision {
+        Precision::F32 => write(queue, mem, &real4_words(data, origin, |x| x as f32), None),
+        Precision::F64 => write(queue, mem, &real4_words(data, origin, |x| x), None),
+    }
+}
+
+/// Blocking write of `data` into `mem` from its start, after `wait`. `mem` must hold at
+/// least `data.len()` elements (the callers size their buffers for it).
+pub fn write<T: Pod + ocl::OclPrm>(
+    queue: &CommandQueue,
+    mem: &Mem,
+    data: &[T],
+    wait: Option<&Event>,
+) -> Result<(), ComputeError> {
+    if data.is_empty() {
+        return Ok(());
+    }
+    // SAFETY: a blocking write from a live slice: the call returns after the copy; the
+    // callers' buffers hold at least `data.len()` elements (checked by their constructors).
+    unsafe {
+        core::enqueue_write_buffer(queue, mem, true, 0, data, wait, None::<&mut Event>)?;
+    }
+    Ok(())
+}
+
+/// Blocking read of `len` elements of `mem` from its start.
+pub fn read<T: Pod + ocl::OclPrm>(
+    queue: &CommandQueue,
+    mem: &Mem,
+    len: usize,
+) -> Result<Vec<T>, ComputeError> {
+    let mut v = vec![T::zeroed(); len];
+    if len == 0 {
+        return Ok(v);
+    }
+    // SAFETY: a blocking read into a live, `len`-element vector: the call returns after the
+    // copy; the callers read no more than their buffers hold.
+    unsafe {
+        core::enqueue_read_buffer(
+            queue,
+            mem,
+            true,
+            0,
+            &mut v,
+            None::<Event>,
+            None::<&mut Event>,
+        )?;
+    }
+    Ok(v)
+}
+
+/// Reads `n` `real4`s back as float64 triples.
+pub fn read_real4(
+    queue: &CommandQueue,
+    mem: &Mem,
+    precision: Precision,
+    n: usize,
+) -> Result<Vec<[f64; 3]>, ComputeError> {
+    Ok(match precision {
+        Precision::F32 => bytemuck::cast_slice::<f32, [f32; 4]>(&read(queue, mem, 4 * n)?)
+            .iter()
+            .map(|c| [c[0] as f64, c[1] as f64, c[2] as f64])
+            .collect(),
+        Precision::F64 => bytemuck::cast_slice::<f64, [f64; 4]>(&read(queue, mem, 4 * n)?)
+            .iter()
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
+    })
+}
+
+/// The buffer's size as the driver reports it (`CL_MEM_SIZE`).
+pub fn mem_size(m: &Mem) -> u64 {
+    match core::get_mem_object_info(m, MemInfo::Size) {
+        Ok(MemInfoResult::Size(s)) => s as u64,
+        _ => 0,
+    }
+}

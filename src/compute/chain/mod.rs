@@ -1,0 +1,837 @@
+//! The device chain: one mesh on one OpenCL queue, smoothed by λ → μ Laplacian sub-steps
+//! (ping-pong buffers), then face and vertex normals, chained by events and profiled by
+//! stage — thesis §5.6, minus the GL acquire/release the interop layer wraps around it.
+//! Positions live on the device as `real4` relative to the mesh's centre (float32 keeps its
+//! digits far from the origin; the model matrix carries the centre back).
+//!
+//! The layout is a strategy ([`Strategy`]), not a type:
+//! * [`Layout::Csr`], the thesis' layout: the Laplacian over the 1-ring CSR (optionally with
+//!   pinned, empty rows for open-boundary vertices), two-pass normals (face normals to a
+//!   buffer, then a gather over the vertex→face CSR; `kernels/normals.cl`).
+//! * [`Layout::Ring`], the default: the 1-ring in fan order ([`RingLayout`]) in reverse
+//!   Cuthill–McKee order, one fused normals pass over the same rows (`kernels/ring.cl`).
+//! * [`Strategy::normals`] `= false`: no normals pass of its own, for a client that brings
+//!   one (the benchmarks' fan layout).
+//!
+//! # The seam for other clients (user kernels, benchmarks)
+//! A client runs its own kernels on the chain's state, on the chain's queue, inside the
+//! same acquire/release bracket, profiled with the chain's stages:
+//! * [`Chain::cl`]: the context and in-order queue ([`ClContext`]), to build programs with
+//!   [`crate::compute::program::build`] (same `-D` constants) and create buffers.
+//! * [`Chain::positions_buffers`] (current, other: the ping-pong pair) and
+//!   [`Chain::advance`] (the other now holds the latest), [`Chain::normals_buffer`]: on a
+//!   shared chain ([`Chain::on_shared`]) the current positions after [`Chain::publish`] and
+//!   the normals are the GL VBOs themselves (render vertices, welded first).
+//! * [`Chain::recompute_normals`]: callable on its own, after the client moved positions.
+//! * [`Chain::enqueue_external`]: enqueues the client's kernel (arguments set by the
+//!   client) after the chain's last command; its CL event becomes the next command's
+//!   dependency and its duration lands in [`Timings::external_ms`] under its name.
+//! * [`Chain::topology`]: the connectivity it holds ([`DeviceTopology`]: the Laplacian's
+//!   rows, the ring rows, the vertex→face CSR, the faces) as device buffers where uploaded;
+//!   [`Chain::upload_topology`] uploads the plain 1-ring and vertex→face CSRs and the faces
+//!   on demand (only the parts not already on the device).
+//! * [`Chain::wait_for`] / [`Chain::last_event`]: the interop acquire to wait on and the
+//!   event the release waits on; [`Chain::finish`] moves the events into [`Chain::timings`].
+
+pub mod args;
+mod ring;
+mod shared;
+mod topology;
+
+use std::time::Instant;
+
+use ocl::core::{self, Event, Kernel, Mem, Program};
+use serde::Serialize;
+
+pub use ring::{
+    other_corners, RingLayout, KIND_CLOSED, KIND_IRREGULAR, KIND_OPEN, RING_KIND_SHIFT,
+    RING_OFFSET_MASK,
+};
+pub(crate) use shared::Shared;
+pub use shared::{check_shared, SharedBuffers, SharedError};
+pub use topology::{DeviceTopology, RingList};
+
+use super::buffers::{self, mem_size, upload_real4};
+use super::profile::{Profile, Stage, Timings};
+use super::{ms_since, program, ClContext, ComputeError, Precision};
+use crate::mesh::reorder::{self, Order, Permutation};
+use crate::mesh::{bounds, norm, reference, sub, Topology};
+pub use crate::params::Layout;
+use crate::params::{Method, NormalWeighting, SmoothingParams, Weights};
+
+/// Work-group size of both live layouts (the cheapest invisible choice of the chart).
+pub const WORK_GROUP: usize = 64;
+
+/// How a chain lays its state out on the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Strategy {
+    pub layout: Layout,
+    /// The vertex order on the device, undone on read-back (ring: RCM; csr: none).
+    pub order: Order,
+    /// Work-group size; global sizes are rounded up to a multiple of it.
+    pub work_group: usize,
+    /// Whether the chain has a normals pass of its own (and allocates its buffers).
+    pub normals: bool,
+}
+
+impl Strategy {
+    /// The live strategy of `layout`: csr in the mesh's order, ring in RCM order.
+    pub const fn of(layout: Layout) -> Strategy {
+        Strategy {
+            layout,
+            order: match layout {
+                Layout::Csr => Order::None,
+                Layout::Ring => Order::Rcm,
+            },
+            work_group: WORK_GROUP,
+            normals: true,
+        }
+    }
+}
+
+/// What a chain computes: precision, weights, normal weighting, and its layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct ChainConfig {
+    pub precision: Precision,
+    pub weights: Weights,
+    pub normal_weighting: NormalWeighting,
+    pub strategy: Strategy,
+}
+
+impl ChainConfig {
+    /// The chain of `params` in the layout that runs (pinning runs csr).
+    pub fn of(params: &SmoothingParams) -> ChainConfig {
+        ChainConfig {
+            precision: params.precision,
+            weights: params.weights,
+            normal_weighting: params.normal_weighting,
+            strategy: Strategy::of(params.device_layout()),
+        }
+    }
+}
+
+/// The mesh a chain is made from: welded positions in the file frame, its triangles, its
+/// full topology and, for the csr layout, the Laplacian's pinned rows.
+#[derive(Clone, Copy)]
+pub struct MeshInput<'a> {
+    pub positions: &'a [[f64; 3]],
+    /// Stored relative to it on the device.
+    pub centre: [f64; 3],
+    pub triangles: &'a [[u32; 3]],
+    /// The full 1-ring and vertex→face CSRs of `triangles`.
+    pub topology: &'a Topology,
+    /// The Laplacian's rows when pinning (open-boundary rows emptied); `None`: `topology`.
+    pub pinned: Option<&'a Topology>,
+}
+
+/// Host wall time of setting a chain up, by stage (ms): the stage table of `pbrcl smooth`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SetupTimes {
+    /// `clCreateProgramWithSource` + `clBuildProgram` + the kernels.
+    pub program_build_ms: f64,
+    /// Host layout work inside the chain: reordering, the ring, the device arrays.
+    pub layout_ms: f64,
+    /// Creating and filling the device buffers.
+    pub upload_ms: f64,
+}
+
+/// The compiled kernels of a chain (the ring's only in the ring layout).
+struct Kernels {
+    _program: Program,
+    laplacian: [Kernel; 2],
+    face_normals: Kernel,
+    vertex_normals: Kernel,
+    gather_seams: Kernel,
+    /// (ring normals, irregular list).
+    ring: Option<(Kernel, Kernel)>,
+}
+
+impl Kernels {
+    fn build(ctx: &ClContext, config: &ChainConfig) -> Result<Kernels, ComputeError> {
+        use program::{COMMON, LAPLACIAN, NORMALS, RING, SEAMS};
+        let ring = config.strategy.layout == Layout::Ring;
+        let sources: &[program::Source] = if ring {
+            &[COMMON, LAPLACIAN, NORMALS, SEAMS, RING]
+        } else {
+            &[COMMON, LAPLACIAN, NORMALS, SEAMS]
+        };
+        let p = program::build(ctx, sources, config.precision)?;
+        let k = |name: &str| program::kernel(&p, name);
+        let laplacian = if ring {
+            [k("laplacian_uniform_ring")?, k("laplacian_distance_ring")?]
+        } else {
+            [k("laplacian_uniform")?, k("laplacian_distance")?]
+        };
+        Ok(Kernels {
+            laplacian,
+            face_normals: k("face_normals")?,
+            vertex_normals: k("vertex_normals")?,
+            gather_seams: k("gather_seams")?,
+            ring: if ring {
+                Some((k("vertex_normals_ring")?, k("vertex_normals_list")?))
+            } else {
+                None
+            },
+            _program: p,
+        })
+    }
+}
+
+/// Bytes the csr state of a mesh takes (positions ×2, normals, face normals, CSRs, faces)
+/// and its largest single buffer.
+pub fn device_bytes(precision: Precision, n: usize, nf: usize, topology: &Topology) -> (u64, u64) {
+    let r4 = precision.real4_bytes() as u64;
+    let largest = [
+        r4 * n as u64,
+        r4 * nf as u64,
+        12 * nf as u64,
+        4 * topology.neighbours.len() as u64,
+    ]
+    .into_iter()
+    .max()
+    .unwrap_or(0);
+    let total = 3 * r4 * n as u64 + r4 * nf as u64 + 12 * nf as u64 + topology.bytes() as u64;
+    (total, largest)
+}
+
+/// Raw float32 words of positions and normals (4 a vertex), as the GL buffers take them.
+pub type RawF32 = (Vec<f32>, Vec<f32>);
+
+/// The device state of one mesh and the chain that smooths it; see the module docs.
+pub struct Chain {
+    config: ChainConfig,
+    kernels: Kernels,
+    cl: ClContext,
+    n: usize,
+    nf: usize,
+    centre: [f64; 3],
+    /// The device order (identity unless the strategy reorders a plain chain).
+    perm: Permutation,
+    positions: [Mem; 2],
+    current: usize,
+    normals: Mem,
+    topo: DeviceTopology,
+    /// (buffer, bytes as CL_MEM_SIZE reports it) of what the chain allocated.
+    buffers: Vec<(&'static str, u64)>,
+    /// Faces below this |cross| are degenerate (see `reference::DEGENERATE_CROSS`).
+    min_cross: f64,
+    profile: Profile,
+    /// Set when `positions[0]` and `normals` belong to an interop backend.
+    shared: Option<Shared>,
+    /// Host wall time of building it (program, layout, upload).
+    pub setup: SetupTimes,
+}
+
+impl Chain {
+    /// Uploads a mesh into plain CL buffers of `ctx`, in `config`'s layout and order.
+    pub fn new(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+    ) -> Result<Chain, ComputeError> {
+        if mesh.pinned.is_some() && config.strategy.layout == Layout::Ring {
+            return Err(ComputeError::RingCannotPin);
+        }
+        if mesh.pinned.is_some() && config.strategy.order != Order::None {
+            return Err(ComputeError::NotAvailable {
+                call: "Chain::new",
+                why: "pinned rows are in the mesh's order; a reordering chain cannot take them",
+            });
+        }
+        let (n, nf) = (mesh.positions.len(), mesh.triangles.len());
+        let (p, strategy) = (config.precision, config.strategy);
+        let dev = &ctx.device;
+        let (total, largest) = device_bytes(p, n, nf, mesh.topology);
+        if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
+            return Err(ComputeError::TooLarge {
+                device: dev.label(),
+                what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
+                needed: largest,
+                available: dev.max_alloc_bytes,
+            });
+        }
+        // The csr state is the formula's; the ring's is smaller (checked at allocation).
+        if strategy.layout == Layout::Csr
+            && dev.global_mem_bytes > 0
+            && total > dev.global_mem_bytes
+        {
+            return Err(ComputeError::TooLarge {
+                device: dev.label(),
+                what: "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE".into(),
+                needed: total,
+                available: dev.global_mem_bytes,
+            });
+        }
+        let mut setup = SetupTimes::default();
+        let t = Instant::now();
+        let kernels = Kernels::build(ctx, &config)?;
+        setup.program_build_ms = ms_since(t);
+        let t = Instant::now();
+        let reordered;
+        let (perm, pos, tris, topology) = if strategy.order == Order::None {
+            (
+                Permutation::identity(n),
+                std::borrow::Cow::Borrowed(mesh.positions),
+                std::borrow::Cow::Borrowed(mesh.triangles),
+                mesh.topology,
+            )
+        } else {
+            let perm = reorder::permutation(strategy.order, mesh.positions, mesh.topology);
+            let (tris, topo) = permute_mesh(&perm, mesh.triangles, mesh.topology);
+            reordered = topo;
+            let pos = perm.apply(mesh.positions);
+            (
+                perm,
+                std::borrow::Cow::Owned(pos),
+                std::borrow::Cow::Owned(tris),
+                &reordered,
+            )
+        };
+        let ring = (strategy.layout == Layout::Ring).then(|| RingLayout::build(topology, &tris));
+        setup.layout_ms = ms_since(t);
+        let t = Instant::now();
+        let mut buffers: Vec<(&'static str, u64)> = Vec::new();
+        let mut keep = |name: &'static str, m: Mem| -> Mem {
+            buffers.push((name, mem_size(&m)));
+            m
+        };
+        let c = &ctx.context;
+        let pa = keep("positions", upload_real4(c, p, &pos, mesh.centre)?);
+        let pb = keep(
+            "positions (ping-pong)",
+            upload_real4(c, p, &pos, mesh.centre)?,
+        );
+        let normals = keep(
+            "normals",
+            upload_real4(c, p, &vec![[0.0, 0.0, 1.0]; n], [0.0; 3])?,
+        );
+        let topo = DeviceTopology::upload(
+            ctx,
+            &mut keep,
+            p,
+            &strategy,
+            topology,
+            mesh.pinned,
+            &tris,
+            ring,
+        )?;
+        setup.upload_ms = ms_since(t);
+        let (lo, hi) = bounds(mesh.positions);
+        Ok(Chain {
+            config,
+            kernels,
+            cl: ctx.clone(),
+            n,
+            nf,
+            centre: mesh.centre,
+            perm,
+            positions: [pa, pb],
+            current: 0,
+            normals,
+            topo,
+            buffers,
+            min_cross: reference::min_cross(norm(sub(hi, lo))),
+            profile: Profile::default(),
+            shared: None,
+            setup,
+        })
+    }
+
+    /// A float32 chain whose current positions (ping buffer) and normals *are* an interop
+    /// backend's buffers (`shared`: render vertices, welded first and in order). The state
+    /// must be in the buffers' order, so `config.strategy.order` must be [`Order::None`]: a
+    /// caller that wants the ring's RCM order renumbers the render vertices first
+    /// ([`crate::render::GpuMesh::renumber_welded`]). The pong buffer and the topology are
+    /// its own. The shared buffers are not written here: call [`Chain::reset`] inside the
+    /// backend's acquire/release before the first frame.
+    pub fn on_shared(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+        shared: SharedBuffers,
+    ) -> Result<Chain, ComputeError> {
+        if config.precision != Precision::F32 {
+            return Err(ComputeError::SharedNeedsF32);
+        }
+        if config.strategy.order != Order::None {
+            return Err(ComputeError::SharedNeedsBufferOrder(config.strategy.order));
+        }
+        check_shared(mesh.positions.len(), &shared)?;
+        let mut s = Self::new(ctx, mesh, config)?;
+        // The GL buffers replace the chain's own positions and normals (freed here).
+        s.positions[0] = shared.positions.clone();
+        s.normals = shared.normals.clone();
+        s.buffers.retain(|b| b.0 != "positions" && b.0 != "normals");
+        let out = Shared::new(ctx, mesh.positions, mesh.centre, shared.position_of)?;
+        s.buffers.push(("seam sources", out.bytes()));
+        s.shared = Some(out);
+        Ok(s)
+    }
+
+    /// What it computes (precision, weights, normal weighting, strategy).
+    pub fn config(&self) -> &ChainConfig {
+        &self.config
+    }
+
+    /// The layout it runs.
+    pub fn layout(&self) -> Layout {
+        self.config.strategy.layout
+    }
+
+    /// Laplacian weights from the next sub-step on (the same rows serve both).
+    pub fn set_weights(&mut self, weights: Weights) {
+        self.config.weights = weights;
+    }
+
+    /// Work-group size from the next launch on (benchmarks sweep it).
+    pub fn set_work_group(&mut self, work_group: usize) {
+        self.config.strategy.work_group = work_group.max(1);
+    }
+
+    /// The context and queue it runs on (the seam: programs and buffers of a client).
+    pub fn cl(&self) -> &ClContext {
+        &self.cl
+    }
+
+    /// Whether positions and normals live in an interop backend's buffers.
+    pub fn is_shared(&self) -> bool {
+        self.shared.is_some()
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.n
+    }
+    pub fn face_count(&self) -> usize {
+        self.nf
+    }
+    pub fn centre(&self) -> [f64; 3] {
+        self.centre
+    }
+    /// Faces below this |(b−a)×(c−a)| count as degenerate (the normals kernels' `min_cross`).
+    pub fn min_cross(&self) -> f64 {
+        self.min_cross
+    }
+    /// Vertices the ring layout could not put in fan order (0 for csr).
+    pub fn irregular(&self) -> usize {
+        self.topo.ring_list.as_ref().map_or(0, |l| l.count)
+    }
+
+    /// The buffer that holds the current positions.
+    pub fn current_positions(&self) -> &Mem {
+        &self.positions[self.current]
+    }
+    /// (current, other): the ping-pong pair; a client's Jacobi step reads the first and
+    /// writes the second, then calls [`Chain::advance`].
+    pub fn positions_buffers(&self) -> (&Mem, &Mem) {
+        (
+            &self.positions[self.current],
+            &self.positions[1 - self.current],
+        )
+    }
+    /// The other buffer of the pair now holds the latest positions.
+    pub fn advance(&mut self) {
+        self.current = 1 - self.current;
+    }
+    pub fn normals_buffer(&self) -> &Mem {
+        &self.normals
+    }
+
+    /// The connectivity it holds on the device.
+    pub fn topology(&self) -> &DeviceTopology {
+        &self.topo
+    }
+
+    /// Uploads what is not yet on the device of the plain 1-ring CSR, the vertex→face CSR
+    /// and the faces of `full` / `triangles` (the mesh in the chain's vertex order: a chain
+    /// that reorders on its own refuses), and returns them.
+    pub fn upload_topology(
+        &mut self,
+        full: &Topology,
+        triangles: &[[u32; 3]],
+    ) -> Result<&DeviceTopology, ComputeError> {
+        if self.config.strategy.order != Order::None {
+            return Err(ComputeError::NotAvailable {
+                call: "upload_topology",
+                why: "the chain keeps its own vertex order; make it in the buffers' order",
+            });
+        }
+        if full.vertex_count() != self.n || triangles.len() != self.nf {
+            return Err(ComputeError::NotAvailable {
+                call: "upload_topology",
+                why: "the topology is not of this chain's mesh",
+            });
+        }
+        let cl = self.cl.clone();
+        let mut added: Vec<(&'static str, u64)> = Vec::new();
+        self.topo.upload_csr(
+            &cl,
+            &mut |name, m| {
+                added.push((name, mem_size(&m)));
+                m
+            },
+            full,
+            triangles,
+        )?;
+        self.buffers.extend(added);
+        Ok(&self.topo)
+    }
+
+    /// Every buffer it allocated with its size as the driver reports it (CL_MEM_SIZE); on
+    /// shared buffers, the GL ones are not among them.
+    pub fn buffers(&self) -> &[(&'static str, u64)] {
+        &self.buffers
+    }
+
+    /// Device bytes it allocated.
+    pub fn device_bytes(&self) -> u64 {
+        self.buffers.iter().map(|b| b.1).sum()
+    }
+
+    /// Device bytes beyond the render attributes (the current positions and the normals,
+    /// which an interop backend shares with GL), per vertex.
+    pub fn state_bytes_per_vertex(&self) -> f64 {
+        let render = self
+            .buffers
+            .iter()
+            .filter(|b| b.0 == "positions" || b.0 == "normals")
+            .map(|b| b.1)
+            .sum::<u64>();
+        (self.device_bytes() - render) as f64 / self.n.max(1) as f64
+    }
+
+    /// Makes the next launch wait on `event` (an interop acquire).
+    pub fn wait_for(&mut self, event: &Event) {
+        self.profile.wait_for(event);
+    }
+
+    /// The event of the last command, for the interop layer's release to wait on.
+    pub fn last_event(&self) -> Option<&Event> {
+        self.profile.last_event()
+    }
+
+    /// Kernel times of the finished commands.
+    pub fn timings(&self) -> &Timings {
+        &self.profile.timings
+    }
+
+    pub fn clear_timings(&mut self) {
+        self.profile.timings.clear();
+    }
+
+    /// Enqueues `kernel` over `items` work-items (rounded up to the work group) after the
+    /// last command and profiles it as `stage`.
+    fn launch(&mut self, stage: Stage, kernel: &Kernel, items: usize) -> Result<(), ComputeError> {
+        let wg = self.config.strategy.work_group.max(1);
+        let global = [items.div_ceil(wg).max(1) * wg, 1, 1];
+        let mut event = Event::null();
+        // SAFETY: every kernel's arguments were set (by `args`, or by the client for an
+        // external kernel) to live buffers of this context sized for `items`, and the
+        // kernels check their index against the item count before touching memory.
+        unsafe {
+            core::enqueue_kernel(
+                &self.cl.queue,
+                kernel,
+                1,
+                None,
+                &global,
+                Some([wg, 1, 1]),
+                self.profile.last_event(),
+                Some(&mut event),
+            )?;
+        }
+        self.profile.record(&self.cl.queue, stage, event)
+    }
+
+    /// Enqueues a client's `kernel` (its arguments set by the client, to buffers of this
+    /// context) over `items` work-items after the chain's last command, profiled under
+    /// `name` ([`Timings::external_ms`]); the chain's next command waits for it.
+    pub fn enqueue_external(
+        &mut self,
+        name: &'static str,
+        kernel: &Kernel,
+        items: usize,
+    ) -> Result<(), ComputeError> {
+        self.launch(Stage::External(name), kernel, items)
+    }
+
+    /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
+    pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
+        let (src, dst) = (self.current, 1 - self.current);
+        let k = self.kernels.laplacian[match self.config.weights {
+            Weights::Uniform => 0,
+            Weights::Distance => 1,
+        }]
+        .clone();
+        args::Laplacian {
+            input: &self.positions[src],
+            output: &self.positions[dst],
+            offsets: &self.topo.laplacian_offsets,
+            neighbours: &self.topo.laplacian_neighbours,
+            s,
+            n: self.n as u32,
+        }
+        .set(&k, self.config.precision)?;
+        self.launch(Stage::Laplacian, &k, self.n)?;
+        self.current = dst;
+        Ok(())
+    }
+
+    /// Enqueues `iterations` iterations of `method` (Taubin: λ then μ; Gaussian: λ).
+    pub fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
+        let steps = method.sub_steps();
+        for _ in 0..iterations {
+            for &s in &steps {
+                self.laplacian_step(s)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Enqueues the vertex normals of the current positions in the layout's pass (csr: face
+    /// normals then the gather; ring: the fused pass and its irregular list).
+    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
+        if !self.config.strategy.normals {
+            return Err(ComputeError::NotAvailable {
+                call: "recompute_normals",
+                why: "this chain was made without a normals pass (Strategy::normals)",
+            });
+        }
+        self.profile.begin_normals();
+        let p = self.config.precision;
+        let weighting = self.config.normal_weighting.code();
+        let (n, nf) = (self.n as u32, self.nf as u32);
+        let pos = self.positions[self.current].clone();
+        let mut launches: Vec<(Stage, Kernel, usize)> = Vec::new();
+        let t = &self.topo;
+        match &self.kernels.ring {
+            Some((ring, list)) => {
+                let k = ring.clone();
+                args::RowNormals {
+                    positions: &pos,
+                    offsets: &t.laplacian_offsets,
+                    rows: &t.laplacian_neighbours,
+                    normals: &self.normals,
+                    n,
+                    weighting,
+                    min_cross: self.min_cross,
+                }
+                .set(&k, p)?;
+                launches.push((Stage::VertexNormals, k, self.n));
+                if let Some(l) = &t.ring_list {
+                    let k = list.clone();
+                    args::ListNormals {
+                        positions: &pos,
+                        list: &l.list,
+                        list_offsets: &l.offsets,
+                        fan: &l.fan,
+                        normals: &self.normals,
+                        count: l.count as u32,
+                        weighting,
+                        min_cross: self.min_cross,
+                    }
+                    .set(&k, p)?;
+                    launches.push((Stage::VertexNormals, k, l.count));
+                }
+            }
+            None => {
+                let (Some(tris), Some(fo), Some(faces), Some(fnormals)) =
+                    (&t.triangles, &t.face_offsets, &t.faces, &t.face_normals)
+                else {
+                    return Err(ComputeError::NotAvailable {
+                        call: "recompute_normals",
+                        why: "the two-pass normals' buffers were not uploaded",
+                    });
+                };
+                let k = self.kernels.face_normals.clone();
+                args::FaceNormals {
+                    positions: &pos,
+                    triangles: tris,
+                    face_normals: fnormals,
+                    nf,
+                }
+                .set(&k)?;
+                if nf > 0 {
+                    launches.push((Stage::FaceNormals, k, self.nf));
+                }
+                let k = self.kernels.vertex_normals.clone();
+                args::VertexNormals {
+                    face_normals: fnormals,
+                    face_offsets: fo,
+                    faces,
+                    positions: &pos,
+                    triangles: tris,
+                    normals: &self.normals,
+                    n,
+                    weighting,
+                    min_cross: self.min_cross,
+                }
+                .set(&k, p)?;
+                launches.push((Stage::VertexNormals, k, self.n));
+            }
+        }
+        for (stage, k, items) in launches {
+            self.launch(stage, &k, items)?;
+        }
+        Ok(())
+    }
+
+    /// Leaves the latest positions in `positions[0]` (on a shared chain, the GL buffer) — a
+    /// device copy after an odd number of sub-steps — and, on shared buffers, copies each
+    /// UV-seam vertex's position and normal from its welded position. Call after
+    /// `recompute_normals`.
+    pub fn publish(&mut self) -> Result<(), ComputeError> {
+        if self.current == 1 {
+            let mut event = Event::null();
+            core::enqueue_copy_buffer::<f32, _, _, _>(
+                &self.cl.queue,
+                &self.positions[1],
+                &self.positions[0],
+                0,
+                0,
+                self.config.precision.real4_bytes() / 4 * self.n,
+                self.profile.last_event(),
+                Some(&mut event),
+            )?;
+            self.profile
+                .record(&self.cl.queue, Stage::CopyBack, event)?;
+            self.current = 0;
+        }
+        let Some(shared) = &self.shared else {
+            return Ok(());
+        };
+        let seams = shared.seams(self.n);
+        if seams == 0 {
+            return Ok(());
+        }
+        let k = self.kernels.gather_seams.clone();
+        args::Seams {
+            positions: &self.positions[0],
+            normals: &self.normals,
+            sources: &shared.seam_sources,
+            welded: self.n as u32,
+            seams: seams as u32,
+        }
+        .set(&k)?;
+        self.launch(Stage::Seams, &k, seams)
+    }
+
+    /// Restores the original positions, recomputes normals from them and publishes: the
+    /// state a fresh chain has after one `recompute_normals`. Shared chains only (a plain
+    /// one is simply made again); inside acquire/release.
+    pub fn reset(&mut self) -> Result<(), ComputeError> {
+        let Some(shared) = &self.shared else {
+            return Err(ComputeError::NotAvailable {
+                call: "reset",
+                why: "reset is for chains on shared buffers",
+            });
+        };
+        shared.restore(
+            &self.cl.queue,
+            &self.positions[0],
+            &self.normals,
+            self.n,
+            self.profile.last_event(),
+        )?;
+        self.profile.clear_last();
+        self.current = 0;
+        self.recompute_normals()?;
+        self.publish()
+    }
+
+    /// Waits for the queue and moves the finished launches' durations into the timings.
+    pub fn finish(&mut self) -> Result<(), ComputeError> {
+        self.profile.finish(&self.cl.queue)
+    }
+
+    /// Overwrites the current positions with `positions` (file frame and order), so one
+    /// upload and one kernel build serve many runs (the stability grid).
+    pub fn write_positions(&mut self, positions: &[[f64; 3]]) -> Result<(), ComputeError> {
+        self.finish()?;
+        if positions.len() != self.n {
+            return Err(ComputeError::NotAvailable {
+                call: "write_positions",
+                why: "the positions are not of this chain's mesh",
+            });
+        }
+        let data = self.perm.apply(positions);
+        buffers::write_real4(
+            &self.cl.queue,
+            &self.positions[self.current],
+            self.config.precision,
+            &data,
+            self.centre,
+        )
+    }
+
+    /// Current positions in the file's vertex order and frame (the centre added back in
+    /// float64).
+    pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        self.finish()?;
+        let raw = buffers::read_real4(
+            &self.cl.queue,
+            &self.positions[self.current],
+            self.config.precision,
+            self.n,
+        )?;
+        let c = self.centre;
+        Ok(self
+            .perm
+            .undo(&raw)
+            .into_iter()
+            .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
+            .collect())
+    }
+
+    /// Current unit vertex normals in the file's vertex order.
+    pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
+        self.finish()?;
+        let raw =
+            buffers::read_real4(&self.cl.queue, &self.normals, self.config.precision, self.n)?;
+        Ok(self.perm.undo(&raw))
+    }
+
+    /// The raw float32 device words of positions and normals in the file's order (4 a
+    /// vertex, relative to the centre), for bit-exact comparisons with what the GL buffers
+    /// hold (float64 state is rounded to float32).
+    pub fn read_raw_f32(&mut self) -> Result<RawF32, ComputeError> {
+        self.finish()?;
+        let read = |m: &Mem| -> Result<Vec<[f32; 4]>, ComputeError> {
+            let q = &self.cl.queue;
+            Ok(match self.config.precision {
+                Precision::F32 => {
+                    bytemuck::cast_slice(&buffers::read::<f32>(q, m, 4 * self.n)?).to_vec()
+                }
+                Precision::F64 => buffers::read_real4(q, m, Precision::F64, self.n)?
+                    .into_iter()
+                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32, 0.0])
+                    .collect(),
+            })
+        };
+        let p = self.perm.undo(&read(&self.positions[self.current])?);
+        let q = self.perm.undo(&read(&self.normals)?);
+        Ok((
+            bytemuck::cast_slice(&p).to_vec(),
+            bytemuck::cast_slice(&q).to_vec(),
+        ))
+    }
+}
+
+/// `triangles` and `topology` renumbered by `perm` (faces in the permutation's order): the
+/// mesh a reordered chain holds, with the topology permuted rather than built again.
+pub fn permute_mesh(
+    perm: &Permutation,
+    triangles: &[[u32; 3]],
+    topology: &Topology,
+) -> (Vec<[u32; 3]>, Topology) {
+    let face_new_to_old = perm.triangle_order(triangles);
+    let mut face_old_to_new = vec![0u32; face_new_to_old.len()];
+    for (k, &f) in face_new_to_old.iter().enumerate() {
+        face_old_to_new[f as usize] = k as u32;
+    }
+    let tris: Vec<[u32; 3]> = face_new_to_old
+        .iter()
+        .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
+        .collect();
+    let topo = topology.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
+    (tris, topo)
+}
