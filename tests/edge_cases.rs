@@ -161,7 +161,6 @@ fn no_edge_case_produces_nan_or_inf() {
                                 precision: device.map_or(Precision::F32, |d| d.0),
                                 pin_boundary: false,
                                 layout: device.map_or(Layout::Ring, |d| d.1),
-                                ..Default::default()
                             },
                             iterations: 20,
                         };

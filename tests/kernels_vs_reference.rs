@@ -415,9 +415,9 @@ fn the_default_is_the_ring_layout_and_pinning_runs_csr() {
         &SmoothJob {
             params: SmoothingParams {
                 layout: Layout::Csr,
-                ..job.clone().params
+                ..job.params
             },
-            ..job.clone()
+            ..job
         },
         Some(&dev),
     )

@@ -86,10 +86,6 @@ fn enum_name<T: Serialize>(v: &T) -> String {
         .unwrap_or_default()
 }
 
-/// The byte floor of a layout for `n` vertices, `nf` faces, `nnz` 1-ring entries, `nvf`
-/// vertex→face entries; for `Ring`, `irregular` vertices with `irregular_faces` fan entries
-/// take the fallback list.
-
 impl Variant {
     /// The chain that runs it (the order is applied outside the chain).
     pub fn config(&self) -> ChainConfig {
