@@ -32,64 +32,47 @@ use crate::platform::{GlBackend, GlContext, HeadlessContext};
 use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct FrameArgs {
+#[derive(Clone, Debug)]
+pub struct FrameOptions {
     /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
     /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
     /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
     pub mesh: Option<String>,
     /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
     /// Timed frames per phase.
-    #[arg(long, default_value_t = 300)]
     pub frames: usize,
     /// Untimed frames before each phase.
-    #[arg(long, default_value_t = 30)]
     pub warmup: usize,
-    #[arg(long, default_value_t = 1920)]
     pub width: u32,
-    #[arg(long, default_value_t = 1080)]
     pub height: u32,
     /// MSAA samples of the framebuffer (1 = off, as a plain window).
-    #[arg(long, default_value_t = 1)]
     pub samples: u32,
     /// Taubin iterations (λ + μ) per frame.
-    #[arg(long, default_value_t = 1)]
     pub iterations_per_frame: usize,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
     /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    #[arg(long, value_enum, default_value_t = crate::smoothing::Layout::default())]
     pub layout: Layout,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
-    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
-    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Kernels alone only (no GL).
-    #[arg(long)]
     pub no_render: bool,
     /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
-    #[arg(long)]
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
     /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
-    #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the JSON record instead of the table.
-    #[arg(long)]
     pub json: bool,
 }
 
 /// The triangle order `bench frame` draws in.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IndexOrder {
     /// `gpu_mesh::cache_order` (what every command draws).
@@ -97,6 +80,15 @@ pub enum IndexOrder {
     Cache,
     /// The file's face order.
     File,
+}
+
+impl std::fmt::Display for IndexOrder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            IndexOrder::Cache => "cache",
+            IndexOrder::File => "file",
+        })
+    }
 }
 
 /// One §6.1 table.
@@ -255,7 +247,7 @@ fn kernels_alone(
     ctx: &ClContext,
     mesh: &Mesh,
     topo: &Topology,
-    args: &FrameArgs,
+    args: &FrameOptions,
 ) -> anyhow::Result<Alone> {
     let variant = Variant {
         precision: Precision::F32,
@@ -301,9 +293,12 @@ impl Timer {
         unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
     }
     fn begin(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a live query of `gl` (made by `new`, deleted only by
+        // `destroy`), and this pass opens no other TIME_ELAPSED query.
         unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
     }
     fn end(&self, gl: &glow::Context) {
+        // SAFETY: closes the TIME_ELAPSED query `begin` opened on the same context.
         unsafe { gl.end_query(glow::TIME_ELAPSED) }
     }
     /// The elapsed time in ms (waits for the result).
@@ -322,6 +317,7 @@ impl Timer {
         ns as f64 * 1e-6
     }
     fn destroy(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a query of `gl`; the timer is not used after this.
         unsafe { gl.delete_query(self.0) }
     }
 }
@@ -368,7 +364,7 @@ fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
 }
 
 fn render_phases(
-    args: &FrameArgs,
+    args: &FrameOptions,
     mesh: &Mesh,
     prov: &mut Provenance,
 ) -> anyhow::Result<(RenderSamples, RenderSamples, OrderStats)> {
@@ -376,7 +372,7 @@ fn render_phases(
     prov.gl_renderer = format!("{} ({})", ctx.info().renderer, ctx.backend());
     let gl = ctx.gl();
     let pass = PbrPass::new(gl)?;
-    let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
+    let mut gpu = GpuMesh::upload(gl, mesh)?;
     let settings = SmoothingSettings {
         params: SmoothingParams {
             method: TAUBIN,
@@ -392,8 +388,7 @@ fn render_phases(
             .context("the MeshSmoothing component")?;
     prov.backend = smoothing.backend().to_string();
     if args.index_order == IndexOrder::File {
-        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)
-            .map_err(anyhow::Error::msg)?;
+        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)?;
     }
     let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
@@ -404,8 +399,7 @@ fn render_phases(
         args.samples,
         ColorFormat::Rgba8,
         1,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {
@@ -419,6 +413,7 @@ fn render_phases(
             scene.render(gl, &pass, &target)?;
             target.finish(gl);
             timer.end(gl);
+            // SAFETY: glFinish takes no pointers; `gl` is the current context.
             unsafe { gl.finish() };
             let wall = t0.elapsed().as_secs_f64() * 1e3;
             let gl_ms = timer.ms(gl);
@@ -447,7 +442,7 @@ fn render_phases(
 }
 
 /// Runs the three phases on `mesh`.
-pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
+pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
     anyhow::ensure!(args.frames >= 1, "--frames must be at least 1");
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
@@ -524,7 +519,7 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
 }
 
 /// `pbrcl bench frame`.
-pub fn run(args: &FrameArgs) -> anyhow::Result<()> {
+pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
     let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
     if args.shuffle {
         mesh = shuffled(&mesh, 1);

@@ -21,6 +21,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use glow::HasContext;
 
+use super::value_enum::value_enum;
 use pbrcl::compute::ClContext;
 use pbrcl::compute::{median, percentile, DeviceChoice};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
@@ -35,11 +36,11 @@ pub struct InteropProbeArgs {
     /// Mesh to smooth (OBJ/PLY).
     pub input: Option<PathBuf>,
     /// Backend to check against host-copy and the kernels alone.
-    #[arg(long, value_enum, default_value_t = InteropChoice::ExternalMemory)]
+    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::ExternalMemory)]
     pub interop: InteropChoice,
     #[arg(long, value_enum, default_value_t = DeviceChoice::Gpu)]
     pub device: DeviceChoice,
-    #[arg(long, value_enum, default_value_t = GlBackend::Egl)]
+    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Egl)]
     pub gl: GlBackend,
     /// Device layout of the component (and of the kernels alone it is compared with).
     #[arg(long, value_enum, default_value_t = Layout::default())]
@@ -87,7 +88,9 @@ fn gl_works(ctx: &HeadlessContext) -> String {
     // SAFETY: a VAO of the current context, deleted at once.
     match unsafe { gl.create_vertex_array() } {
         Ok(v) => {
+            // SAFETY: `v` was just made by this current context and is not used again.
             unsafe { gl.delete_vertex_array(v) };
+            // SAFETY: glGetError takes no arguments and only reads the context's error flag.
             match unsafe { gl.get_error() } {
                 glow::NO_ERROR => "ok".into(),
                 e => format!("glGetError 0x{e:04x}"),
@@ -171,7 +174,6 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let mut alive: Vec<(String, MeshSmoothing, GpuMesh)> = Vec::new();
     for choice in [args.interop, InteropChoice::HostCopy] {
         let mut gpu = GpuMesh::upload(gl, &mesh)
-            .map_err(anyhow::Error::msg)
             .with_context(|| format!("uploading the mesh to GL for --interop {choice}"))?;
         let mut c = MeshSmoothing::new(&ctx, &mut gpu, &mesh, settings, choice, args.device)
             .with_context(|| format!("--interop {choice}"))?;
@@ -196,7 +198,6 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
 
     // The bare bracket, nothing between acquire and release.
     let mut gpu = GpuMesh::upload(gl, &mesh)
-        .map_err(anyhow::Error::msg)
         .context("uploading the mesh to GL for the bare acquire/release cycles")?;
     let (mut backend, _) = interop::create(args.interop, &ctx, args.device, &mut gpu)?;
     let mut cycle = Vec::with_capacity(args.cycles);
