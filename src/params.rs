@@ -5,17 +5,7 @@
 use std::fmt;
 
 /// Laplacian weights w_ij of eq. 2.1.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Weights {
     /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
@@ -26,17 +16,7 @@ pub enum Weights {
 }
 
 /// How face normals are combined into a vertex normal.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NormalWeighting {
     /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
@@ -61,17 +41,7 @@ impl NormalWeighting {
 }
 
 /// Floating-point width of the device state.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     #[default]
@@ -90,17 +60,7 @@ impl Precision {
 }
 
 /// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {
     /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
@@ -179,6 +139,25 @@ impl Default for SmoothingParams {
         SmoothingParams::DEFAULT
     }
 }
+
+/// The names commands, records and logs use (the serde names): `uniform`, `area`, `f32`,
+/// `ring`, …
+macro_rules! display_as {
+    ($ty:ty { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(match self {
+                    $(<$ty>::$variant => $name),+
+                })
+            }
+        }
+    };
+}
+
+display_as!(Weights { Uniform => "uniform", Distance => "distance" });
+display_as!(NormalWeighting { Area => "area", Uniform => "uniform", Angle => "angle" });
+display_as!(Precision { F32 => "f32", F64 => "f64" });
+display_as!(Layout { Csr => "csr", Ring => "ring" });
 
 /// Taubin's λ, the default everywhere (the thesis' value).
 pub const DEFAULT_LAMBDA: f64 = 0.5;

@@ -28,7 +28,7 @@ use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Method, NormalWeighting, Weights};
 
 /// How vertex normals are computed (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NormalsLayout {
     /// Face normals to a buffer, then a vertex gather (the baseline).

@@ -16,30 +16,23 @@ use crate::smoothing::{self, SmoothJob};
 /// The benchmarks' method: the defaults (Taubin λ 0.5, μ −0.53).
 const TAUBIN: Method = Method::DEFAULT;
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct VariantArgs {
+/// What `pbrcl bench variants` runs (the CLI's `VariantArgs` convert into it).
+#[derive(Clone, Debug)]
+pub struct VariantOptions {
     /// Mesh (path or `sphere:L`); default `sphere:8`, the 655k noisy sphere.
     pub mesh: Option<String>,
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Timed repetitions of each kernel (after one warm-up).
-    #[arg(long, default_value_t = 30)]
     pub repeat: usize,
     /// Iterations of the accuracy run against the float64 reference.
-    #[arg(long, default_value_t = 100)]
     pub iterations: usize,
     /// Frames of the analytic-sphere run (at each variant's iterations per frame).
-    #[arg(long, default_value_t = 60)]
     pub sphere_frames: usize,
     /// Only the layout × order grid (no precision / weights / work-group / normals points).
-    #[arg(long)]
     pub quick: bool,
     /// Results folder: variants.json and variants.csv.
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -192,7 +185,7 @@ fn max_dev(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
 }
 
 /// Runs the grid on `mesh`.
-pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<VariantRecord>> {
+pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec<VariantRecord>> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!("the variant benchmark needs an OpenCL device");
     };
@@ -277,7 +270,7 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
 }
 
 /// `pbrcl bench variants`.
-pub fn run(args: &VariantArgs) -> anyhow::Result<()> {
+pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
     let spec = args.mesh.clone().unwrap_or_else(|| "sphere:8".into());
     let mesh = super::frame::load_mesh(Some(&spec), args.subdivide)?;
     let records = variant_records(args, &mesh)?;
@@ -334,21 +327,16 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     s
 }
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct LadderArgs {
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+/// What `pbrcl bench ladder` runs (the CLI's `LadderArgs` convert into it).
+#[derive(Clone, Debug)]
+pub struct LadderOptions {
     pub device: DeviceChoice,
-    #[arg(long, default_value_t = 20)]
     pub repeat: usize,
     /// Largest rung: 0 = up to 437k, 1 = + 1.75M, 2 = + 7M (midpoint-subdivided in memory).
-    #[arg(long, default_value_t = 2)]
     pub max_subdivide: u32,
     /// Noisy spheres of these icosphere levels too.
-    #[arg(long, value_delimiter = ',', default_value = "6,8,9")]
     pub spheres: Vec<u32>,
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -401,7 +389,7 @@ pub fn ladder_meshes(max_subdivide: u32, spheres: &[u32]) -> Vec<(String, u32)> 
 }
 
 /// `pbrcl bench ladder` (also `pbrcl bench --ladder`).
-pub fn ladder(args: &LadderArgs) -> anyhow::Result<()> {
+pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!("the ladder needs an OpenCL device");
     };

@@ -35,9 +35,9 @@ pub enum BenchCommand {
     /// Kernels alone: ms per Laplacian sub-step and per normals pass, effective bandwidth.
     Kernels(KernelBenchArgs),
     /// Every layout variant's speed and accuracy (the chart's points).
-    Variants(pbrcl::bench::variants::VariantArgs),
+    Variants(super::bench_variants::VariantArgs),
     /// The mesh ladder: cost vs size.
-    Ladder(pbrcl::bench::variants::LadderArgs),
+    Ladder(super::bench_variants::LadderArgs),
     /// Host peak RSS while loading + preparing, device bytes per vertex of each layout.
     Memory(MemoryArgs),
     /// Whole commands as child processes, A B A B …: median wall time and each stage.
@@ -48,12 +48,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.command {
         Some(BenchCommand::Frame(a)) => frame::run(&a.into()),
         Some(BenchCommand::Kernels(a)) => pbrcl::bench::kernels(&a.into()),
-        Some(BenchCommand::Variants(a)) => pbrcl::bench::variants::run(&a),
-        Some(BenchCommand::Ladder(a)) => pbrcl::bench::variants::ladder(&a),
+        Some(BenchCommand::Variants(a)) => pbrcl::bench::variants::run(&a.into()),
+        Some(BenchCommand::Ladder(a)) => pbrcl::bench::variants::ladder(&a.into()),
         Some(BenchCommand::Memory(a)) => memory::run(&a.into()),
         Some(BenchCommand::E2e(a)) => e2e::run(&a.into()),
         None if args.ladder => {
-            pbrcl::bench::variants::ladder(&pbrcl::bench::variants::LadderArgs {
+            pbrcl::bench::variants::ladder(&pbrcl::bench::variants::LadderOptions {
                 device: args.frame.device,
                 repeat: 20,
                 max_subdivide: 2,
@@ -92,13 +92,13 @@ pub struct FrameArgs {
     /// Taubin iterations (λ + μ) per frame.
     #[arg(long, default_value_t = 1)]
     pub iterations_per_frame: usize,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
     /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    #[arg(long, value_enum, default_value_t = Layout::default())]
+    #[arg(long, value_parser = value_enum::<Layout>(), default_value_t = Layout::default())]
     pub layout: Layout,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
     #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::Auto)]
@@ -153,11 +153,11 @@ impl From<FrameArgs> for frame::FrameOptions {
 pub struct KernelBenchArgs {
     /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
     pub meshes: Vec<PathBuf>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
     pub precision: Precision,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Timed repetitions of each kernel (after one warm-up).
     #[arg(long, default_value_t = 30)]
@@ -197,7 +197,7 @@ pub struct MemoryArgs {
     /// Midpoint subdivisions (default 2 for the default mesh, else 0).
     #[arg(long)]
     pub subdivide: Option<u32>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     #[arg(long)]
     pub out: Option<PathBuf>,

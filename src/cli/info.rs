@@ -17,7 +17,7 @@ pub struct InfoArgs {
     #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// CL device the host-copy, mapped and external-memory backends would use.
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
 }
 

@@ -38,12 +38,12 @@ pub struct InteropProbeArgs {
     /// Backend to check against host-copy and the kernels alone.
     #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::ExternalMemory)]
     pub interop: InteropChoice,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Gpu)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Gpu)]
     pub device: DeviceChoice,
     #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Egl)]
     pub gl: GlBackend,
     /// Device layout of the component (and of the kernels alone it is compared with).
-    #[arg(long, value_enum, default_value_t = Layout::default())]
+    #[arg(long, value_parser = value_enum::<Layout>(), default_value_t = Layout::default())]
     pub layout: Layout,
     /// Smoothing frames for the bit-exact comparison.
     #[arg(long, default_value_t = 20, allow_negative_numbers = true)]

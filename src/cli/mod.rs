@@ -2,6 +2,7 @@
 //! and prints. Only this module knows clap.
 
 pub mod bench;
+pub mod bench_variants;
 pub mod chart;
 pub mod info;
 pub mod interop_probe;

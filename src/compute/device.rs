@@ -8,7 +8,7 @@ use serde::Serialize;
 use super::ComputeError;
 
 /// What `--device` asks for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DeviceChoice {
     /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
@@ -20,6 +20,18 @@ pub enum DeviceChoice {
     Pocl,
     /// No OpenCL: the float64 CPU reference.
     Cpu,
+}
+
+impl std::fmt::Display for DeviceChoice {
+    /// The `--device` name (the serde name).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            DeviceChoice::Auto => "auto",
+            DeviceChoice::Gpu => "gpu",
+            DeviceChoice::Pocl => "pocl",
+            DeviceChoice::Cpu => "cpu",
+        })
+    }
 }
 
 /// One OpenCL device with what pbrcl cares about.
