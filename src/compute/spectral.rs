@@ -87,6 +87,54 @@ fn local_real(precision: Precision, len: usize) -> ArgVal<'static> {
     }
 }
 
+/// `power_step` (spectral.cl): y = K x over the CSR, per-group partial sums of the quotient.
+struct PowerStep<'a> {
+    x: &'a Mem,
+    y: &'a Mem,
+    offsets: &'a Mem,
+    neighbours: &'a Mem,
+    scale: &'a Mem,
+    partials: &'a Mem,
+    /// `real`s of local scratch.
+    scratch: usize,
+    n: u32,
+}
+
+impl PowerStep<'_> {
+    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
+        core::set_kernel_arg(k, 0, ArgVal::mem(self.x))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(self.y))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(self.offsets))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(self.neighbours))?;
+        core::set_kernel_arg(k, 4, ArgVal::mem(self.scale))?;
+        core::set_kernel_arg(k, 5, ArgVal::mem(self.partials))?;
+        core::set_kernel_arg(k, 6, local_real(p, self.scratch))?;
+        Ok(core::set_kernel_arg(k, 7, ArgVal::scalar(&self.n))?)
+    }
+}
+
+/// `power_reduce` (spectral.cl): the quotient and the next scale from the partial sums.
+struct PowerReduce<'a> {
+    partials: &'a Mem,
+    groups: u32,
+    scale: &'a Mem,
+    history: &'a Mem,
+    iter: u32,
+    /// `real`s of local scratch.
+    scratch: usize,
+}
+
+impl PowerReduce<'_> {
+    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
+        core::set_kernel_arg(k, 0, ArgVal::mem(self.partials))?;
+        core::set_kernel_arg(k, 1, ArgVal::scalar(&self.groups))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(self.scale))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(self.history))?;
+        core::set_kernel_arg(k, 4, ArgVal::scalar(&self.iter))?;
+        Ok(core::set_kernel_arg(k, 5, local_real(p, self.scratch))?)
+    }
+}
+
 /// k_max of `topology` by `iterations` power-iteration steps on the device, from the same
 /// start vector as the CPU reference.
 pub fn k_max(
@@ -96,11 +144,7 @@ pub fn k_max(
     iterations: usize,
 ) -> Result<DeviceSpectrum, ComputeError> {
     let n = topology.vertex_count();
-    let degrees: Vec<f64> = topology
-        .neighbour_offsets
-        .windows(2)
-        .map(|w| (w[1] - w[0]) as f64)
-        .collect();
+    let degrees = spectrum::degrees(topology);
     let start: Vec<f64> = (0..n).map(spectrum::power_start).collect();
     let norm: f64 = start
         .iter()
@@ -116,20 +160,9 @@ pub fn k_max(
             precision,
         });
     }
-    let real = match precision {
-        Precision::F32 => 4u64,
-        Precision::F64 => 8,
-    };
+    let real = precision.real4_bytes() as u64 / 4;
     let largest = (real * n as u64).max(4 * topology.neighbours.len() as u64);
-    let dev = &ctx.device;
-    if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
-        return Err(ComputeError::TooLarge {
-            device: dev.label(),
-            what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
-            needed: largest,
-            available: dev.max_alloc_bytes,
-        });
-    }
+    super::check_fits(&ctx.device, largest, None)?;
     let k = build(ctx, precision)?;
     let groups = n.div_ceil(GROUP);
     let x = [
@@ -141,22 +174,28 @@ pub fn k_max(
     let history = upload_real(ctx, precision, &[], iterations)?;
     let offsets = upload_u32(&ctx.context, &topology.neighbour_offsets)?;
     let neighbours = upload_u32(&ctx.context, &topology.neighbours)?;
-    core::set_kernel_arg(&k.step, 2, ArgVal::mem(&offsets))?;
-    core::set_kernel_arg(&k.step, 3, ArgVal::mem(&neighbours))?;
-    core::set_kernel_arg(&k.step, 4, ArgVal::mem(&scale))?;
-    core::set_kernel_arg(&k.step, 5, ArgVal::mem(&partials))?;
-    core::set_kernel_arg(&k.step, 6, local_real(precision, 2 * GROUP))?;
-    core::set_kernel_arg(&k.step, 7, ArgVal::scalar(&(n as u32)))?;
-    core::set_kernel_arg(&k.reduce, 0, ArgVal::mem(&partials))?;
-    core::set_kernel_arg(&k.reduce, 1, ArgVal::scalar(&(groups as u32)))?;
-    core::set_kernel_arg(&k.reduce, 2, ArgVal::mem(&scale))?;
-    core::set_kernel_arg(&k.reduce, 3, ArgVal::mem(&history))?;
-    core::set_kernel_arg(&k.reduce, 5, local_real(precision, 2 * GROUP))?;
     let mut current = 0;
     for it in 0..iterations {
-        core::set_kernel_arg(&k.step, 0, ArgVal::mem(&x[current]))?;
-        core::set_kernel_arg(&k.step, 1, ArgVal::mem(&x[1 - current]))?;
-        core::set_kernel_arg(&k.reduce, 4, ArgVal::scalar(&(it as u32)))?;
+        PowerStep {
+            x: &x[current],
+            y: &x[1 - current],
+            offsets: &offsets,
+            neighbours: &neighbours,
+            scale: &scale,
+            partials: &partials,
+            scratch: 2 * GROUP,
+            n: n as u32,
+        }
+        .set(&k.step, precision)?;
+        PowerReduce {
+            partials: &partials,
+            groups: groups as u32,
+            scale: &scale,
+            history: &history,
+            iter: it as u32,
+            scratch: 2 * GROUP,
+        }
+        .set(&k.reduce, precision)?;
         // SAFETY: both kernels' arguments are set above to live buffers of this context sized
         // for `groups` work-groups of GROUP items (and their local scratch), and the kernels
         // check their index against `n` / `groups` before touching memory.

@@ -240,28 +240,10 @@ impl Chain {
         }
         let (n, nf) = (mesh.positions.len(), mesh.triangles.len());
         let (p, strategy) = (config.precision, config.strategy);
-        let dev = &ctx.device;
         let (total, largest) = device_bytes(p, n, nf, mesh.topology);
-        if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
-            return Err(ComputeError::TooLarge {
-                device: dev.label(),
-                what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
-                needed: largest,
-                available: dev.max_alloc_bytes,
-            });
-        }
-        // The csr state is the formula's; the ring's is smaller (checked at allocation).
-        if strategy.layout == Layout::Csr
-            && dev.global_mem_bytes > 0
-            && total > dev.global_mem_bytes
-        {
-            return Err(ComputeError::TooLarge {
-                device: dev.label(),
-                what: "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE".into(),
-                needed: total,
-                available: dev.global_mem_bytes,
-            });
-        }
+        // The csr state is the formula's total; the ring's is smaller (checked at allocation).
+        let total = (strategy.layout == Layout::Csr).then_some(total);
+        super::check_fits(&ctx.device, largest, total)?;
         let mut setup = SetupTimes::default();
         let t = Instant::now();
         let kernels = Kernels::build(ctx, &config)?;

@@ -521,10 +521,13 @@ fn read_welded(gl: &glow::Context, m: &GpuMesh) -> anyhow::Result<Welded> {
         gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
         gl.bind_vertex_array(None);
     }
-    let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64;
+    // Byte buffers from GL are not aligned for f32/u32: read them unaligned (bytemuck).
     let positions: Vec<[f64; 3]> = pos
         .chunks_exact(16)
-        .map(|v| [f(&v[0..4]), f(&v[4..8]), f(&v[8..12])])
+        .map(|v| {
+            let p: [f32; 4] = bytemuck::pod_read_unaligned(v);
+            [p[0] as f64, p[1] as f64, p[2] as f64]
+        })
         .collect();
     if positions.iter().flatten().any(|x| !x.is_finite()) {
         return Err(anyhow!("the GPU mesh's positions are not all finite"));
@@ -532,8 +535,9 @@ fn read_welded(gl: &glow::Context, m: &GpuMesh) -> anyhow::Result<Welded> {
     let mut triangles = Vec::with_capacity(m.index_count / 3);
     for t in idx.chunks_exact(12) {
         let mut tri = [0u32; 3];
-        for (k, c) in t.chunks_exact(4).enumerate() {
-            let r = u32::from_ne_bytes([c[0], c[1], c[2], c[3]]) as usize;
+        let t: [u32; 3] = bytemuck::pod_read_unaligned(t);
+        for (k, &r) in t.iter().enumerate() {
+            let r = r as usize;
             tri[k] = *m
                 .position_of
                 .get(r)
