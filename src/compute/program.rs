@@ -39,6 +39,17 @@ pub const SPECTRAL: Source = kernel_source!("spectral.cl");
 /// Bench-only layouts (`bench::variants`): the per-vertex face-corner fan.
 pub const FAN: Source = kernel_source!("fan.cl");
 
+/// Bit of a ring row start where the vertex's kind begins (`RingLayout`, `kernels/ring.cl`).
+pub const RING_KIND_SHIFT: u32 = 30;
+/// The row start without the kind bits.
+pub const RING_OFFSET_MASK: u32 = (1 << RING_KIND_SHIFT) - 1;
+/// A manifold vertex whose faces wrap around it.
+pub const KIND_CLOSED: u32 = 0;
+/// A boundary vertex: one open fan.
+pub const KIND_OPEN: u32 = 1;
+/// Non-manifold or degenerate: the plain ring, its faces from the irregular list.
+pub const KIND_IRREGULAR: u32 = 2;
+
 /// Constants shared by Rust and OpenCL C, passed to every build as `-D NAME=VALUE`: the
 /// kernels never spell these numbers themselves (`kernels/*.cl` only use the names).
 pub const DEFINES: [(&str, u32); 8] = [
@@ -54,11 +65,11 @@ pub const DEFINES: [(&str, u32); 8] = [
         "PBRCL_WEIGHT_ANGLE",
         crate::params::NormalWeighting::Angle.code(),
     ),
-    ("RING_KIND_SHIFT", super::chain::RING_KIND_SHIFT),
-    ("RING_OFFSET_MASK", super::chain::RING_OFFSET_MASK),
-    ("RING_KIND_CLOSED", super::chain::KIND_CLOSED),
-    ("RING_KIND_OPEN", super::chain::KIND_OPEN),
-    ("RING_KIND_IRREGULAR", super::chain::KIND_IRREGULAR),
+    ("RING_KIND_SHIFT", RING_KIND_SHIFT),
+    ("RING_OFFSET_MASK", RING_OFFSET_MASK),
+    ("RING_KIND_CLOSED", KIND_CLOSED),
+    ("RING_KIND_OPEN", KIND_OPEN),
+    ("RING_KIND_IRREGULAR", KIND_IRREGULAR),
 ];
 
 /// The build options: OpenCL C 1.2, the shared constants, and `PBRCL_FP64` for float64.

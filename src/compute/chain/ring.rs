@@ -20,11 +20,9 @@ pub struct RingLayout {
     pub list_fan: Vec<[u32; 2]>,
 }
 
-pub const RING_KIND_SHIFT: u32 = 30;
-pub const RING_OFFSET_MASK: u32 = (1 << RING_KIND_SHIFT) - 1;
-pub const KIND_CLOSED: u32 = 0;
-pub const KIND_OPEN: u32 = 1;
-pub const KIND_IRREGULAR: u32 = 2;
+pub use crate::compute::program::{
+    KIND_CLOSED, KIND_IRREGULAR, KIND_OPEN, RING_KIND_SHIFT, RING_OFFSET_MASK,
+};
 
 /// The two other corners of face `t` in its winding, seen from corner `i`: face (i, b, c)
 /// gives (b, c). A face that names `i` twice uses its first corner `i`.
