@@ -4,7 +4,8 @@
 use bytemuck::Pod;
 use ocl::core::{self, CommandQueue, Context, Event, Mem, MemFlags, MemInfo, MemInfoResult};
 
-use super::{ComputeError, Precision};
+use super::error::ComputeError;
+use crate::params::Precision;
 
 /// A device buffer holding a copy of `data` (`Pod`: any bit pattern is a valid value).
 pub fn upload<T: Pod + ocl::OclPrm>(

@@ -2,7 +2,8 @@
 
 use ocl::core::{self, CommandQueue, Context, ContextProperties};
 
-use super::{ComputeError, DeviceInfoSummary};
+use super::device::DeviceInfoSummary;
+use super::error::ComputeError;
 
 /// A context and an in-order, profiling command queue on one device (cheap to clone: the
 /// handles are reference counted).

@@ -5,7 +5,7 @@
 use ocl::core::{self, DeviceId, DeviceInfo, DeviceInfoResult, PlatformId, PlatformInfo};
 use serde::Serialize;
 
-use super::ComputeError;
+use super::error::ComputeError;
 
 /// What `--device` asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
@@ -215,5 +215,37 @@ pub fn choose(choice: DeviceChoice) -> Result<Option<DeviceInfoSummary>, Compute
         }
         (_, Err(e)) => Err(e),
         (c, Ok(devices)) => select(c, &devices),
+    }
+}
+
+impl DeviceInfoSummary {
+    /// Refuses a state whose `largest` buffer exceeds `CL_DEVICE_MAX_MEM_ALLOC_SIZE` or whose
+    /// `total` (when known) exceeds `CL_DEVICE_GLOBAL_MEM_SIZE`, before anything is allocated
+    /// (0 from the device: no limit known).
+    pub(crate) fn check_fits(&self, largest: u64, total: Option<u64>) -> Result<(), ComputeError> {
+        let dev = self;
+        let too_large = |what: &str, needed: u64, available: u64| ComputeError::TooLarge {
+            device: dev.label(),
+            what: what.into(),
+            needed,
+            available,
+        };
+        if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
+            return Err(too_large(
+                "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE",
+                largest,
+                dev.max_alloc_bytes,
+            ));
+        }
+        match total {
+            Some(total) if dev.global_mem_bytes > 0 && total > dev.global_mem_bytes => {
+                Err(too_large(
+                    "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE",
+                    total,
+                    dev.global_mem_bytes,
+                ))
+            }
+            _ => Ok(()),
+        }
     }
 }

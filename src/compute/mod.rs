@@ -14,85 +14,14 @@ pub mod buffers;
 pub mod chain;
 pub mod context;
 pub mod device;
+pub mod error;
 pub mod profile;
 pub mod program;
 pub mod spectral;
 
+pub use crate::params::Precision;
 pub use chain::{Chain, ChainConfig, SetupTimes, SharedBuffers, Strategy};
 pub use context::{ms_since, ClContext};
 pub use device::{DeviceChoice, DeviceInfoSummary};
-pub use params::Precision;
+pub use error::ComputeError;
 pub use profile::{median, percentile, Stage, Timings};
-
-use crate::params;
-
-/// What can go wrong on the compute side, each with what to do about it.
-#[derive(Debug, thiserror::Error)]
-pub enum ComputeError {
-    #[error("no OpenCL platform ({0}).\n  fix: install an OpenCL driver: Debian/Ubuntu `apt-get install pocl-opencl-icd ocl-icd-libopencl1` for the CPU, or your GPU vendor's ICD; `clinfo -l` should list it")]
-    NoPlatform(String),
-    #[error("{0}")]
-    NoDevice(String),
-    #[error("kernel build failed on {device}:\n{log}\n  fix: this is a bug in kernels/*.cl or the device's compiler; please report it with this log")]
-    Build { device: String, log: String },
-    #[error("the mesh needs {needed} bytes of device memory ({what}) but {device} allows {available}.\n  fix: use a smaller mesh, --precision f32, or another --device")]
-    TooLarge {
-        device: String,
-        what: String,
-        needed: u64,
-        available: u64,
-    },
-    #[error("float64 kernels need cl_khr_fp64, which {0} lacks.\n  fix: use --precision f32, or --device cpu for the float64 reference")]
-    NoFp64(String),
-    /// The GL buffers hold float32 (a chain on them cannot run float64).
-    #[error("the GL vertex buffers hold float32: interop smoothing needs --precision f32 (float64 runs only on plain CL buffers, `pbrcl smooth`)")]
-    SharedNeedsF32,
-    /// A chain on shared buffers works in their order, not a reordering of its own.
-    #[error("a chain on shared buffers works in their vertex order, not {0:?}: renumber the render vertices first (GpuMesh::renumber_welded) and pass Order::None")]
-    SharedNeedsBufferOrder(crate::mesh::reorder::Order),
-    /// Shared buffers that do not fit the mesh.
-    #[error("shared buffers: {0}")]
-    Shared(#[from] chain::SharedError),
-    /// Pinned rows are a csr-layout feature (one fan-ordered ring serves both passes).
-    #[error("the ring layout cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)")]
-    RingCannotPin,
-    /// A call the chain's configuration does not allow (which call, and why).
-    #[error("{call}: {why}")]
-    NotAvailable {
-        call: &'static str,
-        why: &'static str,
-    },
-    #[error("OpenCL call failed: {0}")]
-    Cl(#[from] ocl::core::Error),
-}
-
-/// Refuses a state whose `largest` buffer exceeds `CL_DEVICE_MAX_MEM_ALLOC_SIZE` or whose
-/// `total` (when known) exceeds `CL_DEVICE_GLOBAL_MEM_SIZE`, before anything is allocated
-/// (0 from the device: no limit known).
-pub(crate) fn check_fits(
-    dev: &DeviceInfoSummary,
-    largest: u64,
-    total: Option<u64>,
-) -> Result<(), ComputeError> {
-    let too_large = |what: &str, needed: u64, available: u64| ComputeError::TooLarge {
-        device: dev.label(),
-        what: what.into(),
-        needed,
-        available,
-    };
-    if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
-        return Err(too_large(
-            "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE",
-            largest,
-            dev.max_alloc_bytes,
-        ));
-    }
-    match total {
-        Some(total) if dev.global_mem_bytes > 0 && total > dev.global_mem_bytes => Err(too_large(
-            "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE",
-            total,
-            dev.global_mem_bytes,
-        )),
-        _ => Ok(()),
-    }
-}

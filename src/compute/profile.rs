@@ -4,7 +4,7 @@
 use ocl::core::{self, CommandQueue, Event, ProfilingInfo};
 use serde::Serialize;
 
-use super::ComputeError;
+use super::error::ComputeError;
 
 /// What a profiled command was.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

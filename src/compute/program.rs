@@ -6,7 +6,9 @@ use std::ffi::CString;
 
 use ocl::core::{self, Kernel, Program};
 
-use super::{ClContext, ComputeError, Precision};
+use super::context::ClContext;
+use super::error::ComputeError;
+use crate::params::Precision;
 
 /// One `kernels/*.cl` file, embedded at build time.
 #[derive(Clone, Copy, Debug)]

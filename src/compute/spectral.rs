@@ -8,8 +8,11 @@
 use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
 
 use super::buffers::{self, upload_u32};
-use super::{program, ClContext, ComputeError, Precision};
+use super::context::ClContext;
+use super::error::ComputeError;
+use super::program;
 use crate::mesh::Topology;
+use crate::params::Precision;
 use crate::stability::spectrum;
 
 /// Work-group size of both kernels (a power of two; the reduction trees need it).
@@ -162,7 +165,7 @@ pub fn k_max(
     }
     let real = precision.real4_bytes() as u64 / 4;
     let largest = (real * n as u64).max(4 * topology.neighbours.len() as u64);
-    super::check_fits(&ctx.device, largest, None)?;
+    ctx.device.check_fits(largest, None)?;
     let k = build(ctx, precision)?;
     let groups = n.div_ceil(GROUP);
     let x = [

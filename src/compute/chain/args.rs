@@ -5,7 +5,8 @@
 
 use ocl::core::{self, ArgVal, Kernel, Mem};
 
-use crate::compute::{ComputeError, Precision};
+use crate::compute::error::ComputeError;
+use crate::params::Precision;
 
 fn mem(k: &Kernel, idx: u32, m: &Mem) -> Result<(), ComputeError> {
     Ok(core::set_kernel_arg(k, idx, ArgVal::mem(m))?)

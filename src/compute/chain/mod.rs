@@ -43,20 +43,24 @@ use std::time::Instant;
 use ocl::core::{self, Event, Kernel, Mem, Program};
 use serde::Serialize;
 
+pub use super::error::SharedError;
 pub use ring::{
     other_corners, RingLayout, KIND_CLOSED, KIND_IRREGULAR, KIND_OPEN, RING_KIND_SHIFT,
     RING_OFFSET_MASK,
 };
 pub(crate) use shared::Shared;
-pub use shared::{check_shared, SharedBuffers, SharedError};
+pub use shared::{check_shared, SharedBuffers};
 pub use topology::{DeviceTopology, RingList};
 
 use super::buffers::{self, mem_size, upload_real4};
+use super::context::{ms_since, ClContext};
+use super::error::ComputeError;
 use super::profile::{Profile, Stage, Timings};
-use super::{ms_since, program, ClContext, ComputeError, Precision};
+use super::program;
 use crate::mesh::reorder::{self, Order, Permutation};
 use crate::mesh::{bounds, norm, reference, sub, Topology};
 pub use crate::params::Layout;
+use crate::params::Precision;
 use crate::params::{Method, NormalWeighting, SmoothingParams, Weights};
 
 /// Work-group size of both live layouts (the cheapest invisible choice of the chart).
@@ -243,7 +247,7 @@ impl Chain {
         let (total, largest) = device_bytes(p, n, nf, mesh.topology);
         // The csr state is the formula's total; the ring's is smaller (checked at allocation).
         let total = (strategy.layout == Layout::Csr).then_some(total);
-        super::check_fits(&ctx.device, largest, total)?;
+        ctx.device.check_fits(largest, total)?;
         let mut setup = SetupTimes::default();
         let t = Instant::now();
         let kernels = Kernels::build(ctx, &config)?;
@@ -291,7 +295,8 @@ impl Chain {
             ctx,
             &mut keep,
             p,
-            &strategy,
+            strategy.layout,
+            strategy.normals,
             topology,
             mesh.pinned,
             &tris,

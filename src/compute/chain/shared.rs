@@ -4,7 +4,8 @@
 use ocl::core::{CommandQueue, Event, Mem};
 
 use crate::compute::buffers::{self, mem_size};
-use crate::compute::{ClContext, ComputeError};
+use crate::compute::context::ClContext;
+use crate::compute::error::{ComputeError, SharedError};
 
 /// The interop backend's buffers a chain works in (see [`super::Chain::on_shared`]).
 pub struct SharedBuffers<'a> {
@@ -71,24 +72,6 @@ impl Shared {
     pub fn bytes(&self) -> u64 {
         mem_size(&self.seam_sources)
     }
-}
-
-/// Why shared buffers cannot take a mesh.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum SharedError {
-    #[error("{render} render vertices for {welded} welded positions")]
-    TooFewVertices { render: usize, welded: usize },
-    #[error("render vertex {0} is not welded position {0}")]
-    NotWeldedFirst(usize),
-    #[error("a seam copy names position {seam_source} of {welded}")]
-    SeamOutOfRange { seam_source: u32, welded: usize },
-    #[error("the {what} buffer has {bytes} bytes, {vertices} vertices need {needed}")]
-    BufferTooSmall {
-        what: &'static str,
-        bytes: usize,
-        vertices: usize,
-        needed: usize,
-    },
 }
 
 /// Checks that `shared` fits `n` welded positions: at least `n` render vertices, the welded

@@ -3,11 +3,13 @@
 
 use ocl::core::Mem;
 
-use super::{RingLayout, Strategy};
+use super::ring::RingLayout;
 use crate::compute::buffers::{upload_pairs, upload_real4, upload_u32};
-use crate::compute::{ClContext, ComputeError, Precision};
+use crate::compute::context::ClContext;
+use crate::compute::error::ComputeError;
 use crate::mesh::Topology;
 use crate::params::Layout;
+use crate::params::Precision;
 
 /// The ring layout's irregular vertices: their ids, fan rows and fan entries (b, c).
 pub struct RingList {
@@ -42,20 +44,21 @@ pub struct DeviceTopology {
 }
 
 impl DeviceTopology {
-    /// Uploads what `strategy` runs on; `keep` names and accounts each buffer.
+    /// Uploads what `layout` runs on (with the two-pass normals' buffers when `normals`); `keep` names and accounts each buffer.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn upload(
         ctx: &ClContext,
         keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
         precision: Precision,
-        strategy: &Strategy,
+        layout: Layout,
+        normals: bool,
         topology: &Topology,
         pinned: Option<&Topology>,
         triangles: &[[u32; 3]],
         ring: Option<RingLayout>,
     ) -> Result<DeviceTopology, ComputeError> {
         let c = &ctx.context;
-        let mut t = match (strategy.layout, ring) {
+        let mut t = match (layout, ring) {
             (Layout::Ring, Some(r)) => {
                 let ring_list = if r.irregular() > 0 {
                     Some(RingList {
@@ -98,7 +101,7 @@ impl DeviceTopology {
                 }
             }
         };
-        if strategy.layout == Layout::Csr && strategy.normals {
+        if layout == Layout::Csr && normals {
             let flat: &[u32] = bytemuck::cast_slice(triangles);
             t.triangles = Some(keep("triangles", upload_u32(c, flat)?));
             t.face_offsets = Some(keep(
