@@ -507,7 +507,8 @@ fn a_mesh_larger_than_the_device_allows_is_refused_before_allocating() {
         }
         other => panic!("{other}"),
     }
-    assert!(msg.contains("20480") && msg.contains("4096") && msg.contains("fix:"));
+    // The library names the numbers and no flags; the command line adds the fix.
+    assert!(msg.contains("20480") && msg.contains("4096") && !msg.contains("--"));
     // The binary, through the test seam: the refusal names both numbers, writes nothing.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.obj");
@@ -525,6 +526,7 @@ fn a_mesh_larger_than_the_device_allows_is_refused_before_allocating() {
     );
     assert_clean_failure(&o, "allows 10000");
     assert!(stderr(&o).contains("bytes"));
+    assert!(stderr(&o).contains("fix: use a smaller mesh, --precision f32"));
     assert_nothing_written(dir.path(), &out);
 }
 

@@ -109,6 +109,30 @@ cli_value_enum!(DeviceChoice {
     Cpu => "cpu",
 });
 
+/// The command line's "fix:" line for a library error that has one in terms of flags (the
+/// library's messages name no flags); empty when there is none. `main` appends it.
+pub fn fix_lines(e: &anyhow::Error) -> String {
+    use pbrcl::compute::ComputeError;
+    let fix = e
+        .chain()
+        .find_map(|c| match c.downcast_ref::<ComputeError>()? {
+            ComputeError::TooLarge { .. } => {
+                Some("use a smaller mesh, --precision f32, or another --device")
+            }
+            ComputeError::NoFp64(_) => {
+                Some("use --precision f32, or --device cpu for the float64 reference")
+            }
+            ComputeError::SharedNeedsF32 => {
+                Some("drop --precision f64 (float64 runs in `pbrcl smooth`, on plain CL buffers)")
+            }
+            ComputeError::NoDevice(_) => {
+                Some("pass another --device: auto, gpu, pocl, or cpu (the float64 reference)")
+            }
+            _ => None,
+        });
+    fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
+}
+
 /// Test seam: `PBRCL_FAKE_MAX_ALLOC_BYTES=N` makes the device report N bytes of
 /// CL_DEVICE_MAX_MEM_ALLOC_SIZE, so the refusal of a too-large mesh can be tested on any device.
 pub const FAKE_MAX_ALLOC_ENV: &str = "PBRCL_FAKE_MAX_ALLOC_BYTES";

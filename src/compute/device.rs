@@ -187,7 +187,7 @@ pub fn select(
         DeviceChoice::Cpu => Ok(None),
         DeviceChoice::Gpu => gpu().cloned().map(Some).ok_or_else(|| {
             ComputeError::NoDevice(format!(
-                "no OpenCL GPU device (found: {}); install the GPU vendor's OpenCL ICD, or use --device pocl",
+                "no OpenCL GPU device (found: {}); install the GPU vendor's OpenCL ICD, or use PoCL",
                 names()
             ))
         }),

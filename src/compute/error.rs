@@ -9,17 +9,21 @@ pub enum ComputeError {
     NoDevice(String),
     #[error("kernel build failed on {device}:\n{log}\n  fix: this is a bug in kernels/*.cl or the device's compiler; please report it with this log")]
     Build { device: String, log: String },
-    #[error("the mesh needs {needed} bytes of device memory ({what}) but {device} allows {available}.\n  fix: use a smaller mesh, --precision f32, or another --device")]
+    /// The CLI adds the fix (a smaller mesh, float32, another device).
+    #[error(
+        "the mesh needs {needed} bytes of device memory ({what}) but {device} allows {available}"
+    )]
     TooLarge {
         device: String,
         what: String,
         needed: u64,
         available: u64,
     },
-    #[error("float64 kernels need cl_khr_fp64, which {0} lacks.\n  fix: use --precision f32, or --device cpu for the float64 reference")]
+    /// The CLI adds the fix (float32, or the float64 CPU reference).
+    #[error("float64 kernels need cl_khr_fp64, which {0} lacks")]
     NoFp64(String),
     /// The GL buffers hold float32 (a chain on them cannot run float64).
-    #[error("the GL vertex buffers hold float32: interop smoothing needs --precision f32 (float64 runs only on plain CL buffers, `pbrcl smooth`)")]
+    #[error("the GL vertex buffers hold float32: a chain on them runs in float32 (float64 runs only on plain CL buffers)")]
     SharedNeedsF32,
     /// A chain on shared buffers works in their order, not a reordering of its own.
     #[error("a chain on shared buffers works in their vertex order, not {0:?}: renumber the render vertices first (GpuMesh::renumber_welded) and pass Order::None")]

@@ -4,7 +4,7 @@
 
 use std::rc::Rc;
 
-use anyhow::{anyhow, bail};
+use anyhow::anyhow;
 
 use super::controls::SmoothingControls;
 use crate::compute::{DeviceChoice, Precision};
@@ -48,7 +48,7 @@ impl SmoothingHook {
         controls: &SmoothingControls,
     ) -> anyhow::Result<SmoothingHook> {
         if setup.params.precision != Precision::F32 {
-            bail!("live smoothing runs in float32 (the GL buffers are vec4 f32): drop --precision");
+            return Err(crate::compute::ComputeError::SharedNeedsF32.into());
         }
         let path = mesh_actor_path(&scene.root)
             .ok_or_else(|| anyhow!("the scene has no mesh to smooth"))?;
