@@ -188,53 +188,40 @@ impl Method {
         }
     }
 
-    /// Checks the thesis' constraints; the message says which value is wrong and what to use.
+    /// Checks the thesis' constraints; the error says which value is wrong, and
+    /// [`ParamError::suggestion`] a value that would do.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
+        let finite = |param: Param, value: f64| {
+            if value.is_finite() {
                 Ok(())
             } else {
-                Err(ParamError(format!(
-                    "{name} = {} is not a finite number",
-                    num(v)
-                )))
+                Err(ParamError::NotFinite { param, value })
             }
         };
         match *self {
             Method::Taubin { lambda, mu } => {
-                finite("λ (--lambda)", lambda)?;
-                finite("μ (--mu)", mu)?;
+                finite(Param::Lambda, lambda)?;
+                finite(Param::Mu, mu)?;
                 if lambda <= 0.0 {
-                    return Err(ParamError(format!(
-                        "λ = {} must be > 0 (Taubin needs 0 < λ < −μ; try --lambda 0.5)",
-                        num(lambda)
-                    )));
+                    return Err(ParamError::LambdaNotPositive {
+                        lambda,
+                        taubin: true,
+                    });
                 }
                 if mu >= 0.0 {
-                    return Err(ParamError(format!(
-                        "μ = {} must be < 0 (Taubin needs 0 < λ < −μ; try --mu -0.53)",
-                        num(mu)
-                    )));
+                    return Err(ParamError::MuNotNegative { mu });
                 }
                 if -mu <= lambda {
-                    return Err(ParamError(format!(
-                        "|μ| = {} must exceed λ = {} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian; {})",
-                        num(-mu),
-                        num(lambda),
-                        match suggest_beyond(-(lambda * 1.06), lambda) {
-                            Some(m) => format!("try --mu {m}"),
-                            None => "try the defaults --lambda 0.5 --mu -0.53".into(),
-                        }
-                    )));
+                    return Err(ParamError::MuNotBeyondLambda { lambda, mu });
                 }
             }
             Method::Gaussian { lambda } => {
-                finite("λ (--lambda)", lambda)?;
+                finite(Param::Lambda, lambda)?;
                 if lambda <= 0.0 {
-                    return Err(ParamError(format!(
-                        "λ = {} must be > 0 (try --lambda 0.5)",
-                        num(lambda)
-                    )));
+                    return Err(ParamError::LambdaNotPositive {
+                        lambda,
+                        taubin: false,
+                    });
                 }
             }
         }
@@ -271,10 +258,49 @@ pub fn suggest_beyond(v: f64, limit: f64) -> Option<String> {
     (rounded.is_finite() && rounded.abs() > limit.abs()).then(|| num(rounded))
 }
 
-/// A parameter the user gave that cannot be used.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct ParamError(pub String);
+/// Which smoothing scale a message is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    Lambda,
+    Mu,
+}
+
+impl Param {
+    /// λ or μ, as messages write it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Param::Lambda => "λ",
+            Param::Mu => "μ",
+        }
+    }
+}
+
+/// A λ/μ that cannot be used, with the values (the command line adds how to pass better ones).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("{} = {} is not a finite number", .param.symbol(), num(*.value))]
+    NotFinite { param: Param, value: f64 },
+    #[error("λ = {} must be > 0{}", num(*.lambda), if *.taubin { " (Taubin needs 0 < λ < −μ)" } else { "" })]
+    LambdaNotPositive { lambda: f64, taubin: bool },
+    #[error("μ = {} must be < 0 (Taubin needs 0 < λ < −μ)", num(*.mu))]
+    MuNotNegative { mu: f64 },
+    #[error("|μ| = {} must exceed λ = {} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian)", num(-*.mu), num(*.lambda))]
+    MuNotBeyondLambda { lambda: f64, mu: f64 },
+}
+
+impl ParamError {
+    /// A value to try instead (printed by [`num`], itself valid), or `None`: the defaults.
+    pub fn suggestion(&self) -> Option<(Param, String)> {
+        match *self {
+            ParamError::NotFinite { .. } => None,
+            ParamError::LambdaNotPositive { .. } => Some((Param::Lambda, num(DEFAULT_LAMBDA))),
+            ParamError::MuNotNegative { .. } => Some((Param::Mu, num(DEFAULT_MU))),
+            ParamError::MuNotBeyondLambda { lambda, .. } => {
+                suggest_beyond(-(lambda * 1.06), lambda).map(|m| (Param::Mu, m))
+            }
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -329,7 +355,14 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.len() < 200, "{e}");
-        assert!(e.contains("try --mu -1.06e-300"), "{e}");
+        let suggested = Method::Taubin {
+            lambda: 1e-300,
+            mu: -1e-301,
+        }
+        .validate()
+        .unwrap_err()
+        .suggestion();
+        assert_eq!(suggested, Some((Param::Mu, "-1.06e-300".to_string())));
         let e = Method::Taubin {
             lambda: 1e300,
             mu: -1.0,

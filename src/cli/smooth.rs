@@ -9,7 +9,7 @@ use clap::{Args, ValueEnum};
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
-use pbrcl::params::{Layout, Method, NormalWeighting, SmoothingParams, Weights};
+use pbrcl::params::{Layout, Method, NormalWeighting, Param, SmoothingParams, Weights};
 use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
@@ -255,13 +255,18 @@ impl SmoothParams {
     pub fn job(&self, iterations: usize) -> anyhow::Result<SmoothJob> {
         let method = self.method();
         method.validate().map_err(|e| {
+            let try_this = match e.suggestion() {
+                Some((Param::Lambda, v)) => format!("; try --lambda {v}"),
+                Some((Param::Mu, v)) => format!("; try --mu {v}"),
+                None => String::new(),
+            };
             let fix = match method {
                 Method::Taubin { .. } => {
                     "give finite 0 < λ < −μ, e.g. the defaults --lambda 0.5 --mu -0.53"
                 }
                 Method::Gaussian { .. } => "give a finite --lambda > 0, e.g. --lambda 0.5",
             };
-            anyhow::anyhow!("{e}\n  fix: {fix}")
+            anyhow::anyhow!("{e}{try_this}\n  fix: {fix}")
         })?;
         Ok(SmoothJob::new(self.params()?, iterations))
     }
