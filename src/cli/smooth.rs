@@ -220,9 +220,10 @@ impl SmoothParams {
     /// The device layout that runs: `--layout`, else ring, else csr when pinning (an explicit
     /// ring with --pin-boundary is refused).
     pub fn layout(&self) -> anyhow::Result<Layout> {
-        Layout::resolve(self.layout, self.pin_boundary).map_err(|e| {
+        Layout::resolve(self.layout, self.pin_boundary).map_err(|_| {
+            // The library's RingCannotPin, in the command line's words.
             anyhow::anyhow!(
-                "--layout ring: {e}\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
+                "--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
             )
         })
     }
