@@ -34,13 +34,15 @@
 //!   event the release waits on; [`Chain::finish`] moves the events into [`Chain::timings`].
 
 pub mod args;
+mod readback;
 mod ring;
+mod run;
 mod shared;
 mod topology;
 
 use std::time::Instant;
 
-use ocl::core::{self, Event, Kernel, Mem, Program};
+use ocl::core::{Event, Kernel, Mem, Program};
 use serde::Serialize;
 
 pub use super::error::SharedError;
@@ -52,16 +54,16 @@ pub(crate) use shared::Shared;
 pub use shared::{check_shared, SharedBuffers};
 pub use topology::{DeviceTopology, RingList};
 
-use super::buffers::{self, mem_size, upload_real4};
+use super::buffers::{mem_size, upload_real4};
 use super::context::{ms_since, ClContext};
 use super::error::ComputeError;
-use super::profile::{Profile, Stage, Timings};
+use super::profile::{Profile, Timings};
 use super::program;
 use crate::mesh::reorder::{self, Order, Permutation};
 use crate::mesh::{bounds, norm, reference, sub, Topology};
 pub use crate::params::Layout;
 use crate::params::Precision;
-use crate::params::{Method, NormalWeighting, SmoothingParams, Weights};
+use crate::params::{NormalWeighting, SmoothingParams, Weights};
 
 /// Work-group size of both live layouts (the cheapest invisible choice of the chart).
 pub const WORK_GROUP: usize = 64;
@@ -388,16 +390,20 @@ impl Chain {
     pub fn vertex_count(&self) -> usize {
         self.n
     }
+
     pub fn face_count(&self) -> usize {
         self.nf
     }
+
     pub fn centre(&self) -> [f64; 3] {
         self.centre
     }
+
     /// Faces below this |(b−a)×(c−a)| count as degenerate (the normals kernels' `min_cross`).
     pub fn min_cross(&self) -> f64 {
         self.min_cross
     }
+
     /// Vertices the ring layout could not put in fan order (0 for csr).
     pub fn irregular(&self) -> usize {
         self.topo.ring_list.as_ref().map_or(0, |l| l.count)
@@ -407,6 +413,7 @@ impl Chain {
     pub fn current_positions(&self) -> &Mem {
         &self.positions[self.current]
     }
+
     /// (current, other): the ping-pong pair; a client's Jacobi step reads the first and
     /// writes the second, then calls [`Chain::advance`].
     pub fn positions_buffers(&self) -> (&Mem, &Mem) {
@@ -415,10 +422,12 @@ impl Chain {
             &self.positions[1 - self.current],
         )
     }
+
     /// The other buffer of the pair now holds the latest positions.
     pub fn advance(&mut self) {
         self.current = 1 - self.current;
     }
+
     pub fn normals_buffer(&self) -> &Mem {
         &self.normals
     }
@@ -503,303 +512,6 @@ impl Chain {
 
     pub fn clear_timings(&mut self) {
         self.profile.timings.clear();
-    }
-
-    /// Enqueues `kernel` over `items` work-items (rounded up to the work group) after the
-    /// last command and profiles it as `stage`.
-    fn launch(&mut self, stage: Stage, kernel: &Kernel, items: usize) -> Result<(), ComputeError> {
-        let wg = self.config.strategy.work_group.max(1);
-        let global = [items.div_ceil(wg).max(1) * wg, 1, 1];
-        let mut event = Event::null();
-        // SAFETY: every kernel's arguments were set (by `args`, or by the client for an
-        // external kernel) to live buffers of this context sized for `items`, and the
-        // kernels check their index against the item count before touching memory.
-        unsafe {
-            core::enqueue_kernel(
-                &self.cl.queue,
-                kernel,
-                1,
-                None,
-                &global,
-                Some([wg, 1, 1]),
-                self.profile.last_event(),
-                Some(&mut event),
-            )?;
-        }
-        self.profile.record(&self.cl.queue, stage, event)
-    }
-
-    /// Enqueues a client's `kernel` (its arguments set by the client, to buffers of this
-    /// context) over `items` work-items after the chain's last command, profiled under
-    /// `name` ([`Timings::external_ms`]); the chain's next command waits for it.
-    pub fn enqueue_external(
-        &mut self,
-        name: &'static str,
-        kernel: &Kernel,
-        items: usize,
-    ) -> Result<(), ComputeError> {
-        self.launch(Stage::External(name), kernel, items)
-    }
-
-    /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
-    pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
-        let (src, dst) = (self.current, 1 - self.current);
-        let k = self.kernels.laplacian[match self.config.weights {
-            Weights::Uniform => 0,
-            Weights::Distance => 1,
-        }]
-        .clone();
-        args::Laplacian {
-            input: &self.positions[src],
-            output: &self.positions[dst],
-            offsets: &self.topo.laplacian_offsets,
-            neighbours: &self.topo.laplacian_neighbours,
-            s,
-            n: self.n as u32,
-        }
-        .set(&k, self.config.precision)?;
-        self.launch(Stage::Laplacian, &k, self.n)?;
-        self.current = dst;
-        Ok(())
-    }
-
-    /// Enqueues `iterations` iterations of `method` (Taubin: λ then μ; Gaussian: λ).
-    pub fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
-        let steps = method.sub_steps();
-        for _ in 0..iterations {
-            for &s in &steps {
-                self.laplacian_step(s)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// Enqueues the vertex normals of the current positions in the layout's pass (csr: face
-    /// normals then the gather; ring: the fused pass and its irregular list).
-    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
-        if !self.config.strategy.normals {
-            return Err(ComputeError::NotAvailable {
-                call: "recompute_normals",
-                why: "this chain was made without a normals pass (Strategy::normals)",
-            });
-        }
-        self.profile.begin_normals();
-        let p = self.config.precision;
-        let weighting = self.config.normal_weighting.code();
-        let (n, nf) = (self.n as u32, self.nf as u32);
-        let pos = self.positions[self.current].clone();
-        let mut launches: Vec<(Stage, Kernel, usize)> = Vec::new();
-        let t = &self.topo;
-        match &self.kernels.ring {
-            Some((ring, list)) => {
-                let k = ring.clone();
-                args::RowNormals {
-                    positions: &pos,
-                    offsets: &t.laplacian_offsets,
-                    rows: &t.laplacian_neighbours,
-                    normals: &self.normals,
-                    n,
-                    weighting,
-                    min_cross: self.min_cross,
-                }
-                .set(&k, p)?;
-                launches.push((Stage::VertexNormals, k, self.n));
-                if let Some(l) = &t.ring_list {
-                    let k = list.clone();
-                    args::ListNormals {
-                        positions: &pos,
-                        list: &l.list,
-                        list_offsets: &l.offsets,
-                        fan: &l.fan,
-                        normals: &self.normals,
-                        count: l.count as u32,
-                        weighting,
-                        min_cross: self.min_cross,
-                    }
-                    .set(&k, p)?;
-                    launches.push((Stage::VertexNormals, k, l.count));
-                }
-            }
-            None => {
-                let (Some(tris), Some(fo), Some(faces), Some(fnormals)) =
-                    (&t.triangles, &t.face_offsets, &t.faces, &t.face_normals)
-                else {
-                    return Err(ComputeError::NotAvailable {
-                        call: "recompute_normals",
-                        why: "the two-pass normals' buffers were not uploaded",
-                    });
-                };
-                let k = self.kernels.face_normals.clone();
-                args::FaceNormals {
-                    positions: &pos,
-                    triangles: tris,
-                    face_normals: fnormals,
-                    nf,
-                }
-                .set(&k)?;
-                if nf > 0 {
-                    launches.push((Stage::FaceNormals, k, self.nf));
-                }
-                let k = self.kernels.vertex_normals.clone();
-                args::VertexNormals {
-                    face_normals: fnormals,
-                    face_offsets: fo,
-                    faces,
-                    positions: &pos,
-                    triangles: tris,
-                    normals: &self.normals,
-                    n,
-                    weighting,
-                    min_cross: self.min_cross,
-                }
-                .set(&k, p)?;
-                launches.push((Stage::VertexNormals, k, self.n));
-            }
-        }
-        for (stage, k, items) in launches {
-            self.launch(stage, &k, items)?;
-        }
-        Ok(())
-    }
-
-    /// Leaves the latest positions in `positions[0]` (on a shared chain, the GL buffer) — a
-    /// device copy after an odd number of sub-steps — and, on shared buffers, copies each
-    /// UV-seam vertex's position and normal from its welded position. Call after
-    /// `recompute_normals`.
-    pub fn publish(&mut self) -> Result<(), ComputeError> {
-        if self.current == 1 {
-            let mut event = Event::null();
-            core::enqueue_copy_buffer::<f32, _, _, _>(
-                &self.cl.queue,
-                &self.positions[1],
-                &self.positions[0],
-                0,
-                0,
-                self.config.precision.real4_bytes() / 4 * self.n,
-                self.profile.last_event(),
-                Some(&mut event),
-            )?;
-            self.profile
-                .record(&self.cl.queue, Stage::CopyBack, event)?;
-            self.current = 0;
-        }
-        let Some(shared) = &self.shared else {
-            return Ok(());
-        };
-        let seams = shared.seams(self.n);
-        if seams == 0 {
-            return Ok(());
-        }
-        let k = self.kernels.gather_seams.clone();
-        args::Seams {
-            positions: &self.positions[0],
-            normals: &self.normals,
-            sources: &shared.seam_sources,
-            welded: self.n as u32,
-            seams: seams as u32,
-        }
-        .set(&k)?;
-        self.launch(Stage::Seams, &k, seams)
-    }
-
-    /// Restores the original positions, recomputes normals from them and publishes: the
-    /// state a fresh chain has after one `recompute_normals`. Shared chains only (a plain
-    /// one is simply made again); inside acquire/release.
-    pub fn reset(&mut self) -> Result<(), ComputeError> {
-        let Some(shared) = &self.shared else {
-            return Err(ComputeError::NotAvailable {
-                call: "reset",
-                why: "reset is for chains on shared buffers",
-            });
-        };
-        shared.restore(
-            &self.cl.queue,
-            &self.positions[0],
-            &self.normals,
-            self.n,
-            self.profile.last_event(),
-        )?;
-        self.profile.clear_last();
-        self.current = 0;
-        self.recompute_normals()?;
-        self.publish()
-    }
-
-    /// Waits for the queue and moves the finished launches' durations into the timings.
-    pub fn finish(&mut self) -> Result<(), ComputeError> {
-        self.profile.finish(&self.cl.queue)
-    }
-
-    /// Overwrites the current positions with `positions` (file frame and order), so one
-    /// upload and one kernel build serve many runs (the stability grid).
-    pub fn write_positions(&mut self, positions: &[[f64; 3]]) -> Result<(), ComputeError> {
-        self.finish()?;
-        if positions.len() != self.n {
-            return Err(ComputeError::NotAvailable {
-                call: "write_positions",
-                why: "the positions are not of this chain's mesh",
-            });
-        }
-        let data = self.perm.apply(positions);
-        buffers::write_real4(
-            &self.cl.queue,
-            &self.positions[self.current],
-            self.config.precision,
-            &data,
-            self.centre,
-        )
-    }
-
-    /// Current positions in the file's vertex order and frame (the centre added back in
-    /// float64).
-    pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        self.finish()?;
-        let raw = buffers::read_real4(
-            &self.cl.queue,
-            &self.positions[self.current],
-            self.config.precision,
-            self.n,
-        )?;
-        let c = self.centre;
-        Ok(self
-            .perm
-            .undo(&raw)
-            .into_iter()
-            .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
-            .collect())
-    }
-
-    /// Current unit vertex normals in the file's vertex order.
-    pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
-        self.finish()?;
-        let raw =
-            buffers::read_real4(&self.cl.queue, &self.normals, self.config.precision, self.n)?;
-        Ok(self.perm.undo(&raw))
-    }
-
-    /// The raw float32 device words of positions and normals in the file's order (4 a
-    /// vertex, relative to the centre), for bit-exact comparisons with what the GL buffers
-    /// hold (float64 state is rounded to float32).
-    pub fn read_raw_f32(&mut self) -> Result<RawF32, ComputeError> {
-        self.finish()?;
-        let read = |m: &Mem| -> Result<Vec<[f32; 4]>, ComputeError> {
-            let q = &self.cl.queue;
-            Ok(match self.config.precision {
-                Precision::F32 => {
-                    bytemuck::cast_slice(&buffers::read::<f32>(q, m, 4 * self.n)?).to_vec()
-                }
-                Precision::F64 => buffers::read_real4(q, m, Precision::F64, self.n)?
-                    .into_iter()
-                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32, 0.0])
-                    .collect(),
-            })
-        };
-        let p = self.perm.undo(&read(&self.positions[self.current])?);
-        let q = self.perm.undo(&read(&self.normals)?);
-        Ok((
-            bytemuck::cast_slice(&p).to_vec(),
-            bytemuck::cast_slice(&q).to_vec(),
-        ))
     }
 }
 

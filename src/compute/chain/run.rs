@@ -1,0 +1,236 @@
+//! Enqueueing the chain: Laplacian sub-steps, normals, publish and reset, and clients'
+//! kernels, each launch after the last with its event in the profile.
+
+use ocl::core::{self, Event, Kernel};
+
+use super::{args, Chain};
+use crate::compute::error::ComputeError;
+use crate::compute::profile::Stage;
+use crate::params::{Method, Weights};
+
+impl Chain {
+    /// Enqueues `kernel` over `items` work-items (rounded up to the work group) after the
+    /// last command and profiles it as `stage`.
+    fn launch(&mut self, stage: Stage, kernel: &Kernel, items: usize) -> Result<(), ComputeError> {
+        let wg = self.config.strategy.work_group.max(1);
+        let global = [items.div_ceil(wg).max(1) * wg, 1, 1];
+        let mut event = Event::null();
+        // SAFETY: every kernel's arguments were set (by `args`, or by the client for an
+        // external kernel) to live buffers of this context sized for `items`, and the
+        // kernels check their index against the item count before touching memory.
+        unsafe {
+            core::enqueue_kernel(
+                &self.cl.queue,
+                kernel,
+                1,
+                None,
+                &global,
+                Some([wg, 1, 1]),
+                self.profile.last_event(),
+                Some(&mut event),
+            )?;
+        }
+        self.profile.record(&self.cl.queue, stage, event)
+    }
+
+    /// Enqueues a client's `kernel` (its arguments set by the client, to buffers of this
+    /// context) over `items` work-items after the chain's last command, profiled under
+    /// `name` ([`Timings::external_ms`]); the chain's next command waits for it.
+    pub fn enqueue_external(
+        &mut self,
+        name: &'static str,
+        kernel: &Kernel,
+        items: usize,
+    ) -> Result<(), ComputeError> {
+        self.launch(Stage::External(name), kernel, items)
+    }
+
+    /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
+    pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
+        let (src, dst) = (self.current, 1 - self.current);
+        let k = self.kernels.laplacian[match self.config.weights {
+            Weights::Uniform => 0,
+            Weights::Distance => 1,
+        }]
+        .clone();
+        args::Laplacian {
+            input: &self.positions[src],
+            output: &self.positions[dst],
+            offsets: &self.topo.laplacian_offsets,
+            neighbours: &self.topo.laplacian_neighbours,
+            s,
+            n: self.n as u32,
+        }
+        .set(&k, self.config.precision)?;
+        self.launch(Stage::Laplacian, &k, self.n)?;
+        self.current = dst;
+        Ok(())
+    }
+
+    /// Enqueues `iterations` iterations of `method` (Taubin: λ then μ; Gaussian: λ).
+    pub fn iterate(&mut self, method: Method, iterations: usize) -> Result<(), ComputeError> {
+        let steps = method.sub_steps();
+        for _ in 0..iterations {
+            for &s in &steps {
+                self.laplacian_step(s)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Enqueues the vertex normals of the current positions in the layout's pass (csr: face
+    /// normals then the gather; ring: the fused pass and its irregular list).
+    pub fn recompute_normals(&mut self) -> Result<(), ComputeError> {
+        if !self.config.strategy.normals {
+            return Err(ComputeError::NotAvailable {
+                call: "recompute_normals",
+                why: "this chain was made without a normals pass (Strategy::normals)",
+            });
+        }
+        self.profile.begin_normals();
+        let p = self.config.precision;
+        let weighting = self.config.normal_weighting.code();
+        let (n, nf) = (self.n as u32, self.nf as u32);
+        let pos = self.positions[self.current].clone();
+        let mut launches: Vec<(Stage, Kernel, usize)> = Vec::new();
+        let t = &self.topo;
+        match &self.kernels.ring {
+            Some((ring, list)) => {
+                let k = ring.clone();
+                args::RowNormals {
+                    positions: &pos,
+                    offsets: &t.laplacian_offsets,
+                    rows: &t.laplacian_neighbours,
+                    normals: &self.normals,
+                    n,
+                    weighting,
+                    min_cross: self.min_cross,
+                }
+                .set(&k, p)?;
+                launches.push((Stage::VertexNormals, k, self.n));
+                if let Some(l) = &t.ring_list {
+                    let k = list.clone();
+                    args::ListNormals {
+                        positions: &pos,
+                        list: &l.list,
+                        list_offsets: &l.offsets,
+                        fan: &l.fan,
+                        normals: &self.normals,
+                        count: l.count as u32,
+                        weighting,
+                        min_cross: self.min_cross,
+                    }
+                    .set(&k, p)?;
+                    launches.push((Stage::VertexNormals, k, l.count));
+                }
+            }
+            None => {
+                let (Some(tris), Some(fo), Some(faces), Some(fnormals)) =
+                    (&t.triangles, &t.face_offsets, &t.faces, &t.face_normals)
+                else {
+                    return Err(ComputeError::NotAvailable {
+                        call: "recompute_normals",
+                        why: "the two-pass normals' buffers were not uploaded",
+                    });
+                };
+                let k = self.kernels.face_normals.clone();
+                args::FaceNormals {
+                    positions: &pos,
+                    triangles: tris,
+                    face_normals: fnormals,
+                    nf,
+                }
+                .set(&k)?;
+                if nf > 0 {
+                    launches.push((Stage::FaceNormals, k, self.nf));
+                }
+                let k = self.kernels.vertex_normals.clone();
+                args::VertexNormals {
+                    face_normals: fnormals,
+                    face_offsets: fo,
+                    faces,
+                    positions: &pos,
+                    triangles: tris,
+                    normals: &self.normals,
+                    n,
+                    weighting,
+                    min_cross: self.min_cross,
+                }
+                .set(&k, p)?;
+                launches.push((Stage::VertexNormals, k, self.n));
+            }
+        }
+        for (stage, k, items) in launches {
+            self.launch(stage, &k, items)?;
+        }
+        Ok(())
+    }
+
+    /// Leaves the latest positions in `positions[0]` (on a shared chain, the GL buffer) — a
+    /// device copy after an odd number of sub-steps — and, on shared buffers, copies each
+    /// UV-seam vertex's position and normal from its welded position. Call after
+    /// `recompute_normals`.
+    pub fn publish(&mut self) -> Result<(), ComputeError> {
+        if self.current == 1 {
+            let mut event = Event::null();
+            core::enqueue_copy_buffer::<f32, _, _, _>(
+                &self.cl.queue,
+                &self.positions[1],
+                &self.positions[0],
+                0,
+                0,
+                self.config.precision.real4_bytes() / 4 * self.n,
+                self.profile.last_event(),
+                Some(&mut event),
+            )?;
+            self.profile
+                .record(&self.cl.queue, Stage::CopyBack, event)?;
+            self.current = 0;
+        }
+        let Some(shared) = &self.shared else {
+            return Ok(());
+        };
+        let seams = shared.seams(self.n);
+        if seams == 0 {
+            return Ok(());
+        }
+        let k = self.kernels.gather_seams.clone();
+        args::Seams {
+            positions: &self.positions[0],
+            normals: &self.normals,
+            sources: &shared.seam_sources,
+            welded: self.n as u32,
+            seams: seams as u32,
+        }
+        .set(&k)?;
+        self.launch(Stage::Seams, &k, seams)
+    }
+
+    /// Restores the original positions, recomputes normals from them and publishes: the
+    /// state a fresh chain has after one `recompute_normals`. Shared chains only (a plain
+    /// one is simply made again); inside acquire/release.
+    pub fn reset(&mut self) -> Result<(), ComputeError> {
+        let Some(shared) = &self.shared else {
+            return Err(ComputeError::NotAvailable {
+                call: "reset",
+                why: "reset is for chains on shared buffers",
+            });
+        };
+        shared.restore(
+            &self.cl.queue,
+            &self.positions[0],
+            &self.normals,
+            self.n,
+            self.profile.last_event(),
+        )?;
+        self.profile.clear_last();
+        self.current = 0;
+        self.recompute_normals()?;
+        self.publish()
+    }
+
+    /// Waits for the queue and moves the finished launches' durations into the timings.
+    pub fn finish(&mut self) -> Result<(), ComputeError> {
+        self.profile.finish(&self.cl.queue)
+    }
+}
