@@ -9,7 +9,10 @@ use clap::{Args, ValueEnum};
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
-use pbrcl::params::{Layout, Method, NormalWeighting, Param, SmoothingParams, Weights};
+use pbrcl::params::{
+    num, Layout, Method, NormalWeighting, Param, SmoothingParams, Weights, DEFAULT_LAMBDA,
+    DEFAULT_MU,
+};
 use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
@@ -108,6 +111,11 @@ cli_value_enum!(DeviceChoice {
     /// No OpenCL: the float64 CPU reference.
     Cpu => "cpu",
 });
+
+/// `--lambda 0.5 --mu -0.53`: the defaults (`params::DEFAULT_LAMBDA`, `DEFAULT_MU`) as flags.
+fn default_flags() -> String {
+    format!("--lambda {} --mu {}", num(DEFAULT_LAMBDA), num(DEFAULT_MU))
+}
 
 /// The command line's "fix:" line for a library error that has one in terms of flags (the
 /// library's messages name no flags); empty when there is none. `main` appends it.
@@ -262,10 +270,14 @@ impl SmoothParams {
                 None => String::new(),
             };
             let fix = match method {
-                Method::Taubin { .. } => {
-                    "give finite 0 < λ < −μ, e.g. the defaults --lambda 0.5 --mu -0.53"
-                }
-                Method::Gaussian { .. } => "give a finite --lambda > 0, e.g. --lambda 0.5",
+                Method::Taubin { .. } => format!(
+                    "give finite 0 < λ < −μ, e.g. the defaults {}",
+                    default_flags()
+                ),
+                Method::Gaussian { .. } => format!(
+                    "give a finite --lambda > 0, e.g. --lambda {}",
+                    num(DEFAULT_LAMBDA)
+                ),
             };
             anyhow::anyhow!("{e}{try_this}\n  fix: {fix}")
         })?;
@@ -402,8 +414,9 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         .count();
     if bad > 0 {
         bail!(
-            "the run produced {bad} non-finite coordinates (it diverged{}); nothing was written\n  fix: use the defaults --lambda 0.5 --mu -0.53, fewer iterations, or drop --force",
-            if args.params.force { " under --force" } else { "" }
+            "the run produced {bad} non-finite coordinates (it diverged{}); nothing was written\n  fix: use the defaults {}, fewer iterations, or drop --force",
+            if args.params.force { " under --force" } else { "" },
+            default_flags()
         );
     }
     if let (Some(o), Some(path)) = (output, &args.output) {

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::params::Method;
+use crate::params::{num, Method, DEFAULT_LAMBDA, DEFAULT_MU};
 
 /// f(k) for one iteration of `method`.
 pub fn transfer(method: Method, k: f64) -> f64 {
@@ -154,10 +154,12 @@ fn stable_hint(p: &Prediction) -> String {
                 )
             });
             format!(
-                "use λ ≤ {:.3} with the same μ/λ (e.g. --lambda {:.3} --mu {:.3}), or the defaults --lambda 0.5 --mu -0.53",
+                "use λ ≤ {:.3} with the same μ/λ (e.g. --lambda {:.3} --mu {:.3}), or the defaults --lambda {} --mu {}",
                 lam,
                 0.95 * lam,
-                0.95 * lam * r
+                0.95 * lam * r,
+                num(DEFAULT_LAMBDA),
+                num(DEFAULT_MU)
             )
         }
         Method::Gaussian { .. } => format!("use --lambda below {:.3} (2 / k_max)", 2.0 / p.k_max),
