@@ -1,19 +1,11 @@
 //! What a smoothing run is asked to do, validated once at the edge (CLI, scene, viewer).
 
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 use std::fmt;
 
 /// Laplacian weights w_ij of eq. 2.1.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Weights {
     /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
@@ -24,17 +16,7 @@ pub enum Weights {
 }
 
 /// How face normals are combined into a vertex normal.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NormalWeighting {
     /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
@@ -45,6 +27,137 @@ pub enum NormalWeighting {
     /// Σ of unit face normals times the corner angle (Thürmer & Wüthrich).
     Angle,
 }
+
+impl NormalWeighting {
+    /// The kernels' code for it (`PBRCL_WEIGHT_*`, passed to every build as a `-D` define
+    /// from `compute::program::DEFINES`).
+    pub const fn code(self) -> u32 {
+        match self {
+            NormalWeighting::Area => 0,
+            NormalWeighting::Uniform => 1,
+            NormalWeighting::Angle => 2,
+        }
+    }
+}
+
+/// Floating-point width of the device state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    #[default]
+    F32,
+    F64,
+}
+
+impl Precision {
+    /// Bytes of one `real4`.
+    pub fn real4_bytes(self) -> usize {
+        match self {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        }
+    }
+}
+
+/// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
+    /// then vertex). The only layout that can pin boundaries.
+    Csr,
+    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
+    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
+    /// instead of 128 device bytes a vertex, the same error against the float64 reference
+    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
+    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
+    #[default]
+    Ring,
+}
+
+/// An explicit ring layout with pinned boundaries: one fan-ordered ring serves the
+/// Laplacian and the normals, so its rows cannot be emptied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the ring layout cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)")]
+pub struct RingCannotPin;
+
+impl Layout {
+    /// The layout that runs when `requested` is asked for (`None`: the default) with
+    /// `pin_boundary`: pinning needs [`Layout::Csr`], so an explicit ring is refused and the
+    /// default falls back to it.
+    pub fn resolve(requested: Option<Layout>, pin_boundary: bool) -> Result<Layout, RingCannotPin> {
+        match (requested, pin_boundary) {
+            (Some(Layout::Ring), true) => Err(RingCannotPin),
+            (Some(layout), _) => Ok(layout),
+            (None, true) => Ok(Layout::Csr),
+            (None, false) => Ok(Layout::default()),
+        }
+    }
+}
+
+/// What smoothing computes, wherever it runs (`pbrcl smooth`, the live component, the
+/// viewer, the benchmarks): declared once, defaults here. A run adds its iterations
+/// (`smoothing::SmoothJob`); the live component adds iterations per frame and `enabled`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SmoothingParams {
+    /// Taubin λ|μ or Gaussian λ (not serialised: the caller reports it as text).
+    #[serde(skip)]
+    pub method: Method,
+    pub weights: Weights,
+    pub normal_weighting: NormalWeighting,
+    pub precision: Precision,
+    /// The layout asked for; pinning runs [`Layout::Csr`] (see [`SmoothingParams::device_layout`]).
+    pub layout: Layout,
+    /// Keep open-boundary vertices in place.
+    pub pin_boundary: bool,
+}
+
+impl SmoothingParams {
+    /// The defaults: Taubin λ 0.5, μ −0.53, uniform weights, area-weighted normals, float32,
+    /// the ring layout, nothing pinned.
+    pub const DEFAULT: SmoothingParams = SmoothingParams {
+        method: Method::DEFAULT,
+        weights: Weights::Uniform,
+        normal_weighting: NormalWeighting::Area,
+        precision: Precision::F32,
+        layout: Layout::Ring,
+        pin_boundary: false,
+    };
+
+    /// The layout a device run uses: `layout`, or csr when pinning (the ring cannot pin).
+    pub fn device_layout(&self) -> Layout {
+        if self.pin_boundary {
+            Layout::Csr
+        } else {
+            self.layout
+        }
+    }
+}
+
+impl Default for SmoothingParams {
+    fn default() -> Self {
+        SmoothingParams::DEFAULT
+    }
+}
+
+/// The names commands, records and logs use (the serde names): `uniform`, `area`, `f32`,
+/// `ring`, …
+macro_rules! display_as {
+    ($ty:ty { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(match self {
+                    $(<$ty>::$variant => $name),+
+                })
+            }
+        }
+    };
+}
+
+display_as!(Weights { Uniform => "uniform", Distance => "distance" });
+display_as!(NormalWeighting { Area => "area", Uniform => "uniform", Angle => "angle" });
+display_as!(Precision { F32 => "f32", F64 => "f64" });
+display_as!(Layout { Csr => "csr", Ring => "ring" });
 
 /// Taubin's λ, the default everywhere (the thesis' value).
 pub const DEFAULT_LAMBDA: f64 = 0.5;
@@ -75,53 +188,40 @@ impl Method {
         }
     }
 
-    /// Checks the thesis' constraints; the message says which value is wrong and what to use.
+    /// Checks the thesis' constraints; the error says which value is wrong, and
+    /// [`ParamError::suggestion`] a value that would do.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
+        let finite = |param: Param, value: f64| {
+            if value.is_finite() {
                 Ok(())
             } else {
-                Err(ParamError(format!(
-                    "{name} = {} is not a finite number",
-                    num(v)
-                )))
+                Err(ParamError::NotFinite { param, value })
             }
         };
         match *self {
             Method::Taubin { lambda, mu } => {
-                finite("λ (--lambda)", lambda)?;
-                finite("μ (--mu)", mu)?;
+                finite(Param::Lambda, lambda)?;
+                finite(Param::Mu, mu)?;
                 if lambda <= 0.0 {
-                    return Err(ParamError(format!(
-                        "λ = {} must be > 0 (Taubin needs 0 < λ < −μ; try --lambda 0.5)",
-                        num(lambda)
-                    )));
+                    return Err(ParamError::LambdaNotPositive {
+                        lambda,
+                        taubin: true,
+                    });
                 }
                 if mu >= 0.0 {
-                    return Err(ParamError(format!(
-                        "μ = {} must be < 0 (Taubin needs 0 < λ < −μ; try --mu -0.53)",
-                        num(mu)
-                    )));
+                    return Err(ParamError::MuNotNegative { mu });
                 }
                 if -mu <= lambda {
-                    return Err(ParamError(format!(
-                        "|μ| = {} must exceed λ = {} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian; {})",
-                        num(-mu),
-                        num(lambda),
-                        match suggest_beyond(-(lambda * 1.06), lambda) {
-                            Some(m) => format!("try --mu {m}"),
-                            None => "try the defaults --lambda 0.5 --mu -0.53".into(),
-                        }
-                    )));
+                    return Err(ParamError::MuNotBeyondLambda { lambda, mu });
                 }
             }
             Method::Gaussian { lambda } => {
-                finite("λ (--lambda)", lambda)?;
+                finite(Param::Lambda, lambda)?;
                 if lambda <= 0.0 {
-                    return Err(ParamError(format!(
-                        "λ = {} must be > 0 (try --lambda 0.5)",
-                        num(lambda)
-                    )));
+                    return Err(ParamError::LambdaNotPositive {
+                        lambda,
+                        taubin: false,
+                    });
                 }
             }
         }
@@ -158,10 +258,49 @@ pub fn suggest_beyond(v: f64, limit: f64) -> Option<String> {
     (rounded.is_finite() && rounded.abs() > limit.abs()).then(|| num(rounded))
 }
 
-/// A parameter the user gave that cannot be used.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct ParamError(pub String);
+/// Which smoothing scale a message is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    Lambda,
+    Mu,
+}
+
+impl Param {
+    /// λ or μ, as messages write it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Param::Lambda => "λ",
+            Param::Mu => "μ",
+        }
+    }
+}
+
+/// A λ/μ that cannot be used, with the values (the command line adds how to pass better ones).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("{} = {} is not a finite number", .param.symbol(), num(*.value))]
+    NotFinite { param: Param, value: f64 },
+    #[error("λ = {} must be > 0{}", num(*.lambda), if *.taubin { " (Taubin needs 0 < λ < −μ)" } else { "" })]
+    LambdaNotPositive { lambda: f64, taubin: bool },
+    #[error("μ = {} must be < 0 (Taubin needs 0 < λ < −μ)", num(*.mu))]
+    MuNotNegative { mu: f64 },
+    #[error("|μ| = {} must exceed λ = {} (Taubin needs 0 < λ < −μ, else it shrinks like Gaussian)", num(-*.mu), num(*.lambda))]
+    MuNotBeyondLambda { lambda: f64, mu: f64 },
+}
+
+impl ParamError {
+    /// A value to try instead (printed by [`num`], itself valid), or `None`: the defaults.
+    pub fn suggestion(&self) -> Option<(Param, String)> {
+        match *self {
+            ParamError::NotFinite { .. } => None,
+            ParamError::LambdaNotPositive { .. } => Some((Param::Lambda, num(DEFAULT_LAMBDA))),
+            ParamError::MuNotNegative { .. } => Some((Param::Mu, num(DEFAULT_MU))),
+            ParamError::MuNotBeyondLambda { lambda, .. } => {
+                suggest_beyond(-(lambda * 1.06), lambda).map(|m| (Param::Mu, m))
+            }
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -216,7 +355,14 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.len() < 200, "{e}");
-        assert!(e.contains("try --mu -1.06e-300"), "{e}");
+        let suggested = Method::Taubin {
+            lambda: 1e-300,
+            mu: -1e-301,
+        }
+        .validate()
+        .unwrap_err()
+        .suggestion();
+        assert_eq!(suggested, Some((Param::Mu, "-1.06e-300".to_string())));
         let e = Method::Taubin {
             lambda: 1e300,
             mu: -1.0,

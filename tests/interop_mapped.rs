@@ -10,6 +10,7 @@ use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
 use pbrcl::mesh::{generate, Mesh};
 use pbrcl::params::Method;
+use pbrcl::params::SmoothingParams;
 use pbrcl::platform::GlContext;
 use pbrcl::render::GpuMesh;
 use pbrcl::smoothing::Layout;
@@ -46,8 +47,11 @@ fn seamed_mesh() -> Mesh {
 
 fn settings(layout: Layout, method: Method, iterations_per_frame: usize) -> SmoothingSettings {
     SmoothingSettings {
-        layout,
-        method,
+        params: SmoothingParams {
+            layout,
+            method,
+            ..Default::default()
+        },
         iterations_per_frame,
         ..SmoothingSettings::default()
     }

@@ -6,43 +6,33 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::record::{self, Provenance, Stat};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::{self, NormalsLayout, Variant, VariantSmoother};
-use crate::compute::{device, median, DeviceChoice, Precision};
+use super::variant_chain::{self as variants, NormalsLayout, Variant, VariantChain};
+use crate::compute::{device, median, ClContext, DeviceChoice, Precision};
 use crate::mesh::reorder::Order;
 use crate::mesh::{generate, Mesh};
-use crate::params::{Method, NormalWeighting, Weights};
+use crate::params::{Method, NormalWeighting, SmoothingParams, Weights};
 use crate::smoothing::{self, SmoothJob};
 
-const TAUBIN: Method = Method::Taubin {
-    lambda: 0.5,
-    mu: -0.53,
-};
+/// The benchmarks' method: the defaults (Taubin λ 0.5, μ −0.53).
+const TAUBIN: Method = Method::DEFAULT;
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct VariantArgs {
+/// What `pbrcl bench variants` runs (the CLI's `VariantArgs` convert into it).
+#[derive(Clone, Debug)]
+pub struct VariantOptions {
     /// Mesh (path or `sphere:L`); default `sphere:8`, the 655k noisy sphere.
     pub mesh: Option<String>,
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Timed repetitions of each kernel (after one warm-up).
-    #[arg(long, default_value_t = 30)]
     pub repeat: usize,
     /// Iterations of the accuracy run against the float64 reference.
-    #[arg(long, default_value_t = 100)]
     pub iterations: usize,
     /// Frames of the analytic-sphere run (at each variant's iterations per frame).
-    #[arg(long, default_value_t = 60)]
     pub sphere_frames: usize,
     /// Only the layout × order grid (no precision / weights / work-group / normals points).
-    #[arg(long)]
     pub quick: bool,
     /// Results folder: variants.json and variants.csv.
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -157,14 +147,8 @@ pub fn time_variant(
     mesh: &Mesh,
     variant: Variant,
     repeat: usize,
-) -> anyhow::Result<(Vec<f64>, Vec<f64>, VariantSmoother)> {
-    let mut s = VariantSmoother::new(
-        ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &mesh.triangles,
-        variant,
-    )?;
+) -> anyhow::Result<(Vec<f64>, Vec<f64>, VariantChain)> {
+    let mut s = VariantChain::new(ctx, mesh, variant)?;
     s.iterate(TAUBIN, 1)?;
     s.recompute_normals()?;
     s.finish()?;
@@ -174,7 +158,7 @@ pub fn time_variant(
         s.recompute_normals()?;
         s.finish()?;
     }
-    Ok((s.laplacian_ms.clone(), s.normals_ms.clone(), s))
+    Ok((s.laplacian_ms(), s.normals_ms(), s))
 }
 
 /// The noisy sphere's radius if `mesh` is one (source starts with "noisy sphere").
@@ -201,7 +185,7 @@ fn max_dev(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
 }
 
 /// Runs the grid on `mesh`.
-pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<VariantRecord>> {
+pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec<VariantRecord>> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!("the variant benchmark needs an OpenCL device");
     };
@@ -215,15 +199,16 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
     for (variant, ipfs) in grid(args.quick, dev.fp64) {
         let key = (variant.weights, variant.normals);
         if !refs.iter().any(|(k, _)| *k == key) {
-            let job = SmoothJob {
-                method: TAUBIN,
-                iterations: args.iterations,
-                weights: variant.weights,
-                normal_weighting: variant.normals,
-                precision: Precision::F64,
-                pin_boundary: false,
-                ..Default::default()
-            };
+            let job = SmoothJob::new(
+                SmoothingParams {
+                    method: TAUBIN,
+                    weights: variant.weights,
+                    normal_weighting: variant.normals,
+                    precision: Precision::F64,
+                    ..Default::default()
+                },
+                args.iterations,
+            );
             refs.push((key, smoothing::run(mesh, &job, None)?));
         }
         let r = &refs.iter().find(|(k, _)| *k == key).expect("computed").1;
@@ -269,7 +254,7 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
                 error_vs_sphere: sphere,
                 device_bytes_per_vertex: s.device_bytes() as f64 / n.max(1) as f64,
                 state_bytes_per_vertex: s.state_bytes_per_vertex(),
-                irregular_vertices: s.irregular,
+                irregular_vertices: s.irregular(),
             });
             eprintln!(
                 "  {:<48} step {:>8.3} ms  normals {:>8.3} ms  err {:.1e}  {:.1e} rad",
@@ -285,7 +270,7 @@ pub fn variant_records(args: &VariantArgs, mesh: &Mesh) -> anyhow::Result<Vec<Va
 }
 
 /// `pbrcl bench variants`.
-pub fn run(args: &VariantArgs) -> anyhow::Result<()> {
+pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
     let spec = args.mesh.clone().unwrap_or_else(|| "sphere:8".into());
     let mesh = super::frame::load_mesh(Some(&spec), args.subdivide)?;
     let records = variant_records(args, &mesh)?;
@@ -342,21 +327,16 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     s
 }
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct LadderArgs {
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+/// What `pbrcl bench ladder` runs (the CLI's `LadderArgs` convert into it).
+#[derive(Clone, Debug)]
+pub struct LadderOptions {
     pub device: DeviceChoice,
-    #[arg(long, default_value_t = 20)]
     pub repeat: usize,
     /// Largest rung: 0 = up to 437k, 1 = + 1.75M, 2 = + 7M (midpoint-subdivided in memory).
-    #[arg(long, default_value_t = 2)]
     pub max_subdivide: u32,
     /// Noisy spheres of these icosphere levels too.
-    #[arg(long, value_delimiter = ',', default_value = "6,8,9")]
     pub spheres: Vec<u32>,
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -409,7 +389,7 @@ pub fn ladder_meshes(max_subdivide: u32, spheres: &[u32]) -> Vec<(String, u32)> 
 }
 
 /// `pbrcl bench ladder` (also `pbrcl bench --ladder`).
-pub fn ladder(args: &LadderArgs) -> anyhow::Result<()> {
+pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!("the ladder needs an OpenCL device");
     };

@@ -3,8 +3,8 @@
 //! 1. Runs `--frames` frames of MeshSmoothing through `--interop` (default external-memory)
 //!    and through host-copy, reads each GL position/normal VBO back, and compares both bit for
 //!    bit with the kernels alone on plain CL buffers (same device, same calls, the layout the
-//!    component runs: `--layout`, ring by default, against a `VariantSmoother` of the same
-//!    variant; csr against a `Smoother`).
+//!    component runs: `--layout`, ring by default, against a plain `Chain` of the same
+//!    layout).
 //!    The kernels alone run after every GL phase.
 //! 2. Times the bare bracket: `acquire` (glFinish + acquire) → `release` (release + wait),
 //!    nothing between, `--cycles` times, and prints the median and p95.
@@ -22,7 +22,7 @@ use clap::Args;
 use glow::HasContext;
 
 use super::value_enum::value_enum;
-use pbrcl::compute::smoother::ClContext;
+use pbrcl::compute::ClContext;
 use pbrcl::compute::{median, percentile, DeviceChoice};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice};
@@ -38,12 +38,12 @@ pub struct InteropProbeArgs {
     /// Backend to check against host-copy and the kernels alone.
     #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::ExternalMemory)]
     pub interop: InteropChoice,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Gpu)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Gpu)]
     pub device: DeviceChoice,
     #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Egl)]
     pub gl: GlBackend,
     /// Device layout of the component (and of the kernels alone it is compared with).
-    #[arg(long, value_enum, default_value_t = Layout::default())]
+    #[arg(long, value_parser = value_enum::<Layout>(), default_value_t = Layout::default())]
     pub layout: Layout,
     /// Smoothing frames for the bit-exact comparison.
     #[arg(long, default_value_t = 20, allow_negative_numbers = true)]
@@ -149,7 +149,10 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
     let settings = SmoothingSettings {
-        layout: args.layout,
+        params: pbrcl::params::SmoothingParams {
+            layout: args.layout,
+            ..Default::default()
+        },
         ..SmoothingSettings::default()
     };
 

@@ -9,9 +9,15 @@ use clap::{Args, ValueEnum};
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
-use pbrcl::params::{Method, NormalWeighting, Weights};
-use pbrcl::smoothing::{self, Layout, SmoothJob, StageTimes, Summary};
+use pbrcl::params::{
+    num, Layout, Method, NormalWeighting, Param, SmoothingParams, Weights, DEFAULT_LAMBDA,
+    DEFAULT_MU,
+};
+use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
+use serde::Serialize;
+
+use super::value_enum::{cli_value_enum, value_enum};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
@@ -32,16 +38,16 @@ pub struct SmoothParams {
     #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Vertex normal weighting.
-    #[arg(long, value_enum, default_value_t = NormalWeighting::Area)]
+    #[arg(long, value_parser = value_enum::<NormalWeighting>(), default_value_t = NormalWeighting::Area)]
     pub normals: NormalWeighting,
     /// OpenCL device: auto (GPU, else PoCL), gpu, pocl, or cpu (the float64 reference).
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Device precision (f64 needs cl_khr_fp64).
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
     pub precision: Precision,
     /// Keep vertices on open boundaries in place.
     #[arg(long)]
@@ -56,8 +62,83 @@ pub struct SmoothParams {
     /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
     /// the default, output still in the input's order) or csr (file order, two-pass normals;
     /// the default with --pin-boundary, which the ring layout cannot do).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = value_enum::<Layout>())]
     pub layout: Option<Layout>,
+}
+
+// The command line's names and per-value help for the smoothing parameters (the library's
+// enums know nothing of clap; see `super::value_enum`). The help is the enums' own docs.
+cli_value_enum!(Weights {
+    /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
+    Uniform => "uniform",
+    /// w_ij ∝ 1/|p_j − p_i| (Fujiwara), Open3D's choice; recomputed at every sub-step.
+    Distance => "distance",
+});
+
+cli_value_enum!(NormalWeighting {
+    /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
+    Area => "area",
+    /// Σ of unit face normals.
+    Uniform => "uniform",
+    /// Σ of unit face normals times the corner angle (Thürmer & Wüthrich).
+    Angle => "angle",
+});
+
+cli_value_enum!(Precision {
+    F32 => "f32",
+    F64 => "f64",
+});
+
+cli_value_enum!(Layout {
+    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
+    /// then vertex). The only layout that can pin boundaries.
+    Csr => "csr",
+    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
+    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
+    /// instead of 128 device bytes a vertex, the same error against the float64 reference
+    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
+    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
+    Ring => "ring",
+});
+
+cli_value_enum!(DeviceChoice {
+    /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
+    Auto => "auto",
+    /// An OpenCL GPU device; an error if there is none.
+    Gpu => "gpu",
+    /// PoCL, the portable CPU implementation (what CI runs).
+    Pocl => "pocl",
+    /// No OpenCL: the float64 CPU reference.
+    Cpu => "cpu",
+});
+
+/// `--lambda 0.5 --mu -0.53`: the defaults (`params::DEFAULT_LAMBDA`, `DEFAULT_MU`) as flags.
+fn default_flags() -> String {
+    format!("--lambda {} --mu {}", num(DEFAULT_LAMBDA), num(DEFAULT_MU))
+}
+
+/// The command line's "fix:" line for a library error that has one in terms of flags (the
+/// library's messages name no flags); empty when there is none. `main` appends it.
+pub fn fix_lines(e: &anyhow::Error) -> String {
+    use pbrcl::compute::ComputeError;
+    let fix = e
+        .chain()
+        .find_map(|c| match c.downcast_ref::<ComputeError>()? {
+            ComputeError::TooLarge { .. } => {
+                Some("use a smaller mesh, --precision f32, or another --device")
+            }
+            ComputeError::NoFp64(_) => {
+                Some("use --precision f32, or --device cpu for the float64 reference")
+            }
+            ComputeError::SharedNeedsF32 => {
+                Some("drop --precision f64 (float64 runs in `pbrcl smooth`, on plain CL buffers)")
+            }
+            ComputeError::NoDevice(_) => {
+                Some("pass another --device: auto, gpu, pocl, or cpu (the float64 reference)")
+            }
+            _ => None,
+        });
+    fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
 }
 
 /// Test seam: `PBRCL_FAKE_MAX_ALLOC_BYTES=N` makes the device report N bytes of
@@ -147,7 +228,25 @@ impl SmoothParams {
     /// The device layout that runs: `--layout`, else ring, else csr when pinning (an explicit
     /// ring with --pin-boundary is refused).
     pub fn layout(&self) -> anyhow::Result<Layout> {
-        Layout::resolve(self.layout, self.pin_boundary).map_err(anyhow::Error::msg)
+        Layout::resolve(self.layout, self.pin_boundary).map_err(|_| {
+            // The library's RingCannotPin, in the command line's words.
+            anyhow::anyhow!(
+                "--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
+            )
+        })
+    }
+
+    /// The parameters as the library takes them (the method as given, not yet validated:
+    /// [`SmoothParams::job`] validates it; the viewer's keys replace it).
+    pub fn params(&self) -> anyhow::Result<SmoothingParams> {
+        Ok(SmoothingParams {
+            method: self.method(),
+            weights: self.weights,
+            normal_weighting: self.normals,
+            precision: self.precision,
+            layout: self.layout()?,
+            pin_boundary: self.pin_boundary,
+        })
     }
 
     pub fn method(&self) -> Method {
@@ -165,23 +264,24 @@ impl SmoothParams {
     pub fn job(&self, iterations: usize) -> anyhow::Result<SmoothJob> {
         let method = self.method();
         method.validate().map_err(|e| {
-            let fix = match method {
-                Method::Taubin { .. } => {
-                    "give finite 0 < λ < −μ, e.g. the defaults --lambda 0.5 --mu -0.53"
-                }
-                Method::Gaussian { .. } => "give a finite --lambda > 0, e.g. --lambda 0.5",
+            let try_this = match e.suggestion() {
+                Some((Param::Lambda, v)) => format!("; try --lambda {v}"),
+                Some((Param::Mu, v)) => format!("; try --mu {v}"),
+                None => String::new(),
             };
-            anyhow::anyhow!("{e}\n  fix: {fix}")
+            let fix = match method {
+                Method::Taubin { .. } => format!(
+                    "give finite 0 < λ < −μ, e.g. the defaults {}",
+                    default_flags()
+                ),
+                Method::Gaussian { .. } => format!(
+                    "give a finite --lambda > 0, e.g. --lambda {}",
+                    num(DEFAULT_LAMBDA)
+                ),
+            };
+            anyhow::anyhow!("{e}{try_this}\n  fix: {fix}")
         })?;
-        Ok(SmoothJob {
-            method,
-            iterations,
-            weights: self.weights,
-            normal_weighting: self.normals,
-            precision: self.precision,
-            pin_boundary: self.pin_boundary,
-            layout: self.layout()?,
-        })
+        Ok(SmoothJob::new(self.params()?, iterations))
     }
 }
 
@@ -246,7 +346,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     let before = mesh.bounds();
     let out = smoothing::run(&mesh, &job, device.as_ref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
-    let steps = job.method.sub_steps().len();
+    let steps = job.params.method.sub_steps().len();
     let per_iteration: Vec<f64> = out
         .timings
         .laplacian_ms
@@ -258,13 +358,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     } else {
         median(&per_iteration)
     };
-    let normals_ms: Vec<f64> = out
-        .timings
-        .face_normals_ms
-        .iter()
-        .zip(&out.timings.vertex_normals_ms)
-        .map(|(a, b)| a + b)
-        .collect();
+    let normals_ms = out.timings.normals_ms();
     let volume_before = mesh.volume();
     let volume_after = mesh::volume(&out.positions, &mesh.triangles);
     let after = mesh::bounds(&out.positions);
@@ -274,9 +368,9 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         vertices: mesh.positions.len(),
         faces: mesh.triangles.len(),
         device: out.device.clone(),
-        method: job.method.to_string(),
-        weights: job.weights,
-        precision: job.precision,
+        method: job.params.method.to_string(),
+        weights: job.params.weights,
+        precision: job.params.precision,
         layout: out.layout,
         iterations: job.iterations,
         ms_per_iteration,
@@ -320,8 +414,9 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         .count();
     if bad > 0 {
         bail!(
-            "the run produced {bad} non-finite coordinates (it diverged{}); nothing was written\n  fix: use the defaults --lambda 0.5 --mu -0.53, fewer iterations, or drop --force",
-            if args.params.force { " under --force" } else { "" }
+            "the run produced {bad} non-finite coordinates (it diverged{}); nothing was written\n  fix: use the defaults {}, fewer iterations, or drop --force",
+            if args.params.force { " under --force" } else { "" },
+            default_flags()
         );
     }
     if let (Some(o), Some(path)) = (output, &args.output) {
@@ -329,7 +424,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
             "smoothed by pbrcl {}: {} × {} on {}\nsource: {}",
             env!("CARGO_PKG_VERSION"),
             job.iterations,
-            job.method,
+            job.params.method,
             out.device,
             mesh.source
         );
@@ -346,6 +441,44 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// A summary of a run, as `pbrcl smooth` prints it (and `--json` serialises it).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub input: String,
+    pub output: Option<String>,
+    pub vertices: usize,
+    pub faces: usize,
+    pub device: String,
+    pub method: String,
+    pub weights: Weights,
+    pub precision: Precision,
+    /// The device layout that ran (none for the reference).
+    pub layout: Option<Layout>,
+    pub iterations: usize,
+    /// Median time of one iteration (λ+μ, or λ) from CL events; wall time for the reference.
+    pub ms_per_iteration: f64,
+    pub ms_per_normals: f64,
+    pub volume_before: f64,
+    pub volume_after: f64,
+    pub volume_change_percent: f64,
+    pub bbox_before: [[f64; 3]; 2],
+    pub bbox_after: [[f64; 3]; 2],
+    /// With `--check`: max |p − p_ref| / diagonal against the float64 reference.
+    pub max_deviation_vs_reference: Option<f64>,
+    /// With `--check`: max angle (rad) between device and reference vertex normals.
+    pub max_normal_angle_vs_reference: Option<f64>,
+    /// Largest eigenvalue of K = I − W (power iteration; uniform weights only).
+    pub k_max: Option<f64>,
+    /// Taubin's pass band 1/λ + 1/μ (none for Gaussian or |μ| ≤ λ).
+    pub k_pass_band: Option<f64>,
+    /// max f on [0, k_PB] to the N: the predicted growth of the most amplified low frequency.
+    pub predicted_low_frequency_growth: Option<f64>,
+    /// f(k_max)^N: the predicted gain of the highest frequency.
+    pub predicted_gain_at_k_max: Option<f64>,
+    /// Wall ms of every stage of the command, read to write.
+    pub stages: StageTimes,
 }
 
 /// Milliseconds since `t`.

@@ -1,21 +1,19 @@
 //! k_max of the actual mesh on the CL device: power iteration on K = I − W (uniform weights)
 //! in the D-weighted inner product (`kernels/spectral.cl`). The float64 CPU reference is
-//! `stability::power_iteration`; `tests/stability.rs` holds both to each other.
+//! `stability::spectrum::power_iteration`; `tests/stability.rs` holds both to each other.
 //!
 //! Its own small program (kernels/common.cl + kernels/spectral.cl), so it needs nothing from
 //! the smoothing chain but the device context.
 
-use std::ffi::CString;
-
 use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
 
-use super::smoother::{upload_u32, ClContext};
-use super::{ComputeError, Precision};
+use super::buffers::{self, upload_u32};
+use super::context::ClContext;
+use super::error::ComputeError;
+use super::program;
 use crate::mesh::Topology;
-use crate::stability;
-
-const COMMON: &str = include_str!("../../kernels/common.cl");
-const SPECTRAL: &str = include_str!("../../kernels/spectral.cl");
+use crate::params::Precision;
+use crate::stability::spectrum;
 
 /// Work-group size of both kernels (a power of two; the reduction trees need it).
 const GROUP: usize = 64;
@@ -39,60 +37,34 @@ struct SpectralKernels {
 }
 
 fn build(ctx: &ClContext, precision: Precision) -> Result<SpectralKernels, ComputeError> {
-    if precision == Precision::F64 && !ctx.device.fp64 {
-        return Err(ComputeError::NoFp64(ctx.device.name.clone()));
-    }
-    let mut src = String::new();
-    if precision == Precision::F64 {
-        src.push_str("#define PBRCL_FP64 1\n");
-    }
-    src.push_str(&format!(
-        "// ---- kernels/common.cl\n{COMMON}\n// ---- kernels/spectral.cl\n{SPECTRAL}\n"
-    ));
-    let device = ctx.device.device_id;
-    let program = core::create_program_with_source(
-        &ctx.context,
-        &[CString::new(src).expect("kernel source has no NUL")],
-    )?;
-    let opts = CString::new("-cl-std=CL1.2").expect("static");
-    if let Err(e) = core::build_program(&program, Some(&[device]), &opts, None, None) {
-        let log = core::get_program_build_info(&program, device, core::ProgramBuildInfo::BuildLog)
-            .map(|l| l.to_string())
-            .unwrap_or_else(|_| e.to_string());
-        return Err(ComputeError::Build {
-            device: ctx.device.label(),
-            log,
-        });
-    }
+    let program = program::build(ctx, &[program::COMMON, program::SPECTRAL], precision)?;
     Ok(SpectralKernels {
-        step: core::create_kernel(&program, "power_step")?,
-        reduce: core::create_kernel(&program, "power_reduce")?,
+        step: program::kernel(&program, "power_step")?,
+        reduce: program::kernel(&program, "power_reduce")?,
         _program: program,
     })
 }
 
-/// A real buffer of `len` (≥ 1) elements initialised from float64 values.
+/// A real buffer of `len` (≥ 1) elements initialised from float64 values (zeros beyond).
 fn upload_real(
     ctx: &ClContext,
     precision: Precision,
     data: &[f64],
     len: usize,
 ) -> Result<Mem, ComputeError> {
-    let flags = MemFlags::new().read_write().copy_host_ptr();
+    let flags = MemFlags::new().read_write();
     let len = len.max(1);
-    unsafe {
-        Ok(match precision {
-            Precision::F32 => {
-                let mut v: Vec<f32> = data.iter().map(|&x| x as f32).collect();
-                v.resize(len, 0.0);
-                core::create_buffer(&ctx.context, flags, len, Some(&v))?
-            }
-            Precision::F64 => {
-                let mut v = data.to_vec();
-                v.resize(len, 0.0);
-                core::create_buffer(&ctx.context, flags, len, Some(&v))?
-            }
-        })
+    match precision {
+        Precision::F32 => {
+            let mut v: Vec<f32> = data.iter().map(|&x| x as f32).collect();
+            v.resize(len, 0.0);
+            buffers::upload(&ctx.context, flags, &v)
+        }
+        Precision::F64 => {
+            let mut v = data.to_vec();
+            v.resize(len, 0.0);
+            buffers::upload(&ctx.context, flags, &v)
+        }
     }
 }
 
@@ -102,45 +74,67 @@ fn read_real(
     mem: &Mem,
     len: usize,
 ) -> Result<Vec<f64>, ComputeError> {
-    if len == 0 {
-        return Ok(Vec::new());
-    }
-    unsafe {
-        Ok(match precision {
-            Precision::F32 => {
-                let mut v = vec![0f32; len];
-                core::enqueue_read_buffer(
-                    &ctx.queue,
-                    mem,
-                    true,
-                    0,
-                    &mut v,
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-                v.into_iter().map(f64::from).collect()
-            }
-            Precision::F64 => {
-                let mut v = vec![0f64; len];
-                core::enqueue_read_buffer(
-                    &ctx.queue,
-                    mem,
-                    true,
-                    0,
-                    &mut v,
-                    None::<Event>,
-                    None::<&mut Event>,
-                )?;
-                v
-            }
-        })
-    }
+    Ok(match precision {
+        Precision::F32 => buffers::read::<f32>(&ctx.queue, mem, len)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        Precision::F64 => buffers::read::<f64>(&ctx.queue, mem, len)?,
+    })
 }
 
 fn local_real(precision: Precision, len: usize) -> ArgVal<'static> {
     match precision {
         Precision::F32 => ArgVal::local::<f32>(&len),
         Precision::F64 => ArgVal::local::<f64>(&len),
+    }
+}
+
+/// `power_step` (spectral.cl): y = K x over the CSR, per-group partial sums of the quotient.
+struct PowerStep<'a> {
+    x: &'a Mem,
+    y: &'a Mem,
+    offsets: &'a Mem,
+    neighbours: &'a Mem,
+    scale: &'a Mem,
+    partials: &'a Mem,
+    /// `real`s of local scratch.
+    scratch: usize,
+    n: u32,
+}
+
+impl PowerStep<'_> {
+    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
+        core::set_kernel_arg(k, 0, ArgVal::mem(self.x))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(self.y))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(self.offsets))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(self.neighbours))?;
+        core::set_kernel_arg(k, 4, ArgVal::mem(self.scale))?;
+        core::set_kernel_arg(k, 5, ArgVal::mem(self.partials))?;
+        core::set_kernel_arg(k, 6, local_real(p, self.scratch))?;
+        Ok(core::set_kernel_arg(k, 7, ArgVal::scalar(&self.n))?)
+    }
+}
+
+/// `power_reduce` (spectral.cl): the quotient and the next scale from the partial sums.
+struct PowerReduce<'a> {
+    partials: &'a Mem,
+    groups: u32,
+    scale: &'a Mem,
+    history: &'a Mem,
+    iter: u32,
+    /// `real`s of local scratch.
+    scratch: usize,
+}
+
+impl PowerReduce<'_> {
+    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
+        core::set_kernel_arg(k, 0, ArgVal::mem(self.partials))?;
+        core::set_kernel_arg(k, 1, ArgVal::scalar(&self.groups))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(self.scale))?;
+        core::set_kernel_arg(k, 3, ArgVal::mem(self.history))?;
+        core::set_kernel_arg(k, 4, ArgVal::scalar(&self.iter))?;
+        Ok(core::set_kernel_arg(k, 5, local_real(p, self.scratch))?)
     }
 }
 
@@ -153,12 +147,8 @@ pub fn k_max(
     iterations: usize,
 ) -> Result<DeviceSpectrum, ComputeError> {
     let n = topology.vertex_count();
-    let degrees: Vec<f64> = topology
-        .neighbour_offsets
-        .windows(2)
-        .map(|w| (w[1] - w[0]) as f64)
-        .collect();
-    let start: Vec<f64> = (0..n).map(stability::power_start).collect();
+    let degrees = spectrum::degrees(topology);
+    let start: Vec<f64> = (0..n).map(spectrum::power_start).collect();
     let norm: f64 = start
         .iter()
         .zip(&degrees)
@@ -173,20 +163,9 @@ pub fn k_max(
             precision,
         });
     }
-    let real = match precision {
-        Precision::F32 => 4u64,
-        Precision::F64 => 8,
-    };
+    let real = precision.real4_bytes() as u64 / 4;
     let largest = (real * n as u64).max(4 * topology.neighbours.len() as u64);
-    let dev = &ctx.device;
-    if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
-        return Err(ComputeError::TooLarge {
-            device: dev.label(),
-            what: "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE".into(),
-            needed: largest,
-            available: dev.max_alloc_bytes,
-        });
-    }
+    ctx.device.check_fits(largest, None)?;
     let k = build(ctx, precision)?;
     let groups = n.div_ceil(GROUP);
     let x = [
@@ -198,22 +177,31 @@ pub fn k_max(
     let history = upload_real(ctx, precision, &[], iterations)?;
     let offsets = upload_u32(&ctx.context, &topology.neighbour_offsets)?;
     let neighbours = upload_u32(&ctx.context, &topology.neighbours)?;
-    core::set_kernel_arg(&k.step, 2, ArgVal::mem(&offsets))?;
-    core::set_kernel_arg(&k.step, 3, ArgVal::mem(&neighbours))?;
-    core::set_kernel_arg(&k.step, 4, ArgVal::mem(&scale))?;
-    core::set_kernel_arg(&k.step, 5, ArgVal::mem(&partials))?;
-    core::set_kernel_arg(&k.step, 6, local_real(precision, 2 * GROUP))?;
-    core::set_kernel_arg(&k.step, 7, ArgVal::scalar(&(n as u32)))?;
-    core::set_kernel_arg(&k.reduce, 0, ArgVal::mem(&partials))?;
-    core::set_kernel_arg(&k.reduce, 1, ArgVal::scalar(&(groups as u32)))?;
-    core::set_kernel_arg(&k.reduce, 2, ArgVal::mem(&scale))?;
-    core::set_kernel_arg(&k.reduce, 3, ArgVal::mem(&history))?;
-    core::set_kernel_arg(&k.reduce, 5, local_real(precision, 2 * GROUP))?;
     let mut current = 0;
     for it in 0..iterations {
-        core::set_kernel_arg(&k.step, 0, ArgVal::mem(&x[current]))?;
-        core::set_kernel_arg(&k.step, 1, ArgVal::mem(&x[1 - current]))?;
-        core::set_kernel_arg(&k.reduce, 4, ArgVal::scalar(&(it as u32)))?;
+        PowerStep {
+            x: &x[current],
+            y: &x[1 - current],
+            offsets: &offsets,
+            neighbours: &neighbours,
+            scale: &scale,
+            partials: &partials,
+            scratch: 2 * GROUP,
+            n: n as u32,
+        }
+        .set(&k.step, precision)?;
+        PowerReduce {
+            partials: &partials,
+            groups: groups as u32,
+            scale: &scale,
+            history: &history,
+            iter: it as u32,
+            scratch: 2 * GROUP,
+        }
+        .set(&k.reduce, precision)?;
+        // SAFETY: both kernels' arguments are set above to live buffers of this context sized
+        // for `groups` work-groups of GROUP items (and their local scratch), and the kernels
+        // check their index against `n` / `groups` before touching memory.
         unsafe {
             core::enqueue_kernel(
                 &ctx.queue,

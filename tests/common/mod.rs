@@ -101,14 +101,14 @@ pub fn assert_gl_matches_kernels_alone(
     let (welded, render) = (gpu.welded_count, gpu.vertex_count);
     let pos = gpu.read_vec4_words(gl, gpu.position_vbo);
     let nrm = gpu.read_vec4_words(gl, gpu.normal_vbo);
-    let cl = pbrcl::compute::smoother::ClContext::new(&pocl()).unwrap();
+    let cl = pbrcl::compute::ClContext::new(&pocl()).unwrap();
     let (ref_p, ref_n) = MeshSmoothing::kernels_alone(&cl, mesh, settings, frames).unwrap();
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
     let (ref_p, ref_n) = (bits(&ref_p), bits(&ref_n));
     // The ring renumbers the welded slots in RCM order; csr leaves them in the file's.
     assert_eq!(
         gpu.welded_order.is_some(),
-        settings.layout == pbrcl::smoothing::Layout::Ring
+        settings.device_layout() == pbrcl::params::Layout::Ring
     );
     for r in 0..render {
         let w = gpu.mesh_vertex(r);
