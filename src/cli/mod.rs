@@ -9,4 +9,5 @@ pub mod render;
 pub mod smooth;
 pub mod soak;
 pub mod stability;
+pub mod user_kernel;
 pub mod view;

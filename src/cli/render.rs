@@ -51,6 +51,12 @@ pub struct RenderArgs {
     pub try_unlisted: bool,
     #[command(flatten)]
     pub params: SmoothParams,
+    #[command(flatten)]
+    pub kernels: super::user_kernel::KernelArgs,
+    /// Frames of the user kernels (--kernel, a scene's [[actor.compute]]) before the
+    /// picture, at a fixed 60 Hz clock.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub frames: u32,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
@@ -130,8 +136,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             println!("{}", f.summary());
         }
     }
+    let errors = run_user_kernels(&ctx, &mut scene.root, &args)?;
     let start = std::time::Instant::now();
-    let img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
+    let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
+    if let Some(d) = super::user_kernel::first_field(&scene.root) {
+        pbrcl::render::legend::draw(&mut img, &d);
+    }
     log::info!(
         "rendered {}×{} in {:.0} ms",
         args.width,
@@ -149,7 +159,72 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     );
     scene.destroy(gl);
     pass.destroy(gl);
+    if !errors.is_empty() {
+        anyhow::bail!(
+            "{}\n(the image shows the last good state)",
+            errors.join("\n")
+        );
+    }
     Ok(())
+}
+
+/// Attaches the user kernels (the scene's and --kernel's), runs `--frames` frames of them,
+/// pauses them for the render, prints one line each. Returns the errors of stopped kernels.
+fn run_user_kernels(
+    ctx: &HeadlessContext,
+    root: &mut Actor,
+    args: &RenderArgs,
+) -> anyhow::Result<Vec<String>> {
+    use super::user_kernel;
+    let request = args.kernels.request()?;
+    let n = user_kernel::attach(
+        ctx,
+        root,
+        request.as_ref(),
+        args.interop,
+        args.params.device,
+    )?;
+    if request.is_some() && n == 0 {
+        anyhow::bail!("--kernel: the scene has no mesh to run it on");
+    }
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if args.frames == 0 {
+        anyhow::bail!("--frames 0: give 1 or more frames of the user kernels");
+    }
+    let gl = ctx.gl();
+    let mut result = Ok(());
+    let mut errors = Vec::new();
+    user_kernel::for_each(root, &mut |name, c| {
+        let mut kernels = Vec::with_capacity(args.frames as usize);
+        let mut wall = Vec::with_capacity(args.frames as usize);
+        for frame in 0..args.frames {
+            match c.step(gl, pbrcl::compute::user::Clock::fixed(frame)) {
+                Ok(r) => kernels.push(r.kernels_total_ms()),
+                Err(e) => {
+                    if result.is_ok() {
+                        result = Err(e.context(format!("user kernels of actor \"{name}\"")));
+                    }
+                    return;
+                }
+            }
+            wall.push(c.last_wall_ms());
+        }
+        c.set_paused(true);
+        println!(
+            "kernels {} on \"{name}\" on {}, interop {}: {} frames, median kernels {:.3} ms, frame {:.3} ms",
+            c.stages().entries().join(" → "),
+            c.device(),
+            c.backend(),
+            args.frames,
+            pbrcl::compute::median(&kernels),
+            pbrcl::compute::median(&wall),
+        );
+        errors.extend(c.take_errors());
+    });
+    result?;
+    Ok(errors)
 }
 
 /// Refuses a size or sample count this GL cannot give, before any scene is loaded (the

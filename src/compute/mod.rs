@@ -3,6 +3,7 @@
 pub mod device;
 pub mod smoother;
 pub mod spectral;
+pub mod user;
 pub mod variants;
 
 pub use device::{DeviceChoice, DeviceInfoSummary};

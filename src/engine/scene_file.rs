@@ -31,6 +31,14 @@
 //! [[actor]]
 //! light = { kind = "directional", color = [1.0, 1.0, 1.0], intensity = 3.0 }
 //! rotation_deg = [-45.0, 30.0, 0.0]
+//!
+//! [[actor.compute]]           # after a mesh actor: a user kernel run on its buffers every
+//! kernel = "curv.cl"          # frame (docs/USER_KERNELS.md); several run in order
+//! entry = "mean_curvature"    # optional when the file has one kernel
+//! params = { cotangent = 1 }  # the kernel's non-ABI arguments by name
+//! normals = false             # recompute vertex normals after it
+//! field_range = [0.0, 2.0]    # the colour map's range, or "auto" (each frame's min..max)
+//! max_ms = 1000.0             # a slower launch stops the kernel
 //! ```
 //!
 //! Every value is checked by [`setup`] before anything is loaded: NaN and ±inf nowhere;
@@ -49,8 +57,9 @@ use glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
 use serde::Deserialize;
 
 use super::actor::{Actor, Transform};
-use super::components::{Camera, Light, MeshRenderer, OrbitController};
+use super::components::{Camera, ComputeRequest, Light, MeshRenderer, OrbitController};
 use super::scene::Scene;
+use crate::compute::user::{FieldRange, ParamValue, UserKernelSpec};
 use crate::mesh::{generate, Mesh};
 use crate::params::num;
 use crate::render::material::{MaterialConstants, MaterialMaps};
@@ -117,8 +126,25 @@ pub struct ActorDef {
     pub light: Option<LightDef>,
     pub mesh: Option<MeshDef>,
     pub material: Option<MaterialDef>,
+    /// `[[actor.compute]]`: user kernels on this actor's mesh, in order.
+    #[serde(default)]
+    pub compute: Vec<ComputeDef>,
     #[serde(default)]
     pub children: Vec<ActorDef>,
+}
+
+/// One `[[actor.compute]]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComputeDef {
+    pub kernel: String,
+    pub entry: Option<String>,
+    #[serde(default)]
+    pub params: toml::Table,
+    #[serde(default)]
+    pub normals: bool,
+    pub field_range: Option<toml::Value>,
+    pub max_ms: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -317,6 +343,10 @@ pub struct ActorSetup {
     /// `mesh.fit`, when the actor has a mesh.
     pub fit: Option<Option<f64>>,
     pub material: Option<MaterialConstants>,
+    /// User kernels (paths as written; the loader resolves them against the scene).
+    pub compute: Vec<UserKernelSpec>,
+    /// The colour map's range for this actor's field.
+    pub field_range: FieldRange,
     pub children: Vec<ActorSetup>,
 }
 
@@ -675,6 +705,20 @@ impl Walk {
             (m, Some(_)) => Some(material_constants(m.as_ref(), at)?),
             (None, None) => None,
         };
+        if !a.compute.is_empty() && a.mesh.is_none() {
+            return Err(anyhow!(
+                "{at} [[actor.compute]] without a mesh: a kernel runs on its actor's mesh\n  fix: add mesh = {{ path = … }} to this actor, or move the table under a mesh actor"
+            ));
+        }
+        let mut compute = Vec::with_capacity(a.compute.len());
+        let mut field_range = FieldRange::Auto;
+        for (k, c) in a.compute.iter().enumerate() {
+            let (spec, range) = compute_spec(c, &format!("{at} compute[{k}]"))?;
+            compute.push(spec);
+            if let Some(r) = range {
+                field_range = r;
+            }
+        }
         let mut children = Vec::with_capacity(a.children.len());
         for (i, c) in a.children.iter().enumerate() {
             children.push(self.actor(c, &format!("{index}.children[{i}]"), world)?);
@@ -687,9 +731,144 @@ impl Walk {
             light,
             fit,
             material,
+            compute,
+            field_range,
             children,
         })
     }
+}
+
+/// Validates one `[[actor.compute]]` table: the spec (path as written) and the range it
+/// names, if any.
+fn compute_spec(c: &ComputeDef, at: &str) -> anyhow::Result<(UserKernelSpec, Option<FieldRange>)> {
+    if c.kernel.trim().is_empty() {
+        return Err(bad(
+            at,
+            "kernel",
+            "\"\"",
+            "a path to an OpenCL C file",
+            "kernel = \"kernels/examples/mean_curvature.cl\"",
+        ));
+    }
+    let ident = |s: &str| {
+        !s.is_empty()
+            && !s.starts_with(|c: char| c.is_ascii_digit())
+            && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+    };
+    if let Some(e) = &c.entry {
+        if !ident(e) {
+            return Err(bad(
+                at,
+                "entry",
+                &format!("\"{e}\""),
+                "a C identifier (letters, digits, _)",
+                "entry = \"mean_curvature\", the name after __kernel void",
+            ));
+        }
+    }
+    let mut params = std::collections::BTreeMap::new();
+    for (name, v) in &c.params {
+        let field = format!("params.{name}");
+        if !ident(name) {
+            return Err(bad(
+                at,
+                &field,
+                &v.to_string(),
+                "a parameter named like a C identifier",
+                "name it as the kernel's argument is named",
+            ));
+        }
+        let number = |x: &toml::Value| match x {
+            toml::Value::Integer(i) => Some(*i as f64),
+            toml::Value::Float(f) => Some(*f),
+            _ => None,
+        };
+        let value = match v {
+            toml::Value::Integer(i) => ParamValue::Int(*i),
+            toml::Value::Float(f) if f.is_finite() => ParamValue::Float(*f),
+            toml::Value::Boolean(b) => ParamValue::Int(*b as i64),
+            toml::Value::Array(a)
+                if (1..=4).contains(&a.len())
+                    && a.iter().all(|x| number(x).is_some_and(f64::is_finite)) =>
+            {
+                ParamValue::Vector(a.iter().filter_map(number).collect())
+            }
+            other => {
+                return Err(bad(
+                    at,
+                    &field,
+                    &other.to_string(),
+                    "a finite number, a boolean, or 1 to 4 finite numbers",
+                    "e.g. params = { amplitude = 0.05, seed = 0, axis = [0.0, 1.0, 0.0] }",
+                ))
+            }
+        };
+        params.insert(name.clone(), value);
+    }
+    let max_ms = match c.max_ms {
+        Some(m) => in_range(
+            at,
+            "max_ms",
+            m,
+            (0.0, true),
+            600_000.0,
+            "give milliseconds a launch may take, e.g. max_ms = 1000.0",
+        )?,
+        None => crate::compute::user::DEFAULT_MAX_MS,
+    };
+    let range = match &c.field_range {
+        None => None,
+        Some(toml::Value::String(s)) if s == "auto" => Some(FieldRange::Auto),
+        Some(toml::Value::Array(a)) if a.len() == 2 => {
+            let f = |x: &toml::Value| match x {
+                toml::Value::Integer(i) => Some(*i as f64),
+                toml::Value::Float(f) => Some(*f),
+                _ => None,
+            };
+            match (f(&a[0]), f(&a[1])) {
+                (Some(lo), Some(hi))
+                    if lo.is_finite()
+                        && hi.is_finite()
+                        && lo < hi
+                        && lo.abs() < 1e30
+                        && hi.abs() < 1e30 =>
+                {
+                    Some(FieldRange::Fixed(lo as f32, hi as f32))
+                }
+                _ => {
+                    return Err(bad(
+                        at,
+                        "field_range",
+                        &c.field_range
+                            .as_ref()
+                            .map(|v| v.to_string())
+                            .unwrap_or_default(),
+                        "[lo, hi] with finite lo < hi (|x| < 1e30), or \"auto\"",
+                        "field_range = [0.0, 1.0]",
+                    ))
+                }
+            }
+        }
+        Some(other) => {
+            return Err(bad(
+                at,
+                "field_range",
+                &other.to_string(),
+                "[lo, hi] or \"auto\"",
+                "field_range = [0.0, 1.0], or leave it out for auto",
+            ))
+        }
+    };
+    Ok((
+        UserKernelSpec {
+            path: PathBuf::from(&c.kernel),
+            entry: c.entry.clone(),
+            params,
+            normals_after: c.normals,
+            max_ms,
+        },
+        range,
+    ))
 }
 
 fn material_constants(m: Option<&MaterialDef>, at: &str) -> anyhow::Result<MaterialConstants> {
@@ -779,6 +958,20 @@ impl<'a> Loader<'a> {
                 None => MeshRenderer::new(mesh, material),
             };
             actor.components.push(Box::new(renderer));
+            if !s.compute.is_empty() {
+                let specs = s
+                    .compute
+                    .iter()
+                    .map(|spec| UserKernelSpec {
+                        path: self.resolve(&spec.path.display().to_string()),
+                        ..spec.clone()
+                    })
+                    .collect();
+                actor.components.push(Box::new(ComputeRequest {
+                    specs,
+                    field_range: s.field_range,
+                }));
+            }
         }
         for (c, cs) in a.children.iter().zip(s.children) {
             actor.children.push(self.actor(c, cs)?);

@@ -27,6 +27,7 @@ pub const DEFINES: &[(&str, u32)] = &[
 pub const FILES: &[(&str, &str)] = &[
     ("brdf.glsl", include_str!("../../glsl/brdf.glsl")),
     ("tonemap.glsl", include_str!("../../glsl/tonemap.glsl")),
+    ("colormap.glsl", include_str!("../../glsl/colormap.glsl")),
     ("pbr.vert", include_str!("../../glsl/pbr.vert")),
     ("pbr.frag", include_str!("../../glsl/pbr.frag")),
     (

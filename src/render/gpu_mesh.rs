@@ -30,6 +30,13 @@ pub struct VertexBuffers {
     pub bytes: usize,
 }
 
+/// What [`GpuMesh::read_welded_state`] returns.
+pub struct WeldedState {
+    pub positions: Vec<[f32; 4]>,
+    pub normals: Vec<[f32; 4]>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
 /// VAO and buffers of one mesh.
 pub struct GpuMesh {
     pub vao: glow::VertexArray,
@@ -50,6 +57,8 @@ pub struct GpuMesh {
     pub centre: DVec3,
     /// Bounding-box diagonal, for fitting cameras and scales.
     pub diagonal: f64,
+    /// How a user kernel's field (normals.w) is shown; `None`: not at all (the usual case).
+    pub field: crate::render::legend::FieldSlot,
 }
 
 impl GpuMesh {
@@ -143,6 +152,7 @@ impl GpuMesh {
                 welded_order: None,
                 centre,
                 diagonal: mesh.diagonal(),
+                field: Default::default(),
             })
         }
     }
@@ -371,6 +381,58 @@ impl GpuMesh {
     }
 
     /// Draws all triangles with the bound program.
+    /// The welded positions and normals (`vec4` as stored) and the triangles over welded
+    /// indices, read back from the buffers: what compute on the GL buffers starts from.
+    pub fn read_welded_state(&self, gl: &glow::Context) -> Result<WeldedState, String> {
+        let n = self.welded_count;
+        let mut pos = vec![0u8; n * VEC4_BYTES];
+        let mut nrm = vec![0u8; n * VEC4_BYTES];
+        let mut idx = vec![0u8; self.index_count * 4];
+        // SAFETY: the reads are the buffers' first bytes, within the sizes they were made
+        // with; the VAO (which holds the element buffer) is unbound after.
+        unsafe {
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.position_vbo));
+            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut pos);
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.normal_vbo));
+            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut nrm);
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            gl.bind_vertex_array(Some(self.vao));
+            gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
+            gl.bind_vertex_array(None);
+        }
+        let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+        let vec4s = |b: &[u8]| -> Vec<[f32; 4]> {
+            b.chunks_exact(16)
+                .map(|v| [f(&v[0..4]), f(&v[4..8]), f(&v[8..12]), f(&v[12..16])])
+                .collect()
+        };
+        let (positions, normals) = (vec4s(&pos), vec4s(&nrm));
+        if positions
+            .iter()
+            .chain(&normals)
+            .flatten()
+            .any(|x| !x.is_finite())
+        {
+            return Err("the GPU mesh's positions or normals are not all finite".into());
+        }
+        let mut triangles = Vec::with_capacity(self.index_count / 3);
+        for t in idx.chunks_exact(12) {
+            let mut tri = [0u32; 3];
+            for (k, c) in t.chunks_exact(4).enumerate() {
+                let r = u32::from_ne_bytes([c[0], c[1], c[2], c[3]]) as usize;
+                tri[k] = *self.position_of.get(r).ok_or_else(|| {
+                    format!("index {r} past the {} render vertices", self.vertex_count)
+                })?;
+            }
+            triangles.push(tri);
+        }
+        Ok(WeldedState {
+            positions,
+            normals,
+            triangles,
+        })
+    }
+
     pub fn draw(&self, gl: &glow::Context) {
         // SAFETY: the VAO and its element buffer belong to this context.
         unsafe {

@@ -17,6 +17,7 @@ pub mod camera;
 pub mod glsl;
 pub mod gpu_mesh;
 pub mod ibl;
+pub mod legend;
 pub mod material;
 pub mod pbr;
 pub mod post;

@@ -297,6 +297,14 @@ impl PbrPass {
             s.set_mat4(gl, "u_model_view", model_view.as_mat4());
             s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
             item.material.apply(gl, s);
+            match crate::render::legend::peek(&item.mesh.field) {
+                Some(f) => {
+                    s.set_bool(gl, "u_field.enabled", true);
+                    s.set_f32(gl, "u_field.lo", f.lo);
+                    s.set_f32(gl, "u_field.hi", f.hi);
+                }
+                None => s.set_bool(gl, "u_field.enabled", false),
+            }
             item.mesh.draw(gl);
         }
         Ok(())

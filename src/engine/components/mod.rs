@@ -5,9 +5,11 @@ pub mod light;
 pub mod mesh_renderer;
 pub mod mesh_smoothing;
 pub mod orbit;
+pub mod user_compute;
 
 pub use camera::Camera;
 pub use light::Light;
 pub use mesh_renderer::MeshRenderer;
 pub use mesh_smoothing::{FrameTimings, MeshSmoothing, SmoothingSettings};
 pub use orbit::OrbitController;
+pub use user_compute::{ComputeRequest, UserCompute};

@@ -1,0 +1,185 @@
+//! `--kernel FILE.cl` (render, view, bench frame): user kernels from the command line, and
+//! attaching them, with a scene's `[[actor.compute]]` tables, to the meshes they run on.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::rc::Rc;
+
+use anyhow::{anyhow, bail, Context as _};
+use clap::Args;
+
+use pbrcl::compute::user::{FieldRange, ParamValue, UserKernelSpec, DEFAULT_MAX_MS};
+use pbrcl::compute::DeviceChoice;
+use pbrcl::engine::components::{ComputeRequest, MeshRenderer, UserCompute};
+use pbrcl::engine::Actor;
+use pbrcl::interop::InteropChoice;
+use pbrcl::platform::GlContext;
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct KernelArgs {
+    /// A user kernel (OpenCL C, docs/USER_KERNELS.md) run every frame on every mesh; repeat
+    /// it to run several in order. A scene's [[actor.compute]] tables run too.
+    #[arg(long, value_name = "FILE.cl")]
+    pub kernel: Vec<PathBuf>,
+    /// The __kernel to run in each --kernel file (default: the file's only one).
+    #[arg(long, value_name = "NAME")]
+    pub entry: Option<String>,
+    /// A parameter of the --kernel kernels, NAME=VALUE (a number, or x,y,z for a float4).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Recompute vertex normals after each --kernel kernel.
+    #[arg(long)]
+    pub kernel_normals: bool,
+    /// The colour map's range of --kernel's field: LO,HI or auto.
+    #[arg(long, value_name = "LO,HI|auto", default_value = "auto")]
+    pub field_range: String,
+}
+
+impl KernelArgs {
+    /// The --kernel specs and their range, validated.
+    pub fn request(&self) -> anyhow::Result<Option<ComputeRequest>> {
+        if self.kernel.is_empty() {
+            if self.entry.is_some() || !self.params.is_empty() || self.kernel_normals {
+                bail!("--entry, --param and --kernel-normals need a --kernel FILE.cl");
+            }
+            return Ok(None);
+        }
+        let mut params = BTreeMap::new();
+        for p in &self.params {
+            let (name, value) = p.split_once('=').ok_or_else(|| {
+                anyhow!("--param {p}: expected NAME=VALUE\n  fix: e.g. --param cotangent=1")
+            })?;
+            let parse = |s: &str| -> anyhow::Result<f64> {
+                let x: f64 = s.trim().parse().map_err(|_| {
+                    anyhow!("--param {p}: \"{s}\" is not a number\n  fix: e.g. --param rate=0.5")
+                })?;
+                if !x.is_finite() {
+                    bail!("--param {p}: not finite\n  fix: give a finite number");
+                }
+                Ok(x)
+            };
+            let v = if value.contains(',') {
+                let v: Vec<f64> = value.split(',').map(parse).collect::<Result<_, _>>()?;
+                if v.len() > 4 {
+                    bail!("--param {p}: at most 4 components (a float4)");
+                }
+                ParamValue::Vector(v)
+            } else if let Ok(i) = value.trim().parse::<i64>() {
+                ParamValue::Int(i)
+            } else {
+                ParamValue::Float(parse(value)?)
+            };
+            params.insert(name.trim().to_string(), v);
+        }
+        let field_range = match self.field_range.as_str() {
+            "auto" => FieldRange::Auto,
+            s => {
+                let v: Vec<f32> = s
+                    .split(',')
+                    .map(|x| x.trim().parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| anyhow!("--field-range {s}: expected LO,HI or auto\n  fix: e.g. --field-range 0,1"))?;
+                match v[..] {
+                    [lo, hi] if lo.is_finite() && hi.is_finite() && lo < hi => FieldRange::Fixed(lo, hi),
+                    _ => bail!("--field-range {s}: expected two finite numbers LO < HI, or auto\n  fix: e.g. --field-range 0,1"),
+                }
+            }
+        };
+        Ok(Some(ComputeRequest {
+            specs: self
+                .kernel
+                .iter()
+                .map(|k| UserKernelSpec {
+                    path: k.clone(),
+                    entry: self.entry.clone(),
+                    params: params.clone(),
+                    normals_after: self.kernel_normals,
+                    max_ms: DEFAULT_MAX_MS,
+                })
+                .collect(),
+            field_range,
+        }))
+    }
+}
+
+/// Replaces every actor's [`ComputeRequest`] (plus `extra`, the --kernel ones, on every
+/// mesh actor) by a running [`UserCompute`]. Returns how many were attached.
+pub fn attach(
+    gl_ctx: &dyn GlContext,
+    actor: &mut Actor,
+    extra: Option<&ComputeRequest>,
+    interop: InteropChoice,
+    device: DeviceChoice,
+) -> anyhow::Result<usize> {
+    let mut n = 0;
+    let name = actor.name.clone();
+    let scene_request = actor
+        .components
+        .iter()
+        .position(|c| c.as_any().is::<ComputeRequest>())
+        .map(|k| actor.components.remove(k))
+        .and_then(|c| c.as_any().downcast_ref::<ComputeRequest>().cloned());
+    let has_mesh = actor.component::<MeshRenderer>().is_some();
+    let request = match (scene_request, extra.filter(|_| has_mesh)) {
+        (None, None) => None,
+        (Some(r), None) => Some(r),
+        (None, Some(e)) => Some(e.clone()),
+        (Some(mut r), Some(e)) => {
+            r.specs.extend(e.specs.iter().cloned());
+            if e.field_range != FieldRange::Auto {
+                r.field_range = e.field_range;
+            }
+            Some(r)
+        }
+    };
+    if let Some(request) = request {
+        if actor
+            .components
+            .iter()
+            .any(|c| c.as_any().is::<pbrcl::engine::components::MeshSmoothing>())
+        {
+            bail!("actor \"{name}\": smoothing and user kernels on one mesh are not supported yet\n  fix: drop --smooth, or the kernels");
+        }
+        let mr = actor
+            .component_mut::<MeshRenderer>()
+            .ok_or_else(|| anyhow!("actor \"{name}\": user kernels need a mesh"))?;
+        let gpu_mesh = Rc::get_mut(&mut mr.mesh).ok_or_else(|| {
+            anyhow!("actor \"{name}\" shares its mesh with other actors: its kernels would run on theirs too\n  fix: give the actor its own mesh file")
+        })?;
+        let c = UserCompute::new(gl_ctx, gpu_mesh, &request, interop, device)
+            .with_context(|| format!("user kernels of actor \"{name}\""))?;
+        log::info!(
+            "actor \"{name}\": kernels {} on {} through {}",
+            c.stages().entries().join(", "),
+            c.device(),
+            c.backend()
+        );
+        actor.components.push(Box::new(c));
+        n += 1;
+    }
+    for child in &mut actor.children {
+        n += attach(gl_ctx, child, extra, interop, device)?;
+    }
+    Ok(n)
+}
+
+/// Every UserCompute under `actor`, depth first.
+pub fn for_each(actor: &mut Actor, f: &mut dyn FnMut(&str, &mut UserCompute)) {
+    let name = actor.name.clone();
+    if let Some(c) = actor.component_mut::<UserCompute>() {
+        f(&name, c);
+    }
+    for child in &mut actor.children {
+        for_each(child, f);
+    }
+}
+
+/// The field display of the first mesh that shows one (for the legend).
+pub fn first_field(actor: &Actor) -> Option<pbrcl::render::legend::FieldDisplay> {
+    if let Some(mr) = actor.component::<MeshRenderer>() {
+        if let Some(d) = pbrcl::render::legend::peek(&mr.mesh.field) {
+            return Some(d);
+        }
+    }
+    actor.children.iter().find_map(first_field)
+}

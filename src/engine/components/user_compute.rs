@@ -1,0 +1,288 @@
+//! The UserCompute component (issue 12): a mesh's user kernels ([`UserStages`]) every frame
+//! on its GL position/normal buffers, through the same interop backends as MeshSmoothing
+//! (acquire → kernels → checks → release), the field shown by the renderer, the files
+//! watched for hot reload (the viewer).
+//!
+//! A kernel that writes NaN/Inf or runs past its `max_ms` is stopped and the last good state
+//! stays; a rebuild that fails keeps the previous program. Both are errors the caller reads
+//! with [`UserCompute::take_errors`] (the viewer prints them; `render` fails with them after
+//! writing the image of the last good state).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+use anyhow::anyhow;
+
+use crate::compute::smoother::ClContext;
+use crate::compute::user::{Clock, FieldRange, FrameReport, StageMesh, UserKernelSpec, UserStages};
+use crate::compute::DeviceChoice;
+use crate::engine::{Component, UpdateContext};
+use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::platform::GlContext;
+use crate::render::legend::{FieldDisplay, FieldSlot};
+use crate::render::GpuMesh;
+
+/// The `[[actor.compute]]` tables of a scene actor, waiting for a GL context with CL
+/// ([`UserCompute::new`]): the scene loader has no CL, the CLI attaches them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ComputeRequest {
+    pub specs: Vec<UserKernelSpec>,
+    pub field_range: FieldRange,
+}
+
+impl Component for ComputeRequest {}
+
+/// The user kernels of one GpuMesh; see the module docs.
+pub struct UserCompute {
+    interop: Box<dyn Interop>,
+    stages: UserStages,
+    refused: Vec<String>,
+    field: FieldSlot,
+    range: FieldRange,
+    frames: u32,
+    last: FrameReport,
+    /// Host wall ms of the last frame (acquire → release).
+    last_wall_ms: f64,
+    errors: Vec<String>,
+    watcher: Option<(notify::RecommendedWatcher, mpsc::Receiver<PathBuf>)>,
+    /// While paused, `update` runs nothing (headless runs step it themselves).
+    paused: bool,
+}
+
+impl UserCompute {
+    /// Builds the kernels of `request` for `gpu_mesh` (every build or signature error is
+    /// returned before anything runs) on the interop backend `choice` picks. Call before the
+    /// GpuMesh goes into an `Rc` that others hold (external-memory may swap its VBOs).
+    pub fn new(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        request: &ComputeRequest,
+        choice: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<UserCompute> {
+        if request.specs.is_empty() {
+            return Err(anyhow!("no user kernel to attach"));
+        }
+        let state = gpu_mesh
+            .read_welded_state(gl_ctx.gl())
+            .map_err(|e| anyhow!("reading the mesh for its kernels: {e}"))?;
+        let (interop, refused) = interop::create(choice, gl_ctx, device, gpu_mesh)?;
+        let mesh = StageMesh {
+            positions: &state.positions,
+            normals: &state.normals,
+            triangles: &state.triangles,
+            position_of: &gpu_mesh.position_of,
+            diagonal: gpu_mesh.diagonal,
+        };
+        let stages = UserStages::new(interop.cl(), &mesh, &request.specs)?;
+        Ok(UserCompute {
+            interop,
+            stages,
+            refused,
+            field: gpu_mesh.field.clone(),
+            range: request.field_range,
+            frames: 0,
+            last: FrameReport::default(),
+            last_wall_ms: 0.0,
+            errors: Vec::new(),
+            watcher: None,
+            paused: false,
+        })
+    }
+
+    /// Runs one frame at `clock` (its `frame` is replaced by the component's own count).
+    pub fn step(&mut self, gl: &glow::Context, clock: Clock) -> anyhow::Result<&FrameReport> {
+        let t0 = std::time::Instant::now();
+        let clock = Clock {
+            frame: self.frames,
+            ..clock
+        };
+        let acquired = self.interop.acquire(gl)?;
+        let ran = self.stages.run_frame(
+            self.interop.cl(),
+            self.interop.cl_positions(),
+            self.interop.cl_normals(),
+            acquired.as_ref(),
+            clock,
+        );
+        // Release even when the frame failed, so GL gets its buffers back (run_frame has
+        // finished the queue).
+        let released = self.interop.release(gl, None);
+        let report = ran?;
+        released?;
+        self.last_wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        self.frames += 1;
+        for f in &report.failures {
+            self.errors.push(f.message.clone());
+        }
+        if self.stages.has_field() {
+            let (lo, hi) = match (self.range, report.field_range) {
+                (FieldRange::Fixed(lo, hi), _) => (lo, hi),
+                (FieldRange::Auto, Some([lo, hi])) => (lo, hi),
+                (FieldRange::Auto, None) => (0.0, 1.0),
+            };
+            self.field.set(Some(FieldDisplay {
+                lo,
+                hi,
+                label: self.stages.entries().join(" → "),
+            }));
+        }
+        self.last = report;
+        Ok(&self.last)
+    }
+
+    /// Starts watching the kernel files: a save rebuilds that kernel at the next update.
+    pub fn watch(&mut self) -> anyhow::Result<()> {
+        use notify::Watcher as _;
+        let (tx, rx) = mpsc::channel();
+        let mut w = notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
+            if let Ok(ev) = res {
+                if matches!(
+                    ev.kind,
+                    notify::EventKind::Modify(_) | notify::EventKind::Create(_)
+                ) {
+                    for p in ev.paths {
+                        let _ = tx.send(p);
+                    }
+                }
+            }
+        })?;
+        // The folders, not the files: editors save by renaming a new file over the old one.
+        let mut dirs: Vec<PathBuf> = Vec::new();
+        for s in self.stages.specs() {
+            let dir = s
+                .path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."))
+                .to_path_buf();
+            if !dirs.contains(&dir) {
+                w.watch(&dir, notify::RecursiveMode::NonRecursive)
+                    .map_err(|e| anyhow!("{}: cannot watch for changes: {e}", dir.display()))?;
+                dirs.push(dir);
+            }
+        }
+        self.watcher = Some((w, rx));
+        Ok(())
+    }
+
+    /// Rebuilds the kernels whose files changed since the last call. Returns one line per
+    /// rebuild: `Ok("FILE: reloaded")` or `Err(the error with the compiler's log)`; on an
+    /// error the previous program keeps running.
+    pub fn poll_reload(&mut self) -> Vec<Result<String, String>> {
+        let Some((_, rx)) = &self.watcher else {
+            return Vec::new();
+        };
+        let mut changed: Vec<PathBuf> = Vec::new();
+        while let Ok(p) = rx.try_recv() {
+            if !changed.contains(&p) {
+                changed.push(p);
+            }
+        }
+        let mut stages: Vec<usize> = Vec::new();
+        for p in &changed {
+            for k in self.stages.stages_of(p) {
+                if !stages.contains(&k) {
+                    stages.push(k);
+                }
+            }
+        }
+        self.reload(&stages)
+    }
+
+    /// Rebuilds stages `which` now (what a save triggers).
+    pub fn reload(&mut self, which: &[usize]) -> Vec<Result<String, String>> {
+        let mut out = Vec::new();
+        for &k in which {
+            let path = self.stages.specs()[k].path.display().to_string();
+            match self.stages.rebuild(self.interop.cl(), k) {
+                Ok(()) => {
+                    log::info!("{path}: reloaded");
+                    out.push(Ok(format!("{path}: reloaded")));
+                }
+                Err(e) => {
+                    let msg = format!("{e}\n  (the previous build keeps running)");
+                    self.errors.push(msg.clone());
+                    out.push(Err(msg));
+                }
+            }
+        }
+        out
+    }
+
+    /// Stops (or restarts) running at each `update`; `step` still runs.
+    pub fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
+    }
+
+    /// Errors since the last call (stopped kernels, failed rebuilds), oldest first.
+    pub fn take_errors(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.errors)
+    }
+
+    /// The stages, for inspection (which are stopped, their entries).
+    pub fn stages(&self) -> &UserStages {
+        &self.stages
+    }
+
+    pub fn last_report(&self) -> &FrameReport {
+        &self.last
+    }
+
+    /// Host wall ms of the last frame, acquire to release.
+    pub fn last_wall_ms(&self) -> f64 {
+        self.last_wall_ms
+    }
+
+    pub fn frames(&self) -> u32 {
+        self.frames
+    }
+
+    pub fn backend(&self) -> InteropKind {
+        self.interop.kind()
+    }
+
+    pub fn refused(&self) -> &[String] {
+        &self.refused
+    }
+
+    pub fn cl(&self) -> &ClContext {
+        self.interop.cl()
+    }
+
+    pub fn device(&self) -> String {
+        self.cl().device.label()
+    }
+
+    pub fn destroy(&mut self, gl: &glow::Context) {
+        self.field.set(None);
+        self.interop.destroy(gl);
+    }
+}
+
+impl Component for UserCompute {
+    fn update(&mut self, ctx: &mut UpdateContext) -> anyhow::Result<()> {
+        for r in self.poll_reload() {
+            match r {
+                Ok(m) => eprintln!("{m}"),
+                Err(m) => eprintln!("error: {m}"),
+            }
+        }
+        if self.paused {
+            return Ok(());
+        }
+        let clock = Clock {
+            frame: 0,
+            time: ctx.time as f32,
+            dt: ctx.dt as f32,
+        };
+        for f in &self.step(ctx.gl, clock)?.failures {
+            eprintln!("error: {}", f.message);
+        }
+        Ok(())
+    }
+
+    fn destroy(&mut self, gl: &glow::Context) {
+        UserCompute::destroy(self, gl);
+    }
+}
