@@ -1,0 +1,245 @@
+//! User kernels through the renderer on PoCL + llvmpipe: `render --kernel` and a scene's
+//! `[[actor.compute]]` against golden PNGs (field colour map and legend), bad kernels as
+//! command errors (no panic, the last good image written), and the hot-reload watcher.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use pbrcl::compute::user::{Clock, UserKernelSpec};
+use pbrcl::compute::DeviceChoice;
+use pbrcl::engine::components::{ComputeRequest, UserCompute};
+use pbrcl::interop::InteropChoice;
+use pbrcl::mesh::generate;
+use pbrcl::platform::GlContext;
+use pbrcl::render::GpuMesh;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn out_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pbrcl-user-render-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `pbrcl render ARGS -o OUT` at 480×270 and compares OUT with tests/golden/NAME.png.
+fn golden(name: &str, args: &[&str]) {
+    let out = out_dir().join(format!("{name}.png"));
+    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "render", "--width", "480", "--height", "270", "--device", "pocl", "-o",
+        ])
+        .arg(&out)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{name}: {stderr}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("kernels "), "the summary line: {stdout}");
+    let actual = image::open(&out).unwrap().to_rgba8();
+    let path = common::golden::golden_dir().join(format!("{name}.png"));
+    if std::env::var_os("PBRCL_UPDATE_GOLDEN").is_some() {
+        actual.save(&path).unwrap();
+        return;
+    }
+    let want = image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (PBRCL_UPDATE_GOLDEN=1 creates it)", path.display()))
+        .to_rgba8();
+    let (fraction, worst, diff) = common::golden::compare(&actual, &want);
+    println!(
+        "{name}: {:.3} % within tolerance, worst {worst}/255",
+        fraction * 100.0
+    );
+    if fraction < common::golden::MIN_FRACTION {
+        diff.save(out_dir().join(format!("{name}.diff.png")))
+            .unwrap();
+        panic!(
+            "{name}: {:.3} % of pixels within tolerance; see {}",
+            fraction * 100.0,
+            out.display()
+        );
+    }
+}
+
+#[test]
+fn mean_curvature_golden() {
+    golden(
+        "user_mean_curvature",
+        &[
+            "assets/bunny.obj",
+            "--kernel",
+            "kernels/examples/mean_curvature.cl",
+            "--param",
+            "cotangent=1",
+            "--field-range",
+            "0,2",
+        ],
+    );
+}
+
+#[test]
+fn heat_golden_from_a_scene() {
+    let scene = out_dir().join("heat.toml");
+    let kernel = root().join("kernels/examples/heat.cl");
+    std::fs::write(
+        &scene,
+        format!(
+            r#"
+[[actor]]
+name = "camera"
+position = [0.0, 0.3, 4.0]
+look_at = [0.0, 0.0, 0.0]
+camera = {{ fov_deg = 35.0 }}
+
+[[actor]]
+light = {{ kind = "directional", intensity = 3.0 }}
+rotation_deg = [-40.0, 30.0, 0.0]
+
+[[actor]]
+name = "bunny"
+mesh = {{ path = "embedded:bunny", fit = 2.0 }}
+material = {{ roughness = 0.5 }}
+
+[[actor.compute]]
+kernel = "{}"
+params = {{ seed = 0, rate = 0.9 }}
+field_range = [0.0, 0.3]
+"#,
+            kernel.display()
+        ),
+    )
+    .unwrap();
+    golden("user_heat", &[scene.to_str().unwrap(), "--frames", "300"]);
+}
+
+fn render_err(name: &str, kernel_text: &str, extra: &[&str]) -> (bool, String, PathBuf) {
+    let dir = out_dir();
+    let k = dir.join(format!("{name}.cl"));
+    std::fs::write(&k, kernel_text).unwrap();
+    let out = dir.join(format!("{name}.png"));
+    let _ = std::fs::remove_file(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "render", "--width", "160", "--height", "90", "--device", "pocl", "-o",
+        ])
+        .arg(&out)
+        .arg(root().join("assets/bunny.obj"))
+        .arg("--kernel")
+        .arg(&k)
+        .args(extra)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    (o.status.success(), stderr, out)
+}
+
+#[test]
+fn a_kernel_that_does_not_build_is_a_clear_command_error() {
+    let (ok, err, out) = render_err(
+        "nobuild",
+        "__kernel void k(__global float* field)\n{\n    field[0] = nope;\n}\n",
+        &[],
+    );
+    assert!(!ok);
+    assert!(err.contains("nobuild.cl:3:"), "file:line in\n{err}");
+    assert!(err.contains("fix:"), "{err}");
+    assert!(!out.exists(), "no image for a kernel that never ran");
+}
+
+#[test]
+fn a_nan_kernel_fails_the_command_after_writing_the_last_good_image() {
+    let (ok, err, out) = render_err(
+        "nan",
+        "__kernel void k(__global float4* positions, const uint frame) {\n  if (frame == 1 && get_global_id(0) == 3) positions[3].x = 0.0f / 0.0f;\n}\n",
+        &["--frames", "3"],
+    );
+    assert!(!ok);
+    assert!(err.contains("NaN or Inf at vertex 3 (frame 1)"), "{err}");
+    assert!(err.contains("last good state"), "{err}");
+    assert!(out.exists(), "the image of the last good state");
+}
+
+/// The viewer's watcher: saving the file rebuilds it; a broken save keeps the old program.
+#[test]
+fn saving_a_kernel_reloads_it() {
+    let ctx = common::golden::context();
+    let gl = ctx.gl();
+    let mut gpu = GpuMesh::upload(gl, &generate::icosphere(2, 1.0)).unwrap();
+    let dir = out_dir().join("watch");
+    std::fs::create_dir_all(&dir).unwrap();
+    let k = dir.join("live.cl");
+    let text = |v: &str| {
+        format!("__kernel void live(__global float* field) {{ field[get_global_id(0)] = {v}; }}\n")
+    };
+    std::fs::write(&k, text("1.0f")).unwrap();
+    let request = ComputeRequest {
+        specs: vec![UserKernelSpec::new(&k)],
+        ..Default::default()
+    };
+    let mut c = UserCompute::new(
+        &ctx,
+        &mut gpu,
+        &request,
+        InteropChoice::Auto,
+        DeviceChoice::Pocl,
+    )
+    .unwrap();
+    c.watch().unwrap();
+    c.step(gl, Clock::fixed(0)).unwrap();
+    let field = |gpu: &GpuMesh| -> Vec<f32> {
+        gpu.read_vec4_words(gl, gpu.normal_vbo)
+            .chunks_exact(4)
+            .map(|w| f32::from_bits(w[3]))
+            .collect()
+    };
+    // Through interop: the field reached the GL normal buffer's w.
+    let vbo_field = field(&gpu);
+    assert!(vbo_field.iter().all(|&f| f == 1.0), "{:?}", &vbo_field[..4]);
+    // Saved as editors do: a new file renamed over the old one.
+    let save = |v: &str| {
+        let tmp = dir.join("live.cl.tmp");
+        std::fs::write(&tmp, text(v)).unwrap();
+        std::fs::rename(&tmp, &k).unwrap();
+    };
+    // Every rebuild until one satisfies `done` (10 s at most).
+    let wait_for = |c: &mut UserCompute, done: &dyn Fn(&Result<String, String>) -> bool| {
+        let t = Instant::now();
+        let mut seen = Vec::new();
+        while t.elapsed() < Duration::from_secs(10) {
+            for r in c.poll_reload() {
+                if done(&r) {
+                    return Some(r);
+                }
+                seen.push(r);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        panic!("no such rebuild in 10 s: {seen:?}");
+    };
+    save("oops");
+    let r = wait_for(&mut c, &|r| r.is_err());
+    assert!(
+        matches!(&r, Some(Err(e)) if e.contains("live.cl:1:") && e.contains("previous build keeps running")),
+        "{r:?}"
+    );
+    c.step(gl, Clock::fixed(0)).unwrap();
+    assert!(
+        field(&gpu).iter().all(|&f| f == 1.0),
+        "the last good program still runs"
+    );
+    save("2.0f");
+    wait_for(&mut c, &|r| r.is_ok());
+    c.step(gl, Clock::fixed(0)).unwrap();
+    assert!(
+        field(&gpu).iter().all(|&f| f == 2.0),
+        "the saved program runs"
+    );
+    c.destroy(gl);
+}
