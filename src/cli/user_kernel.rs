@@ -1,19 +1,14 @@
-//! `--kernel FILE.cl` (render, view, bench frame): user kernels from the command line, and
-//! attaching them, with a scene's `[[actor.compute]]` tables, to the meshes they run on.
+//! `--kernel FILE.cl` (render, view, bench frame): user kernels from the command line.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::rc::Rc;
 
-use anyhow::{anyhow, bail, Context as _};
+use anyhow::{anyhow, bail};
 use clap::Args;
 
 use pbrcl::compute::user::{FieldRange, ParamValue, UserKernelSpec, DEFAULT_MAX_MS};
-use pbrcl::compute::DeviceChoice;
-use pbrcl::engine::components::{ComputeRequest, MeshRenderer, UserCompute};
-use pbrcl::engine::Actor;
-use pbrcl::interop::InteropChoice;
-use pbrcl::platform::GlContext;
+pub use pbrcl::engine::components::user_compute::{attach, first_field, for_each};
+use pbrcl::engine::components::ComputeRequest;
 
 #[derive(Args, Debug, Clone, Default)]
 pub struct KernelArgs {
@@ -100,86 +95,4 @@ impl KernelArgs {
             field_range,
         }))
     }
-}
-
-/// Replaces every actor's [`ComputeRequest`] (plus `extra`, the --kernel ones, on every
-/// mesh actor) by a running [`UserCompute`]. Returns how many were attached.
-pub fn attach(
-    gl_ctx: &dyn GlContext,
-    actor: &mut Actor,
-    extra: Option<&ComputeRequest>,
-    interop: InteropChoice,
-    device: DeviceChoice,
-) -> anyhow::Result<usize> {
-    let mut n = 0;
-    let name = actor.name.clone();
-    let scene_request = actor
-        .components
-        .iter()
-        .position(|c| c.as_any().is::<ComputeRequest>())
-        .map(|k| actor.components.remove(k))
-        .and_then(|c| c.as_any().downcast_ref::<ComputeRequest>().cloned());
-    let has_mesh = actor.component::<MeshRenderer>().is_some();
-    let request = match (scene_request, extra.filter(|_| has_mesh)) {
-        (None, None) => None,
-        (Some(r), None) => Some(r),
-        (None, Some(e)) => Some(e.clone()),
-        (Some(mut r), Some(e)) => {
-            r.specs.extend(e.specs.iter().cloned());
-            if e.field_range != FieldRange::Auto {
-                r.field_range = e.field_range;
-            }
-            Some(r)
-        }
-    };
-    if let Some(request) = request {
-        if actor
-            .components
-            .iter()
-            .any(|c| c.as_any().is::<pbrcl::engine::components::MeshSmoothing>())
-        {
-            bail!("actor \"{name}\": smoothing and user kernels on one mesh are not supported yet\n  fix: drop --smooth, or the kernels");
-        }
-        let mr = actor
-            .component_mut::<MeshRenderer>()
-            .ok_or_else(|| anyhow!("actor \"{name}\": user kernels need a mesh"))?;
-        let gpu_mesh = Rc::get_mut(&mut mr.mesh).ok_or_else(|| {
-            anyhow!("actor \"{name}\" shares its mesh with other actors: its kernels would run on theirs too\n  fix: give the actor its own mesh file")
-        })?;
-        let c = UserCompute::new(gl_ctx, gpu_mesh, &request, interop, device)
-            .with_context(|| format!("user kernels of actor \"{name}\""))?;
-        log::info!(
-            "actor \"{name}\": kernels {} on {} through {}",
-            c.stages().entries().join(", "),
-            c.device(),
-            c.backend()
-        );
-        actor.components.push(Box::new(c));
-        n += 1;
-    }
-    for child in &mut actor.children {
-        n += attach(gl_ctx, child, extra, interop, device)?;
-    }
-    Ok(n)
-}
-
-/// Every UserCompute under `actor`, depth first.
-pub fn for_each(actor: &mut Actor, f: &mut dyn FnMut(&str, &mut UserCompute)) {
-    let name = actor.name.clone();
-    if let Some(c) = actor.component_mut::<UserCompute>() {
-        f(&name, c);
-    }
-    for child in &mut actor.children {
-        for_each(child, f);
-    }
-}
-
-/// The field display of the first mesh that shows one (for the legend).
-pub fn first_field(actor: &Actor) -> Option<pbrcl::render::legend::FieldDisplay> {
-    if let Some(mr) = actor.component::<MeshRenderer>() {
-        if let Some(d) = pbrcl::render::legend::peek(&mr.mesh.field) {
-            return Some(d);
-        }
-    }
-    actor.children.iter().find_map(first_field)
 }

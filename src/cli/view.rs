@@ -46,6 +46,8 @@ pub struct ViewArgs {
     pub iterations_per_frame: usize,
     #[command(flatten)]
     pub params: SmoothParams,
+    #[command(flatten)]
+    pub kernels: super::user_kernel::KernelArgs,
 }
 
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
@@ -80,7 +82,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         MethodName::Taubin => MethodKind::Taubin,
         MethodName::Gaussian => MethodKind::Gaussian,
     };
+    let kernels = args.kernels.request()?;
     viewer::run(ViewerOptions {
+        kernels,
         input: args.input,
         width: args.width,
         height: args.height,

@@ -214,7 +214,39 @@ impl Running {
         }
         rig::ensure_orbit(&mut scene)?;
         let mut controls = o.controls;
-        let smoothing = match SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls) {
+        // User kernels (hot-reloaded) take the mesh's buffers: no smoothing beside them.
+        let kernels = crate::engine::components::user_compute::attach(
+            &ctx,
+            &mut scene.root,
+            o.kernels.as_ref(),
+            o.setup.interop,
+            o.setup.device,
+        )?;
+        if o.kernels.is_some() && kernels == 0 {
+            anyhow::bail!("--kernel: the scene has no mesh to run it on");
+        }
+        let mut watch_result = Ok(());
+        crate::engine::components::user_compute::for_each(&mut scene.root, &mut |name, c| {
+            if watch_result.is_ok() {
+                watch_result = c.watch().map(|()| {
+                    println!(
+                        "kernels {} on \"{name}\" ({}, interop {}): watching for saves",
+                        c.stages().entries().join(" → "),
+                        c.device(),
+                        c.backend()
+                    )
+                });
+            }
+        });
+        watch_result?;
+        let attached = if kernels > 0 {
+            Err(anyhow::anyhow!(
+                "the mesh runs user kernels (--kernel or [[actor.compute]])"
+            ))
+        } else {
+            SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls)
+        };
+        let smoothing = match attached {
             Ok(h) => h,
             Err(e) if controls.running => return Err(e.context("starting the smoothing")),
             Err(e) => {
@@ -401,7 +433,15 @@ impl Running {
             self.smoothing.last_kernel_ms(&mut self.scene)
         } else {
             None
-        };
+        }
+        .or_else(|| {
+            // User kernels: their CL-event time, all meshes together.
+            let mut total = None;
+            crate::engine::components::user_compute::for_each(&mut self.scene.root, &mut |_, c| {
+                *total.get_or_insert(0.0) += c.last_report().kernels_total_ms();
+            });
+            total
+        });
         if self.frames > 1 {
             self.stats.add(dt * 1e3, kernels);
             self.frame_samples.push(dt * 1e3);
@@ -414,7 +454,10 @@ impl Running {
     /// Writes the back buffer (the frame just rendered, not yet swapped) to `path`.
     fn save_back_buffer(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
         let (w, h) = self.ctx.size();
-        let img = screenshot::read_back_buffer(self.ctx.gl(), w, h);
+        let mut img = screenshot::read_back_buffer(self.ctx.gl(), w, h);
+        if let Some(d) = crate::engine::components::user_compute::first_field(&self.scene.root) {
+            crate::render::legend::draw(&mut img, &d);
+        }
         screenshot::save(&img, path)?;
         self.note(format!("screenshot: {} ({w}×{h})", path.display()));
         Ok(())

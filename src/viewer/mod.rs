@@ -43,6 +43,9 @@ pub struct ViewerOptions {
     /// Initial smoothing parameters (`running`: `--smooth`).
     pub controls: SmoothingControls,
     pub setup: SmoothingSetup,
+    /// `--kernel`: user kernels on every mesh (a scene's `[[actor.compute]]` run too),
+    /// rebuilt when their files are saved.
+    pub kernels: Option<crate::engine::components::ComputeRequest>,
 }
 
 /// Opens the window and runs until it is closed, Esc/Q, `--frames` or an error.
