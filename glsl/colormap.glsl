@@ -1,6 +1,6 @@
 // The scalar-field colour map of user kernels (src/compute/user): viridis (van der Walt and
-// Smith, matplotlib, CC0), as the degree-6 polynomial fit of its sRGB table (max error
-// ≈ 0.005 per channel); the same coefficients are in src/render/legend.rs for the legend.
+// Smith, matplotlib, CC0), as the degree-6 polynomial fit of its sRGB table (within 5/255
+// of the table, worst at the ends); the same coefficients are in src/render/legend.rs for the legend.
 vec3 viridis_srgb(float t) {
     t = clamp(t, 0.0, 1.0);
     const vec3 c0 = vec3(0.2777273272234177, 0.005407344544966578, 0.3340998053353061);

@@ -528,10 +528,7 @@ fn wrong_signatures_name_the_argument_and_list_the_abi() {
             .err()
             .unwrap_or_else(|| panic!("{what}: accepted"));
         let msg = e.to_string();
-        assert!(
-            matches!(e, UserKernelError::Signature { .. }),
-            "{what}: {msg}"
-        );
+        assert!(matches!(e, UserKernelError::Signature(_)), "{what}: {msg}");
         assert!(msg.contains(want), "{what}: no \"{want}\" in\n{msg}");
         assert!(
             msg.contains("ring_neighbours") && msg.contains("ABI 1"),
@@ -698,8 +695,7 @@ fn a_failed_rebuild_keeps_the_last_good_program() {
     std::fs::write(&p, "__kernel void k(__global float* field) { oops }\n").unwrap();
     let e = s
         .rebuild(&r.cl, 0)
-        .err()
-        .expect("the broken file does not build")
+        .expect_err("the broken file does not build")
         .to_string();
     assert!(e.contains("reload.cl:1:"), "{e}");
     assert_eq!(s.stages_of(&p), vec![0]);

@@ -243,3 +243,32 @@ fn saving_a_kernel_reloads_it() {
     );
     c.destroy(gl);
 }
+
+#[test]
+fn bench_frame_times_user_kernels_in_a_phase_of_their_own() {
+    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "bench", "frame", "sphere:3", "--frames", "3", "--warmup", "1", "--width", "64",
+        ])
+        .args(["--height", "36", "--device", "pocl", "--json", "--kernel"])
+        .arg(root().join("kernels/examples/heat.cl"))
+        .args(["--param", "seed=0", "--param", "rate=0.5"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let u = &v["user_kernels"];
+    assert_eq!(u["entries"], serde_json::json!(["heat"]), "{u}");
+    assert!(
+        u["kernels_ms"]["median"].as_f64().is_some_and(|m| m > 0.0),
+        "{u}"
+    );
+    assert!(
+        u["frame_ms"]["median"].as_f64().is_some_and(|m| m > 0.0),
+        "{u}"
+    );
+    // The Taubin phases still ran, as without --kernel.
+    assert!(v["smoothing_with_render_ms"]["median"]
+        .as_f64()
+        .is_some_and(|m| m > 0.0));
+}

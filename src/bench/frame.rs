@@ -87,6 +87,13 @@ pub struct FrameArgs {
     /// Print the JSON record instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// User kernels (OpenCL C, docs/USER_KERNELS.md) timed in a fourth phase, on the mesh's
+    /// GL buffers while rendering, without smoothing (`bench::user_frame`).
+    #[arg(long, value_name = "FILE.cl")]
+    pub kernel: Vec<PathBuf>,
+    /// A parameter of the --kernel kernels, NAME=VALUE.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub kernel_params: Vec<String>,
 }
 
 /// The triangle order `bench frame` draws in.
@@ -152,6 +159,8 @@ pub struct FrameRecord {
     pub normals_fraction_of_copy: f64,
     /// Device bytes of the smoothing + normals state beyond positions and normals, per vertex.
     pub device_state_bytes_per_vertex: f64,
+    /// `--kernel`: the user kernels' phase.
+    pub user_kernels: Option<super::user_frame::UserFrameRecord>,
 }
 
 /// Loads `spec` (a path, `sphere:L` or `torus:RINGSxSIDES`), subdivided `levels` times.
@@ -324,21 +333,21 @@ fn kernels_alone(
 }
 
 /// A GL_TIME_ELAPSED query.
-struct Timer(glow::Query);
+pub(super) struct Timer(glow::Query);
 
 impl Timer {
-    fn new(gl: &glow::Context) -> anyhow::Result<Timer> {
+    pub(super) fn new(gl: &glow::Context) -> anyhow::Result<Timer> {
         // SAFETY: a query object of the current context.
         unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
     }
-    fn begin(&self, gl: &glow::Context) {
+    pub(super) fn begin(&self, gl: &glow::Context) {
         unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
     }
-    fn end(&self, gl: &glow::Context) {
+    pub(super) fn end(&self, gl: &glow::Context) {
         unsafe { gl.end_query(glow::TIME_ELAPSED) }
     }
     /// The elapsed time in ms (waits for the result).
-    fn ms(&self, gl: &glow::Context) -> f64 {
+    pub(super) fn ms(&self, gl: &glow::Context) -> f64 {
         // 64 bits: a u32 of nanoseconds caps at 4.29 s, which llvmpipe frames reach.
         let mut ns: u64 = 0;
         // SAFETY: with no query buffer bound, the "offset" is the address the result is
@@ -352,7 +361,7 @@ impl Timer {
         };
         ns as f64 * 1e-6
     }
-    fn destroy(&self, gl: &glow::Context) {
+    pub(super) fn destroy(&self, gl: &glow::Context) {
         unsafe { gl.delete_query(self.0) }
     }
 }
@@ -370,7 +379,7 @@ struct RenderSamples {
 }
 
 /// The default scene with `mesh` in place of its bunny.
-fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
+pub(super) fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
     let mut scene = scene_file::default_scene(gl)?;
     let mut placed = false;
     fn walk(a: &mut crate::engine::Actor, gpu: &Rc<GpuMesh>, placed: &mut bool) {
@@ -528,6 +537,7 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         normals_fraction_of_copy: gbps(alone.normals_bytes, crate::compute::median(nrm))
             / copy_gbps,
         device_state_bytes_per_vertex: alone.state_bytes_per_vertex,
+        user_kernels: None,
         provenance: prov.clone(),
     };
     if !args.no_render {
@@ -548,6 +558,13 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
         rec.frame_on_ms = Some(fon);
         rec.interop_overhead_ms = Some(Stat::of(&on.overhead_ms));
         rec.provenance = prov;
+    }
+    if !args.kernel.is_empty() {
+        anyhow::ensure!(
+            !args.no_render,
+            "--kernel runs on the GL buffers: drop --no-render"
+        );
+        rec.user_kernels = Some(super::user_frame::run(args, mesh)?);
     }
     Ok(rec)
 }
@@ -653,6 +670,20 @@ pub fn table(r: &FrameRecord) -> String {
         100.0 * r.normals_fraction_of_copy,
         r.device_state_bytes_per_vertex
     );
+    if let Some(u) = &r.user_kernels {
+        s += &format!(
+            "user kernels {} (interop {}):\n",
+            u.entries.join(" → "),
+            u.backend
+        );
+        s += &row("  kernels per frame, with rendering", Some(&u.kernels_ms));
+        s += &row(
+            "  checks (snapshot, NaN scan, field, seams)",
+            Some(&u.checks_ms),
+        );
+        s += &row("  GL render (GL_TIME_ELAPSED)", Some(&u.gl_render_ms));
+        s += &row("  whole frame (host, to glFinish)", Some(&u.frame_ms));
+    }
     if let Some(o) = &r.draw_order {
         s += &format!(
             "draw order: {}{} | ACMR {:.3} ATVR {:.3} | position fetch {:.2}× the buffer\n",

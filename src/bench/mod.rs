@@ -6,6 +6,7 @@ pub mod e2e;
 pub mod frame;
 pub mod memory;
 pub mod record;
+pub mod user_frame;
 pub mod variants;
 
 use std::path::PathBuf;

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail};
 use clap::Args;
 
-use pbrcl::compute::user::{FieldRange, ParamValue, UserKernelSpec, DEFAULT_MAX_MS};
+use pbrcl::compute::user::{parse_param, FieldRange, UserKernelSpec, DEFAULT_MAX_MS};
 pub use pbrcl::engine::components::user_compute::{attach, first_field, for_each};
 use pbrcl::engine::components::ComputeRequest;
 
@@ -41,30 +41,8 @@ impl KernelArgs {
         }
         let mut params = BTreeMap::new();
         for p in &self.params {
-            let (name, value) = p.split_once('=').ok_or_else(|| {
-                anyhow!("--param {p}: expected NAME=VALUE\n  fix: e.g. --param cotangent=1")
-            })?;
-            let parse = |s: &str| -> anyhow::Result<f64> {
-                let x: f64 = s.trim().parse().map_err(|_| {
-                    anyhow!("--param {p}: \"{s}\" is not a number\n  fix: e.g. --param rate=0.5")
-                })?;
-                if !x.is_finite() {
-                    bail!("--param {p}: not finite\n  fix: give a finite number");
-                }
-                Ok(x)
-            };
-            let v = if value.contains(',') {
-                let v: Vec<f64> = value.split(',').map(parse).collect::<Result<_, _>>()?;
-                if v.len() > 4 {
-                    bail!("--param {p}: at most 4 components (a float4)");
-                }
-                ParamValue::Vector(v)
-            } else if let Ok(i) = value.trim().parse::<i64>() {
-                ParamValue::Int(i)
-            } else {
-                ParamValue::Float(parse(value)?)
-            };
-            params.insert(name.trim().to_string(), v);
+            let (name, v) = parse_param(p).map_err(|e| anyhow!(e))?;
+            params.insert(name, v);
         }
         let field_range = match self.field_range.as_str() {
             "auto" => FieldRange::Auto,

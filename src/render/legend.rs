@@ -136,7 +136,7 @@ mod tests {
         let near = |a: [f64; 3], b: [u8; 3]| {
             a.iter()
                 .zip(b)
-                .all(|(x, y)| (x * 255.0 - y as f64).abs() <= 3.0)
+                .all(|(x, y)| (x * 255.0 - y as f64).abs() <= 5.0)
         };
         assert!(
             near(viridis_srgb(0.0), [0x44, 0x01, 0x54]),

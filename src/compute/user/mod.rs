@@ -86,6 +86,35 @@ impl std::fmt::Display for ParamValue {
     }
 }
 
+/// `NAME=VALUE` from a command line: an integer, a number, or `x,y,z[,w]` for a float4.
+pub fn parse_param(arg: &str) -> Result<(String, ParamValue), String> {
+    let (name, value) = arg.split_once('=').ok_or_else(|| {
+        format!("--param {arg}: expected NAME=VALUE\n  fix: e.g. --param cotangent=1")
+    })?;
+    let number = |s: &str| -> Result<f64, String> {
+        match s.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!(
+                "--param {arg}: \"{s}\" is not a finite number\n  fix: e.g. --param rate=0.5"
+            )),
+        }
+    };
+    let v = if value.contains(',') {
+        let v: Vec<f64> = value.split(',').map(number).collect::<Result<_, _>>()?;
+        if v.len() > 4 {
+            return Err(format!(
+                "--param {arg}: at most 4 components (a float4)\n  fix: e.g. --param axis=0,1,0"
+            ));
+        }
+        ParamValue::Vector(v)
+    } else if let Ok(i) = value.trim().parse::<i64>() {
+        ParamValue::Int(i)
+    } else {
+        ParamValue::Float(number(value)?)
+    };
+    Ok((name.trim().to_string(), v))
+}
+
 /// The colour map's range.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum FieldRange {
@@ -115,27 +144,40 @@ pub enum UserKernelError {
         problem: String,
         fix: String,
     },
-    #[error("{path}: kernel {entry}, argument {index} `{name}`: {problem}\n  fix: {fix}\n  {abi}")]
-    Signature {
-        path: String,
-        entry: String,
-        index: u32,
-        name: String,
-        problem: String,
-        fix: String,
-        abi: String,
-    },
-    #[error("{path}: kernel {entry}: params.{name} = {value}: {problem}\n  fix: {fix}")]
-    Param {
-        path: String,
-        entry: String,
-        name: String,
-        value: String,
-        problem: String,
-        fix: String,
-    },
+    /// An argument of the entry kernel that the ABI or the params cannot bind.
+    #[error("{0}")]
+    Signature(Box<SignatureError>),
+    /// A scene parameter that does not fit its argument, or names none.
+    #[error("{0}")]
+    Param(Box<ParamError>),
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] core::Error),
+}
+
+/// See [`UserKernelError::Signature`].
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: kernel {entry}, argument {index} `{name}`: {problem}\n  fix: {fix}\n  {abi}")]
+pub struct SignatureError {
+    pub path: String,
+    pub entry: String,
+    pub index: u32,
+    pub name: String,
+    pub problem: String,
+    pub fix: String,
+    /// The ABI's listing ([`abi::listing`]).
+    pub abi: String,
+}
+
+/// See [`UserKernelError::Param`].
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: kernel {entry}: params.{name} = {value}: {problem}\n  fix: {fix}")]
+pub struct ParamError {
+    pub path: String,
+    pub entry: String,
+    pub name: String,
+    pub value: String,
+    pub problem: String,
+    pub fix: String,
 }
 
 /// One argument of the entry kernel, as bound.
@@ -354,14 +396,16 @@ fn bind_arguments(
             }
             _ => false,
         };
-        let sig = |problem: String, fix: String| UserKernelError::Signature {
-            path: path.into(),
-            entry: entry.into(),
-            index,
-            name: name.clone(),
-            problem,
-            fix,
-            abi: abi::listing(),
+        let sig = |problem: String, fix: String| {
+            UserKernelError::Signature(Box::new(SignatureError {
+                path: path.into(),
+                entry: entry.into(),
+                index,
+                name: name.clone(),
+                problem,
+                fix,
+                abi: abi::listing(),
+            }))
         };
         if let Some(a) = abi::lookup(&name) {
             let want_global = a.access != Access::Value;
@@ -427,19 +471,21 @@ fn bind_arguments(
                 "declare parameters by value as float, int, uint or float4".into(),
             ));
         };
-        set_param(kernel, index, ty, value).map_err(|(problem, fix)| UserKernelError::Param {
-            path: path.into(),
-            entry: entry.into(),
-            name: name.clone(),
-            value: value.to_string(),
-            problem,
-            fix,
+        set_param(kernel, index, ty, value).map_err(|(problem, fix)| {
+            UserKernelError::Param(Box::new(ParamError {
+                path: path.into(),
+                entry: entry.into(),
+                name: name.clone(),
+                value: value.to_string(),
+                problem,
+                fix,
+            }))
         })?;
         out.push((index, name, Binding::Param(ty)));
     }
     for (k, v) in &spec.params {
         if !out.iter().any(|(_, n, _)| n == k) {
-            return Err(UserKernelError::Param {
+            return Err(UserKernelError::Param(Box::new(ParamError {
                 path: path.into(),
                 entry: entry.into(),
                 name: k.clone(),
@@ -448,7 +494,7 @@ fn bind_arguments(
                 fix: format!(
                     "add `const float {k}` (or int/uint/float4) to {entry}'s arguments, or drop it"
                 ),
-            });
+            })));
         }
     }
     Ok(out)
