@@ -812,3 +812,37 @@ fn compute_tables_are_validated() {
         assert!(e.contains(want), "{bad}\n→ {e}");
     }
 }
+
+#[test]
+fn a_kernel_that_does_not_finish_is_reported_as_hung() {
+    let r = rig(&generate::icosphere(1, 1.0));
+    // One work-item spins through a dependency chain of `spins` multiply-adds (seconds).
+    let p = write_kernel(
+        "spin.cl",
+        "__kernel void spin(__global float* field, const uint spins) {\n  if (get_global_id(0) != 0) return;\n  float a = 0.0f;\n  for (uint k = 0; k < spins; ++k) a = a * 1.0000001f + 1e-7f;\n  field[0] = a;\n}\n",
+    );
+    let mut sp = spec(&p, &[("spins", ParamValue::Int(3_000_000_000))]);
+    sp.max_ms = 20.0;
+    let mut s = r.stages(&[sp]).unwrap();
+    let t = std::time::Instant::now();
+    let e = s
+        .run_frame(
+            &r.cl,
+            &r.positions,
+            &r.normals,
+            None::<&Event>,
+            Clock::fixed(0),
+        )
+        .expect_err("the frame does not finish within 10 × max_ms + 1 s");
+    let waited = t.elapsed().as_secs_f64();
+    let msg = e.to_string();
+    assert!(matches!(e, UserKernelError::Hung { .. }), "{msg}");
+    assert!(
+        msg.contains("spin.cl: kernel spin has run for") && msg.contains("fix:"),
+        "{msg}"
+    );
+    assert!(
+        (1.1..5.0).contains(&waited),
+        "gave up after {waited:.2} s (budget 1.2 s)"
+    );
+}

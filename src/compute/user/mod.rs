@@ -36,6 +36,8 @@ const SUPPORT: &str = include_str!("../../../kernels/user_support.cl");
 const SCAN_GROUP: usize = 64;
 /// The default `max_ms`: a kernel slower than this a frame is stopped.
 pub const DEFAULT_MAX_MS: f64 = 1000.0;
+/// A frame still running after this many times its kernels' `max_ms` (+ 1 s) is hung.
+pub const HANG_FACTOR: f64 = 10.0;
 
 /// One `[[actor.compute]]` table (or `--kernel FILE`), validated by the scene loader.
 #[derive(Clone, Debug, PartialEq)]
@@ -150,6 +152,14 @@ pub enum UserKernelError {
     /// A scene parameter that does not fit its argument, or names none.
     #[error("{0}")]
     Param(Box<ParamError>),
+    /// A frame that did not finish in [`HANG_FACTOR`] × `max_ms` + 1 s.
+    #[error("{path}: kernel {entry} has run for {seconds:.1} s on frame {frame} and has not finished; OpenCL cannot stop a running kernel, so this run ends here\n  fix: look for a loop that never ends (or raise max_ms if it is only slow)")]
+    Hung {
+        path: String,
+        entry: String,
+        seconds: f64,
+        frame: u32,
+    },
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] core::Error),
 }
@@ -862,7 +872,7 @@ impl UserStages {
             }
             self.scan(q, slot_k, positions, normals, &mut support)?;
         }
-        core::finish(q)?;
+        self.wait_or_hang(q, &launches, support.last(), clock)?;
         // The first stage whose scan found a bad value: roll the frame back, stop it.
         let groups = n.div_ceil(SCAN_GROUP).max(1);
         let mut rolled_back = false;
@@ -960,6 +970,49 @@ impl UserStages {
             report.support_ms += event_ms(e)?;
         }
         Ok(report)
+    }
+
+    /// Waits for the frame; a frame still running after [`HANG_FACTOR`] × the kernels'
+    /// `max_ms` (+ 1 s) is an error naming the kernel still running: OpenCL cannot stop a
+    /// launched kernel, so the caller can only give up (the CLI exits).
+    fn wait_or_hang(
+        &self,
+        q: &CommandQueue,
+        launches: &[(usize, Event)],
+        last: Option<&Event>,
+        clock: Clock,
+    ) -> Result<(), UserKernelError> {
+        core::flush(q)?;
+        let budget_ms: f64 = launches
+            .iter()
+            .map(|(k, _)| self.stages[*k].program.spec.max_ms)
+            .sum::<f64>()
+            * HANG_FACTOR
+            + 1000.0;
+        let start = std::time::Instant::now();
+        let mut pause = std::time::Duration::from_micros(20);
+        if let Some(last) = last {
+            while !core::event_is_complete(last)? {
+                if start.elapsed().as_secs_f64() * 1e3 > budget_ms {
+                    let running = launches
+                        .iter()
+                        .find(|(_, e)| !core::event_is_complete(e).unwrap_or(true))
+                        .map(|(k, _)| *k)
+                        .unwrap_or(launches[0].0);
+                    let p = &self.stages[running].program;
+                    return Err(UserKernelError::Hung {
+                        path: p.spec.path.display().to_string(),
+                        entry: p.entry.clone(),
+                        seconds: start.elapsed().as_secs_f64(),
+                        frame: clock.frame,
+                    });
+                }
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(std::time::Duration::from_millis(10));
+            }
+        }
+        core::finish(q)?;
+        Ok(())
     }
 
     /// Makes the buffers the running stages name, and the snapshots their writes need.
