@@ -17,8 +17,9 @@
 //   anything else: a parameter from the scene's `params = { name = value }`
 //                  (float, int, uint or float4)
 //
-// One work-item per welded vertex (global size = vertex_count, no local size): write only
-// vertex get_global_id(0) of positions/normals/field. Declare what you only read `const`:
+// One work-item per welded vertex, launched by the device chain in work groups of 64: the
+// global size is vertex_count rounded up, so return when get_global_id(0) >= vertex_count.
+// Write only vertex get_global_id(0) of positions/normals/field. Declare what you only read `const`:
 // a buffer nobody writes needs no snapshot. Buffers you do not name are not allocated.
 #ifndef PBRCL_USER_H
 #define PBRCL_USER_H

@@ -1,8 +1,25 @@
-// Host helpers of the user-kernel stages (src/compute/user): a scan after each user kernel
-// for non-finite values and the field's range, and the field packed into normals.w, where
-// the renderer reads it (the normal VBO is vec4 with w unused: no extra GL buffer).
+// Host helpers of the user-kernel stages (src/compute/user), launched as stages of the
+// chain: the frame's snapshot (and its restore), a scan after each user kernel for
+// non-finite values and the field's range, and the field packed into normals.w, where the
+// renderer reads it (the normal VBO is vec4 with w unused: no extra GL buffer).
+// PBRCL_SCAN_GROUP comes from the host (-D): the chain's work-group size.
 
-#define PBRCL_SCAN_GROUP 64
+// dst[i] = src[i] for the n welded vertices (snapshot and restore).
+__kernel void pbrcl_copy4(__global const float4* restrict src,
+                          __global float4* restrict dst,
+                          const uint n)
+{
+    const uint i = get_global_id(0);
+    if (i < n) dst[i] = src[i];
+}
+
+__kernel void pbrcl_copy1(__global const float* restrict src,
+                          __global float* restrict dst,
+                          const uint n)
+{
+    const uint i = get_global_id(0);
+    if (i < n) dst[i] = src[i];
+}
 
 // Per work-group of 64 vertices: the field's finite min/max and the first vertex whose
 // position, normal or field is NaN/Inf (0xffffffff: none). A fixed tree order: the result

@@ -9,12 +9,15 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use ocl::core::{self, Event, Mem};
-use pbrcl::compute::smoother::ClContext;
+use std::cell::RefCell;
+
+use pbrcl::compute::chain::MeshInput;
 use pbrcl::compute::user::{
-    Clock, ParamValue, StageMesh, Stopped, UserKernelError, UserKernelSpec, UserStages,
+    Clock, FrameReport, ParamValue, StageMesh, Stopped, UserKernelError, UserKernelSpec, UserStages,
 };
+use pbrcl::compute::{Chain, ChainConfig, ClContext, Precision, Strategy};
 use pbrcl::mesh::{generate, Mesh, Topology};
+use pbrcl::params::{Layout, NormalWeighting, Weights};
 
 fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -22,12 +25,12 @@ fn example(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// A mesh on plain CL buffers standing in for the GL ones (the same layout: welded float4s).
+/// A mesh on a plain chain (csr, the mesh's order) standing in for the shared one: the
+/// same buffers (welded float4 positions and normals), the same stages.
 struct Rig {
     cl: ClContext,
-    positions: Mem,
-    normals: Mem,
-    /// As the buffers hold them at the start.
+    chain: RefCell<Chain>,
+    /// As the buffers hold them at the start (normals from the chain's own pass).
     p0: Vec<[f32; 4]>,
     n0: Vec<[f32; 4]>,
     triangles: Vec<[u32; 3]>,
@@ -37,47 +40,36 @@ struct Rig {
 
 fn rig(mesh: &Mesh) -> Rig {
     let cl = ClContext::new(&common::pocl()).unwrap();
-    let c = mesh.centre();
-    let p0: Vec<[f32; 4]> = mesh
-        .positions
-        .iter()
-        .map(|p| {
-            [
-                (p[0] - c[0]) as f32,
-                (p[1] - c[1]) as f32,
-                (p[2] - c[2]) as f32,
-                1.0,
-            ]
-        })
-        .collect();
     let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let n64 = pbrcl::mesh::reference::vertex_normals(
-        &mesh.positions,
-        &mesh.triangles,
-        &topology,
-        pbrcl::params::NormalWeighting::Area,
-    );
-    let n0: Vec<[f32; 4]> = n64
-        .iter()
-        .map(|n| [n[0] as f32, n[1] as f32, n[2] as f32, 0.0])
-        .collect();
-    let flat = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    let make = |v: &[f32]| unsafe {
-        core::create_buffer(
-            &cl.context,
-            core::MEM_READ_WRITE | core::MEM_COPY_HOST_PTR,
-            v.len(),
-            Some(v),
-        )
-        .unwrap()
+    let mut chain = Chain::new(
+        &cl,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology: &topology,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Csr),
+        },
+    )
+    .unwrap();
+    chain.recompute_normals().unwrap();
+    chain.finish().unwrap();
+    let (p, n) = chain.read_raw_f32().unwrap();
+    let v4 = |w: &[f32]| {
+        w.chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect::<Vec<_>>()
     };
-    let positions = make(&flat(&p0));
-    let normals = make(&flat(&n0));
     Rig {
-        positions,
-        normals,
-        p0,
-        n0,
+        p0: v4(&p),
+        n0: v4(&n),
+        chain: RefCell::new(chain),
         triangles: mesh.triangles.clone(),
         topology,
         diagonal: mesh.diagonal(),
@@ -87,53 +79,47 @@ fn rig(mesh: &Mesh) -> Rig {
 
 impl Rig {
     fn stages(&self, specs: &[UserKernelSpec]) -> Result<UserStages, UserKernelError> {
-        let position_of: Vec<u32> = (0..self.p0.len() as u32).collect();
         UserStages::new(
-            &self.cl,
+            &self.chain.borrow(),
             &StageMesh {
                 positions: &self.p0,
                 normals: &self.n0,
                 triangles: &self.triangles,
-                position_of: &position_of,
-                diagonal: self.diagonal,
+                topology: &self.topology,
             },
             specs,
         )
     }
 
-    fn frame(&self, s: &mut UserStages, frame: u32) -> pbrcl::compute::user::FrameReport {
-        s.run_frame(
-            &self.cl,
-            &self.positions,
-            &self.normals,
-            None::<&Event>,
-            Clock::fixed(frame),
-        )
-        .unwrap()
+    fn try_frame(&self, s: &mut UserStages, frame: u32) -> Result<FrameReport, UserKernelError> {
+        s.run_frame(&mut self.chain.borrow_mut(), Clock::fixed(frame))
     }
 
-    fn read(&self, m: &Mem) -> Vec<[f32; 4]> {
-        let mut v = vec![0f32; 4 * self.p0.len()];
-        unsafe {
-            core::enqueue_read_buffer(
-                &self.cl.queue,
-                m,
-                true,
-                0,
-                &mut v,
-                None::<&Event>,
-                None::<&mut Event>,
-            )
-            .unwrap();
-        }
-        v.chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect()
+    fn frame(&self, s: &mut UserStages, frame: u32) -> FrameReport {
+        self.try_frame(s, frame).unwrap()
+    }
+
+    fn raw(&self) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+        let (p, n) = self.chain.borrow_mut().read_raw_f32().unwrap();
+        let v4 = |w: &[f32]| {
+            w.chunks_exact(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+                .collect::<Vec<_>>()
+        };
+        (v4(&p), v4(&n))
+    }
+
+    fn positions(&self) -> Vec<[f32; 4]> {
+        self.raw().0
+    }
+
+    fn normals(&self) -> Vec<[f32; 4]> {
+        self.raw().1
     }
 
     /// The field, which the stages pack into normals.w.
     fn field(&self) -> Vec<f32> {
-        self.read(&self.normals).iter().map(|n| n[3]).collect()
+        self.normals().iter().map(|n| n[3]).collect()
     }
 }
 
@@ -416,7 +402,7 @@ fn heat_matches_float64_after_200_frames() {
     assert_eq!(hi, 1.0);
     assert!((0.0..1e-3).contains(&lo), "{lo}");
     // Positions and normals' xyz are untouched: the kernel names neither.
-    assert_eq!(r.read(&r.positions), r.p0);
+    assert_eq!(r.positions(), r.p0);
 }
 
 #[test]
@@ -437,7 +423,7 @@ fn wave_with_normals_after_matches_float64() {
     }
     // Frame 9 at 60 Hz.
     let (want_p, want_f) = wave_reference(&r.p0, &r.n0, 9.0 / 60.0, 5, 0.05, 6.0, 4.0);
-    let got_p: Vec<[f64; 3]> = r.read(&r.positions).iter().map(p3).collect();
+    let got_p: Vec<[f64; 3]> = r.positions().iter().map(p3).collect();
     let dev = common::max_deviation(&got_p, &want_p) / r.diagonal;
     let got_f = r.field();
     let df = got_f
@@ -449,7 +435,7 @@ fn wave_with_normals_after_matches_float64() {
     assert!(dev < 1e-6, "{dev:e}");
     assert!(df < 1e-6, "{df:e}");
     // Normals were recomputed from the displaced positions: no longer the sphere's.
-    let got_n: Vec<[f64; 3]> = r.read(&r.normals).iter().map(p3).collect();
+    let got_n: Vec<[f64; 3]> = r.normals().iter().map(p3).collect();
     let n0: Vec<[f64; 3]> = r.n0.iter().map(p3).collect();
     assert!(
         common::max_angle(&got_n, &n0) > 0.01,
@@ -631,7 +617,7 @@ fn a_nan_write_is_undone_and_the_kernel_stopped() {
     let mut s = r.stages(&[UserKernelSpec::new(&p)]).unwrap();
     r.frame(&mut s, 0);
     r.frame(&mut s, 1);
-    let before = r.read(&r.positions);
+    let before = r.positions();
     let field_before = r.field();
     let report = r.frame(&mut s, 2);
     assert_eq!(report.failures.len(), 1, "{report:?}");
@@ -644,7 +630,7 @@ fn a_nan_write_is_undone_and_the_kernel_stopped() {
         "{}",
         f.message
     );
-    let after = r.read(&r.positions);
+    let after = r.positions();
     assert_eq!(after, before, "frame 2 was undone");
     assert!(after.iter().flatten().all(|x| x.is_finite()));
     assert_eq!(r.field(), field_before, "the field too");
@@ -652,7 +638,7 @@ fn a_nan_write_is_undone_and_the_kernel_stopped() {
     // Stopped: the next frame changes nothing.
     let report = r.frame(&mut s, 3);
     assert!(report.kernel_ms.is_empty());
-    assert_eq!(r.read(&r.positions), before);
+    assert_eq!(r.positions(), before);
 }
 
 #[test]
@@ -716,7 +702,7 @@ fn only_named_buffers_are_allocated() {
     let n = r.p0.len() as u64;
     let only_field = write_kernel(
         "f.cl",
-        "__kernel void k(__global float* field) { field[get_global_id(0)] = 1.0f; }\n",
+        "__kernel void k(__global float* field, const uint vertex_count) { uint i = get_global_id(0); if (i < vertex_count) field[i] = 1.0f; }\n",
     );
     let mut s = r.stages(&[UserKernelSpec::new(&only_field)]).unwrap();
     r.frame(&mut s, 0);
@@ -729,10 +715,29 @@ fn only_named_buffers_are_allocated() {
             &[("cotangent", ParamValue::Int(1))],
         )])
         .unwrap();
+    let chain_bytes = r.chain.borrow().device_bytes();
+    r.frame(&mut s, 0);
+    // The CSRs and faces it names are the chain's own (its csr Laplacian and normals pass):
+    // bound, not copied; the stages add the same field, snapshot and scan as before.
+    assert_eq!(s.device_bytes(), small);
+    assert_eq!(r.chain.borrow().device_bytes(), chain_bytes);
+    // A wave (rest_positions, rest_normals, a positions snapshot) makes what it names.
+    let mut sp = spec(
+        &example("wave.cl"),
+        &[
+            ("seed", ParamValue::Int(0)),
+            ("amplitude", ParamValue::Float(0.01)),
+            ("wavenumber", ParamValue::Float(1.0)),
+            ("omega", ParamValue::Float(1.0)),
+        ],
+    );
+    sp.normals_after = true;
+    let mut s = r.stages(&[sp]).unwrap();
     r.frame(&mut s, 0);
     assert!(
-        s.device_bytes() > small + 4 * r.topology.faces.len() as u64,
-        "CSRs and faces made when named"
+        s.device_bytes() >= small + 3 * 16 * n,
+        "{} bytes",
+        s.device_bytes()
     );
 }
 
@@ -825,14 +830,8 @@ fn a_kernel_that_does_not_finish_is_reported_as_hung() {
     sp.max_ms = 20.0;
     let mut s = r.stages(&[sp]).unwrap();
     let t = std::time::Instant::now();
-    let e = s
-        .run_frame(
-            &r.cl,
-            &r.positions,
-            &r.normals,
-            None::<&Event>,
-            Clock::fixed(0),
-        )
+    let e = r
+        .try_frame(&mut s, 0)
         .expect_err("the frame does not finish within 10 × max_ms + 1 s");
     let waited = t.elapsed().as_secs_f64();
     let msg = e.to_string();

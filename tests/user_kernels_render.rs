@@ -176,7 +176,7 @@ fn saving_a_kernel_reloads_it() {
     std::fs::create_dir_all(&dir).unwrap();
     let k = dir.join("live.cl");
     let text = |v: &str| {
-        format!("__kernel void live(__global float* field) {{ field[get_global_id(0)] = {v}; }}\n")
+        format!("__kernel void live(__global float* field, const uint vertex_count) {{ uint i = get_global_id(0); if (i < vertex_count) field[i] = {v}; }}\n")
     };
     std::fs::write(&k, text("1.0f")).unwrap();
     let request = ComputeRequest {

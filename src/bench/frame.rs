@@ -19,85 +19,65 @@ use glow::HasContext;
 use serde::Serialize;
 
 use super::record::{self, Provenance, Stat};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::VariantSmoother;
-use crate::compute::{device, DeviceChoice, Precision, Smoother};
+use super::variant_chain::{NormalsLayout, Variant, VariantChain};
+use crate::compute::{device, ClContext, DeviceChoice, Precision};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
 use crate::engine::{scene_file, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
 use crate::mesh::RenderVertices;
 use crate::mesh::{generate, subdivide, Mesh, Topology};
+use crate::params::{Layout, SmoothingParams};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlBackend, GlContext, HeadlessContext};
 use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
-use crate::smoothing::{ring_variant, DeviceSmoother, Layout};
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct FrameArgs {
+#[derive(Clone, Debug)]
+pub struct FrameOptions {
     /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
     /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
     /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
     pub mesh: Option<String>,
     /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
     /// Timed frames per phase.
-    #[arg(long, default_value_t = 300)]
     pub frames: usize,
     /// Untimed frames before each phase.
-    #[arg(long, default_value_t = 30)]
     pub warmup: usize,
-    #[arg(long, default_value_t = 1920)]
     pub width: u32,
-    #[arg(long, default_value_t = 1080)]
     pub height: u32,
     /// MSAA samples of the framebuffer (1 = off, as a plain window).
-    #[arg(long, default_value_t = 1)]
     pub samples: u32,
     /// Taubin iterations (λ + μ) per frame.
-    #[arg(long, default_value_t = 1)]
     pub iterations_per_frame: usize,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
     /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    #[arg(long, value_enum, default_value_t = crate::smoothing::Layout::default())]
     pub layout: Layout,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
-    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
-    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Kernels alone only (no GL).
-    #[arg(long)]
     pub no_render: bool,
     /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
-    #[arg(long)]
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
     /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
-    #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the JSON record instead of the table.
-    #[arg(long)]
     pub json: bool,
     /// User kernels (OpenCL C, docs/USER_KERNELS.md) timed in a fourth phase, on the mesh's
     /// GL buffers while rendering, without smoothing (`bench::user_frame`).
-    #[arg(long, value_name = "FILE.cl")]
     pub kernel: Vec<PathBuf>,
     /// A parameter of the --kernel kernels, NAME=VALUE.
-    #[arg(long = "param", value_name = "NAME=VALUE")]
     pub kernel_params: Vec<String>,
 }
 
 /// The triangle order `bench frame` draws in.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IndexOrder {
     /// `gpu_mesh::cache_order` (what every command draws).
@@ -105,6 +85,15 @@ pub enum IndexOrder {
     Cache,
     /// The file's face order.
     File,
+}
+
+impl std::fmt::Display for IndexOrder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            IndexOrder::Cache => "cache",
+            IndexOrder::File => "file",
+        })
+    }
 }
 
 /// One §6.1 table.
@@ -245,10 +234,7 @@ pub fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
     }
 }
 
-const TAUBIN: Method = Method::Taubin {
-    lambda: 0.5,
-    mu: -0.53,
-};
+const TAUBIN: Method = Method::DEFAULT;
 
 /// What the kernels-alone phase measured.
 struct Alone {
@@ -268,28 +254,20 @@ fn kernels_alone(
     ctx: &ClContext,
     mesh: &Mesh,
     topo: &Topology,
-    args: &FrameArgs,
+    args: &FrameOptions,
 ) -> anyhow::Result<Alone> {
-    let n = mesh.positions.len();
-    let mut s = match args.layout {
-        Layout::Csr => DeviceSmoother::Csr(Box::new(Smoother::new(
-            ctx,
-            &mesh.positions,
-            mesh.centre(),
-            topo,
-            &mesh.triangles,
-            Precision::F32,
-            args.weights,
-            NormalWeighting::Area,
-        )?)),
-        Layout::Ring => DeviceSmoother::Ring(Box::new(VariantSmoother::new(
-            ctx,
-            &mesh.positions,
-            mesh.centre(),
-            &mesh.triangles,
-            ring_variant(Precision::F32, args.weights, NormalWeighting::Area),
-        )?)),
+    let variant = Variant {
+        precision: Precision::F32,
+        weights: args.weights,
+        normals: NormalWeighting::Area,
+        layout: match args.layout {
+            Layout::Csr => NormalsLayout::TwoPass,
+            Layout::Ring => NormalsLayout::Ring,
+        },
+        order: crate::compute::Strategy::of(args.layout).order,
+        work_group: crate::compute::chain::WORK_GROUP,
     };
+    let mut s = VariantChain::with_topology(ctx, mesh, topo, variant)?;
     let sum = |v: &[f64]| v.iter().sum::<f64>();
     let (mut lap, mut nrm) = (Vec::new(), Vec::new());
     for f in 0..args.warmup + args.frames {
@@ -298,37 +276,18 @@ fn kernels_alone(
         s.recompute_normals()?;
         s.finish()?;
         if f >= args.warmup {
-            let t = s.timings();
+            let t = s.chain.timings();
             debug_assert_eq!(t.laplacian_ms.len(), 2 * args.iterations_per_frame);
             lap.push(sum(&t.laplacian_ms));
             nrm.push(sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms));
         }
     }
-    Ok(match &s {
-        DeviceSmoother::Csr(c) => {
-            let bytes = super::kernel_bytes(
-                Precision::F32,
-                n as u64,
-                mesh.triangles.len() as u64,
-                topo.neighbours.len() as u64,
-                topo.faces.len() as u64,
-            );
-            Alone {
-                laplacian_ms: lap,
-                normals_ms: nrm,
-                state_bytes_per_vertex: (c.device_bytes() as f64 - 2.0 * 16.0 * n as f64)
-                    / n.max(1) as f64,
-                laplacian_bytes: bytes.laplacian,
-                normals_bytes: bytes.face_normals + bytes.vertex_normals,
-            }
-        }
-        DeviceSmoother::Ring(r) => Alone {
-            laplacian_ms: lap,
-            normals_ms: nrm,
-            state_bytes_per_vertex: r.state_bytes_per_vertex(),
-            laplacian_bytes: r.bytes.laplacian,
-            normals_bytes: r.bytes.normals,
-        },
+    Ok(Alone {
+        laplacian_ms: lap,
+        normals_ms: nrm,
+        state_bytes_per_vertex: s.state_bytes_per_vertex(),
+        laplacian_bytes: s.bytes.laplacian,
+        normals_bytes: s.bytes.normals,
     })
 }
 
@@ -341,9 +300,12 @@ impl Timer {
         unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
     }
     pub(super) fn begin(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a live query of `gl` (made by `new`, deleted only by
+        // `destroy`), and this pass opens no other TIME_ELAPSED query.
         unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
     }
     pub(super) fn end(&self, gl: &glow::Context) {
+        // SAFETY: closes the TIME_ELAPSED query `begin` opened on the same context.
         unsafe { gl.end_query(glow::TIME_ELAPSED) }
     }
     /// The elapsed time in ms (waits for the result).
@@ -362,6 +324,7 @@ impl Timer {
         ns as f64 * 1e-6
     }
     pub(super) fn destroy(&self, gl: &glow::Context) {
+        // SAFETY: `self.0` is a query of `gl`; the timer is not used after this.
         unsafe { gl.delete_query(self.0) }
     }
 }
@@ -408,7 +371,7 @@ pub(super) fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result
 }
 
 fn render_phases(
-    args: &FrameArgs,
+    args: &FrameOptions,
     mesh: &Mesh,
     prov: &mut Provenance,
 ) -> anyhow::Result<(RenderSamples, RenderSamples, OrderStats)> {
@@ -416,22 +379,23 @@ fn render_phases(
     prov.gl_renderer = format!("{} ({})", ctx.info().renderer, ctx.backend());
     let gl = ctx.gl();
     let pass = PbrPass::new(gl)?;
-    let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
+    let mut gpu = GpuMesh::upload(gl, mesh)?;
     let settings = SmoothingSettings {
-        method: TAUBIN,
-        weights: args.weights,
+        params: SmoothingParams {
+            method: TAUBIN,
+            weights: args.weights,
+            layout: args.layout,
+            ..Default::default()
+        },
         iterations_per_frame: args.iterations_per_frame,
         enabled: false,
-        layout: args.layout,
-        ..Default::default()
     };
     let mut smoothing =
         MeshSmoothing::new(&ctx, &mut gpu, mesh, settings, args.interop, args.device)
             .context("the MeshSmoothing component")?;
     prov.backend = smoothing.backend().to_string();
     if args.index_order == IndexOrder::File {
-        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)
-            .map_err(anyhow::Error::msg)?;
+        gpu.set_uploaded_indices(gl, &RenderVertices::build(mesh).indices)?;
     }
     let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
@@ -442,8 +406,7 @@ fn render_phases(
         args.samples,
         ColorFormat::Rgba8,
         1,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {
@@ -457,6 +420,7 @@ fn render_phases(
             scene.render(gl, &pass, &target)?;
             target.finish(gl);
             timer.end(gl);
+            // SAFETY: glFinish takes no pointers; `gl` is the current context.
             unsafe { gl.finish() };
             let wall = t0.elapsed().as_secs_f64() * 1e3;
             let gl_ms = timer.ms(gl);
@@ -485,7 +449,7 @@ fn render_phases(
 }
 
 /// Runs the three phases on `mesh`.
-pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
+pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
     anyhow::ensure!(args.frames >= 1, "--frames must be at least 1");
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
@@ -570,7 +534,7 @@ pub fn frame_record(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<FrameRecord
 }
 
 /// `pbrcl bench frame`.
-pub fn run(args: &FrameArgs) -> anyhow::Result<()> {
+pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
     let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
     if args.shuffle {
         mesh = shuffled(&mesh, 1);

@@ -7,24 +7,21 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::record::{self, Provenance};
-use crate::compute::smoother::ClContext;
-use crate::compute::variants::{NormalsLayout, RingLayout, Variant, VariantSmoother};
+use super::variant_chain::{NormalsLayout, Variant, VariantChain};
+use crate::compute::chain::RingLayout;
+use crate::compute::ClContext;
 use crate::compute::{device, DeviceChoice};
 use crate::mesh::reorder::{self, Order};
 use crate::mesh::Topology;
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct MemoryArgs {
+#[derive(Clone, Debug)]
+pub struct MemoryOptions {
     /// Mesh (path or `sphere:L`); default the 437k dragon subdivided twice (7M vertices).
     pub mesh: Option<String>,
     /// Midpoint subdivisions (default 2 for the default mesh, else 0).
-    #[arg(long)]
     pub subdivide: Option<u32>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long)]
     pub out: Option<PathBuf>,
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -64,7 +61,7 @@ pub struct MemoryRecord {
     pub layouts: Vec<LayoutMemory>,
 }
 
-pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
+pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
     let levels = args
         .subdivide
         .unwrap_or(if args.mesh.is_none() { 2 } else { 0 });
@@ -117,7 +114,7 @@ pub fn run(args: &MemoryArgs) -> anyhow::Result<()> {
             layout,
             ..Default::default()
         };
-        let s = VariantSmoother::new(&ctx, &mesh.positions, mesh.centre(), &mesh.triangles, v)?;
+        let s = VariantChain::new(&ctx, &mesh, v)?;
         layouts.push(LayoutMemory {
             layout,
             device_bytes: s.device_bytes(),

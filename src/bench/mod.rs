@@ -1,12 +1,15 @@
 //! Kernel benchmarks: time per Laplacian sub-step and per normals pass from CL profiling
 //! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
 //! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod e2e;
 pub mod frame;
 pub mod memory;
 pub mod record;
+pub mod stability_grid;
 pub mod user_frame;
+pub mod variant_chain;
 pub mod variants;
 
 use std::path::PathBuf;
@@ -14,33 +17,29 @@ use std::path::PathBuf;
 use ocl::core::{self, Event, MemFlags, ProfilingInfo};
 use serde::Serialize;
 
-use crate::compute::smoother::ClContext;
-use crate::compute::{device, median, percentile, ComputeError, DeviceChoice, Precision, Smoother};
+use crate::compute::chain::MeshInput;
+use crate::compute::{
+    device, median, percentile, Chain, ChainConfig, ClContext, ComputeError, DeviceChoice,
+    Precision, Strategy,
+};
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Method, NormalWeighting, Weights};
 
-#[derive(clap::Args, Clone, Debug)]
-pub struct KernelBenchArgs {
+#[derive(Clone, Debug)]
+pub struct KernelBenchOptions {
     /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
     pub meshes: Vec<PathBuf>,
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Timed repetitions of each kernel (after one warm-up).
-    #[arg(long, default_value_t = 30)]
     pub repeat: usize,
     /// Work-group size.
-    #[arg(long, default_value_t = 64)]
     pub work_group: usize,
     /// Also time each mesh midpoint-subdivided 1..=N times (437k → 1.75M → 7M vertices),
     /// made in memory so big meshes need not be shipped.
-    #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
     /// Print JSON records instead of the table.
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -91,6 +90,8 @@ pub struct KernelRecord {
 pub fn copy_bandwidth(ctx: &ClContext, bytes: usize, repeat: usize) -> Result<f64, ComputeError> {
     let words = bytes / 4;
     let flags = MemFlags::new().read_write();
+    // SAFETY: no host pointer is passed (`None`), so the buffers own their storage; `words`
+    // u32s of `ctx.context`, used only on its queue while `a` and `b` live.
     let (a, b) = unsafe {
         (
             core::create_buffer::<_, u32>(&ctx.context, flags, words, None)?,
@@ -134,41 +135,41 @@ pub fn copy_bandwidth(ctx: &ClContext, bytes: usize, repeat: usize) -> Result<f6
 pub fn time_mesh(
     ctx: &ClContext,
     mesh: &Mesh,
-    args: &KernelBenchArgs,
+    args: &KernelBenchOptions,
     copy_gbps: f64,
 ) -> Result<KernelRecord, ComputeError> {
     let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut s = Smoother::new(
+    let mut s = Chain::new(
         ctx,
-        &mesh.positions,
-        mesh.centre(),
-        &topo,
-        &mesh.triangles,
-        args.precision,
-        args.weights,
-        NormalWeighting::Area,
+        MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology: &topo,
+            pinned: None,
+        },
+        ChainConfig {
+            precision: args.precision,
+            weights: args.weights,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy {
+                work_group: args.work_group,
+                ..Strategy::of(crate::params::Layout::Csr)
+            },
+        },
     )?;
-    s.work_group = args.work_group;
-    let method = Method::Taubin {
-        lambda: 0.5,
-        mu: -0.53,
-    };
+    let method = Method::DEFAULT;
     s.iterate(method, 1)?;
     s.recompute_normals()?;
     s.finish()?;
-    s.timings.clear();
+    s.clear_timings();
     for _ in 0..args.repeat {
         s.iterate(method, 1)?;
         s.recompute_normals()?;
         s.finish()?;
     }
-    let t = &s.timings;
-    let normals: Vec<f64> = t
-        .face_normals_ms
-        .iter()
-        .zip(&t.vertex_normals_ms)
-        .map(|(a, b)| a + b)
-        .collect();
+    let t = s.timings();
+    let normals = t.normals_ms();
     let bytes = kernel_bytes(
         args.precision,
         mesh.positions.len() as u64,
@@ -200,7 +201,7 @@ pub fn time_mesh(
 }
 
 /// `pbrcl bench kernels`.
-pub fn kernels(args: &KernelBenchArgs) -> anyhow::Result<()> {
+pub fn kernels(args: &KernelBenchOptions) -> anyhow::Result<()> {
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
             "the kernel benchmark needs an OpenCL device\n  fix: use --device auto, gpu or pocl"

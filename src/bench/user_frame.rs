@@ -12,7 +12,7 @@ use anyhow::anyhow;
 use glow::HasContext;
 use serde::Serialize;
 
-use super::frame::{scene_with, FrameArgs, Timer};
+use super::frame::{scene_with, FrameOptions, Timer};
 use super::record::Stat;
 use crate::compute::user::{parse_param, Clock, UserKernelSpec, DEFAULT_MAX_MS};
 use crate::engine::components::{ComputeRequest, UserCompute};
@@ -57,7 +57,7 @@ pub fn specs(kernels: &[PathBuf], params: &[String]) -> anyhow::Result<Vec<UserK
 }
 
 /// Runs the phase: `args.warmup` untimed frames, then `args.frames` timed ones.
-pub fn run(args: &FrameArgs, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> {
+pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> {
     let request = ComputeRequest {
         specs: specs(&args.kernel, &args.kernel_params)?,
         ..Default::default()

@@ -61,10 +61,34 @@ pub struct GpuMesh {
     pub field: crate::render::legend::FieldSlot,
 }
 
+/// Why a mesh could not be uploaded or its buffers changed: the sizes that disagree, or
+/// the GL object the driver would not create.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuMeshError {
+    #[error("{normals} normals for {positions} positions")]
+    NormalCount { normals: usize, positions: usize },
+    #[error("a permutation of {len} vertices for {welded} welded positions")]
+    PermutationLength { len: usize, welded: usize },
+    #[error("{given} indices for an element buffer of {count}")]
+    IndexCount { given: usize, count: usize },
+    #[error("index {index} past the {vertices} vertices")]
+    IndexRange { index: u32, vertices: usize },
+    /// glow's message.
+    #[error("{0}")]
+    Gl(String),
+}
+
+impl From<String> for GpuMeshError {
+    /// glow's `create_*` calls fail with a `String`.
+    fn from(message: String) -> Self {
+        GpuMeshError::Gl(message)
+    }
+}
+
 impl GpuMesh {
     /// Builds render vertices, area-weighted vertex normals (the float64 reference), tangents
     /// from the UVs, and uploads all of it.
-    pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, String> {
+    pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, GpuMeshError> {
         let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
         let normals = reference::vertex_normals(
             &mesh.positions,
@@ -80,13 +104,12 @@ impl GpuMesh {
         gl: &glow::Context,
         mesh: &Mesh,
         normals: &[[f64; 3]],
-    ) -> Result<GpuMesh, String> {
+    ) -> Result<GpuMesh, GpuMeshError> {
         if normals.len() != mesh.positions.len() {
-            return Err(format!(
-                "{} normals for {} positions",
-                normals.len(),
-                mesh.positions.len()
-            ));
+            return Err(GpuMeshError::NormalCount {
+                normals: normals.len(),
+                positions: mesh.positions.len(),
+            });
         }
         let rv = RenderVertices::build(mesh);
         let centre = DVec3::from(mesh.centre());
@@ -121,19 +144,20 @@ impl GpuMesh {
         unsafe {
             let vao = gl.create_vertex_array()?;
             gl.bind_vertex_array(Some(vao));
-            let position_vbo = array_buffer(gl, bytes_of(&positions), glow::DYNAMIC_DRAW)?;
+            let position_vbo =
+                array_buffer(gl, bytemuck::cast_slice(&positions), glow::DYNAMIC_DRAW)?;
             attribute(gl, 0, 4);
-            let normal_vbo = array_buffer(gl, bytes_of(&normals4), glow::DYNAMIC_DRAW)?;
+            let normal_vbo = array_buffer(gl, bytemuck::cast_slice(&normals4), glow::DYNAMIC_DRAW)?;
             attribute(gl, 1, 4);
-            let uv_vbo = array_buffer(gl, bytes_of(&uvs), glow::STATIC_DRAW)?;
+            let uv_vbo = array_buffer(gl, bytemuck::cast_slice(&uvs), glow::STATIC_DRAW)?;
             attribute(gl, 2, 2);
-            let tangent_vbo = array_buffer(gl, bytes_of(&tangents), glow::STATIC_DRAW)?;
+            let tangent_vbo = array_buffer(gl, bytemuck::cast_slice(&tangents), glow::STATIC_DRAW)?;
             attribute(gl, 3, 4);
             let index_buffer = gl.create_buffer()?;
             gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
             gl.buffer_data_u8_slice(
                 glow::ELEMENT_ARRAY_BUFFER,
-                bytes_of(&indices),
+                bytemuck::cast_slice(&indices),
                 glow::STATIC_DRAW,
             );
             gl.bind_vertex_array(None);
@@ -167,13 +191,13 @@ impl GpuMesh {
         &mut self,
         gl: &glow::Context,
         perm: &Permutation,
-    ) -> Result<(), String> {
+    ) -> Result<(), GpuMeshError> {
         let n = self.welded_count;
         if perm.len() != n {
-            return Err(format!(
-                "a permutation of {} vertices for {n} welded positions",
-                perm.len()
-            ));
+            return Err(GpuMeshError::PermutationLength {
+                len: perm.len(),
+                welded: n,
+            });
         }
         // Slot k < n takes slot new_to_old[k]; seam copies stay.
         let source = |k: usize| {
@@ -223,7 +247,7 @@ impl GpuMesh {
             // Same triangles; the cache order's restarts follow the new (RCM) numbering, so
             // the draw also walks the vertex buffers in order (fetch locality).
             cache_order(&mut new, self.vertex_count);
-            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&new));
+            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytemuck::cast_slice(&new));
             gl.bind_vertex_array(None);
         }
         for (k, p) in self.position_of.iter_mut().enumerate() {
@@ -262,13 +286,12 @@ impl GpuMesh {
         &mut self,
         gl: &glow::Context,
         indices: &[u32],
-    ) -> Result<(), String> {
+    ) -> Result<(), GpuMeshError> {
         if indices.len() != self.index_count {
-            return Err(format!(
-                "{} indices for an element buffer of {}",
-                indices.len(),
-                self.index_count
-            ));
+            return Err(GpuMeshError::IndexCount {
+                given: indices.len(),
+                count: self.index_count,
+            });
         }
         let mut slot_of = vec![0u32; self.vertex_count];
         for r in 0..self.vertex_count {
@@ -278,13 +301,22 @@ impl GpuMesh {
         for &i in indices {
             match slot_of.get(i as usize) {
                 Some(&s) => mapped.push(s),
-                None => return Err(format!("index {i} past the {} vertices", self.vertex_count)),
+                None => {
+                    return Err(GpuMeshError::IndexRange {
+                        index: i,
+                        vertices: self.vertex_count,
+                    })
+                }
             }
         }
         // SAFETY: same size as the element buffer; reached through the VAO.
         unsafe {
             gl.bind_vertex_array(Some(self.vao));
-            gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytes_of(&mapped));
+            gl.buffer_sub_data_u8_slice(
+                glow::ELEMENT_ARRAY_BUFFER,
+                0,
+                bytemuck::cast_slice(&mapped),
+            );
             gl.bind_vertex_array(None);
         }
         Ok(())
@@ -478,7 +510,7 @@ fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4
         gl.buffer_sub_data_u8_slice(
             glow::ARRAY_BUFFER,
             (first * VEC4_BYTES) as i32,
-            bytes_of(data),
+            bytemuck::cast_slice(data),
         );
         gl.bind_buffer(glow::ARRAY_BUFFER, None);
     }
@@ -604,16 +636,11 @@ impl OrderStats {
     }
 }
 
-fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
-    // SAFETY: T is plain f32/u32 data without padding; u8 has alignment 1.
-    unsafe { std::slice::from_raw_parts(v.as_ptr().cast(), std::mem::size_of_val(v)) }
-}
-
 unsafe fn array_buffer(
     gl: &glow::Context,
     data: &[u8],
     usage: u32,
-) -> Result<glow::Buffer, String> {
+) -> Result<glow::Buffer, GpuMeshError> {
     let b = gl.create_buffer()?;
     gl.bind_buffer(glow::ARRAY_BUFFER, Some(b));
     gl.buffer_data_u8_slice(glow::ARRAY_BUFFER, data, usage);

@@ -21,19 +21,21 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
 use ocl::core::{
-    self, ArgVal, CommandQueue, Event, Kernel, KernelArgAddressQualifier, KernelArgInfo,
-    KernelArgInfoResult, Mem, MemFlags, ProfilingInfo, Program,
+    self, ArgVal, Event, Kernel, KernelArgAddressQualifier, KernelArgInfo, KernelArgInfoResult,
+    Mem, MemFlags, Program,
 };
 
-use crate::compute::smoother::{ClContext, KERNEL_SOURCES};
+use crate::compute::{Chain, ClContext, ComputeError};
+use crate::mesh::Topology;
 use abi::{Access, ParamType, Slot};
 
 /// The header users `#include`; the host inlines it (the binary carries no kernels folder).
 pub const HEADER: &str = include_str!("../../../kernels/pbrcl_user.h");
 /// The host's helper kernels (scan, pack).
 const SUPPORT: &str = include_str!("../../../kernels/user_support.cl");
-/// Work-group size of `pbrcl_scan` (its `reqd_work_group_size`).
-const SCAN_GROUP: usize = 64;
+/// Work-group size of `pbrcl_scan` (its `reqd_work_group_size`): the chain's, which it
+/// launches every client kernel with.
+const SCAN_GROUP: usize = crate::compute::chain::WORK_GROUP;
 /// The default `max_ms`: a kernel slower than this a frame is stopped.
 pub const DEFAULT_MAX_MS: f64 = 1000.0;
 /// A frame still running after this many times its kernels' `max_ms` (+ 1 s) is hung.
@@ -162,6 +164,8 @@ pub enum UserKernelError {
     },
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] core::Error),
+    #[error("{0}")]
+    Compute(#[from] ComputeError),
 }
 
 /// See [`UserKernelError::Signature`].
@@ -584,17 +588,15 @@ fn set_param(
     }
 }
 
-/// The mesh the stages run on, welded, in the shared buffers' order.
+/// The mesh the stages run on, welded, in the chain's (= the shared buffers') order.
 pub struct StageMesh<'a> {
     /// Welded positions (xyz, w) as the buffers hold them: the rest state.
     pub positions: &'a [[f32; 4]],
     /// Welded normals as the buffers hold them.
     pub normals: &'a [[f32; 4]],
     pub triangles: &'a [[u32; 3]],
-    /// The welded position of each render vertex (seam copies after the welded ones).
-    pub position_of: &'a [u32],
-    /// Bounding-box diagonal, for the normals kernel's degenerate-face threshold.
-    pub diagonal: f64,
+    /// The full 1-ring and vertex→face CSRs of `triangles`.
+    pub topology: &'a Topology,
 }
 
 /// The clock a frame runs at.
@@ -657,10 +659,13 @@ impl FrameReport {
 /// One stage: the program that runs and whether it was stopped.
 struct Stage {
     program: UserProgram,
+    /// The entry's name for the chain's profile (interned: `Stage::External` is `'static`).
+    profile_name: &'static str,
     stopped: Option<StageFailure>,
 }
 
-/// Buffers the host makes for the ABI names in use (and for its own checks).
+/// Buffers the host makes for the ABI names in use (and for its own checks); the CSRs and
+/// faces are the chain's.
 #[derive(Default)]
 struct Owned {
     field: Option<Mem>,
@@ -669,71 +674,79 @@ struct Owned {
     field_prev: Option<Mem>,
     rest_positions: Option<Mem>,
     rest_normals: Option<Mem>,
-    ring_offsets: Option<Mem>,
-    ring_neighbours: Option<Mem>,
-    vf_offsets: Option<Mem>,
-    vf_faces: Option<Mem>,
-    faces: Option<Mem>,
-    face_normals: Option<Mem>,
-    seam_source: Option<Mem>,
     scan_range: Vec<Mem>,
     scan_bad: Vec<Mem>,
 }
 
-/// The helper kernels: normals (kernels/normals.cl), seams, scan, pack.
+/// The host's helper kernels (kernels/user_support.cl).
 struct Support {
     _program: Program,
-    face_normals: Kernel,
-    vertex_normals: Kernel,
-    gather_seams: Kernel,
     scan: Kernel,
     pack: Kernel,
+    copy4: Kernel,
+    copy1: Kernel,
 }
 
-/// The user kernels of one mesh, run in order; see the module docs.
+/// Names of the helper launches in the chain's profile ([`Timings::external_ms`]).
+const SNAPSHOT: &str = "pbrcl_snapshot";
+const SCAN: &str = "pbrcl_scan";
+const RESTORE: &str = "pbrcl_restore";
+const PACK: &str = "pbrcl_pack_field";
+
+/// The user kernels of one mesh, run in order as stages of its [`Chain`]; see the module
+/// docs.
 pub struct UserStages {
     stages: Vec<Stage>,
     owned: Owned,
     support: Support,
-    /// Host copies the device buffers are made from on demand.
+    /// Host copies the rest buffers are made from on demand.
     rest_positions: Vec<[f32; 4]>,
     rest_normals: Vec<[f32; 4]>,
+    topology: Topology,
     triangles: Vec<[u32; 3]>,
-    topology: crate::mesh::Topology,
-    seams: Vec<u32>,
     welded: usize,
-    min_cross: f32,
     /// The last good frame's field range (kept through a rolled-back frame).
     last_range: Option<[f32; 2]>,
 }
 
 impl UserStages {
-    /// Builds every kernel of `specs` (the first failure is returned, nothing runs) and the
-    /// buffers they name.
+    /// Builds every kernel of `specs` on `chain`'s context (the first failure is returned,
+    /// nothing runs). `chain` must keep its vertices in `mesh`'s order (csr layout, or a
+    /// shared chain).
     pub fn new(
-        cl: &ClContext,
+        chain: &Chain,
         mesh: &StageMesh,
         specs: &[UserKernelSpec],
     ) -> Result<UserStages, UserKernelError> {
         let welded = mesh.positions.len();
-        let support = build_support(cl)?;
-        let seams: Vec<u32> = mesh.position_of.get(welded..).unwrap_or_default().to_vec();
+        if chain.vertex_count() != welded || chain.face_count() != mesh.triangles.len() {
+            return Err(UserKernelError::Entry {
+                path: "(mesh)".into(),
+                problem: format!(
+                    "the chain has {} vertices and {} faces, the mesh {welded} and {}",
+                    chain.vertex_count(),
+                    chain.face_count(),
+                    mesh.triangles.len()
+                ),
+                fix: "make the stages from the mesh the chain was made from".into(),
+            });
+        }
+        let cl = chain.cl();
         let mut s = UserStages {
             stages: Vec::new(),
             owned: Owned::default(),
-            support,
+            support: build_support(cl)?,
             rest_positions: mesh.positions.to_vec(),
             rest_normals: mesh.normals.to_vec(),
+            topology: mesh.topology.clone(),
             triangles: mesh.triangles.to_vec(),
-            topology: crate::mesh::Topology::build(welded, mesh.triangles),
-            seams,
             welded,
-            min_cross: crate::mesh::reference::min_cross(mesh.diagonal) as f32,
             last_range: None,
         };
         for spec in specs {
             let program = UserProgram::build(cl, spec)?;
             s.stages.push(Stage {
+                profile_name: intern(&program.entry),
                 program,
                 stopped: None,
             });
@@ -773,6 +786,7 @@ impl UserStages {
         let spec = self.stages[k].program.spec.clone();
         let program = UserProgram::build(cl, &spec)?;
         self.stages[k] = Stage {
+            profile_name: intern(&program.entry),
             program,
             stopped: None,
         };
@@ -789,102 +803,81 @@ impl UserStages {
             .collect()
     }
 
-    /// Device bytes the stages allocated beyond the shared buffers.
+    /// Device bytes the stages allocated beyond the chain's buffers.
     pub fn device_bytes(&self) -> u64 {
         let o = &self.owned;
-        let mut total = 0u64;
-        for m in [
+        [
             &o.field,
             &o.positions_prev,
             &o.normals_prev,
             &o.field_prev,
             &o.rest_positions,
             &o.rest_normals,
-            &o.ring_offsets,
-            &o.ring_neighbours,
-            &o.vf_offsets,
-            &o.vf_faces,
-            &o.faces,
-            &o.face_normals,
-            &o.seam_source,
         ]
         .into_iter()
         .flatten()
         .chain(o.scan_range.iter())
         .chain(o.scan_bad.iter())
-        {
-            if let Ok(core::MemInfoResult::Size(s)) =
-                core::get_mem_object_info(m, core::MemInfo::Size)
-            {
-                total += s as u64;
-            }
-        }
-        total
+        .map(crate::compute::buffers::mem_size)
+        .sum()
     }
 
-    /// Runs one frame on `positions`/`normals` (the shared buffers, acquired by the caller)
-    /// after `wait`; blocks until done (the scan decides before GL may see anything).
+    /// Runs one frame on `chain`'s current positions and normals (on a shared chain, the GL
+    /// buffers; the caller has acquired them and made the chain wait for the acquire), as
+    /// stages of the chain: snapshot → each kernel (→ the chain's normals) → scan, then,
+    /// once they are done, a rollback if a scan found NaN/Inf, the field packed into
+    /// `normals.w` and the chain's publish (seams). Returns with the queue finished; the
+    /// chain's timings hold every launch (`Timings::external_ms` by name).
     pub fn run_frame(
         &mut self,
-        cl: &ClContext,
-        positions: &Mem,
-        normals: &Mem,
-        wait: Option<&Event>,
+        chain: &mut Chain,
         clock: Clock,
     ) -> Result<FrameReport, UserKernelError> {
-        let q = &cl.queue;
         let mut report = FrameReport::default();
         let running: Vec<usize> = (0..self.stages.len())
             .filter(|&k| self.stages[k].stopped.is_none())
             .collect();
-        if let Some(e) = wait {
-            core::wait_for_event(e)?;
-        }
+        chain.clear_timings();
         if running.is_empty() {
+            chain.finish()?;
+            report.field_range = self.owned.field.as_ref().and(self.last_range);
             return Ok(report);
         }
-        self.ensure_buffers(cl, &running)?;
+        self.ensure_buffers(chain, &running)?;
         let n = self.welded;
-        let mut support: Vec<Event> = Vec::new();
-        // Snapshot: the _prev buffers, also what a bad write restores.
-        self.snapshot(q, positions, normals, &mut support)?;
-        let mut launches: Vec<(usize, Event)> = Vec::new();
-        for (slot_k, &k) in running.iter().enumerate() {
-            self.bind_frame(k, positions, normals, clock)?;
-            let mut ev = Event::null();
-            // SAFETY: every argument was set (bind_frame) to a live buffer of the sizes the
-            // ABI promises (welded vertices, faces); global size = welded vertices.
-            unsafe {
-                core::enqueue_kernel(
-                    q,
-                    &self.stages[k].program.kernel,
-                    1,
-                    None,
-                    &[n.max(1), 1, 1],
-                    None,
-                    None::<&Event>,
-                    Some(&mut ev),
-                )?;
+        self.snapshot(chain)?;
+        for (slot, &k) in running.iter().enumerate() {
+            self.bind_frame(k, chain, clock)?;
+            let st = &self.stages[k];
+            chain.enqueue_external(st.profile_name, &st.program.kernel, n)?;
+            if st.program.spec.normals_after {
+                chain.recompute_normals()?;
             }
-            launches.push((k, ev));
-            if self.stages[k].program.spec.normals_after {
-                self.normals(q, positions, normals, &mut support)?;
-            }
-            self.scan(q, slot_k, positions, normals, &mut support)?;
+            self.scan(chain, slot)?;
         }
-        self.wait_or_hang(q, &launches, support.last(), clock)?;
+        self.wait_or_hang(chain, &running, clock)?;
+        // The user launches' times, in launch order (the helpers have their own names).
+        let user_ms: Vec<f64> = chain
+            .timings()
+            .external_ms
+            .iter()
+            .filter(|(name, _)| ![SNAPSHOT, SCAN, RESTORE, PACK].contains(name))
+            .map(|(_, ms)| *ms)
+            .collect();
         // The first stage whose scan found a bad value: roll the frame back, stop it.
         let groups = n.div_ceil(SCAN_GROUP).max(1);
+        let q = &chain.cl().queue;
         let mut rolled_back = false;
         let mut last_range = None;
-        for (slot_k, &(k, _)) in launches.iter().enumerate() {
+        for (slot, &k) in running.iter().enumerate() {
             let mut bad = vec![0u32; groups];
             let mut range = vec![0f32; 2 * groups];
-            // SAFETY: blocking reads of buffers of exactly `groups` elements.
+            // SAFETY: blocking reads of buffers of exactly `groups` u32 / float2 elements,
+            // after the queue finished.
             unsafe {
                 core::enqueue_read_buffer(
                     q,
-                    &self.owned.scan_bad[slot_k],
+                    &self.owned.scan_bad[slot],
                     true,
                     0,
                     &mut bad,
@@ -893,7 +886,7 @@ impl UserStages {
                 )?;
                 core::enqueue_read_buffer(
                     q,
-                    &self.owned.scan_range[slot_k],
+                    &self.owned.scan_range[slot],
                     true,
                     0,
                     &mut range,
@@ -930,11 +923,10 @@ impl UserStages {
                 .fold(f32::NEG_INFINITY, |a, &x| a.max(x));
             last_range = (lo <= hi).then_some([lo, hi]);
         }
-        for (k, ev) in &launches {
-            let ms = event_ms(ev)?;
-            let p = &self.stages[*k].program;
+        for (&k, &ms) in running.iter().zip(&user_ms) {
+            let p = &self.stages[k].program;
             report.kernel_ms.push((p.entry.clone(), ms));
-            if ms > p.spec.max_ms && self.stages[*k].stopped.is_none() {
+            if ms > p.spec.max_ms && self.stages[k].stopped.is_none() {
                 let message = format!(
                     "{}: kernel {} took {ms:.1} ms, more than max_ms = {} (frame {}); it was stopped, its last frame kept\n  fix: do less a frame, or raise max_ms in its [[actor.compute]] table",
                     p.spec.path.display(),
@@ -943,66 +935,63 @@ impl UserStages {
                     clock.frame
                 );
                 let f = StageFailure {
-                    stage: *k,
+                    stage: k,
                     why: Stopped::TooSlow {
                         ms,
                         max_ms: p.spec.max_ms,
                     },
                     message,
                 };
-                self.stages[*k].stopped = Some(f.clone());
+                self.stages[k].stopped = Some(f.clone());
                 report.failures.push(f);
             }
         }
+        let before = total_ms(chain.timings()) - user_ms.iter().sum::<f64>();
+        chain.clear_timings();
         if rolled_back {
-            self.restore(q, positions, normals, &mut support)?;
+            self.restore(chain)?;
         } else if self.owned.field.is_some() {
             self.last_range = last_range;
         }
-        report.field_range = if self.owned.field.is_some() {
-            self.last_range
-        } else {
-            None
-        };
-        self.publish(q, positions, normals, &mut support)?;
-        core::finish(q)?;
-        for e in &support {
-            report.support_ms += event_ms(e)?;
-        }
+        report.field_range = self.owned.field.as_ref().and(self.last_range);
+        self.publish(chain)?;
+        chain.finish()?;
+        report.support_ms = before + total_ms(chain.timings());
         Ok(report)
     }
 
     /// Waits for the frame; a frame still running after [`HANG_FACTOR`] × the kernels'
-    /// `max_ms` (+ 1 s) is an error naming the kernel still running: OpenCL cannot stop a
-    /// launched kernel, so the caller can only give up (the CLI exits).
+    /// `max_ms` (+ 1 s) is an error naming the kernel: OpenCL cannot stop a launched
+    /// kernel, so the caller can only give up (the CLI exits). Then the chain's finish.
     fn wait_or_hang(
         &self,
-        q: &CommandQueue,
-        launches: &[(usize, Event)],
-        last: Option<&Event>,
+        chain: &mut Chain,
+        running: &[usize],
         clock: Clock,
     ) -> Result<(), UserKernelError> {
-        core::flush(q)?;
-        let budget_ms: f64 = launches
+        core::flush(&chain.cl().queue)?;
+        let budget_ms: f64 = running
             .iter()
-            .map(|(k, _)| self.stages[*k].program.spec.max_ms)
+            .map(|&k| self.stages[k].program.spec.max_ms)
             .sum::<f64>()
             * HANG_FACTOR
             + 1000.0;
         let start = std::time::Instant::now();
         let mut pause = std::time::Duration::from_micros(20);
-        if let Some(last) = last {
-            while !core::event_is_complete(last)? {
+        if let Some(last) = chain.last_event().cloned() {
+            while !core::event_is_complete(&last)? {
                 if start.elapsed().as_secs_f64() * 1e3 > budget_ms {
-                    let running = launches
+                    // The chain's profile does not say which launch is running: the first
+                    // stage, unless it is alone (the message names the file to look at).
+                    let k = running[0];
+                    let p = &self.stages[k].program;
+                    let names: Vec<&str> = running
                         .iter()
-                        .find(|(_, e)| !core::event_is_complete(e).unwrap_or(true))
-                        .map(|(k, _)| *k)
-                        .unwrap_or(launches[0].0);
-                    let p = &self.stages[running].program;
+                        .map(|&k| self.stages[k].program.entry.as_str())
+                        .collect();
                     return Err(UserKernelError::Hung {
                         path: p.spec.path.display().to_string(),
-                        entry: p.entry.clone(),
+                        entry: names.join(" → "),
                         seconds: start.elapsed().as_secs_f64(),
                         frame: clock.frame,
                     });
@@ -1011,12 +1000,17 @@ impl UserStages {
                 pause = (pause * 2).min(std::time::Duration::from_millis(10));
             }
         }
-        core::finish(q)?;
+        chain.finish()?;
         Ok(())
     }
 
-    /// Makes the buffers the running stages name, and the snapshots their writes need.
-    fn ensure_buffers(&mut self, cl: &ClContext, running: &[usize]) -> Result<(), UserKernelError> {
+    /// Makes the buffers the running stages name, the snapshots their writes need, and
+    /// the chain's CSRs where a kernel names them.
+    fn ensure_buffers(
+        &mut self,
+        chain: &mut Chain,
+        running: &[usize],
+    ) -> Result<(), UserKernelError> {
         let n = self.welded;
         let mut need = std::collections::HashSet::new();
         let mut normals_after = false;
@@ -1038,75 +1032,59 @@ impl UserStages {
             need.insert(Slot::Field);
         }
         if normals_after {
-            need.extend([
-                Slot::NormalsPrev,
-                Slot::Faces,
-                Slot::VfOffsets,
-                Slot::VfFaces,
-            ]);
+            need.insert(Slot::NormalsPrev);
         }
-        let ctx = &cl.context;
+        let csr_named = [
+            Slot::RingOffsets,
+            Slot::RingNeighbours,
+            Slot::VfOffsets,
+            Slot::VfFaces,
+            Slot::Faces,
+        ]
+        .iter()
+        .any(|s| need.contains(s));
+        if csr_named {
+            chain.upload_topology(&self.topology, &self.triangles)?;
+        }
+        let ctx = &chain.cl().context;
         let o = &mut self.owned;
-        let t = &self.topology;
         let rw = core::MEM_READ_WRITE;
-        let ro = core::MEM_READ_ONLY | core::MEM_COPY_HOST_PTR;
+        let ro = MemFlags::new().read_only();
         let flat4 = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-        let tris: Vec<u32> = self.triangles.iter().flatten().copied().collect();
-        let make =
-            |flags: MemFlags, len: usize, data: Option<&[f32]>| -> Result<Mem, core::Error> {
-                // SAFETY: `data`, when given, holds `len` elements; len ≥ 1.
-                unsafe { core::create_buffer(ctx, flags, len.max(1), data) }
-            };
-        let make_u = |d: &[u32]| -> Result<Mem, core::Error> {
-            let one = [0u32];
-            let d = if d.is_empty() { &one[..] } else { d };
-            // SAFETY: copies `d`, at least one element.
-            unsafe { core::create_buffer(ctx, ro, d.len(), Some(d)) }
+        let empty = |len: usize| -> Result<Mem, UserKernelError> {
+            // SAFETY: no host pointer; `len` ≥ 1 floats.
+            Ok(unsafe { core::create_buffer::<_, f32>(ctx, rw, len.max(1), None)? })
         };
         if need.contains(&Slot::Field) && o.field.is_none() {
-            let zeros = vec![0f32; n.max(1)];
-            o.field = Some(make(rw | core::MEM_COPY_HOST_PTR, n, Some(&zeros))?);
+            o.field = Some(crate::compute::buffers::upload(ctx, rw, &vec![0f32; n])?);
         }
         if need.contains(&Slot::FieldPrev) && o.field_prev.is_none() {
-            o.field_prev = Some(make(rw, n, None)?);
+            o.field_prev = Some(empty(n)?);
         }
         if need.contains(&Slot::PositionsPrev) && o.positions_prev.is_none() {
-            o.positions_prev = Some(make(rw, 4 * n, None)?);
+            o.positions_prev = Some(empty(4 * n)?);
         }
         if need.contains(&Slot::NormalsPrev) && o.normals_prev.is_none() {
-            o.normals_prev = Some(make(rw, 4 * n, None)?);
+            o.normals_prev = Some(empty(4 * n)?);
         }
         if need.contains(&Slot::RestPositions) && o.rest_positions.is_none() {
-            o.rest_positions = Some(make(ro, 4 * n, Some(&flat4(&self.rest_positions)))?);
+            o.rest_positions = Some(crate::compute::buffers::upload(
+                ctx,
+                ro,
+                &flat4(&self.rest_positions),
+            )?);
         }
         if need.contains(&Slot::RestNormals) && o.rest_normals.is_none() {
-            o.rest_normals = Some(make(ro, 4 * n, Some(&flat4(&self.rest_normals)))?);
-        }
-        if need.contains(&Slot::RingOffsets) && o.ring_offsets.is_none() {
-            o.ring_offsets = Some(make_u(&t.neighbour_offsets)?);
-        }
-        if need.contains(&Slot::RingNeighbours) && o.ring_neighbours.is_none() {
-            o.ring_neighbours = Some(make_u(&t.neighbours)?);
-        }
-        if need.contains(&Slot::VfOffsets) && o.vf_offsets.is_none() {
-            o.vf_offsets = Some(make_u(&t.face_offsets)?);
-        }
-        if need.contains(&Slot::VfFaces) && o.vf_faces.is_none() {
-            o.vf_faces = Some(make_u(&t.faces)?);
-        }
-        if need.contains(&Slot::Faces) && o.faces.is_none() {
-            o.faces = Some(make_u(&tris)?);
-        }
-        if normals_after && o.face_normals.is_none() {
-            o.face_normals = Some(make(rw, 4 * self.triangles.len(), None)?);
-        }
-        if !self.seams.is_empty() && o.seam_source.is_none() {
-            o.seam_source = Some(make_u(&self.seams)?);
+            o.rest_normals = Some(crate::compute::buffers::upload(
+                ctx,
+                ro,
+                &flat4(&self.rest_normals),
+            )?);
         }
         let groups = n.div_ceil(SCAN_GROUP).max(1);
         while o.scan_range.len() < running.len() {
-            o.scan_range.push(make(rw, 2 * groups, None)?);
-            // SAFETY: no host data; `groups` u32s.
+            o.scan_range.push(empty(2 * groups)?);
+            // SAFETY: no host pointer; `groups` u32s.
             o.scan_bad
                 .push(unsafe { core::create_buffer::<_, u32>(ctx, rw, groups, None)? });
         }
@@ -1114,289 +1092,193 @@ impl UserStages {
     }
 
     /// Sets stage `k`'s ABI arguments for this frame.
-    fn bind_frame(
-        &self,
-        k: usize,
-        positions: &Mem,
-        normals: &Mem,
-        clock: Clock,
-    ) -> Result<(), UserKernelError> {
+    fn bind_frame(&self, k: usize, chain: &Chain, clock: Clock) -> Result<(), UserKernelError> {
         let o = &self.owned;
         let p = &self.stages[k].program;
+        let t = chain.topology();
+        let csr = t.csr();
+        let missing = |what: &'static str| {
+            UserKernelError::Cl(core::Error::from(format!(
+                "the chain has no {what} (upload_topology)"
+            )))
+        };
         for (index, _, b) in &p.args {
             let Binding::Abi { slot, .. } = b else {
                 continue;
             };
             let kernel = &p.kernel;
-            let mem = |m: &Option<Mem>| -> Result<(), core::Error> {
-                let m = m.as_ref().expect("ensure_buffers made every named buffer");
-                core::set_kernel_arg(kernel, *index, ArgVal::mem(m))
+            let set_mem = |m: Option<&Mem>, what: &'static str| -> Result<(), UserKernelError> {
+                let m = m.ok_or_else(|| missing(what))?;
+                core::set_kernel_arg(kernel, *index, ArgVal::mem(m))?;
+                Ok(())
+            };
+            let set = |v: ArgVal| -> Result<(), UserKernelError> {
+                core::set_kernel_arg(kernel, *index, v)?;
+                Ok(())
             };
             match slot {
-                Slot::Positions => core::set_kernel_arg(kernel, *index, ArgVal::mem(positions))?,
-                Slot::Normals => core::set_kernel_arg(kernel, *index, ArgVal::mem(normals))?,
-                Slot::Field => mem(&o.field)?,
-                Slot::PositionsPrev => mem(&o.positions_prev)?,
-                Slot::NormalsPrev => mem(&o.normals_prev)?,
-                Slot::FieldPrev => mem(&o.field_prev)?,
-                Slot::RestPositions => mem(&o.rest_positions)?,
-                Slot::RestNormals => mem(&o.rest_normals)?,
-                Slot::RingOffsets => mem(&o.ring_offsets)?,
-                Slot::RingNeighbours => mem(&o.ring_neighbours)?,
-                Slot::VfOffsets => mem(&o.vf_offsets)?,
-                Slot::VfFaces => mem(&o.vf_faces)?,
-                Slot::Faces => mem(&o.faces)?,
-                Slot::VertexCount => {
-                    core::set_kernel_arg(kernel, *index, ArgVal::scalar(&(self.welded as u32)))?
-                }
-                Slot::FaceCount => core::set_kernel_arg(
-                    kernel,
-                    *index,
-                    ArgVal::scalar(&(self.triangles.len() as u32)),
-                )?,
-                Slot::Frame => core::set_kernel_arg(kernel, *index, ArgVal::scalar(&clock.frame))?,
-                Slot::Time => core::set_kernel_arg(kernel, *index, ArgVal::scalar(&clock.time))?,
-                Slot::Dt => core::set_kernel_arg(kernel, *index, ArgVal::scalar(&clock.dt))?,
+                Slot::Positions => set_mem(Some(chain.current_positions()), "positions")?,
+                Slot::Normals => set_mem(Some(chain.normals_buffer()), "normals")?,
+                Slot::Field => set_mem(o.field.as_ref(), "field")?,
+                Slot::PositionsPrev => set_mem(o.positions_prev.as_ref(), "positions_prev")?,
+                Slot::NormalsPrev => set_mem(o.normals_prev.as_ref(), "normals_prev")?,
+                Slot::FieldPrev => set_mem(o.field_prev.as_ref(), "field_prev")?,
+                Slot::RestPositions => set_mem(o.rest_positions.as_ref(), "rest_positions")?,
+                Slot::RestNormals => set_mem(o.rest_normals.as_ref(), "rest_normals")?,
+                Slot::RingOffsets => set_mem(csr.map(|c| c.0), "1-ring CSR")?,
+                Slot::RingNeighbours => set_mem(csr.map(|c| c.1), "1-ring CSR")?,
+                Slot::VfOffsets => set_mem(t.face_offsets.as_ref(), "vertex→face CSR")?,
+                Slot::VfFaces => set_mem(t.faces.as_ref(), "vertex→face CSR")?,
+                Slot::Faces => set_mem(t.triangles.as_ref(), "faces")?,
+                Slot::VertexCount => set(ArgVal::scalar(&(self.welded as u32)))?,
+                Slot::FaceCount => set(ArgVal::scalar(&(self.triangles.len() as u32)))?,
+                Slot::Frame => set(ArgVal::scalar(&clock.frame))?,
+                Slot::Time => set(ArgVal::scalar(&clock.time))?,
+                Slot::Dt => set(ArgVal::scalar(&clock.dt))?,
             }
         }
         Ok(())
     }
 
-    /// Copies the current state into the _prev buffers that exist.
-    fn snapshot(
+    /// Enqueues a copy of `len` words from `src` to `dst` as a chain stage named `name`.
+    fn copy(
         &self,
-        q: &CommandQueue,
-        positions: &Mem,
-        normals: &Mem,
-        evs: &mut Vec<Event>,
+        chain: &mut Chain,
+        name: &'static str,
+        src: &Mem,
+        dst: &Mem,
+        vec4: bool,
     ) -> Result<(), UserKernelError> {
-        let n = self.welded;
+        let k = if vec4 {
+            &self.support.copy4
+        } else {
+            &self.support.copy1
+        };
+        core::set_kernel_arg(k, 0, ArgVal::mem(src))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(dst))?;
+        core::set_kernel_arg(k, 2, ArgVal::scalar(&(self.welded as u32)))?;
+        chain.enqueue_external(name, k, self.welded)?;
+        Ok(())
+    }
+
+    /// Copies the current state into the _prev buffers that exist.
+    fn snapshot(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
         let o = &self.owned;
-        copy(q, positions, o.positions_prev.as_ref(), 4 * n, evs)?;
-        copy(q, normals, o.normals_prev.as_ref(), 4 * n, evs)?;
+        let (pos, nrm) = (
+            chain.current_positions().clone(),
+            chain.normals_buffer().clone(),
+        );
+        if let Some(p) = &o.positions_prev {
+            self.copy(chain, SNAPSHOT, &pos, p, true)?;
+        }
+        if let Some(p) = &o.normals_prev {
+            self.copy(chain, SNAPSHOT, &nrm, p, true)?;
+        }
         if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            copy(q, f, Some(fp), n, evs)?;
+            self.copy(chain, SNAPSHOT, f, fp, false)?;
         }
         Ok(())
     }
 
     /// Puts the snapshot back (a kernel wrote NaN/Inf).
-    fn restore(
-        &self,
-        q: &CommandQueue,
-        positions: &Mem,
-        normals: &Mem,
-        evs: &mut Vec<Event>,
-    ) -> Result<(), UserKernelError> {
-        let n = self.welded;
+    fn restore(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
         let o = &self.owned;
+        let (pos, nrm) = (
+            chain.current_positions().clone(),
+            chain.normals_buffer().clone(),
+        );
         if let Some(p) = &o.positions_prev {
-            copy(q, p, Some(positions), 4 * n, evs)?;
+            self.copy(chain, RESTORE, p, &pos, true)?;
         }
         if let Some(p) = &o.normals_prev {
-            copy(q, p, Some(normals), 4 * n, evs)?;
+            self.copy(chain, RESTORE, p, &nrm, true)?;
         }
         if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            copy(q, fp, Some(f), n, evs)?;
+            self.copy(chain, RESTORE, fp, f, false)?;
         }
         Ok(())
     }
 
-    /// Area-weighted vertex normals from the positions (kernels/normals.cl).
-    fn normals(
-        &self,
-        q: &CommandQueue,
-        positions: &Mem,
-        normals: &Mem,
-        evs: &mut Vec<Event>,
-    ) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let (Some(tris), Some(fnrm), Some(vo), Some(vf)) =
-            (&o.faces, &o.face_normals, &o.vf_offsets, &o.vf_faces)
-        else {
-            return Ok(());
-        };
-        let nf = self.triangles.len();
-        let s = &self.support;
-        core::set_kernel_arg(&s.face_normals, 0, ArgVal::mem(positions))?;
-        core::set_kernel_arg(&s.face_normals, 1, ArgVal::mem(tris))?;
-        core::set_kernel_arg(&s.face_normals, 2, ArgVal::mem(fnrm))?;
-        core::set_kernel_arg(&s.face_normals, 3, ArgVal::scalar(&(nf as u32)))?;
-        launch(q, &s.face_normals, nf, evs)?;
-        let k = &s.vertex_normals;
-        core::set_kernel_arg(k, 0, ArgVal::mem(fnrm))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(vo))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(vf))?;
-        core::set_kernel_arg(k, 3, ArgVal::mem(positions))?;
-        core::set_kernel_arg(k, 4, ArgVal::mem(tris))?;
-        core::set_kernel_arg(k, 5, ArgVal::mem(normals))?;
-        core::set_kernel_arg(k, 6, ArgVal::scalar(&(self.welded as u32)))?;
-        core::set_kernel_arg(k, 7, ArgVal::scalar(&0u32))?;
-        core::set_kernel_arg(k, 8, ArgVal::scalar(&self.min_cross))?;
-        launch(q, k, self.welded, evs)
-    }
-
-    /// Scan after a stage into its slot's buffers.
-    fn scan(
-        &self,
-        q: &CommandQueue,
-        slot: usize,
-        positions: &Mem,
-        normals: &Mem,
-        evs: &mut Vec<Event>,
-    ) -> Result<(), UserKernelError> {
+    /// The scan after a stage, into its slot's buffers.
+    fn scan(&self, chain: &mut Chain, slot: usize) -> Result<(), UserKernelError> {
         let o = &self.owned;
         let k = &self.support.scan;
+        let pos = chain.current_positions().clone();
         let field = o.field.as_ref();
-        core::set_kernel_arg(k, 0, ArgVal::mem(positions))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(normals))?;
+        core::set_kernel_arg(k, 0, ArgVal::mem(&pos))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(chain.normals_buffer()))?;
         // Without a field any buffer stands in; has_field = 0 keeps it unread.
-        core::set_kernel_arg(k, 2, ArgVal::mem(field.unwrap_or(positions)))?;
+        core::set_kernel_arg(k, 2, ArgVal::mem(field.unwrap_or(&pos)))?;
         core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.welded as u32)))?;
         core::set_kernel_arg(k, 4, ArgVal::scalar(&(field.is_some() as u32)))?;
         core::set_kernel_arg(k, 5, ArgVal::mem(&o.scan_range[slot]))?;
         core::set_kernel_arg(k, 6, ArgVal::mem(&o.scan_bad[slot]))?;
-        let global = self.welded.div_ceil(SCAN_GROUP).max(1) * SCAN_GROUP;
-        let mut ev = Event::null();
-        // SAFETY: arguments set above; global is a multiple of the required group size.
-        unsafe {
-            core::enqueue_kernel(
-                q,
-                k,
-                1,
-                None,
-                &[global, 1, 1],
-                Some([SCAN_GROUP, 1, 1]),
-                None::<&Event>,
-                Some(&mut ev),
-            )?;
-        }
-        evs.push(ev);
+        // The chain rounds the global size up to its work group, the scan's group size.
+        chain.enqueue_external(SCAN, k, self.welded)?;
         Ok(())
     }
 
-    /// The field into normals.w, then the seam copies.
-    fn publish(
-        &self,
-        q: &CommandQueue,
-        positions: &Mem,
-        normals: &Mem,
-        evs: &mut Vec<Event>,
-    ) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let s = &self.support;
-        if let Some(f) = &o.field {
-            core::set_kernel_arg(&s.pack, 0, ArgVal::mem(normals))?;
+    /// The field into normals.w, then the chain's publish (the UV-seam gather).
+    fn publish(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
+        if let Some(f) = &self.owned.field {
+            let s = &self.support;
+            core::set_kernel_arg(&s.pack, 0, ArgVal::mem(chain.normals_buffer()))?;
             core::set_kernel_arg(&s.pack, 1, ArgVal::mem(f))?;
             core::set_kernel_arg(&s.pack, 2, ArgVal::scalar(&(self.welded as u32)))?;
-            launch(q, &s.pack, self.welded, evs)?;
+            chain.enqueue_external(PACK, &s.pack, self.welded)?;
         }
-        if let Some(src) = &o.seam_source {
-            let k = &s.gather_seams;
-            core::set_kernel_arg(k, 0, ArgVal::mem(positions))?;
-            core::set_kernel_arg(k, 1, ArgVal::mem(normals))?;
-            core::set_kernel_arg(k, 2, ArgVal::mem(src))?;
-            core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.welded as u32)))?;
-            core::set_kernel_arg(k, 4, ArgVal::scalar(&(self.seams.len() as u32)))?;
-            launch(q, k, self.seams.len(), evs)?;
-        }
+        chain.publish()?;
         Ok(())
     }
+}
+
+/// All the launches of a chain's timings, in ms.
+fn total_ms(t: &crate::compute::Timings) -> f64 {
+    let sum = |v: &[f64]| v.iter().sum::<f64>();
+    sum(&t.laplacian_ms)
+        + sum(&t.face_normals_ms)
+        + sum(&t.vertex_normals_ms)
+        + sum(&t.copy_back_ms)
+        + sum(&t.seams_ms)
+        + t.external_ms.iter().map(|e| e.1).sum::<f64>()
+}
+
+/// `name` as a `&'static str` for the chain's profile, leaked once per distinct name (a
+/// hot-reloading session leaks one short string per kernel name it ever saw).
+fn intern(name: &str) -> &'static str {
+    use std::collections::HashSet;
+    use std::sync::{Mutex, OnceLock};
+    static NAMES: OnceLock<Mutex<HashSet<&'static str>>> = OnceLock::new();
+    let mut set = NAMES
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    if let Some(s) = set.get(name) {
+        return s;
+    }
+    let s: &'static str = Box::leak(name.to_string().into_boxed_str());
+    set.insert(s);
+    s
 }
 
 fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> {
-    let mut src = String::new();
-    for (name, text) in KERNEL_SOURCES {
-        if name.ends_with("common.cl") || name.ends_with("normals.cl") || name.ends_with("seams.cl")
-        {
-            src.push_str(&format!("// ---- {name}\n{text}\n"));
-        }
-    }
-    src.push_str("// ---- kernels/user_support.cl\n");
-    src.push_str(SUPPORT);
-    let device = cl.device.device_id;
-    let program =
-        core::create_program_with_source(&cl.context, &[CString::new(src).expect("no NUL")])?;
-    let opts = CString::new("-cl-std=CL1.2").expect("static");
-    if let Err(e) = core::build_program(&program, Some(&[device]), &opts, None, None) {
-        let log = core::get_program_build_info(&program, device, core::ProgramBuildInfo::BuildLog)
-            .map(|l| l.to_string())
-            .unwrap_or_else(|_| e.to_string());
-        return Err(UserKernelError::Build {
+    let text = format!("// ---- kernels/user_support.cl\n{SUPPORT}");
+    let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
+    let program = crate::compute::program::build_text(cl, &text, &opts).map_err(|e| match e {
+        crate::compute::ComputeError::Build { device, log } => UserKernelError::Build {
             path: "kernels/user_support.cl".into(),
-            device: cl.device.label(),
+            device,
             log,
-        });
-    }
+        },
+        other => UserKernelError::Compute(other),
+    })?;
     Ok(Support {
-        face_normals: core::create_kernel(&program, "face_normals")?,
-        vertex_normals: core::create_kernel(&program, "vertex_normals")?,
-        gather_seams: core::create_kernel(&program, "gather_seams")?,
         scan: core::create_kernel(&program, "pbrcl_scan")?,
         pack: core::create_kernel(&program, "pbrcl_pack_field")?,
+        copy4: core::create_kernel(&program, "pbrcl_copy4")?,
+        copy1: core::create_kernel(&program, "pbrcl_copy1")?,
         _program: program,
     })
-}
-
-/// Enqueues `kernel` over `items` (no local size), keeping the event.
-fn launch(
-    q: &CommandQueue,
-    kernel: &Kernel,
-    items: usize,
-    evs: &mut Vec<Event>,
-) -> Result<(), UserKernelError> {
-    if items == 0 {
-        return Ok(());
-    }
-    let mut ev = Event::null();
-    // SAFETY: the caller set every argument; the kernels check their bounds.
-    unsafe {
-        core::enqueue_kernel(
-            q,
-            kernel,
-            1,
-            None,
-            &[items, 1, 1],
-            None,
-            None::<&Event>,
-            Some(&mut ev),
-        )?;
-    }
-    evs.push(ev);
-    Ok(())
-}
-
-/// Copies `len` floats from `src` to `dst` (if there is a `dst`).
-fn copy(
-    q: &CommandQueue,
-    src: &Mem,
-    dst: Option<&Mem>,
-    len: usize,
-    evs: &mut Vec<Event>,
-) -> Result<(), UserKernelError> {
-    let Some(dst) = dst else { return Ok(()) };
-    if len == 0 {
-        return Ok(());
-    }
-    let mut ev = Event::null();
-    core::enqueue_copy_buffer::<f32, _, _, _>(
-        q,
-        src,
-        dst,
-        0,
-        0,
-        len,
-        None::<&Event>,
-        Some(&mut ev),
-    )?;
-    evs.push(ev);
-    Ok(())
-}
-
-fn event_ms(e: &Event) -> Result<f64, UserKernelError> {
-    let t0 = core::get_event_profiling_info(e, ProfilingInfo::Start)?.time()?;
-    let t1 = core::get_event_profiling_info(e, ProfilingInfo::End)?.time()?;
-    Ok(t1.saturating_sub(t0) as f64 * 1e-6)
 }
 
 /// Whether two paths name the same file (canonical when both exist).

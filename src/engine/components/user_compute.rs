@@ -15,12 +15,15 @@ use std::rc::Rc;
 
 use anyhow::{anyhow, bail, Context as _};
 
-use crate::compute::smoother::ClContext;
+use crate::compute::chain::MeshInput;
 use crate::compute::user::{Clock, FieldRange, FrameReport, StageMesh, UserKernelSpec, UserStages};
 use crate::compute::DeviceChoice;
+use crate::compute::{Chain, ChainConfig, ClContext, Precision, SharedBuffers, Strategy};
 use crate::engine::components::MeshRenderer;
 use crate::engine::{Actor, Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::mesh::Topology;
+use crate::params::{Layout, NormalWeighting, Weights};
 use crate::platform::GlContext;
 use crate::render::legend::{FieldDisplay, FieldSlot};
 use crate::render::GpuMesh;
@@ -38,6 +41,8 @@ impl Component for ComputeRequest {}
 /// The user kernels of one GpuMesh; see the module docs.
 pub struct UserCompute {
     interop: Box<dyn Interop>,
+    /// The device chain the kernels are stages of (its queue, profile, normals, publish).
+    chain: Chain,
     stages: UserStages,
     refused: Vec<String>,
     field: FieldSlot,
@@ -70,16 +75,45 @@ impl UserCompute {
             .read_welded_state(gl_ctx.gl())
             .map_err(|e| anyhow!("reading the mesh for its kernels: {e}"))?;
         let (interop, refused) = interop::create(choice, gl_ctx, device, gpu_mesh)?;
+        // A chain on the backend's buffers in their own (the file's) order, so vertex ids
+        // in params (a seed) are the file's: csr layout, its normals pass, its publish.
+        let positions: Vec<[f64; 3]> = state
+            .positions
+            .iter()
+            .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
+            .collect();
+        let topology = Topology::build(positions.len(), &state.triangles);
+        let chain = Chain::on_shared(
+            interop.cl(),
+            MeshInput {
+                positions: &positions,
+                centre: [0.0; 3],
+                triangles: &state.triangles,
+                topology: &topology,
+                pinned: None,
+            },
+            ChainConfig {
+                precision: Precision::F32,
+                weights: Weights::Uniform,
+                normal_weighting: NormalWeighting::Area,
+                strategy: Strategy::of(Layout::Csr),
+            },
+            SharedBuffers {
+                positions: interop.cl_positions(),
+                normals: interop.cl_normals(),
+                position_of: &gpu_mesh.position_of,
+            },
+        )?;
         let mesh = StageMesh {
             positions: &state.positions,
             normals: &state.normals,
             triangles: &state.triangles,
-            position_of: &gpu_mesh.position_of,
-            diagonal: gpu_mesh.diagonal,
+            topology: &topology,
         };
-        let stages = UserStages::new(interop.cl(), &mesh, &request.specs)?;
+        let stages = UserStages::new(&chain, &mesh, &request.specs)?;
         Ok(UserCompute {
             interop,
+            chain,
             stages,
             refused,
             field: gpu_mesh.field.clone(),
@@ -101,16 +135,12 @@ impl UserCompute {
             ..clock
         };
         let acquired = self.interop.acquire(gl)?;
-        let ran = self.stages.run_frame(
-            self.interop.cl(),
-            self.interop.cl_positions(),
-            self.interop.cl_normals(),
-            acquired.as_ref(),
-            clock,
-        );
-        // Release even when the frame failed, so GL gets its buffers back (run_frame has
-        // finished the queue).
-        let released = self.interop.release(gl, None);
+        if let Some(e) = &acquired {
+            self.chain.wait_for(e);
+        }
+        let ran = self.stages.run_frame(&mut self.chain, clock);
+        // Release even when the frame failed, so GL gets its buffers back.
+        let released = self.interop.release(gl, self.chain.last_event());
         let report = ran?;
         released?;
         self.last_wall_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -198,7 +228,7 @@ impl UserCompute {
         let mut out = Vec::new();
         for &k in which {
             let path = self.stages.specs()[k].path.display().to_string();
-            match self.stages.rebuild(self.interop.cl(), k) {
+            match self.stages.rebuild(self.chain.cl(), k) {
                 Ok(()) => {
                     log::info!("{path}: reloaded");
                     out.push(Ok(format!("{path}: reloaded")));
@@ -250,7 +280,12 @@ impl UserCompute {
     }
 
     pub fn cl(&self) -> &ClContext {
-        self.interop.cl()
+        self.chain.cl()
+    }
+
+    /// The chain the kernels run on (its timings name each launch).
+    pub fn chain(&self) -> &Chain {
+        &self.chain
     }
 
     pub fn device(&self) -> String {
