@@ -6,7 +6,9 @@
 #include "brdf.glsl"
 #include "ibl_common.glsl"
 #include "tonemap.glsl"
+#ifdef PBRCL_FIELD_MAP
 #include "colormap.glsl"
+#endif
 
 // MAX_LIGHTS, LIGHT_DIRECTIONAL, LIGHT_POINT, UNIT_*: #defines from the Rust table
 // (src/render/glsl.rs, DEFINES), prepended when the shader is loaded.
@@ -15,7 +17,9 @@ in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
+#ifdef PBRCL_FIELD_MAP
 in float v_field;
+#endif
 
 // Material (§4.6): each input a map or a constant (src/render/material.rs sets it).
 struct Material {
@@ -31,14 +35,16 @@ struct Material {
 };
 uniform Material u_material;
 
+#ifdef PBRCL_FIELD_MAP
 // A user kernel's scalar field (normals.w) as colour: viridis over [lo, hi] replaces the
-// albedo (as a dielectric), so the PBR shading still shows the shape (src/render/pbr.rs).
+// albedo (as a dielectric), so the PBR shading still shows the shape. Only in the variant
+// src/render/pbr.rs links for meshes with a field; the plain program has none of it.
 struct FieldMap {
-    bool enabled;
     float lo;
     float hi;
 };
 uniform FieldMap u_field;
+#endif
 layout(binding = UNIT_ALBEDO) uniform sampler2D u_albedo_map;        // sRGB texture: sampled as linear
 layout(binding = UNIT_METALLIC) uniform sampler2D u_metallic_map;    // linear, red channel
 layout(binding = UNIT_ROUGHNESS) uniform sampler2D u_roughness_map;  // linear, red channel
@@ -115,11 +121,11 @@ void main() {
     float roughness = u_material.has_roughness_map ? texture(u_roughness_map, v_uv).r : u_material.roughness;
     float ao = u_material.has_ao_map ? texture(u_ao_map, v_uv).r : u_material.ao;
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
-    if (u_field.enabled) {
-        float t = (v_field - u_field.lo) / max(u_field.hi - u_field.lo, 1e-30);
-        albedo = srgb_to_linear(viridis_srgb(t));
-        metallic = 0.0;
-    }
+#ifdef PBRCL_FIELD_MAP
+    float t = (v_field - u_field.lo) / max(u_field.hi - u_field.lo, 1e-30);
+    albedo = srgb_to_linear(viridis_srgb(t));
+    metallic = 0.0;
+#endif
 
     // The direction to the eye: towards the camera's position in perspective, the view axis
     // itself in orthographic projection (the rays are parallel there; using the position

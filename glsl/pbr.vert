@@ -4,7 +4,7 @@
 // matrix, composed in float64 on the CPU, carries the centre back.
 
 layout(location = 0) in vec4 a_position;  // xyz used, w unused (the compute side's float4)
-layout(location = 1) in vec4 a_normal;    // xyz normal, w a user kernel's field (0 without one)
+layout(location = 1) in vec4 a_normal;    // xyz used; w: a user kernel's field (PBRCL_FIELD_MAP)
 layout(location = 2) in vec2 a_uv;
 layout(location = 3) in vec4 a_tangent;   // xyz tangent, w handedness of the bitangent
 
@@ -16,7 +16,9 @@ out vec3 v_position;  // view space
 out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_tangent;
-out float v_field;  // the field the colour map shows (pbr.frag, u_field)
+#ifdef PBRCL_FIELD_MAP
+out float v_field;  // a user kernel's field, for the colour map (pbr.frag)
+#endif
 
 void main() {
     vec4 p = u_model_view * vec4(a_position.xyz, 1.0);
@@ -24,6 +26,8 @@ void main() {
     v_normal = u_normal_matrix * a_normal.xyz;
     v_tangent = vec4(mat3(u_model_view) * a_tangent.xyz, a_tangent.w);
     v_uv = a_uv;
+#ifdef PBRCL_FIELD_MAP
     v_field = a_normal.w;
+#endif
     gl_Position = u_projection * p;
 }

@@ -9,6 +9,7 @@ use glam::{DMat3, DMat4, DVec3, Vec3};
 use glow::HasContext;
 
 use super::camera::Projection;
+use super::glsl::ShaderSource;
 use super::gpu_mesh::GpuMesh;
 use super::ibl::Environment;
 use super::material::Material;
@@ -130,6 +131,10 @@ impl FrameUniforms {
 /// The PBR program and its state.
 pub struct PbrPass {
     pub shader: Shader,
+    /// The same program with `PBRCL_FIELD_MAP` defined (a user kernel's field as colour),
+    /// linked the first time a frame draws a mesh with a field: meshes without one draw with
+    /// `shader`, exactly the program they had before there were fields.
+    field_shader: std::cell::OnceCell<Shader>,
     /// Created the first time a frame needs post-processing.
     post: RefCell<Option<PostProcessor>>,
 }
@@ -138,8 +143,31 @@ impl PbrPass {
     pub fn new(gl: &glow::Context) -> Result<PbrPass, ShaderError> {
         Ok(PbrPass {
             shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
+            field_shader: std::cell::OnceCell::new(),
             post: RefCell::new(None),
         })
+    }
+
+    /// The field variant ([`PbrPass::field_shader`]), linked on first use.
+    fn field_shader(&self, gl: &glow::Context) -> Result<&Shader, ShaderError> {
+        if self.field_shader.get().is_none() {
+            let with_define = |name: &str| -> Result<ShaderSource, ShaderError> {
+                let text = crate::render::glsl::embedded(name)
+                    .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))?;
+                // After the #version line, keeping the file's line numbers.
+                Ok(ShaderSource::new(
+                    name,
+                    text.replacen(
+                        "#version 450 core\n",
+                        "#version 450 core\n#define PBRCL_FIELD_MAP 1\n#line 2 0\n",
+                        1,
+                    ),
+                ))
+            };
+            let shader = Shader::new(gl, &with_define("pbr.vert")?, &with_define("pbr.frag")?)?;
+            let _ = self.field_shader.set(shader);
+        }
+        Ok(self.field_shader.get().expect("set above"))
     }
 
     /// Renders `items` seen from `pov` into `target` (cleared to the background first).
@@ -253,57 +281,75 @@ impl PbrPass {
                 )?;
             }
         }
-        let s = &self.shader;
-        s.bind(gl);
-        s.set_mat4(gl, "u_projection", projection.as_mat4());
-        FrameUniforms {
-            ambient_sky: settings.ambient_sky,
-            ambient_ground: settings.ambient_ground,
-            up: pov
-                .view
-                .transform_vector3(settings.up)
-                .normalize_or_zero()
-                .as_vec3(),
-            exposure: settings.exposure,
-            orthographic: matches!(pov.projection, Projection::Orthographic { .. }),
-            output_linear: linear,
-        }
-        .set(gl, s);
-        match frame.environment {
-            Some(env) => env.apply(gl, s, world_from_view),
-            None => s.set_bool(gl, "u_env.present", false),
-        }
+        let fields: Vec<Option<crate::render::legend::FieldDisplay>> = items
+            .iter()
+            .map(|i| crate::render::legend::peek(&i.mesh.field))
+            .collect();
+        let field_shader = match fields.iter().any(Option::is_some) {
+            true => Some(self.field_shader(gl)?),
+            false => None,
+        };
         if lights.len() > MAX_LIGHTS {
             log::warn!(
                 "{} lights; the shader takes the first {MAX_LIGHTS}",
                 lights.len()
             );
         }
-        let n = lights.len().min(MAX_LIGHTS);
-        s.set_i32(gl, "u_light_count", n as i32);
-        for (i, l) in lights.iter().take(n).enumerate() {
-            let v = match l.kind {
-                LightKind::Directional => pov.view.transform_vector3(l.vector).normalize_or_zero(),
-                LightKind::Point => pov.view.transform_point3(l.vector),
-            };
-            s.set_i32(gl, &format!("u_lights[{i}].kind"), l.kind.glsl() as i32);
-            s.set_vec3(gl, &format!("u_lights[{i}].vector"), v.as_vec3());
-            s.set_vec3(gl, &format!("u_lights[{i}].radiance"), l.radiance);
+        // The frame's uniforms, on each program the frame draws with (the field variant last,
+        // so the plain one is bound when the items start).
+        for s in field_shader.iter().copied().chain([&self.shader]) {
+            s.bind(gl);
+            s.set_mat4(gl, "u_projection", projection.as_mat4());
+            FrameUniforms {
+                ambient_sky: settings.ambient_sky,
+                ambient_ground: settings.ambient_ground,
+                up: pov
+                    .view
+                    .transform_vector3(settings.up)
+                    .normalize_or_zero()
+                    .as_vec3(),
+                exposure: settings.exposure,
+                orthographic: matches!(pov.projection, Projection::Orthographic { .. }),
+                output_linear: linear,
+            }
+            .set(gl, s);
+            match frame.environment {
+                Some(env) => env.apply(gl, s, world_from_view),
+                None => s.set_bool(gl, "u_env.present", false),
+            }
+            let n = lights.len().min(MAX_LIGHTS);
+            s.set_i32(gl, "u_light_count", n as i32);
+            for (i, l) in lights.iter().take(n).enumerate() {
+                let v = match l.kind {
+                    LightKind::Directional => {
+                        pov.view.transform_vector3(l.vector).normalize_or_zero()
+                    }
+                    LightKind::Point => pov.view.transform_point3(l.vector),
+                };
+                s.set_i32(gl, &format!("u_lights[{i}].kind"), l.kind.glsl() as i32);
+                s.set_vec3(gl, &format!("u_lights[{i}].vector"), v.as_vec3());
+                s.set_vec3(gl, &format!("u_lights[{i}].radiance"), l.radiance);
+            }
         }
-        for item in items {
+        let mut bound: &Shader = &self.shader;
+        for (item, field) in items.iter().zip(&fields) {
+            let s = match (field, field_shader) {
+                (Some(_), Some(fs)) => fs,
+                _ => &self.shader,
+            };
+            if !std::ptr::eq(s, bound) {
+                s.bind(gl);
+                bound = s;
+            }
             // Composed in float64 so a mesh far from the origin keeps its precision.
             let model_view = pov.view * item.model;
             let normal_matrix = DMat3::from_mat4(model_view).inverse().transpose();
             s.set_mat4(gl, "u_model_view", model_view.as_mat4());
             s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
             item.material.apply(gl, s);
-            match crate::render::legend::peek(&item.mesh.field) {
-                Some(f) => {
-                    s.set_bool(gl, "u_field.enabled", true);
-                    s.set_f32(gl, "u_field.lo", f.lo);
-                    s.set_f32(gl, "u_field.hi", f.hi);
-                }
-                None => s.set_bool(gl, "u_field.enabled", false),
+            if let Some(f) = field {
+                s.set_f32(gl, "u_field.lo", f.lo);
+                s.set_f32(gl, "u_field.hi", f.hi);
             }
             item.mesh.draw(gl);
         }
@@ -318,6 +364,9 @@ impl PbrPass {
 
     pub fn destroy(&self, gl: &glow::Context) {
         self.shader.destroy(gl);
+        if let Some(s) = self.field_shader.get() {
+            s.destroy(gl);
+        }
         if let Some(p) = self.post.borrow_mut().take() {
             p.destroy(gl);
         }
