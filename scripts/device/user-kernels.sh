@@ -3,8 +3,8 @@
 # host-copy (the PNGs must match: the field reaches GL the same way through both), the NaN
 # guard through external-memory (exit 1, the last good image written), and `bench frame
 # --kernel` beside the Taubin phases. Writes under $RES (default docs/results/user-kernels-gpu).
-# Here: cargo build --release; strip -o .carry/pbrcl target/release/pbrcl
-# There: carry [".gl", ".carry", "kernels", "assets/bunny.obj"], `bash scripts/device/user-kernels.sh`.
+# Here: cargo build --release; strip -o .carry/pbrcl target/release/pbrcl; ../shared/device/fetch-debs.sh (.gl)
+# There: carry [".gl", ".carry"] (kernels/ and assets/bunny.obj are tracked), `bash scripts/device/user-kernels.sh`.
 set -uo pipefail
 source .gl/prepare.sh >/dev/null 2>&1
 B=${PBRCL:-.carry/pbrcl}
