@@ -9,10 +9,12 @@ use clap::{Args, ValueEnum};
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, write, Mesh, Topology};
-use pbrcl::params::{Layout, Method, NormalWeighting, SmoothingParams, Weights};
+use pbrcl::params::{Layout, Method, NormalWeighting, Param, SmoothingParams, Weights};
 use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
+
+use super::value_enum::{cli_value_enum, value_enum};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
@@ -33,16 +35,16 @@ pub struct SmoothParams {
     #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
-    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
+    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Vertex normal weighting.
-    #[arg(long, value_enum, default_value_t = NormalWeighting::Area)]
+    #[arg(long, value_parser = value_enum::<NormalWeighting>(), default_value_t = NormalWeighting::Area)]
     pub normals: NormalWeighting,
     /// OpenCL device: auto (GPU, else PoCL), gpu, pocl, or cpu (the float64 reference).
-    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Device precision (f64 needs cl_khr_fp64).
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
     pub precision: Precision,
     /// Keep vertices on open boundaries in place.
     #[arg(long)]
@@ -57,8 +59,78 @@ pub struct SmoothParams {
     /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
     /// the default, output still in the input's order) or csr (file order, two-pass normals;
     /// the default with --pin-boundary, which the ring layout cannot do).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = value_enum::<Layout>())]
     pub layout: Option<Layout>,
+}
+
+// The command line's names and per-value help for the smoothing parameters (the library's
+// enums know nothing of clap; see `super::value_enum`). The help is the enums' own docs.
+cli_value_enum!(Weights {
+    /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
+    Uniform => "uniform",
+    /// w_ij ∝ 1/|p_j − p_i| (Fujiwara), Open3D's choice; recomputed at every sub-step.
+    Distance => "distance",
+});
+
+cli_value_enum!(NormalWeighting {
+    /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
+    Area => "area",
+    /// Σ of unit face normals.
+    Uniform => "uniform",
+    /// Σ of unit face normals times the corner angle (Thürmer & Wüthrich).
+    Angle => "angle",
+});
+
+cli_value_enum!(Precision {
+    F32 => "f32",
+    F64 => "f64",
+});
+
+cli_value_enum!(Layout {
+    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
+    /// then vertex). The only layout that can pin boundaries.
+    Csr => "csr",
+    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
+    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
+    /// instead of 128 device bytes a vertex, the same error against the float64 reference
+    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
+    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
+    Ring => "ring",
+});
+
+cli_value_enum!(DeviceChoice {
+    /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
+    Auto => "auto",
+    /// An OpenCL GPU device; an error if there is none.
+    Gpu => "gpu",
+    /// PoCL, the portable CPU implementation (what CI runs).
+    Pocl => "pocl",
+    /// No OpenCL: the float64 CPU reference.
+    Cpu => "cpu",
+});
+
+/// The command line's "fix:" line for a library error that has one in terms of flags (the
+/// library's messages name no flags); empty when there is none. `main` appends it.
+pub fn fix_lines(e: &anyhow::Error) -> String {
+    use pbrcl::compute::ComputeError;
+    let fix = e
+        .chain()
+        .find_map(|c| match c.downcast_ref::<ComputeError>()? {
+            ComputeError::TooLarge { .. } => {
+                Some("use a smaller mesh, --precision f32, or another --device")
+            }
+            ComputeError::NoFp64(_) => {
+                Some("use --precision f32, or --device cpu for the float64 reference")
+            }
+            ComputeError::SharedNeedsF32 => {
+                Some("drop --precision f64 (float64 runs in `pbrcl smooth`, on plain CL buffers)")
+            }
+            ComputeError::NoDevice(_) => {
+                Some("pass another --device: auto, gpu, pocl, or cpu (the float64 reference)")
+            }
+            _ => None,
+        });
+    fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
 }
 
 /// Test seam: `PBRCL_FAKE_MAX_ALLOC_BYTES=N` makes the device report N bytes of
@@ -148,9 +220,10 @@ impl SmoothParams {
     /// The device layout that runs: `--layout`, else ring, else csr when pinning (an explicit
     /// ring with --pin-boundary is refused).
     pub fn layout(&self) -> anyhow::Result<Layout> {
-        Layout::resolve(self.layout, self.pin_boundary).map_err(|e| {
+        Layout::resolve(self.layout, self.pin_boundary).map_err(|_| {
+            // The library's RingCannotPin, in the command line's words.
             anyhow::anyhow!(
-                "--layout ring: {e}\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
+                "--layout ring cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)\n  fix: drop --layout ring (pinned runs use the csr layout) or give --layout csr"
             )
         })
     }
@@ -183,13 +256,18 @@ impl SmoothParams {
     pub fn job(&self, iterations: usize) -> anyhow::Result<SmoothJob> {
         let method = self.method();
         method.validate().map_err(|e| {
+            let try_this = match e.suggestion() {
+                Some((Param::Lambda, v)) => format!("; try --lambda {v}"),
+                Some((Param::Mu, v)) => format!("; try --mu {v}"),
+                None => String::new(),
+            };
             let fix = match method {
                 Method::Taubin { .. } => {
                     "give finite 0 < λ < −μ, e.g. the defaults --lambda 0.5 --mu -0.53"
                 }
                 Method::Gaussian { .. } => "give a finite --lambda > 0, e.g. --lambda 0.5",
             };
-            anyhow::anyhow!("{e}\n  fix: {fix}")
+            anyhow::anyhow!("{e}{try_this}\n  fix: {fix}")
         })?;
         Ok(SmoothJob::new(self.params()?, iterations))
     }

@@ -5,10 +5,10 @@
 use ocl::core::{self, DeviceId, DeviceInfo, DeviceInfoResult, PlatformId, PlatformInfo};
 use serde::Serialize;
 
-use super::ComputeError;
+use super::error::ComputeError;
 
 /// What `--device` asks for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DeviceChoice {
     /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
@@ -20,6 +20,18 @@ pub enum DeviceChoice {
     Pocl,
     /// No OpenCL: the float64 CPU reference.
     Cpu,
+}
+
+impl std::fmt::Display for DeviceChoice {
+    /// The `--device` name (the serde name).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            DeviceChoice::Auto => "auto",
+            DeviceChoice::Gpu => "gpu",
+            DeviceChoice::Pocl => "pocl",
+            DeviceChoice::Cpu => "cpu",
+        })
+    }
 }
 
 /// One OpenCL device with what pbrcl cares about.
@@ -175,7 +187,7 @@ pub fn select(
         DeviceChoice::Cpu => Ok(None),
         DeviceChoice::Gpu => gpu().cloned().map(Some).ok_or_else(|| {
             ComputeError::NoDevice(format!(
-                "no OpenCL GPU device (found: {}); install the GPU vendor's OpenCL ICD, or use --device pocl",
+                "no OpenCL GPU device (found: {}); install the GPU vendor's OpenCL ICD, or use PoCL",
                 names()
             ))
         }),
@@ -203,5 +215,37 @@ pub fn choose(choice: DeviceChoice) -> Result<Option<DeviceInfoSummary>, Compute
         }
         (_, Err(e)) => Err(e),
         (c, Ok(devices)) => select(c, &devices),
+    }
+}
+
+impl DeviceInfoSummary {
+    /// Refuses a state whose `largest` buffer exceeds `CL_DEVICE_MAX_MEM_ALLOC_SIZE` or whose
+    /// `total` (when known) exceeds `CL_DEVICE_GLOBAL_MEM_SIZE`, before anything is allocated
+    /// (0 from the device: no limit known).
+    pub(crate) fn check_fits(&self, largest: u64, total: Option<u64>) -> Result<(), ComputeError> {
+        let dev = self;
+        let too_large = |what: &str, needed: u64, available: u64| ComputeError::TooLarge {
+            device: dev.label(),
+            what: what.into(),
+            needed,
+            available,
+        };
+        if dev.max_alloc_bytes > 0 && largest > dev.max_alloc_bytes {
+            return Err(too_large(
+                "largest single buffer vs CL_DEVICE_MAX_MEM_ALLOC_SIZE",
+                largest,
+                dev.max_alloc_bytes,
+            ));
+        }
+        match total {
+            Some(total) if dev.global_mem_bytes > 0 && total > dev.global_mem_bytes => {
+                Err(too_large(
+                    "all buffers vs CL_DEVICE_GLOBAL_MEM_SIZE",
+                    total,
+                    dev.global_mem_bytes,
+                ))
+            }
+            _ => Ok(()),
+        }
     }
 }
