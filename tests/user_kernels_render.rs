@@ -272,3 +272,77 @@ fn bench_frame_times_user_kernels_in_a_phase_of_their_own() {
         .as_f64()
         .is_some_and(|m| m > 0.0));
 }
+
+/// A kernel moving positions and writing the field (NaN at vertex 11 on frame 3), five frames
+/// through backend `a` and through `b` on `device`: the GL buffers must agree bit for bit
+/// (the field in normals.w, the NaN frame undone in both).
+fn backends_agree(a: InteropChoice, b: InteropChoice, device: DeviceChoice) {
+    let dir = out_dir().join(format!("agree-{a:?}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let k = dir.join("move.cl");
+    std::fs::write(
+        &k,
+        "__kernel void mv(__global float4* positions, __global float* field, const uint vertex_count, const uint frame) {\n  uint i = get_global_id(0);\n  if (i >= vertex_count) return;\n  positions[i].y += 0.001f * (float)(i % 7);\n  field[i] = (float)i * 0.25f + (float)frame;\n  if (frame == 3 && i == 11) positions[i].x = 1.0f / 0.0f;\n}\n",
+    )
+    .unwrap();
+    let run = |choice: InteropChoice| -> (Vec<u32>, Vec<u32>, String) {
+        let ctx = common::golden::context();
+        let gl = ctx.gl();
+        let mut gpu = GpuMesh::upload(gl, &generate::icosphere(4, 1.0)).unwrap();
+        let request = ComputeRequest {
+            specs: vec![UserKernelSpec::new(&k)],
+            ..Default::default()
+        };
+        let mut c = UserCompute::new(&ctx, &mut gpu, &request, choice, device).unwrap();
+        assert_eq!(c.backend().to_string(), choice.to_string());
+        for frame in 0..5 {
+            c.step(gl, Clock::fixed(frame)).unwrap();
+        }
+        let errors = c.take_errors().join("\n");
+        let out = (
+            gpu.read_vec4_words(gl, gpu.position_vbo),
+            gpu.read_vec4_words(gl, gpu.normal_vbo),
+            errors,
+        );
+        c.destroy(gl);
+        out
+    };
+    let (p_ext, n_ext, e_ext) = run(a);
+    let (p_host, n_host, e_host) = run(b);
+    assert!(
+        e_ext.contains("NaN or Inf at vertex 11 (frame 3)"),
+        "{e_ext}"
+    );
+    assert!(
+        e_host.contains("NaN or Inf at vertex 11 (frame 3)"),
+        "{e_host}"
+    );
+    assert!(
+        p_ext.iter().all(|&w| f32::from_bits(w).is_finite()),
+        "no NaN reached GL"
+    );
+    assert_eq!(p_ext, p_host, "positions");
+    assert_eq!(n_ext, n_host, "normals and the field in w");
+    // Frames 0..2 ran (frame 3 undone, then stopped): the field is i/4 + 2.
+    assert_eq!(f32::from_bits(n_ext[4 * 8 + 3]), 8.0 * 0.25 + 2.0);
+}
+
+#[test]
+fn mapped_gives_host_copys_buffers_bit_for_bit() {
+    backends_agree(
+        InteropChoice::Mapped,
+        InteropChoice::HostCopy,
+        DeviceChoice::Pocl,
+    );
+}
+
+/// The GPU machine's check (scripts/device/ignored-tests.sh).
+#[test]
+#[ignore = "needs an OpenCL GPU with cl_khr_external_memory_opaque_fd and GL_EXT_memory_object_fd (NVIDIA); scripts/device/ignored-tests.sh"]
+fn external_memory_gives_host_copys_buffers_bit_for_bit() {
+    backends_agree(
+        InteropChoice::ExternalMemory,
+        InteropChoice::HostCopy,
+        DeviceChoice::Gpu,
+    );
+}
