@@ -845,3 +845,36 @@ fn a_kernel_that_does_not_finish_is_reported_as_hung() {
         "gave up after {waited:.2} s (budget 1.2 s)"
     );
 }
+
+#[test]
+fn several_kernels_run_in_order() {
+    let r = rig(&generate::icosphere(2, 1.0));
+    let guard = "uint i = get_global_id(0); if (i >= vertex_count) return;";
+    let a = write_kernel(
+        "order_a.cl",
+        &format!("__kernel void set_one(__global float* field, const uint vertex_count) {{ {guard} field[i] = 1.0f; }}\n"),
+    );
+    let b = write_kernel(
+        "order_b.cl",
+        &format!("__kernel void triple(__global float* field, const uint vertex_count) {{ {guard} field[i] *= 3.0f; }}\n"),
+    );
+    let mut s = r
+        .stages(&[UserKernelSpec::new(&a), UserKernelSpec::new(&b)])
+        .unwrap();
+    assert_eq!(s.entries(), ["set_one", "triple"]);
+    let report = r.frame(&mut s, 0);
+    assert!(r.field().iter().all(|&f| f == 3.0), "set_one, then triple");
+    let names: Vec<&str> = report.kernel_ms.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["set_one", "triple"],
+        "each timed under its name, in order"
+    );
+    // The frame's last part (the field packed for the renderer) is a stage of the chain
+    // too, in its profile after run_frame.
+    let t = r.chain.borrow().timings().clone();
+    assert!(
+        t.external_ms.iter().any(|(n, _)| *n == "pbrcl_pack_field"),
+        "{t:?}"
+    );
+}

@@ -346,3 +346,39 @@ fn external_memory_gives_host_copys_buffers_bit_for_bit() {
         DeviceChoice::Gpu,
     );
 }
+
+#[test]
+fn the_example_scene_runs_two_meshes_with_a_legend_each() {
+    let out = out_dir().join("scene.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "render",
+            "assets/scenes/user_kernels.toml",
+            "--frames",
+            "30",
+            "--device",
+            "pocl",
+        ])
+        .args(["--width", "640", "--height", "360", "-o"])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{text}");
+    assert!(
+        text.contains("kernels heat on \"bunny\"") && text.contains("kernels wave on \"sphere\""),
+        "{text}"
+    );
+    let img = image::open(&out).unwrap().to_rgb8();
+    // Two legend panels stacked bottom left (42 px high at 360 px, 4 px apart): the right
+    // end of each bar is viridis' yellow.
+    for slot in 0..2 {
+        let y = 360 - 8 - 42 + 21 - slot * 46;
+        let p = img.get_pixel(8 + 190, y);
+        assert!(
+            p[0] > 200 && p[1] > 200 && p[2] < 100,
+            "legend {slot}: {p:?}"
+        );
+    }
+}

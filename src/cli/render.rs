@@ -136,9 +136,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let errors = run_user_kernels(&ctx, &mut scene.root, &args)?;
     let start = std::time::Instant::now();
     let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
-    if let Some(d) = super::user_kernel::first_field(&scene.root) {
-        pbrcl::render::legend::draw(&mut img, &d);
-    }
+    pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
     log::info!(
         "rendered {}×{} in {:.0} ms",
         args.width,

@@ -63,16 +63,30 @@ fn label(x: f32) -> String {
     }
 }
 
+/// Draws one legend per field, stacked up from the bottom-left corner of `img` (the first
+/// lowest): see [`draw`].
+pub fn draw_all(img: &mut image::RgbaImage, fields: &[FieldDisplay]) {
+    for (k, d) in fields.iter().enumerate() {
+        draw_at(img, d, k as u32);
+    }
+}
+
 /// Draws the legend into the bottom-left corner of `img`: a viridis bar from `d.lo` to
 /// `d.hi` with both ends and the label. Scales with the image height; skipped on images
 /// too small to hold it.
 pub fn draw(img: &mut image::RgbaImage, d: &FieldDisplay) {
+    draw_at(img, d, 0);
+}
+
+/// [`draw`] in slot `slot` (0: the bottom one, each next one a panel higher).
+fn draw_at(img: &mut image::RgbaImage, d: &FieldDisplay, slot: u32) {
     use plotters::prelude::*;
     let (w, h) = img.dimensions();
     let scale = (h as f64 / 540.0).clamp(0.5, 4.0);
     let pw = ((300.0 * scale) as u32).min(w);
     let ph = (64.0 * scale) as u32;
-    if pw < 120 || ph < 32 || ph + 8 > h {
+    let rise = slot * (ph + 4);
+    if pw < 120 || ph < 32 || ph + 8 + rise > h {
         return;
     }
     let mut panel = vec![0u8; (pw * ph * 3) as usize];
@@ -113,7 +127,7 @@ pub fn draw(img: &mut image::RgbaImage, d: &FieldDisplay) {
         let _ = root.draw(&Text::new(hi, (pad + bar_w, y), right));
         let _ = root.present();
     }
-    let (x0, y0) = (8u32.min(w - pw), h - ph - 8);
+    let (x0, y0) = (8u32.min(w - pw), h - ph - 8 - rise);
     for y in 0..ph {
         for x in 0..pw {
             let i = ((y * pw + x) * 3) as usize;

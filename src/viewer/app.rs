@@ -455,9 +455,8 @@ impl Running {
     fn save_back_buffer(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
         let (w, h) = self.ctx.size();
         let mut img = screenshot::read_back_buffer(self.ctx.gl(), w, h);
-        if let Some(d) = crate::engine::components::user_compute::first_field(&self.scene.root) {
-            crate::render::legend::draw(&mut img, &d);
-        }
+        let fields = crate::engine::components::user_compute::fields(&self.scene.root);
+        crate::render::legend::draw_all(&mut img, &fields);
         screenshot::save(&img, path)?;
         self.note(format!("screenshot: {} ({w}×{h})", path.display()));
         Ok(())

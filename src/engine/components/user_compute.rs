@@ -397,12 +397,14 @@ pub fn for_each(actor: &mut Actor, f: &mut dyn FnMut(&str, &mut UserCompute)) {
     }
 }
 
-/// The field display of the first mesh that shows one (for the legend).
-pub fn first_field(actor: &Actor) -> Option<crate::render::legend::FieldDisplay> {
+/// The field displays of the meshes that show one, depth first (for the legends).
+pub fn fields(actor: &Actor) -> Vec<crate::render::legend::FieldDisplay> {
+    let mut out = Vec::new();
     if let Some(mr) = actor.component::<MeshRenderer>() {
-        if let Some(d) = crate::render::legend::peek(&mr.mesh.field) {
-            return Some(d);
-        }
+        out.extend(crate::render::legend::peek(&mr.mesh.field));
     }
-    actor.children.iter().find_map(first_field)
+    for c in &actor.children {
+        out.extend(fields(c));
+    }
+    out
 }
