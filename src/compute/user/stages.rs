@@ -1,0 +1,707 @@
+//! [`UserStages`]: the user kernels of one mesh run in order as stages of its device chain
+//! (snapshot, launches, scans, rollback, field pack, publish), and what a frame reports.
+
+use std::path::Path;
+
+use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
+
+use super::abi::Slot;
+use super::{
+    same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, HANG_FACTOR, SCAN_GROUP,
+    SUPPORT,
+};
+use crate::compute::{Chain, ClContext};
+use crate::mesh::Topology;
+
+/// The mesh the stages run on, welded, in the chain's (= the shared buffers') order.
+pub struct StageMesh<'a> {
+    /// Welded positions (xyz, w) as the buffers hold them: the rest state.
+    pub positions: &'a [[f32; 4]],
+    /// Welded normals as the buffers hold them.
+    pub normals: &'a [[f32; 4]],
+    pub triangles: &'a [[u32; 3]],
+    /// The full 1-ring and vertex→face CSRs of `triangles`.
+    pub topology: &'a Topology,
+}
+
+/// The clock a frame runs at.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Clock {
+    pub frame: u32,
+    pub time: f32,
+    pub dt: f32,
+}
+
+impl Clock {
+    /// Frame `frame` at a fixed 60 Hz (headless runs: reproducible).
+    pub fn fixed(frame: u32) -> Clock {
+        Clock {
+            frame,
+            time: frame as f32 / 60.0,
+            dt: 1.0 / 60.0,
+        }
+    }
+}
+
+/// Why a kernel was stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stopped {
+    /// It wrote NaN/Inf at `vertex` (the frame was rolled back).
+    NonFinite { vertex: u32 },
+    /// One launch took `ms` > `max_ms`.
+    TooSlow { ms: f64, max_ms: f64 },
+    /// A rebuild failed; the previous program keeps running (not stopped).
+    Launch(String),
+}
+
+/// A stopped kernel: which, why, as the message the user sees.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageFailure {
+    pub stage: usize,
+    pub why: Stopped,
+    pub message: String,
+}
+
+/// What one frame did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameReport {
+    /// CL-event ms of each running kernel (entry name, ms), in order.
+    pub kernel_ms: Vec<(String, f64)>,
+    /// CL-event ms of the host's own work: snapshots, normals, scans, pack, seams.
+    pub support_ms: f64,
+    /// Kernels stopped this frame.
+    pub failures: Vec<StageFailure>,
+    /// The field's range this frame (finite min, max), when a kernel has a field.
+    pub field_range: Option<[f32; 2]>,
+}
+
+impl FrameReport {
+    pub fn kernels_total_ms(&self) -> f64 {
+        self.kernel_ms.iter().map(|(_, m)| m).sum()
+    }
+}
+
+/// One stage: the program that runs and whether it was stopped.
+struct Stage {
+    program: UserProgram,
+    /// The entry's name for the chain's profile (interned: `Stage::External` is `'static`).
+    profile_name: &'static str,
+    stopped: Option<StageFailure>,
+}
+
+/// Buffers the host makes for the ABI names in use (and for its own checks); the CSRs and
+/// faces are the chain's.
+#[derive(Default)]
+struct Owned {
+    field: Option<Mem>,
+    positions_prev: Option<Mem>,
+    normals_prev: Option<Mem>,
+    field_prev: Option<Mem>,
+    rest_positions: Option<Mem>,
+    rest_normals: Option<Mem>,
+    scan_range: Vec<Mem>,
+    scan_bad: Vec<Mem>,
+}
+
+/// The host's helper kernels (kernels/user_support.cl).
+struct Support {
+    _program: Program,
+    scan: Kernel,
+    pack: Kernel,
+    copy4: Kernel,
+    copy1: Kernel,
+}
+
+/// Names of the helper launches in the chain's profile ([`Timings::external_ms`]).
+const SNAPSHOT: &str = "pbrcl_snapshot";
+const SCAN: &str = "pbrcl_scan";
+const RESTORE: &str = "pbrcl_restore";
+const PACK: &str = "pbrcl_pack_field";
+
+/// The user kernels of one mesh, run in order as stages of its [`Chain`]; see the module
+/// docs.
+pub struct UserStages {
+    stages: Vec<Stage>,
+    owned: Owned,
+    support: Support,
+    /// Host copies the rest buffers are made from on demand.
+    rest_positions: Vec<[f32; 4]>,
+    rest_normals: Vec<[f32; 4]>,
+    topology: Topology,
+    triangles: Vec<[u32; 3]>,
+    welded: usize,
+    /// The last good frame's field range (kept through a rolled-back frame).
+    last_range: Option<[f32; 2]>,
+}
+
+impl UserStages {
+    /// Builds every kernel of `specs` on `chain`'s context (the first failure is returned,
+    /// nothing runs). `chain` must keep its vertices in `mesh`'s order (csr layout, or a
+    /// shared chain).
+    pub fn new(
+        chain: &Chain,
+        mesh: &StageMesh,
+        specs: &[UserKernelSpec],
+    ) -> Result<UserStages, UserKernelError> {
+        let welded = mesh.positions.len();
+        if chain.vertex_count() != welded || chain.face_count() != mesh.triangles.len() {
+            return Err(UserKernelError::Entry {
+                path: "(mesh)".into(),
+                problem: format!(
+                    "the chain has {} vertices and {} faces, the mesh {welded} and {}",
+                    chain.vertex_count(),
+                    chain.face_count(),
+                    mesh.triangles.len()
+                ),
+                fix: "make the stages from the mesh the chain was made from".into(),
+            });
+        }
+        let cl = chain.cl();
+        let mut s = UserStages {
+            stages: Vec::new(),
+            owned: Owned::default(),
+            support: build_support(cl)?,
+            rest_positions: mesh.positions.to_vec(),
+            rest_normals: mesh.normals.to_vec(),
+            topology: mesh.topology.clone(),
+            triangles: mesh.triangles.to_vec(),
+            welded,
+            last_range: None,
+        };
+        for spec in specs {
+            let program = UserProgram::build(cl, spec)?;
+            s.stages.push(Stage {
+                profile_name: intern(&program.entry),
+                program,
+                stopped: None,
+            });
+        }
+        Ok(s)
+    }
+
+    /// The specs, in order.
+    pub fn specs(&self) -> Vec<&UserKernelSpec> {
+        self.stages.iter().map(|s| &s.program.spec).collect()
+    }
+
+    /// The entry names, in order.
+    pub fn entries(&self) -> Vec<String> {
+        self.stages
+            .iter()
+            .map(|s| s.program.entry.clone())
+            .collect()
+    }
+
+    /// Why each stage is stopped (`None`: running).
+    pub fn stopped(&self) -> Vec<Option<&StageFailure>> {
+        self.stages.iter().map(|s| s.stopped.as_ref()).collect()
+    }
+
+    /// Whether some kernel names the field (so the renderer should colour it).
+    pub fn has_field(&self) -> bool {
+        self.stages
+            .iter()
+            .any(|s| s.program.uses(Slot::Field) || s.program.uses(Slot::FieldPrev))
+    }
+
+    /// Rebuilds stage `k` from its file. On success it replaces the program and runs again
+    /// (a stop is cleared); on failure the previous program keeps running and the error
+    /// (with the compiler log) is returned.
+    pub fn rebuild(&mut self, cl: &ClContext, k: usize) -> Result<(), UserKernelError> {
+        let spec = self.stages[k].program.spec.clone();
+        let program = UserProgram::build(cl, &spec)?;
+        self.stages[k] = Stage {
+            profile_name: intern(&program.entry),
+            program,
+            stopped: None,
+        };
+        Ok(())
+    }
+
+    /// Indices of the stages whose file is `path`.
+    pub fn stages_of(&self, path: &Path) -> Vec<usize> {
+        self.stages
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| same_file(&s.program.spec.path, path))
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    /// Device bytes the stages allocated beyond the chain's buffers.
+    pub fn device_bytes(&self) -> u64 {
+        let o = &self.owned;
+        [
+            &o.field,
+            &o.positions_prev,
+            &o.normals_prev,
+            &o.field_prev,
+            &o.rest_positions,
+            &o.rest_normals,
+        ]
+        .into_iter()
+        .flatten()
+        .chain(o.scan_range.iter())
+        .chain(o.scan_bad.iter())
+        .map(crate::compute::buffers::mem_size)
+        .sum()
+    }
+
+    /// Runs one frame on `chain`'s current positions and normals (on a shared chain, the GL
+    /// buffers; the caller has acquired them and made the chain wait for the acquire), as
+    /// stages of the chain: snapshot → each kernel (→ the chain's normals) → scan, then,
+    /// once they are done, a rollback if a scan found NaN/Inf, the field packed into
+    /// `normals.w` and the chain's publish (seams). Returns with the queue finished; the
+    /// chain's timings hold every launch (`Timings::external_ms` by name).
+    pub fn run_frame(
+        &mut self,
+        chain: &mut Chain,
+        clock: Clock,
+    ) -> Result<FrameReport, UserKernelError> {
+        let mut report = FrameReport::default();
+        let running: Vec<usize> = (0..self.stages.len())
+            .filter(|&k| self.stages[k].stopped.is_none())
+            .collect();
+        chain.clear_timings();
+        if running.is_empty() {
+            chain.finish()?;
+            report.field_range = self.owned.field.as_ref().and(self.last_range);
+            return Ok(report);
+        }
+        self.ensure_buffers(chain, &running)?;
+        let n = self.welded;
+        self.snapshot(chain)?;
+        for (slot, &k) in running.iter().enumerate() {
+            self.bind_frame(k, chain, clock)?;
+            let st = &self.stages[k];
+            chain.enqueue_external(st.profile_name, &st.program.kernel, n)?;
+            if st.program.spec.normals_after {
+                chain.recompute_normals()?;
+            }
+            self.scan(chain, slot)?;
+        }
+        self.wait_or_hang(chain, &running, clock)?;
+        // The user launches' times, in launch order (the helpers have their own names).
+        let user_ms: Vec<f64> = chain
+            .timings()
+            .external_ms
+            .iter()
+            .filter(|(name, _)| ![SNAPSHOT, SCAN, RESTORE, PACK].contains(name))
+            .map(|(_, ms)| *ms)
+            .collect();
+        // The first stage whose scan found a bad value: roll the frame back, stop it.
+        let groups = n.div_ceil(SCAN_GROUP).max(1);
+        let q = &chain.cl().queue;
+        let mut rolled_back = false;
+        let mut last_range = None;
+        for (slot, &k) in running.iter().enumerate() {
+            let mut bad = vec![0u32; groups];
+            let mut range = vec![0f32; 2 * groups];
+            // SAFETY: blocking reads of buffers of exactly `groups` u32 / float2 elements,
+            // after the queue finished.
+            unsafe {
+                core::enqueue_read_buffer(
+                    q,
+                    &self.owned.scan_bad[slot],
+                    true,
+                    0,
+                    &mut bad,
+                    None::<&Event>,
+                    None::<&mut Event>,
+                )?;
+                core::enqueue_read_buffer(
+                    q,
+                    &self.owned.scan_range[slot],
+                    true,
+                    0,
+                    &mut range,
+                    None::<&Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+            if let Some(&v) = bad.iter().filter(|&&b| b != u32::MAX).min() {
+                let p = &self.stages[k].program;
+                let message = format!(
+                    "{}: kernel {} wrote NaN or Inf at vertex {v} (frame {}); the frame was undone and the kernel stopped\n  fix: guard the division or sqrt that produced it, then save the file to reload",
+                    p.spec.path.display(),
+                    p.entry,
+                    clock.frame
+                );
+                let f = StageFailure {
+                    stage: k,
+                    why: Stopped::NonFinite { vertex: v },
+                    message,
+                };
+                self.stages[k].stopped = Some(f.clone());
+                report.failures.push(f);
+                rolled_back = true;
+                break;
+            }
+            let lo = range
+                .iter()
+                .step_by(2)
+                .fold(f32::INFINITY, |a, &x| a.min(x));
+            let hi = range
+                .iter()
+                .skip(1)
+                .step_by(2)
+                .fold(f32::NEG_INFINITY, |a, &x| a.max(x));
+            last_range = (lo <= hi).then_some([lo, hi]);
+        }
+        for (&k, &ms) in running.iter().zip(&user_ms) {
+            let p = &self.stages[k].program;
+            report.kernel_ms.push((p.entry.clone(), ms));
+            if ms > p.spec.max_ms && self.stages[k].stopped.is_none() {
+                let message = format!(
+                    "{}: kernel {} took {ms:.1} ms, more than max_ms = {} (frame {}); it was stopped, its last frame kept\n  fix: do less a frame, or raise max_ms in its [[actor.compute]] table",
+                    p.spec.path.display(),
+                    p.entry,
+                    crate::params::num(p.spec.max_ms),
+                    clock.frame
+                );
+                let f = StageFailure {
+                    stage: k,
+                    why: Stopped::TooSlow {
+                        ms,
+                        max_ms: p.spec.max_ms,
+                    },
+                    message,
+                };
+                self.stages[k].stopped = Some(f.clone());
+                report.failures.push(f);
+            }
+        }
+        let before = total_ms(chain.timings()) - user_ms.iter().sum::<f64>();
+        chain.clear_timings();
+        if rolled_back {
+            self.restore(chain)?;
+        } else if self.owned.field.is_some() {
+            self.last_range = last_range;
+        }
+        report.field_range = self.owned.field.as_ref().and(self.last_range);
+        self.publish(chain)?;
+        chain.finish()?;
+        report.support_ms = before + total_ms(chain.timings());
+        Ok(report)
+    }
+
+    /// Waits for the frame; a frame still running after [`HANG_FACTOR`] × the kernels'
+    /// `max_ms` (+ 1 s) is an error naming the kernel: OpenCL cannot stop a launched
+    /// kernel, so the caller can only give up (the CLI exits). Then the chain's finish.
+    fn wait_or_hang(
+        &self,
+        chain: &mut Chain,
+        running: &[usize],
+        clock: Clock,
+    ) -> Result<(), UserKernelError> {
+        core::flush(&chain.cl().queue)?;
+        let budget_ms: f64 = running
+            .iter()
+            .map(|&k| self.stages[k].program.spec.max_ms)
+            .sum::<f64>()
+            * HANG_FACTOR
+            + 1000.0;
+        let start = std::time::Instant::now();
+        let mut pause = std::time::Duration::from_micros(20);
+        if let Some(last) = chain.last_event().cloned() {
+            while !core::event_is_complete(&last)? {
+                if start.elapsed().as_secs_f64() * 1e3 > budget_ms {
+                    // The chain's profile does not say which launch is running: the first
+                    // stage, unless it is alone (the message names the file to look at).
+                    let k = running[0];
+                    let p = &self.stages[k].program;
+                    let names: Vec<&str> = running
+                        .iter()
+                        .map(|&k| self.stages[k].program.entry.as_str())
+                        .collect();
+                    return Err(UserKernelError::Hung {
+                        path: p.spec.path.display().to_string(),
+                        entry: names.join(" → "),
+                        seconds: start.elapsed().as_secs_f64(),
+                        frame: clock.frame,
+                    });
+                }
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(std::time::Duration::from_millis(10));
+            }
+        }
+        chain.finish()?;
+        Ok(())
+    }
+
+    /// Makes the buffers the running stages name, the snapshots their writes need, and
+    /// the chain's CSRs where a kernel names them.
+    fn ensure_buffers(
+        &mut self,
+        chain: &mut Chain,
+        running: &[usize],
+    ) -> Result<(), UserKernelError> {
+        let n = self.welded;
+        let mut need = std::collections::HashSet::new();
+        let mut normals_after = false;
+        for &k in running {
+            let p = &self.stages[k].program;
+            for (s, w) in p.slots() {
+                need.insert(s);
+                if w {
+                    need.insert(match s {
+                        Slot::Positions => Slot::PositionsPrev,
+                        Slot::Normals => Slot::NormalsPrev,
+                        _ => Slot::FieldPrev,
+                    });
+                }
+            }
+            normals_after |= p.spec.normals_after;
+        }
+        if need.contains(&Slot::FieldPrev) {
+            need.insert(Slot::Field);
+        }
+        if normals_after {
+            need.insert(Slot::NormalsPrev);
+        }
+        let csr_named = [
+            Slot::RingOffsets,
+            Slot::RingNeighbours,
+            Slot::VfOffsets,
+            Slot::VfFaces,
+            Slot::Faces,
+        ]
+        .iter()
+        .any(|s| need.contains(s));
+        if csr_named {
+            chain.upload_topology(&self.topology, &self.triangles)?;
+        }
+        let ctx = &chain.cl().context;
+        let o = &mut self.owned;
+        let rw = core::MEM_READ_WRITE;
+        let ro = MemFlags::new().read_only();
+        let flat4 = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let empty = |len: usize| -> Result<Mem, UserKernelError> {
+            // SAFETY: no host pointer; `len` ≥ 1 floats.
+            Ok(unsafe { core::create_buffer::<_, f32>(ctx, rw, len.max(1), None)? })
+        };
+        if need.contains(&Slot::Field) && o.field.is_none() {
+            o.field = Some(crate::compute::buffers::upload(ctx, rw, &vec![0f32; n])?);
+        }
+        if need.contains(&Slot::FieldPrev) && o.field_prev.is_none() {
+            o.field_prev = Some(empty(n)?);
+        }
+        if need.contains(&Slot::PositionsPrev) && o.positions_prev.is_none() {
+            o.positions_prev = Some(empty(4 * n)?);
+        }
+        if need.contains(&Slot::NormalsPrev) && o.normals_prev.is_none() {
+            o.normals_prev = Some(empty(4 * n)?);
+        }
+        if need.contains(&Slot::RestPositions) && o.rest_positions.is_none() {
+            o.rest_positions = Some(crate::compute::buffers::upload(
+                ctx,
+                ro,
+                &flat4(&self.rest_positions),
+            )?);
+        }
+        if need.contains(&Slot::RestNormals) && o.rest_normals.is_none() {
+            o.rest_normals = Some(crate::compute::buffers::upload(
+                ctx,
+                ro,
+                &flat4(&self.rest_normals),
+            )?);
+        }
+        let groups = n.div_ceil(SCAN_GROUP).max(1);
+        while o.scan_range.len() < running.len() {
+            o.scan_range.push(empty(2 * groups)?);
+            // SAFETY: no host pointer; `groups` u32s.
+            o.scan_bad
+                .push(unsafe { core::create_buffer::<_, u32>(ctx, rw, groups, None)? });
+        }
+        Ok(())
+    }
+
+    /// Sets stage `k`'s ABI arguments for this frame.
+    fn bind_frame(&self, k: usize, chain: &Chain, clock: Clock) -> Result<(), UserKernelError> {
+        let o = &self.owned;
+        let p = &self.stages[k].program;
+        let t = chain.topology();
+        let csr = t.csr();
+        let missing = |what: &'static str| {
+            UserKernelError::Cl(core::Error::from(format!(
+                "the chain has no {what} (upload_topology)"
+            )))
+        };
+        for (index, _, b) in &p.args {
+            let Binding::Abi { slot, .. } = b else {
+                continue;
+            };
+            let kernel = &p.kernel;
+            let set_mem = |m: Option<&Mem>, what: &'static str| -> Result<(), UserKernelError> {
+                let m = m.ok_or_else(|| missing(what))?;
+                core::set_kernel_arg(kernel, *index, ArgVal::mem(m))?;
+                Ok(())
+            };
+            let set = |v: ArgVal| -> Result<(), UserKernelError> {
+                core::set_kernel_arg(kernel, *index, v)?;
+                Ok(())
+            };
+            match slot {
+                Slot::Positions => set_mem(Some(chain.current_positions()), "positions")?,
+                Slot::Normals => set_mem(Some(chain.normals_buffer()), "normals")?,
+                Slot::Field => set_mem(o.field.as_ref(), "field")?,
+                Slot::PositionsPrev => set_mem(o.positions_prev.as_ref(), "positions_prev")?,
+                Slot::NormalsPrev => set_mem(o.normals_prev.as_ref(), "normals_prev")?,
+                Slot::FieldPrev => set_mem(o.field_prev.as_ref(), "field_prev")?,
+                Slot::RestPositions => set_mem(o.rest_positions.as_ref(), "rest_positions")?,
+                Slot::RestNormals => set_mem(o.rest_normals.as_ref(), "rest_normals")?,
+                Slot::RingOffsets => set_mem(csr.map(|c| c.0), "1-ring CSR")?,
+                Slot::RingNeighbours => set_mem(csr.map(|c| c.1), "1-ring CSR")?,
+                Slot::VfOffsets => set_mem(t.face_offsets.as_ref(), "vertex→face CSR")?,
+                Slot::VfFaces => set_mem(t.faces.as_ref(), "vertex→face CSR")?,
+                Slot::Faces => set_mem(t.triangles.as_ref(), "faces")?,
+                Slot::VertexCount => set(ArgVal::scalar(&(self.welded as u32)))?,
+                Slot::FaceCount => set(ArgVal::scalar(&(self.triangles.len() as u32)))?,
+                Slot::Frame => set(ArgVal::scalar(&clock.frame))?,
+                Slot::Time => set(ArgVal::scalar(&clock.time))?,
+                Slot::Dt => set(ArgVal::scalar(&clock.dt))?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Enqueues a copy of `len` words from `src` to `dst` as a chain stage named `name`.
+    fn copy(
+        &self,
+        chain: &mut Chain,
+        name: &'static str,
+        src: &Mem,
+        dst: &Mem,
+        vec4: bool,
+    ) -> Result<(), UserKernelError> {
+        let k = if vec4 {
+            &self.support.copy4
+        } else {
+            &self.support.copy1
+        };
+        core::set_kernel_arg(k, 0, ArgVal::mem(src))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(dst))?;
+        core::set_kernel_arg(k, 2, ArgVal::scalar(&(self.welded as u32)))?;
+        chain.enqueue_external(name, k, self.welded)?;
+        Ok(())
+    }
+
+    /// Copies the current state into the _prev buffers that exist.
+    fn snapshot(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
+        let o = &self.owned;
+        let (pos, nrm) = (
+            chain.current_positions().clone(),
+            chain.normals_buffer().clone(),
+        );
+        if let Some(p) = &o.positions_prev {
+            self.copy(chain, SNAPSHOT, &pos, p, true)?;
+        }
+        if let Some(p) = &o.normals_prev {
+            self.copy(chain, SNAPSHOT, &nrm, p, true)?;
+        }
+        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
+            self.copy(chain, SNAPSHOT, f, fp, false)?;
+        }
+        Ok(())
+    }
+
+    /// Puts the snapshot back (a kernel wrote NaN/Inf).
+    fn restore(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
+        let o = &self.owned;
+        let (pos, nrm) = (
+            chain.current_positions().clone(),
+            chain.normals_buffer().clone(),
+        );
+        if let Some(p) = &o.positions_prev {
+            self.copy(chain, RESTORE, p, &pos, true)?;
+        }
+        if let Some(p) = &o.normals_prev {
+            self.copy(chain, RESTORE, p, &nrm, true)?;
+        }
+        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
+            self.copy(chain, RESTORE, fp, f, false)?;
+        }
+        Ok(())
+    }
+
+    /// The scan after a stage, into its slot's buffers.
+    fn scan(&self, chain: &mut Chain, slot: usize) -> Result<(), UserKernelError> {
+        let o = &self.owned;
+        let k = &self.support.scan;
+        let pos = chain.current_positions().clone();
+        let field = o.field.as_ref();
+        core::set_kernel_arg(k, 0, ArgVal::mem(&pos))?;
+        core::set_kernel_arg(k, 1, ArgVal::mem(chain.normals_buffer()))?;
+        // Without a field any buffer stands in; has_field = 0 keeps it unread.
+        core::set_kernel_arg(k, 2, ArgVal::mem(field.unwrap_or(&pos)))?;
+        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.welded as u32)))?;
+        core::set_kernel_arg(k, 4, ArgVal::scalar(&(field.is_some() as u32)))?;
+        core::set_kernel_arg(k, 5, ArgVal::mem(&o.scan_range[slot]))?;
+        core::set_kernel_arg(k, 6, ArgVal::mem(&o.scan_bad[slot]))?;
+        // The chain rounds the global size up to its work group, the scan's group size.
+        chain.enqueue_external(SCAN, k, self.welded)?;
+        Ok(())
+    }
+
+    /// The field into normals.w, then the chain's publish (the UV-seam gather).
+    fn publish(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
+        if let Some(f) = &self.owned.field {
+            let s = &self.support;
+            core::set_kernel_arg(&s.pack, 0, ArgVal::mem(chain.normals_buffer()))?;
+            core::set_kernel_arg(&s.pack, 1, ArgVal::mem(f))?;
+            core::set_kernel_arg(&s.pack, 2, ArgVal::scalar(&(self.welded as u32)))?;
+            chain.enqueue_external(PACK, &s.pack, self.welded)?;
+        }
+        chain.publish()?;
+        Ok(())
+    }
+}
+
+/// All the launches of a chain's timings, in ms.
+fn total_ms(t: &crate::compute::Timings) -> f64 {
+    let sum = |v: &[f64]| v.iter().sum::<f64>();
+    sum(&t.laplacian_ms)
+        + sum(&t.face_normals_ms)
+        + sum(&t.vertex_normals_ms)
+        + sum(&t.copy_back_ms)
+        + sum(&t.seams_ms)
+        + t.external_ms.iter().map(|e| e.1).sum::<f64>()
+}
+
+/// `name` as a `&'static str` for the chain's profile, leaked once per distinct name (a
+/// hot-reloading session leaks one short string per kernel name it ever saw).
+fn intern(name: &str) -> &'static str {
+    use std::collections::HashSet;
+    use std::sync::{Mutex, OnceLock};
+    static NAMES: OnceLock<Mutex<HashSet<&'static str>>> = OnceLock::new();
+    let mut set = NAMES
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    if let Some(s) = set.get(name) {
+        return s;
+    }
+    let s: &'static str = Box::leak(name.to_string().into_boxed_str());
+    set.insert(s);
+    s
+}
+
+fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> {
+    let text = format!("// ---- kernels/user_support.cl\n{SUPPORT}");
+    let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
+    let program = crate::compute::program::build_text(cl, &text, &opts).map_err(|e| match e {
+        crate::compute::ComputeError::Build { device, log } => UserKernelError::Build {
+            path: "kernels/user_support.cl".into(),
+            device,
+            log,
+        },
+        other => UserKernelError::Compute(other),
+    })?;
+    Ok(Support {
+        scan: core::create_kernel(&program, "pbrcl_scan")?,
+        pack: core::create_kernel(&program, "pbrcl_pack_field")?,
+        copy4: core::create_kernel(&program, "pbrcl_copy4")?,
+        copy1: core::create_kernel(&program, "pbrcl_copy1")?,
+        _program: program,
+    })
+}
