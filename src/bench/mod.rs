@@ -8,6 +8,7 @@ pub mod frame;
 pub mod memory;
 pub mod record;
 pub mod stability_grid;
+pub mod user_frame;
 pub mod variant_chain;
 pub mod variants;
 

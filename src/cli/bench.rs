@@ -121,6 +121,13 @@ pub struct FrameArgs {
     /// Print the JSON record instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// User kernels (OpenCL C, docs/USER_KERNELS.md) timed in a fourth phase, on the mesh's
+    /// GL buffers while rendering, without smoothing.
+    #[arg(long, value_name = "FILE.cl")]
+    pub kernel: Vec<PathBuf>,
+    /// A parameter of the --kernel kernels, NAME=VALUE.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub kernel_params: Vec<String>,
 }
 
 impl From<FrameArgs> for frame::FrameOptions {
@@ -144,6 +151,8 @@ impl From<FrameArgs> for frame::FrameOptions {
             index_order: a.index_order,
             out: a.out,
             json: a.json,
+            kernel: a.kernel,
+            kernel_params: a.kernel_params,
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod render;
 pub mod smooth;
 pub mod soak;
 pub mod stability;
+pub mod user_kernel;
 pub mod value_enum;
 pub mod values;
 pub mod view;

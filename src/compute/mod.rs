@@ -18,6 +18,7 @@ pub mod error;
 pub mod profile;
 pub mod program;
 pub mod spectral;
+pub mod user;
 
 pub use crate::params::Precision;
 pub use chain::{Chain, ChainConfig, SetupTimes, SharedBuffers, Strategy};
