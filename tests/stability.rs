@@ -78,7 +78,10 @@ fn device_power_iteration_agrees_with_the_cpu_reference() {
 #[test]
 fn grid_predicted_class_equals_measured_class_on_a_sphere_and_a_dragon() {
     let dev = common::pocl();
-    for mesh in [stability::grid_sphere(), common::load_asset("dragon_23k.obj")] {
+    for mesh in [
+        stability::grid_sphere(),
+        common::load_asset("dragon_23k.obj"),
+    ] {
         let g = pbrcl::bench::stability_grid::run_grid(
             &mesh,
             &dev,

@@ -169,7 +169,7 @@ fn a_nan_kernel_fails_the_command_after_writing_the_last_good_image() {
 /// The viewer's watcher: saving the file rebuilds it; a broken save keeps the old program.
 #[test]
 fn saving_a_kernel_reloads_it() {
-    let ctx = common::golden::context();
+    let ctx = common::gl_context();
     let gl = ctx.gl();
     let mut gpu = GpuMesh::upload(gl, &generate::icosphere(2, 1.0)).unwrap();
     let dir = out_dir().join("watch");
@@ -286,7 +286,7 @@ fn backends_agree(a: InteropChoice, b: InteropChoice, device: DeviceChoice) {
     )
     .unwrap();
     let run = |choice: InteropChoice| -> (Vec<u32>, Vec<u32>, String) {
-        let ctx = common::golden::context();
+        let ctx = common::gl_context();
         let gl = ctx.gl();
         let mut gpu = GpuMesh::upload(gl, &generate::icosphere(4, 1.0)).unwrap();
         let request = ComputeRequest {
