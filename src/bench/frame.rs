@@ -10,7 +10,6 @@
 //!    steps the chain into the GL buffers each frame, then the same render; kernel times from
 //!    its CL events, interop overhead (acquire + release) from its host timings.
 
-use std::path::PathBuf;
 use std::rc::Rc;
 use std::time::Instant;
 
@@ -18,83 +17,19 @@ use anyhow::Context as _;
 use glow::HasContext;
 use serde::Serialize;
 
+use super::frame_setup::{scene_with, Timer};
+pub use super::frame_setup::{FrameOptions, IndexOrder};
 use super::record::{self, Provenance, Stat};
 use super::variant_chain::{NormalsLayout, Variant, VariantChain};
-use crate::compute::{device, ClContext, DeviceChoice, Precision};
+use crate::compute::{device, ClContext, Precision};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
-use crate::engine::{scene_file, MeshRenderer, Scene};
-use crate::interop::InteropChoice;
 use crate::mesh::RenderVertices;
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Layout, SmoothingParams};
 use crate::params::{Method, NormalWeighting, Weights};
-use crate::platform::{GlBackend, GlContext, HeadlessContext};
+use crate::platform::{GlContext, HeadlessContext};
 use crate::render::gpu_mesh::OrderStats;
 use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
-
-#[derive(Clone, Debug)]
-pub struct FrameOptions {
-    /// Mesh to time (.obj, .ply, .ply.gz); `sphere:L` is a noisy sphere of icosphere level L
-    /// (10·4^L + 2 vertices), `torus:RxS` a noisy torus of R×S vertices (`torus:2400x1500`:
-    /// 3.6M, the thesis' size). Default: the 437k dragon if fetched, else `sphere:7` (164k).
-    pub mesh: Option<String>,
-    /// Midpoint-subdivide the mesh this many times in memory first (437k → 1.75M → 7M).
-    pub subdivide: u32,
-    /// Timed frames per phase.
-    pub frames: usize,
-    /// Untimed frames before each phase.
-    pub warmup: usize,
-    pub width: u32,
-    pub height: u32,
-    /// MSAA samples of the framebuffer (1 = off, as a plain window).
-    pub samples: u32,
-    /// Taubin iterations (λ + μ) per frame.
-    pub iterations_per_frame: usize,
-    pub weights: Weights,
-    /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
-    /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    pub layout: Layout,
-    pub device: DeviceChoice,
-    /// Interop backend for the with-rendering phase.
-    pub interop: InteropChoice,
-    pub gl: GlBackend,
-    /// Kernels alone only (no GL).
-    pub no_render: bool,
-    /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
-    pub shuffle: bool,
-    /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
-    /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
-    pub index_order: IndexOrder,
-    /// Results folder: frame.json and frame.csv go there.
-    pub out: Option<PathBuf>,
-    /// Print the JSON record instead of the table.
-    pub json: bool,
-    /// User kernels (OpenCL C, docs/USER_KERNELS.md) timed in a fourth phase, on the mesh's
-    /// GL buffers while rendering, without smoothing (`bench::user_frame`).
-    pub kernel: Vec<PathBuf>,
-    /// A parameter of the --kernel kernels, NAME=VALUE.
-    pub kernel_params: Vec<String>,
-}
-
-/// The triangle order `bench frame` draws in.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IndexOrder {
-    /// `gpu_mesh::cache_order` (what every command draws).
-    #[default]
-    Cache,
-    /// The file's face order.
-    File,
-}
-
-impl std::fmt::Display for IndexOrder {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            IndexOrder::Cache => "cache",
-            IndexOrder::File => "file",
-        })
-    }
-}
 
 /// One §6.1 table.
 #[derive(Clone, Debug, Serialize)]
@@ -291,44 +226,6 @@ fn kernels_alone(
     })
 }
 
-/// A GL_TIME_ELAPSED query.
-pub(super) struct Timer(glow::Query);
-
-impl Timer {
-    pub(super) fn new(gl: &glow::Context) -> anyhow::Result<Timer> {
-        // SAFETY: a query object of the current context.
-        unsafe { Ok(Timer(gl.create_query().map_err(anyhow::Error::msg)?)) }
-    }
-    pub(super) fn begin(&self, gl: &glow::Context) {
-        // SAFETY: `self.0` is a live query of `gl` (made by `new`, deleted only by
-        // `destroy`), and this pass opens no other TIME_ELAPSED query.
-        unsafe { gl.begin_query(glow::TIME_ELAPSED, self.0) }
-    }
-    pub(super) fn end(&self, gl: &glow::Context) {
-        // SAFETY: closes the TIME_ELAPSED query `begin` opened on the same context.
-        unsafe { gl.end_query(glow::TIME_ELAPSED) }
-    }
-    /// The elapsed time in ms (waits for the result).
-    pub(super) fn ms(&self, gl: &glow::Context) -> f64 {
-        // 64 bits: a u32 of nanoseconds caps at 4.29 s, which llvmpipe frames reach.
-        let mut ns: u64 = 0;
-        // SAFETY: with no query buffer bound, the "offset" is the address the result is
-        // written to: a live u64.
-        unsafe {
-            gl.get_query_parameter_u64_with_offset(
-                self.0,
-                glow::QUERY_RESULT,
-                &mut ns as *mut u64 as usize,
-            )
-        };
-        ns as f64 * 1e-6
-    }
-    pub(super) fn destroy(&self, gl: &glow::Context) {
-        // SAFETY: `self.0` is a query of `gl`; the timer is not used after this.
-        unsafe { gl.delete_query(self.0) }
-    }
-}
-
 /// Rendering phases' samples.
 #[derive(Default)]
 struct RenderSamples {
@@ -339,35 +236,6 @@ struct RenderSamples {
     publish_ms: Vec<f64>,
     compute_ms: Vec<f64>,
     overhead_ms: Vec<f64>,
-}
-
-/// The default scene with `mesh` in place of its bunny.
-pub(super) fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result<Scene> {
-    let mut scene = scene_file::default_scene(gl)?;
-    let mut placed = false;
-    fn walk(a: &mut crate::engine::Actor, gpu: &Rc<GpuMesh>, placed: &mut bool) {
-        if !*placed {
-            if let Some(i) = a
-                .components
-                .iter()
-                .position(|c| c.as_any().downcast_ref::<MeshRenderer>().is_some())
-            {
-                let material = a.components[i]
-                    .as_any()
-                    .downcast_ref::<MeshRenderer>()
-                    .map(|m| m.material.clone())
-                    .expect("checked");
-                a.components[i] = Box::new(MeshRenderer::fitted(gpu.clone(), material, 2.0));
-                *placed = true;
-            }
-        }
-        for c in &mut a.children {
-            walk(c, gpu, placed);
-        }
-    }
-    walk(&mut scene.root, &gpu, &mut placed);
-    anyhow::ensure!(placed, "the default scene has no mesh actor to replace");
-    Ok(scene)
 }
 
 fn render_phases(

@@ -12,7 +12,7 @@ use anyhow::anyhow;
 use glow::HasContext;
 use serde::Serialize;
 
-use super::frame::{scene_with, FrameOptions, Timer};
+use super::frame_setup::{scene_with, FrameOptions, Timer};
 use super::record::Stat;
 use crate::compute::user::{parse_param, Clock, UserKernelSpec, DEFAULT_MAX_MS};
 use crate::engine::components::{ComputeRequest, UserCompute};

@@ -2,7 +2,7 @@
 
 use std::any::Any;
 
-use super::actor::Transform;
+use super::transform::Transform;
 
 /// What a component may touch while it runs: its actor's transform, the GL context (to write
 /// buffers), and the clock.

@@ -10,6 +10,7 @@ pub mod component;
 pub mod components;
 pub mod scene;
 pub mod scene_file;
+pub mod transform;
 
 pub use actor::{Actor, Transform};
 pub use component::{Component, UpdateContext};

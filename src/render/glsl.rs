@@ -4,24 +4,7 @@
 //! Each included file is given a GLSL source-string number with `#line 1 N`; the driver reports
 //! errors as `N:line`, which [`SourceMap`] turns back into `file:line`.
 
-use super::ibl::{UNIT_DFG, UNIT_PREFILTERED};
-use super::material::{UNIT_ALBEDO, UNIT_AO, UNIT_METALLIC, UNIT_NORMAL, UNIT_ROUGHNESS};
-use super::pbr::{LightKind, MAX_LIGHTS};
-
-/// Constants the shaders share with Rust, written once here: [`preprocess`] puts them after
-/// each stage's `#version` line as `#define NAME value`, so no GLSL file mirrors them by hand.
-pub const DEFINES: &[(&str, u32)] = &[
-    ("MAX_LIGHTS", MAX_LIGHTS as u32),
-    ("LIGHT_DIRECTIONAL", LightKind::Directional.glsl()),
-    ("LIGHT_POINT", LightKind::Point.glsl()),
-    ("UNIT_ALBEDO", UNIT_ALBEDO),
-    ("UNIT_METALLIC", UNIT_METALLIC),
-    ("UNIT_ROUGHNESS", UNIT_ROUGHNESS),
-    ("UNIT_AO", UNIT_AO),
-    ("UNIT_NORMAL", UNIT_NORMAL),
-    ("UNIT_PREFILTERED", UNIT_PREFILTERED),
-    ("UNIT_DFG", UNIT_DFG),
-];
+pub use super::defines::DEFINES;
 
 /// Every file under `glsl/`, by name.
 pub const FILES: &[(&str, &str)] = &[

@@ -30,9 +30,7 @@ pub const DFG_SAMPLES: u32 = 1024;
 /// Prefiltered cube: levels (roughness = level / (levels − 1)) and samples per texel.
 pub const PREFILTER_LEVELS: u32 = 6;
 pub const PREFILTER_SAMPLES: u32 = 256;
-/// Texture units the PBR pass reads the cube and the table from (0–4 are the material's).
-pub const UNIT_PREFILTERED: u32 = 5;
-pub const UNIT_DFG: u32 = 6;
+pub use super::defines::{UNIT_DFG, UNIT_PREFILTERED};
 /// Largest f16 value: the source texture is RGBA16F.
 const F16_MAX: f32 = 65_504.0;
 

@@ -9,11 +9,7 @@ use super::shader::Shader;
 use super::texture::{ColorSpace, Texture};
 
 /// Texture units of the maps: glsl/pbr.frag's bindings, through [`super::glsl::DEFINES`].
-pub const UNIT_ALBEDO: u32 = 0;
-pub const UNIT_METALLIC: u32 = 1;
-pub const UNIT_ROUGHNESS: u32 = 2;
-pub const UNIT_AO: u32 = 3;
-pub const UNIT_NORMAL: u32 = 4;
+pub use super::defines::{UNIT_ALBEDO, UNIT_AO, UNIT_METALLIC, UNIT_NORMAL, UNIT_ROUGHNESS};
 
 /// One material input: a texture, or the same value everywhere.
 #[derive(Debug)]

@@ -14,6 +14,7 @@
 
 pub mod brdf;
 pub mod camera;
+pub mod defines;
 pub mod glsl;
 pub mod gpu_mesh;
 pub mod ibl;

@@ -20,7 +20,7 @@ use super::tonemap;
 use super::RenderError;
 
 /// As many lights as `glsl/pbr.frag` has slots for.
-pub const MAX_LIGHTS: usize = 8;
+pub use super::defines::MAX_LIGHTS;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LightKind {
@@ -33,8 +33,8 @@ impl LightKind {
     /// defined from this through [`super::glsl::DEFINES`]).
     pub const fn glsl(self) -> u32 {
         match self {
-            LightKind::Directional => 0,
-            LightKind::Point => 1,
+            LightKind::Directional => super::defines::LIGHT_DIRECTIONAL,
+            LightKind::Point => super::defines::LIGHT_POINT,
         }
     }
 }

@@ -1,0 +1,34 @@
+//! Constants the shaders share with Rust, written once here: [`crate::render::glsl::preprocess`]
+//! puts [`DEFINES`] after each stage's `#version` line as `#define NAME value`, so no GLSL file
+//! mirrors them by hand. The modules that bind these units or lights use the same names.
+
+/// Lights the PBR pass uploads at most (`u_lights[MAX_LIGHTS]`).
+pub const MAX_LIGHTS: usize = 8;
+/// `LightKind::Directional` in GLSL.
+pub const LIGHT_DIRECTIONAL: u32 = 0;
+/// `LightKind::Point` in GLSL.
+pub const LIGHT_POINT: u32 = 1;
+
+/// Texture units of the material maps (thesis §4.3: albedo, metal, roughness, AO, normal).
+pub const UNIT_ALBEDO: u32 = 0;
+pub const UNIT_METALLIC: u32 = 1;
+pub const UNIT_ROUGHNESS: u32 = 2;
+pub const UNIT_AO: u32 = 3;
+pub const UNIT_NORMAL: u32 = 4;
+/// Texture units of the image-based lighting: the GGX-prefiltered cube and the DFG table.
+pub const UNIT_PREFILTERED: u32 = 5;
+pub const UNIT_DFG: u32 = 6;
+
+/// The table [`crate::render::glsl::preprocess`] writes into every stage.
+pub const DEFINES: &[(&str, u32)] = &[
+    ("MAX_LIGHTS", MAX_LIGHTS as u32),
+    ("LIGHT_DIRECTIONAL", LIGHT_DIRECTIONAL),
+    ("LIGHT_POINT", LIGHT_POINT),
+    ("UNIT_ALBEDO", UNIT_ALBEDO),
+    ("UNIT_METALLIC", UNIT_METALLIC),
+    ("UNIT_ROUGHNESS", UNIT_ROUGHNESS),
+    ("UNIT_AO", UNIT_AO),
+    ("UNIT_NORMAL", UNIT_NORMAL),
+    ("UNIT_PREFILTERED", UNIT_PREFILTERED),
+    ("UNIT_DFG", UNIT_DFG),
+];
