@@ -42,8 +42,11 @@ pub struct GpuMesh {
     pub vao: glow::VertexArray,
     pub position_vbo: glow::Buffer,
     pub normal_vbo: glow::Buffer,
-    pub uv_vbo: glow::Buffer,
-    pub tangent_vbo: glow::Buffer,
+    /// Texture coordinates (`vec2` f32) and tangents (`INT_2_10_10_10_REV`, normalized): only
+    /// for meshes with texture coordinates. A scan without them draws with constant
+    /// attributes (uv 0, tangent 0, which `pbr.frag` skips), 32 instead of 56 bytes a vertex.
+    pub uv_vbo: Option<glow::Buffer>,
+    pub tangent_vbo: Option<glow::Buffer>,
     pub index_buffer: glow::Buffer,
     pub index_count: usize,
     pub vertex_count: usize,
@@ -129,13 +132,17 @@ impl GpuMesh {
                 [n[0] as f32, n[1] as f32, n[2] as f32, 0.0]
             })
             .collect();
-        let uvs: Vec<[f32; 2]> = if rv.texcoords.len() == rv.len() {
-            rv.texcoords.clone()
-        } else {
-            vec![[0.0; 2]; rv.len()]
-        };
-        // Tangents from the file's triangle order (their sums do not depend on the draw order).
-        let tangents = tangents(&positions, &normals4, &uvs, &rv.indices);
+        // Tangents from the file's triangle order (their sums do not depend on the draw order),
+        // packed to 4 bytes: 10 bits a component is 0.1° at worst, far below what a normal
+        // map's 8-bit texels resolve.
+        let surface = (rv.texcoords.len() == rv.len()).then(|| {
+            let uvs = rv.texcoords.clone();
+            let packed: Vec<u32> = tangents(&positions, &normals4, &uvs, &rv.indices)
+                .iter()
+                .map(|&t| pack_snorm_2_10_10_10(t))
+                .collect();
+            (uvs, packed)
+        });
         let mut indices = rv.indices.clone();
         spatial_order(&mut indices, &positions);
         cache_order(&mut indices, rv.len());
@@ -149,10 +156,17 @@ impl GpuMesh {
             attribute(gl, 0, 4);
             let normal_vbo = array_buffer(gl, bytemuck::cast_slice(&normals4), glow::DYNAMIC_DRAW)?;
             attribute(gl, 1, 4);
-            let uv_vbo = array_buffer(gl, bytemuck::cast_slice(&uvs), glow::STATIC_DRAW)?;
-            attribute(gl, 2, 2);
-            let tangent_vbo = array_buffer(gl, bytemuck::cast_slice(&tangents), glow::STATIC_DRAW)?;
-            attribute(gl, 3, 4);
+            let (uv_vbo, tangent_vbo) = match &surface {
+                Some((uvs, packed)) => {
+                    let uv = array_buffer(gl, bytemuck::cast_slice(uvs), glow::STATIC_DRAW)?;
+                    attribute(gl, 2, 2);
+                    let t = array_buffer(gl, bytemuck::cast_slice(packed), glow::STATIC_DRAW)?;
+                    gl.enable_vertex_attrib_array(3);
+                    gl.vertex_attrib_pointer_f32(3, 4, glow::INT_2_10_10_10_REV, true, 4, 0);
+                    (Some(uv), Some(t))
+                }
+                None => (None, None),
+            };
             let index_buffer = gl.create_buffer()?;
             gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
             gl.buffer_data_u8_slice(
@@ -219,11 +233,12 @@ impl GpuMesh {
         // buffer is reached through the VAO, which is unbound after.
         unsafe {
             for (buffer, stride) in [
-                (self.position_vbo, VEC4_BYTES),
-                (self.normal_vbo, VEC4_BYTES),
+                (Some(self.position_vbo), VEC4_BYTES),
+                (Some(self.normal_vbo), VEC4_BYTES),
                 (self.uv_vbo, 8),
-                (self.tangent_vbo, VEC4_BYTES),
+                (self.tangent_vbo, 4),
             ] {
+                let Some(buffer) = buffer else { continue };
                 let mut old = vec![0u8; self.vertex_count * stride];
                 gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
                 gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut old);
@@ -466,9 +481,15 @@ impl GpuMesh {
     }
 
     pub fn draw(&self, gl: &glow::Context) {
-        // SAFETY: the VAO and its element buffer belong to this context.
+        // SAFETY: the VAO and its element buffer belong to this context; locations 2 and 3
+        // are the shader's a_uv and a_tangent, whose arrays are disabled when absent.
         unsafe {
             gl.bind_vertex_array(Some(self.vao));
+            if self.uv_vbo.is_none() {
+                // Constant attributes are context state, not VAO state: set them per draw.
+                gl.vertex_attrib_2_f32(2, 0.0, 0.0);
+                gl.vertex_attrib_4_f32(3, 0.0, 0.0, 0.0, 1.0);
+            }
             gl.draw_elements(
                 glow::TRIANGLES,
                 self.index_count as i32,
@@ -483,13 +504,11 @@ impl GpuMesh {
         // SAFETY: objects of this context.
         unsafe {
             gl.delete_vertex_array(self.vao);
-            for b in [
-                self.position_vbo,
-                self.normal_vbo,
-                self.uv_vbo,
-                self.tangent_vbo,
-                self.index_buffer,
-            ] {
+            let optional = [self.uv_vbo, self.tangent_vbo].into_iter().flatten();
+            for b in [self.position_vbo, self.normal_vbo, self.index_buffer]
+                .into_iter()
+                .chain(optional)
+            {
                 gl.delete_buffer(b);
             }
         }
@@ -652,6 +671,20 @@ unsafe fn attribute(gl: &glow::Context, location: u32, components: i32) {
     gl.vertex_attrib_pointer_f32(location, components, glow::FLOAT, false, components * 4, 0);
 }
 
+/// A unit tangent and its handedness as `INT_2_10_10_10_REV` (x in the low 10 bits, w ±1 in
+/// the top 2), read back by GL as normalized signed values.
+pub fn pack_snorm_2_10_10_10(t: [f32; 4]) -> u32 {
+    let q = |v: f32, max: f32, bits: u32| {
+        let v = if v.is_finite() {
+            v.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        ((v * max).round() as i32 as u32) & ((1 << bits) - 1)
+    };
+    q(t[0], 511.0, 10) | q(t[1], 511.0, 10) << 10 | q(t[2], 511.0, 10) << 20 | q(t[3], 1.0, 2) << 30
+}
+
 /// Per-vertex tangents from UV gradients (Lengyel 2001), Gram-Schmidt against the normal; w
 /// carries the bitangent's handedness. Without usable UVs any vector ⟂ n is returned.
 pub fn tangents(p: &[[f32; 4]], n: &[[f32; 4]], uv: &[[f32; 2]], indices: &[u32]) -> Vec<[f32; 4]> {
@@ -694,4 +727,46 @@ pub fn tangents(p: &[[f32; 4]], n: &[[f32; 4]], uv: &[[f32; 2]], indices: &[u32]
             [tt.x, tt.y, tt.z, w]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pack_snorm_2_10_10_10;
+
+    /// GL's rule for normalized signed fixed point: max(c / (2^(b−1) − 1), −1).
+    fn unpack(p: u32) -> [f32; 4] {
+        let s = |shift: u32, bits: u32| {
+            let raw = (p >> shift) & ((1 << bits) - 1);
+            let c = ((raw << (32 - bits)) as i32) >> (32 - bits);
+            (c as f32 / ((1 << (bits - 1)) - 1) as f32).max(-1.0)
+        };
+        [s(0, 10), s(10, 10), s(20, 10), s(30, 2)]
+    }
+
+    #[test]
+    fn packed_tangents_keep_direction_and_handedness() {
+        let mut worst = 0.0f32;
+        for k in 0..2000 {
+            let a = k as f32 * 0.754_877_7;
+            let z = (k as f32 / 1000.0) - 1.0;
+            let r = (1.0 - z * z).sqrt();
+            let t = [
+                r * a.cos(),
+                r * a.sin(),
+                z,
+                if k % 2 == 0 { 1.0 } else { -1.0 },
+            ];
+            let u = unpack(pack_snorm_2_10_10_10(t));
+            for i in 0..3 {
+                worst = worst.max((u[i] - t[i]).abs());
+            }
+            assert_eq!(u[3], t[3], "handedness of {t:?}");
+        }
+        // Half a step of 1/511 is the rounding bound; it would be ~1 with a wrong shift.
+        assert!(worst <= 0.5 / 511.0 + 1e-6, "worst component error {worst}");
+        assert_eq!(
+            unpack(pack_snorm_2_10_10_10([f32::NAN, 0.0, 1.0, 1.0]))[0],
+            0.0
+        );
+    }
 }
