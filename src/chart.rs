@@ -1,6 +1,5 @@
 //! Charts (PNG + SVG) with plotters, drawing text with an embedded font so that no system
 //! fonts are needed (DejaVu Sans, `assets/fonts/`, its licence beside it).
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 use std::sync::Once;
 

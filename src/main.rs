@@ -1,5 +1,4 @@
 //! The `pbrcl` command line: one subcommand per job (see [`cli`]).
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 use std::process::ExitCode;
 

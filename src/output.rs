@@ -17,7 +17,6 @@
 //! SIGINT, SIGTERM and SIGHUP (the process then dies of the signal as it would have).
 //! SIGKILL cannot be caught: a `kill -9` mid-write leaves the temporary behind (the target is
 //! still intact); such files are safe to delete.
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};

@@ -1,7 +1,5 @@
 //! What a smoothing run is asked to do, validated once at the edge (CLI, scene, viewer).
 
-#![warn(clippy::undocumented_unsafe_blocks)]
-
 use std::fmt;
 
 /// Laplacian weights w_ij of eq. 2.1.

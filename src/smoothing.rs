@@ -1,8 +1,6 @@
 //! Smoothing a whole mesh on the chosen backend: an OpenCL device, or the float64 reference.
 //! The one entry point the CLI, the benchmarks and the tests share.
 
-#![warn(clippy::undocumented_unsafe_blocks)]
-
 use std::time::Instant;
 
 use serde::Serialize;

@@ -1,7 +1,6 @@
 //! Kernel benchmarks: time per Laplacian sub-step and per normals pass from CL profiling
 //! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
 //! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod e2e;
 pub mod frame;

@@ -8,8 +8,6 @@
 //!   clients (user kernels) build on is documented there.
 //! * [`spectral`]: k_max by power iteration on the device.
 
-#![warn(clippy::undocumented_unsafe_blocks)]
-
 pub mod buffers;
 pub mod chain;
 pub mod context;

@@ -706,6 +706,7 @@ mod tests {
             vec![pocl[0].platform_id]
         );
         // A device id no platform lists is not matched.
+        // SAFETY: never passed to OpenCL; only compared with the listed ids.
         let stranger = unsafe { DeviceId::from_raw(std::ptr::without_provenance_mut(0x5)) };
         assert!(match_device(stranger, &capable).is_err());
     }

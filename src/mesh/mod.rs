@@ -3,7 +3,6 @@
 //! A [`Mesh`] keeps the file's own positions (the OBJ `v` lines, the PLY `vertex` element) in
 //! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
 //! and every command's output can be compared vertex by vertex with other tools.
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod generate;
 pub mod obj;

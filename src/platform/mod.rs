@@ -3,7 +3,6 @@
 //! Everything above this module only sees [`GlContext`]: a current context and its
 //! [`glow::Context`]. A windowed context (glutin-winit, for the viewer) becomes one more
 //! implementor of the same trait, so the renderer never knows where its frames go.
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod egl;
 pub mod osmesa;

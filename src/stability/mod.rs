@@ -21,8 +21,6 @@
 //! The predictions hold for `--weights uniform`; inverse edge length weights are nonlinear
 //! (and ill-conditioned, see the tests) and are not predicted.
 
-#![warn(clippy::undocumented_unsafe_blocks)]
-
 use std::fmt;
 
 use serde::Serialize;

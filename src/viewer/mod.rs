@@ -5,7 +5,6 @@
 //! rendering takes into an FBO. Modules: [`app`] (the winit event loop), [`input`] (keys and
 //! gestures), [`controls`] (smoothing parameters kept valid), [`rig`] (orbit camera),
 //! [`title`] (frame statistics), [`screenshot`], [`smoothing`] (the MeshSmoothing hook).
-#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod app;
 pub mod controls;

@@ -29,8 +29,6 @@
 //!   (why faster backends were not used), [`MeshSmoothing::device`], `frames()`,
 //!   [`MeshSmoothing::destroy`] (frees what the backend made in GL).
 
-#![warn(clippy::undocumented_unsafe_blocks)]
-
 use std::time::Instant;
 
 use anyhow::{anyhow, Context as _};
