@@ -20,7 +20,7 @@ use ocl::core::{
     Mem, MemFlags, PlatformId,
 };
 
-use super::{Interop, InteropError, InteropKind};
+use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, DeviceInfoSummary};
 use crate::platform::{GlContext, RawGlHandles};
 use crate::render::VertexBuffers;
@@ -278,12 +278,9 @@ fn create_shared_context(
 
 /// CL views of the GL position and normal VBOs in a GL-shared context.
 pub struct GlSharing {
-    cl: ClContext,
-    buffers: VertexBuffers,
-    /// `[positions, normals]`, as `clEnqueue*GLObjects` takes them.
-    mems: [Mem; 2],
+    /// Its `[positions, normals]` are as `clEnqueue*GLObjects` takes them.
+    core: BackendCore,
     gl_event: bool,
-    acquired: bool,
     calls: Box<dyn SharingCalls>,
 }
 
@@ -347,60 +344,50 @@ impl GlSharing {
         calls: Box<dyn SharingCalls>,
     ) -> GlSharing {
         GlSharing {
-            cl,
-            buffers,
-            mems,
+            core: BackendCore::new(KIND, cl, buffers, mems),
             gl_event,
-            acquired: false,
             calls,
         }
     }
 }
 
-impl Interop for GlSharing {
-    fn kind(&self) -> InteropKind {
-        KIND
-    }
-    fn cl(&self) -> &ClContext {
-        &self.cl
-    }
-    fn buffers(&self) -> VertexBuffers {
-        self.buffers
-    }
-    fn cl_positions(&self) -> &Mem {
-        &self.mems[0]
-    }
-    fn cl_normals(&self) -> &Mem {
-        &self.mems[1]
+impl Backend for GlSharing {
+    type Mems = [Mem; 2];
+    fn core(&self) -> &BackendCore {
+        &self.core
     }
 
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
-        if self.acquired {
-            return Err(InteropError::Misuse("acquire twice without release".into()));
-        }
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
         let mut event = None;
         for step in frame_steps(self.gl_event) {
             match step {
                 SyncStep::GlFinish => self.calls.gl_finish(gl),
-                SyncStep::Acquire => event = Some(self.calls.acquire(&self.cl.queue, &self.mems)?),
+                SyncStep::Acquire => {
+                    event = Some(self.calls.acquire(&self.core.cl.queue, &self.core.mems)?)
+                }
                 _ => break,
             }
         }
-        self.acquired = true;
         Ok(event)
     }
 
-    fn release(
+    fn hand_to_gl(
         &mut self,
         _gl: &glow::Context,
         after: Option<&Event>,
     ) -> Result<Option<Event>, InteropError> {
-        if !self.acquired {
-            return Err(InteropError::Misuse("release without acquire".into()));
-        }
-        let event = self.calls.release(&self.cl.queue, &self.mems, after)?;
+        let event = match self
+            .calls
+            .release(&self.core.cl.queue, &self.core.mems, after)
+        {
+            Ok(event) => event,
+            Err(e) => {
+                // Not released: the objects are still CL's, so a later release may retry.
+                self.core.acquired.set(true);
+                return Err(e.into());
+            }
+        };
         // Released even if the wait fails: the objects are back with GL either way.
-        self.acquired = false;
         self.calls.wait(&event)?;
         Ok(Some(event))
     }
@@ -409,6 +396,7 @@ impl Interop for GlSharing {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::interop::Interop;
 
     const CL_CONTEXT_PLATFORM: isize = 0x1084;
     const CL_GL_CONTEXT_KHR: isize = 0x2008;

@@ -4,7 +4,7 @@
 
 use ocl::core::{self, Event, Mem, MemFlags};
 
-use super::{Interop, InteropError, InteropKind};
+use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::VertexBuffers;
@@ -28,11 +28,8 @@ fn pick(choice: DeviceChoice) -> Result<crate::compute::DeviceInfoSummary, Strin
 
 /// CL copies of the position and normal VBOs, and a host staging area for the copy back.
 pub struct HostCopy {
-    cl: ClContext,
-    buffers: VertexBuffers,
-    mems: [Mem; 2],
+    core: BackendCore,
     staging: Vec<u8>,
-    acquired: bool,
 }
 
 impl HostCopy {
@@ -64,11 +61,8 @@ impl HostCopy {
         };
         let mems = [upload(buffers.position)?, upload(buffers.normal)?];
         Ok(HostCopy {
-            cl,
-            buffers,
-            mems,
+            core: BackendCore::new(KIND, cl, buffers, mems),
             staging,
-            acquired: false,
         })
     }
 }
@@ -84,57 +78,42 @@ fn read_vbo(gl: &glow::Context, vbo: glow::Buffer, dst: &mut [u8]) {
     }
 }
 
-impl Interop for HostCopy {
-    fn kind(&self) -> InteropKind {
-        KIND
-    }
-    fn cl(&self) -> &ClContext {
-        &self.cl
-    }
-    fn buffers(&self) -> VertexBuffers {
-        self.buffers
-    }
-    fn cl_positions(&self) -> &Mem {
-        &self.mems[0]
-    }
-    fn cl_normals(&self) -> &Mem {
-        &self.mems[1]
+impl Backend for HostCopy {
+    type Mems = [Mem; 2];
+    fn core(&self) -> &BackendCore {
+        &self.core
     }
 
     /// Nothing to hand over: the CL buffers are always CL's.
-    fn acquire(&mut self, _gl: &glow::Context) -> Result<Option<Event>, InteropError> {
-        if self.acquired {
-            return Err(InteropError::Misuse("acquire twice without release".into()));
-        }
-        self.acquired = true;
+    fn hand_to_cl(&mut self, _gl: &glow::Context) -> Result<Option<Event>, InteropError> {
         Ok(None)
     }
 
     /// Blocking reads after `after`, then `glBufferSubData` into each VBO. Returns the last
     /// read's event.
-    fn release(
+    fn hand_to_gl(
         &mut self,
         gl: &glow::Context,
         after: Option<&Event>,
     ) -> Result<Option<Event>, InteropError> {
         use glow::HasContext;
-        if !self.acquired {
-            return Err(InteropError::Misuse("release without acquire".into()));
-        }
-        self.acquired = false;
-        let bytes = self.buffers.bytes;
+        let HostCopy {
+            core: state,
+            staging,
+        } = self;
+        let bytes = state.buffers.bytes;
         let mut last = None;
-        for (mem, vbo) in self
+        for (mem, vbo) in state
             .mems
             .iter()
-            .zip([self.buffers.position, self.buffers.normal])
+            .zip([state.buffers.position, state.buffers.normal])
         {
-            let dst = &mut self.staging[..bytes];
+            let dst = &mut staging[..bytes];
             let mut event = Event::null();
             // SAFETY: blocking read into a live slice of exactly the buffer's size.
             unsafe {
                 core::enqueue_read_buffer(
-                    &self.cl.queue,
+                    &state.cl.queue,
                     mem,
                     true,
                     0,

@@ -19,7 +19,7 @@
 use glow::HasContext;
 use ocl::core::{self, Event, Mem, MemFlags};
 
-use super::{Interop, InteropError, InteropKind};
+use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
@@ -102,15 +102,14 @@ struct MappedBuffer {
 
 /// The backend: persistently mapped position and normal VBOs and their CL wrappers.
 pub struct Mapped {
-    /// `[positions, normals]`, wrapping the mappings. After [`Interop::destroy`] their host
+    /// Its `[positions, normals]` wrap the mappings. After [`Interop::destroy`] their host
     /// memory is gone: nothing may be enqueued on them (`destroyed` guards `acquire`); releasing
     /// a `CL_MEM_USE_HOST_PTR` buffer does not touch its host memory.
-    mems: [Mem; 2],
+    ///
+    /// [`Interop::destroy`]: super::Interop::destroy
+    core: BackendCore,
     destroyed: bool,
-    cl: ClContext,
     mapped: Vec<MappedBuffer>,
-    buffers: VertexBuffers,
-    acquired: bool,
 }
 
 /// Makes the mapped backend on `mesh`'s position and normal VBOs: new persistently mapped
@@ -166,12 +165,9 @@ pub fn attach(
         mapped[1].ptr
     );
     Ok(Mapped {
-        mems,
+        core: BackendCore::new(KIND, cl, buffers, mems),
         destroyed: false,
-        cl,
         mapped,
-        buffers,
-        acquired: false,
     })
 }
 
@@ -323,61 +319,42 @@ fn free(gl: &glow::Context, mapped: &[MappedBuffer]) {
     }
 }
 
-impl Interop for Mapped {
-    fn kind(&self) -> InteropKind {
-        KIND
-    }
-    fn cl(&self) -> &ClContext {
-        &self.cl
-    }
-    fn buffers(&self) -> VertexBuffers {
-        self.buffers
-    }
-    fn cl_positions(&self) -> &Mem {
-        &self.mems[0]
-    }
-    fn cl_normals(&self) -> &Mem {
-        &self.mems[1]
+impl Backend for Mapped {
+    type Mems = [Mem; 2];
+    fn core(&self) -> &BackendCore {
+        &self.core
     }
 
     /// `glFinish`: GL has finished reading the buffers before CL writes them.
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
-        if self.acquired {
-            return Err(InteropError::Misuse("acquire twice without release".into()));
-        }
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
         if self.destroyed {
             return Err(InteropError::Misuse("acquire after destroy".into()));
         }
         // SAFETY: a current context; glFinish has no preconditions.
         unsafe { gl.finish() };
-        self.acquired = true;
         Ok(None)
     }
 
     /// `clFinish` after `after`: every write is in the coherent mapping before GL draws.
-    fn release(
+    fn hand_to_gl(
         &mut self,
         _gl: &glow::Context,
         after: Option<&Event>,
     ) -> Result<Option<Event>, InteropError> {
-        if !self.acquired {
-            return Err(InteropError::Misuse("release without acquire".into()));
-        }
-        self.acquired = false;
         if let Some(e) = after {
             core::wait_for_event(e)?;
         }
-        core::finish(&self.cl.queue)?;
+        core::finish(&self.core.cl.queue)?;
         Ok(None)
     }
 
     /// Finishes CL, then unmaps and deletes the GL buffers (the mesh must not draw them
     /// afterwards, and the CL wrappers are never used again).
-    fn destroy(&mut self, gl: &glow::Context) {
+    fn destroy_gl(&mut self, gl: &glow::Context) {
         if self.destroyed {
             return;
         }
-        let _ = core::finish(&self.cl.queue);
+        let _ = core::finish(&self.core.cl.queue);
         self.destroyed = true;
         free(gl, &self.mapped);
         self.mapped.clear();
@@ -388,7 +365,7 @@ impl Drop for Mapped {
     /// Without `destroy` (no GL context at hand) the CL side still finishes before its
     /// buffers go; the GL buffers are left to their owner, the mesh.
     fn drop(&mut self) {
-        let _ = core::finish(&self.cl.queue);
+        let _ = core::finish(&self.core.cl.queue);
     }
 }
 

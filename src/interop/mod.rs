@@ -28,6 +28,7 @@
 //! * [`Interop::destroy`] frees GL objects the backend created (external-memory's imported
 //!   buffers); the CL objects drop with the backend.
 
+pub mod backend;
 pub mod external_memory;
 pub mod gl_sharing;
 pub mod host_copy;
@@ -42,6 +43,7 @@ use crate::compute::{ClContext, ComputeError, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 
+pub use backend::{Backend, BackendCore};
 pub use gl_sharing::GlSharing;
 pub use host_copy::HostCopy;
 

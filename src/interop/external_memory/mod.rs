@@ -45,7 +45,7 @@ pub use gl::{
 };
 
 use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice};
-use super::{Interop, InteropError, InteropKind};
+use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
@@ -122,14 +122,12 @@ struct Shared {
 
 /// The backend: imported position and normal VBOs, their CL twins, and the Vulkan memory.
 pub struct ExternalMemory {
-    /// `[positions, normals]`, dropped first (see `Drop`).
-    mems: ManuallyDrop<[Mem; 2]>,
-    cl: ClContext,
+    /// Its `[positions, normals]` are dropped first (see `Drop`); its `cl` (queue, context)
+    /// drops after `Drop::drop`, before `vulkan`.
+    core: BackendCore<ManuallyDrop<[Mem; 2]>>,
     cl_fns: ClExternalFns,
     gl_fns: GlMemoryFns,
     shared: Vec<Shared>,
-    buffers: VertexBuffers,
-    acquired: bool,
     gl_destroyed: bool,
     vulkan: VulkanDevice,
 }
@@ -228,18 +226,16 @@ impl ExternalMemory {
         let (Some(p), Some(n)) = (it.next(), it.next()) else {
             return Err(InteropError::Misuse("two imports expected".into()));
         };
+        let buffers = VertexBuffers {
+            position: shared[0].gl.buffer,
+            normal: shared[1].gl.buffer,
+            ..buffers
+        };
         Ok(ExternalMemory {
-            mems: ManuallyDrop::new([p, n]),
-            buffers: VertexBuffers {
-                position: shared[0].gl.buffer,
-                normal: shared[1].gl.buffer,
-                ..buffers
-            },
-            cl,
+            core: BackendCore::new(KIND, cl, buffers, ManuallyDrop::new([p, n])),
             cl_fns,
             gl_fns,
             shared,
-            acquired: false,
             gl_destroyed: false,
             vulkan,
         })
@@ -261,7 +257,7 @@ pub fn attach(
     let old = mesh.vertex_buffers();
     let em = ExternalMemory::new(gl_ctx, choice, old)?;
     let gl = gl_ctx.gl();
-    let new = em.buffers;
+    let new = em.core.buffers;
     mesh.set_vertex_buffers(gl, new.position, new.normal);
     // SAFETY: the VAO no longer references the old VBOs; they are this context's names.
     unsafe {
@@ -271,60 +267,51 @@ pub fn attach(
     Ok(em)
 }
 
-impl Interop for ExternalMemory {
-    fn kind(&self) -> InteropKind {
-        KIND
-    }
-    fn cl(&self) -> &ClContext {
-        &self.cl
-    }
-    fn buffers(&self) -> VertexBuffers {
-        self.buffers
-    }
-    fn cl_positions(&self) -> &Mem {
-        &self.mems[0]
-    }
-    fn cl_normals(&self) -> &Mem {
-        &self.mems[1]
+impl Backend for ExternalMemory {
+    type Mems = ManuallyDrop<[Mem; 2]>;
+    fn core(&self) -> &BackendCore<Self::Mems> {
+        &self.core
     }
 
     /// `glFinish` (GL is done with the buffers), then `clEnqueueAcquireExternalMemObjectsKHR`.
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
-        if self.acquired {
-            return Err(InteropError::Misuse("acquire twice without release".into()));
-        }
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
         // SAFETY: a current context; glFinish has no preconditions.
         unsafe { gl.finish() };
         let ev = self
             .cl_fns
-            .enqueue(self.cl_fns.acquire, &self.cl.queue, &self.mems, None)
+            .enqueue(
+                self.cl_fns.acquire,
+                &self.core.cl.queue,
+                &self.core.mems,
+                None,
+            )
             .map_err(|s| cl_error("clEnqueueAcquireExternalMemObjectsKHR", s))?;
-        self.acquired = true;
         Ok((!ev.is_null()).then_some(ev))
     }
 
     /// `clEnqueueReleaseExternalMemObjectsKHR` after `after`, then waits for it: GL commands
     /// issued after this see every CL write.
-    fn release(
+    fn hand_to_gl(
         &mut self,
         _gl: &glow::Context,
         after: Option<&Event>,
     ) -> Result<Option<Event>, InteropError> {
-        if !self.acquired {
-            return Err(InteropError::Misuse("release without acquire".into()));
-        }
-        self.acquired = false;
         let ev = self
             .cl_fns
-            .enqueue(self.cl_fns.release, &self.cl.queue, &self.mems, after)
+            .enqueue(
+                self.cl_fns.release,
+                &self.core.cl.queue,
+                &self.core.mems,
+                after,
+            )
             .map_err(|s| cl_error("clEnqueueReleaseExternalMemObjectsKHR", s))?;
-        ocl::core::finish(&self.cl.queue)?;
+        ocl::core::finish(&self.core.cl.queue)?;
         Ok((!ev.is_null()).then_some(ev))
     }
 
     /// Deletes the imported buffers and their memory objects (the mesh must not draw them
     /// afterwards).
-    fn destroy(&mut self, gl: &glow::Context) {
+    fn destroy_gl(&mut self, gl: &glow::Context) {
         if self.gl_destroyed {
             return;
         }
@@ -341,15 +328,16 @@ impl Drop for ExternalMemory {
     /// CL first (finish, release if still acquired, drop the mems), then the GL memory objects
     /// if `destroy` did not run (buffers are left to their owner: the mesh), then Vulkan.
     fn drop(&mut self) {
-        let _ = ocl::core::finish(&self.cl.queue);
-        if self.acquired {
+        let queue = &self.core.cl.queue;
+        let _ = ocl::core::finish(queue);
+        if self.core.acquired.get() {
             let _ = self
                 .cl_fns
-                .enqueue(self.cl_fns.release, &self.cl.queue, &self.mems, None);
-            let _ = ocl::core::finish(&self.cl.queue);
+                .enqueue(self.cl_fns.release, queue, &self.core.mems, None);
+            let _ = ocl::core::finish(queue);
         }
         // SAFETY: dropped exactly once, here; never used afterwards.
-        unsafe { ManuallyDrop::drop(&mut self.mems) };
+        unsafe { ManuallyDrop::drop(&mut self.core.mems) };
         if !self.gl_destroyed {
             log::debug!("external-memory dropped without destroy(gl): deleting memory objects");
             for s in &self.shared {
