@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use pbrcl::compute::user::{Clock, UserKernelSpec};
 use pbrcl::compute::DeviceChoice;
-use pbrcl::engine::components::{ComputeRequest, UserCompute};
+use pbrcl::engine::components::{ComputeRequest, ReloadError, Reloaded, UserCompute};
 use pbrcl::interop::InteropChoice;
 use pbrcl::mesh::generate;
 use pbrcl::platform::GlContext;
@@ -209,7 +209,7 @@ fn saving_a_kernel_reloads_it() {
         std::fs::rename(&tmp, &k).unwrap();
     };
     // Every rebuild until one satisfies `done` (10 s at most).
-    let wait_for = |c: &mut UserCompute, done: &dyn Fn(&Result<String, String>) -> bool| {
+    let wait_for = |c: &mut UserCompute, done: &dyn Fn(&Result<Reloaded, ReloadError>) -> bool| {
         let t = Instant::now();
         let mut seen = Vec::new();
         while t.elapsed() < Duration::from_secs(10) {
@@ -226,7 +226,7 @@ fn saving_a_kernel_reloads_it() {
     save("oops");
     let r = wait_for(&mut c, &|r| r.is_err());
     assert!(
-        matches!(&r, Some(Err(e)) if e.contains("live.cl:1:") && e.contains("previous build keeps running")),
+        matches!(&r, Some(Err(e)) if e.to_string().contains("live.cl:1:") && e.to_string().contains("previous build keeps running")),
         "{r:?}"
     );
     c.step(gl, Clock::fixed(0)).unwrap();

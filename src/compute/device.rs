@@ -96,19 +96,29 @@ fn device_string(d: DeviceId, what: DeviceInfo) -> String {
 /// All devices on all platforms, enumerated once per process (concurrent first calls into
 /// some ICD loaders race). No platform at all is an error that names the package.
 pub fn list() -> Result<Vec<DeviceInfoSummary>, ComputeError> {
-    static DEVICES: std::sync::OnceLock<Result<Vec<DeviceInfoSummary>, String>> =
+    static DEVICES: std::sync::OnceLock<Result<Vec<DeviceInfoSummary>, NoPlatformReason>> =
         std::sync::OnceLock::new();
     DEVICES
         .get_or_init(enumerate)
         .clone()
-        .map_err(ComputeError::NoPlatform)
+        .map_err(|e| ComputeError::NoPlatform(e.to_string()))
+}
+
+/// Why the platform walk found no platform (kept once per process, hence `Clone`).
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum NoPlatformReason {
+    /// `clGetPlatformIDs` failed; ocl's message (its error is not `Clone`).
+    #[error("{0}")]
+    Query(String),
+    #[error("the ICD loader found no platform")]
+    Empty,
 }
 
 /// The platform walk behind `list`; the error is the reason there is no platform.
-fn enumerate() -> Result<Vec<DeviceInfoSummary>, String> {
-    let platforms = core::get_platform_ids().map_err(|e| e.to_string())?;
+fn enumerate() -> Result<Vec<DeviceInfoSummary>, NoPlatformReason> {
+    let platforms = core::get_platform_ids().map_err(|e| NoPlatformReason::Query(e.to_string()))?;
     if platforms.is_empty() {
-        return Err("the ICD loader found no platform".to_string());
+        return Err(NoPlatformReason::Empty);
     }
     let mut out = Vec::new();
     for p in platforms {

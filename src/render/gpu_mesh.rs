@@ -73,6 +73,12 @@ pub enum GpuMeshError {
     IndexCount { given: usize, count: usize },
     #[error("index {index} past the {vertices} vertices")]
     IndexRange { index: u32, vertices: usize },
+    /// [`GpuMesh::read_welded_state`] read a NaN or an infinity back.
+    #[error("the GPU mesh's positions or normals are not all finite")]
+    NotFinite,
+    /// [`GpuMesh::read_welded_state`] read an element index past the render vertices.
+    #[error("index {index} past the {vertices} render vertices")]
+    RenderIndexRange { index: usize, vertices: usize },
     /// glow's message.
     #[error("{0}")]
     Gl(String),
@@ -415,7 +421,7 @@ impl GpuMesh {
     /// Draws all triangles with the bound program.
     /// The welded positions and normals (`vec4` as stored) and the triangles over welded
     /// indices, read back from the buffers: what compute on the GL buffers starts from.
-    pub fn read_welded_state(&self, gl: &glow::Context) -> Result<WeldedState, String> {
+    pub fn read_welded_state(&self, gl: &glow::Context) -> Result<WeldedState, GpuMeshError> {
         let n = self.welded_count;
         let mut pos = vec![0u8; n * VEC4_BYTES];
         let mut nrm = vec![0u8; n * VEC4_BYTES];
@@ -445,16 +451,20 @@ impl GpuMesh {
             .flatten()
             .any(|x| !x.is_finite())
         {
-            return Err("the GPU mesh's positions or normals are not all finite".into());
+            return Err(GpuMeshError::NotFinite);
         }
         let mut triangles = Vec::with_capacity(self.index_count / 3);
         for t in idx.chunks_exact(12) {
             let mut tri = [0u32; 3];
             for (k, c) in t.chunks_exact(4).enumerate() {
                 let r = u32::from_ne_bytes([c[0], c[1], c[2], c[3]]) as usize;
-                tri[k] = *self.position_of.get(r).ok_or_else(|| {
-                    format!("index {r} past the {} render vertices", self.vertex_count)
-                })?;
+                tri[k] = *self
+                    .position_of
+                    .get(r)
+                    .ok_or(GpuMeshError::RenderIndexRange {
+                        index: r,
+                        vertices: self.vertex_count,
+                    })?;
             }
             triangles.push(tri);
         }

@@ -91,25 +91,35 @@ impl std::fmt::Display for ParamValue {
     }
 }
 
+/// Why a `--param NAME=VALUE` argument is refused; `arg` is the whole argument.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ParamArgError {
+    #[error("--param {arg}: expected NAME=VALUE\n  fix: e.g. --param cotangent=1")]
+    NoValue { arg: String },
+    #[error("--param {arg}: \"{value}\" is not a finite number\n  fix: e.g. --param rate=0.5")]
+    NotFinite { arg: String, value: String },
+    #[error("--param {arg}: at most 4 components (a float4)\n  fix: e.g. --param axis=0,1,0")]
+    TooManyComponents { arg: String },
+}
+
 /// `NAME=VALUE` from a command line: an integer, a number, or `x,y,z[,w]` for a float4.
-pub fn parse_param(arg: &str) -> Result<(String, ParamValue), String> {
-    let (name, value) = arg.split_once('=').ok_or_else(|| {
-        format!("--param {arg}: expected NAME=VALUE\n  fix: e.g. --param cotangent=1")
-    })?;
-    let number = |s: &str| -> Result<f64, String> {
+pub fn parse_param(arg: &str) -> Result<(String, ParamValue), ParamArgError> {
+    let (name, value) = arg
+        .split_once('=')
+        .ok_or_else(|| ParamArgError::NoValue { arg: arg.into() })?;
+    let number = |s: &str| -> Result<f64, ParamArgError> {
         match s.trim().parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
-            _ => Err(format!(
-                "--param {arg}: \"{s}\" is not a finite number\n  fix: e.g. --param rate=0.5"
-            )),
+            _ => Err(ParamArgError::NotFinite {
+                arg: arg.into(),
+                value: s.into(),
+            }),
         }
     };
     let v = if value.contains(',') {
         let v: Vec<f64> = value.split(',').map(number).collect::<Result<_, _>>()?;
         if v.len() > 4 {
-            return Err(format!(
-                "--param {arg}: at most 4 components (a float4)\n  fix: e.g. --param axis=0,1,0"
-            ));
+            return Err(ParamArgError::TooManyComponents { arg: arg.into() });
         }
         ParamValue::Vector(v)
     } else if let Ok(i) = value.trim().parse::<i64>() {

@@ -12,4 +12,4 @@ pub use light::Light;
 pub use mesh_renderer::MeshRenderer;
 pub use mesh_smoothing::{FrameTimings, MeshSmoothing, SmoothingSettings};
 pub use orbit::OrbitController;
-pub use user_compute::{ComputeRequest, UserCompute};
+pub use user_compute::{ComputeRequest, ReloadError, Reloaded, UserCompute};

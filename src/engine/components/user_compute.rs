@@ -16,7 +16,9 @@ use std::rc::Rc;
 use anyhow::{anyhow, bail, Context as _};
 
 use crate::compute::chain::MeshInput;
-use crate::compute::user::{Clock, FieldRange, FrameReport, StageMesh, UserKernelSpec, UserStages};
+use crate::compute::user::{
+    Clock, FieldRange, FrameReport, StageMesh, UserKernelError, UserKernelSpec, UserStages,
+};
 use crate::compute::DeviceChoice;
 use crate::compute::{Chain, ChainConfig, ClContext, Precision, SharedBuffers, Strategy};
 use crate::engine::components::MeshRenderer;
@@ -199,10 +201,10 @@ impl UserCompute {
         Ok(())
     }
 
-    /// Rebuilds the kernels whose files changed since the last call. Returns one line per
-    /// rebuild: `Ok("FILE: reloaded")` or `Err(the error with the compiler's log)`; on an
-    /// error the previous program keeps running.
-    pub fn poll_reload(&mut self) -> Vec<Result<String, String>> {
+    /// Rebuilds the kernels whose files changed since the last call. Returns one outcome per
+    /// rebuild ("FILE: reloaded", or the error with the compiler's log); on an error the
+    /// previous program keeps running.
+    pub fn poll_reload(&mut self) -> Vec<Result<Reloaded, ReloadError>> {
         let Some((_, rx)) = &self.watcher else {
             return Vec::new();
         };
@@ -224,19 +226,20 @@ impl UserCompute {
     }
 
     /// Rebuilds stages `which` now (what a save triggers).
-    pub fn reload(&mut self, which: &[usize]) -> Vec<Result<String, String>> {
+    pub fn reload(&mut self, which: &[usize]) -> Vec<Result<Reloaded, ReloadError>> {
         let mut out = Vec::new();
         for &k in which {
             let path = self.stages.specs()[k].path.display().to_string();
             match self.stages.rebuild(self.chain.cl(), k) {
                 Ok(()) => {
-                    log::info!("{path}: reloaded");
-                    out.push(Ok(format!("{path}: reloaded")));
+                    let done = Reloaded { path };
+                    log::info!("{done}");
+                    out.push(Ok(done));
                 }
-                Err(e) => {
-                    let msg = format!("{e}\n  (the previous build keeps running)");
-                    self.errors.push(msg.clone());
-                    out.push(Err(msg));
+                Err(source) => {
+                    let e = ReloadError { source };
+                    self.errors.push(e.to_string());
+                    out.push(Err(e));
                 }
             }
         }
@@ -296,6 +299,27 @@ impl UserCompute {
         self.field.set(None);
         self.interop.destroy(gl);
     }
+}
+
+/// A kernel rebuilt after its file changed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Reloaded {
+    /// The kernel's file, as its spec names it.
+    pub path: String,
+}
+
+impl std::fmt::Display for Reloaded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: reloaded", self.path)
+    }
+}
+
+/// A rebuild that failed (its message carries the compiler's log); the previous program
+/// keeps running.
+#[derive(Debug, thiserror::Error)]
+#[error("{source}\n  (the previous build keeps running)")]
+pub struct ReloadError {
+    pub source: UserKernelError,
 }
 
 impl Component for UserCompute {
