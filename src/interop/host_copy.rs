@@ -4,26 +4,18 @@
 
 use ocl::core::{self, Event, Mem, MemFlags};
 
-use super::{Backend, BackendCore, InteropError, InteropKind};
-use crate::compute::{device, ClContext, DeviceChoice};
+use super::{
+    pick_chain_device as pick, Backend, BackendCore, InteropError, InteropKind, NoChainDevice,
+};
+use crate::compute::{ClContext, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::VertexBuffers;
 
 const KIND: InteropKind = InteropKind::HostCopy;
 
 /// The CL device host-copy would use, or why there is none.
-pub fn probe(choice: DeviceChoice) -> Result<String, String> {
+pub fn probe(choice: DeviceChoice) -> Result<String, NoChainDevice> {
     pick(choice).map(|d| d.label())
-}
-
-fn pick(choice: DeviceChoice) -> Result<crate::compute::DeviceInfoSummary, String> {
-    match device::choose(choice) {
-        Ok(Some(d)) => Ok(d),
-        Ok(None) => {
-            Err("no OpenCL device (--device cpu or no ICD): nothing to run the chain on".into())
-        }
-        Err(e) => Err(e.to_string()),
-    }
 }
 
 /// CL copies of the position and normal VBOs, and a host staging area for the copy back.

@@ -19,8 +19,8 @@
 use glow::HasContext;
 use ocl::core::{self, Event, Mem, MemFlags};
 
-use super::{Backend, BackendCore, InteropError, InteropKind};
-use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
+use super::{pick_chain_device, Backend, BackendCore, InteropError, InteropKind, NoChainDevice};
+use crate::compute::{ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 
@@ -30,27 +30,59 @@ const KIND: InteropKind = InteropKind::Mapped;
 pub const STORAGE_FLAGS: u32 =
     glow::MAP_READ_BIT | glow::MAP_WRITE_BIT | glow::MAP_PERSISTENT_BIT | glow::MAP_COHERENT_BIT;
 
-fn unavailable(reason: impl Into<String>) -> InteropError {
+fn unavailable(reason: impl ToString) -> InteropError {
     InteropError::unavailable(KIND, reason)
+}
+
+/// Why the mapped backend cannot work here.
+#[derive(Debug, thiserror::Error)]
+pub enum MappedRefusal {
+    #[error(transparent)]
+    NoDevice(#[from] NoChainDevice),
+    #[error(
+        "the CL device {} is a {}, not a CPU: CL_MEM_USE_HOST_PTR may give it a device copy, not \
+         the memory GL draws from\n  fix: --device pocl (a CPU OpenCL), or a zero-copy GPU backend",
+        .name.trim(),
+        .kind.trim()
+    )]
+    NotCpu { name: String, kind: String },
+    #[error("GL {version} ({renderer}) has neither GL 4.4 nor GL_ARB_buffer_storage (persistent mappings)")]
+    NoBufferStorage { version: String, renderer: String },
+    /// glow's message for a refused `glCreateBuffers`.
+    #[error("{0}")]
+    CreateBuffer(String),
+    #[error("glBufferStorage(PERSISTENT | COHERENT): GL error {0:#x}")]
+    Storage(u32),
+    /// `ptr`: the address the mapping returned (as a number: 0x0 for null).
+    #[error("glMapBufferRange(PERSISTENT | COHERENT) returned {ptr:#x}, GL error {error:#x}")]
+    Map { ptr: usize, error: u32 },
+    #[error("{0}")]
+    Cl(#[from] ocl::core::Error),
+    #[error(
+        "round trip: CL read {cl:?} where GL holds {gl:?}: the host pointer is not GL's storage"
+    )]
+    ClSawOther { cl: [f32; 4], gl: [f32; 4] },
+    #[error(
+        "round trip: GL read {gl:?} after CL wrote {cl:?}: CL's writes do not reach GL's storage"
+    )]
+    GlSawOther { gl: [f32; 4], cl: [f32; 4] },
 }
 
 /// Why `dev` cannot run the mapped backend, if it cannot: only a CPU device computes in the
 /// host memory `CL_MEM_USE_HOST_PTR` names.
-pub fn refuse_device(name: &str, kind: &str) -> Result<(), String> {
+pub fn refuse_device(name: &str, kind: &str) -> Result<(), MappedRefusal> {
     if kind.contains("CPU") {
         Ok(())
     } else {
-        Err(format!(
-            "the CL device {} is a {}, not a CPU: CL_MEM_USE_HOST_PTR may give it a device copy, not \
-             the memory GL draws from\n  fix: --device pocl (a CPU OpenCL), or a zero-copy GPU backend",
-            name.trim(),
-            kind.trim()
-        ))
+        Err(MappedRefusal::NotCpu {
+            name: name.into(),
+            kind: kind.into(),
+        })
     }
 }
 
 /// Why this GL context cannot give persistent coherent mappings, if it cannot.
-fn refuse_gl(gl_ctx: &dyn GlContext) -> Result<(), String> {
+fn refuse_gl(gl_ctx: &dyn GlContext) -> Result<(), MappedRefusal> {
     let info = gl_ctx.info();
     let v = info.version;
     if (v.major, v.minor) >= (4, 4)
@@ -61,30 +93,22 @@ fn refuse_gl(gl_ctx: &dyn GlContext) -> Result<(), String> {
     {
         Ok(())
     } else {
-        Err(format!(
-            "GL {} ({}) has neither GL 4.4 nor GL_ARB_buffer_storage (persistent mappings)",
-            info.version_string, info.renderer
-        ))
+        Err(MappedRefusal::NoBufferStorage {
+            version: info.version_string.clone(),
+            renderer: info.renderer.clone(),
+        })
     }
 }
 
-fn pick(choice: DeviceChoice) -> Result<DeviceInfoSummary, String> {
-    let dev = match device::choose(choice) {
-        Ok(Some(d)) => d,
-        Ok(None) => {
-            return Err(
-                "no OpenCL device (--device cpu or no ICD): nothing to run the chain on".into(),
-            )
-        }
-        Err(e) => return Err(e.to_string()),
-    };
+fn pick(choice: DeviceChoice) -> Result<DeviceInfoSummary, MappedRefusal> {
+    let dev = pick_chain_device(choice)?;
     refuse_device(&dev.name, &dev.kind)?;
     Ok(dev)
 }
 
 /// Whether the backend would work with this context, without allocating: the CL device's
 /// label and the GL renderer, or why not (for `pbrcl info`).
-pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, String> {
+pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, MappedRefusal> {
     refuse_gl(gl_ctx)?;
     let dev = pick(choice)?;
     Ok(format!(
@@ -173,20 +197,22 @@ pub fn attach(
 
 /// A new buffer with persistent coherent storage of `bytes`, `from`'s contents copied in on
 /// the GL side, mapped once.
-fn map_copy(gl: &glow::Context, from: glow::Buffer, bytes: usize) -> Result<MappedBuffer, String> {
+fn map_copy(
+    gl: &glow::Context,
+    from: glow::Buffer,
+    bytes: usize,
+) -> Result<MappedBuffer, MappedRefusal> {
     // SAFETY: a buffer of this context is created, given storage and mapped; the mapping stays
     // valid until `free` unmaps it (persistent). `from` is at least `bytes` long.
     unsafe {
-        let buffer = gl.create_buffer()?;
+        let buffer = gl.create_buffer().map_err(MappedRefusal::CreateBuffer)?;
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(buffer));
         gl.buffer_storage(glow::COPY_WRITE_BUFFER, bytes as i32, None, STORAGE_FLAGS);
         let e = gl.get_error();
         if e != glow::NO_ERROR {
             gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
             gl.delete_buffer(buffer);
-            return Err(format!(
-                "glBufferStorage(PERSISTENT | COHERENT): GL error {e:#x}"
-            ));
+            return Err(MappedRefusal::Storage(e));
         }
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
         super::external_memory::gl_copy(gl, from, buffer, bytes);
@@ -196,9 +222,10 @@ fn map_copy(gl: &glow::Context, from: glow::Buffer, bytes: usize) -> Result<Mapp
         let e = gl.get_error();
         if ptr.is_null() || e != glow::NO_ERROR {
             gl.delete_buffer(buffer);
-            return Err(format!(
-                "glMapBufferRange(PERSISTENT | COHERENT) returned {ptr:p}, GL error {e:#x}"
-            ));
+            return Err(MappedRefusal::Map {
+                ptr: ptr as usize,
+                error: e,
+            });
         }
         // The copy must be in memory before CL reads through the mapping.
         gl.finish();
@@ -233,7 +260,7 @@ fn round_trip(
     cl: &ClContext,
     mems: &[Mem; 2],
     mapped: &[MappedBuffer],
-) -> Result<(), String> {
+) -> Result<(), MappedRefusal> {
     const SENTINEL: [f32; 4] = [1.5, -2.25, 3.125, -4.0625];
     for (mem, m) in mems.iter().zip(mapped) {
         let gl_read = |gl: &glow::Context| -> [f32; 4] {
@@ -260,13 +287,13 @@ fn round_trip(
                 &mut cl_saw,
                 None::<Event>,
                 None::<&mut Event>,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
         }
         if cl_saw.map(f32::to_bits) != original.map(f32::to_bits) {
-            return Err(format!(
-                "round trip: CL read {cl_saw:?} where GL holds {original:?}: the host pointer is not GL's storage"
-            ));
+            return Err(MappedRefusal::ClSawOther {
+                cl: cl_saw,
+                gl: original,
+            });
         }
         // SAFETY: as above.
         unsafe {
@@ -278,9 +305,8 @@ fn round_trip(
                 &SENTINEL,
                 None::<Event>,
                 None::<&mut Event>,
-            )
-            .map_err(|e| e.to_string())?;
-            core::finish(&cl.queue).map_err(|e| e.to_string())?;
+            )?;
+            core::finish(&cl.queue)?;
         }
         let gl_saw = gl_read(gl);
         // SAFETY: as above.
@@ -293,14 +319,14 @@ fn round_trip(
                 &original,
                 None::<Event>,
                 None::<&mut Event>,
-            )
-            .map_err(|e| e.to_string())?;
-            core::finish(&cl.queue).map_err(|e| e.to_string())?;
+            )?;
+            core::finish(&cl.queue)?;
         }
         if gl_saw.map(f32::to_bits) != SENTINEL.map(f32::to_bits) {
-            return Err(format!(
-                "round trip: GL read {gl_saw:?} after CL wrote {SENTINEL:?}: CL's writes do not reach GL's storage"
-            ));
+            return Err(MappedRefusal::GlSawOther {
+                gl: gl_saw,
+                cl: SENTINEL,
+            });
         }
     }
     Ok(())
@@ -376,7 +402,7 @@ mod tests {
     #[test]
     fn only_cpu_devices_are_accepted() {
         assert!(refuse_device("pthread-Intel", "CPU").is_ok());
-        let e = refuse_device("NVIDIA H100", "GPU").unwrap_err();
+        let e = refuse_device("NVIDIA H100", "GPU").unwrap_err().to_string();
         assert!(
             e.contains("not a CPU") && e.contains("fix: --device pocl"),
             "{e}"

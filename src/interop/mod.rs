@@ -148,12 +148,29 @@ pub enum InteropError {
 }
 
 impl InteropError {
-    pub fn unavailable(kind: InteropKind, reason: impl Into<String>) -> InteropError {
+    /// `reason`: a backend's typed refusal (or text), kept as its message.
+    pub fn unavailable(kind: InteropKind, reason: impl ToString) -> InteropError {
         InteropError::Unavailable {
             kind,
-            reason: reason.into(),
+            reason: reason.to_string(),
         }
     }
+}
+
+/// Why there is no CL device to run the chain on (host-copy and mapped pick one themselves).
+#[derive(Debug, thiserror::Error)]
+pub enum NoChainDevice {
+    #[error("no OpenCL device (--device cpu or no ICD): nothing to run the chain on")]
+    None,
+    #[error(transparent)]
+    Compute(#[from] ComputeError),
+}
+
+/// The CL device `choice` picks for a backend that runs the chain on its own context.
+fn pick_chain_device(
+    choice: DeviceChoice,
+) -> Result<crate::compute::DeviceInfoSummary, NoChainDevice> {
+    crate::compute::device::choose(choice)?.ok_or(NoChainDevice::None)
 }
 
 /// One CL↔GL interop backend: CL memory objects for a mesh's position and normal VBOs,
@@ -250,8 +267,8 @@ pub fn probe(
             let r = match kind {
                 InteropKind::GlSharing => gl_sharing::probe(gl_ctx),
                 InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
-                InteropKind::Mapped => mapped::probe(gl_ctx, device),
-                InteropKind::HostCopy => host_copy::probe(device),
+                InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(|e| e.to_string()),
+                InteropKind::HostCopy => host_copy::probe(device).map_err(|e| e.to_string()),
             };
             (kind, r)
         })

@@ -53,7 +53,7 @@ use cl::cl_error;
 
 const KIND: InteropKind = InteropKind::ExternalMemory;
 
-fn unavailable(reason: impl Into<String>) -> InteropError {
+fn unavailable(reason: impl ToString) -> InteropError {
     InteropError::unavailable(KIND, reason)
 }
 
