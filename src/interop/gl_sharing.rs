@@ -21,18 +21,54 @@ use ocl::core::{
 };
 
 use super::{Backend, BackendCore, InteropError, InteropKind};
-use crate::compute::{device, ClContext, DeviceInfoSummary};
+use crate::compute::{device, ClContext, ComputeError, DeviceInfoSummary};
 use crate::platform::{GlContext, RawGlHandles};
 use crate::render::VertexBuffers;
 
 const KIND: InteropKind = InteropKind::GlSharing;
+
+/// Why gl-sharing cannot work with this GL context.
+#[derive(Debug, thiserror::Error)]
+pub enum SharingRefusal {
+    #[error(
+        "the GL context is OSMesa's, which CL cannot share with (no CL_*_DISPLAY_KHR \
+         for it); use --gl egl on a driver with cl_khr_gl_sharing"
+    )]
+    OsMesa,
+    #[error("the GL context does not expose its native handles")]
+    NoHandles,
+    #[error("clGetGLContextInfoKHR named a device that no platform lists")]
+    UnknownDevice,
+    /// `device`: the device's label.
+    #[error("{device} lacks cl_khr_gl_sharing")]
+    Lacks { device: String },
+    /// `looked_at`: "NAME [PLATFORM]" of every device.
+    #[error(
+        "no OpenCL device lists cl_khr_gl_sharing (looked at: {})",
+        if .looked_at.is_empty() { "none".to_string() } else { .looked_at.join(", ") }
+    )]
+    NoneListed { looked_at: Vec<String> },
+    /// Without `--try-unlisted`, the refusal says the flag exists.
+    #[error("{0}; --try-unlisted asks the driver anyway")]
+    Unlisted(Box<SharingRefusal>),
+    #[error(transparent)]
+    Devices(#[from] ComputeError),
+    /// `clGetGLContextInfoKHR` answered with something other than a device (its `Debug`).
+    #[error("unexpected answer {0}")]
+    UnexpectedAnswer(String),
+    #[error("clGetGLContextInfoKHR: {0}")]
+    ContextInfo(ocl::core::Error),
+    /// One reason per platform asked.
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Platforms(Vec<SharingRefusal>),
+}
 
 /// The CL context properties that tie a CL context to `handles`' GL context on `platform`.
 /// OSMesa and unknown contexts have no display kind CL accepts: an error saying so.
 pub fn context_properties(
     platform: PlatformId,
     handles: RawGlHandles,
-) -> Result<ContextProperties, String> {
+) -> Result<ContextProperties, SharingRefusal> {
     let mut props = ContextProperties::new().platform(platform);
     match handles {
         RawGlHandles::Egl { display, context } => {
@@ -43,16 +79,8 @@ pub fn context_properties(
             props.set_gl_context(context as *mut c_void);
             props.set_glx_display(display as *mut c_void);
         }
-        RawGlHandles::OsMesa { .. } => {
-            return Err(
-                "the GL context is OSMesa's, which CL cannot share with (no CL_*_DISPLAY_KHR \
-                 for it); use --gl egl on a driver with cl_khr_gl_sharing"
-                    .into(),
-            )
-        }
-        RawGlHandles::Unknown => {
-            return Err("the GL context does not expose its native handles".into())
-        }
+        RawGlHandles::OsMesa { .. } => return Err(SharingRefusal::OsMesa),
+        RawGlHandles::Unknown => return Err(SharingRefusal::NoHandles),
     }
     Ok(props)
 }
@@ -61,20 +89,20 @@ pub fn context_properties(
 pub fn match_device(
     gl_device: DeviceId,
     devices: &[DeviceInfoSummary],
-) -> Result<&DeviceInfoSummary, String> {
+) -> Result<&DeviceInfoSummary, SharingRefusal> {
     let d = devices
         .iter()
         .find(|d| d.device_id == gl_device)
-        .ok_or_else(|| "clGetGLContextInfoKHR named a device that no platform lists".to_string())?;
+        .ok_or(SharingRefusal::UnknownDevice)?;
     if !d.gl_sharing {
-        return Err(format!("{} lacks cl_khr_gl_sharing", d.label()));
+        return Err(SharingRefusal::Lacks { device: d.label() });
     }
     Ok(d)
 }
 
 /// Platforms worth asking: those with a device that lists `cl_khr_gl_sharing`. Empty is the
 /// refusal, naming every device that was looked at.
-pub fn sharing_platforms(devices: &[DeviceInfoSummary]) -> Result<Vec<PlatformId>, String> {
+pub fn sharing_platforms(devices: &[DeviceInfoSummary]) -> Result<Vec<PlatformId>, SharingRefusal> {
     let mut out: Vec<PlatformId> = Vec::new();
     for d in devices.iter().filter(|d| d.gl_sharing) {
         if !out.contains(&d.platform_id) {
@@ -82,18 +110,11 @@ pub fn sharing_platforms(devices: &[DeviceInfoSummary]) -> Result<Vec<PlatformId
         }
     }
     if out.is_empty() {
-        let names: Vec<String> = devices
+        let looked_at: Vec<String> = devices
             .iter()
             .map(|d| format!("{} [{}]", d.name.trim(), d.platform.trim()))
             .collect();
-        return Err(format!(
-            "no OpenCL device lists cl_khr_gl_sharing (looked at: {})",
-            if names.is_empty() {
-                "none".to_string()
-            } else {
-                names.join(", ")
-            }
-        ));
+        return Err(SharingRefusal::NoneListed { looked_at });
     }
     Ok(out)
 }
@@ -144,12 +165,12 @@ pub fn set_try_unlisted(on: bool) {
 /// `clCreateContext` gives the driver's answer.
 pub fn find_device(
     gl_ctx: &dyn GlContext,
-) -> Result<(DeviceInfoSummary, ContextProperties), String> {
-    let devices = device::list().map_err(|e| e.to_string())?;
+) -> Result<(DeviceInfoSummary, ContextProperties), SharingRefusal> {
+    let devices = device::list()?;
     let unlisted = TRY_UNLISTED.load(Ordering::Relaxed);
     let platforms = match sharing_platforms(&devices) {
         Ok(p) => p,
-        Err(e) if !unlisted => return Err(format!("{e}; --try-unlisted asks the driver anyway")),
+        Err(e) if !unlisted => return Err(SharingRefusal::Unlisted(Box::new(e))),
         Err(_) => {
             let mut all: Vec<PlatformId> = Vec::new();
             for d in &devices {
@@ -175,15 +196,16 @@ pub fn find_device(
                 }
                 Err(e) => reasons.push(e),
             },
-            Ok(other) => reasons.push(format!("unexpected answer {other:?}")),
+            Ok(other) => reasons.push(SharingRefusal::UnexpectedAnswer(format!("{other:?}"))),
             Err(e) => {
-                reasons.push(format!("clGetGLContextInfoKHR: {e}"));
+                let why = e.to_string();
+                reasons.push(SharingRefusal::ContextInfo(e));
                 if unlisted {
                     let on: Vec<&DeviceInfoSummary> =
                         devices.iter().filter(|d| d.platform_id == p).collect();
                     if let Some(d) = on.iter().find(|d| d.is_gpu()).or(on.first()) {
                         log::warn!(
-                            "gl-sharing --try-unlisted: clGetGLContextInfoKHR: {e}; trying \
+                            "gl-sharing --try-unlisted: clGetGLContextInfoKHR: {why}; trying \
                              clCreateContext on {} anyway",
                             d.label()
                         );
@@ -193,11 +215,11 @@ pub fn find_device(
             }
         }
     }
-    Err(reasons.join("; "))
+    Err(SharingRefusal::Platforms(reasons))
 }
 
 /// Whether gl-sharing would work with this context: the device label, or why not.
-pub fn probe(gl_ctx: &dyn GlContext) -> Result<String, String> {
+pub fn probe(gl_ctx: &dyn GlContext) -> Result<String, SharingRefusal> {
     find_device(gl_ctx).map(|(d, _)| d.label())
 }
 
@@ -250,10 +272,11 @@ impl SharingCalls for ClCalls {
 
 /// `clCreateContext` called directly: ocl's wrapper refuses GL properties by itself when the
 /// device does not list `cl_khr_gl_sharing`, and `--try-unlisted` wants the driver's answer.
+/// The error is the CL status.
 fn create_shared_context(
     props: &ContextProperties,
     device: DeviceId,
-) -> Result<core::Context, String> {
+) -> Result<core::Context, cl_sys::cl_int> {
     let raw = props.to_raw();
     let dev = device.as_raw();
     let mut status = 0;
@@ -270,7 +293,7 @@ fn create_shared_context(
         )
     };
     if status != 0 || ctx.is_null() {
-        return Err(super::external_memory::cl_status_name(status));
+        return Err(status);
     }
     // SAFETY: a context clCreateContext just returned, owned by the wrapper from here on.
     Ok(unsafe { core::Context::from_raw_create_ptr(ctx) })
@@ -293,10 +316,14 @@ impl GlSharing {
         } else {
             " (--try-unlisted: the device does not list cl_khr_gl_sharing; this is the driver's answer)"
         };
-        let context = create_shared_context(&props, dev.device_id).map_err(|e| {
+        let context = create_shared_context(&props, dev.device_id).map_err(|status| {
             InteropError::unavailable(
                 KIND,
-                format!("clCreateContext on {}: {e}{unlisted}", dev.label()),
+                format!(
+                    "clCreateContext on {}: {}{unlisted}",
+                    dev.label(),
+                    super::external_memory::cl_status_name(status)
+                ),
             )
         })?;
         if !dev.gl_sharing {
@@ -455,7 +482,8 @@ mod tests {
                 context: std::ptr::without_provenance(1),
             },
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("OSMesa"), "{e}");
         assert!(context_properties(fake_platform(), RawGlHandles::Unknown).is_err());
     }
@@ -676,11 +704,13 @@ mod tests {
             devices.iter().filter(|d| d.is_pocl()).cloned().collect();
         assert!(!pocl.is_empty(), "no PoCL device to test the refusal on");
         assert!(pocl.iter().all(|d| !d.gl_sharing), "PoCL grew gl_sharing?");
-        let e = sharing_platforms(&pocl).unwrap_err();
+        let e = sharing_platforms(&pocl).unwrap_err().to_string();
         assert!(e.contains("cl_khr_gl_sharing"), "{e}");
         assert!(e.contains(pocl[0].name.trim()), "{e}");
         // The device matcher finds the device but still refuses it for the extension.
-        let e = match_device(pocl[0].device_id, &pocl).unwrap_err();
+        let e = match_device(pocl[0].device_id, &pocl)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("lacks cl_khr_gl_sharing"), "{e}");
         // With the flag set (as on a sharing-capable driver) the same device matches.
         let mut capable = pocl.clone();

@@ -265,7 +265,7 @@ pub fn probe(
         .iter()
         .map(|&kind| {
             let r = match kind {
-                InteropKind::GlSharing => gl_sharing::probe(gl_ctx),
+                InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(|e| e.to_string()),
                 InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
                 InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(|e| e.to_string()),
                 InteropKind::HostCopy => host_copy::probe(device).map_err(|e| e.to_string()),
