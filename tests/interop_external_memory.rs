@@ -66,7 +66,7 @@ fn auto_refuses_exactly_when_no_cl_device_imports_opaque_fds() {
     let devices = device::list().expect("OpenCL platforms (PoCL at least)");
     let lacking: Vec<String> = devices
         .iter()
-        .filter_map(|d| cl_imports_opaque_fd(d).err())
+        .filter_map(|d| cl_imports_opaque_fd(d).err().map(|e| e.to_string()))
         .collect();
     let result = ExternalMemory::new(&ctx, DeviceChoice::Auto, gpu.vertex_buffers());
     match (lacking.len() == devices.len(), result) {

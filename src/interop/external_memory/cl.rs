@@ -13,6 +13,31 @@ use super::super::vulkan::Uuid;
 use super::InteropError;
 use crate::compute::DeviceInfoSummary;
 
+/// Why the CL half of external-memory cannot work: what is missing, or the CL status.
+#[derive(Debug, thiserror::Error)]
+pub enum ClRefusal {
+    #[error(
+        "the OpenCL loader has no clCreateBufferWithProperties (OpenCL 3.0): install ocl-icd ≥ 2.3"
+    )]
+    NoCreateWithProperties,
+    #[error("the CL platform returns no clEnqueueAcquire/ReleaseExternalMemObjectsKHR")]
+    NoAcquireRelease,
+    #[error("clCreateBufferWithProperties(CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR): {}", cl_status_name(*.0))]
+    Import(cl_int),
+    /// `device`: its label; `missing`: the extensions it does not list.
+    #[error("{device} lacks {}", .missing.join(", "))]
+    Lacks {
+        device: String,
+        missing: Vec<&'static str>,
+    },
+    #[error("{device}: CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR: {}", cl_status_name(*.status))]
+    HandleTypes { device: String, status: cl_int },
+    #[error(
+        "{device} does not list CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR among its import types"
+    )]
+    NoOpaqueFd { device: String },
+}
+
 // ---- enums (CL/cl_ext.h)
 pub const CL_DEVICE_UUID_KHR: u32 = 0x106A;
 pub const CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR: u32 = 0x204F;
@@ -71,7 +96,7 @@ pub struct ClExternalFns {
 impl ClExternalFns {
     /// Loads them for `platform`: the 3.0 core function from the ICD loader (it is exported
     /// by ocl-icd ≥ 2.3), or from the platform; the KHR pair from the platform.
-    pub fn load(platform: &ocl::core::PlatformId) -> Result<ClExternalFns, String> {
+    pub fn load(platform: &ocl::core::PlatformId) -> Result<ClExternalFns, ClRefusal> {
         let platform = platform.as_ptr();
         let ext = |name: &CStr| -> *mut c_void {
             // SAFETY: a platform id the ICD listed (ocl's PlatformId) and a NUL-terminated name.
@@ -91,16 +116,12 @@ impl ClExternalFns {
             create
         };
         if create.is_null() {
-            return Err(
-                "the OpenCL loader has no clCreateBufferWithProperties (OpenCL 3.0): install ocl-icd ≥ 2.3".into(),
-            );
+            return Err(ClRefusal::NoCreateWithProperties);
         }
         let acquire = ext(c"clEnqueueAcquireExternalMemObjectsKHR");
         let release = ext(c"clEnqueueReleaseExternalMemObjectsKHR");
         if acquire.is_null() || release.is_null() {
-            return Err(
-                "the CL platform returns no clEnqueueAcquire/ReleaseExternalMemObjectsKHR".into(),
-            );
+            return Err(ClRefusal::NoAcquireRelease);
         }
         // SAFETY: non-null entry points of these names; the types spell their C signatures.
         unsafe {
@@ -123,7 +144,7 @@ impl ClExternalFns {
         device: cl_device_id,
         fd: OwnedFd,
         bytes: usize,
-    ) -> Result<Mem, String> {
+    ) -> Result<Mem, ClRefusal> {
         let raw = fd.into_raw_fd();
         let props = import_properties(raw, device);
         let mut status: cl_int = 0;
@@ -142,10 +163,7 @@ impl ClExternalFns {
         if status != 0 || mem.is_null() {
             // SAFETY: the import failed, so the descriptor is still ours.
             drop(unsafe { <OwnedFd as std::os::fd::FromRawFd>::from_raw_fd(raw) });
-            return Err(format!(
-                "clCreateBufferWithProperties(CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR): {}",
-                cl_status_name(status)
-            ));
+            return Err(ClRefusal::Import(status));
         }
         // SAFETY: a fresh cl_mem from a create call: ocl's Mem takes over its one reference.
         Ok(unsafe { Mem::from_raw_create_ptr(mem) })
@@ -243,14 +261,17 @@ pub fn cl_device_uuid(device: &DeviceInfoSummary) -> Option<Uuid> {
 }
 
 /// Whether `device` imports opaque fds (extension strings and the handle-type query).
-pub fn cl_imports_opaque_fd(device: &DeviceInfoSummary) -> Result<(), String> {
+pub fn cl_imports_opaque_fd(device: &DeviceInfoSummary) -> Result<(), ClRefusal> {
     let missing: Vec<&str> = CL_EXTENSIONS
         .iter()
         .copied()
         .filter(|e| !device.has_extension(e))
         .collect();
     if !missing.is_empty() {
-        return Err(format!("{} lacks {}", device.label(), missing.join(", ")));
+        return Err(ClRefusal::Lacks {
+            device: device.label(),
+            missing,
+        });
     }
     let mut types = [0u32; 16];
     let mut size = 0usize;
@@ -266,20 +287,18 @@ pub fn cl_imports_opaque_fd(device: &DeviceInfoSummary) -> Result<(), String> {
     };
     let n = (size / 4).min(types.len());
     if status != 0 {
-        return Err(format!(
-            "{}: CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR: {}",
-            device.label(),
-            cl_status_name(status)
-        ));
+        return Err(ClRefusal::HandleTypes {
+            device: device.label(),
+            status,
+        });
     }
     if !types[..n]
         .iter()
         .any(|&t| t as u64 == CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR)
     {
-        return Err(format!(
-            "{} does not list CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR among its import types",
-            device.label()
-        ));
+        return Err(ClRefusal::NoOpaqueFd {
+            device: device.label(),
+        });
     }
     Ok(())
 }

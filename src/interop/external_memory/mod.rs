@@ -34,7 +34,7 @@ use ocl::core::{Event, Mem};
 
 pub use cl::{
     cl_device_uuid, cl_imports_opaque_fd, cl_status_name, import_properties, ClExternalFns,
-    CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR, CL_DEVICE_HANDLE_LIST_END_KHR,
+    ClRefusal, CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR, CL_DEVICE_HANDLE_LIST_END_KHR,
     CL_DEVICE_HANDLE_LIST_KHR, CL_DEVICE_UUID_KHR, CL_EXTENSIONS,
     CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR,
 };
@@ -85,7 +85,7 @@ pub fn pick_device(
             )),
             Some(_) => match cl_imports_opaque_fd(d) {
                 Ok(()) => return Ok(d.clone()),
-                Err(e) => why.push(e),
+                Err(e) => why.push(e.to_string()),
             },
         }
     }
@@ -160,7 +160,7 @@ impl ExternalMemory {
         if !devices.iter().any(|d| cl_imports_opaque_fd(d).is_ok()) {
             let why: Vec<String> = devices
                 .iter()
-                .filter_map(|d| cl_imports_opaque_fd(d).err())
+                .filter_map(|d| cl_imports_opaque_fd(d).err().map(|e| e.to_string()))
                 .collect();
             return Err(unavailable(format!(
                 "no OpenCL device imports opaque fds ({})",
@@ -206,7 +206,11 @@ impl ExternalMemory {
                     gl_copy(gl, old, imported.buffer, buffers.bytes);
                 }
                 shared.push(Shared { vk, gl: imported });
-                mems.push(cl_fns.import(&cl.context, dev.device_id.as_raw(), cl_fd, bytes)?);
+                mems.push(
+                    cl_fns
+                        .import(&cl.context, dev.device_id.as_raw(), cl_fd, bytes)
+                        .map_err(|e| e.to_string())?,
+                );
             }
             // SAFETY: a current context; the copies must land before CL first reads.
             unsafe { gl.finish() };
