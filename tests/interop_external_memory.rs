@@ -182,7 +182,7 @@ fn share_through_gl(
         Ok(i) => i,
         Err(e) => {
             vk.free(buf);
-            return Err(e);
+            return Err(e.to_string());
         }
     };
     // SAFETY: current context; a plain buffer of `bytes` filled from `raw`.

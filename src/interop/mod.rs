@@ -266,7 +266,9 @@ pub fn probe(
         .map(|&kind| {
             let r = match kind {
                 InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(|e| e.to_string()),
-                InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
+                InteropKind::ExternalMemory => {
+                    external_memory::probe(gl_ctx, device).map_err(|e| e.to_string())
+                }
                 InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(|e| e.to_string()),
                 InteropKind::HostCopy => host_copy::probe(device).map_err(|e| e.to_string()),
             };

@@ -39,12 +39,36 @@ pub struct GlMemoryFns {
     get_unsigned_bytei_v: GetUnsignedBytei,
 }
 
+/// Why the GL half of external-memory cannot work: what is missing, or the GL error.
+#[derive(Debug, thiserror::Error)]
+pub enum GlRefusal {
+    #[error("the GL driver lacks {}", .0.join(" and "))]
+    Lacks(Vec<&'static str>),
+    #[error("the GL driver lists the extensions but returns no {0}")]
+    NoEntryPoint(String),
+    #[error("glCreateMemoryObjectsEXT returned no object")]
+    NoMemoryObject,
+    #[error("glImportMemoryFdEXT: GL error {0:#x}")]
+    Import(u32),
+    /// glow's message.
+    #[error("glCreateBuffers: {0}")]
+    CreateBuffer(String),
+    #[error("glNamedBufferStorageMemEXT: GL error {0:#x}")]
+    Storage(u32),
+    /// `why`: "LIBRARY: error" per library tried.
+    #[error("no get_proc_address for this {backend} context ({})", .why.join("; "))]
+    NoLoader {
+        backend: GlBackend,
+        why: Vec<String>,
+    },
+}
+
 /// A loader for GL entry points: `name` → address, null when unknown.
 pub type GlLoader<'a> = &'a dyn Fn(&CStr) -> *const c_void;
 
 impl GlMemoryFns {
     /// Checks the extensions and loads every entry point; any missing one is a refusal.
-    pub fn load(gl: &glow::Context, loader: GlLoader) -> Result<GlMemoryFns, String> {
+    pub fn load(gl: &glow::Context, loader: GlLoader) -> Result<GlMemoryFns, GlRefusal> {
         let exts = gl.supported_extensions();
         let missing: Vec<&str> = GL_EXTENSIONS
             .iter()
@@ -52,15 +76,12 @@ impl GlMemoryFns {
             .filter(|e| !exts.contains(*e))
             .collect();
         if !missing.is_empty() {
-            return Err(format!("the GL driver lacks {}", missing.join(" and ")));
+            return Err(GlRefusal::Lacks(missing));
         }
-        let get = |name: &CStr| -> Result<*const c_void, String> {
+        let get = |name: &CStr| -> Result<*const c_void, GlRefusal> {
             let p = loader(name);
             if p.is_null() {
-                Err(format!(
-                    "the GL driver lists the extensions but returns no {}",
-                    name.to_string_lossy()
-                ))
+                Err(GlRefusal::NoEntryPoint(name.to_string_lossy().into_owned()))
             } else {
                 Ok(p)
             }
@@ -132,7 +153,7 @@ pub fn gl_import(
     allocation_size: u64,
     bytes: usize,
     dedicated: bool,
-) -> Result<GlImportedBuffer, String> {
+) -> Result<GlImportedBuffer, GlRefusal> {
     // SAFETY: a current context with the extensions (see `GlMemoryFns::load`); the memory
     // object and buffer are fresh names of it; `fd` is a valid opaque-fd payload of at least
     // `allocation_size` bytes; on failure every object made here is deleted again.
@@ -141,7 +162,7 @@ pub fn gl_import(
         let mut memory_object = 0u32;
         (fns.create_memory_objects)(1, &mut memory_object);
         if memory_object == 0 {
-            return Err("glCreateMemoryObjectsEXT returned no object".into());
+            return Err(GlRefusal::NoMemoryObject);
         }
         if dedicated {
             let yes: i32 = 1;
@@ -159,13 +180,13 @@ pub fn gl_import(
             // The import failed, so the fd is still ours to close.
             drop(<OwnedFd as std::os::fd::FromRawFd>::from_raw_fd(raw));
             fns.delete_memory_object(memory_object);
-            return Err(format!("glImportMemoryFdEXT: GL error {e:#x}"));
+            return Err(GlRefusal::Import(e));
         }
         let buffer = match gl.create_named_buffer() {
             Ok(b) => b,
             Err(e) => {
                 fns.delete_memory_object(memory_object);
-                return Err(format!("glCreateBuffers: {e}"));
+                return Err(GlRefusal::CreateBuffer(e));
             }
         };
         (fns.named_buffer_storage_mem)(buffer.0.get(), bytes as isize, memory_object, 0);
@@ -173,7 +194,7 @@ pub fn gl_import(
         if e != glow::NO_ERROR {
             gl.delete_buffer(buffer);
             fns.delete_memory_object(memory_object);
-            return Err(format!("glNamedBufferStorageMemEXT: GL error {e:#x}"));
+            return Err(GlRefusal::Storage(e));
         }
         Ok(GlImportedBuffer {
             buffer,
@@ -203,7 +224,7 @@ pub fn gl_copy(gl: &glow::Context, from: glow::Buffer, to: glow::Buffer, bytes: 
 
 /// A GL loader for `ctx`: the EGL/GLX/OSMesa get_proc_address of the library that made it,
 /// found in the already loaded libraries (glutin and the OSMesa module open them).
-pub fn gl_loader_for(ctx: &dyn GlContext) -> Result<impl Fn(&CStr) -> *const c_void, String> {
+pub fn gl_loader_for(ctx: &dyn GlContext) -> Result<impl Fn(&CStr) -> *const c_void, GlRefusal> {
     type GetProc = unsafe extern "C" fn(*const c_char) -> *const c_void;
     let candidates: &[(&str, &[u8])] = match ctx.backend() {
         GlBackend::Egl => &[("libEGL.so.1", b"eglGetProcAddress\0")],
@@ -239,9 +260,8 @@ pub fn gl_loader_for(ctx: &dyn GlContext) -> Result<impl Fn(&CStr) -> *const c_v
             Err(e) => why.push(format!("{lib}: {e}")),
         }
     }
-    Err(format!(
-        "no get_proc_address for this {} context ({})",
-        ctx.backend(),
-        why.join("; ")
-    ))
+    Err(GlRefusal::NoLoader {
+        backend: ctx.backend(),
+        why,
+    })
 }

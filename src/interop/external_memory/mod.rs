@@ -39,14 +39,14 @@ pub use cl::{
     CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR,
 };
 pub use gl::{
-    gl_copy, gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns,
+    gl_copy, gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns, GlRefusal,
     GL_DEDICATED_MEMORY_OBJECT_EXT, GL_DEVICE_UUID_EXT, GL_EXTENSIONS,
     GL_HANDLE_TYPE_OPAQUE_FD_EXT, GL_NUM_DEVICE_UUIDS_EXT,
 };
 
 use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice};
 use super::{Backend, BackendCore, InteropError, InteropKind};
-use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
+use crate::compute::{device, ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 use cl::cl_error;
@@ -57,60 +57,92 @@ fn unavailable(reason: impl ToString) -> InteropError {
     InteropError::unavailable(KIND, reason)
 }
 
+/// Why external-memory cannot work here.
+#[derive(Debug, thiserror::Error)]
+pub enum ExternalRefusal {
+    #[error("--device cpu runs no OpenCL, so nothing can import the memory")]
+    CpuChoice,
+    #[error("PoCL has no cl_khr_external_memory_opaque_fd (use --device gpu or auto)")]
+    PoclChoice,
+    /// `why`: each listed device's reason.
+    #[error(
+        "no OpenCL device is the GL device (GL UUID {}) with opaque-fd import: {}",
+        .gl_uuids.iter().map(uuid_hex).collect::<Vec<_>>().join(", "),
+        if .why.is_empty() {
+            "no OpenCL devices".to_string()
+        } else {
+            .why.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+        }
+    )]
+    NoMatch {
+        gl_uuids: Vec<Uuid>,
+        why: Vec<DeviceMismatch>,
+    },
+    #[error(transparent)]
+    Gl(#[from] GlRefusal),
+    #[error(transparent)]
+    Cl(#[from] ClRefusal),
+    #[error(transparent)]
+    Devices(#[from] ComputeError),
+    /// Vulkan's refusal, as its module words it.
+    #[error("{0}")]
+    Vulkan(String),
+}
+
+/// Why one CL device is not the GL device's twin.
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceMismatch {
+    /// `device`: its label.
+    #[error("{device}: no cl_khr_device_uuid")]
+    NoUuid { device: String },
+    #[error("{device}: UUID {} is not the GL device's", uuid_hex(.uuid))]
+    OtherUuid { device: String, uuid: Uuid },
+    #[error(transparent)]
+    Import(ClRefusal),
+}
+
 /// The CL device for `choice` that is the GL device (same UUID) and imports opaque fds.
 pub fn pick_device(
     choice: DeviceChoice,
     gl_uuids: &[Uuid],
     devices: &[DeviceInfoSummary],
-) -> Result<DeviceInfoSummary, String> {
+) -> Result<DeviceInfoSummary, ExternalRefusal> {
     match choice {
-        DeviceChoice::Cpu => {
-            return Err("--device cpu runs no OpenCL, so nothing can import the memory".into())
-        }
-        DeviceChoice::Pocl => {
-            return Err(
-                "PoCL has no cl_khr_external_memory_opaque_fd (use --device gpu or auto)".into(),
-            )
-        }
+        DeviceChoice::Cpu => return Err(ExternalRefusal::CpuChoice),
+        DeviceChoice::Pocl => return Err(ExternalRefusal::PoclChoice),
         DeviceChoice::Auto | DeviceChoice::Gpu => {}
     }
     let mut why = Vec::new();
     for d in devices {
         match cl_device_uuid(d) {
-            None => why.push(format!("{}: no cl_khr_device_uuid", d.label())),
-            Some(u) if !gl_uuids.contains(&u) => why.push(format!(
-                "{}: UUID {} is not the GL device's",
-                d.label(),
-                uuid_hex(&u)
-            )),
+            None => why.push(DeviceMismatch::NoUuid { device: d.label() }),
+            Some(u) if !gl_uuids.contains(&u) => why.push(DeviceMismatch::OtherUuid {
+                device: d.label(),
+                uuid: u,
+            }),
             Some(_) => match cl_imports_opaque_fd(d) {
                 Ok(()) => return Ok(d.clone()),
-                Err(e) => why.push(e.to_string()),
+                Err(e) => why.push(DeviceMismatch::Import(e)),
             },
         }
     }
-    Err(format!(
-        "no OpenCL device is the GL device (GL UUID {}) with opaque-fd import: {}",
-        gl_uuids.iter().map(uuid_hex).collect::<Vec<_>>().join(", "),
-        if why.is_empty() {
-            "no OpenCL devices".to_string()
-        } else {
-            why.join("; ")
-        }
-    ))
+    Err(ExternalRefusal::NoMatch {
+        gl_uuids: gl_uuids.to_vec(),
+        why,
+    })
 }
 
 /// Whether the backend would work with this context, without allocating: the CL device's
 /// label, or why not (for `pbrcl info`).
-pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, String> {
+pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, ExternalRefusal> {
     let gl = gl_ctx.gl();
     let loader = gl_loader_for(gl_ctx)?;
     let fns = GlMemoryFns::load(gl, &loader)?;
     let uuids = fns.device_uuids(gl);
-    let devices = device::list().map_err(|e| e.to_string())?;
+    let devices = device::list()?;
     let dev = pick_device(choice, &uuids, &devices)?;
     let uuid = cl_device_uuid(&dev).unwrap_or_default();
-    let vk = VulkanDevice::with_uuid(&uuid)?;
+    let vk = VulkanDevice::with_uuid(&uuid).map_err(ExternalRefusal::Vulkan)?;
     Ok(format!("{} (Vulkan: {})", dev.label(), vk.summary().name))
 }
 
@@ -184,14 +216,16 @@ impl ExternalMemory {
         let bytes = buffers.bytes.max(16);
         let mut shared: Vec<Shared> = Vec::with_capacity(2);
         let mut mems: Vec<Mem> = Vec::with_capacity(2);
-        let result = (|| -> Result<(), String> {
+        let result = (|| -> Result<(), ExternalRefusal> {
             for old in [buffers.position, buffers.normal] {
-                let vk = vulkan.allocate_exportable(bytes as u64)?;
+                let vk = vulkan
+                    .allocate_exportable(bytes as u64)
+                    .map_err(ExternalRefusal::Vulkan)?;
                 let (gl_fd, cl_fd) = match (vulkan.export_fd(&vk), vulkan.export_fd(&vk)) {
                     (Ok(a), Ok(b)) => (a, b),
                     (Err(e), _) | (_, Err(e)) => {
                         vulkan.free(vk);
-                        return Err(e);
+                        return Err(ExternalRefusal::Vulkan(e));
                     }
                 };
                 let imported =
@@ -199,18 +233,14 @@ impl ExternalMemory {
                         Ok(i) => i,
                         Err(e) => {
                             vulkan.free(vk);
-                            return Err(e);
+                            return Err(e.into());
                         }
                     };
                 if buffers.bytes > 0 {
                     gl_copy(gl, old, imported.buffer, buffers.bytes);
                 }
                 shared.push(Shared { vk, gl: imported });
-                mems.push(
-                    cl_fns
-                        .import(&cl.context, dev.device_id.as_raw(), cl_fd, bytes)
-                        .map_err(|e| e.to_string())?,
-                );
+                mems.push(cl_fns.import(&cl.context, dev.device_id.as_raw(), cl_fd, bytes)?);
             }
             // SAFETY: a current context; the copies must land before CL first reads.
             unsafe { gl.finish() };
@@ -361,11 +391,17 @@ mod tests {
 
     #[test]
     fn cpu_and_pocl_choices_are_refused_by_name() {
-        let e = pick_device(DeviceChoice::Pocl, &[], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Pocl, &[], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cl_khr_external_memory_opaque_fd"), "{e}");
-        let e = pick_device(DeviceChoice::Cpu, &[], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Cpu, &[], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--device cpu"), "{e}");
-        let e = pick_device(DeviceChoice::Auto, &[[1; 16]], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Auto, &[[1; 16]], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("01010101"), "{e}");
     }
 }
