@@ -128,7 +128,8 @@ fn a_uuid_no_vulkan_device_has_is_refused_naming_it() {
     let uuid = [0xab; 16];
     let e = VulkanDevice::with_uuid(&uuid)
         .err()
-        .expect("no device has UUID abab…");
+        .expect("no device has UUID abab…")
+        .to_string();
     assert!(e.contains(&uuid_hex(&uuid)), "{e}");
 }
 

@@ -22,7 +22,7 @@ pub struct InfoArgs {
 }
 
 /// Per backend: the device it would use, or why it cannot work; `Err` when there is no GL.
-type InteropReport = Result<(String, Vec<(InteropKind, Result<String, String>)>), String>;
+type InteropReport = Result<(String, Vec<(InteropKind, Result<String, interop::Refusal>)>), String>;
 
 fn interop_report(gl: GlBackend, device: DeviceChoice) -> InteropReport {
     let ctx = HeadlessContext::new(gl).map_err(|e| e.to_string())?;
@@ -46,7 +46,7 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
                 "auto": auto_interop,
                 "backends": r.iter().map(|(k, res)| match res {
                     Ok(dev) => serde_json::json!({"backend": k, "available": true, "device": dev}),
-                    Err(why) => serde_json::json!({"backend": k, "available": false, "reason": why}),
+                    Err(why) => serde_json::json!({"backend": k, "available": false, "reason": why.to_string()}),
                 }).collect::<Vec<_>>(),
             }),
             Err(e) => serde_json::json!({"gl": null, "error": e}),

@@ -273,7 +273,9 @@ pub fn run(args: InteropProbeArgs) -> anyhow::Result<()> {
     step("all measurements and the kernels alone (nothing torn down yet)");
     drop(ClContext::new(&dev)?);
     step("creating and releasing another plain CL context");
-    let vk = pbrcl::interop::vulkan::VulkanDevice::list().map(|v| v.len());
+    let vk = pbrcl::interop::vulkan::VulkanDevice::list()
+        .map(|v| v.len())
+        .map_err(|e| e.to_string());
     step(&format!(
         "creating and destroying a Vulkan instance ({vk:?} devices)"
     ));

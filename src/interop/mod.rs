@@ -157,6 +157,19 @@ impl InteropError {
     }
 }
 
+/// Why one backend would not work here ([`probe`]): its own typed refusal.
+#[derive(Debug, thiserror::Error)]
+pub enum Refusal {
+    #[error(transparent)]
+    GlSharing(#[from] gl_sharing::SharingRefusal),
+    #[error(transparent)]
+    ExternalMemory(#[from] external_memory::ExternalRefusal),
+    #[error(transparent)]
+    Mapped(#[from] mapped::MappedRefusal),
+    #[error(transparent)]
+    HostCopy(#[from] NoChainDevice),
+}
+
 /// Why there is no CL device to run the chain on (host-copy and mapped pick one themselves).
 #[derive(Debug, thiserror::Error)]
 pub enum NoChainDevice {
@@ -260,17 +273,17 @@ pub fn create_kind(
 pub fn probe(
     gl_ctx: &dyn GlContext,
     device: DeviceChoice,
-) -> Vec<(InteropKind, Result<String, String>)> {
+) -> Vec<(InteropKind, Result<String, Refusal>)> {
     InteropKind::AUTO_ORDER
         .iter()
         .map(|&kind| {
             let r = match kind {
-                InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(|e| e.to_string()),
+                InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(Refusal::from),
                 InteropKind::ExternalMemory => {
-                    external_memory::probe(gl_ctx, device).map_err(|e| e.to_string())
+                    external_memory::probe(gl_ctx, device).map_err(Refusal::from)
                 }
-                InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(|e| e.to_string()),
-                InteropKind::HostCopy => host_copy::probe(device).map_err(|e| e.to_string()),
+                InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(Refusal::from),
+                InteropKind::HostCopy => host_copy::probe(device).map_err(Refusal::from),
             };
             (kind, r)
         })

@@ -62,8 +62,47 @@ pub struct ExportableBuffer {
     pub host_visible: bool,
 }
 
-fn vk_err(what: &str, r: vk::Result) -> String {
-    format!("{what}: {r:?}")
+/// Why Vulkan cannot provide the shared memory: what is missing, or the call that failed.
+#[derive(Debug, thiserror::Error)]
+pub enum VulkanError {
+    /// `ash::Entry::load`'s message.
+    #[error("no Vulkan loader ({0}); install `libvulkan1` and the GPU's Vulkan driver (ICD)")]
+    NoLoader(String),
+    /// As `NoLoader`, for [`VulkanDevice::list`] (which needs no driver to answer).
+    #[error("no Vulkan loader ({0}); install `libvulkan1`")]
+    NoLoaderToList(String),
+    /// `what`: the call (and its context); `result`: Vulkan's code.
+    #[error("{what}: {result:?}")]
+    Call { what: String, result: vk::Result },
+    #[error("the Vulkan loader offers {major}.{minor}; external memory needs Vulkan 1.1")]
+    OldLoader { major: u32, minor: u32 },
+    /// `seen`: "NAME (UUID)" of every device Vulkan lists.
+    #[error(
+        "no Vulkan device has UUID {} (the GL/CL device); Vulkan lists: {}",
+        uuid_hex(.uuid),
+        if .seen.is_empty() { "none".to_string() } else { .seen.join(", ") }
+    )]
+    NoUuid { uuid: Uuid, seen: Vec<String> },
+    #[error("Vulkan device {0} is only Vulkan 1.0")]
+    Vulkan10(String),
+    #[error("Vulkan device {device} lacks {}", EXTERNAL_MEMORY_FD.to_string_lossy())]
+    NoExternalMemoryFd { device: String },
+    #[error("{device} cannot export buffer memory as an opaque fd (features {features:?})")]
+    NotExportable {
+        device: String,
+        features: vk::ExternalMemoryFeatureFlags,
+    },
+    #[error("{device}: no device-local memory type fits the buffer (bits {bits:#x})")]
+    NoMemoryType { device: String, bits: u32 },
+    #[error("vkGetMemoryFdKHR returned fd {0}")]
+    BadFd(i32),
+}
+
+fn vk_err(what: &str, r: vk::Result) -> VulkanError {
+    VulkanError::Call {
+        what: what.to_string(),
+        result: r,
+    }
 }
 
 fn c_name(raw: &[std::ffi::c_char]) -> String {
@@ -102,14 +141,11 @@ impl VulkanDevice {
     /// Opens the loader, makes a Vulkan 1.1 instance, and creates a device on the physical
     /// device whose `deviceUUID` is `uuid`, with `VK_KHR_external_memory_fd` enabled.
     /// Every refusal is an `Err` that says why (no loader, no driver, no match, no extension).
-    pub fn with_uuid(uuid: &Uuid) -> Result<VulkanDevice, String> {
+    pub fn with_uuid(uuid: &Uuid) -> Result<VulkanDevice, VulkanError> {
         // SAFETY: loads `libvulkan.so.1` with dlopen; the Khronos loader has no initialisers
         // with preconditions. The entry is kept alive in the struct while any handle lives.
-        let entry = unsafe { ash::Entry::load() }.map_err(|e| {
-            format!(
-                "no Vulkan loader ({e}); install `libvulkan1` and the GPU's Vulkan driver (ICD)"
-            )
-        })?;
+        let entry =
+            unsafe { ash::Entry::load() }.map_err(|e| VulkanError::NoLoader(e.to_string()))?;
         keep_one_instance(&entry);
         // SAFETY: plain queries/creation through a valid entry; create infos live across calls.
         unsafe {
@@ -118,11 +154,10 @@ impl VulkanDevice {
                 .map_err(|r| vk_err("vkEnumerateInstanceVersion", r))?
                 .unwrap_or(vk::API_VERSION_1_0);
             if version < vk::API_VERSION_1_1 {
-                return Err(format!(
-                    "the Vulkan loader offers {}.{}; external memory needs Vulkan 1.1",
-                    vk::api_version_major(version),
-                    vk::api_version_minor(version)
-                ));
+                return Err(VulkanError::OldLoader {
+                    major: vk::api_version_major(version),
+                    minor: vk::api_version_minor(version),
+                });
             }
             let app = vk::ApplicationInfo::default()
                 .application_name(c"pbrcl")
@@ -156,11 +191,11 @@ impl VulkanDevice {
     }
 
     /// Lists the physical devices with their UUIDs, or says why it cannot.
-    pub fn list() -> Result<Vec<PhysicalDeviceSummary>, String> {
+    pub fn list() -> Result<Vec<PhysicalDeviceSummary>, VulkanError> {
         // SAFETY: as in `with_uuid`; the instance is destroyed before returning.
         unsafe {
-            let entry = ash::Entry::load()
-                .map_err(|e| format!("no Vulkan loader ({e}); install `libvulkan1`"))?;
+            let entry =
+                ash::Entry::load().map_err(|e| VulkanError::NoLoaderToList(e.to_string()))?;
             keep_one_instance(&entry);
             let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_1);
             let info = vk::InstanceCreateInfo::default().application_info(&app);
@@ -175,7 +210,7 @@ impl VulkanDevice {
 
     unsafe fn summaries(
         instance: &ash::Instance,
-    ) -> Result<Vec<(vk::PhysicalDevice, PhysicalDeviceSummary)>, String> {
+    ) -> Result<Vec<(vk::PhysicalDevice, PhysicalDeviceSummary)>, VulkanError> {
         let physicals = instance
             .enumerate_physical_devices()
             .map_err(|r| vk_err("vkEnumeratePhysicalDevices", r))?;
@@ -212,29 +247,22 @@ impl VulkanDevice {
     unsafe fn on_instance(
         instance: &ash::Instance,
         uuid: &Uuid,
-    ) -> Result<(vk::PhysicalDevice, ash::Device, PhysicalDeviceSummary), String> {
+    ) -> Result<(vk::PhysicalDevice, ash::Device, PhysicalDeviceSummary), VulkanError> {
         let all = Self::summaries(instance)?;
         let Some((pd, summary)) = all.iter().find(|(_, s)| &s.uuid == uuid).cloned() else {
             let seen = all
                 .iter()
                 .map(|(_, s)| format!("{} ({})", s.name, uuid_hex(&s.uuid)))
-                .collect::<Vec<_>>()
-                .join(", ");
-            return Err(format!(
-                "no Vulkan device has UUID {} (the GL/CL device); Vulkan lists: {}",
-                uuid_hex(uuid),
-                if seen.is_empty() { "none" } else { &seen }
-            ));
+                .collect::<Vec<_>>();
+            return Err(VulkanError::NoUuid { uuid: *uuid, seen });
         };
         if summary.api_version < vk::API_VERSION_1_1 {
-            return Err(format!("Vulkan device {} is only Vulkan 1.0", summary.name));
+            return Err(VulkanError::Vulkan10(summary.name));
         }
         if !summary.external_memory_fd {
-            return Err(format!(
-                "Vulkan device {} lacks {}",
-                summary.name,
-                EXTERNAL_MEMORY_FD.to_string_lossy()
-            ));
+            return Err(VulkanError::NoExternalMemoryFd {
+                device: summary.name,
+            });
         }
         // One queue is mandatory for vkCreateDevice; nothing is ever submitted to it.
         let priorities = [1.0f32];
@@ -257,7 +285,7 @@ impl VulkanDevice {
 
     /// Allocates `bytes` of device-local memory that can be exported as an opaque fd, bound to
     /// a buffer usable as storage and vertex buffer.
-    pub fn allocate_exportable(&self, bytes: u64) -> Result<ExportableBuffer, String> {
+    pub fn allocate_exportable(&self, bytes: u64) -> Result<ExportableBuffer, VulkanError> {
         let bytes = bytes.max(16);
         let handle = vk::ExternalMemoryHandleTypeFlags::OPAQUE_FD;
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
@@ -275,10 +303,10 @@ impl VulkanDevice {
                 .get_physical_device_external_buffer_properties(self.physical, &query, &mut props);
             let features = props.external_memory_properties.external_memory_features;
             if !features.contains(vk::ExternalMemoryFeatureFlags::EXPORTABLE) {
-                return Err(format!(
-                    "{} cannot export buffer memory as an opaque fd (features {features:?})",
-                    self.summary.name
-                ));
+                return Err(VulkanError::NotExportable {
+                    device: self.summary.name.clone(),
+                    features,
+                });
             }
             let dedicated = features.contains(vk::ExternalMemoryFeatureFlags::DEDICATED_ONLY);
             let mut external = vk::ExternalMemoryBufferCreateInfo::default().handle_types(handle);
@@ -294,10 +322,10 @@ impl VulkanDevice {
             let req = self.device.get_buffer_memory_requirements(buffer);
             let Some((type_index, host_visible)) = self.memory_type(req.memory_type_bits) else {
                 self.device.destroy_buffer(buffer, None);
-                return Err(format!(
-                    "{}: no device-local memory type fits the buffer (bits {:#x})",
-                    self.summary.name, req.memory_type_bits
-                ));
+                return Err(VulkanError::NoMemoryType {
+                    device: self.summary.name.clone(),
+                    bits: req.memory_type_bits,
+                });
             };
             let mut export = vk::ExportMemoryAllocateInfo::default().handle_types(handle);
             let mut dedicated_info = vk::MemoryDedicatedAllocateInfo::default().buffer(buffer);
@@ -342,7 +370,7 @@ impl VulkanDevice {
     }
 
     /// A new opaque fd for `buffer`'s memory, owned by the caller until an import takes it.
-    pub fn export_fd(&self, buffer: &ExportableBuffer) -> Result<OwnedFd, String> {
+    pub fn export_fd(&self, buffer: &ExportableBuffer) -> Result<OwnedFd, VulkanError> {
         let info = vk::MemoryGetFdInfoKHR::default()
             .memory(buffer.memory)
             .handle_type(vk::ExternalMemoryHandleTypeFlags::OPAQUE_FD);
@@ -350,7 +378,7 @@ impl VulkanDevice {
         let fd = unsafe { self.memory_fd.get_memory_fd(&info) }
             .map_err(|r| vk_err("vkGetMemoryFdKHR", r))?;
         if fd < 0 {
-            return Err(format!("vkGetMemoryFdKHR returned fd {fd}"));
+            return Err(VulkanError::BadFd(fd));
         }
         // SAFETY: vkGetMemoryFdKHR hands a fresh descriptor's ownership to the caller.
         Ok(unsafe { OwnedFd::from_raw_fd(fd) })

@@ -44,7 +44,7 @@ pub use gl::{
     GL_HANDLE_TYPE_OPAQUE_FD_EXT, GL_NUM_DEVICE_UUIDS_EXT,
 };
 
-use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice};
+use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice, VulkanError};
 use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
@@ -84,9 +84,8 @@ pub enum ExternalRefusal {
     Cl(#[from] ClRefusal),
     #[error(transparent)]
     Devices(#[from] ComputeError),
-    /// Vulkan's refusal, as its module words it.
-    #[error("{0}")]
-    Vulkan(String),
+    #[error(transparent)]
+    Vulkan(#[from] VulkanError),
 }
 
 /// Why one CL device is not the GL device's twin.
