@@ -25,7 +25,10 @@ pub struct InfoArgs {
 type InteropReport = Result<(String, Vec<(InteropKind, Result<String, interop::Refusal>)>), String>;
 
 fn interop_report(gl: GlBackend, device: DeviceChoice) -> InteropReport {
-    let ctx = HeadlessContext::new(gl).map_err(|e| e.to_string())?;
+    let ctx = HeadlessContext::new(gl).map_err(|e| {
+        let e = anyhow::Error::from(e);
+        format!("{e}{}", super::smooth::fix_lines(&e))
+    })?;
     let label = format!("{} ({})", ctx.info().renderer, ctx.backend());
     Ok((label, interop::probe(&ctx, device)))
 }

@@ -121,23 +121,36 @@ fn default_flags() -> String {
 /// library's messages name no flags); empty when there is none. `main` appends it.
 pub fn fix_lines(e: &anyhow::Error) -> String {
     use pbrcl::compute::ComputeError;
-    let fix = e
-        .chain()
-        .find_map(|c| match c.downcast_ref::<ComputeError>()? {
-            ComputeError::TooLarge { .. } => {
-                Some("use a smaller mesh, --precision f32, or another --device")
-            }
-            ComputeError::NoFp64(_) => {
-                Some("use --precision f32, or --device cpu for the float64 reference")
-            }
-            ComputeError::SharedNeedsF32 => {
-                Some("drop --precision f64 (float64 runs in `pbrcl smooth`, on plain CL buffers)")
-            }
-            ComputeError::NoDevice(_) => {
-                Some("pass another --device: auto, gpu, pocl, or cpu (the float64 reference)")
-            }
-            _ => None,
-        });
+    use pbrcl::platform::PlatformError;
+    let compute = |c: &ComputeError| match c {
+        ComputeError::TooLarge { .. } => {
+            Some("use a smaller mesh, --precision f32, or another --device".to_string())
+        }
+        ComputeError::NoFp64(_) => {
+            Some("use --precision f32, or --device cpu for the float64 reference".to_string())
+        }
+        ComputeError::SharedNeedsF32 => Some(
+            "drop --precision f64 (float64 runs in `pbrcl smooth`, on plain CL buffers)"
+                .to_string(),
+        ),
+        ComputeError::NoDevice(_) => Some(
+            "pass another --device: auto, gpu, pocl, or cpu (the float64 reference)".to_string(),
+        ),
+        _ => None,
+    };
+    let platform = |p: &PlatformError| {
+        match p {
+        PlatformError::VersionTooLow { needed, .. } => Some(format!(
+            "use a driver with GL {needed} (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
+        )),
+        _ => None,
+    }
+    };
+    let fix = e.chain().find_map(|c| {
+        c.downcast_ref::<ComputeError>()
+            .and_then(compute)
+            .or_else(|| c.downcast_ref::<PlatformError>().and_then(platform))
+    });
     fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
 }
 
@@ -537,4 +550,28 @@ fn print_summary(s: &Summary) {
         println!("vs float64  max deviation {d:.3e} × diagonal, max normal angle {a:.3e} rad");
     }
     println!("stages      {}", s.stages.line());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fix_lines;
+    use pbrcl::platform::{version, GlInfo, GlVersion, REQUIRED_GL};
+
+    /// The library's refusal names no flag; the CLI adds the fix users always saw.
+    #[test]
+    fn a_too_old_gl_gets_its_fix_from_the_cli() {
+        let old = GlInfo {
+            vendor: "Mesa".into(),
+            renderer: "softpipe".into(),
+            version_string: "3.3 (Core Profile) Mesa 20.0".into(),
+            version: GlVersion { major: 3, minor: 3 },
+        };
+        let e = anyhow::Error::from(version::require(&old, REQUIRED_GL).unwrap_err());
+        assert!(!e.to_string().contains("--gl"), "{e}");
+        assert_eq!(
+            format!("{e}{}", fix_lines(&e)),
+            "OpenGL 3.3 (softpipe) is too old: pbrcl needs OpenGL 4.5 core (GLSL 450)\n  \
+             fix: use a driver with GL 4.5 (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
+        );
+    }
 }

@@ -68,10 +68,8 @@ pub enum PlatformError {
         max: (u32, u32),
         scale: f64,
     },
-    #[error(
-        "OpenGL {found} ({renderer}) is too old: pbrcl needs OpenGL {needed} core (GLSL 450)\n  \
-         fix: use a driver with GL {needed} (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
-    )]
+    /// The CLI adds the fix (another driver, or `--gl`).
+    #[error("OpenGL {found} ({renderer}) is too old: pbrcl needs OpenGL {needed} core (GLSL 450)")]
     VersionTooLow {
         found: GlVersion,
         needed: GlVersion,
