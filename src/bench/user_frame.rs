@@ -75,8 +75,7 @@ pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> 
         args.samples,
         ColorFormat::Rgba8,
         1,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let (mut kernels, mut checks, mut gl_ms, mut wall) = (vec![], vec![], vec![], vec![]);

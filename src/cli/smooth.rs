@@ -122,6 +122,8 @@ fn default_flags() -> String {
 pub fn fix_lines(e: &anyhow::Error) -> String {
     use pbrcl::compute::ComputeError;
     use pbrcl::platform::PlatformError;
+    use pbrcl::render::target::TargetError;
+    use pbrcl::render::RenderError;
     let compute = |c: &ComputeError| match c {
         ComputeError::TooLarge { .. } => {
             Some("use a smaller mesh, --precision f32, or another --device".to_string())
@@ -146,10 +148,21 @@ pub fn fix_lines(e: &anyhow::Error) -> String {
         _ => None,
     }
     };
+    let target = |t: &TargetError| match t {
+        TargetError::Incomplete { .. } => {
+            Some("render smaller (--width, --height) or with fewer --samples".to_string())
+        }
+        _ => None,
+    };
     let fix = e.chain().find_map(|c| {
         c.downcast_ref::<ComputeError>()
             .and_then(compute)
             .or_else(|| c.downcast_ref::<PlatformError>().and_then(platform))
+            .or_else(|| c.downcast_ref::<TargetError>().and_then(target))
+            .or_else(|| match c.downcast_ref::<RenderError>()? {
+                RenderError::Target(t) => target(t),
+                _ => None,
+            })
     });
     fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
 }
@@ -572,6 +585,35 @@ mod tests {
             format!("{e}{}", fix_lines(&e)),
             "OpenGL 3.3 (softpipe) is too old: pbrcl needs OpenGL 4.5 core (GLSL 450)\n  \
              fix: use a driver with GL 4.5 (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
+        );
+    }
+
+    /// An incomplete framebuffer, typed all the way up (bare, or inside a `RenderError`),
+    /// still gets the flags users always saw, once.
+    #[test]
+    fn an_incomplete_framebuffer_gets_its_fix_from_the_cli() {
+        use pbrcl::render::{target::TargetError, RenderError};
+        let t = || TargetError::Incomplete {
+            what: "the HDR framebuffer".into(),
+            width: 40000,
+            height: 40000,
+            samples: 4,
+            status: 0x8cd6,
+            out_of_memory: true,
+            bytes: 12 << 30,
+        };
+        let fix = "\n  fix: render smaller (--width, --height) or with fewer --samples";
+        let bare = anyhow::Error::from(t());
+        assert!(!bare.to_string().contains("--width"), "{bare}");
+        assert_eq!(fix_lines(&bare), fix);
+        let wrapped = anyhow::Error::from(RenderError::Target(t())).context("rendering");
+        assert_eq!(
+            format!("{wrapped:#}{}", fix_lines(&wrapped)),
+            format!(
+                "rendering: GL: the HDR framebuffer of 40000×40000 px with 4 sample(s) is \
+                 incomplete (status 0x8cd6, GL_OUT_OF_MEMORY): it needs about 12.0 GiB, more \
+                 than the driver gives one buffer or has free{fix}"
+            )
         );
     }
 }

@@ -154,8 +154,7 @@ impl Scene {
     ) -> anyhow::Result<image::RgbaImage> {
         use crate::render::{ColorFormat, Framebuffer};
         self.update(gl, 0.0)?;
-        let fb = Framebuffer::new(gl, width, height, samples, ColorFormat::Rgba8, 1)
-            .map_err(anyhow::Error::msg)?;
+        let fb = Framebuffer::new(gl, width, height, samples, ColorFormat::Rgba8, 1)?;
         let result = self
             .render(gl, pass, &RenderTarget::Offscreen(&fb))
             .map(|_| fb.read_rgba8(gl));

@@ -47,4 +47,7 @@ pub enum RenderError {
     Texture(#[from] TextureError),
     #[error("GL: {0}")]
     Gl(String),
+    /// A framebuffer the driver would not complete (not a `source`: the message is all of it).
+    #[error("GL: {0}")]
+    Target(target::TargetError),
 }

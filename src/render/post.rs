@@ -185,7 +185,7 @@ impl PostProcessor {
                 let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
                 if status != glow::FRAMEBUFFER_COMPLETE {
                     // RGBA16F colour and 24-bit depth per sample.
-                    return Err(RenderError::Gl(super::target::incomplete_message(
+                    return Err(RenderError::Target(super::target::incomplete(
                         gl,
                         "the HDR framebuffer",
                         status,

@@ -44,11 +44,12 @@ pub enum TargetError {
     Samples { samples: u32, max: u32 },
     #[error("framebuffer size {width}×{height}: both must be at least 1")]
     Empty { width: u32, height: u32 },
-    /// The driver refused the storage: `bytes` in all (see [`incomplete`]).
+    /// The driver refused the storage: `bytes` in all (see [`incomplete`]). The CLI adds the
+    /// fix (a smaller size or fewer samples, in its flags).
     #[error(
         "{what} of {width}×{height} px with {samples} sample(s) is incomplete (status \
          0x{status:x}{}): it needs about {:.1} GiB, more than the driver gives one buffer \
-         or has free\n  fix: render smaller (--width, --height) or with fewer --samples",
+         or has free",
         if *out_of_memory { ", GL_OUT_OF_MEMORY" } else { "" },
         *bytes as f64 / (1u64 << 30) as f64
     )]
@@ -156,17 +157,6 @@ pub fn incomplete(
         out_of_memory: error == glow::OUT_OF_MEMORY,
         bytes: width as u64 * height as u64 * samples.max(1) as u64 * bytes_per_sample,
     }
-}
-
-/// [`incomplete`] as text (for errors that carry a message).
-pub fn incomplete_message(
-    gl: &glow::Context,
-    what: &str,
-    status: u32,
-    size: (u32, u32, u32),
-    bytes_per_sample: u64,
-) -> String {
-    incomplete(gl, what, status, size, bytes_per_sample).to_string()
 }
 
 /// An offscreen framebuffer: colour attachments plus depth. With `samples > 1` it draws into

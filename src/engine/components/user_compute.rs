@@ -236,8 +236,8 @@ impl UserCompute {
                     log::info!("{done}");
                     out.push(Ok(done));
                 }
-                Err(source) => {
-                    let e = ReloadError { source };
+                Err(error) => {
+                    let e = ReloadError { error };
                     self.errors.push(e.to_string());
                     out.push(Err(e));
                 }
@@ -317,9 +317,10 @@ impl std::fmt::Display for Reloaded {
 /// A rebuild that failed (its message carries the compiler's log); the previous program
 /// keeps running.
 #[derive(Debug, thiserror::Error)]
-#[error("{source}\n  (the previous build keeps running)")]
+#[error("{error}\n  (the previous build keeps running)")]
 pub struct ReloadError {
-    pub source: UserKernelError,
+    /// Not a `source`: the message already holds it.
+    pub error: UserKernelError,
 }
 
 impl Component for UserCompute {
