@@ -66,7 +66,7 @@ fn auto_refuses_exactly_when_no_cl_device_imports_opaque_fds() {
     let devices = device::list().expect("OpenCL platforms (PoCL at least)");
     let lacking: Vec<String> = devices
         .iter()
-        .filter_map(|d| cl_imports_opaque_fd(d).err())
+        .filter_map(|d| cl_imports_opaque_fd(d).err().map(|e| e.to_string()))
         .collect();
     let result = ExternalMemory::new(&ctx, DeviceChoice::Auto, gpu.vertex_buffers());
     match (lacking.len() == devices.len(), result) {
@@ -128,7 +128,8 @@ fn a_uuid_no_vulkan_device_has_is_refused_naming_it() {
     let uuid = [0xab; 16];
     let e = VulkanDevice::with_uuid(&uuid)
         .err()
-        .expect("no device has UUID abab…");
+        .expect("no device has UUID abab…")
+        .to_string();
     assert!(e.contains(&uuid_hex(&uuid)), "{e}");
 }
 
@@ -182,7 +183,7 @@ fn share_through_gl(
         Ok(i) => i,
         Err(e) => {
             vk.free(buf);
-            return Err(e);
+            return Err(e.to_string());
         }
     };
     // SAFETY: current context; a plain buffer of `bytes` filled from `raw`.

@@ -28,6 +28,7 @@
 //! * [`Interop::destroy`] frees GL objects the backend created (external-memory's imported
 //!   buffers); the CL objects drop with the backend.
 
+pub mod backend;
 pub mod external_memory;
 pub mod gl_sharing;
 pub mod host_copy;
@@ -42,6 +43,7 @@ use crate::compute::{ClContext, ComputeError, DeviceChoice};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 
+pub use backend::{Backend, BackendCore};
 pub use gl_sharing::GlSharing;
 pub use host_copy::HostCopy;
 
@@ -146,12 +148,42 @@ pub enum InteropError {
 }
 
 impl InteropError {
-    pub fn unavailable(kind: InteropKind, reason: impl Into<String>) -> InteropError {
+    /// `reason`: a backend's typed refusal (or text), kept as its message.
+    pub fn unavailable(kind: InteropKind, reason: impl ToString) -> InteropError {
         InteropError::Unavailable {
             kind,
-            reason: reason.into(),
+            reason: reason.to_string(),
         }
     }
+}
+
+/// Why one backend would not work here ([`probe`]): its own typed refusal.
+#[derive(Debug, thiserror::Error)]
+pub enum Refusal {
+    #[error(transparent)]
+    GlSharing(#[from] gl_sharing::SharingRefusal),
+    #[error(transparent)]
+    ExternalMemory(#[from] external_memory::ExternalRefusal),
+    #[error(transparent)]
+    Mapped(#[from] mapped::MappedRefusal),
+    #[error(transparent)]
+    HostCopy(#[from] NoChainDevice),
+}
+
+/// Why there is no CL device to run the chain on (host-copy and mapped pick one themselves).
+#[derive(Debug, thiserror::Error)]
+pub enum NoChainDevice {
+    #[error("no OpenCL device (--device cpu or no ICD): nothing to run the chain on")]
+    None,
+    #[error(transparent)]
+    Compute(#[from] ComputeError),
+}
+
+/// The CL device `choice` picks for a backend that runs the chain on its own context.
+fn pick_chain_device(
+    choice: DeviceChoice,
+) -> Result<crate::compute::DeviceInfoSummary, NoChainDevice> {
+    crate::compute::device::choose(choice)?.ok_or(NoChainDevice::None)
 }
 
 /// One CL↔GL interop backend: CL memory objects for a mesh's position and normal VBOs,
@@ -241,15 +273,17 @@ pub fn create_kind(
 pub fn probe(
     gl_ctx: &dyn GlContext,
     device: DeviceChoice,
-) -> Vec<(InteropKind, Result<String, String>)> {
+) -> Vec<(InteropKind, Result<String, Refusal>)> {
     InteropKind::AUTO_ORDER
         .iter()
         .map(|&kind| {
             let r = match kind {
-                InteropKind::GlSharing => gl_sharing::probe(gl_ctx),
-                InteropKind::ExternalMemory => external_memory::probe(gl_ctx, device),
-                InteropKind::Mapped => mapped::probe(gl_ctx, device),
-                InteropKind::HostCopy => host_copy::probe(device),
+                InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(Refusal::from),
+                InteropKind::ExternalMemory => {
+                    external_memory::probe(gl_ctx, device).map_err(Refusal::from)
+                }
+                InteropKind::Mapped => mapped::probe(gl_ctx, device).map_err(Refusal::from),
+                InteropKind::HostCopy => host_copy::probe(device).map_err(Refusal::from),
             };
             (kind, r)
         })

@@ -34,27 +34,70 @@ use ocl::core::{Event, Mem};
 
 pub use cl::{
     cl_device_uuid, cl_imports_opaque_fd, cl_status_name, import_properties, ClExternalFns,
-    CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR, CL_DEVICE_HANDLE_LIST_END_KHR,
+    ClRefusal, CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR, CL_DEVICE_HANDLE_LIST_END_KHR,
     CL_DEVICE_HANDLE_LIST_KHR, CL_DEVICE_UUID_KHR, CL_EXTENSIONS,
     CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR,
 };
 pub use gl::{
-    gl_copy, gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns,
+    gl_copy, gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns, GlRefusal,
     GL_DEDICATED_MEMORY_OBJECT_EXT, GL_DEVICE_UUID_EXT, GL_EXTENSIONS,
     GL_HANDLE_TYPE_OPAQUE_FD_EXT, GL_NUM_DEVICE_UUIDS_EXT,
 };
 
-use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice};
-use super::{Interop, InteropError, InteropKind};
-use crate::compute::{device, ClContext, DeviceChoice, DeviceInfoSummary};
+use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice, VulkanError};
+use super::{Backend, BackendCore, InteropError, InteropKind};
+use crate::compute::{device, ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 use cl::cl_error;
 
 const KIND: InteropKind = InteropKind::ExternalMemory;
 
-fn unavailable(reason: impl Into<String>) -> InteropError {
+fn unavailable(reason: impl ToString) -> InteropError {
     InteropError::unavailable(KIND, reason)
+}
+
+/// Why external-memory cannot work here.
+#[derive(Debug, thiserror::Error)]
+pub enum ExternalRefusal {
+    #[error("--device cpu runs no OpenCL, so nothing can import the memory")]
+    CpuChoice,
+    #[error("PoCL has no cl_khr_external_memory_opaque_fd (use --device gpu or auto)")]
+    PoclChoice,
+    /// `why`: each listed device's reason.
+    #[error(
+        "no OpenCL device is the GL device (GL UUID {}) with opaque-fd import: {}",
+        .gl_uuids.iter().map(uuid_hex).collect::<Vec<_>>().join(", "),
+        if .why.is_empty() {
+            "no OpenCL devices".to_string()
+        } else {
+            .why.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+        }
+    )]
+    NoMatch {
+        gl_uuids: Vec<Uuid>,
+        why: Vec<DeviceMismatch>,
+    },
+    #[error(transparent)]
+    Gl(#[from] GlRefusal),
+    #[error(transparent)]
+    Cl(#[from] ClRefusal),
+    #[error(transparent)]
+    Devices(#[from] ComputeError),
+    #[error(transparent)]
+    Vulkan(#[from] VulkanError),
+}
+
+/// Why one CL device is not the GL device's twin.
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceMismatch {
+    /// `device`: its label.
+    #[error("{device}: no cl_khr_device_uuid")]
+    NoUuid { device: String },
+    #[error("{device}: UUID {} is not the GL device's", uuid_hex(.uuid))]
+    OtherUuid { device: String, uuid: Uuid },
+    #[error(transparent)]
+    Import(ClRefusal),
 }
 
 /// The CL device for `choice` that is the GL device (same UUID) and imports opaque fds.
@@ -62,55 +105,43 @@ pub fn pick_device(
     choice: DeviceChoice,
     gl_uuids: &[Uuid],
     devices: &[DeviceInfoSummary],
-) -> Result<DeviceInfoSummary, String> {
+) -> Result<DeviceInfoSummary, ExternalRefusal> {
     match choice {
-        DeviceChoice::Cpu => {
-            return Err("--device cpu runs no OpenCL, so nothing can import the memory".into())
-        }
-        DeviceChoice::Pocl => {
-            return Err(
-                "PoCL has no cl_khr_external_memory_opaque_fd (use --device gpu or auto)".into(),
-            )
-        }
+        DeviceChoice::Cpu => return Err(ExternalRefusal::CpuChoice),
+        DeviceChoice::Pocl => return Err(ExternalRefusal::PoclChoice),
         DeviceChoice::Auto | DeviceChoice::Gpu => {}
     }
     let mut why = Vec::new();
     for d in devices {
         match cl_device_uuid(d) {
-            None => why.push(format!("{}: no cl_khr_device_uuid", d.label())),
-            Some(u) if !gl_uuids.contains(&u) => why.push(format!(
-                "{}: UUID {} is not the GL device's",
-                d.label(),
-                uuid_hex(&u)
-            )),
+            None => why.push(DeviceMismatch::NoUuid { device: d.label() }),
+            Some(u) if !gl_uuids.contains(&u) => why.push(DeviceMismatch::OtherUuid {
+                device: d.label(),
+                uuid: u,
+            }),
             Some(_) => match cl_imports_opaque_fd(d) {
                 Ok(()) => return Ok(d.clone()),
-                Err(e) => why.push(e),
+                Err(e) => why.push(DeviceMismatch::Import(e)),
             },
         }
     }
-    Err(format!(
-        "no OpenCL device is the GL device (GL UUID {}) with opaque-fd import: {}",
-        gl_uuids.iter().map(uuid_hex).collect::<Vec<_>>().join(", "),
-        if why.is_empty() {
-            "no OpenCL devices".to_string()
-        } else {
-            why.join("; ")
-        }
-    ))
+    Err(ExternalRefusal::NoMatch {
+        gl_uuids: gl_uuids.to_vec(),
+        why,
+    })
 }
 
 /// Whether the backend would work with this context, without allocating: the CL device's
 /// label, or why not (for `pbrcl info`).
-pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, String> {
+pub fn probe(gl_ctx: &dyn GlContext, choice: DeviceChoice) -> Result<String, ExternalRefusal> {
     let gl = gl_ctx.gl();
     let loader = gl_loader_for(gl_ctx)?;
     let fns = GlMemoryFns::load(gl, &loader)?;
     let uuids = fns.device_uuids(gl);
-    let devices = device::list().map_err(|e| e.to_string())?;
+    let devices = device::list()?;
     let dev = pick_device(choice, &uuids, &devices)?;
     let uuid = cl_device_uuid(&dev).unwrap_or_default();
-    let vk = VulkanDevice::with_uuid(&uuid)?;
+    let vk = VulkanDevice::with_uuid(&uuid).map_err(ExternalRefusal::Vulkan)?;
     Ok(format!("{} (Vulkan: {})", dev.label(), vk.summary().name))
 }
 
@@ -122,14 +153,12 @@ struct Shared {
 
 /// The backend: imported position and normal VBOs, their CL twins, and the Vulkan memory.
 pub struct ExternalMemory {
-    /// `[positions, normals]`, dropped first (see `Drop`).
-    mems: ManuallyDrop<[Mem; 2]>,
-    cl: ClContext,
+    /// Its `[positions, normals]` are dropped first (see `Drop`); its `cl` (queue, context)
+    /// drops after `Drop::drop`, before `vulkan`.
+    core: BackendCore<ManuallyDrop<[Mem; 2]>>,
     cl_fns: ClExternalFns,
     gl_fns: GlMemoryFns,
     shared: Vec<Shared>,
-    buffers: VertexBuffers,
-    acquired: bool,
     gl_destroyed: bool,
     vulkan: VulkanDevice,
 }
@@ -162,7 +191,7 @@ impl ExternalMemory {
         if !devices.iter().any(|d| cl_imports_opaque_fd(d).is_ok()) {
             let why: Vec<String> = devices
                 .iter()
-                .filter_map(|d| cl_imports_opaque_fd(d).err())
+                .filter_map(|d| cl_imports_opaque_fd(d).err().map(|e| e.to_string()))
                 .collect();
             return Err(unavailable(format!(
                 "no OpenCL device imports opaque fds ({})",
@@ -186,14 +215,16 @@ impl ExternalMemory {
         let bytes = buffers.bytes.max(16);
         let mut shared: Vec<Shared> = Vec::with_capacity(2);
         let mut mems: Vec<Mem> = Vec::with_capacity(2);
-        let result = (|| -> Result<(), String> {
+        let result = (|| -> Result<(), ExternalRefusal> {
             for old in [buffers.position, buffers.normal] {
-                let vk = vulkan.allocate_exportable(bytes as u64)?;
+                let vk = vulkan
+                    .allocate_exportable(bytes as u64)
+                    .map_err(ExternalRefusal::Vulkan)?;
                 let (gl_fd, cl_fd) = match (vulkan.export_fd(&vk), vulkan.export_fd(&vk)) {
                     (Ok(a), Ok(b)) => (a, b),
                     (Err(e), _) | (_, Err(e)) => {
                         vulkan.free(vk);
-                        return Err(e);
+                        return Err(ExternalRefusal::Vulkan(e));
                     }
                 };
                 let imported =
@@ -201,7 +232,7 @@ impl ExternalMemory {
                         Ok(i) => i,
                         Err(e) => {
                             vulkan.free(vk);
-                            return Err(e);
+                            return Err(e.into());
                         }
                     };
                 if buffers.bytes > 0 {
@@ -228,18 +259,16 @@ impl ExternalMemory {
         let (Some(p), Some(n)) = (it.next(), it.next()) else {
             return Err(InteropError::Misuse("two imports expected".into()));
         };
+        let buffers = VertexBuffers {
+            position: shared[0].gl.buffer,
+            normal: shared[1].gl.buffer,
+            ..buffers
+        };
         Ok(ExternalMemory {
-            mems: ManuallyDrop::new([p, n]),
-            buffers: VertexBuffers {
-                position: shared[0].gl.buffer,
-                normal: shared[1].gl.buffer,
-                ..buffers
-            },
-            cl,
+            core: BackendCore::new(KIND, cl, buffers, ManuallyDrop::new([p, n])),
             cl_fns,
             gl_fns,
             shared,
-            acquired: false,
             gl_destroyed: false,
             vulkan,
         })
@@ -261,7 +290,7 @@ pub fn attach(
     let old = mesh.vertex_buffers();
     let em = ExternalMemory::new(gl_ctx, choice, old)?;
     let gl = gl_ctx.gl();
-    let new = em.buffers;
+    let new = em.core.buffers;
     mesh.set_vertex_buffers(gl, new.position, new.normal);
     // SAFETY: the VAO no longer references the old VBOs; they are this context's names.
     unsafe {
@@ -271,60 +300,51 @@ pub fn attach(
     Ok(em)
 }
 
-impl Interop for ExternalMemory {
-    fn kind(&self) -> InteropKind {
-        KIND
-    }
-    fn cl(&self) -> &ClContext {
-        &self.cl
-    }
-    fn buffers(&self) -> VertexBuffers {
-        self.buffers
-    }
-    fn cl_positions(&self) -> &Mem {
-        &self.mems[0]
-    }
-    fn cl_normals(&self) -> &Mem {
-        &self.mems[1]
+impl Backend for ExternalMemory {
+    type Mems = ManuallyDrop<[Mem; 2]>;
+    fn core(&self) -> &BackendCore<Self::Mems> {
+        &self.core
     }
 
     /// `glFinish` (GL is done with the buffers), then `clEnqueueAcquireExternalMemObjectsKHR`.
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
-        if self.acquired {
-            return Err(InteropError::Misuse("acquire twice without release".into()));
-        }
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
         // SAFETY: a current context; glFinish has no preconditions.
         unsafe { gl.finish() };
         let ev = self
             .cl_fns
-            .enqueue(self.cl_fns.acquire, &self.cl.queue, &self.mems, None)
+            .enqueue(
+                self.cl_fns.acquire,
+                &self.core.cl.queue,
+                &self.core.mems,
+                None,
+            )
             .map_err(|s| cl_error("clEnqueueAcquireExternalMemObjectsKHR", s))?;
-        self.acquired = true;
         Ok((!ev.is_null()).then_some(ev))
     }
 
     /// `clEnqueueReleaseExternalMemObjectsKHR` after `after`, then waits for it: GL commands
     /// issued after this see every CL write.
-    fn release(
+    fn hand_to_gl(
         &mut self,
         _gl: &glow::Context,
         after: Option<&Event>,
     ) -> Result<Option<Event>, InteropError> {
-        if !self.acquired {
-            return Err(InteropError::Misuse("release without acquire".into()));
-        }
-        self.acquired = false;
         let ev = self
             .cl_fns
-            .enqueue(self.cl_fns.release, &self.cl.queue, &self.mems, after)
+            .enqueue(
+                self.cl_fns.release,
+                &self.core.cl.queue,
+                &self.core.mems,
+                after,
+            )
             .map_err(|s| cl_error("clEnqueueReleaseExternalMemObjectsKHR", s))?;
-        ocl::core::finish(&self.cl.queue)?;
+        ocl::core::finish(&self.core.cl.queue)?;
         Ok((!ev.is_null()).then_some(ev))
     }
 
     /// Deletes the imported buffers and their memory objects (the mesh must not draw them
     /// afterwards).
-    fn destroy(&mut self, gl: &glow::Context) {
+    fn destroy_gl(&mut self, gl: &glow::Context) {
         if self.gl_destroyed {
             return;
         }
@@ -341,15 +361,16 @@ impl Drop for ExternalMemory {
     /// CL first (finish, release if still acquired, drop the mems), then the GL memory objects
     /// if `destroy` did not run (buffers are left to their owner: the mesh), then Vulkan.
     fn drop(&mut self) {
-        let _ = ocl::core::finish(&self.cl.queue);
-        if self.acquired {
+        let queue = &self.core.cl.queue;
+        let _ = ocl::core::finish(queue);
+        if self.core.acquired.get() {
             let _ = self
                 .cl_fns
-                .enqueue(self.cl_fns.release, &self.cl.queue, &self.mems, None);
-            let _ = ocl::core::finish(&self.cl.queue);
+                .enqueue(self.cl_fns.release, queue, &self.core.mems, None);
+            let _ = ocl::core::finish(queue);
         }
         // SAFETY: dropped exactly once, here; never used afterwards.
-        unsafe { ManuallyDrop::drop(&mut self.mems) };
+        unsafe { ManuallyDrop::drop(&mut self.core.mems) };
         if !self.gl_destroyed {
             log::debug!("external-memory dropped without destroy(gl): deleting memory objects");
             for s in &self.shared {
@@ -369,11 +390,17 @@ mod tests {
 
     #[test]
     fn cpu_and_pocl_choices_are_refused_by_name() {
-        let e = pick_device(DeviceChoice::Pocl, &[], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Pocl, &[], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cl_khr_external_memory_opaque_fd"), "{e}");
-        let e = pick_device(DeviceChoice::Cpu, &[], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Cpu, &[], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--device cpu"), "{e}");
-        let e = pick_device(DeviceChoice::Auto, &[[1; 16]], &[]).unwrap_err();
+        let e = pick_device(DeviceChoice::Auto, &[[1; 16]], &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("01010101"), "{e}");
     }
 }
