@@ -8,7 +8,7 @@ mod common;
 
 use pbrcl::mesh::{generate, Topology};
 use pbrcl::params::Method;
-use pbrcl::stability::{self, BoundSource, KMax, KMaxBounds, StabilityError};
+use pbrcl::stability::{self, BoundSource, KMax, KMaxBounds, Knobs, StabilityError};
 
 const DEFAULT: Method = Method::Taubin {
     lambda: 0.5,
@@ -207,7 +207,19 @@ fn just_past_the_line_is_refused_and_just_inside_is_accepted() {
                 assert_eq!(a.bounds.source, BoundSource::Lanczos);
                 assert_eq!(a.result.is_ok(), accepted, "{method}: {:?}", a.result);
                 if let Err(e) = &a.result {
-                    assert!(e.to_string().contains("--force"));
+                    // The refusal says how to run it anyway, in whatever words the caller uses.
+                    assert!(e.to_string().contains(Knobs::PLAIN.force), "{e}");
+                    let cli = Knobs {
+                        lambda: "--lambda",
+                        mu: "--mu",
+                        force: "pass --force",
+                        forced: "",
+                    };
+                    assert!(e.explain(&cli).contains("pass --force"), "{e}");
+                    assert!(
+                        !e.to_string().contains("--"),
+                        "no flag in the library's own words: {e}"
+                    );
                 }
             }
             let mut cached = KMax::new(t.clone());

@@ -190,6 +190,14 @@ pub fn k_max_for(topology: &Topology) -> stability::KMaxBounds {
     stability::lanczos_k_max(topology, stability::LANCZOS_MAX_STEPS, |_| false)
 }
 
+/// The stability fixes in the command line's words.
+pub const CLI_KNOBS: stability::Knobs = stability::Knobs {
+    lambda: "--lambda",
+    mu: "--mu",
+    force: "pass --force to run it anyway",
+    forced: "warning (--force)",
+};
+
 impl SmoothParams {
     /// The transfer function's verdict for `iterations` on `mesh`: `check_stability` with the
     /// Laplacian the job will run (the pinned CSR when pinning), built only if the bound
@@ -238,14 +246,14 @@ impl SmoothParams {
         match a.result {
             Ok(p) => Ok(Some(p)),
             Err(e) if self.force => {
-                eprintln!("warning (--force): {e}");
+                eprintln!("{}: {}", CLI_KNOBS.forced, e.explain(&CLI_KNOBS));
                 Ok(Some(stability::predict(
                     method,
                     a.bounds.upper,
                     iterations.unwrap_or(1),
                 )))
             }
-            Err(e) => Err(e.into()),
+            Err(e) => Err(anyhow::anyhow!(e.explain(&CLI_KNOBS))),
         }
     }
 }

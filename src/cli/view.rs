@@ -96,6 +96,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         screenshot: args.screenshot,
         controls: SmoothingControls {
             force: p.force,
+            knobs: super::smooth::CLI_KNOBS,
             ..SmoothingControls::new(kind, p.lambda, p.mu, args.iterations_per_frame, args.smooth)
         },
         setup: SmoothingSetup {

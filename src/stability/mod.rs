@@ -477,10 +477,10 @@ pub fn distance_weights_note(method: Method) -> Option<String> {
     match method {
         Method::Gaussian { lambda } if lambda > 0.0 && lambda <= 1.0 => None,
         Method::Gaussian { lambda } => Some(format!(
-            "--weights distance with λ = {lambda} > 1: a step is no longer a convex combination of the 1-ring, and distance weights are nonlinear: stability is not checked"
+            "Distance weights with λ = {lambda} > 1: a step is no longer a convex combination of the 1-ring, and distance weights are nonlinear: stability is not checked"
         )),
         Method::Taubin { mu, .. } => Some(format!(
-            "--weights distance is nonlinear: the transfer function does not apply and stability is not checked. Each λ step (0 < λ ≤ 1) is a convex combination of the 1-ring, but the μ = {mu} step extrapolates (up to ×{:.2} per step in the max norm); the output is still checked for non-finite values",
+            "Distance weights are nonlinear: the transfer function does not apply and stability is not checked. Each λ step (0 < λ ≤ 1) is a convex combination of the 1-ring, but the μ = {mu} step extrapolates (up to ×{:.2} per step in the max norm); the output is still checked for non-finite values",
             1.0 + 2.0 * mu.abs()
         )),
     }
@@ -733,7 +733,10 @@ mod tests {
         };
         let e = check(bad, 1.5).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("diverges") && msg.contains("--force"), "{msg}");
+        assert!(
+            msg.contains("diverges") && msg.contains(Knobs::PLAIN.force),
+            "{msg}"
+        );
         assert!(check(Method::Gaussian { lambda: 1.5 }, 1.5).is_err());
         assert!(check(Method::Gaussian { lambda: 1.3 }, 1.5).is_ok());
         // 10⁵ default iterations inflate the peak band by e^85: refused for a run.

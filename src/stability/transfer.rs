@@ -116,15 +116,85 @@ pub fn predict(method: Method, k_max: f64, iterations: usize) -> Prediction {
     }
 }
 
-/// Why a λ/μ is refused.
+/// Why a λ/μ is refused. `Display` words the fix in the parameters' own names (λ, μ); a
+/// front end words it in its own controls with [`StabilityError::explain`] (the command
+/// line passes its flags), so the library names no flag.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum StabilityError {
-    #[error("{} diverges on this mesh: f(k_max) = {:.4} < −1 at k_max = {:.4}, so the highest frequency flips sign and grows {:.3}× per iteration ({}).\n  fix: {}; or pass --force to run it anyway", .0.method, .0.f_at_k_max, .0.k_max, .0.f_at_k_max.abs(), growth_text(.0), stable_hint(.0))]
+    #[error("{}", self.explain(&Knobs::PLAIN))]
     Diverges(Prediction),
-    #[error("{} inflates the low frequencies by {:.6}× per iteration (peak of f at k = {:.4}, pass band k_PB = {}), {}: the mesh would blow up.\n  fix: fewer iterations (×{MAX_GROWTH:.0} after {:.0}), or λ and μ with a smaller |λ + μ| (e.g. --mu {:.4}); or pass --force to run it anyway", .0.method, .0.low_frequency_gain, .0.k_peak, .0.k_pass_band.map(|k| format!("{k:.4}")).unwrap_or_default(), growth_text(.0), .0.iterations_to_grow(MAX_GROWTH), milder_mu(.0))]
+    #[error("{}", self.explain(&Knobs::PLAIN))]
     Inflates(Prediction),
-    #[error("{} cannot be proven stable on this mesh: k_max ∈ [{lower:.6}, {:.6}] (Lanczos), and the line where it stops being stable lies inside that interval (f(k) = −1 at k = {:.6}).\n  fix: {}; or pass --force to run it anyway", .prediction.method, .prediction.k_max, divergence_frequency(.prediction.method), stable_hint(.prediction))]
+    #[error("{}", self.explain(&Knobs::PLAIN))]
     Unproven { prediction: Prediction, lower: f64 },
+}
+
+/// How a front end names the knobs a stability fix turns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Knobs {
+    /// Written before a value of λ (`"λ ="`; the command line's `"--lambda"`).
+    pub lambda: &'static str,
+    /// Written before a value of μ.
+    pub mu: &'static str,
+    /// The way to run it anyway (`"force it to run anyway"`).
+    pub force: &'static str,
+    /// What a forced run's warning starts with.
+    pub forced: &'static str,
+}
+
+impl Knobs {
+    /// The parameters' own names, for a library caller.
+    pub const PLAIN: Knobs = Knobs {
+        lambda: "λ =",
+        mu: "μ =",
+        force: "force it to run anyway",
+        forced: "warning (forced)",
+    };
+}
+
+impl StabilityError {
+    /// What the transfer function predicts, without the fix.
+    pub fn message(&self) -> String {
+        match self {
+            StabilityError::Diverges(p) => format!(
+                "{} diverges on this mesh: f(k_max) = {:.4} < −1 at k_max = {:.4}, so the highest frequency flips sign and grows {:.3}× per iteration ({}).",
+                p.method, p.f_at_k_max, p.k_max, p.f_at_k_max.abs(), growth_text(p)
+            ),
+            StabilityError::Inflates(p) => format!(
+                "{} inflates the low frequencies by {:.6}× per iteration (peak of f at k = {:.4}, pass band k_PB = {}), {}: the mesh would blow up.",
+                p.method,
+                p.low_frequency_gain,
+                p.k_peak,
+                p.k_pass_band.map(|k| format!("{k:.4}")).unwrap_or_default(),
+                growth_text(p)
+            ),
+            StabilityError::Unproven { prediction: p, lower } => format!(
+                "{} cannot be proven stable on this mesh: k_max ∈ [{lower:.6}, {:.6}] (Lanczos), and the line where it stops being stable lies inside that interval (f(k) = −1 at k = {:.6}).",
+                p.method, p.k_max, divergence_frequency(p.method)
+            ),
+        }
+    }
+
+    /// The fix, in `knobs`' words.
+    pub fn fix(&self, knobs: &Knobs) -> String {
+        match self {
+            StabilityError::Diverges(p) | StabilityError::Unproven { prediction: p, .. } => {
+                format!("{}; or {}", stable_hint(p, knobs), knobs.force)
+            }
+            StabilityError::Inflates(p) => format!(
+                "fewer iterations (×{MAX_GROWTH:.0} after {:.0}), or λ and μ with a smaller |λ + μ| (e.g. {} {:.4}); or {}",
+                p.iterations_to_grow(MAX_GROWTH),
+                knobs.mu,
+                milder_mu(p),
+                knobs.force
+            ),
+        }
+    }
+
+    /// The message and its `fix:` line, as every front end prints them.
+    pub fn explain(&self, knobs: &Knobs) -> String {
+        format!("{}\n  fix: {}", self.message(), self.fix(knobs))
+    }
 }
 
 /// A run whose most amplified component would grow by more than this is refused
@@ -139,7 +209,7 @@ fn growth_text(p: &Prediction) -> String {
     }
 }
 
-fn stable_hint(p: &Prediction) -> String {
+fn stable_hint(p: &Prediction, k: &Knobs) -> String {
     match p.method {
         Method::Taubin { lambda, mu } => {
             // Largest λ (keeping μ/λ) with f(k_max) ≥ −1, with a 5 % margin.
@@ -154,15 +224,21 @@ fn stable_hint(p: &Prediction) -> String {
                 )
             });
             format!(
-                "use λ ≤ {:.3} with the same μ/λ (e.g. --lambda {:.3} --mu {:.3}), or the defaults --lambda {} --mu {}",
+                "use λ ≤ {:.3} with the same μ/λ (e.g. {} {:.3} {} {:.3}), or the defaults {} {} {} {}",
                 lam,
+                k.lambda,
                 0.95 * lam,
+                k.mu,
                 0.95 * lam * r,
+                k.lambda,
                 num(DEFAULT_LAMBDA),
+                k.mu,
                 num(DEFAULT_MU)
             )
         }
-        Method::Gaussian { .. } => format!("use --lambda below {:.3} (2 / k_max)", 2.0 / p.k_max),
+        Method::Gaussian { .. } => {
+            format!("use {} below {:.3} (2 / k_max)", k.lambda, 2.0 / p.k_max)
+        }
     }
 }
 

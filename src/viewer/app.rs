@@ -272,8 +272,10 @@ impl Running {
                     .unwrap_or_else(|| "none".into())
             ),
             Ok(None) => {}
-            Err(e) if controls.force => eprintln!("warning (--force): {e}"),
-            Err(e) => anyhow::bail!("{e}"),
+            Err(e) if controls.force => {
+                eprintln!("{}: {}", controls.knobs.forced, e.explain(&controls.knobs))
+            }
+            Err(e) => anyhow::bail!("{}", e.explain(&controls.knobs)),
         }
         let info = ctx.info();
         let (w, h) = ctx.size();
@@ -354,6 +356,12 @@ impl Running {
             }
         }
         let c = &mut self.controls;
+        let knobs = c.knobs;
+        // A refused step says its fix in the command line's words (`SmoothingControls::knobs`).
+        let words = move |e: super::controls::ControlError| match e {
+            super::controls::ControlError::Unstable(s) => s.explain(&knobs),
+            e => e.to_string(),
+        };
         let result = match action {
             Action::Quit => return Flow::Quit,
             Action::Screenshot => {
@@ -364,8 +372,8 @@ impl Running {
                 c.running = !c.running;
                 Ok(())
             }
-            Action::Taubin => c.set_kind(MethodKind::Taubin).map_err(|e| e.to_string()),
-            Action::Gaussian => c.set_kind(MethodKind::Gaussian).map_err(|e| e.to_string()),
+            Action::Taubin => c.set_kind(MethodKind::Taubin).map_err(words),
+            Action::Gaussian => c.set_kind(MethodKind::Gaussian).map_err(words),
             Action::MoreIterations => {
                 c.step_iterations(true);
                 Ok(())
@@ -374,10 +382,10 @@ impl Running {
                 c.step_iterations(false);
                 Ok(())
             }
-            Action::LambdaDown => c.step_lambda(-1).map_err(|e| e.to_string()),
-            Action::LambdaUp => c.step_lambda(1).map_err(|e| e.to_string()),
-            Action::MuDown => c.step_mu(-1).map_err(|e| e.to_string()),
-            Action::MuUp => c.step_mu(1).map_err(|e| e.to_string()),
+            Action::LambdaDown => c.step_lambda(-1).map_err(words),
+            Action::LambdaUp => c.step_lambda(1).map_err(words),
+            Action::MuDown => c.step_mu(-1).map_err(words),
+            Action::MuUp => c.step_mu(1).map_err(words),
             Action::ResetMesh => self
                 .smoothing
                 .reset(&mut self.scene)

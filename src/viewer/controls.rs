@@ -41,8 +41,10 @@ pub struct SmoothingControls {
     /// The mesh's top Laplacian frequency once known (uniform weights): λ/μ predicted to
     /// diverge on it are refused.
     pub k_max: Option<f64>,
-    /// `--force`: warn instead of refusing a predicted divergence.
+    /// Warn instead of refusing a predicted divergence.
     pub force: bool,
+    /// How refusals name the knobs (the command line passes its flags).
+    pub knobs: stability::Knobs,
 }
 
 impl SmoothingControls {
@@ -62,6 +64,7 @@ impl SmoothingControls {
             iterations_per_frame: iterations_per_frame.clamp(1, MAX_ITERATIONS_PER_FRAME),
             k_max: None,
             force: false,
+            knobs: stability::Knobs::PLAIN,
         }
     }
 
@@ -123,7 +126,7 @@ impl SmoothingControls {
             if !next.force {
                 return Err(e.into());
             }
-            log::warn!("--force: {e}");
+            log::warn!("{}: {}", next.knobs.forced, e.explain(&next.knobs));
         }
         *self = next;
         Ok(())
