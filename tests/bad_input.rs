@@ -8,11 +8,9 @@ use std::path::{Path, PathBuf};
 
 use common::cli::{assert_clean_failure, pbrcl, pbrcl_env, stderr};
 use pbrcl::compute::chain::MeshInput;
-use pbrcl::compute::{program, Chain, ChainConfig, ClContext, Strategy};
-use pbrcl::compute::{ComputeError, Precision};
+use pbrcl::compute::ComputeError;
+use pbrcl::compute::{program, Chain, ChainConfig, ClContext};
 use pbrcl::mesh::{generate, Topology};
-use pbrcl::params::Layout;
-use pbrcl::params::{NormalWeighting, Weights};
 
 /// Runs `pbrcl smooth <input> -o <dir>/out.obj …` expecting a clean failure naming `what`,
 /// and checks that nothing was written.
@@ -455,12 +453,7 @@ fn a_mesh_larger_than_the_device_allows_is_refused_before_allocating() {
             topology: &t,
             pinned: None,
         },
-        ChainConfig {
-            precision: Precision::F32,
-            weights: Weights::Uniform,
-            normal_weighting: NormalWeighting::Area,
-            strategy: Strategy::of(Layout::Csr),
-        },
+        ChainConfig::csr_f32(),
     ) {
         Err(e) => e,
         Ok(_) => panic!("a 642-vertex mesh fit in 4096 bytes"),

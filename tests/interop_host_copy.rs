@@ -446,12 +446,7 @@ fn per_frame_costs_on_gl_backed_vs_plain_buffers() {
             topology: &topo,
             pinned: None,
         },
-        ChainConfig {
-            precision: Precision::F32,
-            weights: Weights::Uniform,
-            normal_weighting: NormalWeighting::Area,
-            strategy: Strategy::of(Layout::Csr),
-        },
+        ChainConfig::csr_f32(),
     )
     .unwrap();
     let mut k_plain = Vec::new();

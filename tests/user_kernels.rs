@@ -15,9 +15,8 @@ use pbrcl::compute::chain::MeshInput;
 use pbrcl::compute::user::{
     Clock, FrameReport, ParamValue, StageMesh, Stopped, UserKernelError, UserKernelSpec, UserStages,
 };
-use pbrcl::compute::{Chain, ChainConfig, ClContext, Precision, Strategy};
+use pbrcl::compute::{Chain, ChainConfig, ClContext};
 use pbrcl::mesh::{generate, Mesh, Topology};
-use pbrcl::params::{Layout, NormalWeighting, Weights};
 
 fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -50,12 +49,7 @@ fn rig(mesh: &Mesh) -> Rig {
             topology: &topology,
             pinned: None,
         },
-        ChainConfig {
-            precision: Precision::F32,
-            weights: Weights::Uniform,
-            normal_weighting: NormalWeighting::Area,
-            strategy: Strategy::of(Layout::Csr),
-        },
+        ChainConfig::csr_f32(),
     )
     .unwrap();
     chain.recompute_normals().unwrap();

@@ -105,6 +105,17 @@ pub struct ChainConfig {
 }
 
 impl ChainConfig {
+    /// The thesis' chain: float32, uniform weights, area-weighted normals, the csr layout in
+    /// the file's vertex order (what user kernels and the float64 comparisons run on).
+    pub fn csr_f32() -> ChainConfig {
+        ChainConfig {
+            precision: Precision::F32,
+            weights: Weights::Uniform,
+            normal_weighting: NormalWeighting::Area,
+            strategy: Strategy::of(Layout::Csr),
+        }
+    }
+
     /// The chain of `params` in the layout that runs (pinning runs csr).
     pub fn of(params: &SmoothingParams) -> ChainConfig {
         ChainConfig {

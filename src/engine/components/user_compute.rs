@@ -20,12 +20,11 @@ use crate::compute::user::{
     Clock, FieldRange, FrameReport, StageMesh, UserKernelError, UserKernelSpec, UserStages,
 };
 use crate::compute::DeviceChoice;
-use crate::compute::{Chain, ChainConfig, ClContext, Precision, SharedBuffers, Strategy};
+use crate::compute::{Chain, ChainConfig, ClContext, SharedBuffers};
 use crate::engine::components::MeshRenderer;
 use crate::engine::{Actor, Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::Topology;
-use crate::params::{Layout, NormalWeighting, Weights};
 use crate::platform::GlContext;
 use crate::render::legend::{FieldDisplay, FieldSlot};
 use crate::render::GpuMesh;
@@ -94,12 +93,7 @@ impl UserCompute {
                 topology: &topology,
                 pinned: None,
             },
-            ChainConfig {
-                precision: Precision::F32,
-                weights: Weights::Uniform,
-                normal_weighting: NormalWeighting::Area,
-                strategy: Strategy::of(Layout::Csr),
-            },
+            ChainConfig::csr_f32(),
             SharedBuffers {
                 positions: interop.cl_positions(),
                 normals: interop.cl_normals(),
