@@ -17,7 +17,7 @@ use anyhow::Context as _;
 use glow::HasContext;
 use serde::Serialize;
 
-use super::frame_setup::{scene_with, Timer};
+use super::frame_setup::{offscreen, scene_with, Timer};
 pub use super::frame_setup::{FrameOptions, IndexOrder};
 use super::record::{self, Provenance, Stat};
 use super::variant_chain::{NormalsLayout, Variant, VariantChain};
@@ -29,7 +29,7 @@ use crate::params::{Layout, SmoothingParams};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlContext, HeadlessContext};
 use crate::render::gpu_mesh::OrderStats;
-use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
+use crate::render::{GpuMesh, PbrPass, RenderTarget};
 
 /// One §6.1 table.
 #[derive(Clone, Debug, Serialize)]
@@ -267,14 +267,7 @@ fn render_phases(
     }
     let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
-    let fb = Framebuffer::new(
-        gl,
-        args.width,
-        args.height,
-        args.samples,
-        ColorFormat::Rgba8,
-        1,
-    )?;
+    let fb = offscreen(gl, args)?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {

@@ -13,7 +13,7 @@ use crate::engine::{scene_file, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
 use crate::params::{Layout, Weights};
 use crate::platform::GlBackend;
-use crate::render::GpuMesh;
+use crate::render::{ColorFormat, Framebuffer, GpuMesh};
 
 #[derive(Clone, Debug)]
 pub struct FrameOptions {
@@ -144,4 +144,17 @@ pub(crate) fn scene_with(gl: &glow::Context, gpu: Rc<GpuMesh>) -> anyhow::Result
     walk(&mut scene.root, &gpu, &mut placed);
     anyhow::ensure!(placed, "the default scene has no mesh actor to replace");
     Ok(scene)
+}
+
+/// The offscreen framebuffer every timed phase draws into: the options' size and samples,
+/// RGBA8 (what a window's default framebuffer holds).
+pub(crate) fn offscreen(gl: &glow::Context, args: &FrameOptions) -> anyhow::Result<Framebuffer> {
+    Ok(Framebuffer::new(
+        gl,
+        args.width,
+        args.height,
+        args.samples,
+        ColorFormat::Rgba8,
+        1,
+    )?)
 }

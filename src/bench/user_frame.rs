@@ -12,13 +12,13 @@ use anyhow::anyhow;
 use glow::HasContext;
 use serde::Serialize;
 
-use super::frame_setup::{scene_with, FrameOptions, Timer};
+use super::frame_setup::{offscreen, scene_with, FrameOptions, Timer};
 use super::record::Stat;
 use crate::compute::user::{parse_param, Clock, UserKernelSpec, DEFAULT_MAX_MS};
 use crate::engine::components::{ComputeRequest, UserCompute};
 use crate::mesh::Mesh;
 use crate::platform::{GlContext, HeadlessContext};
-use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
+use crate::render::{GpuMesh, PbrPass, RenderTarget};
 
 /// The user-kernel phase of a frame record.
 #[derive(Clone, Debug, Serialize)]
@@ -68,14 +68,7 @@ pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> 
     let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
     let mut c = UserCompute::new(&ctx, &mut gpu, &request, args.interop, args.device)?;
     let mut scene = scene_with(gl, Rc::new(gpu))?;
-    let fb = Framebuffer::new(
-        gl,
-        args.width,
-        args.height,
-        args.samples,
-        ColorFormat::Rgba8,
-        1,
-    )?;
+    let fb = offscreen(gl, args)?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let (mut kernels, mut checks, mut gl_ms, mut wall) = (vec![], vec![], vec![], vec![]);
