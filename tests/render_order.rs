@@ -7,7 +7,9 @@ mod common;
 use pbrcl::mesh::reorder::{self, Order};
 use pbrcl::mesh::{generate, Mesh, RenderVertices, Topology};
 use pbrcl::platform::GlContext;
-use pbrcl::render::gpu_mesh::{cache_order, GpuMeshError, OrderStats};
+use pbrcl::render::gpu_mesh::{
+    cache_order, spatial_order, GpuMeshError, OrderStats, PARALLEL_CACHE_ORDER_ABOVE,
+};
 
 use common::golden::{compare, MIN_FRACTION};
 
@@ -100,6 +102,63 @@ fn a_shuffled_mesh_and_its_original_reach_the_same_acmr() {
     cache_order(&mut idx, n);
     assert!(same_triangles(&idx, &flat(&mixed)));
     assert_ne!(idx, flat(&mixed));
+}
+
+/// The live ring path: the upload's order (spatial sort + cache order, blocked above the
+/// threshold), then the RCM renumbering, which renames the indices and keeps their order
+/// (`GpuMesh::renumber_welded`). The cache sees the same vertex sequence (ACMR exactly the
+/// upload's), and the fetches follow the new numbering as well as a second cache-order pass
+/// on the renamed indices would, for a serially and a block-wise ordered mesh.
+#[test]
+fn renaming_keeps_the_cache_order_and_fetches_as_well_as_a_second_pass() {
+    let mut saw_blocked = false;
+    for (rings, sides) in [(300, 120), (620, 240)] {
+        let mixed = shuffled(&generate::torus(rings, sides, 1.0, 0.3, 0.01, 5), 13);
+        let n = mixed.positions.len();
+        let pos4: Vec<[f32; 4]> = mixed
+            .positions
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32, 1.0])
+            .collect();
+        let mut uploaded = flat(&mixed);
+        spatial_order(&mut uploaded, &pos4);
+        cache_order(&mut uploaded, n);
+        let up = OrderStats::of(&uploaded, n);
+        let topo = Topology::build(n, &mixed.triangles);
+        let perm = reorder::permutation(Order::Rcm, &mixed.positions, &topo);
+        let renamed: Vec<u32> = uploaded
+            .iter()
+            .map(|&v| perm.old_to_new[v as usize])
+            .collect();
+        let kept = OrderStats::of(&renamed, n);
+        let mut again = renamed.clone();
+        cache_order(&mut again, n);
+        let again = OrderStats::of(&again, n);
+        let blocked = mixed.triangles.len() > PARALLEL_CACHE_ORDER_ABOVE;
+        saw_blocked |= blocked;
+        println!(
+            "{} triangles ({}): upload ACMR {:.3} overfetch {:.2}; renamed ACMR {:.3} \
+             overfetch {:.2}; a second pass ACMR {:.3} overfetch {:.2}",
+            mixed.triangles.len(),
+            if blocked { "blocked" } else { "one pass" },
+            up.acmr,
+            up.overfetch,
+            kept.acmr,
+            kept.overfetch,
+            again.acmr,
+            again.overfetch
+        );
+        assert_eq!(kept.acmr, up.acmr, "renaming changes what the cache sees");
+        assert!(
+            kept.overfetch < 0.5 * up.overfetch,
+            "the shuffled file's fetches did not follow the RCM numbering: {kept:?} vs {up:?}"
+        );
+        assert!(
+            kept.overfetch <= 1.05 * again.overfetch && kept.acmr <= 1.05 * again.acmr,
+            "a second pass would pay: {kept:?} vs {again:?}"
+        );
+    }
+    assert!(saw_blocked, "the larger torus should take the blocked path");
 }
 
 /// The default scene's bunny drawn in cache order (the upload's) and in the file's face order

@@ -70,21 +70,27 @@ impl Permutation {
         self.new_to_old.is_empty()
     }
 
-    /// Data in the new order (`out[k] = data[new_to_old[k]]`).
-    pub fn apply<T: Copy>(&self, data: &[T]) -> Vec<T> {
-        self.new_to_old.iter().map(|&o| data[o as usize]).collect()
+    /// Data in the new order (`out[k] = data[new_to_old[k]]`); a gather, on all cores.
+    pub fn apply<T: Copy + Send + Sync>(&self, data: &[T]) -> Vec<T> {
+        self.new_to_old
+            .par_iter()
+            .map(|&o| data[o as usize])
+            .collect()
     }
 
     /// Data back in the old order (`out[i] = data[old_to_new[i]]`).
-    pub fn undo<T: Copy>(&self, data: &[T]) -> Vec<T> {
-        self.old_to_new.iter().map(|&k| data[k as usize]).collect()
+    pub fn undo<T: Copy + Send + Sync>(&self, data: &[T]) -> Vec<T> {
+        self.old_to_new
+            .par_iter()
+            .map(|&k| data[k as usize])
+            .collect()
     }
 
     /// Triangles with renumbered vertices, sorted by their smallest new vertex (stable, so
     /// equal keys keep the file's order); corner order, hence orientation, is kept.
     pub fn triangles(&self, triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
         self.triangle_order(triangles)
-            .into_iter()
+            .into_par_iter()
             .map(|f| triangles[f as usize].map(|v| self.old_to_new[v as usize]))
             .collect()
     }

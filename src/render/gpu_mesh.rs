@@ -248,26 +248,24 @@ impl GpuMesh {
                 let mut old = vec![0u8; self.vertex_count * stride];
                 gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
                 gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut old);
-                let new: Vec<u8> = (0..self.vertex_count)
-                    .flat_map(|k| {
-                        old[source(k) * stride..(source(k) + 1) * stride]
-                            .iter()
-                            .copied()
-                    })
-                    .collect();
+                let mut new = vec![0u8; old.len()];
+                new.par_chunks_mut(stride).enumerate().for_each(|(k, d)| {
+                    d.copy_from_slice(&old[source(k) * stride..(source(k) + 1) * stride]);
+                });
                 gl.buffer_sub_data_u8_slice(glow::ARRAY_BUFFER, 0, &new);
             }
             gl.bind_buffer(glow::ARRAY_BUFFER, None);
             let mut idx = vec![0u8; self.index_count * 4];
             gl.bind_vertex_array(Some(self.vao));
             gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
-            let mut new: Vec<u32> = idx
-                .chunks_exact(4)
+            let new: Vec<u32> = idx
+                .par_chunks_exact(4)
                 .map(|c| remap(u32::from_ne_bytes([c[0], c[1], c[2], c[3]])))
                 .collect();
-            // Same triangles; the cache order's restarts follow the new (RCM) numbering, so
-            // the draw also walks the vertex buffers in order (fetch locality).
-            cache_order(&mut new, self.vertex_count);
+            // Same triangles in the same order under new names: the post-transform cache sees
+            // the same vertex sequence (ACMR unchanged), and the fetch locality follows the
+            // new numbering as well as a second cache-order pass would (measured in
+            // tests/render_order.rs), which would cost seconds on a 14M-triangle mesh.
             gl.buffer_sub_data_u8_slice(glow::ELEMENT_ARRAY_BUFFER, 0, bytemuck::cast_slice(&new));
             gl.bind_vertex_array(None);
         }

@@ -40,6 +40,7 @@ mod run;
 mod shared;
 mod topology;
 
+use rayon::prelude::*;
 use std::time::Instant;
 
 use ocl::core::{Event, Kernel, Mem, Program};
@@ -286,7 +287,9 @@ impl Chain {
                 &reordered,
             )
         };
+        let t_ring = Instant::now();
         let ring = (strategy.layout == Layout::Ring).then(|| RingLayout::build(topology, &tris));
+        log::debug!("ring layout built in {:.1} ms", ms_since(t_ring));
         setup.layout_ms = ms_since(t);
         let t = Instant::now();
         let mut buffers: Vec<(&'static str, u64)> = Vec::new();
@@ -539,7 +542,7 @@ pub fn permute_mesh(
         face_old_to_new[f as usize] = k as u32;
     }
     let tris: Vec<[u32; 3]> = face_new_to_old
-        .iter()
+        .par_iter()
         .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
         .collect();
     let topo = topology.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);

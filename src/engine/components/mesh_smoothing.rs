@@ -195,12 +195,21 @@ impl MeshSmoothing {
         let renumbered;
         let (positions, triangles, ring_topology) = if settings.device_layout() == Layout::Ring {
             let perm = reorder::permutation(Order::Rcm, positions, &full);
+            let rcm_ms = ms_since(t);
+            let t1 = Instant::now();
             gpu_mesh
                 .renumber_welded(gl_ctx.gl(), &perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
+            let renumber_ms = ms_since(t1);
+            let t1 = Instant::now();
             // The renumbered mesh's topology is `full` permuted, not built again.
             let (tris, topo) = permute_mesh(&perm, triangles, &full);
             renumbered = (perm.apply(positions), tris);
+            log::debug!(
+                "layout: RCM {rcm_ms:.1} ms, GL buffers renumbered {renumber_ms:.1} ms, \
+                 mesh and topology permuted {:.1} ms",
+                ms_since(t1)
+            );
             (&renumbered.0[..], &renumbered.1[..], Some(topo))
         } else {
             (positions, triangles, None)
@@ -214,7 +223,6 @@ impl MeshSmoothing {
             .params
             .pin_boundary
             .then(|| full.with_pinned(&full.boundary_vertices(triangles)));
-        let smoothing = pinned.as_ref().unwrap_or(&full);
         stages.topology_ms += ms_since(t);
         let shared = SharedBuffers {
             positions: interop.cl_positions(),
@@ -250,7 +258,9 @@ impl MeshSmoothing {
         // nonlinear and get no prediction. Nothing is measured here (see `stability`).
         let t = Instant::now();
         let k_max = match settings.params.weights {
-            Weights::Uniform => Some(crate::stability::KMax::new(smoothing.clone())),
+            // The topology that smooths (pinned rows included), moved, not copied: on a 7M
+            // mesh a copy is 400 MB and a third of a second.
+            Weights::Uniform => Some(crate::stability::KMax::new(pinned.unwrap_or(full))),
             _ => None,
         };
         stages.stability_ms = ms_since(t);
