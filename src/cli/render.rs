@@ -118,22 +118,27 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
+    let request = args.kernels.request()?;
     if let Some(settings) = settings {
-        let n = attach_smoothing(&ctx, &mut scene.root, settings, &args)?;
-        if n == 0 {
+        // Meshes with user kernels are smoothed by their UserCompute (one chain); the rest here.
+        let (n, with_kernels) =
+            attach_smoothing(&ctx, &mut scene.root, settings, &args, request.is_some())?;
+        if n + with_kernels == 0 {
             anyhow::bail!("--smooth: the scene has no mesh to smooth");
         }
-        let mut bar = pbrcl::progress::Bar::new(args.smooth as u64, "smoothing frames");
-        let frames = smooth_frames(gl, &mut scene.root, args.smooth, &mut bar)?;
-        bar.finish();
-        log::info!("smoothed {n} mesh(es) for {} frames", args.smooth);
-        // The main job says what it did, without RUST_LOG: one line a smoothed mesh.
-        for f in frames {
-            log::info!("actor \"{}\" stages: {}", f.actor, f.stages.line());
-            println!("{}", f.summary());
+        if n > 0 {
+            let mut bar = pbrcl::progress::Bar::new(args.smooth as u64, "smoothing frames");
+            let frames = smooth_frames(gl, &mut scene.root, args.smooth, &mut bar)?;
+            bar.finish();
+            log::info!("smoothed {n} mesh(es) for {} frames", args.smooth);
+            // The main job says what it did, without RUST_LOG: one line a smoothed mesh.
+            for f in frames {
+                log::info!("actor \"{}\" stages: {}", f.actor, f.stages.line());
+                println!("{}", f.summary());
+            }
         }
     }
-    let errors = run_user_kernels(&ctx, &mut scene.root, &args)?;
+    let errors = run_user_kernels(&ctx, &mut scene.root, &args, request, settings)?;
     let start = std::time::Instant::now();
     let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
@@ -165,17 +170,21 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 
 /// Attaches the user kernels (the scene's and --kernel's), runs `--frames` frames of them,
 /// pauses them for the render, prints one line each. Returns the errors of stopped kernels.
+/// With `smoothing` (--smooth N), those meshes are smoothed before their kernels on one
+/// chain: N frames smooth, and max(N, --frames) frames run.
 fn run_user_kernels(
     ctx: &HeadlessContext,
     root: &mut Actor,
     args: &RenderArgs,
+    request: Option<pbrcl::engine::components::ComputeRequest>,
+    smoothing: Option<SmoothingSettings>,
 ) -> anyhow::Result<Vec<String>> {
     use super::user_kernel;
-    let request = args.kernels.request()?;
-    let n = user_kernel::attach(
+    let n = user_kernel::attach_with(
         ctx,
         root,
         request.as_ref(),
+        smoothing,
         args.interop,
         args.params.device,
     )?;
@@ -191,28 +200,61 @@ fn run_user_kernels(
     let gl = ctx.gl();
     let mut result = Ok(());
     let mut errors = Vec::new();
+    let smooth_frames = if smoothing.is_some() { args.smooth } else { 0 };
+    let frames = args.frames.max(smooth_frames as u32);
     user_kernel::for_each(root, &mut |name, c| {
-        let mut kernels = Vec::with_capacity(args.frames as usize);
-        let mut wall = Vec::with_capacity(args.frames as usize);
-        for frame in 0..args.frames {
+        if result.is_err() {
+            return;
+        }
+        if let Some(s) = c.smoothing_mut() {
+            // The same check, message and --force as `pbrcl smooth` (issue 14 item 10).
+            if let Err(e) = args
+                .params
+                .check_stability(Some(args.smooth), |m, n| s.stability(m, n))
+            {
+                result = Err(e.context(format!("checking λ/μ on actor \"{name}\"")));
+                return;
+            }
+        }
+        let mut kernels = Vec::with_capacity(frames as usize);
+        let mut laplacian = Vec::with_capacity(smooth_frames);
+        let mut wall = Vec::with_capacity(frames as usize);
+        for frame in 0..frames {
+            if frame as usize == smooth_frames {
+                if let Some(s) = c.smoothing_mut() {
+                    s.set_enabled(false);
+                }
+            }
             match c.step(gl, pbrcl::compute::user::Clock::fixed(frame)) {
-                Ok(r) => kernels.push(r.kernels_total_ms()),
-                Err(e) => {
-                    if result.is_ok() {
-                        result = Err(e.context(format!("user kernels of actor \"{name}\"")));
+                Ok(r) => {
+                    kernels.push(r.kernels_total_ms());
+                    if r.sub_steps > 0 {
+                        laplacian.push(r.laplacian_ms + r.normals_ms);
                     }
+                }
+                Err(e) => {
+                    result = Err(e.context(format!("user kernels of actor \"{name}\"")));
                     return;
                 }
             }
             wall.push(c.last_wall_ms());
         }
         c.set_paused(true);
+        if let Some(s) = c.smoothing_mut() {
+            s.set_enabled(false);
+            println!(
+                "smoothed \"{name}\" before its kernels on one chain ({} layout): {} frames, median Laplacian + normals {:.3} ms",
+                format!("{:?}", s.layout()).to_lowercase(),
+                laplacian.len(),
+                pbrcl::compute::median(&laplacian),
+            );
+        }
         println!(
             "kernels {} on \"{name}\" on {}, interop {}: {} frames, median kernels {:.3} ms, frame {:.3} ms",
             c.stages().entries().join(" → "),
             c.device(),
             c.backend(),
-            args.frames,
+            frames,
             pbrcl::compute::median(&kernels),
             pbrcl::compute::median(&wall),
         );
@@ -243,16 +285,21 @@ fn check_frame_size(gl: &glow::Context, args: &RenderArgs) -> anyhow::Result<()>
     })
 }
 
-/// Adds a MeshSmoothing next to every MeshRenderer whose GpuMesh no other actor draws.
+/// Adds a MeshSmoothing next to every MeshRenderer whose GpuMesh no other actor draws,
+/// except on actors that will run user kernels (`kernels`: --kernel given), which their
+/// UserCompute smooths. Returns (attached, left to the kernels).
 fn attach_smoothing(
     gl_ctx: &HeadlessContext,
     actor: &mut Actor,
     settings: SmoothingSettings,
     args: &RenderArgs,
-) -> anyhow::Result<usize> {
-    let mut n = 0;
+    kernels: bool,
+) -> anyhow::Result<(usize, usize)> {
+    let (mut n, mut left) = (0, 0);
     let name = actor.name.clone();
-    if let Some(mr) = actor.component_mut::<MeshRenderer>() {
+    if super::user_kernel::wants_kernels(actor, kernels) {
+        left += 1;
+    } else if let Some(mr) = actor.component_mut::<MeshRenderer>() {
         match std::rc::Rc::get_mut(&mut mr.mesh) {
             Some(gpu_mesh) => {
                 let c = MeshSmoothing::from_gpu_mesh(
@@ -278,9 +325,11 @@ fn attach_smoothing(
         }
     }
     for child in &mut actor.children {
-        n += attach_smoothing(gl_ctx, child, settings, args)?;
+        let (a, l) = attach_smoothing(gl_ctx, child, settings, args, kernels)?;
+        n += a;
+        left += l;
     }
-    Ok(n)
+    Ok((n, left))
 }
 
 /// What one MeshSmoothing did over the frames: the summary line's facts.

@@ -7,7 +7,7 @@ use anyhow::{anyhow, bail};
 use clap::Args;
 
 use pbrcl::compute::user::{parse_param, FieldRange, UserKernelSpec, DEFAULT_MAX_MS};
-pub use pbrcl::engine::components::user_compute::{attach, fields, for_each};
+pub use pbrcl::engine::components::user_compute::{attach_with, fields, for_each, wants_kernels};
 use pbrcl::engine::components::ComputeRequest;
 
 #[derive(Args, Debug, Clone, Default)]

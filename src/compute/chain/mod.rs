@@ -18,6 +18,8 @@
 //! same acquire/release bracket, profiled with the chain's stages:
 //! * [`Chain::cl`]: the context and in-order queue ([`ClContext`]), to build programs with
 //!   [`crate::compute::program::build`] (same `-D` constants) and create buffers.
+//! * [`Chain::on_shared_for_client`]: a shared chain without smoothing's buffers (no pong,
+//!   no Laplacian rows), for a client that runs only its own kernels.
 //! * [`Chain::positions_buffers`] (current, other: the ping-pong pair) and
 //!   [`Chain::advance`] (the other now holds the latest), [`Chain::normals_buffer`]: on a
 //!   shared chain ([`Chain::on_shared`]) the current positions after [`Chain::publish`] and
@@ -224,7 +226,12 @@ pub struct Chain {
     centre: [f64; 3],
     /// The device order (identity unless the strategy reorders a plain chain).
     perm: Permutation,
-    positions: [Mem; 2],
+    /// The ping buffer (on a shared chain, the GL positions).
+    positions: Mem,
+    /// The pong buffer of the Laplacian's Jacobi steps; `None` on a chain without smoothing
+    /// ([`Chain::on_shared_for_client`]).
+    pong: Option<Mem>,
+    /// 0: `positions` holds the latest, 1: `pong` does.
     current: usize,
     normals: Mem,
     topo: DeviceTopology,
@@ -246,6 +253,16 @@ impl Chain {
         mesh: MeshInput,
         config: ChainConfig,
     ) -> Result<Chain, ComputeError> {
+        Self::make(ctx, mesh, config, true)
+    }
+
+    /// `new`; without `smoothing`, no pong buffer and no Laplacian rows.
+    fn make(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+        smoothing: bool,
+    ) -> Result<Chain, ComputeError> {
         if mesh.pinned.is_some() && config.strategy.layout == Layout::Ring {
             return Err(ComputeError::RingCannotPin);
         }
@@ -258,8 +275,9 @@ impl Chain {
         let (n, nf) = (mesh.positions.len(), mesh.triangles.len());
         let (p, strategy) = (config.precision, config.strategy);
         let (total, largest) = device_bytes(p, n, nf, mesh.topology);
-        // The csr state is the formula's total; the ring's is smaller (checked at allocation).
-        let total = (strategy.layout == Layout::Csr).then_some(total);
+        // The csr state is the formula's total; the ring's and a client chain's are smaller
+        // (checked at allocation).
+        let total = (strategy.layout == Layout::Csr && smoothing).then_some(total);
         ctx.device.check_fits(largest, total)?;
         let mut setup = SetupTimes::default();
         let t = Instant::now();
@@ -296,10 +314,14 @@ impl Chain {
         };
         let c = &ctx.context;
         let pa = keep("positions", upload_real4(c, p, &pos, mesh.centre)?);
-        let pb = keep(
-            "positions (ping-pong)",
-            upload_real4(c, p, &pos, mesh.centre)?,
-        );
+        let pb = if smoothing {
+            Some(keep(
+                "positions (ping-pong)",
+                upload_real4(c, p, &pos, mesh.centre)?,
+            ))
+        } else {
+            None
+        };
         let normals = keep(
             "normals",
             upload_real4(c, p, &vec![[0.0, 0.0, 1.0]; n], [0.0; 3])?,
@@ -309,6 +331,7 @@ impl Chain {
             &mut keep,
             p,
             strategy.layout,
+            smoothing,
             strategy.normals,
             topology,
             mesh.pinned,
@@ -325,7 +348,8 @@ impl Chain {
             nf,
             centre: mesh.centre,
             perm,
-            positions: [pa, pb],
+            positions: pa,
+            pong: pb,
             current: 0,
             normals,
             topo,
@@ -350,6 +374,36 @@ impl Chain {
         config: ChainConfig,
         shared: SharedBuffers,
     ) -> Result<Chain, ComputeError> {
+        Self::make_shared(ctx, mesh, config, shared, true)
+    }
+
+    /// A shared chain for a client that brings its own kernels and no smoothing (the user
+    /// kernels alone): no pong buffer and no Laplacian rows (a Laplacian step is refused),
+    /// the two-pass normals' buffers only with `config.strategy.normals`; the CSRs and faces
+    /// the client names come through [`Chain::upload_topology`]. What a frame does not use
+    /// is not allocated (16 bytes a vertex of pong, the CSRs, faces and face normals).
+    pub fn on_shared_for_client(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+        shared: SharedBuffers,
+    ) -> Result<Chain, ComputeError> {
+        if config.strategy.layout != Layout::Csr {
+            return Err(ComputeError::NotAvailable {
+                call: "on_shared_for_client",
+                why: "a client chain runs the csr layout's normals pass",
+            });
+        }
+        Self::make_shared(ctx, mesh, config, shared, false)
+    }
+
+    fn make_shared(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+        shared: SharedBuffers,
+        smoothing: bool,
+    ) -> Result<Chain, ComputeError> {
         if config.precision != Precision::F32 {
             return Err(ComputeError::SharedNeedsF32);
         }
@@ -357,9 +411,9 @@ impl Chain {
             return Err(ComputeError::SharedNeedsBufferOrder(config.strategy.order));
         }
         check_shared(mesh.positions.len(), &shared)?;
-        let mut s = Self::new(ctx, mesh, config)?;
+        let mut s = Self::make(ctx, mesh, config, smoothing)?;
         // The GL buffers replace the chain's own positions and normals (freed here).
-        s.positions[0] = shared.positions.clone();
+        s.positions = shared.positions.clone();
         s.normals = shared.normals.clone();
         s.buffers.retain(|b| b.0 != "positions" && b.0 != "normals");
         let out = Shared::new(ctx, mesh.positions, mesh.centre, shared.position_of)?;
@@ -420,23 +474,33 @@ impl Chain {
         self.topo.ring_list.as_ref().map_or(0, |l| l.count)
     }
 
+    /// Buffer `k` of the ping-pong pair (1 is only current on a chain with a pong buffer).
+    fn buffer(&self, k: usize) -> &Mem {
+        match (k, &self.pong) {
+            (1, Some(p)) => p,
+            _ => &self.positions,
+        }
+    }
+
     /// The buffer that holds the current positions.
     pub fn current_positions(&self) -> &Mem {
-        &self.positions[self.current]
+        self.buffer(self.current)
     }
 
     /// (current, other): the ping-pong pair; a client's Jacobi step reads the first and
-    /// writes the second, then calls [`Chain::advance`].
-    pub fn positions_buffers(&self) -> (&Mem, &Mem) {
-        (
-            &self.positions[self.current],
-            &self.positions[1 - self.current],
-        )
+    /// writes the second, then calls [`Chain::advance`]. `None` on a chain without a pong
+    /// buffer ([`Chain::on_shared_for_client`]).
+    pub fn positions_buffers(&self) -> Option<(&Mem, &Mem)> {
+        self.pong.as_ref()?;
+        Some((self.buffer(self.current), self.buffer(1 - self.current)))
     }
 
-    /// The other buffer of the pair now holds the latest positions.
+    /// The other buffer of the pair now holds the latest positions (nothing changes on a
+    /// chain without a pong buffer).
     pub fn advance(&mut self) {
-        self.current = 1 - self.current;
+        if self.pong.is_some() {
+            self.current = 1 - self.current;
+        }
     }
 
     pub fn normals_buffer(&self) -> &Mem {

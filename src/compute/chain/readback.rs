@@ -21,7 +21,7 @@ impl Chain {
         let data = self.perm.apply(positions);
         buffers::write_real4(
             &self.cl.queue,
-            &self.positions[self.current],
+            self.current_positions(),
             self.config.precision,
             &data,
             self.centre,
@@ -34,7 +34,7 @@ impl Chain {
         self.finish()?;
         let raw = buffers::read_real4(
             &self.cl.queue,
-            &self.positions[self.current],
+            self.current_positions(),
             self.config.precision,
             self.n,
         )?;
@@ -72,7 +72,7 @@ impl Chain {
                     .collect(),
             })
         };
-        let p = self.perm.undo(&read(&self.positions[self.current])?);
+        let p = self.perm.undo(&read(self.current_positions())?);
         let q = self.perm.undo(&read(&self.normals)?);
         Ok((
             bytemuck::cast_slice(&p).to_vec(),

@@ -48,16 +48,26 @@ impl Chain {
     /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
     pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
         let (src, dst) = (self.current, 1 - self.current);
+        let (Some(_), Some(offsets), Some(neighbours)) = (
+            &self.pong,
+            &self.topo.laplacian_offsets,
+            &self.topo.laplacian_neighbours,
+        ) else {
+            return Err(ComputeError::NotAvailable {
+                call: "laplacian_step",
+                why: "this chain was made without smoothing's buffers (on_shared_for_client)",
+            });
+        };
         let k = self.kernels.laplacian[match self.config.weights {
             Weights::Uniform => 0,
             Weights::Distance => 1,
         }]
         .clone();
         args::Laplacian {
-            input: &self.positions[src],
-            output: &self.positions[dst],
-            offsets: &self.topo.laplacian_offsets,
-            neighbours: &self.topo.laplacian_neighbours,
+            input: self.buffer(src),
+            output: self.buffer(dst),
+            offsets,
+            neighbours,
             s,
             n: self.n as u32,
         }
@@ -91,16 +101,23 @@ impl Chain {
         let p = self.config.precision;
         let weighting = self.config.normal_weighting.code();
         let (n, nf) = (self.n as u32, self.nf as u32);
-        let pos = self.positions[self.current].clone();
+        let pos = self.current_positions().clone();
         let mut launches: Vec<(Stage, Kernel, usize)> = Vec::new();
         let t = &self.topo;
         match &self.kernels.ring {
             Some((ring, list)) => {
+                let (Some(offsets), Some(rows)) = (&t.laplacian_offsets, &t.laplacian_neighbours)
+                else {
+                    return Err(ComputeError::NotAvailable {
+                        call: "recompute_normals",
+                        why: "the ring's rows were not uploaded",
+                    });
+                };
                 let k = ring.clone();
                 args::RowNormals {
                     positions: &pos,
-                    offsets: &t.laplacian_offsets,
-                    rows: &t.laplacian_neighbours,
+                    offsets,
+                    rows,
                     normals: &self.normals,
                     n,
                     weighting,
@@ -175,8 +192,8 @@ impl Chain {
             let mut event = Event::null();
             core::enqueue_copy_buffer::<f32, _, _, _>(
                 &self.cl.queue,
-                &self.positions[1],
-                &self.positions[0],
+                self.buffer(1),
+                &self.positions,
                 0,
                 0,
                 self.config.precision.real4_bytes() / 4 * self.n,
@@ -196,7 +213,7 @@ impl Chain {
         }
         let k = self.kernels.gather_seams.clone();
         args::Seams {
-            positions: &self.positions[0],
+            positions: &self.positions,
             normals: &self.normals,
             sources: &shared.seam_sources,
             welded: self.n as u32,
@@ -218,7 +235,7 @@ impl Chain {
         };
         shared.restore(
             &self.cl.queue,
-            &self.positions[0],
+            &self.positions,
             &self.normals,
             self.n,
             self.profile.last_event(),

@@ -25,9 +25,10 @@ pub struct RingList {
 /// (see [`super::Chain::upload_topology`]).
 pub struct DeviceTopology {
     /// The Laplacian's rows: csr, the 1-ring CSR (pinned rows empty when pinning); ring, the
-    /// fan-ordered rows with their kinds in the top bits of the offsets.
-    pub laplacian_offsets: Mem,
-    pub laplacian_neighbours: Mem,
+    /// fan-ordered rows with their kinds in the top bits of the offsets. `None` on a chain
+    /// without smoothing ([`super::Chain::on_shared_for_client`]).
+    pub laplacian_offsets: Option<Mem>,
+    pub laplacian_neighbours: Option<Mem>,
     /// Whether the Laplacian's rows are the plain, full 1-ring CSR.
     pub laplacian_is_csr: bool,
     /// The ring layout's irregular vertices (`None` when there are none, or for csr).
@@ -44,13 +45,15 @@ pub struct DeviceTopology {
 }
 
 impl DeviceTopology {
-    /// Uploads what `layout` runs on (with the two-pass normals' buffers when `normals`); `keep` names and accounts each buffer.
+    /// Uploads what `layout` runs on (the Laplacian's rows when `smoothing`, the two-pass
+    /// normals' buffers when `normals`); `keep` names and accounts each buffer.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn upload(
         ctx: &ClContext,
         keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
         precision: Precision,
         layout: Layout,
+        smoothing: bool,
         normals: bool,
         topology: &Topology,
         pinned: Option<&Topology>,
@@ -59,6 +62,17 @@ impl DeviceTopology {
     ) -> Result<DeviceTopology, ComputeError> {
         let c = &ctx.context;
         let mut t = match (layout, ring) {
+            _ if !smoothing => DeviceTopology {
+                laplacian_offsets: None,
+                laplacian_neighbours: None,
+                laplacian_is_csr: false,
+                ring_list: None,
+                csr: None,
+                triangles: None,
+                face_offsets: None,
+                faces: None,
+                face_normals: None,
+            },
             (Layout::Ring, Some(r)) => {
                 let ring_list = if r.irregular() > 0 {
                     Some(RingList {
@@ -72,8 +86,8 @@ impl DeviceTopology {
                     None
                 };
                 DeviceTopology {
-                    laplacian_offsets: keep("ring offsets", upload_u32(c, &r.offsets)?),
-                    laplacian_neighbours: keep("ring", upload_u32(c, &r.ring)?),
+                    laplacian_offsets: Some(keep("ring offsets", upload_u32(c, &r.offsets)?)),
+                    laplacian_neighbours: Some(keep("ring", upload_u32(c, &r.ring)?)),
                     laplacian_is_csr: false,
                     ring_list,
                     csr: None,
@@ -86,11 +100,11 @@ impl DeviceTopology {
             _ => {
                 let rows = pinned.unwrap_or(topology);
                 DeviceTopology {
-                    laplacian_offsets: keep(
+                    laplacian_offsets: Some(keep(
                         "1-ring offsets",
                         upload_u32(c, &rows.neighbour_offsets)?,
-                    ),
-                    laplacian_neighbours: keep("1-ring", upload_u32(c, &rows.neighbours)?),
+                    )),
+                    laplacian_neighbours: Some(keep("1-ring", upload_u32(c, &rows.neighbours)?)),
                     laplacian_is_csr: pinned.is_none(),
                     ring_list: None,
                     csr: None,
@@ -119,8 +133,12 @@ impl DeviceTopology {
 
     /// The full 1-ring CSR (offsets, neighbours), whichever buffers hold it.
     pub fn csr(&self) -> Option<(&Mem, &Mem)> {
-        if self.laplacian_is_csr {
-            Some((&self.laplacian_offsets, &self.laplacian_neighbours))
+        if let (true, Some(o), Some(n)) = (
+            self.laplacian_is_csr,
+            &self.laplacian_offsets,
+            &self.laplacian_neighbours,
+        ) {
+            Some((o, n))
         } else {
             self.csr.as_ref().map(|(o, n)| (o, n))
         }

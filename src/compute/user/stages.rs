@@ -69,6 +69,15 @@ pub struct FrameReport {
     pub kernel_ms: Vec<(String, f64)>,
     /// CL-event ms of the host's own work: snapshots, normals, scans, pack, seams.
     pub support_ms: f64,
+    /// CL-event ms of the Laplacian sub-steps the chain ran before the kernels this frame
+    /// (a smoothing client's, [`crate::engine::components::UserCompute::with_smoothing`]);
+    /// not in `support_ms`.
+    pub laplacian_ms: f64,
+    /// How many sub-steps that was.
+    pub sub_steps: usize,
+    /// CL-event ms of the chain's normals passes this frame (the smoothing's and the
+    /// kernels' `normals = true`); part of `support_ms`.
+    pub normals_ms: f64,
     /// Kernels stopped this frame.
     pub failures: Vec<StageFailure>,
     /// The field's range this frame (finite min, max), when a kernel has a field.
@@ -264,7 +273,12 @@ impl UserStages {
             .collect();
         chain.clear_timings();
         if running.is_empty() {
+            // The chain may have moved and recomputed normals before (smoothing), which
+            // clears normals.w: the field goes back in, the seams follow.
+            self.publish(chain)?;
             chain.finish()?;
+            chain_stages(chain.timings(), &mut report);
+            report.support_ms = total_ms(chain.timings()) - report.laplacian_ms;
             report.field_range = self.owned.field.as_ref().and(self.last_range);
             return Ok(report);
         }
@@ -281,6 +295,7 @@ impl UserStages {
             self.scan(chain, slot)?;
         }
         self.wait_or_hang(chain, &running, clock)?;
+        chain_stages(chain.timings(), &mut report);
         // The user launches' times, in launch order (the helpers have their own names).
         let user_ms: Vec<f64> = chain
             .timings()
@@ -371,7 +386,7 @@ impl UserStages {
                 report.failures.push(f);
             }
         }
-        let before = total_ms(chain.timings()) - user_ms.iter().sum::<f64>();
+        let before = total_ms(chain.timings()) - user_ms.iter().sum::<f64>() - report.laplacian_ms;
         chain.clear_timings();
         if rolled_back {
             self.restore(chain)?;
@@ -655,6 +670,14 @@ impl UserStages {
         chain.publish()?;
         Ok(())
     }
+}
+
+/// The chain's own stages (Laplacian sub-steps, normals passes) of finished `t` into `r`.
+fn chain_stages(t: &crate::compute::Timings, r: &mut FrameReport) {
+    let sum = |v: &[f64]| v.iter().fold(0.0, |a, x| a + x);
+    r.laplacian_ms = sum(&t.laplacian_ms);
+    r.sub_steps = t.laplacian_ms.len();
+    r.normals_ms = sum(&t.face_normals_ms) + sum(&t.vertex_normals_ms);
 }
 
 /// All the launches of a chain's timings, in ms.

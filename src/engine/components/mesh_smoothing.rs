@@ -169,6 +169,27 @@ impl MeshSmoothing {
         )
     }
 
+    /// As `from_gpu_mesh`, in the GpuMesh's own vertex order whatever `settings.params.layout`
+    /// says: the csr layout, no RCM renumbering. For a client whose kernels index the buffers
+    /// (user kernels: a `seed` vertex is the file's), and whose ABI's 1-ring CSR is then the
+    /// Laplacian's own rows (no second copy on the device).
+    pub fn in_buffer_order(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        mut settings: SmoothingSettings,
+        interop: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<MeshSmoothing> {
+        if settings.params.layout != Layout::Csr {
+            log::info!(
+                "smoothing with user kernels runs the csr layout in the mesh's order (not {:?})",
+                settings.params.layout
+            );
+            settings.params.layout = Layout::Csr;
+        }
+        Self::from_gpu_mesh(gl_ctx, gpu_mesh, settings, interop, device)
+    }
+
     /// `positions` are welded, `centre` what to subtract to get the GpuMesh's frame.
     #[allow(clippy::too_many_arguments)]
     fn build(
@@ -345,6 +366,44 @@ impl MeshSmoothing {
             self.smoother.publish()?;
         }
         Ok(())
+    }
+
+    /// This frame's smoothing for a client whose stages follow on the same chain, inside the
+    /// same acquire/release (UserCompute): a pending reset, then, if enabled, the iterations
+    /// and the normals, without the publish (the client's frame ends with it). Returns the
+    /// iterations enqueued.
+    pub(crate) fn enqueue_for_client(&mut self) -> anyhow::Result<usize> {
+        let iterations = if self.settings.enabled {
+            self.settings.iterations_per_frame
+        } else {
+            0
+        };
+        if self.reset_pending {
+            self.smoother.reset()?;
+            self.reset_pending = false;
+        }
+        if iterations > 0 {
+            self.smoother
+                .iterate(self.settings.params.method, iterations)?;
+            self.smoother.recompute_normals()?;
+            self.frames += 1;
+        }
+        Ok(iterations)
+    }
+
+    /// The timings of a frame a client ran ([`MeshSmoothing::enqueue_for_client`]), for
+    /// [`MeshSmoothing::last_timings`].
+    pub(crate) fn set_client_timings(&mut self, timings: FrameTimings) {
+        self.last = timings;
+    }
+
+    pub(crate) fn interop(&self) -> &dyn Interop {
+        self.interop.as_ref()
+    }
+
+    /// The interop backend and the chain, for a client running in the same bracket.
+    pub(crate) fn parts_mut(&mut self) -> (&mut dyn Interop, &mut Chain) {
+        (self.interop.as_mut(), &mut self.smoother)
     }
 
     /// What the GL buffers of a component with `settings` hold after `frames` frames, computed

@@ -3,6 +3,12 @@
 //! (acquire → kernels → checks → release), the field shown by the renderer, the files
 //! watched for hot reload (the viewer).
 //!
+//! With smoothing ([`UserCompute::with_smoothing`]) the kernels are stages of the
+//! [`MeshSmoothing`]'s own chain (csr, the buffers' order): one bracket a frame, acquire →
+//! Taubin (λ → μ) × iterations → normals → the kernels (→ normals where asked) → checks →
+//! field → seams → release, on one queue and one profile. Without, the chain is made for
+//! the kernels alone ([`Chain::on_shared_for_client`]): no smoothing buffers.
+//!
 //! A kernel that writes NaN/Inf or runs past its `max_ms` is stopped and the last good state
 //! stays; a rebuild that fails keeps the previous program. Both are errors the caller reads
 //! with [`UserCompute::take_errors`] (the viewer prints them; `render` fails with them after
@@ -21,7 +27,7 @@ use crate::compute::user::{
 };
 use crate::compute::DeviceChoice;
 use crate::compute::{Chain, ChainConfig, ClContext, SharedBuffers};
-use crate::engine::components::MeshRenderer;
+use crate::engine::components::{FrameTimings, MeshRenderer, MeshSmoothing, SmoothingSettings};
 use crate::engine::{Actor, Component, UpdateContext};
 use crate::interop::{self, Interop, InteropChoice, InteropKind};
 use crate::mesh::Topology;
@@ -39,11 +45,38 @@ pub struct ComputeRequest {
 
 impl Component for ComputeRequest {}
 
+/// Who owns the backend and the chain the kernels are stages of.
+enum Host {
+    /// The kernels alone: their own backend and a client chain (no smoothing buffers).
+    Kernels {
+        interop: Box<dyn Interop>,
+        chain: Chain,
+    },
+    /// Smoothing first: the MeshSmoothing's backend and chain.
+    Smoothing(Box<MeshSmoothing>),
+}
+
+impl Host {
+    fn chain(&self) -> &Chain {
+        match self {
+            Host::Kernels { chain, .. } => chain,
+            Host::Smoothing(m) => m.chain(),
+        }
+    }
+
+    fn interop(&self) -> &dyn Interop {
+        match self {
+            Host::Kernels { interop, .. } => interop.as_ref(),
+            Host::Smoothing(m) => m.interop(),
+        }
+    }
+}
+
 /// The user kernels of one GpuMesh; see the module docs.
 pub struct UserCompute {
-    interop: Box<dyn Interop>,
-    /// The device chain the kernels are stages of (its queue, profile, normals, publish).
-    chain: Chain,
+    /// The backend and the device chain the kernels are stages of (its queue, profile,
+    /// normals, publish).
+    host: Host,
     stages: UserStages,
     refused: Vec<String>,
     field: FieldSlot,
@@ -69,47 +102,84 @@ impl UserCompute {
         choice: InteropChoice,
         device: DeviceChoice,
     ) -> anyhow::Result<UserCompute> {
+        Self::build(gl_ctx, gpu_mesh, request, None, choice, device)
+    }
+
+    /// As `new`, with `smoothing` before the kernels every frame, on one chain: the
+    /// kernels see the smoothed positions and their normals ([`MeshSmoothing::in_buffer_order`]:
+    /// csr, the buffers' order, so vertex ids in params stay the file's). Validates the method.
+    pub fn with_smoothing(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        request: &ComputeRequest,
+        smoothing: SmoothingSettings,
+        choice: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<UserCompute> {
+        Self::build(gl_ctx, gpu_mesh, request, Some(smoothing), choice, device)
+    }
+
+    fn build(
+        gl_ctx: &dyn GlContext,
+        gpu_mesh: &mut GpuMesh,
+        request: &ComputeRequest,
+        smoothing: Option<SmoothingSettings>,
+        choice: InteropChoice,
+        device: DeviceChoice,
+    ) -> anyhow::Result<UserCompute> {
         if request.specs.is_empty() {
             return Err(anyhow!("no user kernel to attach"));
         }
+        // The state the kernels start from (`rest_` buffers), before a backend takes it.
         let state = gpu_mesh
             .read_welded_state(gl_ctx.gl())
             .map_err(|e| anyhow!("reading the mesh for its kernels: {e}"))?;
-        let (interop, refused) = interop::create(choice, gl_ctx, device, gpu_mesh)?;
-        // A chain on the backend's buffers in their own (the file's) order, so vertex ids
-        // in params (a seed) are the file's: csr layout, its normals pass, its publish.
-        let positions: Vec<[f64; 3]> = state
-            .positions
-            .iter()
-            .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
-            .collect();
-        let topology = Topology::build(positions.len(), &state.triangles);
-        let chain = Chain::on_shared(
-            interop.cl(),
-            MeshInput {
-                positions: &positions,
-                centre: [0.0; 3],
-                triangles: &state.triangles,
-                topology: &topology,
-                pinned: None,
-            },
-            ChainConfig::csr_f32(),
-            SharedBuffers {
-                positions: interop.cl_positions(),
-                normals: interop.cl_normals(),
-                position_of: &gpu_mesh.position_of,
-            },
-        )?;
+        let topology = Topology::build(state.positions.len(), &state.triangles);
+        let (host, refused) = match smoothing {
+            Some(settings) => {
+                let m = MeshSmoothing::in_buffer_order(gl_ctx, gpu_mesh, settings, choice, device)?;
+                let refused = m.refused().to_vec();
+                (Host::Smoothing(Box::new(m)), refused)
+            }
+            None => {
+                let (interop, refused) = interop::create(choice, gl_ctx, device, gpu_mesh)?;
+                // A chain on the backend's buffers in their own (the file's) order, so vertex
+                // ids in params (a seed) are the file's; only the buffers the kernels use.
+                let positions: Vec<[f64; 3]> = state
+                    .positions
+                    .iter()
+                    .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
+                    .collect();
+                let mut config = ChainConfig::csr_f32();
+                config.strategy.normals = request.specs.iter().any(|s| s.normals_after);
+                let chain = Chain::on_shared_for_client(
+                    interop.cl(),
+                    MeshInput {
+                        positions: &positions,
+                        centre: [0.0; 3],
+                        triangles: &state.triangles,
+                        topology: &topology,
+                        pinned: None,
+                    },
+                    config,
+                    SharedBuffers {
+                        positions: interop.cl_positions(),
+                        normals: interop.cl_normals(),
+                        position_of: &gpu_mesh.position_of,
+                    },
+                )?;
+                (Host::Kernels { interop, chain }, refused)
+            }
+        };
         let mesh = StageMesh {
             positions: &state.positions,
             normals: &state.normals,
             triangles: &state.triangles,
             topology: &topology,
         };
-        let stages = UserStages::new(&chain, &mesh, &request.specs)?;
+        let stages = UserStages::new(host.chain(), &mesh, &request.specs)?;
         Ok(UserCompute {
-            interop,
-            chain,
+            host,
             stages,
             refused,
             field: gpu_mesh.field.clone(),
@@ -130,16 +200,49 @@ impl UserCompute {
             frame: self.frames,
             ..clock
         };
-        let acquired = self.interop.acquire(gl)?;
-        if let Some(e) = &acquired {
-            self.chain.wait_for(e);
-        }
-        let ran = self.stages.run_frame(&mut self.chain, clock);
-        // Release even when the frame failed, so GL gets its buffers back.
-        let released = self.interop.release(gl, self.chain.last_event());
-        let report = ran?;
-        released?;
+        let stages = &mut self.stages;
+        let (report, smoothing) = match &mut self.host {
+            Host::Kernels { interop, chain } => {
+                let acquired = interop.acquire(gl)?;
+                if let Some(e) = &acquired {
+                    chain.wait_for(e);
+                }
+                let ran = stages.run_frame(chain, clock);
+                // Release even when the frame failed, so GL gets its buffers back.
+                let released = interop.release(gl, chain.last_event());
+                let report = ran?;
+                released?;
+                (report, None)
+            }
+            Host::Smoothing(m) => {
+                let acquired = m.parts_mut().0.acquire(gl)?;
+                if let Some(e) = &acquired {
+                    m.parts_mut().1.wait_for(e);
+                }
+                // Taubin → normals, then the kernels on the same chain: one bracket.
+                let ran = m.enqueue_for_client().and_then(|_| {
+                    stages
+                        .run_frame(m.parts_mut().1, clock)
+                        .map_err(anyhow::Error::from)
+                });
+                let (interop, chain) = m.parts_mut();
+                let released = interop.release(gl, chain.last_event());
+                let report = ran?;
+                released?;
+                (report, Some(m))
+            }
+        };
         self.last_wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        if let Some(m) = smoothing {
+            m.set_client_timings(FrameTimings {
+                sub_steps: report.sub_steps,
+                laplacian_ms: report.laplacian_ms,
+                normals_ms: report.normals_ms,
+                wall_ms: self.last_wall_ms,
+                ..Default::default()
+            });
+        }
+
         self.frames += 1;
         for f in &report.failures {
             self.errors.push(f.message.clone());
@@ -224,7 +327,7 @@ impl UserCompute {
         let mut out = Vec::new();
         for &k in which {
             let path = self.stages.specs()[k].path.display().to_string();
-            match self.stages.rebuild(self.chain.cl(), k) {
+            match self.stages.rebuild(self.host.chain().cl(), k) {
                 Ok(()) => {
                     let done = Reloaded { path };
                     log::info!("{done}");
@@ -269,7 +372,7 @@ impl UserCompute {
     }
 
     pub fn backend(&self) -> InteropKind {
-        self.interop.kind()
+        self.host.interop().kind()
     }
 
     pub fn refused(&self) -> &[String] {
@@ -277,12 +380,28 @@ impl UserCompute {
     }
 
     pub fn cl(&self) -> &ClContext {
-        self.chain.cl()
+        self.host.chain().cl()
     }
 
     /// The chain the kernels run on (its timings name each launch).
     pub fn chain(&self) -> &Chain {
-        &self.chain
+        self.host.chain()
+    }
+
+    /// The smoothing that runs before the kernels ([`UserCompute::with_smoothing`]): its
+    /// settings, reset, stability check and timings.
+    pub fn smoothing(&self) -> Option<&MeshSmoothing> {
+        match &self.host {
+            Host::Smoothing(m) => Some(m),
+            Host::Kernels { .. } => None,
+        }
+    }
+
+    pub fn smoothing_mut(&mut self) -> Option<&mut MeshSmoothing> {
+        match &mut self.host {
+            Host::Smoothing(m) => Some(m),
+            Host::Kernels { .. } => None,
+        }
     }
 
     pub fn device(&self) -> String {
@@ -291,7 +410,10 @@ impl UserCompute {
 
     pub fn destroy(&mut self, gl: &glow::Context) {
         self.field.set(None);
-        self.interop.destroy(gl);
+        match &mut self.host {
+            Host::Kernels { interop, .. } => interop.destroy(gl),
+            Host::Smoothing(m) => m.destroy(gl),
+        }
     }
 }
 
@@ -353,6 +475,26 @@ pub fn attach(
     interop: InteropChoice,
     device: DeviceChoice,
 ) -> anyhow::Result<usize> {
+    attach_with(gl_ctx, actor, extra, None, interop, device)
+}
+
+/// Whether [`attach`] would give `actor` kernels: its own [`ComputeRequest`], or `extra`
+/// (--kernel) on a mesh actor. For a caller that attaches smoothing elsewhere.
+pub fn wants_kernels(actor: &Actor, extra: bool) -> bool {
+    actor.component::<ComputeRequest>().is_some()
+        || (extra && actor.component::<MeshRenderer>().is_some())
+}
+
+/// As [`attach`]; with `smoothing`, each of those meshes is smoothed before its kernels
+/// every frame, on one chain ([`UserCompute::with_smoothing`]).
+pub fn attach_with(
+    gl_ctx: &dyn GlContext,
+    actor: &mut Actor,
+    extra: Option<&ComputeRequest>,
+    smoothing: Option<SmoothingSettings>,
+    interop: InteropChoice,
+    device: DeviceChoice,
+) -> anyhow::Result<usize> {
     let mut n = 0;
     let name = actor.name.clone();
     let scene_request = actor
@@ -380,7 +522,7 @@ pub fn attach(
             .iter()
             .any(|c| c.as_any().is::<crate::engine::components::MeshSmoothing>())
         {
-            bail!("actor \"{name}\": smoothing and user kernels on one mesh are not supported yet\n  fix: drop --smooth, or the kernels");
+            bail!("actor \"{name}\" already has a smoothing component of its own: its kernels would need a second chain on the same buffers\n  fix: give the smoothing with the kernels (`--smooth` with `--kernel`), which runs both on one chain");
         }
         let mr = actor
             .component_mut::<MeshRenderer>()
@@ -388,10 +530,18 @@ pub fn attach(
         let gpu_mesh = Rc::get_mut(&mut mr.mesh).ok_or_else(|| {
             anyhow!("actor \"{name}\" shares its mesh with other actors: its kernels would run on theirs too\n  fix: give the actor its own mesh file")
         })?;
-        let c = UserCompute::new(gl_ctx, gpu_mesh, &request, interop, device)
-            .with_context(|| format!("user kernels of actor \"{name}\""))?;
+        let c = match smoothing {
+            Some(s) => UserCompute::with_smoothing(gl_ctx, gpu_mesh, &request, s, interop, device),
+            None => UserCompute::new(gl_ctx, gpu_mesh, &request, interop, device),
+        }
+        .with_context(|| format!("user kernels of actor \"{name}\""))?;
         log::info!(
-            "actor \"{name}\": kernels {} on {} through {}",
+            "actor \"{name}\": kernels {}{} on {} through {}",
+            if c.smoothing().is_some() {
+                "smoothing → "
+            } else {
+                ""
+            },
             c.stages().entries().join(", "),
             c.device(),
             c.backend()
@@ -400,7 +550,7 @@ pub fn attach(
         n += 1;
     }
     for child in &mut actor.children {
-        n += attach(gl_ctx, child, extra, interop, device)?;
+        n += attach_with(gl_ctx, child, extra, smoothing, interop, device)?;
     }
     Ok(n)
 }
