@@ -81,3 +81,44 @@ fn view_runs_a_kernel_and_its_screenshot_has_the_legend() {
         "and ends yellow: {right:?}"
     );
 }
+
+#[test]
+fn view_smooths_before_the_kernel_with_smooth() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            "env",
+            "LIBGL_ALWAYS_SOFTWARE=1",
+        ])
+        .arg(env!("CARGO_BIN_EXE_pbrcl"))
+        .args([
+            "view",
+            "assets/bunny.obj",
+            "--device",
+            "pocl",
+            "--smooth",
+            "--kernel",
+            "kernels/examples/mean_curvature.cl",
+            "--param",
+            "cotangent=0",
+        ])
+        .args(["--frames", "10", "--width", "640", "--height", "360"])
+        .env_remove("WAYLAND_DISPLAY")
+        .current_dir(&root)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("xvfb-run: {e} (apt-get install xvfb xauth; `make test` installs them)")
+        });
+    let text = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("kernels mean_curvature on"), "{text}");
+    assert!(text.contains("then the user kernels"), "{text}");
+    assert!(!text.contains("no smoothing"), "{text}");
+}

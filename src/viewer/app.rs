@@ -214,11 +214,14 @@ impl Running {
         }
         rig::ensure_orbit(&mut scene)?;
         let mut controls = o.controls;
-        // User kernels (hot-reloaded) take the mesh's buffers: no smoothing beside them.
-        let kernels = crate::engine::components::user_compute::attach(
+        // User kernels (hot-reloaded) take the mesh's buffers; with --smooth their meshes are
+        // smoothed before them on the same chain (Space pauses it), else not at all.
+        let smoothing_for_kernels = super::smoothing::settings_for_kernels(&o.setup, &controls);
+        let kernels = crate::engine::components::user_compute::attach_with(
             &ctx,
             &mut scene.root,
             o.kernels.as_ref(),
+            smoothing_for_kernels,
             o.setup.interop,
             o.setup.device,
         )?;
@@ -240,9 +243,11 @@ impl Running {
         });
         watch_result?;
         let attached = if kernels > 0 {
-            Err(anyhow::anyhow!(
-                "the mesh runs user kernels (--kernel or [[actor.compute]])"
-            ))
+            SmoothingHook::adopt(&mut scene).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "the mesh runs user kernels (--kernel or [[actor.compute]]); --smooth smooths it before them"
+                )
+            })
         } else {
             SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls)
         };

@@ -8,7 +8,7 @@ use anyhow::anyhow;
 
 use super::controls::SmoothingControls;
 use crate::compute::{DeviceChoice, Precision};
-use crate::engine::components::{MeshSmoothing, SmoothingSettings};
+use crate::engine::components::{MeshSmoothing, SmoothingSettings, UserCompute};
 use crate::engine::{Actor, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
 use crate::params::SmoothingParams;
@@ -95,6 +95,39 @@ impl SmoothingHook {
         })
     }
 
+    /// The smoothing that runs under user kernels on one chain (made with them by
+    /// [`settings_for_kernels`] and `user_compute::attach_with`), on the first actor that has
+    /// it; `None` when no kernels were given smoothing.
+    pub fn adopt(scene: &mut Scene) -> Option<SmoothingHook> {
+        let path = actor_path(&scene.root, &|a| {
+            a.component::<UserCompute>()
+                .is_some_and(|u| u.smoothing().is_some())
+        })?;
+        let actor = actor_at(&mut scene.root, &path)?;
+        let (welded, triangles) = actor
+            .component::<MeshRenderer>()
+            .map(|m| (m.mesh.welded_count, m.mesh.index_count / 3))?;
+        let smoothing = actor.component_mut::<UserCompute>()?.smoothing_mut()?;
+        let device = smoothing.device();
+        let short = device.split(" (").next().unwrap_or(&device);
+        let backend = format!("{} on {short}, then the user kernels", smoothing.backend());
+        let description = format!(
+            "{welded} vertices, {triangles} triangles on {device}, interop {}, {} layout, user kernels after it",
+            smoothing.backend(),
+            format!("{:?}", smoothing.layout()).to_lowercase()
+        );
+        let k_max = smoothing.k_max();
+        Some(SmoothingHook {
+            path,
+            unavailable: None,
+            backend,
+            // The component was made with the controls' settings; `apply` sends changes.
+            applied: None,
+            k_max,
+            description,
+        })
+    }
+
     /// A hook that only says why there is no smoothing.
     pub fn unavailable_because(reason: String) -> SmoothingHook {
         SmoothingHook {
@@ -118,7 +151,11 @@ impl SmoothingHook {
     }
 
     fn component<'a>(&self, scene: &'a mut Scene) -> Option<&'a mut MeshSmoothing> {
-        actor_at(&mut scene.root, &self.path)?.component_mut::<MeshSmoothing>()
+        let actor = actor_at(&mut scene.root, &self.path)?;
+        if actor.component::<MeshSmoothing>().is_some() {
+            return actor.component_mut::<MeshSmoothing>();
+        }
+        actor.component_mut::<UserCompute>()?.smoothing_mut()
     }
 
     /// Hands the current parameters to the component (before `Scene::update`). The controls
@@ -164,13 +201,34 @@ impl SmoothingHook {
     }
 }
 
+/// The smoothing the user kernels' meshes get with `--smooth` (the keys' method and pace,
+/// running), or `None` without it: their kernels then run alone.
+pub fn settings_for_kernels(
+    setup: &SmoothingSetup,
+    controls: &SmoothingControls,
+) -> Option<SmoothingSettings> {
+    controls.running.then(|| SmoothingSettings {
+        params: SmoothingParams {
+            method: controls.method(),
+            ..setup.params
+        },
+        iterations_per_frame: controls.iterations_per_frame,
+        enabled: true,
+    })
+}
+
 /// Child indices to the first actor (depth first) with a MeshRenderer.
 fn mesh_actor_path(actor: &Actor) -> Option<Vec<usize>> {
-    if actor.component::<MeshRenderer>().is_some() {
+    actor_path(actor, &|a| a.component::<MeshRenderer>().is_some())
+}
+
+/// Child indices to the first actor (depth first) that `pred` accepts.
+fn actor_path(actor: &Actor, pred: &dyn Fn(&Actor) -> bool) -> Option<Vec<usize>> {
+    if pred(actor) {
         return Some(Vec::new());
     }
     actor.children.iter().enumerate().find_map(|(i, c)| {
-        mesh_actor_path(c).map(|mut p| {
+        actor_path(c, pred).map(|mut p| {
             p.insert(0, i);
             p
         })
