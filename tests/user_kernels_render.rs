@@ -267,6 +267,21 @@ fn bench_frame_times_user_kernels_in_a_phase_of_their_own() {
         u["frame_ms"]["median"].as_f64().is_some_and(|m| m > 0.0),
         "{u}"
     );
+    // And the same kernel after Taubin on one chain, each stage timed.
+    let w = &u["with_smoothing"];
+    for stage in ["laplacian_ms", "kernels_ms", "normals_ms", "frame_ms"] {
+        assert!(
+            w[stage]["median"].as_f64().is_some_and(|m| m > 0.0),
+            "{stage}: {w}"
+        );
+    }
+    // The smoothing chain (pong, CSRs, faces, face normals) costs device memory the
+    // kernels alone do not.
+    assert!(
+        w["device_bytes_per_vertex"].as_f64().unwrap()
+            > u["device_bytes_per_vertex"].as_f64().unwrap() + 16.0,
+        "{u}"
+    );
     // The Taubin phases still ran, as without --kernel.
     assert!(v["smoothing_with_render_ms"]["median"]
         .as_f64()

@@ -508,6 +508,14 @@ pub fn table(r: &FrameRecord) -> String {
         );
         s += &row("  GL render (GL_TIME_ELAPSED)", Some(&u.gl_render_ms));
         s += &row("  whole frame (host, to glFinish)", Some(&u.frame_ms));
+        if let Some(w) = &u.with_smoothing {
+            s += "  after Taubin on the same chain (λ → μ → normals → kernels):\n";
+            s += &row("    Laplacian sub-steps", Some(&w.laplacian_ms));
+            s += &row("    normals", Some(&w.normals_ms));
+            s += &row("    user kernels", Some(&w.kernels_ms));
+            s += &row("    checks", Some(&w.checks_ms));
+            s += &row("    whole frame (host, to glFinish)", Some(&w.frame_ms));
+        }
     }
     if let Some(o) = &r.draw_order {
         s += &format!(

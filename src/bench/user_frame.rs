@@ -1,7 +1,9 @@
 //! `bench frame --kernel FILE.cl`: a fourth phase after the §6.1 three, the user kernels on
 //! the mesh's GL buffers while rendering (the UserCompute component, no smoothing), each
 //! frame its kernels' CL-event time, the host's checks (snapshot, NaN scan, field pack,
-//! seams), GL render time and the whole frame. The Taubin phases do not change.
+//! seams), GL render time and the whole frame; then a fifth, the same kernels after Taubin
+//! on one chain ([`UserCompute::with_smoothing`]: λ → μ → normals → the kernels), each stage
+//! timed. The Taubin phases do not change.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -15,8 +17,9 @@ use serde::Serialize;
 use super::frame_setup::{offscreen, scene_with, FrameOptions, Timer};
 use super::record::Stat;
 use crate::compute::user::{parse_param, Clock, UserKernelSpec, DEFAULT_MAX_MS};
-use crate::engine::components::{ComputeRequest, UserCompute};
+use crate::engine::components::{ComputeRequest, SmoothingSettings, UserCompute};
 use crate::mesh::Mesh;
+use crate::params::{Method, SmoothingParams};
 use crate::platform::{GlContext, HeadlessContext};
 use crate::render::{GpuMesh, PbrPass, RenderTarget};
 
@@ -33,7 +36,28 @@ pub struct UserFrameRecord {
     pub gl_render_ms: Stat,
     /// Host wall time of a whole frame (to glFinish).
     pub frame_ms: Stat,
-    /// Device bytes the kernels' buffers take beyond the shared ones, per vertex.
+    /// Device bytes the kernels' buffers take beyond the shared ones, per vertex (their
+    /// stages' and their chain's).
+    pub device_bytes_per_vertex: f64,
+    /// The same kernels after Taubin on one chain.
+    pub with_smoothing: Option<SmoothedUserFrame>,
+}
+
+/// The kernels after smoothing on one chain, per frame (CL events, except `frame_ms`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SmoothedUserFrame {
+    /// The Laplacian sub-steps (λ, μ) × `--iterations-per-frame`.
+    pub laplacian_ms: Stat,
+    /// The chain's normals passes (after the smoothing; and after a kernel asking for them).
+    pub normals_ms: Stat,
+    /// The user kernels.
+    pub kernels_ms: Stat,
+    /// Snapshot, NaN scan, field pack, seams (normals not included).
+    pub checks_ms: Stat,
+    pub gl_render_ms: Stat,
+    pub frame_ms: Stat,
+    /// Device bytes beyond the shared buffers, per vertex: the smoothing chain's and the
+    /// stages'.
     pub device_bytes_per_vertex: f64,
 }
 
@@ -56,8 +80,60 @@ pub fn specs(kernels: &[PathBuf], params: &[String]) -> anyhow::Result<Vec<UserK
         .collect())
 }
 
-/// Runs the phase: `args.warmup` untimed frames, then `args.frames` timed ones.
+/// What one phase measured, per timed frame.
+#[derive(Default)]
+struct Samples {
+    laplacian: Vec<f64>,
+    normals: Vec<f64>,
+    kernels: Vec<f64>,
+    checks: Vec<f64>,
+    gl: Vec<f64>,
+    wall: Vec<f64>,
+    entries: Vec<String>,
+    backend: String,
+    bytes_per_vertex: f64,
+}
+
+/// Runs the phases: kernels alone, then after Taubin (`args.iterations_per_frame`, the
+/// same weights) on one chain; each `args.warmup` untimed frames, then `args.frames` timed.
 pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> {
+    let alone = phase(args, mesh, None)?;
+    let smoothing = SmoothingSettings {
+        params: SmoothingParams {
+            method: Method::DEFAULT,
+            weights: args.weights,
+            ..Default::default()
+        },
+        iterations_per_frame: args.iterations_per_frame,
+        enabled: true,
+    };
+    let after = phase(args, mesh, Some(smoothing))?;
+    Ok(UserFrameRecord {
+        kernels: args.kernel.clone(),
+        entries: alone.entries.clone(),
+        backend: alone.backend.clone(),
+        kernels_ms: Stat::of(&alone.kernels),
+        checks_ms: Stat::of(&alone.checks),
+        gl_render_ms: Stat::of(&alone.gl),
+        frame_ms: Stat::of(&alone.wall),
+        device_bytes_per_vertex: alone.bytes_per_vertex,
+        with_smoothing: Some(SmoothedUserFrame {
+            laplacian_ms: Stat::of(&after.laplacian),
+            normals_ms: Stat::of(&after.normals),
+            kernels_ms: Stat::of(&after.kernels),
+            checks_ms: Stat::of(&after.checks),
+            gl_render_ms: Stat::of(&after.gl),
+            frame_ms: Stat::of(&after.wall),
+            device_bytes_per_vertex: after.bytes_per_vertex,
+        }),
+    })
+}
+
+fn phase(
+    args: &FrameOptions,
+    mesh: &Mesh,
+    smoothing: Option<SmoothingSettings>,
+) -> anyhow::Result<Samples> {
     let request = ComputeRequest {
         specs: specs(&args.kernel, &args.kernel_params)?,
         ..Default::default()
@@ -66,12 +142,17 @@ pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> 
     let gl = ctx.gl();
     let pass = PbrPass::new(gl)?;
     let mut gpu = GpuMesh::upload(gl, mesh).map_err(anyhow::Error::msg)?;
-    let mut c = UserCompute::new(&ctx, &mut gpu, &request, args.interop, args.device)?;
+    let mut c = match smoothing {
+        Some(s) => {
+            UserCompute::with_smoothing(&ctx, &mut gpu, &request, s, args.interop, args.device)?
+        }
+        None => UserCompute::new(&ctx, &mut gpu, &request, args.interop, args.device)?,
+    };
     let mut scene = scene_with(gl, Rc::new(gpu))?;
     let fb = offscreen(gl, args)?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
-    let (mut kernels, mut checks, mut gl_ms, mut wall) = (vec![], vec![], vec![], vec![]);
+    let mut s = Samples::default();
     for f in 0..args.warmup + args.frames {
         let t0 = Instant::now();
         let r = c.step(gl, Clock::fixed(f as u32))?.clone();
@@ -86,27 +167,27 @@ pub fn run(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<UserFrameRecord> 
         // SAFETY: a plain GL call on the current context.
         unsafe { gl.finish() };
         if f >= args.warmup {
-            wall.push(t0.elapsed().as_secs_f64() * 1e3);
-            gl_ms.push(timer.ms(gl));
-            kernels.push(r.kernels_total_ms());
-            checks.push(r.support_ms);
+            s.wall.push(t0.elapsed().as_secs_f64() * 1e3);
+            s.gl.push(timer.ms(gl));
+            s.kernels.push(r.kernels_total_ms());
+            s.laplacian.push(r.laplacian_ms);
+            s.normals.push(r.normals_ms);
+            // Alone, as before: the checks with any normals pass a kernel asked for; after
+            // Taubin the normals are a row of their own.
+            s.checks.push(match smoothing {
+                Some(_) => r.support_ms - r.normals_ms,
+                None => r.support_ms,
+            });
         }
     }
-    let record = UserFrameRecord {
-        kernels: args.kernel.clone(),
-        entries: c.stages().entries(),
-        backend: c.backend().to_string(),
-        kernels_ms: Stat::of(&kernels),
-        checks_ms: Stat::of(&checks),
-        gl_render_ms: Stat::of(&gl_ms),
-        frame_ms: Stat::of(&wall),
-        device_bytes_per_vertex: c.stages().device_bytes() as f64
-            / mesh.positions.len().max(1) as f64,
-    };
+    s.entries = c.stages().entries();
+    s.backend = c.backend().to_string();
+    s.bytes_per_vertex = (c.stages().device_bytes() + c.chain().device_bytes()) as f64
+        / mesh.positions.len().max(1) as f64;
     timer.destroy(gl);
     fb.destroy(gl);
     c.destroy(gl);
     scene.destroy(gl);
     pass.destroy(gl);
-    Ok(record)
+    Ok(s)
 }
