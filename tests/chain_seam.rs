@@ -46,7 +46,9 @@ fn an_external_kernel_runs_on_the_chains_state_and_is_profiled_by_name() {
         let p =
             program::build_text(c.cl(), &text, &program::build_options(Precision::F32)).unwrap();
         let k = program::kernel(&p, "scale2").unwrap();
-        let (cur, other) = c.positions_buffers();
+        let (cur, other) = c
+            .positions_buffers()
+            .expect("a smoothing chain has its pong");
         ocl::core::set_kernel_arg(&k, 0, ocl::core::ArgVal::mem(cur)).unwrap();
         ocl::core::set_kernel_arg(&k, 1, ocl::core::ArgVal::mem(other)).unwrap();
         ocl::core::set_kernel_arg(

@@ -50,7 +50,7 @@ enum Host {
     /// The kernels alone: their own backend and a client chain (no smoothing buffers).
     Kernels {
         interop: Box<dyn Interop>,
-        chain: Chain,
+        chain: Box<Chain>,
     },
     /// Smoothing first: the MeshSmoothing's backend and chain.
     Smoothing(Box<MeshSmoothing>),
@@ -168,7 +168,13 @@ impl UserCompute {
                         position_of: &gpu_mesh.position_of,
                     },
                 )?;
-                (Host::Kernels { interop, chain }, refused)
+                (
+                    Host::Kernels {
+                        interop,
+                        chain: Box::new(chain),
+                    },
+                    refused,
+                )
             }
         };
         let mesh = StageMesh {
