@@ -338,6 +338,33 @@ fn pbrcl(args: &[&str]) -> (bool, String) {
     )
 }
 
+/// `out` against tests/golden/NAME.png (`PBRCL_UPDATE_GOLDEN=1` writes it).
+fn golden(name: &str, out: &std::path::Path) {
+    let actual = image::open(out).unwrap().to_rgba8();
+    let path = common::golden::golden_dir().join(format!("{name}.png"));
+    if std::env::var_os("PBRCL_UPDATE_GOLDEN").is_some() {
+        actual.save(&path).unwrap();
+        return;
+    }
+    let want = image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (PBRCL_UPDATE_GOLDEN=1 creates it)", path.display()))
+        .to_rgba8();
+    let (fraction, worst, diff) = common::golden::compare(&actual, &want);
+    println!(
+        "{name}: {:.3} % within tolerance, worst {worst}/255",
+        fraction * 100.0
+    );
+    if fraction < common::golden::MIN_FRACTION {
+        diff.save(out_dir().join(format!("{name}.diff.png")))
+            .unwrap();
+        panic!(
+            "{name}: {:.3} % of pixels within tolerance; see {}",
+            fraction * 100.0,
+            out.display()
+        );
+    }
+}
+
 #[test]
 fn render_smooths_and_runs_the_kernels_on_one_chain() {
     let out = out_dir().join("both.png");
@@ -351,12 +378,14 @@ fn render_smooths_and_runs_the_kernels_on_one_chain() {
         "kernels/examples/mean_curvature.cl",
         "--param",
         "cotangent=0",
+        "--field-range",
+        "0,0.1",
         "--device",
         "pocl",
         "--width",
-        "320",
+        "480",
         "--height",
-        "180",
+        "270",
         "-o",
         &out_s,
     ]);
@@ -368,7 +397,8 @@ fn render_smooths_and_runs_the_kernels_on_one_chain() {
     assert!(text.contains("kernels mean_curvature on"), "{text}");
     assert!(text.contains(": 6 frames, median kernels"), "{text}");
     assert!(!text.contains("not supported"), "{text}");
-    assert!(image::open(&out).is_ok());
+    // The curvature of the smoothed bunny in viridis, with its legend.
+    golden("user_smoothed_curvature", &out);
 }
 
 #[test]
