@@ -384,6 +384,29 @@ def heat(delta):
     return np.stack([np.clip(3 * m, 0, 1), np.clip(3 * m - 1, 0, 1), np.clip(3 * m - 2, 0, 1)], axis=-1)
 
 
+def cache_key(d, args):
+    """The cache key of a Cycles render: everything Cycles' image depends on (the derived scene,
+    the size, samples, --direct-only and the source of build_cycles), hashed."""
+    import hashlib
+    import inspect
+
+    inputs = {
+        "scene": {k: v for k, v in d.items() if k != "settings"} | {
+            "settings": {k: v for k, v in d.get("settings", {}).items() if k in CYCLES_SETTINGS}},
+        "size": [args.width, args.height],
+        "samples": args.samples,
+        "direct_only": args.direct_only,
+        "build_cycles": inspect.getsource(build_cycles),
+    }
+    digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+    stem = os.path.splitext(os.path.basename(args.scene))[0] + ("_direct" if args.direct_only else "")
+    return f"{stem}_{args.width}x{args.height}_{args.samples}spp_{digest}", inputs
+
+
+# [settings] keys Cycles sees (the rest shape only our render, e.g. the shading-model options).
+CYCLES_SETTINGS = ("exposure", "background", "ambient_sky", "ambient_ground")
+
+
 # ---------------------------------------------------------------------------------------------
 
 
@@ -402,6 +425,11 @@ def main():
     ap.add_argument("--pbrcl", default=os.path.join(ROOT, "target/release/pbrcl"))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs/img"))
     ap.add_argument("--work", default="/tmp/pbrcl_cycles")
+    ap.add_argument("--cache", default=os.path.join(ROOT, "tools/cycles/cache"),
+                    help="Cycles EXRs by scene, size, samples and setup (git-ignored)")
+    ap.add_argument("--cached-only", action="store_true", help="fail instead of rendering Cycles")
+    ap.add_argument("--ours", action="append", default=[], metavar="KEY=VALUE",
+                    help="a [settings] key for our render only (TOML value), e.g. energy_compensation=true")
     args = ap.parse_args(argv)
     if not os.path.isfile(args.scene):
         fail(f"{args.scene}: no such scene file")
@@ -416,37 +444,59 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     d = derived_scene(scene, os.path.dirname(os.path.abspath(args.scene)), args)
     exposure = d.get("settings", {}).get("exposure", 1.0)
+    ours_settings = {}
+    for kv in args.ours:
+        k, sep, v = kv.partition("=")
+        try:
+            if not sep or k in CYCLES_SETTINGS:
+                raise ValueError("not KEY=VALUE of a setting Cycles does not see")
+            ours_settings[k] = tomllib.loads(f"v = {v}")["v"]
+        except (ValueError, tomllib.TOMLDecodeError) as e:
+            fail(f"--ours {kv}: {e}\n  fix: give a [settings] key and a TOML value, e.g. --ours energy_compensation=true")
 
-    # Cycles
+    # Cycles, once per (scene as Cycles sees it, size, samples, GI, this script's Cycles setup):
+    # the three EXRs are cached under --cache, so our side can be iterated on in seconds.
     build_cycles(d, args, args.work)
-    exr = os.path.join(args.work, f"{args.name}_cycles.exr")
-    bpy.context.scene.render.filepath = exr
-    t0 = time.time()
-    bpy.ops.render.render(write_still=True)
-    cycles_s = time.time() - t0
-    cycles_lin = load_pixels(exr)[..., :3]
+    key, key_inputs = cache_key(d, args)
+    cached = {k: os.path.join(args.cache, f"{key}_{k}.exr") for k in ("seed1", "seed2", "coverage")}
+    meta_path = os.path.join(args.cache, f"{key}.json")
+    if all(os.path.isfile(p) for p in [meta_path, *cached.values()]):
+        with open(meta_path) as f:
+            cycles_s = json.load(f)["cycles_seconds"]
+        print(f"compare.py: Cycles from the cache ({os.path.relpath(meta_path, ROOT)})")
+    elif args.cached_only:
+        fail(f"{args.name}: no cached Cycles render {os.path.relpath(meta_path, ROOT)}\n"
+             f"  fix: run without --cached-only to render it (minutes)")
+    else:
+        os.makedirs(args.cache, exist_ok=True)
+        sc = bpy.context.scene
+        sc.render.filepath = cached["seed1"]
+        t0 = time.time()
+        bpy.ops.render.render(write_still=True)
+        cycles_s = round(time.time() - t0, 1)
+        # Cycles' own noise at this sample count: a second render with another seed.
+        sc.cycles.seed = 2
+        sc.render.filepath = cached["seed2"]
+        bpy.ops.render.render(write_still=True)
+        # Coverage: the same scene with a transparent film at a few samples; the metric
+        # "objects" takes the pixels fully covered by geometry (background and silhouettes out).
+        sc.render.film_transparent = True
+        sc.cycles.samples = 16
+        sc.render.filepath = cached["coverage"]
+        bpy.ops.render.render(write_still=True)
+        with open(meta_path, "w") as f:
+            json.dump({"cycles_seconds": cycles_s, "key_inputs": key_inputs}, f, indent=1)
+    cycles_lin = load_pixels(cached["seed1"])[..., :3]
     cycles_disp = display(cycles_lin, exposure)
-    # Cycles' own noise at this sample count: a second render with another seed.
-    sc = bpy.context.scene
-    sc.cycles.seed = 2
-    exr2 = os.path.join(args.work, f"{args.name}_cycles_seed2.exr")
-    sc.render.filepath = exr2
-    bpy.ops.render.render(write_still=True)
-    cycles_disp2 = display(load_pixels(exr2)[..., :3], exposure)
-    # Coverage: the same scene with a transparent film at a few samples; the metric "objects"
-    # takes the pixels fully covered by geometry (background and silhouettes out).
-    sc.render.film_transparent = True
-    sc.cycles.samples = 16
-    cov = os.path.join(args.work, f"{args.name}_coverage.exr")
-    sc.render.filepath = cov
-    bpy.ops.render.render(write_still=True)
-    mask = load_pixels(cov)[..., 3] > 0.999
+    cycles_disp2 = display(load_pixels(cached["seed2"])[..., :3], exposure)
+    mask = load_pixels(cached["coverage"])[..., 3] > 0.999
     noise = np.abs(cycles_disp2 - cycles_disp)
 
     comps = [False, True] if args.compensation == "both" else [args.compensation == "on"]
     results = []
     for comp in comps:
         dd = json.loads(json.dumps(d))
+        dd.setdefault("settings", {}).update(ours_settings)
         suffix = ""
         if "environment" in dd:
             dd["environment"]["energy_compensation"] = comp
@@ -465,7 +515,7 @@ def main():
         res = {
             "name": args.name + suffix,
             "scene": os.path.relpath(os.path.abspath(args.scene), ROOT),
-            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None},
+            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None, "ours_settings": ours_settings},
             "size": [args.width, args.height],
             "cycles_samples": args.samples,
             "cycles_seconds": round(cycles_s, 1),

@@ -8,6 +8,8 @@
 #
 #   tools/cycles/compare.sh            # or: make cycles
 #   SAMPLES=64 SIZE=128 tools/cycles/compare.sh   (defaults: 256 samples, 512 × 512)
+# Cycles renders are cached in tools/cycles/cache (git-ignored), keyed by scene, size, samples
+# and compare.py's Cycles setup: a rerun after a change on our side takes seconds.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 command -v blender >/dev/null || { echo "compare.sh: needs Blender (apt-get install blender blender-data python3-numpy)" >&2; exit 2; }
