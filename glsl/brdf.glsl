@@ -89,6 +89,25 @@ vec3 brdf_cos(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float met
     return f * NoL;
 }
 
+// brdf_cos with the two non-default options of [settings] (glsl/pbr.frag):
+// - gltf_blend: the metallic workflow as the glTF 2.0 specification defines it (Appendix B,
+//   "mix(dielectric_brdf, metal_brdf, metallic)"): the diffuse belongs to the dielectric lobe,
+//   so it is weighted by that lobe's own Fresnel, k_d = (1 − F(0.04))(1 − metallic), where the
+//   thesis weights it by the blended F(mix(0.04, albedo, metallic)) and so tints a half-metal's
+//   diffuse with 1 − albedo. The specular term is the same in both (Schlick is linear in F0).
+// - spec_scale: Filament's multiple-scattering energy compensation, 1 + F0 (1/dfg.y − 1)
+//   ("Fr *= pixel.energyCompensation"), or 1.
+vec3 brdf_cos_options(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float metallic, float perceptual_roughness, bool gltf_blend, vec3 spec_scale) {
+    if (NoL <= 0.0) {
+        return vec3(0.0);
+    }
+    vec3 F0 = F0_from(albedo, metallic);
+    vec3 F = F_Schlick(VoH, gltf_blend ? vec3(0.04) : F0);
+    vec3 k_d = (1.0 - F) * (1.0 - metallic);
+    vec3 f = k_d * diffuse_Lambert(albedo) + spec_scale * specular_CookTorrance(NoV, NoL, NoH, VoH, perceptual_roughness, F0);
+    return f * NoL;
+}
+
 // Ambient specular without an environment map: Karis' analytic fit of the split-sum DFG term
 // ("Physically Based Shading on Mobile", 2014), so rough metals lose ambient energy as the
 // integral says.

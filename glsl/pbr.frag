@@ -69,6 +69,9 @@ struct Frame {
     float exposure;
     bool orthographic;   // parallel view rays: v is +z everywhere
     bool output_linear;  // write radiance × exposure (post pass, float readback tests)
+    // [settings] options, both off by default (the thesis' model):
+    bool energy_compensation;  // Filament's 1 + F0 (1/dfg.y − 1) on the direct lights' specular too
+    bool gltf_blend;           // glTF's metal/dielectric mix: diffuse weighted by F(0.04)
 };
 uniform Frame u_frame;
 
@@ -84,7 +87,8 @@ struct Environment {
 };
 uniform Environment u_env;
 layout(binding = UNIT_PREFILTERED) uniform samplerCube u_env_prefiltered;  // GGX-prefiltered, roughness by level
-layout(binding = UNIT_DFG) uniform sampler2D u_env_dfg;                    // RG16F split-sum table (n·v, roughness)
+layout(binding = UNIT_DFG) uniform sampler2D u_env_dfg;                    // RG16F split-sum table (n·v, roughness);
+                                                                           // bound with an environment or energy compensation
 
 layout(location = 0) out vec4 o_color;
 
@@ -134,6 +138,16 @@ void main() {
     vec3 n = shading_normal(v);
     float NoV = max(dot(n, v), MIN_NOV);
 
+    // Energy compensation of the direct lights' specular lobe (Filament, "Fr *=
+    // pixel.energyCompensation"): dfg.y is the lobe's single-scatter albedo at F0 = 1, from the
+    // same DFG table as the IBL (src/render/pbr.rs binds it when the option is on).
+    bool options = u_frame.energy_compensation || u_frame.gltf_blend;
+    vec3 spec_scale = vec3(1.0);
+    if (u_frame.energy_compensation) {
+        float e1 = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g;
+        spec_scale = 1.0 + F0_from(albedo, metallic) * (1.0 / max(e1, 1e-4) - 1.0);
+    }
+
     vec3 radiance = vec3(0.0);
     for (int i = 0; i < u_light_count && i < MAX_LIGHTS; ++i) {
         vec3 l;
@@ -151,7 +165,11 @@ void main() {
         float NoL = dot(n, l);
         float NoH = clamp(dot(n, h), 0.0, 1.0);
         float VoH = clamp(dot(v, h), 0.0, 1.0);
-        radiance += brdf_cos(NoV, NoL, NoH, VoH, albedo, metallic, roughness) * li;
+        if (options) {
+            radiance += brdf_cos_options(NoV, NoL, NoH, VoH, albedo, metallic, roughness, u_frame.gltf_blend, spec_scale) * li;
+        } else {
+            radiance += brdf_cos(NoV, NoL, NoH, VoH, albedo, metallic, roughness) * li;
+        }
     }
 
     // Ambient: AO darkens this term only (§4.6), never the direct light.
@@ -168,6 +186,14 @@ void main() {
             E *= 1.0 + F0 * (1.0 / max(dfg.y, 1e-4) - 1.0);
         }
         vec3 k_d = (1.0 - E) * (1.0 - metallic);
+        if (u_frame.gltf_blend) {
+            // The dielectric lobe's own split-sum albedo (compensated alike) weights the diffuse.
+            float E_d = mix(dfg.x, dfg.y, 0.04);
+            if (u_env.energy_compensation) {
+                E_d *= 1.0 + 0.04 * (1.0 / max(dfg.y, 1e-4) - 1.0);
+            }
+            k_d = vec3((1.0 - E_d) * (1.0 - metallic));
+        }
         vec3 rw = u_env.world_from_view * r;
         vec3 nw = u_env.world_from_view * n;
         vec3 prefiltered = textureLod(u_env_prefiltered, rw, roughness * u_env.max_lod).rgb;
@@ -175,7 +201,17 @@ void main() {
         radiance += (k_d * albedo * max(irradiance, 0.0) + E * prefiltered) * (u_env.intensity * ao);
     } else {
         vec3 spec_a = env_brdf_approx(F0, roughness, NoV);
+        if (u_frame.energy_compensation) {
+            spec_a *= spec_scale;
+        }
         vec3 k_d = (1.0 - spec_a) * (1.0 - metallic);
+        if (u_frame.gltf_blend) {
+            vec3 spec_d = env_brdf_approx(vec3(0.04), roughness, NoV);
+            if (u_frame.energy_compensation) {
+                spec_d *= 1.0 + 0.04 * (1.0 / max(textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g, 1e-4) - 1.0);
+            }
+            k_d = (1.0 - spec_d) * (1.0 - metallic);
+        }
         radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
     }
 

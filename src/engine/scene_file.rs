@@ -5,12 +5,14 @@
 //! [settings]                  # all optional
 //! exposure = 1.0
 //! background = [0.18, 0.19, 0.21]
+//! energy_compensation = false # Filament's multiple-scattering term on every specular lobe
+//! metallic_blend = "thesis"   # or "gltf": the diffuse weighted by F(0.04), not F(F0)
 //!
 //! [environment]              # optional: image-based lighting from an equirectangular HDR
 //! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere
 //! intensity = 1.0
 //! skybox = true               # draw the map as the background
-//! energy_compensation = false # Filament's multiple-scattering term on the IBL specular
+//! energy_compensation = false # the same as [settings] energy_compensation (give it once)
 //!
 //! [post]                      # optional, all off by default
 //! bloom = false
@@ -64,8 +66,8 @@ use crate::mesh::{generate, Mesh};
 use crate::params::num;
 use crate::render::material::{MaterialConstants, MaterialMaps};
 use crate::render::{
-    Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material, PostSettings, Projection,
-    RenderSettings,
+    Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material, MetallicBlend,
+    PostSettings, Projection, RenderSettings,
 };
 
 /// The default scene, embedded so `pbrcl render` needs no files.
@@ -111,6 +113,8 @@ pub struct SettingsDef {
     pub background: Option<[f32; 3]>,
     pub ambient_sky: Option<[f32; 3]>,
     pub ambient_ground: Option<[f32; 3]>,
+    pub energy_compensation: Option<bool>,
+    pub metallic_blend: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -461,6 +465,29 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
         ambient_sky: radiance("ambient_sky", s.ambient_sky, d.ambient_sky)?,
         ambient_ground: radiance("ambient_ground", s.ambient_ground, d.ambient_ground)?,
         up: d.up,
+        energy_compensation: match (
+            s.energy_compensation,
+            def.environment.as_ref().and_then(|e| e.energy_compensation),
+        ) {
+            (Some(a), Some(b)) if a != b => bail!(
+                "[settings] energy_compensation = {a} and [environment] energy_compensation = {b} disagree\n  fix: give it once, in [settings] (it applies to the direct lights and the environment alike)"
+            ),
+            (a, b) => a.or(b).unwrap_or(d.energy_compensation),
+        },
+        metallic_blend: match s.metallic_blend.as_deref() {
+            None => d.metallic_blend,
+            Some("thesis") => MetallicBlend::Thesis,
+            Some("gltf") => MetallicBlend::Gltf,
+            Some(v) => {
+                return Err(bad(
+                    "[settings]",
+                    "metallic_blend",
+                    &format!("{v:?}"),
+                    "\"thesis\" or \"gltf\"",
+                    "use metallic_blend = \"thesis\" (the default) or \"gltf\"",
+                ))
+            }
+        },
     };
     let environment = match &def.environment {
         None => None,
@@ -480,7 +507,7 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
             Some(EnvironmentSettings {
                 intensity,
                 skybox: e.skybox.unwrap_or(d.skybox),
-                energy_compensation: e.energy_compensation.unwrap_or(d.energy_compensation),
+                energy_compensation: settings.energy_compensation,
             })
         }
     };

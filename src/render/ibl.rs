@@ -51,6 +51,45 @@ fn create_texture(gl: &glow::Context) -> Result<glow::Texture, RenderError> {
     unsafe { gl.create_texture().map_err(RenderError::Gl) }
 }
 
+/// Fills `tex` (fresh, of this context) with the DFG `table` as RG16F, linear, clamped.
+///
+/// # Safety
+/// `tex` must be a texture of the current context with no storage yet.
+unsafe fn upload_dfg(gl: &glow::Context, tex: glow::Texture, table: &[[f32; 2]]) {
+    let flat: Vec<f32> = table.iter().flat_map(|p| [p[0], p[1]]).collect();
+    gl.bind_texture(glow::TEXTURE_2D, Some(tex));
+    gl.tex_storage_2d(
+        glow::TEXTURE_2D,
+        1,
+        glow::RG16F,
+        DFG_SIZE as i32,
+        DFG_SIZE as i32,
+    );
+    gl.tex_sub_image_2d(
+        glow::TEXTURE_2D,
+        0,
+        0,
+        0,
+        DFG_SIZE as i32,
+        DFG_SIZE as i32,
+        glow::RG,
+        glow::FLOAT,
+        glow::PixelUnpackData::Slice(Some(f32_bytes(&flat))),
+    );
+    set_linear_clamp(gl, glow::TEXTURE_2D, false);
+    gl.bind_texture(glow::TEXTURE_2D, None);
+}
+
+/// The DFG table alone, for energy compensation of direct lights in a scene without an
+/// environment (src/render/pbr.rs). Counted by [`textures_created`].
+pub fn dfg_texture(gl: &glow::Context) -> Result<glow::Texture, RenderError> {
+    let table = preserving_framebuffer(gl, || dfg_table(gl))?;
+    let tex = create_texture(gl)?;
+    // SAFETY: a texture just created on the current context.
+    unsafe { upload_dfg(gl, tex, table) };
+    Ok(tex)
+}
+
 /// How a scene uses its environment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvironmentSettings {
@@ -427,28 +466,7 @@ impl Environment {
                 gl.tex_parameter_i32(glow::TEXTURE_2D, glow::TEXTURE_WRAP_S, glow::REPEAT as i32);
 
                 // DFG table, from the process cache.
-                let flat: Vec<f32> = table.iter().flat_map(|p| [p[0], p[1]]).collect();
-                gl.bind_texture(glow::TEXTURE_2D, Some(dfg));
-                gl.tex_storage_2d(
-                    glow::TEXTURE_2D,
-                    1,
-                    glow::RG16F,
-                    DFG_SIZE as i32,
-                    DFG_SIZE as i32,
-                );
-                gl.tex_sub_image_2d(
-                    glow::TEXTURE_2D,
-                    0,
-                    0,
-                    0,
-                    DFG_SIZE as i32,
-                    DFG_SIZE as i32,
-                    glow::RG,
-                    glow::FLOAT,
-                    glow::PixelUnpackData::Slice(Some(f32_bytes(&flat))),
-                );
-                set_linear_clamp(gl, glow::TEXTURE_2D, false);
-                gl.bind_texture(glow::TEXTURE_2D, None);
+                upload_dfg(gl, dfg, table);
 
                 // Prefiltered cube, one pass per face and level.
                 gl.bind_texture(glow::TEXTURE_CUBE_MAP, Some(prefiltered));

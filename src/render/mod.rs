@@ -34,6 +34,7 @@ pub use material::Material;
 pub use pbr::{
     DrawItem, FrameLights, FrameOptions, LightKind, PbrPass, PointOfView, RenderSettings,
 };
+pub use pbr::MetallicBlend;
 pub use post::PostSettings;
 pub use shader::{Shader, ShaderError};
 pub use target::{ColorFormat, Framebuffer, RenderTarget};

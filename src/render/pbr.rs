@@ -73,6 +73,27 @@ pub struct RenderSettings {
     pub ambient_ground: Vec3,
     /// World up, for the ambient hemisphere.
     pub up: DVec3,
+    /// Filament's multiple-scattering compensation, `1 + F0 (1/dfg.y − 1)`, on every specular
+    /// lobe: the direct lights' and the ambient's (an environment's IBL gets it from
+    /// [`super::ibl::EnvironmentSettings::energy_compensation`], which the scene file sets to
+    /// the same value). Off by default: the thesis' single-scatter GGX.
+    pub energy_compensation: bool,
+    /// How metallic blends the dielectric and metal lobes (the diffuse weight).
+    pub metallic_blend: MetallicBlend,
+}
+
+/// The diffuse weight of a partly metallic surface. The specular term is the same in both:
+/// F(mix(0.04, albedo, metallic)), Schlick being linear in F0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MetallicBlend {
+    /// The thesis': k_d = (1 − F(F0))(1 − metallic) with the blended F0, which tints a
+    /// half-metal's diffuse by 1 − albedo.
+    #[default]
+    Thesis,
+    /// glTF 2.0 (Appendix B, `mix(dielectric_brdf, metal_brdf, metallic)`), as Blender's
+    /// Principled BSDF and Filament do: the diffuse belongs to the dielectric lobe, weighted by
+    /// its own Fresnel, k_d = (1 − F(0.04))(1 − metallic).
+    Gltf,
 }
 
 impl Default for RenderSettings {
@@ -83,6 +104,8 @@ impl Default for RenderSettings {
             ambient_sky: Vec3::new(0.30, 0.32, 0.36),
             ambient_ground: Vec3::new(0.08, 0.07, 0.06),
             up: DVec3::Y,
+            energy_compensation: false,
+            metallic_blend: MetallicBlend::Thesis,
         }
     }
 }
@@ -115,6 +138,8 @@ struct FrameUniforms {
     exposure: f32,
     orthographic: bool,
     output_linear: bool,
+    energy_compensation: bool,
+    gltf_blend: bool,
 }
 
 impl FrameUniforms {
@@ -125,6 +150,8 @@ impl FrameUniforms {
         s.set_f32(gl, "u_frame.exposure", self.exposure);
         s.set_bool(gl, "u_frame.orthographic", self.orthographic);
         s.set_bool(gl, "u_frame.output_linear", self.output_linear);
+        s.set_bool(gl, "u_frame.energy_compensation", self.energy_compensation);
+        s.set_bool(gl, "u_frame.gltf_blend", self.gltf_blend);
     }
 }
 
@@ -137,6 +164,9 @@ pub struct PbrPass {
     field_shader: std::cell::OnceCell<Shader>,
     /// Created the first time a frame needs post-processing.
     post: RefCell<Option<PostProcessor>>,
+    /// The DFG table for energy compensation without an environment (which brings its own),
+    /// uploaded the first time such a frame is drawn: other scenes allocate none.
+    dfg: std::cell::OnceCell<glow::Texture>,
 }
 
 impl PbrPass {
@@ -145,6 +175,7 @@ impl PbrPass {
             shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
             field_shader: std::cell::OnceCell::new(),
             post: RefCell::new(None),
+            dfg: std::cell::OnceCell::new(),
         })
     }
 
@@ -206,6 +237,11 @@ impl PbrPass {
         frame: &FrameOptions,
     ) -> Result<(), RenderError> {
         let (w, h) = target.size();
+        if settings.energy_compensation && frame.environment.is_none() && self.dfg.get().is_none()
+        {
+            // Before any target is bound: the table may be rendered on the GPU first.
+            let _ = self.dfg.set(super::ibl::dfg_texture(gl)?);
+        }
         if frame.post.active() {
             let samples = match target {
                 RenderTarget::Offscreen(f) => f.samples,
@@ -289,6 +325,14 @@ impl PbrPass {
             true => Some(self.field_shader(gl)?),
             false => None,
         };
+        if settings.energy_compensation && frame.environment.is_none() {
+            // SAFETY: a texture of this context, on the unit the PBR shader reads it from.
+            unsafe {
+                gl.active_texture(glow::TEXTURE0 + super::ibl::UNIT_DFG);
+                gl.bind_texture(glow::TEXTURE_2D, self.dfg.get().copied());
+                gl.active_texture(glow::TEXTURE0);
+            }
+        }
         if lights.len() > MAX_LIGHTS {
             log::warn!(
                 "{} lights; the shader takes the first {MAX_LIGHTS}",
@@ -311,6 +355,8 @@ impl PbrPass {
                 exposure: settings.exposure,
                 orthographic: matches!(pov.projection, Projection::Orthographic { .. }),
                 output_linear: linear,
+                energy_compensation: settings.energy_compensation,
+                gltf_blend: settings.metallic_blend == MetallicBlend::Gltf,
             }
             .set(gl, s);
             match frame.environment {
@@ -369,6 +415,10 @@ impl PbrPass {
         }
         if let Some(p) = self.post.borrow_mut().take() {
             p.destroy(gl);
+        }
+        if let Some(t) = self.dfg.get() {
+            // SAFETY: a texture this pass created on the current context.
+            unsafe { gl.delete_texture(*t) };
         }
     }
 }
