@@ -89,7 +89,20 @@ vec3 brdf_cos(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float met
     return f * NoL;
 }
 
-// brdf_cos with the two non-default options of [settings] (glsl/pbr.frag):
+// Burley's diffuse ("Physically-Based Shading at Disney", 2012, eq. for f_d), as Filament's
+// Fd_Burley and Blender's Principled BSDF use it: Lambert with a Fresnel-like factor for light
+// and view, FD90 = 0.5 + 2 r (l·h)², darker at grazing angles when smooth, brighter
+// (retro-reflection) when rough. Its own factors replace the (1 − F) weight.
+vec3 diffuse_Burley(vec3 albedo, float NoV, float NoL, float LoH, float perceptual_roughness) {
+    float fd90 = 0.5 + 2.0 * perceptual_roughness * LoH * LoH;
+    float xl = clamp(1.0 - NoL, 0.0, 1.0);
+    float xv = clamp(1.0 - NoV, 0.0, 1.0);
+    float fl = 1.0 + (fd90 - 1.0) * (xl * xl) * (xl * xl) * xl;
+    float fv = 1.0 + (fd90 - 1.0) * (xv * xv) * (xv * xv) * xv;
+    return albedo / PI * fl * fv;
+}
+
+// brdf_cos with the non-default options of [settings] (glsl/pbr.frag):
 // - gltf_blend: the metallic workflow as the glTF 2.0 specification defines it (Appendix B,
 //   "mix(dielectric_brdf, metal_brdf, metallic)"): the diffuse belongs to the dielectric lobe,
 //   so it is weighted by that lobe's own Fresnel, k_d = (1 − F(0.04))(1 − metallic), where the
@@ -97,14 +110,20 @@ vec3 brdf_cos(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float met
 //   diffuse with 1 − albedo. The specular term is the same in both (Schlick is linear in F0).
 // - spec_scale: Filament's multiple-scattering energy compensation, 1 + F0 (1/dfg.y − 1)
 //   ("Fr *= pixel.energyCompensation"), or 1.
-vec3 brdf_cos_options(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float metallic, float perceptual_roughness, bool gltf_blend, vec3 spec_scale) {
+// - burley: Burley's diffuse (below) weighted by 1 − metallic alone, as in Burley 2012.
+vec3 brdf_cos_options(float NoV, float NoL, float NoH, float VoH, vec3 albedo, float metallic, float perceptual_roughness, bool gltf_blend, bool burley, vec3 spec_scale) {
     if (NoL <= 0.0) {
         return vec3(0.0);
     }
     vec3 F0 = F0_from(albedo, metallic);
-    vec3 F = F_Schlick(VoH, gltf_blend ? vec3(0.04) : F0);
-    vec3 k_d = (1.0 - F) * (1.0 - metallic);
-    vec3 f = k_d * diffuse_Lambert(albedo) + spec_scale * specular_CookTorrance(NoV, NoL, NoH, VoH, perceptual_roughness, F0);
+    vec3 diffuse;
+    if (burley) {
+        diffuse = (1.0 - metallic) * diffuse_Burley(albedo, max(NoV, MIN_NOV), NoL, VoH, perceptual_roughness);
+    } else {
+        vec3 F = F_Schlick(VoH, gltf_blend ? vec3(0.04) : F0);
+        diffuse = (1.0 - F) * (1.0 - metallic) * diffuse_Lambert(albedo);
+    }
+    vec3 f = diffuse + spec_scale * specular_CookTorrance(NoV, NoL, NoH, VoH, perceptual_roughness, F0);
     return f * NoL;
 }
 

@@ -72,6 +72,7 @@ struct Frame {
     // [settings] options, both off by default (the thesis' model):
     bool energy_compensation;  // Filament's 1 + F0 (1/dfg.y − 1) on the direct lights' specular too
     bool gltf_blend;           // glTF's metal/dielectric mix: diffuse weighted by F(0.04)
+    bool burley_diffuse;       // Burley's diffuse for the direct lights (the ambient stays Lambert)
 };
 uniform Frame u_frame;
 
@@ -141,7 +142,7 @@ void main() {
     // Energy compensation of the direct lights' specular lobe (Filament, "Fr *=
     // pixel.energyCompensation"): dfg.y is the lobe's single-scatter albedo at F0 = 1, from the
     // same DFG table as the IBL (src/render/pbr.rs binds it when the option is on).
-    bool options = u_frame.energy_compensation || u_frame.gltf_blend;
+    bool options = u_frame.energy_compensation || u_frame.gltf_blend || u_frame.burley_diffuse;
     vec3 spec_scale = vec3(1.0);
     if (u_frame.energy_compensation) {
         float e1 = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g;
@@ -166,7 +167,7 @@ void main() {
         float NoH = clamp(dot(n, h), 0.0, 1.0);
         float VoH = clamp(dot(v, h), 0.0, 1.0);
         if (options) {
-            radiance += brdf_cos_options(NoV, NoL, NoH, VoH, albedo, metallic, roughness, u_frame.gltf_blend, spec_scale) * li;
+            radiance += brdf_cos_options(NoV, NoL, NoH, VoH, albedo, metallic, roughness, u_frame.gltf_blend, u_frame.burley_diffuse, spec_scale) * li;
         } else {
             radiance += brdf_cos(NoV, NoL, NoH, VoH, albedo, metallic, roughness) * li;
         }

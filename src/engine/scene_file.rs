@@ -7,6 +7,7 @@
 //! background = [0.18, 0.19, 0.21]
 //! energy_compensation = false # Filament's multiple-scattering term on every specular lobe
 //! metallic_blend = "thesis"   # or "gltf": the diffuse weighted by F(0.04), not F(F0)
+//! diffuse = "lambert"         # or "burley" (Disney 2012) for the direct lights
 //!
 //! [environment]              # optional: image-based lighting from an equirectangular HDR
 //! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere
@@ -66,8 +67,8 @@ use crate::mesh::{generate, Mesh};
 use crate::params::num;
 use crate::render::material::{MaterialConstants, MaterialMaps};
 use crate::render::{
-    Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material, MetallicBlend,
-    PostSettings, Projection, RenderSettings,
+    DiffuseModel, Environment, EnvironmentSettings, EquirectImage, GpuMesh, Material,
+    MetallicBlend, PostSettings, Projection, RenderSettings,
 };
 
 /// The default scene, embedded so `pbrcl render` needs no files.
@@ -115,6 +116,7 @@ pub struct SettingsDef {
     pub ambient_ground: Option<[f32; 3]>,
     pub energy_compensation: Option<bool>,
     pub metallic_blend: Option<String>,
+    pub diffuse: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -485,6 +487,20 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
                     &format!("{v:?}"),
                     "\"thesis\" or \"gltf\"",
                     "use metallic_blend = \"thesis\" (the default) or \"gltf\"",
+                ))
+            }
+        },
+        diffuse: match s.diffuse.as_deref() {
+            None => d.diffuse,
+            Some("lambert") => DiffuseModel::Lambert,
+            Some("burley") => DiffuseModel::Burley,
+            Some(v) => {
+                return Err(bad(
+                    "[settings]",
+                    "diffuse",
+                    &format!("{v:?}"),
+                    "\"lambert\" or \"burley\"",
+                    "use diffuse = \"lambert\" (the default) or \"burley\"",
                 ))
             }
         },

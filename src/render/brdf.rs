@@ -113,6 +113,47 @@ pub fn brdf_cos(
         * nol
 }
 
+/// Burley's diffuse (Disney 2012), one channel, as `diffuse_Burley` in glsl/brdf.glsl:
+/// albedo/π (1 + (FD90 − 1)(1 − n·l)⁵)(1 + (FD90 − 1)(1 − n·v)⁵), FD90 = 0.5 + 2 r (l·h)².
+pub fn diffuse_burley(albedo: f64, nov: f64, nol: f64, loh: f64, roughness: f64) -> f64 {
+    let fd90 = 0.5 + 2.0 * roughness * loh * loh;
+    let fl = 1.0 + (fd90 - 1.0) * (1.0 - nol).clamp(0.0, 1.0).powi(5);
+    let fv = 1.0 + (fd90 - 1.0) * (1.0 - nov).clamp(0.0, 1.0).powi(5);
+    albedo / std::f64::consts::PI * fl * fv
+}
+
+/// Filament's multiple-scattering compensation of the specular lobe, `1 + F0 (1/e1 − 1)`,
+/// where `e1` is the lobe's single-scatter albedo at F0 = 1 (the DFG table's y).
+pub fn energy_compensation(f0: f64, e1: f64) -> f64 {
+    1.0 + f0 * (1.0 / e1.max(1e-4) - 1.0)
+}
+
+/// `brdf_cos_options` of glsl/brdf.glsl, one channel: the BRDF times n·l with the
+/// `[settings]` options (glTF's metallic blend, Burley's diffuse, a specular scale).
+#[allow(clippy::too_many_arguments)]
+pub fn brdf_cos_options(
+    c: Cosines,
+    albedo: f64,
+    metallic: f64,
+    roughness: f64,
+    gltf_blend: bool,
+    burley: bool,
+    spec_scale: f64,
+) -> f64 {
+    if c.nol <= 0.0 {
+        return 0.0;
+    }
+    let f0 = f0_from(albedo, metallic);
+    let diffuse = if burley {
+        (1.0 - metallic) * diffuse_burley(albedo, c.nov.max(MIN_NOV), c.nol, c.voh, roughness)
+    } else {
+        let f = f_schlick(c.voh, if gltf_blend { 0.04 } else { f0 });
+        (1.0 - f) * (1.0 - metallic) * diffuse_lambert(albedo)
+    };
+    (diffuse + spec_scale * specular_cook_torrance(c.nov, c.nol, c.noh, c.voh, roughness, f0))
+        * c.nol
+}
+
 /// Karis' analytic DFG fit for ambient specular, one channel.
 pub fn env_brdf_approx(f0: f64, roughness: f64, nov: f64) -> f64 {
     let c0 = [-1.0, -0.0275, -0.572, 0.022];

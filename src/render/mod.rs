@@ -31,10 +31,10 @@ pub use camera::Projection;
 pub use gpu_mesh::{GpuMesh, VertexBuffers};
 pub use ibl::{Environment, EnvironmentSettings, EquirectImage};
 pub use material::Material;
+pub use pbr::{DiffuseModel, MetallicBlend};
 pub use pbr::{
     DrawItem, FrameLights, FrameOptions, LightKind, PbrPass, PointOfView, RenderSettings,
 };
-pub use pbr::MetallicBlend;
 pub use post::PostSettings;
 pub use shader::{Shader, ShaderError};
 pub use target::{ColorFormat, Framebuffer, RenderTarget};

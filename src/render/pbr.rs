@@ -80,6 +80,20 @@ pub struct RenderSettings {
     pub energy_compensation: bool,
     /// How metallic blends the dielectric and metal lobes (the diffuse weight).
     pub metallic_blend: MetallicBlend,
+    /// The direct lights' diffuse lobe; the ambient/IBL diffuse stays Lambertian.
+    pub diffuse: DiffuseModel,
+}
+
+/// The diffuse lobe under direct lights.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DiffuseModel {
+    /// The thesis' Lambert, albedo/π, weighted by k_d (see [`MetallicBlend`]).
+    #[default]
+    Lambert,
+    /// Burley's ("Physically-Based Shading at Disney", 2012), as Filament's `Fd_Burley` and
+    /// Blender's Principled BSDF: Fresnel-like factors for light and view with
+    /// FD90 = 0.5 + 2 r (l·h)², weighted by 1 − metallic alone.
+    Burley,
 }
 
 /// The diffuse weight of a partly metallic surface. The specular term is the same in both:
@@ -106,6 +120,7 @@ impl Default for RenderSettings {
             up: DVec3::Y,
             energy_compensation: false,
             metallic_blend: MetallicBlend::Thesis,
+            diffuse: DiffuseModel::Lambert,
         }
     }
 }
@@ -140,6 +155,7 @@ struct FrameUniforms {
     output_linear: bool,
     energy_compensation: bool,
     gltf_blend: bool,
+    burley_diffuse: bool,
 }
 
 impl FrameUniforms {
@@ -152,6 +168,7 @@ impl FrameUniforms {
         s.set_bool(gl, "u_frame.output_linear", self.output_linear);
         s.set_bool(gl, "u_frame.energy_compensation", self.energy_compensation);
         s.set_bool(gl, "u_frame.gltf_blend", self.gltf_blend);
+        s.set_bool(gl, "u_frame.burley_diffuse", self.burley_diffuse);
     }
 }
 
@@ -237,8 +254,7 @@ impl PbrPass {
         frame: &FrameOptions,
     ) -> Result<(), RenderError> {
         let (w, h) = target.size();
-        if settings.energy_compensation && frame.environment.is_none() && self.dfg.get().is_none()
-        {
+        if settings.energy_compensation && frame.environment.is_none() && self.dfg.get().is_none() {
             // Before any target is bound: the table may be rendered on the GPU first.
             let _ = self.dfg.set(super::ibl::dfg_texture(gl)?);
         }
@@ -357,6 +373,7 @@ impl PbrPass {
                 output_linear: linear,
                 energy_compensation: settings.energy_compensation,
                 gltf_blend: settings.metallic_blend == MetallicBlend::Gltf,
+                burley_diffuse: settings.diffuse == DiffuseModel::Burley,
             }
             .set(gl, s);
             match frame.environment {
