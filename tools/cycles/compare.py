@@ -396,10 +396,12 @@ def cache_key(d, args):
         "size": [args.width, args.height],
         "samples": args.samples,
         "direct_only": args.direct_only,
+        **({"distribution": args.cycles_distribution} if args.cycles_distribution != "MULTI_GGX" else {}),
         "build_cycles": inspect.getsource(build_cycles),
     }
     digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
     stem = os.path.splitext(os.path.basename(args.scene))[0] + ("_direct" if args.direct_only else "")
+    stem += "_ggx" if args.cycles_distribution == "GGX" else ""
     return f"{stem}_{args.width}x{args.height}_{args.samples}spp_{digest}", inputs
 
 
@@ -422,11 +424,14 @@ def main():
     ap.add_argument("--environment")
     ap.add_argument("--compensation", choices=["off", "on", "both"], default="off")
     ap.add_argument("--direct-only", action="store_true", help="Cycles with max_bounces = 0")
+    ap.add_argument("--cycles-distribution", choices=["MULTI_GGX", "GGX"], default="MULTI_GGX",
+                    help="Principled's lobe: Multiscatter GGX (default) or single-scatter GGX")
     ap.add_argument("--pbrcl", default=os.path.join(ROOT, "target/release/pbrcl"))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs/img"))
     ap.add_argument("--work", default="/tmp/pbrcl_cycles")
     ap.add_argument("--cache", default=os.path.join(ROOT, "tools/cycles/cache"),
                     help="Cycles EXRs by scene, size, samples and setup (git-ignored)")
+    ap.add_argument("--no-image", action="store_true", help="numbers only, no docs/img PNG")
     ap.add_argument("--cached-only", action="store_true", help="fail instead of rendering Cycles")
     ap.add_argument("--ours", action="append", default=[], metavar="KEY=VALUE",
                     help="a [settings] key for our render only (TOML value), e.g. energy_compensation=true")
@@ -457,6 +462,10 @@ def main():
     # Cycles, once per (scene as Cycles sees it, size, samples, GI, this script's Cycles setup):
     # the three EXRs are cached under --cache, so our side can be iterated on in seconds.
     build_cycles(d, args, args.work)
+    if args.cycles_distribution != "MULTI_GGX":
+        for m in bpy.data.materials:
+            if m.node_tree and "Principled BSDF" in m.node_tree.nodes:
+                m.node_tree.nodes["Principled BSDF"].distribution = args.cycles_distribution
     key, key_inputs = cache_key(d, args)
     cached = {k: os.path.join(args.cache, f"{key}_{k}.exr") for k in ("seed1", "seed2", "coverage")}
     meta_path = os.path.join(args.cache, f"{key}.json")
@@ -515,7 +524,7 @@ def main():
         res = {
             "name": args.name + suffix,
             "scene": os.path.relpath(os.path.abspath(args.scene), ROOT),
-            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None, "ours_settings": ours_settings},
+            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "cycles_distribution": args.cycles_distribution, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None, "ours_settings": ours_settings},
             "size": [args.width, args.height],
             "cycles_samples": args.samples,
             "cycles_seconds": round(cycles_s, 1),
@@ -527,7 +536,7 @@ def main():
             # |Δ| between two Cycles renders of different seeds: the noise floor of the numbers.
             "cycles_noise_mean_abs_delta": round(float(noise.mean()), 4),
             "cycles_noise_mean_abs_delta_objects": round(float(noise[mask].mean()), 4) if mask.any() else None,
-            "image": f"docs/img/cycles_{args.name}{suffix}.png",
+            "image": None if args.no_image else f"docs/img/cycles_{args.name}{suffix}.png",
         }
         results.append(res)
         # The display images (0–1, sRGB-encoded) and the coverage mask, for tools/cycles/flip.py
@@ -536,6 +545,9 @@ def main():
             os.path.join(args.work, f"{args.name}{suffix}_pair.npz"),
             ours=ours.astype(np.float32), cycles=cycles_disp.astype(np.float32),
             cycles_seed2=cycles_disp2.astype(np.float32), mask=mask)
+        if args.no_image:
+            print("RESULT " + json.dumps(res))
+            continue
         side = np.concatenate([ours, np.ones((args.height, 2, 3)), cycles_disp, np.ones((args.height, 2, 3)), heat(ad)], axis=1)
         save_png(side, os.path.join(args.out, f"cycles_{args.name}{suffix}.png"))
         print("RESULT " + json.dumps(res))

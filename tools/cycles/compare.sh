@@ -8,6 +8,8 @@
 #
 #   tools/cycles/compare.sh            # or: make cycles
 #   SAMPLES=64 SIZE=128 tools/cycles/compare.sh   (defaults: 256 samples, 512 × 512)
+#   SCENES=grid SAMPLES=128 tools/cycles/compare.sh   (the directional-light grid rows only,
+#       keeping the other rows of the JSON; PBRCL=target/debug/pbrcl skips the release build)
 # Cycles renders are cached in tools/cycles/cache (git-ignored), keyed by scene, size, samples
 # and compare.py's Cycles setup: a rerun after a change on our side takes seconds.
 set -euo pipefail
@@ -18,18 +20,40 @@ blender -b --factory-startup --python-expr "import numpy" >/dev/null 2>&1 \
 PYTHON=${PYTHON:-python3}
 "$PYTHON" -c "import flip_evaluator, numpy" 2>/dev/null \
   || { echo "compare.sh: $PYTHON lacks FLIP (pip install flip-evaluator numpy, or set PYTHON=)" >&2; exit 2; }
-cargo build --release --quiet
+if [ -z "${PBRCL:-}" ]; then cargo build --release --quiet; fi
+PBRCL=${PBRCL:-target/release/pbrcl}
 SAMPLES=${SAMPLES:-256}
 SIZE=${SIZE:-512}
-rm -f docs/img/cycles_results.json
-run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" 2>&1 | grep -E "^RESULT|error" || true; }
-run assets/scenes/material_grid.toml --name grid_sun --single-light --width "$SIZE" --height "$SIZE"
+SCENES=${SCENES:-all}
+case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid) ;; *) echo "compare.sh: SCENES=$SCENES: use all or grid" >&2; exit 2 ;; esac
+run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" --pbrcl "$PBRCL" 2>&1 | grep -E "^RESULT|error|fix" || true; }
+grid() { run assets/scenes/material_grid.toml --single-light --width "$SIZE" --height "$SIZE" "$@"; }
+# The material grid under one directional light: the thesis' model, then the [settings] options
+# that close the gap to Principled BSDF one at a time (docs/IBL.md, "FLIP against the goal"),
+# against Cycles with GI, without, and without GI with single-scatter GGX. Cycles renders each
+# reference once (tools/cycles/cache); the variants cost seconds.
+BURLEY_COMP=(--ours 'diffuse="burley"' --ours energy_compensation=true)
+grid --name grid_sun
+grid --name grid_sun_burley_comp "${BURLEY_COMP[@]}"
+grid --name grid_sun_direct --direct-only
+grid --name grid_sun_direct_gltf --direct-only --no-image --ours 'metallic_blend="gltf"'
+grid --name grid_sun_direct_comp --direct-only --no-image --ours energy_compensation=true
+grid --name grid_sun_direct_gltf_comp --direct-only --no-image --ours 'metallic_blend="gltf"' --ours energy_compensation=true
+grid --name grid_sun_direct_burley --direct-only --no-image --ours 'diffuse="burley"'
+grid --name grid_sun_direct_burley_comp --direct-only "${BURLEY_COMP[@]}"
+grid --name grid_sun_direct_ggx --direct-only --no-image --cycles-distribution GGX
+grid --name grid_sun_direct_ggx_burley --direct-only --cycles-distribution GGX --ours 'diffuse="burley"'
+CELLS=grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
+if [ "$SCENES" = grid ]; then
+  "$PYTHON" tools/cycles/flip.py --cells "$CELLS"
+  echo "wrote the grid rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
+  exit 0
+fi
 run assets/scenes/material_grid.toml --name grid_furnace --environment builtin:uniform --compensation both --width "$SIZE" --height "$SIZE"
 run assets/env/dragon_env.toml --name dragon_env --compensation both --width "$SIZE" --height "$SIZE"
 # The same with Cycles' global illumination off (max bounces 0): what GI accounts for.
-run assets/scenes/material_grid.toml --name grid_sun_direct --single-light --direct-only --width "$SIZE" --height "$SIZE"
 run assets/scenes/material_grid.toml --name grid_furnace_direct --environment builtin:uniform --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 run assets/env/dragon_env.toml --name dragon_env_direct --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 test -s docs/img/cycles_results.json || { echo "compare.sh: no results written" >&2; exit 1; }
-"$PYTHON" tools/cycles/flip.py
+"$PYTHON" tools/cycles/flip.py --cells "$CELLS"
 echo "wrote docs/img/cycles_results.json, docs/img/cycles_*.png and the table in docs/IBL.md"

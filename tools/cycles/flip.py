@@ -14,9 +14,9 @@ in the JSON. It then rewrites the table between the `<!-- cycles-table -->` mark
 
 For the material grid (an orthographic camera looking down −z at spheres) it also measures each
 sphere: mean FLIP and the signed mean ours − Cycles per channel over the sphere's fully covered
-pixels (JSON key "cells"), writes the FLIP map (magma, docs/img/cycles_NAME_flip.png), and
-rewrites the per-sphere tables between the `<!-- cycles-cells -->` markers for every entry
-whose name starts with `grid_sun_direct`.
+pixels (JSON key "cells"); for the entries named by --cells it writes the FLIP map (magma,
+docs/img/cycles_NAME_flip.png) and the per-sphere tables between the `<!-- cycles-cells -->`
+markers of the doc.
 """
 import argparse
 import importlib.metadata
@@ -124,11 +124,22 @@ def label(r):
     scene = {"grid_sun": "material grid, one directional light",
              "grid_furnace": "material grid, white furnace",
              "dragon_env": "dragon, courtyard map"}
-    base = r["name"].replace("_direct", "").replace("_comp_on", "").replace("_comp_off", "")
+    base = next((k for k in scene if r["name"].startswith(k)), r["name"])
     text = scene.get(base, base)
     if o.get("energy_compensation") is not None:
         text += ", compensation **" + ("on" if o["energy_compensation"] else "off") + "**"
+    ours = o.get("ours_settings") or {}
+    if ours:
+        text += "; ours with " + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in ours.items())
     return f"{text} (`{r['name']}`)"
+
+
+def cycles_label(r):
+    o = r["options"]
+    text = "no GI" if o["cycles_direct_only"] else "full GI"
+    if o.get("cycles_distribution", "MULTI_GGX") == "GGX":
+        text += ", **single-scatter GGX**"
+    return f"{text}, {r['size'][0]}², {r['cycles_samples']} spp"
 
 
 def fmt(x, signed=False):
@@ -146,14 +157,16 @@ def table(results):
         rgb = ", ".join(fmt(x) for x in r["mean_abs_delta_rgb"])
         signed = ", ".join(fmt(x, True) for x in r["mean_delta_objects_rgb"] or [])
         rows.append(
-            f"| {label(r)} | {'no GI' if r['options']['cycles_direct_only'] else 'full GI'}, "
-            f"{r['size'][0]}², {r['cycles_samples']} spp "
+            f"| {label(r)} | {cycles_label(r)} "
             f"| **{fmt(r['flip_mean'])}** | {fmt(r['flip_mean_objects'])} | {fmt(r['flip_noise_mean_objects'])} "
             f"| {fmt(r['mean_abs_delta'])} ({rgb}) | {fmt(r['mean_abs_delta_objects'])} | {signed} "
             f"| {fmt(r['cycles_noise_mean_abs_delta_objects'])} |")
     rows.append("")
     rows.append("Written by `tools/cycles/flip.py` after `tools/cycles/compare.sh` (record: "
-                "`docs/img/cycles_results.json`); — = not rendered in the run that computed FLIP.")
+                "`docs/img/cycles_results.json`); — = not rendered in the run that computed FLIP. "
+                "Cycles' Principled BSDF is Multiscatter GGX unless its column says single-scatter; "
+                "ours is the thesis' model (single-scatter GGX with Schlick-GGX G, Lambert, "
+                "k_d = (1 − F)(1 − metallic)) unless the scene column names `[settings]` options.")
     return "\n".join(rows)
 
 
@@ -162,7 +175,9 @@ def main():
     ap.add_argument("--work", default="/tmp/pbrcl_cycles")
     ap.add_argument("--results", default=os.path.join(ROOT, "docs/img/cycles_results.json"))
     ap.add_argument("--doc", default=os.path.join(ROOT, "docs/IBL.md"))
+    ap.add_argument("--cells", default="", help="comma-separated entries for FLIP maps and per-sphere tables")
     args = ap.parse_args()
+    args.cells = [c for c in args.cells.split(",") if c]
     with open(args.results) as f:
         results = json.load(f)
     for r in results:
@@ -183,8 +198,9 @@ def main():
         if cells:
             err, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR", applyMagma=False)
             r["cells"] = cell_stats(cells, err[..., 0], z["ours"], z["cycles"], mask)
-            magma, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR")
-            write_png(magma, os.path.join(os.path.dirname(args.results), f"cycles_{r['name']}_flip.png"))
+            if r["name"] in args.cells:
+                magma, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR")
+                write_png(magma, os.path.join(os.path.dirname(args.results), f"cycles_{r['name']}_flip.png"))
         r["flip"] = {"implementation": f"flip-evaluator {importlib.metadata.version('flip-evaluator')} (NVIDIA), LDR",
                      "ppd": 67.02, "reference": "Cycles"}
         print(f"{r['name']:<28} FLIP {r['flip_mean']:.4f} frame, {r['flip_mean_objects']} objects "
@@ -200,7 +216,8 @@ def main():
     doc = parts[0] + MARK + "\n" + table(results) + "\n" + MARK + parts[2]
     parts = doc.split(CELLS_MARK)
     if len(parts) == 3:
-        grids = [cells_table(r) for r in results if r["name"].startswith("grid_sun_direct") and r.get("cells")]
+        by_name = {r["name"]: r for r in results if r.get("cells")}
+        grids = [cells_table(by_name[n]) for n in args.cells if n in by_name]
         doc = parts[0] + CELLS_MARK + "\n" + "\n\n".join(grids) + "\n" + CELLS_MARK + parts[2]
     with open(args.doc, "w") as f:
         f.write(doc)
