@@ -26,6 +26,14 @@ glsl/ibl_common.glsl does):
   tone curve (exposure, Narkowicz ACES, sRGB — glsl/tonemap.glsl) to Cycles' linear radiance, so
   both images go through the identical curve and only the light transport differs.
 
+Cycles' three EXRs (two seeds and the coverage pass) are cached in --cache (default
+tools/cycles/cache, git-ignored) under a key of the derived scene as Cycles sees it, the size,
+samples, --direct-only, --cycles-distribution and the source of build_cycles: a rerun after a
+change on our side only renders ours (--cached-only refuses to render Cycles at all).
+`--ours KEY=VALUE` sets a [settings] key of our render only (e.g. diffuse="burley"),
+`--cycles-distribution GGX` gives Principled single-scatter GGX instead of Multiscatter GGX, and
+`--no-image` skips the side-by-side PNG.
+
 `--direct-only` sets Cycles' max bounces to 0 (no global illumination; shadows and occlusion
 stay), which splits the gap into what GI adds and what the shading model does.
 

@@ -153,7 +153,8 @@ def table(results):
             "| mean \\|Δ\\| frame (R, G, B) | mean \\|Δ\\| objects | ours − Cycles on objects (R, G, B) "
             "| \\|Δ\\| noise floor (objects) |",
             "|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
+    # The rows with FLIP (this run's) first, each group in the order rendered.
+    for r in sorted(results, key=lambda r: r.get("flip_mean") is None):
         rgb = ", ".join(fmt(x) for x in r["mean_abs_delta_rgb"])
         signed = ", ".join(fmt(x, True) for x in r["mean_delta_objects_rgb"] or [])
         rows.append(
@@ -174,7 +175,7 @@ def main():
     ap = argparse.ArgumentParser(prog="flip.py")
     ap.add_argument("--work", default="/tmp/pbrcl_cycles")
     ap.add_argument("--results", default=os.path.join(ROOT, "docs/img/cycles_results.json"))
-    ap.add_argument("--doc", default=os.path.join(ROOT, "docs/IBL.md"))
+    ap.add_argument("--doc", default=os.path.join(ROOT, "docs/IBL.md"), help="'' = no doc")
     ap.add_argument("--cells", default="", help="comma-separated entries for FLIP maps and per-sphere tables")
     args = ap.parse_args()
     args.cells = [c for c in args.cells.split(",") if c]
@@ -207,6 +208,9 @@ def main():
               f"(noise {r['flip_noise_mean_objects']}); mean |Δ| {r['mean_abs_delta']}")
     with open(args.results, "w") as f:
         json.dump(results, f, indent=1)
+    if not args.doc:
+        print(f"wrote FLIP into {args.results}")
+        return
     with open(args.doc) as f:
         doc = f.read()
     parts = doc.split(MARK)
