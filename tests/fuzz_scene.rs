@@ -20,6 +20,8 @@ const FIELDS: &[&str] = &[
     "background",
     "ambient_sky",
     "ambient_ground",
+    "metallic_blend",
+    "diffuse",
     "environment",
     "path",
     "intensity",
@@ -202,17 +204,38 @@ fn actor_fields(depth: u32) -> Vec<(&'static str, BoxedStrategy<String>)> {
     f
 }
 
+/// A boolean, or junk of another type.
+fn flag() -> impl Strategy<Value = String> {
+    prop_oneof![Just("true".to_string()), Just("false".to_string()), junk()]
+}
+
 fn scene_text() -> impl Strategy<Value = String> {
     let settings = table(vec![
         ("exposure", s(scalar())),
         ("background", s(vec3())),
         ("ambient_sky", s(vec3())),
         ("ambient_ground", s(vec3())),
+        ("energy_compensation", s(flag())),
+        (
+            "metallic_blend",
+            s(
+                prop::sample::select(vec!["\"thesis\"", "\"gltf\"", "\"disney\"", "1"])
+                    .prop_map(str::to_owned),
+            ),
+        ),
+        (
+            "diffuse",
+            s(
+                prop::sample::select(vec!["\"lambert\"", "\"burley\"", "\"oren\"", "true"])
+                    .prop_map(str::to_owned),
+            ),
+        ),
     ]);
     let environment = table(vec![
         ("path", s(Just("\"builtin:uniform\"".to_string()))),
         ("intensity", s(scalar())),
         ("skybox", s(Just("true".to_string()))),
+        ("energy_compensation", s(flag())),
     ]);
     let post = table(vec![
         ("bloom", s(prop_oneof![Just("true".to_string()), junk()])),
