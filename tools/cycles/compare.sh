@@ -4,7 +4,8 @@
 # dragon under the courtyard map (the last two with energy compensation off and on).
 # Writes docs/img/cycles_*.png and docs/img/cycles_results.json, then FLIP (tools/cycles/flip.py,
 # NVIDIA's flip-evaluator) into the same JSON and the table of docs/IBL.md. Not in CI: at 512²
-# about 20 min on 2 cores.
+# and 128 samples about 25 min on 2 shared cores the first time (the grid under one light is
+# most of it), a minute once Cycles' renders are cached.
 #
 #   tools/cycles/compare.sh            # or: make cycles
 #   SAMPLES=64 SIZE=128 tools/cycles/compare.sh   (defaults: 256 samples, 512 × 512)
@@ -50,6 +51,7 @@ if [ "$SCENES" = grid ]; then
   exit 0
 fi
 run assets/scenes/material_grid.toml --name grid_furnace --environment builtin:uniform --compensation both --width "$SIZE" --height "$SIZE"
+run assets/scenes/material_grid.toml --name grid_furnace_gltf --environment builtin:uniform --compensation both --no-image --ours 'metallic_blend="gltf"' --width "$SIZE" --height "$SIZE"
 run assets/env/dragon_env.toml --name dragon_env --compensation both --width "$SIZE" --height "$SIZE"
 # The same with Cycles' global illumination off (max bounces 0): what GI accounts for.
 run assets/scenes/material_grid.toml --name grid_furnace_direct --environment builtin:uniform --compensation both --direct-only --width "$SIZE" --height "$SIZE"
