@@ -31,6 +31,7 @@ pub use camera::Projection;
 pub use gpu_mesh::{GpuMesh, VertexBuffers};
 pub use ibl::{Environment, EnvironmentSettings, EquirectImage};
 pub use material::Material;
+pub use pbr::{DiffuseModel, MetallicBlend};
 pub use pbr::{
     DrawItem, FrameLights, FrameOptions, LightKind, PbrPass, PointOfView, RenderSettings,
 };
