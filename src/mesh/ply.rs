@@ -14,6 +14,7 @@ use std::rc::Rc;
 
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{DefaultElement, ElementDef, Encoding, PropertyType, ScalarType};
+use rayon::prelude::*;
 
 use super::obj::{Progress, MAX_COORDINATE, MAX_LINE_BYTES};
 use super::{Mesh, MeshError};
@@ -92,37 +93,65 @@ fn push_within<T>(
     declared: usize,
 ) -> Result<(), MeshError> {
     if v.len() == v.capacity() {
-        let cap = v.capacity();
-        let mut want = (cap * 2).max(1024);
-        if cap < declared {
-            want = want.min(declared);
-        }
-        let bytes = (want as u64).saturating_mul(std::mem::size_of::<T>() as u64);
-        let have = v.len();
-        let fail = |extra: String| {
-            MeshError::new(
-                path,
-                None,
-                format!(
-                    "the PLY declares {declared} `{name}` elements; after {have} of them the mesh needs more memory than is available{extra}"
-                ),
-                "the header's count is probably corrupt (check the file, e.g. `gzip -t`), or free memory for a mesh this large",
-            )
-        };
-        if let Some(limit) = limits.memory {
-            if bytes > limit {
-                return Err(fail(format!(
-                    " ({:.2} GiB needed, {:.2} GiB free)",
-                    bytes as f64 / (1u64 << 30) as f64,
-                    limit as f64 / (1u64 << 30) as f64
-                )));
-            }
-        }
-        v.try_reserve_exact(want - v.len())
-            .map_err(|_| fail(String::new()))?;
+        grow_step(v, limits, path, name, declared)?;
     }
     v.push(x);
     Ok(())
+}
+
+/// Grows `v` to hold `target` elements by exactly the steps [`push_within`] takes one push
+/// at a time, so the block readers fail where, and as, the per-element reader would. On
+/// failure, also returns the element count at which that push would have failed.
+fn grow_within<T>(
+    v: &mut Vec<T>,
+    target: usize,
+    limits: Limits,
+    path: &Path,
+    name: &str,
+    declared: usize,
+) -> Result<(), (usize, MeshError)> {
+    while v.capacity() < target {
+        let at = v.capacity();
+        grow_step(v, limits, path, name, declared).map_err(|e| (at, e))?;
+    }
+    Ok(())
+}
+
+/// One growth of a full `v` (its capacity is the element count a push would fail at).
+fn grow_step<T>(
+    v: &mut Vec<T>,
+    limits: Limits,
+    path: &Path,
+    name: &str,
+    declared: usize,
+) -> Result<(), MeshError> {
+    let cap = v.capacity();
+    let mut want = (cap * 2).max(1024);
+    if cap < declared {
+        want = want.min(declared);
+    }
+    let bytes = (want as u64).saturating_mul(std::mem::size_of::<T>() as u64);
+    let fail = |extra: String| {
+        MeshError::new(
+            path,
+            None,
+            format!(
+                "the PLY declares {declared} `{name}` elements; after {cap} of them the mesh needs more memory than is available{extra}"
+            ),
+            "the header's count is probably corrupt (check the file, e.g. `gzip -t`), or free memory for a mesh this large",
+        )
+    };
+    if let Some(limit) = limits.memory {
+        if bytes > limit {
+            return Err(fail(format!(
+                " ({:.2} GiB needed, {:.2} GiB free)",
+                bytes as f64 / (1u64 << 30) as f64,
+                limit as f64 / (1u64 << 30) as f64
+            )));
+        }
+    }
+    v.try_reserve_exact(want - v.len())
+        .map_err(|_| fail(String::new()))
 }
 
 /// `MemAvailable` from /proc/meminfo, where there is one.
@@ -274,6 +303,19 @@ fn parse_limited<R: BufRead>(
     tick: Option<&dyn Fn()>,
     limits: Limits,
 ) -> Result<Mesh, MeshError> {
+    parse_with(reader, path, tick, limits, true)
+}
+
+/// `block`: binary bodies of the common fixed-size layouts are read a block at a time and
+/// decoded on all cores; false sends every element through the per-element reader (the
+/// reference the tests compare the block readers with).
+fn parse_with<R: BufRead>(
+    reader: &mut R,
+    path: &Path,
+    tick: Option<&dyn Fn()>,
+    limits: Limits,
+    block: bool,
+) -> Result<Mesh, MeshError> {
     let (header_bytes, header_lines) = read_header_bytes(reader, path)?;
     let mut rd = Reader::new(&header_bytes[..]);
     let header = Parser::<DefaultElement>::new()
@@ -321,6 +363,7 @@ fn parse_limited<R: BufRead>(
         max_index: None,
         tick,
         limits,
+        block,
     };
     for (name, def) in &header.elements {
         let props = plan(path, name, def, has_uv)?;
@@ -464,20 +507,6 @@ fn scalar_size(t: &ScalarType) -> usize {
     }
 }
 
-/// Reads until `buf` is full or the data ends; returns the bytes read.
-fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> io::Result<usize> {
-    let mut got = 0;
-    while got < buf.len() {
-        match r.read(&mut buf[got..]) {
-            Ok(0) => break,
-            Ok(n) => got += n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(got)
-}
-
 /// One binary scalar at the start of `b`, as f64 (exact for every PLY type).
 #[inline]
 fn decode(t: &ScalarType, big: bool, b: &[u8]) -> f64 {
@@ -501,6 +530,212 @@ fn decode(t: &ScalarType, big: bool, b: &[u8]) -> f64 {
         ScalarType::Float => get!(f32, 4),
         ScalarType::Double => get!(f64, 8),
     }
+}
+
+/// Reads until `buf` is full, the data ends or a read fails; returns the bytes read and
+/// the failure, so a block reader can hand the bytes before it to the per-element reader.
+fn read_partial<R: Read>(r: &mut R, buf: &mut [u8]) -> (usize, Option<io::Error>) {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return (got, Some(e)),
+        }
+    }
+    (got, None)
+}
+
+/// A reader that fails once with a stored error (the one a block read met), then ends.
+struct Failed(Option<io::Error>);
+
+impl Read for Failed {
+    fn read(&mut self, _: &mut [u8]) -> io::Result<usize> {
+        self.0.take().map_or(Ok(0), Err)
+    }
+}
+
+impl BufRead for Failed {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        self.0.take().map_or(Ok(&[]), Err)
+    }
+    fn consume(&mut self, _: usize) {}
+}
+
+/// Bytes of body the block readers read per round (a few rounds of a large file, each
+/// decoded on all cores while no read is pending).
+const ROUND_BYTES: usize = 16 << 20;
+
+/// Records per parallel task of a round.
+const TASK_RECORDS: usize = 1 << 14;
+
+/// The largest fixed corner count the face block reader takes (others go per element).
+const MAX_BLOCK_CORNERS: usize = 16;
+
+/// One binary integer at the start of `b` (`None` for a float type).
+#[inline]
+fn int_at(t: &ScalarType, big: bool, b: &[u8]) -> Option<i64> {
+    macro_rules! get {
+        ($ty:ty, $n:expr) => {{
+            let a: [u8; $n] = b[..$n].try_into().unwrap();
+            (if big {
+                <$ty>::from_be_bytes(a)
+            } else {
+                <$ty>::from_le_bytes(a)
+            }) as i64
+        }};
+    }
+    Some(match t {
+        ScalarType::Char => b[0] as i8 as i64,
+        ScalarType::UChar => b[0] as i64,
+        ScalarType::Short => get!(i16, 2),
+        ScalarType::UShort => get!(u16, 2),
+        ScalarType::Int => get!(i32, 4),
+        ScalarType::UInt => get!(u32, 4),
+        ScalarType::Float | ScalarType::Double => return None,
+    })
+}
+
+/// A vertex record's position and UV, or the first bad coordinate (axis, value), checked
+/// as the per-element reader checks it.
+#[inline]
+fn decode_vertex(
+    b: &[u8],
+    fields: &[(usize, ScalarType, Role)],
+    big: bool,
+) -> Result<([f64; 3], [f32; 2]), (usize, f64)> {
+    let mut p = [0.0f64; 3];
+    let mut uv = [0.0f32; 2];
+    for (off, ty, role) in fields {
+        let x = decode(ty, big, &b[*off..]);
+        match role {
+            Role::Coord(a) => {
+                if !x.is_finite() || x.abs() > MAX_COORDINATE {
+                    return Err((*a, x));
+                }
+                p[*a] = x;
+            }
+            Role::U => uv[0] = x as f32,
+            Role::V => uv[1] = x as f32,
+            _ => {}
+        }
+    }
+    Ok((p, uv))
+}
+
+/// Decodes the records of `bytes` into `pos` (and `uv`) on all cores; returns the first
+/// bad coordinate as (record, axis, value).
+fn decode_vertices(
+    bytes: &[u8],
+    rec: usize,
+    fields: &[(usize, ScalarType, Role)],
+    big: bool,
+    pos: &mut [[f64; 3]],
+    uv: Option<&mut [[f32; 2]]>,
+) -> Option<(usize, usize, f64)> {
+    let task = |c: usize, pos: &mut [[f64; 3]], mut uv: Option<&mut [[f32; 2]]>| {
+        let base = c * TASK_RECORDS;
+        let recs = bytes[base * rec..].chunks_exact(rec);
+        for (k, (b, p)) in recs.zip(pos.iter_mut()).enumerate() {
+            match decode_vertex(b, fields, big) {
+                Ok((x, t)) => {
+                    *p = x;
+                    if let Some(uv) = uv.as_deref_mut() {
+                        uv[k] = t;
+                    }
+                }
+                Err((a, x)) => return Some((base + k, a, x)),
+            }
+        }
+        None
+    };
+    match uv {
+        Some(uv) => pos
+            .par_chunks_mut(TASK_RECORDS)
+            .zip(uv.par_chunks_mut(TASK_RECORDS))
+            .enumerate()
+            .filter_map(|(c, (p, t))| task(c, p, Some(t)))
+            .min_by_key(|b| b.0),
+        None => pos
+            .par_chunks_mut(TASK_RECORDS)
+            .enumerate()
+            .filter_map(|(c, p)| task(c, p, None))
+            .min_by_key(|b| b.0),
+    }
+}
+
+/// The fixed layout of the face records the block reader takes.
+struct FaceShape {
+    count_type: ScalarType,
+    index_type: ScalarType,
+    corners: usize,
+    stride: usize,
+    big: bool,
+}
+
+/// Fan-triangulates the clean face records of `bytes` (faces `first`… of the element) into
+/// `out` (corners − 2 triangles each) on all cores. Returns how many leading records are
+/// clean (the corner count is the shape's and every index is within 0..=u32::MAX) and the
+/// largest index among them with the first face using it, as the per-element reader
+/// tracks it.
+fn decode_faces(
+    bytes: &[u8],
+    shape: &FaceShape,
+    first: usize,
+    out: &mut [[u32; 3]],
+) -> (usize, Option<(u64, usize)>) {
+    let (s, k, big) = (shape.stride, shape.corners, shape.big);
+    let (cs, is) = (
+        scalar_size(&shape.count_type),
+        scalar_size(&shape.index_type),
+    );
+    let tris = k - 2;
+    let records = bytes.len() / s;
+    let tasks: Vec<(usize, Option<(u64, usize)>)> = out
+        .par_chunks_mut(TASK_RECORDS * tris)
+        .enumerate()
+        .map(|(c, out)| {
+            let base = c * TASK_RECORDS;
+            let end = (base + TASK_RECORDS).min(records);
+            let mut max: Option<(u64, usize)> = None;
+            let mut idx = [0u32; MAX_BLOCK_CORNERS];
+            for f in base..end {
+                let b = &bytes[f * s..(f + 1) * s];
+                if int_at(&shape.count_type, big, b) != Some(k as i64) {
+                    return (f, max);
+                }
+                for (j, slot) in idx[..k].iter_mut().enumerate() {
+                    match int_at(&shape.index_type, big, &b[cs + j * is..]) {
+                        Some(v) if (0..=u32::MAX as i64).contains(&v) => *slot = v as u32,
+                        _ => return (f, max),
+                    }
+                }
+                for &v in &idx[..k] {
+                    if max.is_none_or(|(m, _)| v as u64 > m) {
+                        max = Some((v as u64, first + f));
+                    }
+                }
+                let t = &mut out[(f - base) * tris..(f - base + 1) * tris];
+                for (q, tri) in t.iter_mut().enumerate() {
+                    *tri = [idx[0], idx[q + 1], idx[q + 2]];
+                }
+            }
+            (end, max)
+        })
+        .collect();
+    let mut max: Option<(u64, usize)> = None;
+    for (c, (clean, m)) in tasks.into_iter().enumerate() {
+        if let Some((v, f)) = m {
+            if max.is_none_or(|(x, _)| v > x) {
+                max = Some((v, f));
+            }
+        }
+        if clean < ((c + 1) * TASK_RECORDS).min(records) {
+            return (clean, max);
+        }
+    }
+    (records, max)
 }
 
 /// A number from the body: integers stay exact.
@@ -533,6 +768,8 @@ struct State<'a> {
     max_index: Option<(u64, usize)>,
     tick: Option<&'a dyn Fn()>,
     limits: Limits,
+    /// Use the block readers where the layout allows (see [`parse_with`]).
+    block: bool,
 }
 
 impl State<'_> {
@@ -754,7 +991,7 @@ impl State<'_> {
         props: &[Prop],
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
-        if !self.ascii && props.iter().all(|p| p.count.is_none()) {
+        if self.block && !self.ascii && props.iter().all(|p| p.count.is_none()) {
             return self.read_vertex_records(r, def, props, mesh);
         }
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
@@ -798,8 +1035,10 @@ impl State<'_> {
         Ok(())
     }
 
-    /// Binary vertices whose properties are all scalars: fixed-size records, read a batch
-    /// at a time and decoded at precomputed offsets (no per-value calls).
+    /// Binary vertices whose properties are all scalars: fixed-size records, read a round
+    /// of up to [`ROUND_BYTES`] at a time and decoded on all cores at precomputed offsets,
+    /// straight into the mesh's arrays. Errors are those of the per-element reader, in its
+    /// order: the first bad coordinate, a failed growth, or the end of the file.
     fn read_vertex_records<R: BufRead>(
         &mut self,
         r: &mut R,
@@ -815,51 +1054,83 @@ impl State<'_> {
             }
             rec += scalar_size(&p.item);
         }
-        const BATCH: usize = 1 << 14;
-        let mut buf = vec![0u8; rec * BATCH.min(def.count.max(1))];
         let (big, has_uv, count) = (self.big, self.has_uv, def.count);
+        let batch = (ROUND_BYTES / rec).clamp(1, count.max(1));
+        let mut buf = vec![0u8; rec * batch];
+        let (limits, path) = (self.limits, self.path);
         let mut i = 0usize;
         while i < count {
-            let n = (count - i).min(BATCH);
+            let n = (count - i).min(batch);
             let want = n * rec;
-            let got = read_full(r, &mut buf[..want]).map_err(|e| {
-                self.err(
-                    format!("read failed in `vertex` {i}: {e}"),
-                    "check the file (a .gz must be complete)",
-                )
-            })?;
-            for (k, b) in buf[..got - got % rec].chunks_exact(rec).enumerate() {
-                let mut p = [0.0f64; 3];
-                let mut uv = [0.0f32; 2];
-                for (off, ty, role) in &fields {
-                    let x = decode(ty, big, &b[*off..]);
-                    match role {
-                        Role::Coord(a) => {
-                            if !x.is_finite() || x.abs() > MAX_COORDINATE {
-                                let x = if x.is_finite() {
-                                    format!("{x:e}")
-                                } else {
-                                    x.to_string()
-                                };
-                                return Err(self.err(
-                                    format!("vertex {} has {} = {x}", i + k, ["x", "y", "z"][*a]),
-                                    "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
-                                ));
-                            }
-                            p[*a] = x;
-                        }
-                        Role::U => uv[0] = x as f32,
-                        Role::V => uv[1] = x as f32,
-                        _ => {}
+            let (got, fail) = read_partial(r, &mut buf[..want]);
+            let m = got / rec;
+            // Room for the round as the pushes would grow it; where a growth fails, the
+            // records before it still decide (a bad coordinate there comes first).
+            let len = mesh.positions.len();
+            let mut room = m;
+            let mut grow_err = None;
+            if let Err((at, e)) =
+                grow_within(&mut mesh.positions, len + m, limits, path, "vertex", count)
+            {
+                room = at - len;
+                grow_err = Some(e);
+            }
+            if has_uv {
+                if let Err((at, e)) = grow_within(
+                    &mut mesh.texcoords,
+                    len + room,
+                    limits,
+                    path,
+                    "vertex",
+                    count,
+                ) {
+                    if at - len < room {
+                        room = at - len;
+                        grow_err = Some(e);
                     }
                 }
-                self.push(&mut mesh.positions, p, "vertex", count)?;
-                if has_uv {
-                    self.push(&mut mesh.texcoords, uv, "vertex", count)?;
-                }
             }
-            if got < want {
-                return Err(self.truncated("vertex", i + got / rec, count));
+            mesh.positions.resize(len + room, [0.0; 3]);
+            let bad = if has_uv {
+                mesh.texcoords.resize(len + room, [0.0; 2]);
+                decode_vertices(
+                    &buf[..room * rec],
+                    rec,
+                    &fields,
+                    big,
+                    &mut mesh.positions[len..],
+                    Some(&mut mesh.texcoords[len..]),
+                )
+            } else {
+                decode_vertices(
+                    &buf[..room * rec],
+                    rec,
+                    &fields,
+                    big,
+                    &mut mesh.positions[len..],
+                    None,
+                )
+            };
+            if let Some((k, a, x)) = bad {
+                return Err(self.bad_coordinate(i + k, a, x));
+            }
+            if let Some(e) = grow_err {
+                // The vertex whose push fails is still checked before the push.
+                let at = room * rec;
+                if let Err((a, x)) = decode_vertex(&buf[at..at + rec], &fields, big) {
+                    return Err(self.bad_coordinate(i + room, a, x));
+                }
+                return Err(e);
+            }
+            match fail {
+                Some(e) if e.kind() != io::ErrorKind::UnexpectedEof => {
+                    return Err(self.err(
+                        format!("read failed in `vertex` {}: {e}", i + m),
+                        "check the file (a .gz must be complete)",
+                    ))
+                }
+                _ if got < want => return Err(self.truncated("vertex", i + m, count)),
+                _ => {}
             }
             i += n;
             if let Some(t) = self.tick {
@@ -869,6 +1140,18 @@ impl State<'_> {
         Ok(())
     }
 
+    fn bad_coordinate(&self, i: usize, a: usize, x: f64) -> MeshError {
+        let x = if x.is_finite() {
+            format!("{x:e}")
+        } else {
+            x.to_string()
+        };
+        self.err(
+            format!("vertex {i} has {} = {x}", ["x", "y", "z"][a]),
+            "every coordinate must be a finite number within ±1e18; repair, rescale or re-export the scan",
+        )
+    }
+
     fn read_faces<R: BufRead>(
         &mut self,
         r: &mut R,
@@ -876,10 +1159,133 @@ impl State<'_> {
         props: &[Prop],
         triangles: &mut Vec<[u32; 3]>,
     ) -> Result<(), MeshError> {
+        if self.block && !self.ascii && props.len() == 1 && props[0].role == Role::Indices {
+            return self.read_face_records(r, def, &props[0], props, triangles);
+        }
+        self.read_faces_from(r, def, props, triangles, 0)
+    }
+
+    /// Binary faces whose one property is the index list, while every record has the
+    /// first record's corner count k (3 ≤ k ≤ [`MAX_BLOCK_CORNERS`]): records of a fixed
+    /// size, read a round at a time and fan-triangulated on all cores. From the first
+    /// record that is not such a clean face (another count, an index out of range, a
+    /// growth that fails, the end of the file), the per-element reader goes on with the
+    /// bytes already read and then the rest of the file, so it yields exactly its result
+    /// and its error; the faces before were decoded as it would have.
+    fn read_face_records<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        list: &Prop,
+        props: &[Prop],
+        triangles: &mut Vec<[u32; 3]>,
+    ) -> Result<(), MeshError> {
+        let count = def.count;
+        if count == 0 {
+            return Ok(());
+        }
+        let Some(ct) = list.count.clone() else {
+            return self.read_faces_from(r, def, props, triangles, 0);
+        };
+        let it = list.item.clone();
+        let (cs, is, big) = (scalar_size(&ct), scalar_size(&it), self.big);
+        let mut head = [0u8; 8];
+        let (got, fail) = read_partial(r, &mut head[..cs]);
+        let k = if got == cs {
+            int_at(&ct, big, &head)
+        } else {
+            None
+        };
+        let k = match k {
+            Some(k) if (3..=MAX_BLOCK_CORNERS as i64).contains(&k) => k as usize,
+            _ => return self.faces_after(&head[..got], fail, r, def, props, triangles, 0),
+        };
+        let shape = FaceShape {
+            count_type: ct,
+            index_type: it,
+            corners: k,
+            stride: cs + k * is,
+            big,
+        };
+        let (s, tris) = (shape.stride, k - 2);
+        let batch = (ROUND_BYTES / s).clamp(1, count);
+        let mut buf = vec![0u8; s * batch];
+        buf[..cs].copy_from_slice(&head[..cs]);
+        let mut pre = cs;
+        let (limits, path) = (self.limits, self.path);
+        let mut i = 0usize;
+        while i < count {
+            let n = (count - i).min(batch);
+            let want = n * s;
+            let (got, fail) = read_partial(r, &mut buf[pre..want]);
+            let got = pre + got;
+            pre = 0;
+            let m = got / s;
+            let len = triangles.len();
+            // Faces that fit the room a push-by-push growth would reach.
+            let room = match grow_within(triangles, len + m * tris, limits, path, "face", count) {
+                Ok(()) => m,
+                Err((at, _)) => (at - len) / tris,
+            };
+            triangles.resize(len + room * tris, [0; 3]);
+            let (clean, max) = decode_faces(&buf[..room * s], &shape, i, &mut triangles[len..]);
+            triangles.truncate(len + clean * tris);
+            if let Some((v, f)) = max {
+                if self.max_index.is_none_or(|(m, _)| v > m) {
+                    self.max_index = Some((v, f));
+                }
+            }
+            if clean < n {
+                let tail = &buf[clean * s..got];
+                return self.faces_after(tail, fail, r, def, props, triangles, i + clean);
+            }
+            i += n;
+            if let Some(t) = self.tick {
+                t();
+            }
+        }
+        Ok(())
+    }
+
+    /// The per-element face reader from face `from` on, over the bytes a block read took
+    /// (`tail`) and then the rest of the file, or the error that read met.
+    #[allow(clippy::too_many_arguments)]
+    fn faces_after<R: BufRead>(
+        &mut self,
+        tail: &[u8],
+        fail: Option<io::Error>,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+        triangles: &mut Vec<[u32; 3]>,
+        from: usize,
+    ) -> Result<(), MeshError> {
+        let tail = io::Cursor::new(tail);
+        match fail {
+            Some(e) => {
+                let mut rest = io::Read::chain(tail, Failed(Some(e)));
+                self.read_faces_from(&mut rest, def, props, triangles, from)
+            }
+            None => {
+                let mut rest = io::Read::chain(tail, &mut *r);
+                self.read_faces_from(&mut rest, def, props, triangles, from)
+            }
+        }
+    }
+
+    /// The per-element face reader, from face `from` on.
+    fn read_faces_from<R: BufRead>(
+        &mut self,
+        r: &mut R,
+        def: &ElementDef,
+        props: &[Prop],
+        triangles: &mut Vec<[u32; 3]>,
+        from: usize,
+    ) -> Result<(), MeshError> {
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let mut max_index = self.max_index;
         let (limits, path) = (self.limits, self.path);
-        for f in 0..def.count {
+        for f in from..def.count {
             // Fan triangulation as the indices arrive: (first, previous, current).
             let (mut first, mut prev, mut corners) = (0u32, 0u32, 0usize);
             let mut negative: Option<i64> = None;
