@@ -303,18 +303,18 @@ fn parse_limited<R: BufRead>(
     tick: Option<&dyn Fn()>,
     limits: Limits,
 ) -> Result<Mesh, MeshError> {
-    parse_with(reader, path, tick, limits, true)
+    parse_with(reader, path, tick, limits, Some(ROUND_BYTES))
 }
 
-/// `block`: binary bodies of the common fixed-size layouts are read a block at a time and
-/// decoded on all cores; false sends every element through the per-element reader (the
-/// reference the tests compare the block readers with).
+/// `block`: binary bodies of the common fixed-size layouts are read in rounds of this many
+/// bytes and decoded on all cores; `None` sends every element through the per-element
+/// reader (the reference the tests compare the block readers with).
 fn parse_with<R: BufRead>(
     reader: &mut R,
     path: &Path,
     tick: Option<&dyn Fn()>,
     limits: Limits,
-    block: bool,
+    block: Option<usize>,
 ) -> Result<Mesh, MeshError> {
     let (header_bytes, header_lines) = read_header_bytes(reader, path)?;
     let mut rd = Reader::new(&header_bytes[..]);
@@ -768,8 +768,8 @@ struct State<'a> {
     max_index: Option<(u64, usize)>,
     tick: Option<&'a dyn Fn()>,
     limits: Limits,
-    /// Use the block readers where the layout allows (see [`parse_with`]).
-    block: bool,
+    /// Round size of the block readers, where the layout allows them (see [`parse_with`]).
+    block: Option<usize>,
 }
 
 impl State<'_> {
@@ -991,7 +991,7 @@ impl State<'_> {
         props: &[Prop],
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
-        if self.block && !self.ascii && props.iter().all(|p| p.count.is_none()) {
+        if self.block.is_some() && !self.ascii && props.iter().all(|p| p.count.is_none()) {
             return self.read_vertex_records(r, def, props, mesh);
         }
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
@@ -1055,7 +1055,7 @@ impl State<'_> {
             rec += scalar_size(&p.item);
         }
         let (big, has_uv, count) = (self.big, self.has_uv, def.count);
-        let batch = (ROUND_BYTES / rec).clamp(1, count.max(1));
+        let batch = (self.block.unwrap_or(ROUND_BYTES) / rec).clamp(1, count.max(1));
         let mut buf = vec![0u8; rec * batch];
         let (limits, path) = (self.limits, self.path);
         let mut i = 0usize;
@@ -1159,7 +1159,8 @@ impl State<'_> {
         props: &[Prop],
         triangles: &mut Vec<[u32; 3]>,
     ) -> Result<(), MeshError> {
-        if self.block && !self.ascii && props.len() == 1 && props[0].role == Role::Indices {
+        if self.block.is_some() && !self.ascii && props.len() == 1 && props[0].role == Role::Indices
+        {
             return self.read_face_records(r, def, &props[0], props, triangles);
         }
         self.read_faces_from(r, def, props, triangles, 0)
@@ -1208,7 +1209,7 @@ impl State<'_> {
             big,
         };
         let (s, tris) = (shape.stride, k - 2);
-        let batch = (ROUND_BYTES / s).clamp(1, count);
+        let batch = (self.block.unwrap_or(ROUND_BYTES) / s).clamp(1, count);
         let mut buf = vec![0u8; s * batch];
         buf[..cs].copy_from_slice(&head[..cs]);
         let mut pre = cs;
@@ -1584,5 +1585,341 @@ mod tests {
         let e =
             parse_bytes(ascii("0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1.5 2\n").as_bytes()).unwrap_err();
         assert!(e.message.contains("1.5"), "{e}");
+    }
+
+    /// A binary PLY written field by field: `extra` adds a leading uchar flag, normals
+    /// and uchar colours around x/y/z (skipped properties at several offsets).
+    struct Spec {
+        big: bool,
+        count: &'static str,
+        index: &'static str,
+        extra: bool,
+        uv: bool,
+    }
+
+    fn put_int(b: &mut Vec<u8>, ty: &str, v: i64, big: bool) {
+        macro_rules! put {
+            ($t:ty) => {{
+                let x = v as $t;
+                b.extend(if big {
+                    x.to_be_bytes()
+                } else {
+                    x.to_le_bytes()
+                })
+            }};
+        }
+        match ty {
+            "uchar" => b.push(v as u8),
+            "char" => b.push(v as i8 as u8),
+            "ushort" => put!(u16),
+            "short" => put!(i16),
+            "int" => put!(i32),
+            "uint" => put!(u32),
+            _ => unreachable!("{ty}"),
+        }
+    }
+
+    fn put_f32(b: &mut Vec<u8>, x: f32, big: bool) {
+        b.extend(if big {
+            x.to_be_bytes()
+        } else {
+            x.to_le_bytes()
+        });
+    }
+
+    fn build(spec: &Spec, verts: &[[f32; 3]], faces: &[Vec<i64>]) -> Vec<u8> {
+        let big = spec.big;
+        let mut h = format!(
+            "ply\nformat binary_{}_endian 1.0\nelement vertex {}\n",
+            if big { "big" } else { "little" },
+            verts.len()
+        );
+        if spec.extra {
+            h += "property uchar flag\n";
+        }
+        h += "property float x\nproperty float y\nproperty float z\n";
+        if spec.extra {
+            h += "property float nx\nproperty float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n";
+        }
+        if spec.uv {
+            h += "property float s\nproperty float t\n";
+        }
+        h += &format!(
+            "element face {}\nproperty list {} {} vertex_indices\nend_header\n",
+            faces.len(),
+            spec.count,
+            spec.index
+        );
+        let mut b = h.into_bytes();
+        for (i, p) in verts.iter().enumerate() {
+            if spec.extra {
+                b.push(i as u8);
+            }
+            for &x in p {
+                put_f32(&mut b, x, big);
+            }
+            if spec.extra {
+                for x in [0.25f32, -0.5, 1.0] {
+                    put_f32(&mut b, x, big);
+                }
+                b.extend([i as u8, 7, 255]);
+            }
+            if spec.uv {
+                put_f32(&mut b, p[0] * 0.5, big);
+                put_f32(&mut b, p[1] * 0.25, big);
+            }
+        }
+        for f in faces {
+            put_int(&mut b, spec.count, f.len() as i64, big);
+            for &v in f {
+                put_int(&mut b, spec.index, v, big);
+            }
+        }
+        b
+    }
+
+    /// `n` pseudo-random vertices and `2n` triangles over them.
+    fn random_mesh(n: usize) -> (Vec<[f32; 3]>, Vec<Vec<i64>>) {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let verts = (0..n)
+            .map(|_| [0; 3].map(|_: i32| (next() % 20001) as f32 / 1000.0 - 10.0))
+            .collect();
+        let faces = (0..2 * n)
+            .map(|_| (0..3).map(|_| (next() % n as u64) as i64).collect())
+            .collect();
+        (verts, faces)
+    }
+
+    fn header_len(b: &[u8]) -> usize {
+        b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11
+    }
+
+    fn limits() -> Limits {
+        Limits {
+            elements_hint: None,
+            memory: None,
+        }
+    }
+
+    /// Parses through the block readers (default rounds and rounds of `round` bytes) and
+    /// the per-element reader; asserts the results are identical, bit for bit, or the
+    /// errors are; returns the per-element result.
+    fn same_both_ways(b: &[u8], round: usize, lim: Limits) -> Result<Mesh, MeshError> {
+        let path = Path::new("f.ply");
+        let want = parse_with(&mut &b[..], path, None, lim, None);
+        for r in [ROUND_BYTES, round] {
+            let got = parse_with(&mut &b[..], path, None, lim, Some(r));
+            match (&want, &got) {
+                (Ok(w), Ok(g)) => {
+                    let bits = |m: &Mesh| -> Vec<[u64; 3]> {
+                        m.positions.iter().map(|p| p.map(f64::to_bits)).collect()
+                    };
+                    assert_eq!(bits(w), bits(g), "positions, round {r}");
+                    assert_eq!(w.triangles, g.triangles, "triangles, round {r}");
+                    assert_eq!(w.texcoords, g.texcoords, "uv, round {r}");
+                    assert_eq!(w.triangle_texcoords, g.triangle_texcoords);
+                }
+                (Err(w), Err(g)) => {
+                    assert_eq!(w.to_string(), g.to_string(), "round {r}");
+                    assert_eq!((&w.fix, w.line), (&g.fix, g.line), "round {r}");
+                }
+                _ => panic!(
+                    "round {r}: per element {:?}, block {:?}",
+                    want.as_ref().err(),
+                    got.as_ref().err()
+                ),
+            }
+        }
+        want
+    }
+
+    /// [`same_both_ways`], which must fail (a mesh is not printed: it is large).
+    fn fails(b: &[u8], round: usize, lim: Limits) -> MeshError {
+        match same_both_ways(b, round, lim) {
+            Ok(m) => panic!("parsed ({} vertices), expected an error", m.positions.len()),
+            Err(e) => e,
+        }
+    }
+
+    fn specs() -> Vec<Spec> {
+        let mut v = Vec::new();
+        for big in [false, true] {
+            for count in ["uchar", "int"] {
+                for index in ["int", "uint"] {
+                    for extra in [false, true] {
+                        v.push(Spec {
+                            big,
+                            count,
+                            index,
+                            extra,
+                            uv: extra && big,
+                        });
+                    }
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn block_readers_match_the_per_element_reader() {
+        // 20k vertices, 40k faces: several parallel tasks; rounds of 1000 bytes split records.
+        let (verts, faces) = random_mesh(20_000);
+        for spec in specs() {
+            let b = build(&spec, &verts, &faces);
+            let m = same_both_ways(&b, 1000, limits()).unwrap();
+            assert_eq!(m.positions.len(), verts.len());
+            assert_eq!(m.positions[123], verts[123].map(|x| x as f64));
+            let tris: Vec<[u32; 3]> = faces
+                .iter()
+                .map(|f| [0, 1, 2].map(|j| f[j] as u32))
+                .collect();
+            assert_eq!(m.triangles, tris);
+            assert_eq!(m.texcoords.len(), if spec.uv { verts.len() } else { 0 });
+        }
+    }
+
+    #[test]
+    fn a_quad_among_triangles_falls_back_to_the_per_element_reader() {
+        let (verts, faces) = random_mesh(20_000);
+        let n = faces.len();
+        // First face, one at a task boundary, one at the end; and a quad-only mesh.
+        for at in [0, 1, TASK_RECORDS, n / 2 + 7, n - 1] {
+            let mut f = faces.clone();
+            f[at].push(3);
+            for spec in [&specs()[0], &specs()[13]] {
+                let m = same_both_ways(&build(spec, &verts, &f), 4096, limits()).unwrap();
+                assert_eq!(m.triangles.len(), n + 1, "quad at {at}");
+                assert_eq!(m.triangles[at + 1], [f[at][0] as u32, f[at][2] as u32, 3]);
+            }
+        }
+        let quads: Vec<Vec<i64>> = faces
+            .iter()
+            .map(|f| [f.clone(), vec![9]].concat())
+            .collect();
+        let m = same_both_ways(&build(&specs()[5], &verts, &quads), 4096, limits()).unwrap();
+        assert_eq!(m.triangles.len(), 2 * n);
+    }
+
+    #[test]
+    fn block_readers_keep_the_per_element_errors() {
+        let (verts, faces) = random_mesh(20_000);
+        let (nv, nf) = (verts.len(), faces.len());
+        for spec in [&specs()[0], &specs()[7], &specs()[10], &specs()[15]] {
+            let b = build(spec, &verts, &faces);
+            let start = header_len(&b);
+            // Truncated: inside the vertices, at a record boundary, inside the faces.
+            for cut in [start + 5, start + 30_001, b.len() - 13 * 1000, b.len() - 1] {
+                let e = fails(&b[..cut], 4096, limits());
+                assert!(e.message.contains("the file ends after"), "{cut}: {e}");
+            }
+            // A NaN coordinate (first vertex, later, and two: the first one is named).
+            for at in [0, 17_000] {
+                let mut v = verts.clone();
+                v[at][1] = f32::NAN;
+                v[at + 900][0] = f32::INFINITY;
+                let e = fails(&build(spec, &v, &faces), 4096, limits());
+                assert!(
+                    e.message.starts_with(&format!("vertex {at} has y = NaN")),
+                    "{e}"
+                );
+            }
+            // Out of range: negative (signed types only), too large, too few corners.
+            let mut f = faces.clone();
+            f[nf - 3][1] = nv as i64;
+            let e = fails(&build(spec, &verts, &f), 4096, limits());
+            assert!(e.message.contains(&format!("uses vertex {nv}")), "{e}");
+            f[30_000] = vec![0, 1];
+            let e = fails(&build(spec, &verts, &f), 4096, limits());
+            assert!(e.message.contains("face 30000 has 2 corner(s)"), "{e}");
+            if spec.index == "int" {
+                f[20_000][2] = -1;
+                let e = fails(&build(spec, &verts, &f), 4096, limits());
+                assert!(e.message.contains("face 20000 uses vertex -1"), "{e}");
+            }
+        }
+        // A first face of two corners, and a negative list length (char count).
+        let mut f = faces.clone();
+        f[0] = vec![1, 2];
+        let e = fails(&build(&specs()[0], &verts, &f), 4096, limits());
+        assert!(e.message.contains("face 0 has 2 corner(s)"), "{e}");
+        let spec = Spec {
+            count: "char",
+            ..specs()[0]
+        };
+        let mut f = faces.clone();
+        f[500] = vec![0; 200];
+        let e = fails(&build(&spec, &verts, &f), 4096, limits());
+        assert!(e.message.contains("has length -56"), "{e}");
+    }
+
+    #[test]
+    fn block_readers_fail_where_the_per_element_growth_would() {
+        // Five faces a vertex: the faces' growth fails where the vertices' passes.
+        let (verts, mut faces) = random_mesh(20_000);
+        faces = faces.iter().cycle().take(100_000).cloned().collect();
+        for spec in [&specs()[0], &specs()[15]] {
+            let b = build(spec, &verts, &faces);
+            // Fails in the vertices, in the faces, and in the faces after a round.
+            for (memory, name) in [
+                (100_000u64, "vertex"),
+                (500_000, "face"),
+                (1_000_000, "face"),
+            ] {
+                let lim = Limits {
+                    elements_hint: None,
+                    memory: Some(memory),
+                };
+                let e = fails(&b, 4096, lim);
+                assert!(e.message.contains("more memory than is available"), "{e}");
+                assert!(e.message.contains(&format!("`{name}` elements")), "{e}");
+            }
+        }
+    }
+
+    /// Yields `n` bytes, then fails as a corrupt gzip stream does.
+    struct FailsAfter<'a>(&'a [u8], usize);
+
+    impl Read for FailsAfter<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            if self.1 == 0 {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    "corrupt deflate stream",
+                ));
+            }
+            let k = buf.len().min(self.1).min(self.0.len());
+            buf[..k].copy_from_slice(&self.0[..k]);
+            self.0 = &self.0[k..];
+            self.1 -= k;
+            Ok(k)
+        }
+    }
+
+    #[test]
+    fn a_failing_read_names_the_same_element() {
+        let (verts, faces) = random_mesh(20_000);
+        let b = build(&specs()[2], &verts, &faces);
+        let start = header_len(&b);
+        for at in [start + 100_001, b.len() - 100_003] {
+            let path = Path::new("f.ply");
+            let mut msgs = Vec::new();
+            for block in [None, Some(ROUND_BYTES), Some(4096)] {
+                let mut r = BufReader::with_capacity(1000, FailsAfter(&b, at));
+                let Err(e) = parse_with(&mut r, path, None, limits(), block) else {
+                    panic!("parsed past a failing read")
+                };
+                assert!(e.message.contains("corrupt deflate stream"), "{e}");
+                msgs.push(e.to_string());
+            }
+            assert_eq!(msgs[0], msgs[1]);
+            assert_eq!(msgs[0], msgs[2]);
+        }
     }
 }
