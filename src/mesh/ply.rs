@@ -9,6 +9,7 @@
 use std::cell::Cell;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read};
+use std::mem::MaybeUninit;
 use std::path::Path;
 use std::rc::Rc;
 
@@ -631,18 +632,19 @@ fn decode_vertices(
     rec: usize,
     fields: &[(usize, ScalarType, Role)],
     big: bool,
-    pos: &mut [[f64; 3]],
-    uv: Option<&mut [[f32; 2]]>,
+    pos: &mut [MaybeUninit<[f64; 3]>],
+    uv: Option<&mut [MaybeUninit<[f32; 2]>]>,
 ) -> Option<(usize, usize, f64)> {
-    let task = |c: usize, pos: &mut [[f64; 3]], mut uv: Option<&mut [[f32; 2]]>| {
+    type Uv<'a> = Option<&'a mut [MaybeUninit<[f32; 2]>]>;
+    let task = |c: usize, pos: &mut [MaybeUninit<[f64; 3]>], mut uv: Uv| {
         let base = c * TASK_RECORDS;
         let recs = bytes[base * rec..].chunks_exact(rec);
         for (k, (b, p)) in recs.zip(pos.iter_mut()).enumerate() {
             match decode_vertex(b, fields, big) {
                 Ok((x, t)) => {
-                    *p = x;
+                    p.write(x);
                     if let Some(uv) = uv.as_deref_mut() {
-                        uv[k] = t;
+                        uv[k].write(t);
                     }
                 }
                 Err((a, x)) => return Some((base + k, a, x)),
@@ -683,7 +685,7 @@ fn decode_faces(
     bytes: &[u8],
     shape: &FaceShape,
     first: usize,
-    out: &mut [[u32; 3]],
+    out: &mut [MaybeUninit<[u32; 3]>],
 ) -> (usize, Option<(u64, usize)>) {
     let (s, k, big) = (shape.stride, shape.corners, shape.big);
     let (cs, is) = (
@@ -718,7 +720,7 @@ fn decode_faces(
                 }
                 let t = &mut out[(f - base) * tris..(f - base + 1) * tris];
                 for (q, tri) in t.iter_mut().enumerate() {
-                    *tri = [idx[0], idx[q + 1], idx[q + 2]];
+                    tri.write([idx[0], idx[q + 1], idx[q + 2]]);
                 }
             }
             (end, max)
@@ -1090,29 +1092,21 @@ impl State<'_> {
                     }
                 }
             }
-            mesh.positions.resize(len + room, [0.0; 3]);
-            let bad = if has_uv {
-                mesh.texcoords.resize(len + room, [0.0; 2]);
-                decode_vertices(
-                    &buf[..room * rec],
-                    rec,
-                    &fields,
-                    big,
-                    &mut mesh.positions[len..],
-                    Some(&mut mesh.texcoords[len..]),
-                )
-            } else {
-                decode_vertices(
-                    &buf[..room * rec],
-                    rec,
-                    &fields,
-                    big,
-                    &mut mesh.positions[len..],
-                    None,
-                )
-            };
-            if let Some((k, a, x)) = bad {
+            // Decoded into the spare capacity: no zeroing pass before the real values.
+            let pos = &mut mesh.positions.spare_capacity_mut()[..room];
+            let uv = has_uv.then(|| &mut mesh.texcoords.spare_capacity_mut()[..room]);
+            let bytes = &buf[..room * rec];
+            if let Some((k, a, x)) = decode_vertices(bytes, rec, &fields, big, pos, uv) {
                 return Err(self.bad_coordinate(i + k, a, x));
+            }
+            // SAFETY: with no bad coordinate, `decode_vertices` wrote all `room` slots of
+            // the spare capacity (of both arrays when `has_uv`), and `grow_within` made
+            // that capacity at least `len + room`.
+            unsafe {
+                mesh.positions.set_len(len + room);
+                if has_uv {
+                    mesh.texcoords.set_len(len + room);
+                }
             }
             if let Some(e) = grow_err {
                 // The vertex whose push fails is still checked before the push.
@@ -1228,9 +1222,11 @@ impl State<'_> {
                 Ok(()) => m,
                 Err((at, _)) => (at - len) / tris,
             };
-            triangles.resize(len + room * tris, [0; 3]);
-            let (clean, max) = decode_faces(&buf[..room * s], &shape, i, &mut triangles[len..]);
-            triangles.truncate(len + clean * tris);
+            let out = &mut triangles.spare_capacity_mut()[..room * tris];
+            let (clean, max) = decode_faces(&buf[..room * s], &shape, i, out);
+            // SAFETY: `decode_faces` wrote the triangles of every clean face, the first
+            // `clean * tris` slots, within the capacity `grow_within` made (`room` faces).
+            unsafe { triangles.set_len(len + clean * tris) };
             if let Some((v, f)) = max {
                 if self.max_index.is_none_or(|(m, _)| v > m) {
                     self.max_index = Some((v, f));
