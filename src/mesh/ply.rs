@@ -564,9 +564,10 @@ impl BufRead for Failed {
     fn consume(&mut self, _: usize) {}
 }
 
-/// Bytes of body the block readers read per round (a few rounds of a large file, each
-/// decoded on all cores while no read is pending).
-const ROUND_BYTES: usize = 16 << 20;
+/// Bytes of body the block readers read per round: the thread that reads the file reads
+/// round k+1 while the pool decodes round k, so only the first round's read is not
+/// overlapped.
+const ROUND_BYTES: usize = 4 << 20;
 
 /// Records per parallel task of a round.
 const TASK_RECORDS: usize = 1 << 14;
@@ -1059,12 +1060,13 @@ impl State<'_> {
         let (big, has_uv, count) = (self.big, self.has_uv, def.count);
         let batch = (self.block.unwrap_or(ROUND_BYTES) / rec).clamp(1, count.max(1));
         let mut buf = vec![0u8; rec * batch];
+        let mut next = vec![0u8; if count > batch { rec * batch } else { 0 }];
         let (limits, path) = (self.limits, self.path);
         let mut i = 0usize;
+        let (mut got, mut fail) = read_partial(r, &mut buf[..rec * batch.min(count)]);
         while i < count {
             let n = (count - i).min(batch);
             let want = n * rec;
-            let (got, fail) = read_partial(r, &mut buf[..want]);
             let m = got / rec;
             // Room for the round as the pushes would grow it; where a growth fails, the
             // records before it still decide (a bad coordinate there comes first).
@@ -1092,11 +1094,21 @@ impl State<'_> {
                     }
                 }
             }
-            // Decoded into the spare capacity: no zeroing pass before the real values.
+            // Decoded into the spare capacity (no zeroing pass before the real values) on
+            // the pool while this thread reads the next round.
             let pos = &mut mesh.positions.spare_capacity_mut()[..room];
             let uv = has_uv.then(|| &mut mesh.texcoords.spare_capacity_mut()[..room]);
             let bytes = &buf[..room * rec];
-            if let Some((k, a, x)) = decode_vertices(bytes, rec, &fields, big, pos, uv) {
+            let ahead = (got == want && i + n < count).then(|| (count - i - n).min(batch) * rec);
+            let mut bad = None;
+            let mut read = (0, None);
+            rayon::in_place_scope(|sc| {
+                sc.spawn(|_| bad = decode_vertices(bytes, rec, &fields, big, pos, uv));
+                if let Some(len) = ahead {
+                    read = read_partial(r, &mut next[..len]);
+                }
+            });
+            if let Some((k, a, x)) = bad {
                 return Err(self.bad_coordinate(i + k, a, x));
             }
             // SAFETY: with no bad coordinate, `decode_vertices` wrote all `room` slots of
@@ -1130,6 +1142,8 @@ impl State<'_> {
             if let Some(t) = self.tick {
                 t();
             }
+            std::mem::swap(&mut buf, &mut next);
+            (got, fail) = read;
         }
         Ok(())
     }
@@ -1193,7 +1207,7 @@ impl State<'_> {
         };
         let k = match k {
             Some(k) if (3..=MAX_BLOCK_CORNERS as i64).contains(&k) => k as usize,
-            _ => return self.faces_after(&head[..got], fail, r, def, props, triangles, 0),
+            _ => return self.faces_after([&head[..got], &[]], fail, r, def, props, triangles, 0),
         };
         let shape = FaceShape {
             count_type: ct,
@@ -1205,16 +1219,15 @@ impl State<'_> {
         let (s, tris) = (shape.stride, k - 2);
         let batch = (self.block.unwrap_or(ROUND_BYTES) / s).clamp(1, count);
         let mut buf = vec![0u8; s * batch];
+        let mut next = vec![0u8; if count > batch { s * batch } else { 0 }];
         buf[..cs].copy_from_slice(&head[..cs]);
-        let mut pre = cs;
         let (limits, path) = (self.limits, self.path);
         let mut i = 0usize;
+        let (g, mut fail) = read_partial(r, &mut buf[cs..s * batch.min(count)]);
+        let mut got = cs + g;
         while i < count {
             let n = (count - i).min(batch);
             let want = n * s;
-            let (got, fail) = read_partial(r, &mut buf[pre..want]);
-            let got = pre + got;
-            pre = 0;
             let m = got / s;
             let len = triangles.len();
             // Faces that fit the room a push-by-push growth would reach.
@@ -1222,8 +1235,19 @@ impl State<'_> {
                 Ok(()) => m,
                 Err((at, _)) => (at - len) / tris,
             };
+            // Decoded on the pool while this thread reads the next round.
             let out = &mut triangles.spare_capacity_mut()[..room * tris];
-            let (clean, max) = decode_faces(&buf[..room * s], &shape, i, out);
+            let bytes = &buf[..room * s];
+            let ahead = (got == want && i + n < count).then(|| (count - i - n).min(batch) * s);
+            let mut decoded = (0, None);
+            let mut read = (0, None);
+            rayon::in_place_scope(|sc| {
+                sc.spawn(|_| decoded = decode_faces(bytes, &shape, i, out));
+                if let Some(len) = ahead {
+                    read = read_partial(r, &mut next[..len]);
+                }
+            });
+            let (clean, max) = decoded;
             // SAFETY: `decode_faces` wrote the triangles of every clean face, the first
             // `clean * tris` slots, within the capacity `grow_within` made (`room` faces).
             unsafe { triangles.set_len(len + clean * tris) };
@@ -1233,13 +1257,17 @@ impl State<'_> {
                 }
             }
             if clean < n {
-                let tail = &buf[clean * s..got];
+                // The round read ahead (if any) follows this one's bytes.
+                let tail = [&buf[clean * s..got], &next[..read.0]];
+                let fail = fail.or(read.1);
                 return self.faces_after(tail, fail, r, def, props, triangles, i + clean);
             }
             i += n;
             if let Some(t) = self.tick {
                 t();
             }
+            std::mem::swap(&mut buf, &mut next);
+            (got, fail) = read;
         }
         Ok(())
     }
@@ -1249,7 +1277,7 @@ impl State<'_> {
     #[allow(clippy::too_many_arguments)]
     fn faces_after<R: BufRead>(
         &mut self,
-        tail: &[u8],
+        tail: [&[u8]; 2],
         fail: Option<io::Error>,
         r: &mut R,
         def: &ElementDef,
@@ -1257,7 +1285,7 @@ impl State<'_> {
         triangles: &mut Vec<[u32; 3]>,
         from: usize,
     ) -> Result<(), MeshError> {
-        let tail = io::Cursor::new(tail);
+        let tail = io::Read::chain(io::Cursor::new(tail[0]), io::Cursor::new(tail[1]));
         match fail {
             Some(e) => {
                 let mut rest = io::Read::chain(tail, Failed(Some(e)));
