@@ -1946,4 +1946,44 @@ mod tests {
             assert_eq!(msgs[0], msgs[2]);
         }
     }
+
+    #[test]
+    fn mutated_bodies_parse_alike_both_ways() {
+        // Random byte changes and cuts in the body: every outcome, mesh or error, must be the
+        // per-element reader's.
+        let (verts, faces) = random_mesh(300);
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut ok, mut failed) = (0, 0);
+        for (n, spec) in specs().iter().enumerate() {
+            let clean = build(spec, &verts, &faces);
+            let start = header_len(&clean);
+            for _ in 0..40 {
+                let mut b = clean.clone();
+                for _ in 0..1 + next() % 3 {
+                    let at = start + (next() as usize) % (b.len() - start);
+                    b[at] = match next() % 4 {
+                        0 => 0xff,
+                        1 => 0,
+                        2 => 4,
+                        _ => next() as u8,
+                    };
+                }
+                if next() % 4 == 0 {
+                    b.truncate(start + (next() as usize) % (b.len() - start));
+                }
+                match same_both_ways(&b, 64 + n, limits()) {
+                    Ok(_) => ok += 1,
+                    Err(_) => failed += 1,
+                }
+            }
+        }
+        // Both kinds of outcome were exercised.
+        assert!(ok > 20 && failed > 20, "{ok} parsed, {failed} refused");
+    }
 }
