@@ -5,6 +5,12 @@
 //! build one element object per vertex and face first (a `HashMap` each with
 //! `DefaultElement`, a `Vec` per face even with typed elements): 571 MB of peak RSS for the
 //! 437k dragon, whose final arrays are 21 MB. Streaming keeps the peak at the arrays.
+//!
+//! Binary bodies of the common layouts (a `vertex` element of scalars; a `face` element of
+//! one index list with the same corner count in every record) are read in rounds and
+//! decoded on all cores; anything else, and the rest of a face element from the first
+//! record that breaks the layout, goes through the per-element reader, whose results and
+//! errors the block readers reproduce exactly (the tests compare the two).
 
 use std::cell::Cell;
 use std::fs::File;
