@@ -43,28 +43,7 @@ fn golden(name: &str, args: &[&str]) {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("kernels "), "the summary line: {stdout}");
     let actual = image::open(&out).unwrap().to_rgba8();
-    let path = common::golden::golden_dir().join(format!("{name}.png"));
-    if std::env::var_os("PBRCL_UPDATE_GOLDEN").is_some() {
-        actual.save(&path).unwrap();
-        return;
-    }
-    let want = image::open(&path)
-        .unwrap_or_else(|e| panic!("{}: {e} (PBRCL_UPDATE_GOLDEN=1 creates it)", path.display()))
-        .to_rgba8();
-    let (fraction, worst, diff) = common::golden::compare(&actual, &want);
-    println!(
-        "{name}: {:.3} % within tolerance, worst {worst}/255",
-        fraction * 100.0
-    );
-    if fraction < common::golden::MIN_FRACTION {
-        diff.save(out_dir().join(format!("{name}.diff.png")))
-            .unwrap();
-        panic!(
-            "{name}: {:.3} % of pixels within tolerance; see {}",
-            fraction * 100.0,
-            out.display()
-        );
-    }
+    common::golden::check_image(name, &actual, "the pbrcl binary's GL");
 }
 
 #[test]

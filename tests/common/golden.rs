@@ -59,6 +59,14 @@ pub fn check(
     let pass = PbrPass::new(gl).unwrap();
     let mut scene = make(gl).unwrap();
     let actual = scene.render_to_image(gl, &pass, width, height, 4).unwrap();
+    check_image(name, &actual, &ctx.info().renderer);
+}
+
+/// Compares `actual` with `tests/golden/<name>.png` (`PBRCL_UPDATE_GOLDEN=1` writes it
+/// instead); on a miss writes `<name>.actual.png` and `<name>.diff.png` beside it and panics.
+/// `renderer` is only printed.
+#[allow(dead_code)] // not every test binary that includes `common` compares images
+pub fn check_image(name: &str, actual: &image::RgbaImage, renderer: &str) {
     let dir = golden_dir();
     let golden_path = dir.join(format!("{name}.png"));
     if std::env::var_os("PBRCL_UPDATE_GOLDEN").is_some() {
@@ -76,12 +84,11 @@ pub fn check(
         })
         .to_rgba8();
     assert_eq!(golden.dimensions(), actual.dimensions(), "golden size");
-    let (fraction, worst, diff) = compare(&actual, &golden);
+    let (fraction, worst, diff) = compare(actual, &golden);
     println!(
-        "{name}: {:.3} % of pixels within {TOLERANCE}/255 (need {:.1} %), largest |Δ| {worst}/255 ({})",
+        "{name}: {:.3} % of pixels within {TOLERANCE}/255 (need {:.1} %), largest |Δ| {worst}/255 ({renderer})",
         fraction * 100.0,
         MIN_FRACTION * 100.0,
-        ctx.info().renderer
     );
     if fraction < MIN_FRACTION {
         let a = dir.join(format!("{name}.actual.png"));
