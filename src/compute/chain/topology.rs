@@ -45,6 +45,19 @@ pub struct DeviceTopology {
 }
 
 impl DeviceTopology {
+    /// Nothing uploaded: the starting point each layout fills in.
+    const EMPTY: DeviceTopology = DeviceTopology {
+        laplacian_offsets: None,
+        laplacian_neighbours: None,
+        laplacian_is_csr: false,
+        ring_list: None,
+        csr: None,
+        triangles: None,
+        face_offsets: None,
+        faces: None,
+        face_normals: None,
+    };
+
     /// Uploads what `layout` runs on (the Laplacian's rows when `smoothing`, the two-pass
     /// normals' buffers when `normals`); `keep` names and accounts each buffer.
     #[allow(clippy::too_many_arguments)]
@@ -62,17 +75,7 @@ impl DeviceTopology {
     ) -> Result<DeviceTopology, ComputeError> {
         let c = &ctx.context;
         let mut t = match (layout, ring) {
-            _ if !smoothing => DeviceTopology {
-                laplacian_offsets: None,
-                laplacian_neighbours: None,
-                laplacian_is_csr: false,
-                ring_list: None,
-                csr: None,
-                triangles: None,
-                face_offsets: None,
-                faces: None,
-                face_normals: None,
-            },
+            _ if !smoothing => DeviceTopology::EMPTY,
             (Layout::Ring, Some(r)) => {
                 let ring_list = if r.irregular() > 0 {
                     Some(RingList {
@@ -90,11 +93,7 @@ impl DeviceTopology {
                     laplacian_neighbours: Some(keep("ring", upload_u32(c, &r.ring)?)),
                     laplacian_is_csr: false,
                     ring_list,
-                    csr: None,
-                    triangles: None,
-                    face_offsets: None,
-                    faces: None,
-                    face_normals: None,
+                    ..DeviceTopology::EMPTY
                 }
             }
             _ => {
@@ -106,12 +105,7 @@ impl DeviceTopology {
                     )),
                     laplacian_neighbours: Some(keep("1-ring", upload_u32(c, &rows.neighbours)?)),
                     laplacian_is_csr: pinned.is_none(),
-                    ring_list: None,
-                    csr: None,
-                    triangles: None,
-                    face_offsets: None,
-                    faces: None,
-                    face_normals: None,
+                    ..DeviceTopology::EMPTY
                 }
             }
         };

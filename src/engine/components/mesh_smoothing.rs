@@ -365,6 +365,16 @@ impl MeshSmoothing {
     }
 
     fn enqueue_chain(&mut self, iterations: usize) -> anyhow::Result<()> {
+        self.enqueue_steps(iterations)?;
+        if iterations > 0 {
+            self.smoother.publish()?;
+        }
+        Ok(())
+    }
+
+    /// A pending reset, then `iterations` Taubin steps and the normals; no publish (the
+    /// caller's frame decides where it ends).
+    fn enqueue_steps(&mut self, iterations: usize) -> anyhow::Result<()> {
         if self.reset_pending {
             self.smoother.reset()?;
             self.reset_pending = false;
@@ -373,7 +383,6 @@ impl MeshSmoothing {
             self.smoother
                 .iterate(self.settings.params.method, iterations)?;
             self.smoother.recompute_normals()?;
-            self.smoother.publish()?;
         }
         Ok(())
     }
@@ -388,14 +397,8 @@ impl MeshSmoothing {
         } else {
             0
         };
-        if self.reset_pending {
-            self.smoother.reset()?;
-            self.reset_pending = false;
-        }
+        self.enqueue_steps(iterations)?;
         if iterations > 0 {
-            self.smoother
-                .iterate(self.settings.params.method, iterations)?;
-            self.smoother.recompute_normals()?;
             self.frames += 1;
         }
         Ok(iterations)
