@@ -4,7 +4,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: deps run test bench lint cycles
+.PHONY: deps run test bench lint cycles figures figures-check
 
 deps:
 	@scripts/install-deps.sh
@@ -29,3 +29,14 @@ cycles:
 lint: deps
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings
+
+## Fill every `<!-- fig:ID -->VALUE<!-- /fig -->` in README.md and docs/*.md from its record
+## (docs/figures.toml says which record and how; tools/figures/figures.py).
+figures:
+	python3 tools/figures/figures.py fill
+
+## Fail when a figure differs from its record, has none, is stale without saying so, or a
+## number with a unit is typed outside a marker; the checker's own tests first.
+figures-check:
+	python3 -m unittest discover -s tools/figures -p 'test_*.py' 2>&1
+	python3 tools/figures/figures.py check
