@@ -7,6 +7,7 @@
     record = "docs/results/pocl-2026-12-16/e2e-current/dragon437k_n100.txt"
     regex = 'median ratio ([0-9.]+)'   # first group of a text record, or
     json = "rows[mesh=dragon].ratio"   # a path into a JSON record
+    reduce = "max"                     # optional, regex: first (default), max or min match
     scale = 1000                       # optional: multiply before formatting (s -> ms)
     format = "{:.1f}×"                 # Python str.format applied to the number
     noise = 0.3                        # optional: relative tolerance of `compare`
@@ -29,7 +30,10 @@ The text carries `<!-- fig:ID -->VALUE<!-- /fig -->`. Commands:
 Provenance: each record has a README.md in its folder (or a folder above it, up to
 docs/results/) with the lines `commit: <hash>` and `measures: <path> <path> …` (the code
 the record measures). When a commit after the record's touched those paths, the record is
-stale, and the filled value says so: "VALUE (measured at abc1234, before def5678)".
+stale, and the filled value says so: "VALUE (measured at abc1234, before def5678)". A table
+may carry the note once: a figure with `provenance = true` fills as "measured at abc1234" (or
+the stale note), and its cells set `stale_in = "THAT.ID"` (checked: same file, same record
+provenance).
 """
 
 from __future__ import annotations
@@ -128,10 +132,17 @@ def read_number(root: Path, fid: str, spec: dict) -> float:
         except json.JSONDecodeError as e:
             raise FigureError(f"fig '{fid}': {record} is not JSON ({e})") from e
     elif "regex" in spec:
-        m = re.search(spec["regex"], text, re.M)
-        if not m:
+        found = [m.group(1) for m in re.finditer(spec["regex"], text, re.M)]
+        if not found:
             raise FigureError(f"fig '{fid}': regex {spec['regex']!r} matches nothing in {record}")
-        value = m.group(1)
+        reduce = spec.get("reduce", "first")
+        if reduce == "first":
+            value = found[0]
+        elif reduce in ("max", "min"):
+            nums = [float(x.replace("−", "-").replace(",", "")) for x in found]
+            value = max(nums) if reduce == "max" else min(nums)
+        else:
+            raise FigureError(f"fig '{fid}': reduce must be first, max or min, not {reduce!r}")
     else:
         raise FigureError(f"fig '{fid}' has neither json nor regex")
     try:
@@ -207,13 +218,44 @@ class Staleness:
 
 
 def expected(root: Path, figs: dict, fid: str, stale: Staleness) -> tuple[str, bool]:
-    """The filled value of a figure and whether its staleness could be decided."""
+    """The filled value of a figure and whether its staleness could be decided.
+
+    A `provenance = true` figure is the note itself ("measured at abc1234[, before …]"), for
+    a table whose cells name it in `stale_in` instead of each carrying the note.
+    """
     spec = figs[fid]
+    if not spec.get("record"):
+        raise FigureError(f"fig '{fid}' names no record")
+    if spec.get("provenance"):
+        prov = provenance(root, spec["record"])
+        if not prov.commit:
+            raise FigureError(f"fig '{fid}': no README.md with a `commit:` line above {spec['record']}")
+        note = stale.note(spec["record"])
+        text = note if isinstance(note, str) else f"measured at {prov.commit[:7]}"
+        return text, note is not False
     value = spec.get("format", "{}").format(read_number(root, fid, spec))
+    if "stale_in" in spec:
+        return value, True
     note = stale.note(spec["record"])
     if isinstance(note, str):
         return f"{value} ({note})", True
     return value, note is not False
+
+
+def stale_in_problem(root: Path, figs: dict, fid: str, doc_ids: set[str]) -> str | None:
+    """A cell that leaves its stale note to a provenance figure needs it in the same doc."""
+    spec = figs[fid]
+    target = spec.get("stale_in")
+    if target is None:
+        return None
+    tspec = figs.get(target)
+    if tspec is None or not tspec.get("provenance"):
+        return f"fig '{fid}': stale_in '{target}' is not a provenance figure"
+    if target not in doc_ids:
+        return f"fig '{fid}': its provenance figure '{target}' is not in the same file"
+    if provenance(root, tspec["record"]) != provenance(root, spec["record"]):
+        return f"fig '{fid}': '{target}' speaks for another record's provenance"
+    return None
 
 
 def line_of(text: str, pos: int) -> int:
@@ -280,22 +322,26 @@ def check(root: Path) -> int:
     for doc in doc_files(root):
         rel = doc.relative_to(root)
         text = doc.read_text(encoding="utf-8")
+        doc_ids = {m.group(1) for m in MARKER.finditer(text)}
         for m in MARKER.finditer(text):
             fid, have = m.group(1), m.group(2)
             where = f"{rel}:{line_of(text, m.start())}"
             if fid not in figs:
                 problems.append(f"{where}: unknown fig '{fid}' (define it in docs/figures.toml)")
                 continue
+            if p := stale_in_problem(root, figs, fid, doc_ids):
+                problems.append(f"{where}: {p}")
             try:
                 want, decided = expected(root, figs, fid, stale)
             except FigureError as e:
                 problems.append(f"{where}: {e}")
                 continue
-            if " (measured at " in want:
+            if ", before " in want:
                 stale_figs.add(fid)
             # Without git history the stale note cannot be decided: compare the value only.
             if not decided:
-                have = have.split(" (measured at ")[0]
+                have = have.split(" (measured at ")[0].split(", before ")[0]
+                want = want.split(", before ")[0]
             if have != want:
                 problems.append(
                     f"{where}: fig '{fid}' reads '{have}' but its record gives '{want}' "

@@ -28,6 +28,17 @@ record = "docs/results/r/log.txt"
 regex = 'ratio ([0-9.]+)'
 format = "{:.1f}×"
 
+[fig."k.worst"]
+record = "docs/results/r/log.txt"
+regex = 'dev ([0-9.e-]+)'
+reduce = "max"
+format = "{:.1e}"
+stale_in = "k.commit"
+
+[fig."k.commit"]
+record = "docs/results/r/k.json"
+provenance = true
+
 [[allow]]
 text = "1.6 ms alone"
 reason = "the thesis' GTX 970 figure"
@@ -36,6 +47,7 @@ reason = "the thesis' GTX 970 figure"
 README = (
     "Kernel: <!-- fig:k.ms -->1.23 ms<!-- /fig -->, ratio <!-- fig:k.ratio -->6.9×<!-- /fig -->;"
     " the thesis: 1.6 ms alone. A 1920×1080 frame, 100 iterations.\n"
+    "Worst <!-- fig:k.worst -->3.1e-07<!-- /fig --> (<!-- fig:k.commit -->measured at 1234567<!-- /fig -->).\n"
 )
 
 
@@ -56,7 +68,8 @@ class Tree:
         (self.root / "README.md").write_text(README)
         rows = {"rows": [{"mesh": "bunny", "ms": 0.1}, {"mesh": "dragon", "ms": 1.234}]}
         (self.root / "docs/results/r/k.json").write_text(json.dumps(rows))
-        (self.root / "docs/results/r/log.txt").write_text("median ratio 6.93 over 3 pairs\n")
+        (self.root / "docs/results/r/log.txt").write_text("median ratio 6.93 over 3 pairs\ndev 2.5e-7\ndev 3.1e-7\ndev 2.9e-7\n")
+        self.provenance("1234567")
         if with_git:
             git(self.root, "init", "-q")
             git(self.root, "config", "user.email", "t@t")
@@ -68,6 +81,7 @@ class Tree:
                 capture_output=True, text=True, check=True,
             ).stdout.strip()
             self.provenance(head)
+            self.edit("measured at 1234567", f"measured at {head}")
             git(self.root, "add", ".")
             git(self.root, "commit", "-qm", "record")
 
@@ -129,6 +143,20 @@ class CheckTest(TreeCase):
             self.assertEqual(rc, 1, typed)
             self.assertIn("outside a fig marker", out, typed)
 
+    def test_reduce_takes_the_worst_match(self):
+        t = self.tree()
+        t.edit("3.1e-07<", "2.5e-07<")
+        rc, out = t.run("check")
+        self.assertEqual(rc, 1)
+        self.assertIn("fig 'k.worst' reads '2.5e-07' but its record gives '3.1e-07'", out)
+
+    def test_a_cell_needs_its_provenance_figure_in_the_same_file(self):
+        t = self.tree()
+        t.edit(" (<!-- fig:k.commit -->measured at 1234567<!-- /fig -->)", "")
+        rc, out = t.run("check")
+        self.assertEqual(rc, 1)
+        self.assertIn("its provenance figure 'k.commit' is not in the same file", out)
+
     def test_an_unknown_id_and_a_missing_record_fail(self):
         t = self.tree()
         t.edit("fig:k.ms -->", "fig:k.nope -->")
@@ -150,7 +178,7 @@ class CheckTest(TreeCase):
 
     def test_fill_rewrites_values_from_records(self):
         t = self.tree()
-        (t.root / "docs/results/r/log.txt").write_text("median ratio 7.04\n")
+        (t.root / "docs/results/r/log.txt").write_text("median ratio 7.04\ndev 4.44e-7\n")
         self.assertEqual(t.run("check")[0], 1)
         rc, _ = t.run("fill")
         self.assertEqual(rc, 0)
@@ -170,11 +198,15 @@ class StaleTest(TreeCase):
         t.run("fill")
         text = (t.root / "README.md").read_text()
         self.assertRegex(text, r"1\.23 ms \(measured at [0-9a-f]{7}, before [0-9a-f]{7}\)")
+        # The table cell leaves the note to its provenance figure.
+        self.assertIn("<!-- fig:k.worst -->3.1e-07<!-- /fig -->", text)
+        self.assertRegex(text, r"fig:k.commit -->measured at [0-9a-f]{7}, before [0-9a-f]{7}<")
         self.assertEqual(t.run("check")[0], 0)
 
     def test_docs_changed_after_the_record_is_not_stale(self):
         t = self.tree(with_git=True)
-        (t.root / "README.md").write_text(README + "More words.\n")
+        readme = t.root / "README.md"
+        readme.write_text(readme.read_text() + "More words.\n")
         git(t.root, "commit", "-qam", "docs")
         rc, out = t.run("check")
         self.assertEqual(rc, 0, out)
