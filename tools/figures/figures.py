@@ -50,11 +50,11 @@ from pathlib import Path
 
 MARKER = re.compile(r"<!-- fig:([A-Za-z0-9_.\-]+) -->(.*?)<!-- /fig -->", re.S)
 # A number (optionally a range a–b) followed by a unit. `×`/`x` must not be followed by a
-# digit (1920×1080 is a size, not a ratio).
+# digit (1920×1080 and 128 × 128 are sizes, not ratios).
 NUMBER = r"(?<![\w.])[-−]?\d[\d,]*(?:\.\d+)?(?:[eE][-−+]?\d+)?"
 UNIT = (
     r"(?:GB/s|TB/s|MB/s|GiB|MiB|MB|GB|KB|fps|FLIP|rad|ms|µs|us|ns|min|s|%"
-    r"|× diagonal|x diagonal|of the diagonal|(?:×|x)(?![\d\w]))"
+    r"|× diagonal|x diagonal|of the diagonal|(?:×|x)(?!\w)(?!\s?\d))"
 )
 MEASURED = re.compile(
     NUMBER + r"(?:\s?[–-]\s?" + NUMBER[len(r"(?<![\w.])") :] + r")?\s?" + UNIT + r"(?![\w/])"
@@ -234,6 +234,7 @@ def expected(root: Path, figs: dict, fid: str, stale: Staleness) -> tuple[str, b
         text = note if isinstance(note, str) else f"measured at {prov.commit[:7]}"
         return text, note is not False
     value = spec.get("format", "{}").format(read_number(root, fid, spec))
+    value = re.sub(r"e([+-]?)0*(\d)", lambda m: "e" + m.group(1).replace("+", "") + m.group(2), value)
     if "stale_in" in spec:
         return value, True
     note = stale.note(spec["record"])

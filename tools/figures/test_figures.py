@@ -46,8 +46,8 @@ reason = "the thesis' GTX 970 figure"
 
 README = (
     "Kernel: <!-- fig:k.ms -->1.23 ms<!-- /fig -->, ratio <!-- fig:k.ratio -->6.9×<!-- /fig -->;"
-    " the thesis: 1.6 ms alone. A 1920×1080 frame, 100 iterations.\n"
-    "Worst <!-- fig:k.worst -->3.1e-07<!-- /fig --> (<!-- fig:k.commit -->measured at 1234567<!-- /fig -->).\n"
+    " the thesis: 1.6 ms alone. A 1920×1080 frame, a 128 × 128 table, 100 iterations.\n"
+    "Worst <!-- fig:k.worst -->3.1e-7<!-- /fig --> (<!-- fig:k.commit -->measured at 1234567<!-- /fig -->).\n"
 )
 
 
@@ -145,10 +145,10 @@ class CheckTest(TreeCase):
 
     def test_reduce_takes_the_worst_match(self):
         t = self.tree()
-        t.edit("3.1e-07<", "2.5e-07<")
+        t.edit("3.1e-7<", "2.5e-7<")
         rc, out = t.run("check")
         self.assertEqual(rc, 1)
-        self.assertIn("fig 'k.worst' reads '2.5e-07' but its record gives '3.1e-07'", out)
+        self.assertIn("fig 'k.worst' reads '2.5e-7' but its record gives '3.1e-7'", out)
 
     def test_a_cell_needs_its_provenance_figure_in_the_same_file(self):
         t = self.tree()
@@ -199,7 +199,7 @@ class StaleTest(TreeCase):
         text = (t.root / "README.md").read_text()
         self.assertRegex(text, r"1\.23 ms \(measured at [0-9a-f]{7}, before [0-9a-f]{7}\)")
         # The table cell leaves the note to its provenance figure.
-        self.assertIn("<!-- fig:k.worst -->3.1e-07<!-- /fig -->", text)
+        self.assertIn("<!-- fig:k.worst -->3.1e-7<!-- /fig -->", text)
         self.assertRegex(text, r"fig:k.commit -->measured at [0-9a-f]{7}, before [0-9a-f]{7}<")
         self.assertEqual(t.run("check")[0], 0)
 
