@@ -4,7 +4,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: deps run test bench lint cycles figures figures-check
+.PHONY: deps run test bench lint cycles figures figures-check goldens
 
 deps:
 	@scripts/install-deps.sh
@@ -40,3 +40,15 @@ figures:
 figures-check:
 	python3 -m unittest discover -s tools/figures -p 'test_*.py' 2>&1
 	python3 tools/figures/figures.py check
+
+## The only way golden images change: the golden tests run as always (a changed image still
+## fails them) and, under PBRCL_GOLDEN_OUT, also write what they rendered; those renders then
+## replace tests/golden/*.png. Review `git diff --stat tests/golden` before committing.
+GOLDEN_TESTS := --test render_golden --test render_ibl --test user_kernels_render --test user_kernels_smoothing
+goldens: deps
+	rm -rf target/goldens
+	$(CARGO) test --no-run $(GOLDEN_TESTS)
+	-PBRCL_GOLDEN_OUT=$(CURDIR)/target/goldens $(CARGO) test $(GOLDEN_TESTS) -- --test-threads=1
+	@ls target/goldens/*.png >/dev/null 2>&1 || { echo "goldens: no test wrote an image"; exit 1; }
+	@for f in target/goldens/*.png; do g=tests/golden/$$(basename $$f); \
+	  if cmp -s $$f $$g; then echo "unchanged $$g"; else cp $$f $$g; echo "wrote $$g"; fi; done

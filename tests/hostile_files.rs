@@ -168,12 +168,16 @@ fn symlinks_are_followed_and_modes_kept() {
 
 /// Needs root for mknod: CI runs as root, so it runs there; a developer who is not root is told.
 #[test]
-fn a_device_node_is_written_through_not_replaced() {
+fn as_root_only_a_device_node_is_written_through_not_replaced() {
     let uid = Command::new("id").arg("-u").output().unwrap();
     if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
-        eprintln!("NOT RUN: needs root for mknod (CI runs as root); rerun as root to check it");
+        eprintln!(
+            "as_root_only_a_device_node_is_written_through_not_replaced: checks nothing as a \
+             non-root user (mknod needs root); it runs in CI, which is root"
+        );
         return;
     }
+    println!("running as root: mknod of a character device");
     let dir = tempfile::tempdir().unwrap();
     let null = dir.path().join("null.obj");
     let ok = Command::new("mknod")

@@ -11,7 +11,7 @@ use pbrcl::interop::external_memory::{
     cl_imports_opaque_fd, gl_copy, gl_import, gl_loader_for, ExternalMemory, GlMemoryFns,
 };
 use pbrcl::interop::vulkan::{uuid_hex, VulkanDevice};
-use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
+use pbrcl::interop::{self, Interop, InteropChoice, InteropError, InteropKind};
 use pbrcl::mesh::generate;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::GpuMesh;
@@ -85,7 +85,17 @@ fn auto_refuses_exactly_when_no_cl_device_imports_opaque_fds() {
             let r = reason(e);
             assert!(!r.starts_with("no OpenCL device imports"), "{r}");
         }
-        (false, Ok(_)) => {}
+        // It came up (a GPU machine): it is the external-memory backend on buffers of the
+        // mesh's size, whatever VBO names the import gave them.
+        (false, Ok(mut em)) => {
+            let (have, want) = (em.buffers(), gpu.vertex_buffers());
+            assert_eq!(em.kind(), InteropKind::ExternalMemory);
+            assert_eq!(
+                (have.vertex_count, have.welded_count, have.bytes),
+                (want.vertex_count, want.welded_count, want.bytes)
+            );
+            em.destroy(gl);
+        }
     }
     gpu.destroy(gl);
 }

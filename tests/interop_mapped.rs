@@ -5,6 +5,7 @@
 
 mod common;
 
+use glow::HasContext;
 use pbrcl::compute::DeviceChoice;
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
 use pbrcl::interop::{self, InteropChoice, InteropError, InteropKind};
@@ -109,6 +110,56 @@ fn mapped_is_bit_exact_ring_taubin() {
 #[test]
 fn mapped_is_bit_exact_ring_odd_gaussian() {
     check_bit_exact(Layout::Ring, Method::Gaussian { lambda: 0.3 }, 3, 4);
+}
+
+/// What the mapping does, read back from GL rather than from our constants: both VBOs the
+/// VAO draws are immutable storage, mappable for read and write, persistent and coherent
+/// (without dynamic storage: nothing may `glBufferSubData` past the mapping), mapped over
+/// their whole length with that access for the backend's life, and they hold the upload's
+/// contents.
+#[test]
+fn mapped_vbos_are_persistent_coherent_mappings_of_the_upload() {
+    let ctx = common::gl_context();
+    let gl = ctx.gl();
+    let mesh = generate::icosphere(3, 1.0);
+    let mut gpu = GpuMesh::upload(gl, &mesh).unwrap();
+    let before = [
+        gpu.read_vec4_words(gl, gpu.position_vbo),
+        gpu.read_vec4_words(gl, gpu.normal_vbo),
+    ];
+    let (mut backend, _) =
+        interop::create(InteropChoice::Mapped, &ctx, DeviceChoice::Pocl, &mut gpu).unwrap();
+    assert_eq!(backend.kind(), InteropKind::Mapped);
+    let vbos = [gpu.position_vbo, gpu.normal_vbo];
+    let bytes = gpu.vertex_buffers().bytes as i32;
+    let want = glow::MAP_READ_BIT
+        | glow::MAP_WRITE_BIT
+        | glow::MAP_PERSISTENT_BIT
+        | glow::MAP_COHERENT_BIT;
+    for (vbo, old) in vbos.into_iter().zip(&before) {
+        let q = |what| {
+            // SAFETY: `vbo` is a buffer of this context; binding it to COPY_READ_BUFFER and
+            // querying its parameters neither reads nor writes its storage.
+            unsafe {
+                gl.bind_buffer(glow::COPY_READ_BUFFER, Some(vbo));
+                let v = gl.get_buffer_parameter_i32(glow::COPY_READ_BUFFER, what);
+                gl.bind_buffer(glow::COPY_READ_BUFFER, None);
+                v
+            }
+        };
+        assert_eq!(q(glow::BUFFER_IMMUTABLE_STORAGE), 1, "immutable storage");
+        let flags = q(glow::BUFFER_STORAGE_FLAGS) as u32;
+        assert_eq!(flags & want, want, "storage flags {flags:#x}");
+        assert_eq!(flags & glow::DYNAMIC_STORAGE_BIT, 0, "storage flags {flags:#x}");
+        assert_eq!(q(glow::BUFFER_MAPPED), 1, "mapped once, for the backend's life");
+        assert_eq!(q(glow::BUFFER_ACCESS_FLAGS) as u32 & want, want);
+        assert_eq!(q(glow::BUFFER_MAP_OFFSET), 0);
+        assert_eq!(q(glow::BUFFER_MAP_LENGTH), bytes, "the whole buffer is mapped");
+        assert_eq!(&gpu.read_vec4_words(gl, vbo), old, "the upload's contents");
+    }
+    assert_eq!(backend.buffers(), gpu.vertex_buffers());
+    backend.destroy(gl);
+    gpu.destroy(gl);
 }
 
 /// `auto` on PoCL + llvmpipe: gl-sharing and external-memory refuse, mapped works.

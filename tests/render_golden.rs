@@ -1,8 +1,8 @@
 //! Golden images on llvmpipe: the default scene and the material grid against the PNGs in
 //! tests/golden/. Pass: |Δ| ≤ 5/255 in every channel on ≥ 99.9 % of pixels (Filament's
 //! renderdiff threshold); the comparison lives in tests/common/golden.rs. A failure writes
-//! `<name>.actual.png` and `<name>.diff.png` beside the golden. `PBRCL_UPDATE_GOLDEN=1`
-//! rewrites the goldens instead.
+//! `<name>.actual.png` and `<name>.diff.png` beside the golden; `make goldens` is the only
+//! way the goldens change.
 
 mod common;
 

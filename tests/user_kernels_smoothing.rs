@@ -338,7 +338,7 @@ fn pbrcl(args: &[&str]) -> (bool, String) {
     )
 }
 
-/// `out` against tests/golden/NAME.png (`PBRCL_UPDATE_GOLDEN=1` writes it).
+/// `out` against tests/golden/NAME.png (`make goldens` writes it).
 fn golden(name: &str, out: &std::path::Path) {
     let actual = image::open(out).unwrap().to_rgba8();
     common::golden::check_image(name, &actual, "the pbrcl binary's GL");

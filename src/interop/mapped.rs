@@ -408,9 +408,4 @@ mod tests {
             "{e}"
         );
     }
-
-    #[test]
-    fn flags_are_the_probes() {
-        assert_eq!(STORAGE_FLAGS, 0x0001 | 0x0002 | 0x0040 | 0x0080);
-    }
 }

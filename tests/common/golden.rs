@@ -1,7 +1,9 @@
 //! Golden-image comparison on llvmpipe, shared by tests/render_golden.rs and
 //! tests/render_ibl.rs. Pass: |Δ| ≤ 5/255 in every channel on ≥ 99.9 % of pixels (Filament's
 //! renderdiff threshold). A failure writes `<name>.actual.png` and `<name>.diff.png` beside the
-//! golden. `PBRCL_UPDATE_GOLDEN=1` rewrites the goldens instead.
+//! golden. Goldens change only through `make goldens`: it sets `PBRCL_GOLDEN_OUT=DIR`, under
+//! which each check also writes its render to `DIR/<name>.png` and still compares and fails
+//! as always (no setting makes a check pass); the target then copies DIR into tests/golden.
 
 use std::path::PathBuf;
 
@@ -62,23 +64,25 @@ pub fn check(
     check_image(name, &actual, &ctx.info().renderer);
 }
 
-/// Compares `actual` with `tests/golden/<name>.png` (`PBRCL_UPDATE_GOLDEN=1` writes it
-/// instead); on a miss writes `<name>.actual.png` and `<name>.diff.png` beside it and panics.
+/// Compares `actual` with `tests/golden/<name>.png`; on a miss writes `<name>.actual.png` and
+/// `<name>.diff.png` beside it and panics. Under `PBRCL_GOLDEN_OUT=DIR` (`make goldens`) it
+/// first writes `actual` to `DIR/<name>.png`, the candidate golden, then checks the same way.
 /// `renderer` is only printed.
 #[allow(dead_code)] // not every test binary that includes `common` compares images
 pub fn check_image(name: &str, actual: &image::RgbaImage, renderer: &str) {
     let dir = golden_dir();
     let golden_path = dir.join(format!("{name}.png"));
-    if std::env::var_os("PBRCL_UPDATE_GOLDEN").is_some() {
-        std::fs::create_dir_all(&dir).unwrap();
-        actual.save(&golden_path).unwrap();
-        println!("wrote {}", golden_path.display());
-        return;
+    if let Some(out) = std::env::var_os("PBRCL_GOLDEN_OUT") {
+        let out = PathBuf::from(out);
+        std::fs::create_dir_all(&out).unwrap();
+        let candidate = out.join(format!("{name}.png"));
+        actual.save(&candidate).unwrap();
+        println!("wrote the candidate golden {}", candidate.display());
     }
     let golden = image::open(&golden_path)
         .unwrap_or_else(|e| {
             panic!(
-                "{}: {e} (PBRCL_UPDATE_GOLDEN=1 creates it)",
+                "{}: {e} (`make goldens` writes it from this machine's render)",
                 golden_path.display()
             )
         })

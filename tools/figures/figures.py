@@ -94,17 +94,22 @@ def doc_files(root: Path) -> list[Path]:
 
 
 def json_path(data, path: str):
-    """`a.b[0].c`, `rows[mesh=dragon].ms`: keys, indices and key=value selectors."""
+    """`a.b[0].c`, `rows[mesh=dragon,label=ring].ms`: keys, indices and key=value selectors
+    (the first element matching all of them)."""
     tokens = re.findall(r"[^.\[\]]+|\[[^\]]*\]", path)
     cur = data
     for tok in tokens:
         if tok.startswith("["):
             inner = tok[1:-1]
             if "=" in inner:
-                key, want = inner.split("=", 1)
-                matches = [x for x in cur if isinstance(x, dict) and str(x.get(key)) == want]
+                conds = [c.split("=", 1) for c in re.split(r",(?=\s*\w+=)", inner)]
+                matches = [
+                    x
+                    for x in (cur if isinstance(cur, list) else [])
+                    if isinstance(x, dict) and all(str(x.get(k.strip())) == v for k, v in conds)
+                ]
                 if not matches:
-                    raise FigureError(f"no element with {key}={want} at '{path}'")
+                    raise FigureError(f"no element with {inner} at '{path}'")
                 cur = matches[0]
             else:
                 idx = int(inner)
