@@ -345,12 +345,13 @@ def check(root: Path) -> int:
             if ", before " in want:
                 stale_figs.add(fid)
             # Without git history the stale note cannot be decided: compare the value only.
+            shown = have
             if not decided:
                 have = have.split(" (measured at ")[0].split(", before ")[0]
                 want = want.split(", before ")[0]
             if have != want:
                 problems.append(
-                    f"{where}: fig '{fid}' reads '{have}' but its record gives '{want}' "
+                    f"{where}: fig '{fid}' reads '{shown}' but its record gives '{want}' "
                     "(run `make figures`)"
                 )
         for pos, num in unmarked_numbers(text, allow, used):
