@@ -4,7 +4,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: deps run test bench lint cycles figures figures-check goldens
+.PHONY: deps run test bench lint cycles figures figures-check goldens results
 
 deps:
 	@scripts/install-deps.sh
@@ -52,3 +52,9 @@ goldens: deps
 	@ls target/goldens/*.png >/dev/null 2>&1 || { echo "goldens: no test wrote an image"; exit 1; }
 	@for f in target/goldens/*.png; do g=tests/golden/$$(basename $$f); \
 	  if cmp -s $$f $$g; then echo "unchanged $$g"; else cp $$f $$g; echo "wrote $$g"; fi; done
+
+## Every PoCL record the docs quote, regenerated at this commit, then `make figures`
+## (tools/results/results.sh; ≈ 30 min on 2 cores without Cycles). `make results QUICK=1`:
+## the CI subset (≤ 5 min) into a temp folder, compared with the committed records.
+results: deps
+	QUICK=$(or $(QUICK),0) tools/results/results.sh
