@@ -72,10 +72,10 @@ test_record() {
 mkdir -p "$R/tests" "$R/user-kernels"
 test_record kernels_vs_reference "$R/tests/kernels_vs_reference.txt"
 provenance "$R/tests" "kernels/ src/compute/ src/mesh/ src/stability/" \
-    "cargo test --release --test kernels_vs_reference -- --nocapture --test-threads=1"
+    "cargo test ${PROFILE[*]} --test kernels_vs_reference -- --nocapture --test-threads=1"
 test_record user_kernels "$R/user-kernels/accuracy.txt"
 provenance "$R/user-kernels" "kernels/examples/ kernels/pbrcl_user.h src/compute/user/" \
-    "cargo test --release --test user_kernels -- --nocapture --test-threads=1"
+    "cargo test ${PROFILE[*]} --test user_kernels -- --nocapture --test-threads=1"
 
 # The §6.1 frame table on the 23k dragon (committed asset): quick enough for CI.
 step "bench frame, dragon 23k"
@@ -92,8 +92,14 @@ fi
 
 test_record smoothing_quality "$R/tests/smoothing_quality.txt"
 test_record edge_cases "$R/tests/edge_cases.txt"
-test_record render_ibl "$R/tests/render_ibl.txt"
-test_record render_direct_options "$R/tests/render_direct_options.txt"
+provenance "$R/tests" "kernels/ src/compute/ src/mesh/ src/stability/" \
+    "cargo test ${PROFILE[*]} --test kernels_vs_reference -- --nocapture --test-threads=1" \
+    "cargo test ${PROFILE[*]} --test smoothing_quality -- --nocapture --test-threads=1" \
+    "cargo test ${PROFILE[*]} --test edge_cases -- --nocapture --test-threads=1"
+mkdir -p "$R/render-tests"
+test_record render_ibl "$R/render-tests/render_ibl.txt"
+test_record render_direct_options "$R/render-tests/render_direct_options.txt"
+provenance "$R/render-tests" "glsl/ src/render/ src/platform/" "cargo test ${PROFILE[*]} --test render_ibl -- --nocapture --test-threads=1" "cargo test ${PROFILE[*]} --test render_direct_options -- --nocapture --test-threads=1"
 
 BIG=assets/big/dragon_vrip.ply.gz
 [ -f "$BIG" ] || { echo "results: $BIG missing: run scripts/fetch-assets.sh --obj first" >&2; exit 1; }
