@@ -29,7 +29,10 @@ fn tree_copy() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     fs::copy(root().join("README.md"), dir.path().join("README.md")).unwrap();
     copy_dir(&root().join("docs"), &dir.path().join("docs"));
-    copy_dir(&root().join("tools/figures"), &dir.path().join("tools/figures"));
+    copy_dir(
+        &root().join("tools/figures"),
+        &dir.path().join("tools/figures"),
+    );
     dir
 }
 
@@ -52,7 +55,9 @@ fn text(o: &Output) -> String {
 
 /// The first marker of README.md: (its whole text, its ID, its value).
 fn first_marker(readme: &str) -> (String, String, String) {
-    let start = readme.find("<!-- fig:").expect("README.md has a fig marker");
+    let start = readme
+        .find("<!-- fig:")
+        .expect("README.md has a fig marker");
     let rest = &readme[start..];
     let end = rest.find("<!-- /fig -->").unwrap() + "<!-- /fig -->".len();
     let marker = &rest[..end];
@@ -80,7 +85,10 @@ fn a_figure_edited_by_hand_fails_naming_file_line_and_id() {
     fs::write(&path, readme.replacen(&marker, &edited, 1)).unwrap();
     let o = check(tree.path());
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    let line = readme[..readme.find(&marker).unwrap()].matches('\n').count() + 1;
+    let line = readme[..readme.find(&marker).unwrap()]
+        .matches('\n')
+        .count()
+        + 1;
     let want = format!("README.md:{line}: fig '{id}' reads '9{value}'");
     assert!(text(&o).contains(&want), "{want:?} not in {}", text(&o));
 }
@@ -90,7 +98,11 @@ fn a_number_typed_outside_a_marker_fails() {
     let tree = tree_copy();
     let path = tree.path().join("docs/RESULTS.md");
     let results = fs::read_to_string(&path).unwrap();
-    fs::write(&path, format!("{results}\nThe kernel now takes 0.123 ms.\n")).unwrap();
+    fs::write(
+        &path,
+        format!("{results}\nThe kernel now takes 0.123 ms.\n"),
+    )
+    .unwrap();
     let o = check(tree.path());
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let line = results.matches('\n').count() + 2;

@@ -150,11 +150,23 @@ fn mapped_vbos_are_persistent_coherent_mappings_of_the_upload() {
         assert_eq!(q(glow::BUFFER_IMMUTABLE_STORAGE), 1, "immutable storage");
         let flags = q(glow::BUFFER_STORAGE_FLAGS) as u32;
         assert_eq!(flags & want, want, "storage flags {flags:#x}");
-        assert_eq!(flags & glow::DYNAMIC_STORAGE_BIT, 0, "storage flags {flags:#x}");
-        assert_eq!(q(glow::BUFFER_MAPPED), 1, "mapped once, for the backend's life");
+        assert_eq!(
+            flags & glow::DYNAMIC_STORAGE_BIT,
+            0,
+            "storage flags {flags:#x}"
+        );
+        assert_eq!(
+            q(glow::BUFFER_MAPPED),
+            1,
+            "mapped once, for the backend's life"
+        );
         assert_eq!(q(glow::BUFFER_ACCESS_FLAGS) as u32 & want, want);
         assert_eq!(q(glow::BUFFER_MAP_OFFSET), 0);
-        assert_eq!(q(glow::BUFFER_MAP_LENGTH), bytes, "the whole buffer is mapped");
+        assert_eq!(
+            q(glow::BUFFER_MAP_LENGTH),
+            bytes,
+            "the whole buffer is mapped"
+        );
         assert_eq!(&gpu.read_vec4_words(gl, vbo), old, "the upload's contents");
     }
     assert_eq!(backend.buffers(), gpu.vertex_buffers());

@@ -22,7 +22,7 @@ use super::smooth::{choose_device, SmoothParams};
 #[derive(Args)]
 pub struct SoakArgs {
     /// Input mesh; when omitted, the 437k Stanford dragon at assets/big/dragon_437k.obj under the
-    /// current directory (scripts/fetch-assets.sh puts it there).
+    /// current directory (`scripts/fetch-assets.sh --obj` puts it there).
     pub input: Option<PathBuf>,
     #[arg(
         long,

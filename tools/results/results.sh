@@ -79,8 +79,9 @@ provenance "$R/user-kernels" "kernels/examples/ kernels/pbrcl_user.h src/compute
 
 # The §6.1 frame table on the 23k dragon (committed asset): quick enough for CI.
 step "bench frame, dragon 23k"
+mkdir -p "$R/frame-23k"
 F23="frame assets/dragon_23k.obj --device pocl --interop mapped --frames 30 --warmup 5 --width 640 --height 360"
-$B bench $F23 --out "$R/frame-23k" >"$R/frame-23k.txt"
+$B bench $F23 --out "$R/frame-23k" >"$R/frame-23k/frame.txt.tmp" && mv "$R/frame-23k/frame.txt.tmp" "$R/frame-23k/frame.txt"
 provenance "$R/frame-23k" "kernels/ glsl/ src/compute/ src/interop/ src/render/ src/engine/ src/bench/" "pbrcl bench $F23 --out docs/results/pocl/frame-23k"
 
 if [ "$QUICK" = 1 ]; then
@@ -122,8 +123,8 @@ provenance "$R/memory" "src/mesh/ src/compute/ src/bench/" "pbrcl bench memory -
 
 step "stability grid"
 mkdir -p "$R/stability"
-$B stability --grid -o "$R/stability/stability_grid.png" >"$R/stability/grid.txt"
-provenance "$R/stability" "src/stability/ src/compute/ kernels/" "pbrcl stability --grid -o docs/results/pocl/stability/stability_grid.png"
+$B stability --grid --chart "$R/stability/stability_grid" --json "$R/stability/grid.json" >"$R/stability/grid.txt"
+provenance "$R/stability" "src/stability/ src/compute/ kernels/" "pbrcl stability --grid --chart docs/results/pocl/stability/stability_grid --json docs/results/pocl/stability/grid.json"
 
 step "peers, kernel against kernel"
 bench/peers.sh --out "$R/peers" >"$R/peers/peers.txt"
