@@ -33,7 +33,8 @@ DIRTY=$(git status --porcelain --untracked-files=no -- src kernels glsl | head -
 [ -z "$DIRTY" ] || echo "results: warning: src/, kernels/ or glsl/ differ from $COMMIT; the records name $COMMIT" >&2
 CPU=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //')
 CORES=$(nproc)
-POCL=$( (clinfo 2>/dev/null | grep -m1 'Platform Version' | sed 's/.*Platform Version *//') || echo "PoCL")
+POCL=$({ clinfo 2>/dev/null || true; } | grep -o -m1 'PoCL [^ ]*' || true)
+POCL=${POCL:-PoCL}
 MACHINE="$POCL on $CORES cores of $CPU, Mesa llvmpipe, $(. /etc/os-release && echo "$PRETTY_NAME")"
 
 # provenance DIR MEASURES COMMAND…: the README.md figures.py reads.
@@ -91,12 +92,11 @@ if [ "$QUICK" = 1 ]; then
     exit 0
 fi
 
-test_record smoothing_quality "$R/tests/smoothing_quality.txt"
-test_record edge_cases "$R/tests/edge_cases.txt"
-provenance "$R/tests" "kernels/ src/compute/ src/mesh/ src/stability/" \
-    "cargo test ${PROFILE[*]} --test kernels_vs_reference -- --nocapture --test-threads=1" \
-    "cargo test ${PROFILE[*]} --test smoothing_quality -- --nocapture --test-threads=1" \
-    "cargo test ${PROFILE[*]} --test edge_cases -- --nocapture --test-threads=1"
+mkdir -p "$R/smoothing-quality" "$R/edge-cases"
+test_record smoothing_quality "$R/smoothing-quality/smoothing_quality.txt"
+provenance "$R/smoothing-quality" "kernels/ src/compute/ src/stability/" "cargo test ${PROFILE[*]} --test smoothing_quality -- --nocapture --test-threads=1"
+test_record edge_cases "$R/edge-cases/edge_cases.txt"
+provenance "$R/edge-cases" "kernels/ src/compute/ src/mesh/" "cargo test ${PROFILE[*]} --test edge_cases -- --nocapture --test-threads=1"
 mkdir -p "$R/render-tests"
 test_record render_ibl "$R/render-tests/render_ibl.txt"
 test_record render_direct_options "$R/render-tests/render_direct_options.txt"
