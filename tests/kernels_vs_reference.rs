@@ -16,13 +16,17 @@ const TAUBIN: Method = Method::Taubin {
     mu: -0.53,
 };
 
+/// The largest float32 rounding bound (rad) of a vertex normal that counts as resolved: the
+/// callers' normal tolerance. A vertex with a larger bound is held to its own bound instead.
+const RESOLVED: f64 = 1e-4;
+
 /// Runs `job` on PoCL and on the reference and returns (position deviation / diagonal,
 /// max normal angle in radians over well-resolved vertices).
 ///
 /// Every vertex normal is held to `normal_bound`, the error float32 can make on its 1-ring
 /// given the positions the kernel actually had. Where the ring is resolved (it spans ≥ 1/1000
-/// of the diagonal, √ of its faces' area, and its faces do not mostly cancel) that bound is far
-/// below 1e-4 rad and the caller's tolerance applies too; the rest ("ill-conditioned": tiny or
+/// of the diagonal, √ of its faces' area, its faces do not mostly cancel, and its bound is at
+/// most [`RESOLVED`]) the caller's tolerance applies too; the rest ("ill-conditioned": tiny or
 /// cancelling rings, where float32's resolution of the mesh is a sizeable fraction of the ring)
 /// are counted and held to their own finite bound. A vertex whose bound is undetermined (its
 /// float32 error could exceed its whole sum) fails the test: none of these meshes has one.
@@ -42,6 +46,7 @@ fn compare_on(dev: &DeviceInfoSummary, mesh: &Mesh, job: &SmoothJob) -> (f64, f6
     let fns = reference::face_normals(&reference.positions, &mesh.triangles);
     let min_cross = reference::min_cross(diag);
     let (mut worst, mut ill, mut ill_worst, mut ill_bound) = (0.0f64, 0usize, 0.0f64, 0.0f64);
+    let mut sliver = 0usize;
     let mut undetermined = Vec::new();
     for i in 0..mesh.positions.len() {
         let a = common::max_angle(&cl.normals[i..=i], &reference.normals[i..=i]);
@@ -74,9 +79,16 @@ fn compare_on(dev: &DeviceInfoSummary, mesh: &Mesh, job: &SmoothJob) -> (f64, f6
         }
         let ring = (0.5 * total).sqrt() / diag;
         let cancel = if total > 0.0 { norm(sum) / total } else { 0.0 };
-        if ring >= 1e-3 && cancel >= 0.5 {
+        // Resolved: a ring float32 can resolve to the tolerance. The ring's size and
+        // cancellation alone do not say so: a 1-ring with a sliver face passes both while its
+        // own rounding bound is far above RESOLVED (dragon_5k has such vertices; the GPU's FMA
+        // contraction rounds them differently from PoCL, 2.25e-4 rad within a 2.3e-3 bound).
+        if ring >= 1e-3 && cancel >= 0.5 && bound <= RESOLVED {
             worst = worst.max(a);
         } else {
+            if ring >= 1e-3 && cancel >= 0.5 {
+                sliver += 1;
+            }
             ill += 1;
             ill_worst = ill_worst.max(a);
             ill_bound = ill_bound.max(bound);
@@ -84,8 +96,10 @@ fn compare_on(dev: &DeviceInfoSummary, mesh: &Mesh, job: &SmoothJob) -> (f64, f6
     }
     if ill > 0 {
         println!(
-            "  {}: {ill} of {} vertices have an unresolved 1-ring: worst {ill_worst:.2e} rad, \
-             largest rounding bound {ill_bound:.2e} rad; {} held to keeping their normal",
+            "  {}: {ill} of {} vertices have an unresolved 1-ring ({sliver} of them a large, \
+             uncancelled ring whose rounding bound exceeds {RESOLVED:e} rad): worst \
+             {ill_worst:.2e} rad, largest rounding bound {ill_bound:.2e} rad; {} held to keeping \
+             their normal",
             mesh.source,
             mesh.positions.len(),
             undetermined.len()

@@ -214,8 +214,8 @@ fn the_cache_order_leaves_the_image_unchanged() {
 #[test]
 #[ignore = "needs assets/big/dragon_vrip.ply.gz (scripts/fetch-assets.sh); prints ACMR/ATVR"]
 fn dragon_order_figures() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/big/dragon_vrip.ply.gz");
+    // PBRCL_ROOT where the test binary runs away from its build tree (the GPU machine).
+    let path = common::asset("big/dragon_vrip.ply.gz");
     let dragon = Mesh::load(&path).unwrap();
     let n = dragon.positions.len();
     let mixed = shuffled(&dragon, 11);

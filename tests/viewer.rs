@@ -286,6 +286,26 @@ fn view_with_an_unreachable_display_fails_cleanly() {
     assert!(log.contains("no X11/Wayland display"), "{log}");
 }
 
+/// winit's keyboard panics where xkbcommon finds no keymap data (seen on the GPU machine with a
+/// carried Xvfb): the viewer checks first and says what to install or set.
+#[test]
+fn view_without_xkb_data_fails_cleanly_naming_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-xkb");
+    let out = view_with(
+        Some(":65530"),
+        &["--frames", "1"],
+        &[("XKB_CONFIG_ROOT", missing.to_str().unwrap())],
+        Duration::from_secs(60),
+    );
+    let log = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    assert!(log.contains("no XKB keyboard data"), "{log}");
+    assert!(log.contains(missing.to_str().unwrap()), "{log}");
+    assert!(log.contains("XKB_CONFIG_ROOT"), "{log}");
+}
+
 #[test]
 fn view_rejects_bad_arguments_before_opening_a_window() {
     for args in [

@@ -39,7 +39,13 @@ for l in libX11.so.6 libX11-xcb.so.1 libXau.so.6 libXdmcp.so.6 libbsd.so.0 libmd
          libXxf86vm.so.1 libxkbcommon.so.0 libxkbcommon-x11.so.0 libxshmfence.so.1 libxcb*.so.*; do
   for f in "$XL"/$l; do [ -e "$f" ] && ln -sf "$f" "$XC/"; done
 done
-NV=$(ls -d /usr/local/nvidia/lib64 /usr/local/nvidia/lib /usr/lib/x86_64-linux-gnu 2>/dev/null | paste -sd:)
+# No NVIDIA folder on LD_LIBRARY_PATH: the machine names its OpenCL ICDs by bare file name
+# (OCL_ICD_FILENAMES=libpocl.so.2:libnvidia-opencl.so.1), and the 32-bit /usr/local/nvidia/lib
+# first on the path made the NVIDIA platform vanish (records/2026-12-20-h200-06abf7f/viewer).
+echo "== OpenCL ICDs: OCL_ICD_FILENAMES=${OCL_ICD_FILENAMES:-unset}"
+# winit's keyboard reads xkb data; the machine has none in /usr/share/X11/xkb: the carried copy.
+export XKB_CONFIG_ROOT=$X/usr/share/X11/xkb
+[ -d "$XKB_CONFIG_ROOT/rules" ] || { echo "FAIL: no xkb data at $XKB_CONFIG_ROOT"; exit 1; }
 echo "== NVIDIA GLX vendor library: $(ls /usr/local/nvidia/lib*/libGLX_nvidia.so* /usr/lib/x86_64-linux-gnu/libGLX_nvidia.so* 2>/dev/null | tr '\n' ' ')"
 ldconfig -p | grep -E "libGLX|libGL\.so" | sed 's/^/  /'
 
@@ -57,7 +63,7 @@ view() {
   local name=$1 vendor=$2; shift 2
   local t0 t1
   t0=$(date +%s.%N)
-  __GLX_VENDOR_LIBRARY_NAME=$vendor LD_LIBRARY_PATH=$XC:$NV RUST_LOG=${RUST_LOG_VIEW:-info} \
+  __GLX_VENDOR_LIBRARY_NAME=$vendor LD_LIBRARY_PATH=$XC RUST_LOG=${RUST_LOG_VIEW:-info} \
     timeout 300 "$B" view "$MESH" --no-vsync --width 1920 --height 1080 --samples 1 "$@" \
     > "$OUT/$name.txt" 2>&1
   local rc=$?
@@ -91,8 +97,21 @@ if grep -q "unexpected argument '--try-unlisted'" "$OUT/view_gl_sharing.txt"; th
   RUST_LOG_VIEW=debug view view_gl_sharing_listed nvidia --smooth --interop gl-sharing --device gpu --frames 10
 fi
 echo "  the driver's answer, as pbrcl reported it:"
-grep -iE "gl-sharing|clGetGLContextInfoKHR|clCreateContext|CL_[A-Z_]+ \(-?[0-9]+\)|error" \
-  "$OUT"/view_gl_sharing*.txt | head -20 | sed 's/^/    /'
+grep -iE "gl-sharing|clGetExtensionFunctionAddressForPlatform|clGetGLContextInfoKHR|clCreateContext|clCreateFromGLBuffer|CL_[A-Z_]+ \(-?[0-9]+\)|error|\[" \
+  "$OUT"/view_gl_sharing*.txt | head -30 | sed 's/^/    /'
+
+if grep -q "interop: using gl-sharing" "$OUT/view_gl_sharing.txt" 2>/dev/null; then
+  echo "== 3b. NVIDIA accepted gl-sharing: $FRAMES frames each way, screenshots compared bit for bit"
+  view view_gl_sharing_long nvidia --smooth --interop gl-sharing --try-unlisted --device gpu \
+    --frames "$FRAMES" --screenshot "$OUT/view_gl_sharing.png" || fail=1
+  view view_em_same nvidia --smooth --interop external-memory --device gpu \
+    --frames "$FRAMES" --screenshot "$OUT/view_em_same.png" || fail=1
+  if cmp -s "$OUT/view_gl_sharing.png" "$OUT/view_em_same.png"; then
+    echo "  gl-sharing and external-memory screenshots identical after $FRAMES frames"
+  else
+    echo "  FAIL: gl-sharing and external-memory screenshots differ"; fail=1
+  fi
+fi
 
 echo "== 4. if NVIDIA GLX failed: Mesa's GLX (llvmpipe) on the same Xvfb, to tell X from driver"
 if ! grep -q "pbrcl view:" "$OUT/view_em.txt" 2>/dev/null; then

@@ -125,11 +125,30 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `assets/NAME` of a checkout: under `PBRCL_ROOT` where set, else the working directory's,
+/// else the tree the binary was built in (a binary carried to another machine has no such
+/// tree, so the first two come first).
+fn checkout_asset(name: &str) -> Option<PathBuf> {
+    let roots = [
+        std::env::var_os("PBRCL_ROOT").map(PathBuf::from),
+        Some(PathBuf::from(".")),
+        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
+    ];
+    roots
+        .into_iter()
+        .flatten()
+        .map(|r| r.join("assets").join(name))
+        .find(|p| p.is_file())
+}
+
 fn run_grid(args: &StabilityArgs) -> anyhow::Result<()> {
     let device = choose_device(args.device)?.context(
         "the grid runs on an OpenCL device\n  fix: install pocl-opencl-icd, or pass --device pocl/gpu",
     )?;
-    let dragon = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/dragon_23k.obj");
+    let dragon = checkout_asset("dragon_23k.obj").context(
+        "the grid's second mesh is assets/dragon_23k.obj of a pbrcl checkout\n  fix: run from \
+         the checkout, or set PBRCL_ROOT to it",
+    )?;
     let meshes = [stability::grid_sphere(), Mesh::load(&dragon)?];
     let mut grids = Vec::new();
     for m in &meshes {

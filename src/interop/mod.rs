@@ -261,7 +261,7 @@ pub fn create_kind(
     mesh: &mut GpuMesh,
 ) -> Result<Box<dyn Interop>, InteropError> {
     Ok(match kind {
-        InteropKind::GlSharing => Box::new(GlSharing::new(gl_ctx, mesh.vertex_buffers())?),
+        InteropKind::GlSharing => Box::new(GlSharing::new(gl_ctx, device, mesh.vertex_buffers())?),
         InteropKind::ExternalMemory => try_external_memory(gl_ctx, device, mesh)?,
         InteropKind::Mapped => Box::new(mapped::attach(gl_ctx, device, mesh)?),
         InteropKind::HostCopy => Box::new(HostCopy::new(gl_ctx, device, mesh.vertex_buffers())?),
@@ -278,7 +278,7 @@ pub fn probe(
         .iter()
         .map(|&kind| {
             let r = match kind {
-                InteropKind::GlSharing => gl_sharing::probe(gl_ctx).map_err(Refusal::from),
+                InteropKind::GlSharing => gl_sharing::probe(gl_ctx, device).map_err(Refusal::from),
                 InteropKind::ExternalMemory => {
                     external_memory::probe(gl_ctx, device).map_err(Refusal::from)
                 }

@@ -53,6 +53,9 @@ pub fn run(options: ViewerOptions) -> anyhow::Result<()> {
     if !has_display() {
         anyhow::bail!("{NO_DISPLAY}");
     }
+    if let Err(why) = xkb_data() {
+        anyhow::bail!("{why}");
+    }
     let event_loop = EventLoop::new().map_err(|e| anyhow::anyhow!("{NO_DISPLAY}\n  ({e})"))?;
     let mut app = app::App::new(options);
     event_loop
@@ -62,6 +65,33 @@ pub fn run(options: ViewerOptions) -> anyhow::Result<()> {
         Some(e) => Err(e),
         None => Ok(()),
     }
+}
+
+/// The keyboard data xkbcommon will read (winit's X11 and Wayland keyboards both load a keymap
+/// from it, and panic when there is none): `XKB_CONFIG_ROOT` where set (xkbcommon then looks
+/// nowhere else), else the system's `/usr/share/X11/xkb`. The error says what to install or set.
+pub fn xkb_data() -> Result<PathBuf, String> {
+    let (root, from_env) = match std::env::var_os("XKB_CONFIG_ROOT") {
+        Some(r) if !r.is_empty() => (PathBuf::from(r), true),
+        _ => (PathBuf::from("/usr/share/X11/xkb"), false),
+    };
+    if root.join("rules").is_dir() {
+        return Ok(root);
+    }
+    Err(if from_env {
+        format!(
+            "no XKB keyboard data under XKB_CONFIG_ROOT={} (it has no rules/ folder), which the \
+             window's keyboard needs\n  fix: point XKB_CONFIG_ROOT at an xkb folder (Debian's \
+             xkb-data installs /usr/share/X11/xkb), or unset it",
+            root.display()
+        )
+    } else {
+        format!(
+            "no XKB keyboard data at {}, which the window's keyboard needs\n  fix: install the \
+             xkb-data package, or set XKB_CONFIG_ROOT to a copy of that folder",
+            root.display()
+        )
+    })
 }
 
 /// Whether `DISPLAY`, `WAYLAND_DISPLAY` or `WAYLAND_SOCKET` names a display server (empty
