@@ -286,6 +286,56 @@ fn view_with_an_unreachable_display_fails_cleanly() {
     assert!(log.contains("no X11/Wayland display"), "{log}");
 }
 
+/// gl-sharing through GLX, as on the GPU machine's viewer: `--try-unlisted` asks every platform
+/// the `--device` choice allows, in order, and the refusal gives each driver's answer to each
+/// call; `--device gpu` asks no CPU platform at all (on the H200 it asked PoCL's CPU device and
+/// stopped there).
+#[test]
+fn gl_sharing_under_glx_reports_each_drivers_answer_in_order() {
+    let x = Xvfb::start();
+    let args = [
+        "--smooth",
+        "--interop",
+        "gl-sharing",
+        "--try-unlisted",
+        "--frames",
+        "2",
+    ];
+    let out = view(Some(&x.display), &args, Duration::from_secs(120));
+    let log = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(!log.contains("panicked"), "{log}");
+    // PoCL's answers, in the order the calls are made.
+    let calls = [
+        "[Portable Computing Language] clGetExtensionFunctionAddressForPlatform(clGetGLContextInfoKHR) → ",
+        "; clGetGLContextInfoKHR(CL_CURRENT_DEVICE_FOR_GL_CONTEXT_KHR) → ",
+        "; clCreateContext → CL_SUCCESS on ",
+    ];
+    let mut at = 0;
+    for c in calls {
+        let found = log[at..]
+            .find(c)
+            .unwrap_or_else(|| panic!("{c:?} not after byte {at}\n{log}"));
+        at += found + c.len();
+    }
+    assert!(
+        log.contains("pbrcl does not call clCreateFromGLBuffer on it"),
+        "{log}"
+    );
+    // --device gpu leaves no device on this machine: said before any driver is asked.
+    let mut gpu = args.to_vec();
+    gpu.extend(["--device", "gpu"]);
+    let out = view(Some(&x.display), &gpu, Duration::from_secs(120));
+    let log = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(!log.contains("clCreateContext →"), "{log}");
+    assert!(
+        log.contains("--device gpu leaves no OpenCL device to share the GL context with")
+            || log.contains("no OpenCL GPU"),
+        "{log}"
+    );
+}
+
 /// winit's keyboard panics where xkbcommon finds no keymap data (seen on the GPU machine with a
 /// carried Xvfb): the viewer checks first and says what to install or set.
 #[test]
