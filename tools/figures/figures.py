@@ -30,7 +30,8 @@ The text carries `<!-- fig:ID -->VALUE<!-- /fig -->`. Commands:
 Provenance: each record has a README.md in its folder (or a folder above it, up to
 docs/results/) with the lines `commit: <hash>` and `measures: <path> <path> …` (the code
 the record measures). When a commit after the record's touched those paths, the record is
-stale, and the filled value says so: "VALUE (measured at abc1234, before def5678)". A table
+stale, and the filled value says so: "VALUE (measured at abc1234, before def5678)", def5678
+being the first such commit (so the note does not change as later commits land). A table
 may carry the note once: a figure with `provenance = true` fills as "measured at abc1234" (or
 the stale note), and its cells set `stale_in = "THAT.ID"` (checked: same file, same record
 provenance).
@@ -188,7 +189,7 @@ def git(root: Path, *args: str) -> str | None:
 
 
 class Staleness:
-    """Record commit vs the last commit touching the paths it measures; cached per record."""
+    """Record commit vs the commits after it touching the paths it measures; cached per record."""
 
     def __init__(self, root: Path):
         self.root = root
@@ -204,20 +205,22 @@ class Staleness:
             if git(self.root, "cat-file", "-e", prov.commit + "^{commit}") is None:
                 result = False
             else:
-                last = git(
+                # The first commit after the record that changed what it measures: the note
+                # stays the same as later commits land, until the record is made again.
+                after = git(
                     self.root,
-                    "log",
-                    "-1",
-                    "--format=%h",
-                    "--abbrev=7",
+                    "rev-list",
+                    "--reverse",
+                    "--topo-order",
                     f"{prov.commit}..HEAD",
                     "--",
                     *prov.measures,
                 )
-                if last is None:
+                if after is None:
                     result = False
-                elif last:
-                    result = f"measured at {prov.commit[:7]}, before {last}"
+                elif after:
+                    first = after.split()[0][:7]
+                    result = f"measured at {prov.commit[:7]}, before {first}"
         self.cache[record] = result
         return result
 

@@ -203,6 +203,22 @@ class StaleTest(TreeCase):
         self.assertRegex(text, r"fig:k.commit -->measured at [0-9a-f]{7}, before [0-9a-f]{7}<")
         self.assertEqual(t.run("check")[0], 0)
 
+    def test_the_note_names_the_first_change_and_stays(self):
+        t = self.tree(with_git=True)
+        (t.root / "src/kernel.cl").write_text("// v2\n")
+        git(t.root, "commit", "-qam", "first change")
+        first = subprocess.run(
+            ["git", "-C", str(t.root), "rev-parse", "--short=7", "HEAD"],
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()
+        t.run("fill")
+        git(t.root, "commit", "-qam", "fill")
+        (t.root / "src/kernel.cl").write_text("// v3\n")
+        git(t.root, "commit", "-qam", "second change")
+        rc, out = t.run("check")
+        self.assertEqual(rc, 0, out)
+        self.assertIn(f", before {first})", (t.root / "README.md").read_text())
+
     def test_docs_changed_after_the_record_is_not_stale(self):
         t = self.tree(with_git=True)
         readme = t.root / "README.md"
