@@ -14,6 +14,7 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
+pub use super::ply::write_ply;
 use super::{Mesh, MeshError};
 pub use crate::output::MeshFormat;
 use crate::output::Output;
@@ -86,7 +87,7 @@ pub fn write_mesh(
 }
 
 /// Formats `items` block by block on all cores and writes the blocks in order.
-fn par_write<T: Sync>(
+pub(super) fn par_write<T: Sync>(
     w: &mut dyn Write,
     items: &[T],
     bytes_each: usize,
@@ -110,21 +111,6 @@ fn par_write<T: Sync>(
         }
     }
     Ok(())
-}
-
-/// The per-vertex UVs PLY can carry: only when every corner's UV index is its vertex index.
-fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
-    match &mesh.triangle_texcoords {
-        Some(uv) if mesh.texcoords.len() == n && uv == &mesh.triangles => Some(&mesh.texcoords),
-        Some(_) => {
-            log::warn!(
-                "{}: UV seams (several UVs at one vertex) cannot be stored in a PLY; UVs dropped (write .obj to keep them)",
-                mesh.source
-            );
-            None
-        }
-        None => None,
-    }
 }
 
 /// Writes `mesh` as OBJ with `positions` (file frame) and one `vn` per position, in the
@@ -181,77 +167,6 @@ pub fn write_obj(
             o.extend_from_slice(v);
         }
         o.push(b'\n');
-    })
-}
-
-/// Writes `mesh` as binary little-endian PLY: `vertex` (x y z as float or double, see the
-/// module docs; nx ny nz float; s t float when UVs are per vertex) and `face` (uchar count,
-/// uint indices), in the input's order.
-pub fn write_ply(
-    w: &mut dyn Write,
-    mesh: &Mesh,
-    positions: &[[f64; 3]],
-    normals: &[[f64; 3]],
-    header: &str,
-) -> io::Result<()> {
-    if normals.len() != positions.len() {
-        return Err(io::Error::other(format!(
-            "{} normals for {} positions",
-            normals.len(),
-            positions.len()
-        )));
-    }
-    let exact_f32 = positions
-        .par_iter()
-        .all(|p| p.iter().all(|&x| (x as f32) as f64 == x));
-    let uv = per_vertex_uv(mesh, positions.len());
-    let mut h = String::from("ply\nformat binary_little_endian 1.0\n");
-    for line in header.lines() {
-        // PLY headers are ASCII; keep comments readable rather than exact.
-        let ascii: String = line
-            .chars()
-            .map(|c| match c {
-                '×' => 'x',
-                c if c.is_ascii() && !c.is_ascii_control() => c,
-                _ => '?',
-            })
-            .collect();
-        h += &format!("comment {ascii}\n");
-    }
-    let ty = if exact_f32 { "float" } else { "double" };
-    h += &format!(
-        "element vertex {}\nproperty {ty} x\nproperty {ty} y\nproperty {ty} z\nproperty float nx\nproperty float ny\nproperty float nz\n",
-        positions.len()
-    );
-    if uv.is_some() {
-        h += "property float s\nproperty float t\n";
-    }
-    h += &format!(
-        "element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
-        mesh.triangles.len()
-    );
-    w.write_all(h.as_bytes())?;
-    par_write(w, positions, 44, |o, i, p| {
-        for &x in p {
-            if exact_f32 {
-                o.extend_from_slice(&(x as f32).to_le_bytes());
-            } else {
-                o.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        for &x in &normals[i] {
-            o.extend_from_slice(&(x as f32).to_le_bytes());
-        }
-        if let Some(uv) = uv {
-            o.extend_from_slice(&uv[i][0].to_le_bytes());
-            o.extend_from_slice(&uv[i][1].to_le_bytes());
-        }
-    })?;
-    par_write(w, &mesh.triangles, 13, |o, _, t| {
-        o.push(3);
-        for &v in t {
-            o.extend_from_slice(&v.to_le_bytes());
-        }
     })
 }
 
