@@ -125,6 +125,7 @@ pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
         m.positions = p;
         m.triangles = t;
         m.triangle_texcoords = None;
+        m.vertex_properties.clear();
         m.source = format!("{base} ÷{level}");
     }
     Ok(m)
@@ -133,7 +134,7 @@ pub fn load_mesh(spec: Option<&str>, levels: u32) -> anyhow::Result<Mesh> {
 /// `mesh` with its vertices and its faces in a deterministic random order (a file nobody
 /// sorted; xorshift, Fisher–Yates): the same surface with no locality left, for
 /// `--shuffle` and the draw-order tests. UVs are dropped (their corners would need the same
-/// care and the benchmark meshes have none).
+/// care and the benchmark meshes have none), and so are the per-vertex properties.
 pub fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
     let mut state = seed | 1;
     let mut next = move || {
@@ -166,6 +167,7 @@ pub fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
         texcoords: Vec::new(),
         triangle_texcoords: None,
         material: mesh.material.clone(),
+        vertex_properties: Vec::new(),
     }
 }
 

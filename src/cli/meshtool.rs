@@ -119,6 +119,8 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             // UVs are not subdivided: the copy is for benchmarks, without a texture.
             m.texcoords.clear();
             m.triangle_texcoords = None;
+            // Nor are the per-vertex properties (the new vertices have none).
+            m.vertex_properties.clear();
             (m, (out, output))
         }
         MeshCommand::Generate {

@@ -1198,5 +1198,6 @@ pub fn plane() -> Mesh {
         texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
         triangle_texcoords: Some(vec![[0, 1, 2], [0, 2, 3]]),
         material: None,
+        vertex_properties: Vec::new(),
     }
 }

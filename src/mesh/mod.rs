@@ -37,6 +37,20 @@ pub struct MtlMaterial {
     pub metallic_texture: Option<PathBuf>,
 }
 
+/// A named per-vertex scalar the file carries beside the geometry, in file order.
+///
+/// Kept so that a field a tool wrote (MeshLab's `quality`, a scan's `confidence`, a mask)
+/// survives a smoothing run and can steer it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VertexProperty {
+    pub name: String,
+    /// One value per vertex, in the file's vertex order (the file's number as f32).
+    pub values: Vec<f32>,
+    /// The type the PLY header declares, in PLY's own spelling (`uchar`, `float`, …;
+    /// `uint8` reads as `uchar`).
+    pub file_type: String,
+}
+
 /// A triangle mesh with welded positions in the input's order.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
@@ -53,6 +67,8 @@ pub struct Mesh {
     pub triangle_texcoords: Option<Vec<[u32; 3]>>,
     /// The first material the file names, if any.
     pub material: Option<MtlMaterial>,
+    /// Scalar per-vertex properties beside the geometry (PLY), in the file's order.
+    pub vertex_properties: Vec<VertexProperty>,
 }
 
 impl Mesh {
@@ -71,6 +87,11 @@ impl Mesh {
                 "give a file ending in .obj, .ply or .ply.gz",
             ))
         }
+    }
+
+    /// The per-vertex property called `name`, if the file had one.
+    pub fn vertex_property(&self, name: &str) -> Option<&VertexProperty> {
+        self.vertex_properties.iter().find(|p| p.name == name)
     }
 
     /// Axis-aligned bounds `(min, max)`; `([0;3],[0;3])` for an empty mesh.

@@ -122,6 +122,13 @@ pub fn write_obj(
     normals: &[[f64; 3]],
     header: &str,
 ) -> io::Result<()> {
+    if !mesh.vertex_properties.is_empty() {
+        log::warn!(
+            "{}: OBJ has no per-vertex properties; {} dropped (write .ply to keep them)",
+            mesh.source,
+            mesh.vertex_properties.len()
+        );
+    }
     for line in header.lines() {
         writeln!(w, "# {line}")?;
     }

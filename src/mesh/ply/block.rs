@@ -175,6 +175,28 @@ pub(super) fn decode_vertices(
     }
 }
 
+/// Decodes the kept scalar properties (`(offset, type)`, one per `out` array) of the
+/// records of `bytes` into `out` on all cores, as the per-element reader converts them
+/// (the number as f64, then f32).
+pub(super) fn decode_extras(
+    bytes: &[u8],
+    rec: usize,
+    extras: &[(usize, ScalarType)],
+    big: bool,
+    out: Vec<&mut [MaybeUninit<f32>]>,
+) {
+    for ((off, ty), out) in extras.iter().zip(out) {
+        out.par_chunks_mut(TASK_RECORDS)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let base = c * TASK_RECORDS;
+                for (k, slot) in out.iter_mut().enumerate() {
+                    slot.write(decode(ty, big, &bytes[(base + k) * rec + off..]) as f32);
+                }
+            });
+    }
+}
+
 /// The fixed layout of the face records the block reader takes.
 pub(super) struct FaceShape {
     count_type: ScalarType,
@@ -261,10 +283,13 @@ impl State<'_> {
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
         let mut fields = Vec::with_capacity(props.len());
+        let mut extras = Vec::new();
         let mut rec = 0usize;
         for p in props {
-            if p.role != Role::Ignore {
-                fields.push((rec, p.item.clone(), p.role));
+            match p.role {
+                Role::Ignore => {}
+                Role::Extra(_) => extras.push((rec, p.item.clone())),
+                _ => fields.push((rec, p.item.clone(), p.role)),
             }
             rec += scalar_size(&p.item);
         }
@@ -305,6 +330,16 @@ impl State<'_> {
                     }
                 }
             }
+            for prop in &mut mesh.vertex_properties {
+                if let Err((at, e)) =
+                    grow_within(&mut prop.values, len + room, limits, path, "vertex", count)
+                {
+                    if at - len < room {
+                        room = at - len;
+                        grow_err = Some(e);
+                    }
+                }
+            }
             // Decoded into the spare capacity (no zeroing pass before the real values) on
             // the pool while this thread reads the next round.
             let pos = &mut mesh.positions.spare_capacity_mut()[..room];
@@ -313,8 +348,16 @@ impl State<'_> {
             let ahead = (got == want && i + n < count).then(|| (count - i - n).min(batch) * rec);
             let mut bad = None;
             let mut read = (0, None);
+            let kept: Vec<_> = mesh
+                .vertex_properties
+                .iter_mut()
+                .map(|p| &mut p.values.spare_capacity_mut()[..room])
+                .collect();
             rayon::in_place_scope(|sc| {
-                sc.spawn(|_| bad = decode_vertices(bytes, rec, &fields, big, pos, uv));
+                sc.spawn(|_| {
+                    bad = decode_vertices(bytes, rec, &fields, big, pos, uv);
+                    decode_extras(bytes, rec, &extras, big, kept);
+                });
                 if let Some(len) = ahead {
                     read = read_partial(r, &mut next[..len]);
                 }
@@ -323,12 +366,16 @@ impl State<'_> {
                 return Err(self.bad_coordinate(i + k, a, x));
             }
             // SAFETY: with no bad coordinate, `decode_vertices` wrote all `room` slots of
-            // the spare capacity (of both arrays when `has_uv`), and `grow_within` made
-            // that capacity at least `len + room`.
+            // the spare capacity (of both arrays when `has_uv`), `decode_extras` those of
+            // every kept property, and `grow_within` made each capacity at least
+            // `len + room`.
             unsafe {
                 mesh.positions.set_len(len + room);
                 if has_uv {
                     mesh.texcoords.set_len(len + room);
+                }
+                for prop in &mut mesh.vertex_properties {
+                    prop.values.set_len(len + room);
                 }
             }
             if let Some(e) = grow_err {

@@ -277,6 +277,7 @@ impl State<'_> {
         }
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let has_uv = self.has_uv;
+        let mut extra = vec![0.0f32; mesh.vertex_properties.len()];
         for i in 0..def.count {
             let mut p = [0.0f64; 3];
             let mut uv = [0.0f32; 2];
@@ -292,6 +293,7 @@ impl State<'_> {
                     }
                     Role::U => uv[0] = x.as_f64() as f32,
                     Role::V => uv[1] = x.as_f64() as f32,
+                    Role::Extra(j) => extra[j] = x.as_f64() as f32,
                     _ => {}
                 }
                 Ok(())
@@ -310,6 +312,9 @@ impl State<'_> {
             self.push(&mut mesh.positions, p, "vertex", def.count)?;
             if has_uv {
                 self.push(&mut mesh.texcoords, uv, "vertex", def.count)?;
+            }
+            for (prop, &x) in mesh.vertex_properties.iter_mut().zip(&extra) {
+                self.push(&mut prop.values, x, "vertex", def.count)?;
             }
             self.progress(i);
         }

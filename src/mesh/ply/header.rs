@@ -108,6 +108,8 @@ pub(super) enum Role {
     U,
     V,
     Indices,
+    /// A scalar vertex property kept as the mesh's `vertex_properties[k]`.
+    Extra(usize),
     Ignore,
 }
 
@@ -120,6 +122,41 @@ pub(super) struct Prop {
     pub(super) role: Role,
 }
 
+/// Vertex properties the mesh reads as geometry, UVs or colour (or drops), never as
+/// [`Role::Extra`].
+pub(super) const STANDARD_VERTEX: [&str; 16] = [
+    "x",
+    "y",
+    "z",
+    "nx",
+    "ny",
+    "nz",
+    "s",
+    "t",
+    "u",
+    "v",
+    "texture_u",
+    "texture_v",
+    "red",
+    "green",
+    "blue",
+    "alpha",
+];
+
+/// PLY's own name of a scalar type (what a writer of the header would write).
+pub(super) fn type_name(t: &ScalarType) -> &'static str {
+    match t {
+        ScalarType::Char => "char",
+        ScalarType::UChar => "uchar",
+        ScalarType::Short => "short",
+        ScalarType::UShort => "ushort",
+        ScalarType::Int => "int",
+        ScalarType::UInt => "uint",
+        ScalarType::Float => "float",
+        ScalarType::Double => "double",
+    }
+}
+
 /// Maps an element's properties to their roles, refusing the shapes the mesh cannot use.
 pub(super) fn plan(
     path: &Path,
@@ -128,6 +165,7 @@ pub(super) fn plan(
     has_uv: bool,
 ) -> Result<Vec<Prop>, MeshError> {
     let mut props = Vec::with_capacity(def.properties.len());
+    let mut extras = 0;
     for (pname, p) in &def.properties {
         let (count, item) = match &p.data_type {
             PropertyType::Scalar(t) => (None, t.clone()),
@@ -141,6 +179,10 @@ pub(super) fn plan(
             ("vertex", "u") if has_uv && !def.properties.contains_key("s") => Role::U,
             ("vertex", "t") if has_uv => Role::V,
             ("vertex", "v") if has_uv && !def.properties.contains_key("t") => Role::V,
+            ("vertex", name) if count.is_none() && !STANDARD_VERTEX.contains(&name) => {
+                extras += 1;
+                Role::Extra(extras - 1)
+            }
             ("face", "vertex_indices") => Role::Indices,
             ("face", "vertex_index") if !def.properties.contains_key("vertex_indices") => {
                 Role::Indices

@@ -30,10 +30,10 @@ use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{DefaultElement, Encoding};
 
 use super::obj::Progress;
-use super::{Mesh, MeshError};
+use super::{Mesh, MeshError, VertexProperty};
 use block::ROUND_BYTES;
 use element::State;
-use header::{plan, read_header_bytes};
+use header::{plan, read_header_bytes, type_name, Prop, Role};
 use limits::{available_memory, reserve, Limits};
 
 /// Loads `vertex` x/y/z (and s/t or u/v if present) and `face` vertex_indices (polygons
@@ -184,6 +184,10 @@ fn parse_with<R: BufRead>(
                 if has_uv {
                     reserve(&mut mesh.texcoords, n);
                 }
+                mesh.vertex_properties = kept_properties(&props);
+                for prop in &mut mesh.vertex_properties {
+                    reserve(&mut prop.values, n);
+                }
                 st.read_vertices(reader, def, &props, &mut mesh)?;
                 st.vertices = def.count;
             }
@@ -214,5 +218,20 @@ fn parse_with<R: BufRead>(
     Ok(mesh)
 }
 
+/// The scalar vertex properties the mesh keeps ([`Role::Extra`]), empty, in file order.
+fn kept_properties(props: &[Prop]) -> Vec<VertexProperty> {
+    props
+        .iter()
+        .filter(|p| matches!(p.role, Role::Extra(_)))
+        .map(|p| VertexProperty {
+            name: p.name.clone(),
+            values: Vec::new(),
+            file_type: type_name(&p.item).into(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod property_tests;
 #[cfg(test)]
 mod tests;

@@ -341,7 +341,7 @@ fn header_len(b: &[u8]) -> usize {
     b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11
 }
 
-fn limits() -> Limits {
+pub(super) fn limits() -> Limits {
     Limits {
         elements_hint: None,
         memory: None,
@@ -351,7 +351,7 @@ fn limits() -> Limits {
 /// Parses through the block readers (default rounds and rounds of `round` bytes) and
 /// the per-element reader; asserts the results are identical, bit for bit, or the
 /// errors are; returns the per-element result.
-fn same_both_ways(b: &[u8], round: usize, lim: Limits) -> Result<Mesh, MeshError> {
+pub(super) fn same_both_ways(b: &[u8], round: usize, lim: Limits) -> Result<Mesh, MeshError> {
     let path = Path::new("f.ply");
     let want = parse_with(&mut &b[..], path, None, lim, None);
     for r in [ROUND_BYTES, round] {
@@ -365,6 +365,10 @@ fn same_both_ways(b: &[u8], round: usize, lim: Limits) -> Result<Mesh, MeshError
                 assert_eq!(w.triangles, g.triangles, "triangles, round {r}");
                 assert_eq!(w.texcoords, g.texcoords, "uv, round {r}");
                 assert_eq!(w.triangle_texcoords, g.triangle_texcoords);
+                assert!(
+                    property_bits(w) == property_bits(g),
+                    "vertex properties differ, round {r}"
+                );
             }
             (Err(w), Err(g)) => {
                 assert_eq!(w.to_string(), g.to_string(), "round {r}");
@@ -378,6 +382,17 @@ fn same_both_ways(b: &[u8], round: usize, lim: Limits) -> Result<Mesh, MeshError
         }
     }
     want
+}
+
+/// Each kept vertex property's name, type and values as bits (NaN compares equal).
+pub(super) fn property_bits(m: &Mesh) -> Vec<(String, String, Vec<u32>)> {
+    m.vertex_properties
+        .iter()
+        .map(|p| {
+            let bits = p.values.iter().map(|x| x.to_bits()).collect();
+            (p.name.clone(), p.file_type.clone(), bits)
+        })
+        .collect()
 }
 
 /// [`same_both_ways`], which must fail (a mesh is not printed: it is large).

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::super::write::par_write;
 use super::super::Mesh;
+use super::header::STANDARD_VERTEX;
 
 /// The per-vertex UVs PLY can carry: only when every corner's UV index is its vertex index.
 fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
@@ -24,7 +25,8 @@ fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
 
 /// Writes `mesh` as binary little-endian PLY: `vertex` (x y z as float or double, see the
 /// module docs; nx ny nz float; s t float when UVs are per vertex) and `face` (uchar count,
-/// uint indices), in the input's order.
+/// uint indices), in the input's order; then `mesh.vertex_properties`, each as `property
+/// float NAME` after the standard ones.
 pub fn write_ply(
     w: &mut dyn Write,
     mesh: &Mesh,
@@ -39,6 +41,8 @@ pub fn write_ply(
             positions.len()
         )));
     }
+    let kept = &mesh.vertex_properties;
+    check_properties(mesh, positions.len())?;
     let exact_f32 = positions
         .par_iter()
         .all(|p| p.iter().all(|&x| (x as f32) as f64 == x));
@@ -64,12 +68,15 @@ pub fn write_ply(
     if uv.is_some() {
         h += "property float s\nproperty float t\n";
     }
+    for prop in kept {
+        h += &format!("property float {}\n", prop.name);
+    }
     h += &format!(
         "element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
         mesh.triangles.len()
     );
     w.write_all(h.as_bytes())?;
-    par_write(w, positions, 44, |o, i, p| {
+    par_write(w, positions, 44 + 4 * kept.len(), |o, i, p| {
         for &x in p {
             if exact_f32 {
                 o.extend_from_slice(&(x as f32).to_le_bytes());
@@ -84,6 +91,9 @@ pub fn write_ply(
             o.extend_from_slice(&uv[i][0].to_le_bytes());
             o.extend_from_slice(&uv[i][1].to_le_bytes());
         }
+        for prop in kept {
+            o.extend_from_slice(&prop.values[i].to_le_bytes());
+        }
     })?;
     par_write(w, &mesh.triangles, 13, |o, _, t| {
         o.push(3);
@@ -91,4 +101,32 @@ pub fn write_ply(
             o.extend_from_slice(&v.to_le_bytes());
         }
     })
+}
+
+/// Refuses per-vertex properties a PLY header cannot carry: a value count other than the
+/// vertex count, a name that is empty, not one printable ASCII word, a standard vertex
+/// property's, or given twice.
+fn check_properties(mesh: &Mesh, n: usize) -> io::Result<()> {
+    for (k, prop) in mesh.vertex_properties.iter().enumerate() {
+        let name = &prop.name;
+        if prop.values.len() != n {
+            return Err(io::Error::other(format!(
+                "vertex property `{name}` has {} values for {n} vertices",
+                prop.values.len()
+            )));
+        }
+        if name.is_empty() || !name.bytes().all(|b| b.is_ascii_graphic()) {
+            return Err(io::Error::other(format!(
+                "vertex property name `{name}` is not one printable ASCII word"
+            )));
+        }
+        if STANDARD_VERTEX.contains(&name.as_str())
+            || mesh.vertex_properties[..k].iter().any(|p| p.name == *name)
+        {
+            return Err(io::Error::other(format!(
+                "vertex property `{name}` would be written twice"
+            )));
+        }
+    }
+    Ok(())
 }
