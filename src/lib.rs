@@ -9,6 +9,8 @@ pub mod bench;
 pub mod chart;
 pub mod compute;
 pub mod engine;
+pub mod exit;
+pub mod input;
 pub mod interop;
 pub mod mesh;
 pub mod output;

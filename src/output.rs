@@ -15,8 +15,8 @@
 //!
 //! Temporaries are named `.NAME.PID.N.tmp` and are removed on error, on drop, and on
 //! SIGINT, SIGTERM and SIGHUP (the process then dies of the signal as it would have).
-//! SIGKILL cannot be caught: a `kill -9` mid-write leaves the temporary behind (the target is
-//! still intact); such files are safe to delete.
+//! SIGKILL or a crash cannot be caught: the temporary stays (the target is still intact)
+//! until the next claim of the same target, which removes those of dead processes.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
@@ -165,6 +165,7 @@ impl Output {
                 ))
             }
             _ => {
+                remove_stale_temporaries(&target);
                 let temp = temp_path(&target);
                 register(&temp);
                 let file = File::create(&temp).map_err(|e| {
@@ -309,8 +310,8 @@ fn resolve_links(path: &Path) -> io::Result<PathBuf> {
     Err(io::Error::other("too many levels of symbolic links"))
 }
 
-fn temp_path(target: &Path) -> PathBuf {
-    static SERIAL: AtomicUsize = AtomicUsize::new(0);
+/// The target's folder and file name, as temporaries are named from them.
+fn dir_and_name(target: &Path) -> (&Path, String) {
     let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -319,6 +320,49 @@ fn temp_path(target: &Path) -> PathBuf {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    (dir, name)
+}
+
+/// Removes `.NAME.PID.N.tmp` beside `target` whose PID is no running process: what a
+/// crash or a `kill -9` of an earlier run left (issue 24 item 4). Others' files and live
+/// runs' temporaries are left alone.
+fn remove_stale_temporaries(target: &Path) {
+    let (dir, name) = dir_and_name(target);
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!(".{name}.");
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file
+            .strip_prefix(&prefix)
+            .and_then(|r| r.strip_suffix(".tmp"))
+        else {
+            continue;
+        };
+        let mut parts = rest.split('.');
+        let (Some(pid), Some(serial), None) = (parts.next(), parts.next(), parts.next()) else {
+            continue;
+        };
+        let (Ok(pid), true) = (pid.parse::<i32>(), serial.parse::<u64>().is_ok()) else {
+            continue;
+        };
+        if pid > 0 && !process_alive(pid) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Whether a process `pid` exists (ours or another user's).
+fn process_alive(pid: i32) -> bool {
+    // SAFETY: signal 0 only checks that the process exists; nothing is sent.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+}
+
+fn temp_path(target: &Path) -> PathBuf {
+    static SERIAL: AtomicUsize = AtomicUsize::new(0);
+    let (dir, name) = dir_and_name(target);
     dir.join(format!(
         ".{name}.{}.{}.tmp",
         std::process::id(),
@@ -343,6 +387,14 @@ fn unregister(temp: &Path) {
     pending().retain(|p| p != temp);
 }
 
+/// Removes every temporary still pending (for a process about to end without unwinding:
+/// [`crate::exit::abandon`]); the claims that made them then commit nothing.
+pub fn remove_pending_temporaries() {
+    for p in pending().drain(..) {
+        let _ = fs::remove_file(p);
+    }
+}
+
 /// A thread that, on SIGINT/SIGTERM/SIGHUP, removes the pending temporaries and then lets
 /// the signal do what it would have done (terminate the process with that signal).
 fn install_signal_cleanup() {
@@ -355,9 +407,7 @@ fn install_signal_cleanup() {
         .name("pbrcl-output-signals".into())
         .spawn(move || {
             if let Some(sig) = signals.forever().next() {
-                for p in pending().drain(..) {
-                    let _ = fs::remove_file(p);
-                }
+                remove_pending_temporaries();
                 let _ = signal_hook::low_level::emulate_default_handler(sig);
                 std::process::exit(128 + sig);
             }
@@ -487,6 +537,28 @@ mod tests {
         assert!(pending().is_empty() || !pending().iter().any(|p| p.starts_with(dir.path())));
         assert!(Output::create(Path::new("/nonexistent-dir/x.obj")).is_err());
         assert!(Output::create(dir.path()).is_err());
+    }
+
+    #[test]
+    fn a_claim_removes_temporaries_of_dead_processes_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("x.png");
+        // PID 2^22 + 1 is above Linux's pid_max limit: no such process.
+        let dead = dir.path().join(".x.png.4194305.0.tmp");
+        let live = dir
+            .path()
+            .join(format!(".x.png.{}.99.tmp", std::process::id()));
+        let other = dir.path().join(".y.png.4194305.0.tmp");
+        for p in [&dead, &live, &other] {
+            fs::write(p, b"").unwrap();
+        }
+        let o = Output::create(&target).unwrap();
+        assert!(!dead.exists(), "a dead run's temporary is removed");
+        assert!(
+            live.exists() && other.exists(),
+            "a live run's and another target's stay"
+        );
+        drop(o);
     }
 
     #[test]

@@ -309,9 +309,18 @@ fn render_phases(
     Ok((off, on, draw_order))
 }
 
+/// `--frames` and `--warmup` within [`super::MAX_FRAMES`], before any work.
+fn check_counts(args: &FrameOptions) -> anyhow::Result<()> {
+    super::check_frames("frames", args.frames as u64)?;
+    if args.warmup > 0 {
+        super::check_frames("warmup", args.warmup as u64)?;
+    }
+    Ok(())
+}
+
 /// Runs the three phases on `mesh`.
 pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRecord> {
-    anyhow::ensure!(args.frames >= 1, "--frames must be at least 1");
+    check_counts(args)?;
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!(
             "the frame benchmark needs an OpenCL device\n  fix: use --device auto, gpu or pocl"
@@ -396,6 +405,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
 
 /// `pbrcl bench frame`.
 pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
+    check_counts(args)?;
     let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
     if args.shuffle {
         mesh = shuffled(&mesh, 1);

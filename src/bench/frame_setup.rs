@@ -57,6 +57,8 @@ pub struct FrameOptions {
     pub kernel: Vec<PathBuf>,
     /// A parameter of the --kernel kernels, NAME=VALUE.
     pub kernel_params: Vec<String>,
+    /// `--kernel-timeout`: seconds a frame of the kernels may run before the run is given up.
+    pub kernel_timeout: Option<f64>,
 }
 
 /// The triangle order `bench frame` draws in.

@@ -14,6 +14,19 @@ pub mod variants;
 
 use std::path::PathBuf;
 
+/// The most frames a command's `--frames` (or `--warmup`) may ask for: hours of frames at
+/// 60 fps, and their per-frame samples stay a few MB (issue 24: `--frames 4294967295`
+/// aborted on a 34 GB allocation).
+pub const MAX_FRAMES: u64 = 1_000_000;
+
+/// `--FLAG N` within 1 ..= [`MAX_FRAMES`], or the message with the fix.
+pub fn check_frames(flag: &str, n: u64) -> anyhow::Result<()> {
+    if n == 0 || n > MAX_FRAMES {
+        anyhow::bail!("--{flag} {n}: give 1 to {MAX_FRAMES} frames\n  fix: e.g. --{flag} 100");
+    }
+    Ok(())
+}
+
 use ocl::core::{self, Event, MemFlags, ProfilingInfo};
 use serde::Serialize;
 

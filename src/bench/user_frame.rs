@@ -61,8 +61,18 @@ pub struct SmoothedUserFrame {
     pub device_bytes_per_vertex: f64,
 }
 
-/// The specs `--kernel`/`--param` give.
-pub fn specs(kernels: &[PathBuf], params: &[String]) -> anyhow::Result<Vec<UserKernelSpec>> {
+/// The specs `--kernel`/`--param`/`--kernel-timeout` give.
+pub fn specs(
+    kernels: &[PathBuf],
+    params: &[String],
+    timeout_s: Option<f64>,
+) -> anyhow::Result<Vec<UserKernelSpec>> {
+    let timeout_s = timeout_s
+        .map(|t| {
+            crate::compute::user::timeout_s(t)
+                .map_err(|e| anyhow!("--kernel-timeout {e}\n  fix: e.g. --kernel-timeout 5"))
+        })
+        .transpose()?;
     let mut p = BTreeMap::new();
     for a in params {
         let (k, v) = parse_param(a).map_err(|e| anyhow!(e))?;
@@ -76,6 +86,7 @@ pub fn specs(kernels: &[PathBuf], params: &[String]) -> anyhow::Result<Vec<UserK
             params: p.clone(),
             normals_after: false,
             max_ms: DEFAULT_MAX_MS,
+            timeout_s,
         })
         .collect())
 }
@@ -135,7 +146,7 @@ fn phase(
     smoothing: Option<SmoothingSettings>,
 ) -> anyhow::Result<Samples> {
     let request = ComputeRequest {
-        specs: specs(&args.kernel, &args.kernel_params)?,
+        specs: specs(&args.kernel, &args.kernel_params, args.kernel_timeout)?,
         ..Default::default()
     };
     let ctx = HeadlessContext::new(args.gl)?;
@@ -155,7 +166,12 @@ fn phase(
     let mut s = Samples::default();
     for f in 0..args.warmup + args.frames {
         let t0 = Instant::now();
-        let r = c.step(gl, Clock::fixed(f as u32))?.clone();
+        let r = match c.step(gl, Clock::fixed(f as u32)) {
+            Ok(r) => r.clone(),
+            // Its queue never drains: out now, without the drops that would wait on it.
+            Err(e) if crate::compute::user::is_hung(&e) => crate::exit::abandon(&e),
+            Err(e) => return Err(e),
+        };
         if let Some(fail) = r.failures.first() {
             anyhow::bail!("{}", fail.message);
         }

@@ -128,6 +128,10 @@ pub struct FrameArgs {
     /// A parameter of the --kernel kernels, NAME=VALUE.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub kernel_params: Vec<String>,
+    /// Seconds a frame of the --kernel kernels may run before the run is given up on
+    /// (default 10 × max_ms + 1 s).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub kernel_timeout: Option<f64>,
 }
 
 impl From<FrameArgs> for frame::FrameOptions {
@@ -153,6 +157,7 @@ impl From<FrameArgs> for frame::FrameOptions {
             json: a.json,
             kernel: a.kernel,
             kernel_params: a.kernel_params,
+            kernel_timeout: a.kernel_timeout,
         }
     }
 }

@@ -71,6 +71,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             args.height
         );
     }
+    pbrcl::bench::check_frames("frames", args.frames as u64)?;
     if args.samples == 0 {
         anyhow::bail!("--samples 0: give 1 (no MSAA) or more\n  fix: e.g. --samples 4");
     }
@@ -138,7 +139,18 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let errors = run_user_kernels(&ctx, &mut scene.root, &args, request, settings)?;
+    let errors = match run_user_kernels(&ctx, &mut scene.root, &args, request, settings) {
+        Ok(errors) => errors,
+        // A frame that never ends: the last good image, then out without waiting on CL.
+        Err(e) if pbrcl::compute::user::is_hung(&e) => {
+            let note = match draw_last_good(&ctx, &pass, &mut scene, &args, output) {
+                Ok(()) => format!("{} shows the last good state", args.output.display()),
+                Err(w) => format!("no image written: {w:#}"),
+            };
+            pbrcl::exit::abandon(&anyhow::anyhow!("{e:#}\n({note})"))
+        }
+        Err(e) => return Err(e),
+    };
     let start = std::time::Instant::now();
     let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
@@ -180,6 +192,10 @@ fn run_user_kernels(
     smoothing: Option<SmoothingSettings>,
 ) -> anyhow::Result<Vec<String>> {
     use super::user_kernel;
+    user_kernel::apply_timeout(
+        root,
+        user_kernel::kernel_timeout(args.kernels.kernel_timeout)?,
+    );
     let n = user_kernel::attach_with(
         ctx,
         root,
@@ -193,9 +209,6 @@ fn run_user_kernels(
     }
     if n == 0 {
         return Ok(Vec::new());
-    }
-    if args.frames == 0 {
-        anyhow::bail!("--frames 0: give 1 or more frames of the user kernels");
     }
     let gl = ctx.gl();
     let mut result = Ok(());
@@ -216,9 +229,14 @@ fn run_user_kernels(
                 return;
             }
         }
-        let mut kernels = Vec::with_capacity(frames as usize);
+        // What the picture shows if a frame never ends.
+        if let Err(e) = c.keep_last_good(gl, true) {
+            result = Err(e.context(format!("user kernels of actor \"{name}\"")));
+            return;
+        }
+        let mut kernels = Vec::new();
         let mut laplacian = Vec::with_capacity(smooth_frames);
-        let mut wall = Vec::with_capacity(frames as usize);
+        let mut wall = Vec::new();
         for frame in 0..frames {
             if frame as usize == smooth_frames {
                 if let Some(s) = c.smoothing_mut() {
@@ -262,6 +280,37 @@ fn run_user_kernels(
     });
     result?;
     Ok(errors)
+}
+
+/// After a frame was given up on: every hung mesh drawn from the copy of its buffers from
+/// before that frame ([`UserCompute::last_good`]), the picture rendered and committed.
+///
+/// [`UserCompute::last_good`]: pbrcl::engine::components::UserCompute::last_good
+fn draw_last_good(
+    ctx: &HeadlessContext,
+    pass: &PbrPass,
+    scene: &mut pbrcl::engine::Scene,
+    args: &RenderArgs,
+    output: pbrcl::output::ImageOutput,
+) -> anyhow::Result<()> {
+    let gl = ctx.gl();
+    fn swap(gl: &glow::Context, actor: &mut Actor) -> anyhow::Result<()> {
+        let good = actor
+            .component::<pbrcl::engine::components::UserCompute>()
+            .and_then(|c| c.last_good());
+        let name = actor.name.clone();
+        if let (Some([p, n]), Some(mr)) = (good, actor.component_mut::<MeshRenderer>()) {
+            std::rc::Rc::get_mut(&mut mr.mesh)
+                .ok_or_else(|| anyhow::anyhow!("actor \"{name}\" shares its mesh"))?
+                .set_vertex_buffers(gl, p, n);
+        }
+        actor.children.iter_mut().try_for_each(|c| swap(gl, c))
+    }
+    swap(gl, &mut scene.root)?;
+    let mut img = scene.render_to_image(gl, pass, args.width, args.height, args.samples)?;
+    pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
+    output.commit(&img)?;
+    Ok(())
 }
 
 /// Refuses a size or sample count this GL cannot give, before any scene is loaded (the

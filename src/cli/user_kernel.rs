@@ -7,7 +7,9 @@ use anyhow::{anyhow, bail};
 use clap::Args;
 
 use pbrcl::compute::user::{parse_param, FieldRange, UserKernelSpec, DEFAULT_MAX_MS};
-pub use pbrcl::engine::components::user_compute::{attach_with, fields, for_each, wants_kernels};
+pub use pbrcl::engine::components::user_compute::{
+    apply_timeout, attach_with, fields, for_each, wants_kernels,
+};
 use pbrcl::engine::components::ComputeRequest;
 
 #[derive(Args, Debug, Clone, Default)]
@@ -28,6 +30,10 @@ pub struct KernelArgs {
     /// The colour map's range of --kernel's field: LO,HI or auto.
     #[arg(long, value_name = "LO,HI|auto", default_value = "auto")]
     pub field_range: String,
+    /// Seconds a frame of user kernels may run before the run is given up on (the last good
+    /// image written where one is due); default 10 × max_ms + 1 s.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub kernel_timeout: Option<f64>,
 }
 
 impl KernelArgs {
@@ -37,8 +43,13 @@ impl KernelArgs {
             if self.entry.is_some() || !self.params.is_empty() || self.kernel_normals {
                 bail!("--entry, --param and --kernel-normals need a --kernel FILE.cl");
             }
+            if self.kernel_timeout.is_some() {
+                // A scene's kernels take it too: checked here, applied by `user_compute::apply_timeout`.
+                kernel_timeout(self.kernel_timeout)?;
+            }
             return Ok(None);
         }
+        let timeout_s = kernel_timeout(self.kernel_timeout)?;
         let mut params = BTreeMap::new();
         for p in &self.params {
             let (name, v) = parse_param(p).map_err(|e| anyhow!(e))?;
@@ -68,9 +79,19 @@ impl KernelArgs {
                     params: params.clone(),
                     normals_after: self.kernel_normals,
                     max_ms: DEFAULT_MAX_MS,
+                    timeout_s,
                 })
                 .collect(),
             field_range,
         }))
     }
+}
+
+/// `--kernel-timeout` checked (see [`pbrcl::compute::user::timeout_s`]).
+pub fn kernel_timeout(arg: Option<f64>) -> anyhow::Result<Option<f64>> {
+    arg.map(|t| {
+        pbrcl::compute::user::timeout_s(t)
+            .map_err(|e| anyhow!("--kernel-timeout {e}\n  fix: e.g. --kernel-timeout 5"))
+    })
+    .transpose()
 }

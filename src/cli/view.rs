@@ -67,8 +67,8 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             args.height
         );
     }
-    if args.frames == Some(0) {
-        bail!("--frames must be at least 1");
+    if let Some(n) = args.frames {
+        pbrcl::bench::check_frames("frames", n)?;
     }
     let max = viewer::controls::MAX_ITERATIONS_PER_FRAME;
     if args.iterations_per_frame == 0 || args.iterations_per_frame > max {
@@ -87,6 +87,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     let kernels = args.kernels.request()?;
     viewer::run(ViewerOptions {
         kernels,
+        kernel_timeout: super::user_kernel::kernel_timeout(args.kernels.kernel_timeout)?,
         input: args.input,
         width: args.width,
         height: args.height,

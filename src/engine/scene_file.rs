@@ -909,6 +909,7 @@ fn compute_spec(c: &ComputeDef, at: &str) -> anyhow::Result<(UserKernelSpec, Opt
             params,
             normals_after: c.normals,
             max_ms,
+            timeout_s: None,
         },
         range,
     ))

@@ -35,6 +35,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         )
     })?;
     let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let file = crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP);
     let mut reader = BufReader::with_capacity(1 << 20, file);
     let progress = Progress::new(len, path);
     let mesh = parse(&mut reader, path, Some(&progress))?;

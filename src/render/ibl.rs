@@ -122,10 +122,7 @@ pub struct EquirectImage {
 impl EquirectImage {
     /// Reads an equirectangular image (Radiance .hdr; LDR files are decoded to linear floats).
     pub fn load(path: &Path) -> Result<EquirectImage, TextureError> {
-        let img = image::open(path).map_err(|e| TextureError::Read {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let img = crate::render::texture::decode_bounded(path)?;
         let rgb = img.to_rgb32f();
         let (width, height) = rgb.dimensions();
         let texels = rgb.pixels().map(|p| p.0).collect();

@@ -22,6 +22,22 @@ pub enum TextureError {
     Gl(String),
 }
 
+/// The image at `path`, read up to [`crate::input::IMAGE_CAP`] (a device or an endless
+/// stream is refused, not buffered) and decoded by its content.
+pub fn decode_bounded(path: &Path) -> Result<image::DynamicImage, TextureError> {
+    let read = |message: String| TextureError::Read {
+        path: path.to_path_buf(),
+        message,
+    };
+    let bytes = crate::input::read_bounded(path, "image", crate::input::IMAGE_CAP)
+        .map_err(|e| read(e.to_string()))?;
+    image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| read(e.to_string()))?
+        .decode()
+        .map_err(|e| read(e.to_string()))
+}
+
 /// A GL texture name and its size.
 #[derive(Debug)]
 pub struct Texture {
@@ -38,10 +54,7 @@ impl Texture {
         path: &Path,
         color_space: ColorSpace,
     ) -> Result<Texture, TextureError> {
-        let img = image::open(path).map_err(|e| TextureError::Read {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let img = decode_bounded(path)?;
         // GL's first row is the bottom one; images store the top first.
         let img = img.flipv().to_rgba8();
         let (w, h) = img.dimensions();

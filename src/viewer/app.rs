@@ -64,6 +64,10 @@ impl App {
     }
 
     fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        if crate::compute::user::is_hung(&e) {
+            // A kernel that never ends: no shutdown (it would wait on its queue), out now.
+            crate::exit::abandon(&e);
+        }
         self.error.get_or_insert(e);
         self.shutdown(event_loop);
     }
@@ -217,6 +221,7 @@ impl Running {
         // User kernels (hot-reloaded) take the mesh's buffers; with --smooth their meshes are
         // smoothed before them on the same chain (Space pauses it), else not at all.
         let smoothing_for_kernels = super::smoothing::settings_for_kernels(&o.setup, &controls);
+        crate::engine::components::user_compute::apply_timeout(&mut scene.root, o.kernel_timeout);
         let kernels = crate::engine::components::user_compute::attach_with(
             &ctx,
             &mut scene.root,

@@ -46,6 +46,8 @@ pub struct ViewerOptions {
     /// `--kernel`: user kernels on every mesh (a scene's `[[actor.compute]]` run too),
     /// rebuilt when their files are saved.
     pub kernels: Option<crate::engine::components::ComputeRequest>,
+    /// `--kernel-timeout`: over every kernel's own (the scene's `timeout_s`).
+    pub kernel_timeout: Option<f64>,
 }
 
 /// Opens the window and runs until it is closed, Esc/Q, `--frames` or an error.

@@ -17,6 +17,7 @@
 
 pub mod abi;
 mod stages;
+mod watchdog;
 
 use std::collections::BTreeMap;
 use std::ffi::CString;
@@ -29,6 +30,7 @@ use ocl::core::{
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
 pub use stages::{Clock, FrameReport, StageFailure, StageMesh, Stopped, UserStages};
+pub use watchdog::{hang_budget_ms, is_hung, timeout_s};
 
 /// The header users `#include`; the host inlines it (the binary carries no kernels folder).
 pub const HEADER: &str = include_str!("../../../kernels/pbrcl_user.h");
@@ -41,6 +43,8 @@ pub(crate) const SCAN_GROUP: usize = crate::compute::chain::WORK_GROUP;
 pub const DEFAULT_MAX_MS: f64 = 1000.0;
 /// A frame still running after this many times its kernels' `max_ms` (+ 1 s) is hung.
 pub const HANG_FACTOR: f64 = 10.0;
+/// The longest `--kernel-timeout` / `timeout_s` (one hour).
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
 
 /// One `[[actor.compute]]` table (or `--kernel FILE`), validated by the scene loader.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,6 +59,9 @@ pub struct UserKernelSpec {
     pub normals_after: bool,
     /// Longest a launch may take (CL-event ms) before the kernel is stopped.
     pub max_ms: f64,
+    /// Seconds a frame of this kernel may run before the run is given up on
+    /// (`--kernel-timeout`, the scene's `timeout_s`); `None`: [`HANG_FACTOR`] × `max_ms` + 1 s.
+    pub timeout_s: Option<f64>,
 }
 
 impl UserKernelSpec {
@@ -66,6 +73,7 @@ impl UserKernelSpec {
             params: BTreeMap::new(),
             normals_after: false,
             max_ms: DEFAULT_MAX_MS,
+            timeout_s: None,
         }
     }
 }
@@ -165,14 +173,17 @@ pub enum UserKernelError {
     /// A scene parameter that does not fit its argument, or names none.
     #[error("{0}")]
     Param(Box<ParamError>),
-    /// A frame that did not finish in [`HANG_FACTOR`] × `max_ms` + 1 s.
-    #[error("{path}: kernel {entry} has run for {seconds:.1} s on frame {frame} and has not finished; OpenCL cannot stop a running kernel, so this run ends here\n  fix: look for a loop that never ends (or raise max_ms if it is only slow)")]
+    /// A frame that did not finish in its timeout ([`UserKernelSpec::timeout_s`]).
+    #[error("{path}: kernel {entry} has run for {seconds:.1} s on frame {frame} and has not finished; OpenCL cannot stop a running kernel, so this run ends here\n  fix: look for a loop that never ends (or raise max_ms / --kernel-timeout if it is only slow)")]
     Hung {
         path: String,
         entry: String,
         seconds: f64,
         frame: u32,
     },
+    /// Past its size cap ([`crate::input::KERNEL_CAP`]).
+    #[error("{0}")]
+    Input(crate::input::InputError),
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] core::Error),
     #[error("{0}")]
@@ -227,10 +238,14 @@ impl UserProgram {
     /// Reads, builds and checks `spec`'s file on `cl`.
     pub fn build(cl: &ClContext, spec: &UserKernelSpec) -> Result<UserProgram, UserKernelError> {
         let path = spec.path.display().to_string();
-        let text = std::fs::read_to_string(&spec.path).map_err(|source| UserKernelError::Read {
-            path: path.clone(),
-            source,
-        })?;
+        let text = crate::input::read_text_bounded(&spec.path, "kernel", crate::input::KERNEL_CAP)
+            .map_err(|e| match e {
+                crate::input::InputError::Read { source, .. } => UserKernelError::Read {
+                    path: path.clone(),
+                    source,
+                },
+                too_long => UserKernelError::Input(too_long),
+            })?;
         let source = prepare_source(&spec.path, &text);
         let device = cl.device.device_id;
         let program = core::create_program_with_source(

@@ -7,7 +7,7 @@ use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
 
 use super::abi::Slot;
 use super::{
-    same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, HANG_FACTOR, SCAN_GROUP,
+    hang_budget_ms, same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, SCAN_GROUP,
     SUPPORT,
 };
 use crate::compute::{Chain, ClContext};
@@ -400,8 +400,8 @@ impl UserStages {
         Ok(report)
     }
 
-    /// Waits for the frame; a frame still running after [`HANG_FACTOR`] × the kernels'
-    /// `max_ms` (+ 1 s) is an error naming the kernel: OpenCL cannot stop a launched
+    /// Waits for the frame; a frame still running after its budget ([`hang_budget_ms`]) is
+    /// an error naming the kernel: OpenCL cannot stop a launched
     /// kernel, so the caller can only give up (the CLI exits). Then the chain's finish.
     fn wait_or_hang(
         &self,
@@ -410,12 +410,7 @@ impl UserStages {
         clock: Clock,
     ) -> Result<(), UserKernelError> {
         core::flush(&chain.cl().queue)?;
-        let budget_ms: f64 = running
-            .iter()
-            .map(|&k| self.stages[k].program.spec.max_ms)
-            .sum::<f64>()
-            * HANG_FACTOR
-            + 1000.0;
+        let budget_ms = hang_budget_ms(running.iter().map(|&k| &self.stages[k].program.spec));
         let start = std::time::Instant::now();
         let mut pause = std::time::Duration::from_micros(20);
         if let Some(last) = chain.last_event().cloned() {

@@ -13,9 +13,19 @@
 //! stays; a rebuild that fails keeps the previous program. Both are errors the caller reads
 //! with [`UserCompute::take_errors`] (the viewer prints them; `render` fails with them after
 //! writing the image of the last good state).
+//!
+//! A frame still running at its timeout ([`crate::compute::user::hang_budget_ms`]) is
+//! given up on: its buffers are never released nor its queue waited on (CPU OpenCL cannot
+//! abort a running work-item), its CL objects are leaked rather than dropped (their release
+//! would wait), and the caller ends the process ([`crate::exit::abandon`]), drawing first,
+//! where an image is due, the copy of the last good buffers [`UserCompute::keep_last_good`]
+//! keeps.
 
+use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
+
+use glow::HasContext;
 
 use std::rc::Rc;
 
@@ -75,9 +85,15 @@ impl Host {
 /// The user kernels of one GpuMesh; see the module docs.
 pub struct UserCompute {
     /// The backend and the device chain the kernels are stages of (its queue, profile,
-    /// normals, publish).
-    host: Host,
-    stages: UserStages,
+    /// normals, publish). Leaked, not dropped, once `hung`.
+    host: ManuallyDrop<Host>,
+    stages: ManuallyDrop<UserStages>,
+    /// A frame was given up on: nothing may touch the queue or the buffers again.
+    hung: bool,
+    /// The GL position/normal VBOs the kernels write, and (with `keep_last_good`) a copy of
+    /// them from before the running frame.
+    vbos: crate::render::VertexBuffers,
+    last_good: Option<[glow::Buffer; 2]>,
     refused: Vec<String>,
     field: FieldSlot,
     range: FieldRange,
@@ -185,8 +201,11 @@ impl UserCompute {
         };
         let stages = UserStages::new(host.chain(), &mesh, &request.specs)?;
         Ok(UserCompute {
-            host,
-            stages,
+            host: ManuallyDrop::new(host),
+            stages: ManuallyDrop::new(stages),
+            hung: false,
+            vbos: gpu_mesh.vertex_buffers(),
+            last_good: None,
             refused,
             field: gpu_mesh.field.clone(),
             range: request.field_range,
@@ -201,19 +220,38 @@ impl UserCompute {
 
     /// Runs one frame at `clock` (its `frame` is replaced by the component's own count).
     pub fn step(&mut self, gl: &glow::Context, clock: Clock) -> anyhow::Result<&FrameReport> {
+        if self.hung {
+            bail!("the user kernels were given up on (a frame did not finish): nothing more runs");
+        }
         let t0 = std::time::Instant::now();
         let clock = Clock {
             frame: self.frames,
             ..clock
         };
-        let stages = &mut self.stages;
-        let (report, smoothing) = match &mut self.host {
+        if let Some(copy) = self.last_good {
+            copy_vertex_buffers(
+                gl,
+                [self.vbos.position, self.vbos.normal],
+                copy,
+                self.vbos.bytes,
+            );
+        }
+        let stages = &mut *self.stages;
+        let hung = &mut self.hung;
+        let (report, smoothing) = match &mut *self.host {
             Host::Kernels { interop, chain } => {
                 let acquired = interop.acquire(gl)?;
                 if let Some(e) = &acquired {
                     chain.wait_for(e);
                 }
-                let ran = stages.run_frame(chain, clock);
+                let ran = match stages.run_frame(chain, clock) {
+                    // Never wait on a frame given up on: no release, no drop (module docs).
+                    Err(e @ UserKernelError::Hung { .. }) => {
+                        *hung = true;
+                        return Err(e.into());
+                    }
+                    other => other,
+                };
                 // Release even when the frame failed, so GL gets its buffers back.
                 let released = interop.release(gl, chain.last_event());
                 let report = ran?;
@@ -226,11 +264,17 @@ impl UserCompute {
                     m.parts_mut().1.wait_for(e);
                 }
                 // Taubin → normals, then the kernels on the same chain: one bracket.
-                let ran = m.enqueue_for_client().and_then(|_| {
+                let ran = match m.enqueue_for_client().and_then(|_| {
                     stages
                         .run_frame(m.parts_mut().1, clock)
                         .map_err(anyhow::Error::from)
-                });
+                }) {
+                    Err(e) if crate::compute::user::is_hung(&e) => {
+                        *hung = true;
+                        return Err(e);
+                    }
+                    other => other,
+                };
                 let (interop, chain) = m.parts_mut();
                 let released = interop.release(gl, chain.last_event());
                 let report = ran?;
@@ -397,14 +441,14 @@ impl UserCompute {
     /// The smoothing that runs before the kernels ([`UserCompute::with_smoothing`]): its
     /// settings, reset, stability check and timings.
     pub fn smoothing(&self) -> Option<&MeshSmoothing> {
-        match &self.host {
+        match &*self.host {
             Host::Smoothing(m) => Some(m),
             Host::Kernels { .. } => None,
         }
     }
 
     pub fn smoothing_mut(&mut self) -> Option<&mut MeshSmoothing> {
-        match &mut self.host {
+        match &mut *self.host {
             Host::Smoothing(m) => Some(m),
             Host::Kernels { .. } => None,
         }
@@ -414,12 +458,106 @@ impl UserCompute {
         self.cl().device.label()
     }
 
+    /// Keeps (or stops keeping) a GL copy of the position/normal buffers from before each
+    /// frame, for [`UserCompute::last_good`]: what `render` draws when a frame hangs.
+    pub fn keep_last_good(&mut self, gl: &glow::Context, keep: bool) -> anyhow::Result<()> {
+        match (keep, self.last_good) {
+            (true, None) => {
+                let make = || -> anyhow::Result<glow::Buffer> {
+                    // SAFETY: plain GL calls on the current context; the size is the VBOs'.
+                    unsafe {
+                        let b = gl
+                            .create_buffer()
+                            .map_err(|e| anyhow!("a GL buffer: {e}"))?;
+                        gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(b));
+                        gl.buffer_data_size(
+                            glow::COPY_WRITE_BUFFER,
+                            self.vbos.bytes as i32,
+                            glow::STATIC_DRAW,
+                        );
+                        gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
+                        Ok(b)
+                    }
+                };
+                self.last_good = Some([make()?, make()?]);
+            }
+            (false, Some(bufs)) => {
+                for b in bufs {
+                    // SAFETY: buffers this component made on the current context.
+                    unsafe { gl.delete_buffer(b) };
+                }
+                self.last_good = None;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// After a frame was given up on ([`UserCompute::is_hung`]), the copy of the position
+    /// and normal buffers from before it ([`UserCompute::keep_last_good`]), to draw instead.
+    pub fn last_good(&self) -> Option<[glow::Buffer; 2]> {
+        self.last_good.filter(|_| self.hung)
+    }
+
+    /// Whether a frame was given up on: the process must end without waiting on its queue.
+    pub fn is_hung(&self) -> bool {
+        self.hung
+    }
+
     pub fn destroy(&mut self, gl: &glow::Context) {
         self.field.set(None);
-        match &mut self.host {
+        if self.hung {
+            // The queue never drains: releasing or finishing would wait forever.
+            return;
+        }
+        let _ = self.keep_last_good(gl, false);
+        match &mut *self.host {
             Host::Kernels { interop, .. } => interop.destroy(gl),
             Host::Smoothing(m) => m.destroy(gl),
         }
+    }
+}
+
+impl Drop for UserCompute {
+    /// Drops the CL side, unless a frame was given up on: then it is leaked, since releasing
+    /// a queue (or finishing it) waits for a kernel that never ends.
+    fn drop(&mut self) {
+        if !self.hung {
+            // SAFETY: each is dropped once, here, and never used after.
+            unsafe {
+                ManuallyDrop::drop(&mut self.stages);
+                ManuallyDrop::drop(&mut self.host);
+            }
+        }
+    }
+}
+
+/// Copies the `bytes` of each `from` buffer into the matching `to` buffer (GL to GL).
+fn copy_vertex_buffers(
+    gl: &glow::Context,
+    from: [glow::Buffer; 2],
+    to: [glow::Buffer; 2],
+    bytes: usize,
+) {
+    for (f, t) in from.into_iter().zip(to) {
+        // SAFETY: buffers of this context, both at least `bytes` long (made from the VBOs'
+        // size); CL does not hold them between frames.
+        unsafe {
+            gl.bind_buffer(glow::COPY_READ_BUFFER, Some(f));
+            gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(t));
+            gl.copy_buffer_sub_data(
+                glow::COPY_READ_BUFFER,
+                glow::COPY_WRITE_BUFFER,
+                0,
+                0,
+                bytes as i32,
+            );
+        }
+    }
+    // SAFETY: unbinding on the current context.
+    unsafe {
+        gl.bind_buffer(glow::COPY_READ_BUFFER, None);
+        gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
     }
 }
 
@@ -453,7 +591,7 @@ impl Component for UserCompute {
                 Err(m) => eprintln!("error: {m}"),
             }
         }
-        if self.paused {
+        if self.paused || self.hung {
             return Ok(());
         }
         let clock = Clock {
@@ -559,6 +697,22 @@ pub fn attach_with(
         n += attach_with(gl_ctx, child, extra, smoothing, interop, device)?;
     }
     Ok(n)
+}
+
+/// `--kernel-timeout` on every `[[actor.compute]]` table under `actor` (over its own
+/// `timeout_s`): the command line's word is the last. Before [`attach`].
+pub fn apply_timeout(actor: &mut Actor, timeout_s: Option<f64>) {
+    let Some(t) = timeout_s else {
+        return;
+    };
+    if let Some(r) = actor.component_mut::<ComputeRequest>() {
+        for s in &mut r.specs {
+            s.timeout_s = Some(t);
+        }
+    }
+    for c in &mut actor.children {
+        apply_timeout(c, Some(t));
+    }
 }
 
 /// Every UserCompute under `actor`, depth first.

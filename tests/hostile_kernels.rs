@@ -1,0 +1,188 @@
+//! Hostile user kernels and inputs, round 3 (issue 24): a kernel that never ends cannot hang
+//! a command, every input is read up to a cap, nothing is left behind. Each case runs the
+//! binary on PoCL (+ llvmpipe, Xvfb for the viewer) within a time bound, and checks the exit
+//! code, that no panic, abort or signal ended it, the message's key words, and the files left.
+
+mod common;
+
+use std::fs;
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `c` to its end, killing it (this child only) and failing the test past `limit`.
+fn bounded(mut c: Command, limit: Duration) -> (Output, Duration) {
+    let start = Instant::now();
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run pbrcl");
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!(
+                "still running after {limit:?} (killed): {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let elapsed = start.elapsed();
+    (child.wait_with_output().unwrap(), elapsed)
+}
+
+/// Exit code 1 (a clean failure), not a signal; no panic; each of `what` in stderr.
+fn assert_failed_cleanly(o: &Output, what: &[&str]) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    println!("--- {what:?}\n{}", err.trim());
+    assert_eq!(o.status.signal(), None, "killed by a signal: {err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("memory allocation"), "{err}");
+    for w in what {
+        assert!(err.contains(w), "message should name {w:?}: {err}");
+    }
+    err
+}
+
+/// Files in `dir` that look like temporaries (`.tmp`).
+fn temps(dir: &Path) -> Vec<PathBuf> {
+    fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(".tmp"))
+        .collect()
+}
+
+/// A kernel whose work-item 0 never returns (the issue's `while (1)`).
+const SPIN: &str = "__kernel void spin(__global float* field, const uint vertex_count) {\n  uint i = get_global_id(0);\n  if (i != 0) return;\n  while (1) { field[0] += 1.0f; }\n}\n";
+
+fn spin_kernel(dir: &Path) -> PathBuf {
+    let k = dir.join("spin.cl");
+    fs::write(&k, SPIN).unwrap();
+    k
+}
+
+const HUNG: [&str; 5] = [
+    "spin.cl: kernel spin has run for",
+    "on frame 0",
+    "has not finished",
+    "this run ends here",
+    "fix:",
+];
+
+#[test]
+fn a_kernel_that_never_ends_ends_render_with_the_last_good_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = spin_kernel(dir.path());
+    let out = dir.path().join("out.png");
+    let mut c = common::cli::command(&["render", "--width", "96", "--height", "54"]);
+    c.args([
+        "--device",
+        "pocl",
+        "--frames",
+        "3",
+        "--kernel-timeout",
+        "1",
+        "-o",
+    ])
+    .arg(&out)
+    .arg(root().join("assets/bunny.obj"))
+    .arg("--kernel")
+    .arg(&k);
+    let (o, took) = bounded(c, Duration::from_secs(60));
+    let err = assert_failed_cleanly(&o, &HUNG);
+    assert!(err.contains("out.png shows the last good state"), "{err}");
+    let img = image::open(&out).expect("the last good image").to_rgba8();
+    assert_eq!(img.dimensions(), (96, 54));
+    assert!(
+        img.pixels().any(|p| p[0] != img.get_pixel(0, 0)[0]),
+        "the mesh is drawn, not an empty frame"
+    );
+    assert!(temps(dir.path()).is_empty(), "{:?}", temps(dir.path()));
+    println!("render gave up after {took:?}");
+}
+
+#[test]
+fn a_kernel_that_never_ends_ends_bench_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = spin_kernel(dir.path());
+    let mut c = common::cli::command(&["bench", "frame", "sphere:2", "--frames", "3"]);
+    c.args([
+        "--warmup", "0", "--width", "64", "--height", "36", "--device", "pocl",
+    ])
+    .args(["--kernel-timeout", "1", "--kernel"])
+    .arg(&k);
+    let (o, took) = bounded(c, Duration::from_secs(60));
+    assert_failed_cleanly(&o, &HUNG);
+    println!("bench frame gave up after {took:?}");
+}
+
+#[test]
+fn a_kernel_that_never_ends_ends_the_viewer() {
+    let x = common::xvfb::Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let k = spin_kernel(dir.path());
+    let mut c = common::cli::command(&["view", "--device", "pocl", "--frames", "100"]);
+    c.args(["--width", "320", "--height", "180", "--kernel-timeout", "1"])
+        .arg(root().join("assets/bunny.obj"))
+        .arg("--kernel")
+        .arg(&k)
+        .env("DISPLAY", &x.display)
+        .env("LIBGL_ALWAYS_SOFTWARE", "1")
+        .env_remove("WAYLAND_DISPLAY");
+    let (o, took) = bounded(c, Duration::from_secs(60));
+    assert_failed_cleanly(&o, &HUNG);
+    println!("view gave up after {took:?}");
+}
+
+#[test]
+fn a_bad_kernel_timeout_is_refused_with_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.png");
+    for bad in ["0", "-1", "nan", "1e9"] {
+        let o = common::cli::command(&["render", "assets/bunny.obj", "--kernel"])
+            .args(["kernels/examples/heat.cl", "--kernel-timeout", bad, "-o"])
+            .arg(&out)
+            .current_dir(root())
+            .output()
+            .unwrap();
+        common::cli::assert_clean_failure(&o, &["--kernel-timeout", "is not a timeout"]);
+        assert!(!out.exists() && temps(dir.path()).is_empty());
+    }
+}
+
+#[test]
+fn frames_are_capped_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.png");
+    for args in [
+        &["render", "--frames", "4294967295", "-o", out.to_str().unwrap()][..],
+        &[
+            "bench",
+            "frame",
+            "sphere:1",
+            "--frames",
+            "18446744073709551615",
+        ][..],
+        &["bench", "frame", "sphere:1", "--warmup", "100000000000"][..],
+    ] {
+        let mut c = common::cli::command(args);
+        c.current_dir(root());
+        let (o, took) = bounded(c, Duration::from_secs(30));
+        let err = assert_failed_cleanly(&o, &["give 1 to 1000000 frames", "fix:"]);
+        assert!(took < Duration::from_secs(10), "{took:?}: {err}");
+    }
+    assert!(!out.exists() && temps(dir.path()).is_empty());
+}
