@@ -168,7 +168,13 @@ fn frames_are_capped_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o.png");
     for args in [
-        &["render", "--frames", "4294967295", "-o", out.to_str().unwrap()][..],
+        &[
+            "render",
+            "--frames",
+            "4294967295",
+            "-o",
+            out.to_str().unwrap(),
+        ][..],
         &[
             "bench",
             "frame",
@@ -185,4 +191,77 @@ fn frames_are_capped_before_any_work() {
         assert!(took < Duration::from_secs(10), "{took:?}: {err}");
     }
     assert!(!out.exists() && temps(dir.path()).is_empty());
+}
+
+/// `render` with the never-ending kernel and a long timeout, its output claimed in `dir`:
+/// returns the child once its temporary is there (the kernel is then running or about to).
+fn render_spinning(dir: &Path) -> std::process::Child {
+    let k = spin_kernel(dir);
+    let mut child = common::cli::command(&["render", "--width", "96", "--height", "54"])
+        .args(["--device", "pocl", "--kernel-timeout", "600", "-o"])
+        .arg(dir.join("out.png"))
+        .arg(root().join("assets/bunny.obj"))
+        .arg("--kernel")
+        .arg(&k)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while temps(dir).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(30), "no temporary");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Past the build and into the frame: the kernel is busy.
+    std::thread::sleep(Duration::from_secs(3));
+    assert!(child.try_wait().unwrap().is_none(), "still in its kernel");
+    child
+}
+
+#[test]
+fn a_signal_mid_kernel_removes_the_temporary() {
+    for (sig, name) in [(15, "TERM"), (2, "INT")] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = render_spinning(dir.path());
+        let ok = Command::new("kill")
+            .args([&format!("-{name}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let start = Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "SIG{name} ignored"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        assert!(!status.success());
+        assert!(
+            status.signal() == Some(sig) || status.code() == Some(128 + sig),
+            "SIG{name}: {status:?}"
+        );
+        assert!(temps(dir.path()).is_empty(), "SIG{name}: temporary left");
+        assert!(!dir.path().join("out.png").exists());
+    }
+}
+
+#[test]
+fn a_crash_mid_kernel_leaves_a_temporary_the_next_run_removes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = render_spinning(dir.path());
+    child.kill().unwrap(); // SIGKILL: nothing can clean up
+    child.wait().unwrap();
+    assert_eq!(temps(dir.path()).len(), 1, "what a crash leaves");
+    let out = dir.path().join("out.png");
+    let o = common::cli::command(&["render", "--width", "32", "--height", "18", "-o"])
+        .arg(&out)
+        .arg(root().join("assets/bunny.obj"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.exists());
+    assert!(temps(dir.path()).is_empty(), "{:?}", temps(dir.path()));
 }
