@@ -140,15 +140,25 @@ fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow::anyhow!("chart: {e:?}")
 }
 
+/// The largest (and, inverted, the smallest positive) value a log axis spans: beyond it a
+/// value is left off the chart (`chart` warns, naming it), since an axis out to 1e308
+/// overflows (its ×2 margin is infinite) and its ticks never end (issue 24).
+pub const PLOT_LIMIT: f64 = 1e30;
+
+/// Whether `x` fits a log axis ([`PLOT_LIMIT`]).
+pub fn plottable(x: f64) -> bool {
+    x.is_finite() && x > 1.0 / PLOT_LIMIT && x < PLOT_LIMIT
+}
+
 fn bounds(v: impl Iterator<Item = f64> + Clone, extra: &[f64]) -> (f64, f64) {
     let lo = v
         .clone()
         .chain(extra.iter().copied())
-        .filter(|x| x.is_finite() && *x > 0.0)
+        .filter(|x| plottable(*x))
         .fold(f64::INFINITY, f64::min);
     let hi = v
         .chain(extra.iter().copied())
-        .filter(|x| x.is_finite() && *x > 0.0)
+        .filter(|x| plottable(*x))
         .fold(0.0, f64::max);
     if !lo.is_finite() || hi <= 0.0 {
         return (1e-3, 1.0);

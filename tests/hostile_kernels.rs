@@ -265,3 +265,51 @@ fn a_crash_mid_kernel_leaves_a_temporary_the_next_run_removes() {
     assert!(out.exists());
     assert!(temps(dir.path()).is_empty(), "{:?}", temps(dir.path()));
 }
+
+#[test]
+fn chart_of_a_huge_value_ends_and_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = root().join("docs/results/h200-2026-12-16/ladder/ladder.json");
+    let mut v: serde_json::Value = serde_json::from_slice(&fs::read(src).unwrap()).unwrap();
+    v[0]["iteration_ms"] = serde_json::json!(1e308);
+    let rec = dir.path().join("ladder_big.json");
+    fs::write(&rec, v.to_string()).unwrap();
+    let charts = dir.path().join("charts");
+    let mut c = common::cli::command(&["chart"]);
+    c.arg(&rec).arg("-o").arg(&charts);
+    let (o, took) = bounded(c, Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("[0].iteration_ms = 1e308 is beyond the chart's range"),
+        "{err}"
+    );
+    assert!(charts.join("chart_ladder.png").exists());
+    println!("chart took {took:?}");
+}
+
+#[test]
+fn outputs_that_are_inputs_or_files_are_refused_before_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("ladder_x.json");
+    fs::copy(
+        root().join("docs/results/h200-2026-12-16/ladder/ladder.json"),
+        &rec,
+    )
+    .unwrap();
+    let before = fs::read(&rec).unwrap();
+    let mut c = common::cli::command(&["chart"]);
+    c.arg(&rec).arg("-o").arg(&rec);
+    let (o, _) = bounded(c, Duration::from_secs(30));
+    assert_failed_cleanly(&o, &["ladder_x.json: -o names the charts' folder", "fix:"]);
+    assert_eq!(fs::read(&rec).unwrap(), before, "the record is untouched");
+    let mut c = common::cli::command(&["bench", "variants", "--out"]);
+    c.arg(&rec);
+    let (o, took) = bounded(c, Duration::from_secs(30));
+    assert_failed_cleanly(&o, &["ladder_x.json is a file", "fix:"]);
+    assert!(
+        took < Duration::from_secs(5),
+        "checked before the benchmark: {took:?}"
+    );
+    assert_eq!(fs::read(&rec).unwrap(), before);
+}

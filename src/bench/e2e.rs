@@ -119,6 +119,7 @@ fn median_stages(all: &[crate::smoothing::StageTimes]) -> crate::smoothing::Stag
 }
 
 pub fn run(a: &E2eOptions) -> anyhow::Result<()> {
+    record::claim_results_dir(a.out.as_deref())?;
     if a.runs == 0 {
         bail!("--runs 0: nothing to time\n  fix: give --runs 1 or more (5 is the default)");
     }

@@ -406,6 +406,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
 /// `pbrcl bench frame`.
 pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
     check_counts(args)?;
+    record::claim_results_dir(args.out.as_deref())?;
     let mut mesh = load_mesh(args.mesh.as_deref(), args.subdivide)?;
     if args.shuffle {
         mesh = shuffled(&mesh, 1);

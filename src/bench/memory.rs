@@ -62,6 +62,7 @@ pub struct MemoryRecord {
 }
 
 pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
+    super::record::claim_results_dir(args.out.as_deref())?;
     let levels = args
         .subdivide
         .unwrap_or(if args.mesh.is_none() { 2 } else { 0 });

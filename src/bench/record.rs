@@ -112,6 +112,29 @@ pub fn reset_peak_rss() -> bool {
 
 /// Writes `records` as `<dir>/<name>.json` (pretty) and `<dir>/<name>.csv` (one row per
 /// record, nested fields flattened with dots). Returns the two paths.
+/// Checks `--out DIR` before any work (made only when the records are written): a file
+/// there, or under a file, is refused with the path and the fix, not after the benchmark.
+pub fn claim_results_dir(dir: Option<&Path>) -> anyhow::Result<()> {
+    let Some(dir) = dir else {
+        return Ok(());
+    };
+    let mut p = Some(dir);
+    while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+        if d.exists() {
+            if !d.is_dir() {
+                anyhow::bail!(
+                    "{}: --out names the results folder, and {} is a file\n  fix: give a folder (made if missing), e.g. --out results",
+                    dir.display(),
+                    d.display()
+                );
+            }
+            break;
+        }
+        p = d.parent();
+    }
+    Ok(())
+}
+
 pub fn write_records<T: Serialize>(
     dir: &Path,
     name: &str,

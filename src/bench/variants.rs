@@ -271,6 +271,7 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
 
 /// `pbrcl bench variants`.
 pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
+    record::claim_results_dir(args.out.as_deref())?;
     let spec = args.mesh.clone().unwrap_or_else(|| "sphere:8".into());
     let mesh = super::frame::load_mesh(Some(&spec), args.subdivide)?;
     let records = variant_records(args, &mesh)?;
@@ -390,6 +391,7 @@ pub fn ladder_meshes(max_subdivide: u32, spheres: &[u32]) -> Vec<(String, u32)> 
 
 /// `pbrcl bench ladder` (also `pbrcl bench --ladder`).
 pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
+    record::claim_results_dir(args.out.as_deref())?;
     let Some(dev) = device::choose(args.device)? else {
         anyhow::bail!("the ladder needs an OpenCL device");
     };

@@ -39,8 +39,11 @@ fn records(paths: &[PathBuf], prefix: &str) -> anyhow::Result<Vec<Value>> {
     files.sort();
     let mut out = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(&f).with_context(|| format!("{}", f.display()))?;
-        match serde_json::from_str::<Value>(&text).with_context(|| format!("{}", f.display()))? {
+        let text =
+            pbrcl::input::read_text_bounded(&f, "benchmark record", pbrcl::input::RECORD_CAP)?;
+        let v = serde_json::from_str::<Value>(&text).with_context(|| format!("{}", f.display()))?;
+        warn_unplottable(&f, "", &v);
+        match v {
             Value::Array(a) => out.extend(a),
             v => out.push(v),
         }
@@ -48,7 +51,58 @@ fn records(paths: &[PathBuf], prefix: &str) -> anyhow::Result<Vec<Value>> {
     Ok(out)
 }
 
+/// Warns of every plotted number of a record beyond the chart's range (left off it).
+fn warn_unplottable(file: &std::path::Path, at: &str, v: &Value) {
+    const PLOTTED: [&str; 6] = [
+        "frame_ms",
+        "iteration_ms",
+        "error_vs_reference",
+        "normal_error_rad",
+        "error_vs_sphere",
+        "vertices",
+    ];
+    match v {
+        Value::Array(a) => {
+            for (k, x) in a.iter().enumerate() {
+                warn_unplottable(file, &format!("{at}[{k}]"), x);
+            }
+        }
+        Value::Object(o) => {
+            for (k, x) in o {
+                match x.as_f64() {
+                    Some(n)
+                        if PLOTTED.contains(&k.as_str())
+                            && n != 0.0
+                            && !pbrcl::chart::plottable(n) =>
+                    {
+                        eprintln!(
+                            "warning: {}: {at}.{k} = {n:e} is beyond the chart's range (1e-30 … 1e30): left off the chart",
+                            file.display()
+                        )
+                    }
+                    _ => warn_unplottable(file, &format!("{at}.{k}"), x),
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
 pub fn run(args: ChartArgs) -> anyhow::Result<()> {
+    for f in &args.results {
+        if f.is_file() && (f == &args.out || pbrcl::compute::user::same_file(f, &args.out)) {
+            anyhow::bail!(
+                "{}: -o names the charts' folder, and this is an input record\n  fix: give a folder, e.g. -o docs/img",
+                args.out.display()
+            );
+        }
+    }
+    if args.out.exists() && !args.out.is_dir() {
+        anyhow::bail!(
+            "{}: -o names the folder the charts go to, and this is a file\n  fix: give a folder, e.g. -o docs/img",
+            args.out.display()
+        );
+    }
     let variants = records(&args.results, "variants")?;
     let ladder = records(&args.results, "ladder")?;
     if variants.is_empty() && ladder.is_empty() {
