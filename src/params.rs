@@ -249,6 +249,20 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `s` with control characters escaped (`\n`, `\u{1b}`, …), for names from files and
+/// paths put into messages: a terminal escape or a newline in a name is shown, not obeyed.
+pub fn printable(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// `v` rounded to three significant digits and printed by [`num`], if the rounded value is
 /// still beyond `limit` in magnitude (so a suggested fix is itself valid); else `None`.
 pub fn suggest_beyond(v: f64, limit: f64) -> Option<String> {

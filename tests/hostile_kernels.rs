@@ -313,3 +313,96 @@ fn outputs_that_are_inputs_or_files_are_refused_before_work() {
     );
     assert_eq!(fs::read(&rec).unwrap(), before);
 }
+
+/// `render` of the bunny with `kernel` (a file in `dir`) and `extra` flags, bounded.
+fn render_kernel(dir: &Path, kernel: &Path, extra: &[&str]) -> Output {
+    let mut c = common::cli::command(&["render", "--width", "32", "--height", "18"]);
+    c.args(["--device", "pocl", "-o"])
+        .arg(dir.join("out.png"))
+        .arg(root().join("assets/bunny.obj"))
+        .arg("--kernel")
+        .arg(kernel)
+        .args(extra);
+    bounded(c, Duration::from_secs(60)).0
+}
+
+#[test]
+fn reqd_work_group_size_the_chain_cannot_launch_is_refused_with_the_value_and_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("wg.cl");
+    fs::write(&k, "__kernel __attribute__((reqd_work_group_size(128, 1, 1))) void wg(__global float* field, const uint vertex_count) {\n  uint i = get_global_id(0); if (i < vertex_count) field[i] = 1.0f;\n}\n").unwrap();
+    let o = render_kernel(dir.path(), &k, &[]);
+    let err = assert_failed_cleanly(
+        &o,
+        &[
+            "wg.cl: kernel wg: reqd_work_group_size(128, 1, 1) cannot be launched",
+            "fix:",
+        ],
+    );
+    assert!(!err.contains("CL_INVALID_WORK_GROUP_SIZE"), "{err}");
+    assert!(!dir.path().join("out.png").exists() && temps(dir.path()).is_empty());
+}
+
+#[test]
+fn an_argument_the_host_cannot_pass_is_said_before_asking_for_a_value() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, decl) in [
+        ("local", "__local float* scratch"),
+        ("image", "__read_only image2d_t img"),
+        ("double", "const double d"),
+    ] {
+        let k = dir.path().join(format!("{name}.cl"));
+        fs::write(
+            &k,
+            format!("__kernel void k(__global float* field, {decl}) {{ field[0] = 1.0f; }}\n"),
+        )
+        .unwrap();
+        let o = render_kernel(dir.path(), &k, &[]);
+        let err = assert_failed_cleanly(&o, &["which the host cannot pass", "fix:"]);
+        assert!(!err.contains("give it a value"), "{name}: {err}");
+    }
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+fn a_newline_in_a_kernel_file_name_is_no_directive_and_is_printed_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("x\n#error injected\n.cl");
+    fs::write(&k, "__kernel void k(__global float* field, const uint vertex_count) {\n  uint i = get_global_id(0); if (i < vertex_count) field[i] = 1.0f;\n}\n").unwrap();
+    let o = render_kernel(dir.path(), &k, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success(),
+        "the name cannot inject a directive: {err}"
+    );
+    // A kernel that does not build: the name in the message is escaped.
+    fs::write(&k, "__kernel void k(__global float* field) { nope; }\n").unwrap();
+    let o = render_kernel(dir.path(), &k, &[]);
+    let err = assert_failed_cleanly(&o, &["x\\n#error injected\\n.cl", "fix:"]);
+    assert!(!err.contains("x\n#error"), "{err}");
+}
+
+#[test]
+fn an_empty_parameter_name_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = spin_kernel(dir.path());
+    let o = render_kernel(dir.path(), &k, &["--param", "=3"]);
+    assert_failed_cleanly(&o, &["--param =3: expected NAME=VALUE", "fix:"]);
+    assert!(!dir.path().join("out.png").exists() && temps(dir.path()).is_empty());
+}
+
+#[test]
+fn a_kernel_file_that_is_an_endless_stream_ends_at_its_cap() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, took) = {
+        let mut c = common::cli::command(&["render", "--width", "32", "--height", "18"]);
+        c.args(["--device", "pocl", "-o"])
+            .arg(dir.path().join("out.png"))
+            .arg(root().join("assets/bunny.obj"))
+            .args(["--kernel", "/dev/zero"]);
+        bounded(c, Duration::from_secs(60))
+    };
+    assert_failed_cleanly(&o, &["/dev/zero: the kernel is longer than 16 MiB", "fix:"]);
+    assert!(took < Duration::from_secs(30), "{took:?}");
+    assert!(!dir.path().join("out.png").exists() && temps(dir.path()).is_empty());
+}

@@ -16,6 +16,7 @@
 //!   names some kernel uses.
 
 pub mod abi;
+mod limits;
 mod stages;
 mod watchdog;
 
@@ -115,6 +116,9 @@ pub fn parse_param(arg: &str) -> Result<(String, ParamValue), ParamArgError> {
     let (name, value) = arg
         .split_once('=')
         .ok_or_else(|| ParamArgError::NoValue { arg: arg.into() })?;
+    if name.trim().is_empty() {
+        return Err(ParamArgError::NoValue { arg: arg.into() });
+    }
     let number = |s: &str| -> Result<f64, ParamArgError> {
         match s.trim().parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
@@ -237,7 +241,7 @@ pub struct UserProgram {
 impl UserProgram {
     /// Reads, builds and checks `spec`'s file on `cl`.
     pub fn build(cl: &ClContext, spec: &UserKernelSpec) -> Result<UserProgram, UserKernelError> {
-        let path = spec.path.display().to_string();
+        let path = crate::params::printable(&spec.path.display().to_string());
         let text = crate::input::read_text_bounded(&spec.path, "kernel", crate::input::KERNEL_CAP)
             .map_err(|e| match e {
                 crate::input::InputError::Read { source, .. } => UserKernelError::Read {
@@ -317,6 +321,7 @@ impl UserProgram {
                 }),
             };
         let kernel = core::create_kernel(&program, &entry)?;
+        limits::check(cl, &kernel, &path, &entry)?;
         let args = bind_arguments(&kernel, &path, &entry, spec)?;
         Ok(UserProgram {
             spec: spec.clone(),
@@ -364,7 +369,9 @@ pub fn prepare_source(path: &Path, text: &str) -> String {
         .display()
         .to_string()
         .replace('\\', "/")
-        .replace('"', "'");
+        .replace('"', "'")
+        // A newline would end the directive and make the rest live source (issue 24).
+        .replace(char::is_control, "?");
     s.push_str(&format!("\n#line 1 \"{name}\"\n"));
     for line in text.lines() {
         let t = line.trim_start();
@@ -487,6 +494,15 @@ fn bind_arguments(
             ));
             continue;
         }
+        // A type the host cannot pass is said first: a value would not help (issue 24).
+        let Some(ty) = ParamType::from_type_name(&type_name)
+            .filter(|_| address == KernelArgAddressQualifier::Private)
+        else {
+            return Err(sig(
+                format!("a parameter of type {type_name}, which the host cannot pass"),
+                "declare parameters by value as float, int, uint or float4".into(),
+            ));
+        };
         let Some(value) = spec.params.get(&name) else {
             let params: Vec<&str> = spec.params.keys().map(String::as_str).collect();
             return Err(sig(
@@ -501,14 +517,6 @@ fn bind_arguments(
                 format!(
                     "rename it to an ABI name below, or give it a value: params = {{ {name} = … }}"
                 ),
-            ));
-        };
-        let Some(ty) = ParamType::from_type_name(&type_name)
-            .filter(|_| address == KernelArgAddressQualifier::Private)
-        else {
-            return Err(sig(
-                format!("a parameter of type {type_name}, which the host cannot pass"),
-                "declare parameters by value as float, int, uint or float4".into(),
             ));
         };
         set_param(kernel, index, ty, value).map_err(|(problem, fix)| {

@@ -425,7 +425,7 @@ impl UserStages {
                         .map(|&k| self.stages[k].program.entry.as_str())
                         .collect();
                     return Err(UserKernelError::Hung {
-                        path: p.spec.path.display().to_string(),
+                        path: crate::params::printable(&p.spec.path.display().to_string()),
                         entry: names.join(" → "),
                         seconds: start.elapsed().as_secs_f64(),
                         frame: clock.frame,

@@ -51,7 +51,7 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     let len = file.metadata().map(|m| m.len()).unwrap_or(0);
     let done = Rc::new(Cell::new(0u64));
     let counted = Counting {
-        inner: file,
+        inner: crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP),
         done: done.clone(),
     };
     let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
