@@ -16,7 +16,9 @@
 //!   names some kernel uses.
 
 pub mod abi;
+mod limits;
 mod stages;
+mod watchdog;
 
 use std::collections::BTreeMap;
 use std::ffi::CString;
@@ -29,6 +31,7 @@ use ocl::core::{
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
 pub use stages::{Clock, FrameReport, StageFailure, StageMesh, Stopped, UserStages};
+pub use watchdog::{hang_budget_ms, is_hung, timeout_s};
 
 /// The header users `#include`; the host inlines it (the binary carries no kernels folder).
 pub const HEADER: &str = include_str!("../../../kernels/pbrcl_user.h");
@@ -41,6 +44,8 @@ pub(crate) const SCAN_GROUP: usize = crate::compute::chain::WORK_GROUP;
 pub const DEFAULT_MAX_MS: f64 = 1000.0;
 /// A frame still running after this many times its kernels' `max_ms` (+ 1 s) is hung.
 pub const HANG_FACTOR: f64 = 10.0;
+/// The longest `--kernel-timeout` / `timeout_s` (one hour).
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
 
 /// One `[[actor.compute]]` table (or `--kernel FILE`), validated by the scene loader.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,6 +60,9 @@ pub struct UserKernelSpec {
     pub normals_after: bool,
     /// Longest a launch may take (CL-event ms) before the kernel is stopped.
     pub max_ms: f64,
+    /// Seconds a frame of this kernel may run before the run is given up on
+    /// (`--kernel-timeout`, the scene's `timeout_s`); `None`: [`HANG_FACTOR`] × `max_ms` + 1 s.
+    pub timeout_s: Option<f64>,
 }
 
 impl UserKernelSpec {
@@ -66,6 +74,7 @@ impl UserKernelSpec {
             params: BTreeMap::new(),
             normals_after: false,
             max_ms: DEFAULT_MAX_MS,
+            timeout_s: None,
         }
     }
 }
@@ -107,6 +116,9 @@ pub fn parse_param(arg: &str) -> Result<(String, ParamValue), ParamArgError> {
     let (name, value) = arg
         .split_once('=')
         .ok_or_else(|| ParamArgError::NoValue { arg: arg.into() })?;
+    if name.trim().is_empty() {
+        return Err(ParamArgError::NoValue { arg: arg.into() });
+    }
     let number = |s: &str| -> Result<f64, ParamArgError> {
         match s.trim().parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
@@ -165,14 +177,17 @@ pub enum UserKernelError {
     /// A scene parameter that does not fit its argument, or names none.
     #[error("{0}")]
     Param(Box<ParamError>),
-    /// A frame that did not finish in [`HANG_FACTOR`] × `max_ms` + 1 s.
-    #[error("{path}: kernel {entry} has run for {seconds:.1} s on frame {frame} and has not finished; OpenCL cannot stop a running kernel, so this run ends here\n  fix: look for a loop that never ends (or raise max_ms if it is only slow)")]
+    /// A frame that did not finish in its timeout ([`UserKernelSpec::timeout_s`]).
+    #[error("{path}: kernel {entry} has run for {seconds:.1} s on frame {frame} and has not finished; OpenCL cannot stop a running kernel, so this run ends here\n  fix: look for a loop that never ends (or raise max_ms / --kernel-timeout if it is only slow)")]
     Hung {
         path: String,
         entry: String,
         seconds: f64,
         frame: u32,
     },
+    /// Past its size cap ([`crate::input::KERNEL_CAP`]).
+    #[error("{0}")]
+    Input(crate::input::InputError),
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] core::Error),
     #[error("{0}")]
@@ -226,11 +241,15 @@ pub struct UserProgram {
 impl UserProgram {
     /// Reads, builds and checks `spec`'s file on `cl`.
     pub fn build(cl: &ClContext, spec: &UserKernelSpec) -> Result<UserProgram, UserKernelError> {
-        let path = spec.path.display().to_string();
-        let text = std::fs::read_to_string(&spec.path).map_err(|source| UserKernelError::Read {
-            path: path.clone(),
-            source,
-        })?;
+        let path = crate::params::printable(&spec.path.display().to_string());
+        let text = crate::input::read_text_bounded(&spec.path, "kernel", crate::input::KERNEL_CAP)
+            .map_err(|e| match e {
+                crate::input::InputError::Read { source, .. } => UserKernelError::Read {
+                    path: path.clone(),
+                    source,
+                },
+                too_long => UserKernelError::Input(too_long),
+            })?;
         let source = prepare_source(&spec.path, &text);
         let device = cl.device.device_id;
         let program = core::create_program_with_source(
@@ -302,6 +321,7 @@ impl UserProgram {
                 }),
             };
         let kernel = core::create_kernel(&program, &entry)?;
+        limits::check(cl, &kernel, &path, &entry)?;
         let args = bind_arguments(&kernel, &path, &entry, spec)?;
         Ok(UserProgram {
             spec: spec.clone(),
@@ -349,7 +369,9 @@ pub fn prepare_source(path: &Path, text: &str) -> String {
         .display()
         .to_string()
         .replace('\\', "/")
-        .replace('"', "'");
+        .replace('"', "'")
+        // A newline would end the directive and make the rest live source (issue 24).
+        .replace(char::is_control, "?");
     s.push_str(&format!("\n#line 1 \"{name}\"\n"));
     for line in text.lines() {
         let t = line.trim_start();
@@ -472,6 +494,15 @@ fn bind_arguments(
             ));
             continue;
         }
+        // A type the host cannot pass is said first: a value would not help (issue 24).
+        let Some(ty) = ParamType::from_type_name(&type_name)
+            .filter(|_| address == KernelArgAddressQualifier::Private)
+        else {
+            return Err(sig(
+                format!("a parameter of type {type_name}, which the host cannot pass"),
+                "declare parameters by value as float, int, uint or float4".into(),
+            ));
+        };
         let Some(value) = spec.params.get(&name) else {
             let params: Vec<&str> = spec.params.keys().map(String::as_str).collect();
             return Err(sig(
@@ -486,14 +517,6 @@ fn bind_arguments(
                 format!(
                     "rename it to an ABI name below, or give it a value: params = {{ {name} = … }}"
                 ),
-            ));
-        };
-        let Some(ty) = ParamType::from_type_name(&type_name)
-            .filter(|_| address == KernelArgAddressQualifier::Private)
-        else {
-            return Err(sig(
-                format!("a parameter of type {type_name}, which the host cannot pass"),
-                "declare parameters by value as float, int, uint or float4".into(),
             ));
         };
         set_param(kernel, index, ty, value).map_err(|(problem, fix)| {
