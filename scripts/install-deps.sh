@@ -32,6 +32,11 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
+# The npm tools the glTF tests run (gltf-validator, obj2gltf), into tools/gltf/node_modules;
+# the script installs Debian's nodejs + npm only when no npm is on the PATH (a NodeSource
+# nodejs already brings its own npm, and Debian's npm package would conflict with it).
+"$(dirname "$0")/make-gltf-assets.sh" --tools-only
+
 if ! command -v cargo >/dev/null 2>&1; then
   for d in "$HOME/.cargo/bin" /usr/local/cargo/bin; do [ -x "$d/cargo" ] && export PATH="$d:$PATH"; done
 fi

@@ -1,10 +1,11 @@
-//! Meshes: loading (OBJ, PLY), welded topology, generators, and the float64 CPU reference.
+//! Meshes: loading (OBJ, PLY, glTF), welded topology, generators, and the float64 CPU reference.
 //!
 //! A [`Mesh`] keeps the file's own positions (the OBJ `v` lines, the PLY `vertex` element) in
 //! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
 //! and every command's output can be compared vertex by vertex with other tools.
 
 pub mod generate;
+pub mod gltf;
 pub mod obj;
 pub mod ply;
 pub mod reference;
@@ -56,19 +57,21 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Loads an OBJ or a PLY (optionally `.ply.gz`) by its extension.
+    /// Loads an OBJ, a PLY (optionally `.ply.gz`) or a glTF (`.gltf`, `.glb`) by its extension.
     pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         let name = path.to_string_lossy().to_lowercase();
         if name.ends_with(".obj") {
             obj::load(path)
         } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
             ply::load(path)
+        } else if self::gltf::is_gltf_path(path) {
+            self::gltf::load(path)
         } else {
             Err(MeshError::new(
                 path,
                 None,
                 "unknown mesh format",
-                "give a file ending in .obj, .ply or .ply.gz",
+                "give a file ending in .obj, .ply, .ply.gz, .gltf or .glb",
             ))
         }
     }

@@ -1,0 +1,323 @@
+//! glTF 2.0 in (issue 21 items 1, 2, 5, 6, 7): the hand-made edge cases of
+//! scripts/make-gltf-assets.py and obj2gltf's bunny read as the same geometry the OBJ reader
+//! gives; welding joins a mesh's primitives and never two meshes; unsupported required
+//! extensions and hostile files are refused naming the file, the JSON pointer and the fix.
+//! Every committed asset passes the Khronos gltf-validator (tools/gltf/validate.js).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::cli::{assert_clean_failure, pbrcl};
+use pbrcl::mesh::{Mesh, RenderVertices};
+
+fn gltf_asset(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/gltf")
+        .join(name)
+}
+
+fn load(name: &str) -> Mesh {
+    let p = gltf_asset(name);
+    Mesh::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn load_err(path: &Path) -> String {
+    match Mesh::load(path) {
+        Ok(m) => panic!(
+            "{} should be refused, read {} triangles",
+            path.display(),
+            m.triangles.len()
+        ),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// Runs gltf-validator on `files`; fails (never skips) when the tool is not installed.
+fn validate(files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    assert!(
+        root.join("tools/gltf/node_modules/gltf-validator").is_dir(),
+        "gltf-validator missing: run scripts/make-gltf-assets.sh --tools-only (make test does)"
+    );
+    let o = Command::new("node")
+        .arg(root.join("tools/gltf/validate.js"))
+        .args(files)
+        .output()
+        .expect("gltf-validator missing: node is not installed (apt-get install nodejs npm)");
+    let text = String::from_utf8_lossy(&o.stdout);
+    let reports: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON report a line"))
+        .collect();
+    assert_eq!(
+        reports.len(),
+        files.len(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    reports
+}
+
+fn assert_valid(files: &[PathBuf]) {
+    for r in validate(files) {
+        assert_eq!(r["errors"], 0, "gltf-validator: {r}");
+    }
+}
+
+/// The committed octahedron variants: 6 positions, 8 outward triangles, volume 4/3.
+#[test]
+fn index_types_and_data_uris_read_the_same_octahedron() {
+    let names = [
+        "octa_u8.gltf",
+        "octa_u16.glb",
+        "octa_u32.gltf",
+        "octa_data_uri.gltf",
+        "nonindexed.glb",
+    ];
+    assert_valid(&names.map(gltf_asset));
+    for n in names {
+        let m = load(n);
+        assert_eq!(m.positions.len(), 6, "{n}: welded positions");
+        assert_eq!(m.triangles.len(), 8, "{n}");
+        assert!(
+            (m.volume() - 4.0 / 3.0).abs() < 1e-12,
+            "{n}: volume {}",
+            m.volume()
+        );
+        assert!(m.triangle_texcoords.is_none(), "{n}: no TEXCOORD_0");
+    }
+}
+
+#[test]
+fn strips_and_fans_become_consistently_wound_triangles() {
+    assert_valid(&[gltf_asset("strip_fan.gltf")]);
+    let m = load("strip_fan.gltf");
+    // 6-vertex strip → 4 triangles, 6-vertex fan → 4; the two sit at z = 0 and z = 1.
+    assert_eq!(m.triangles.len(), 8);
+    assert_eq!(m.positions.len(), 12);
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|i| m.positions[i as usize]);
+        let n = pbrcl::mesh::cross(pbrcl::mesh::sub(b, a), pbrcl::mesh::sub(c, a));
+        let want = if a[2] == 0.0 { -1.0 } else { 1.0 };
+        assert_eq!(
+            n[2].signum(),
+            want,
+            "triangle {t:?} wound against its neighbours"
+        );
+        assert!(n[2].abs() > 0.0);
+    }
+}
+
+#[test]
+fn sparse_accessor_substitutes_its_values() {
+    assert_valid(&[gltf_asset("sparse.gltf")]);
+    let m = load("sparse.gltf");
+    let (lo, hi) = m.bounds();
+    assert_eq!(hi[2], 2.0, "the sparse value moved the top vertex");
+    assert_eq!(lo[2], -1.0);
+    assert_eq!(m.positions.len(), 6);
+}
+
+#[test]
+fn primitives_of_one_mesh_weld_at_their_seam_with_normalized_uvs() {
+    assert_valid(&[gltf_asset("seam_two_primitives.glb")]);
+    let m = load("seam_two_primitives.glb");
+    // 24 split vertices over two primitives weld to the cube's 8 corners: one closed surface.
+    assert_eq!(m.positions.len(), 8);
+    assert_eq!(m.triangles.len(), 12);
+    assert!((m.volume() - 8.0).abs() < 1e-12, "volume {}", m.volume());
+    let uv = m.triangle_texcoords.as_ref().expect("TEXCOORD_0 read");
+    assert_eq!(uv.len(), 12);
+    // Normalized u16: 65535 → 1.0 exactly, 0 → 0.0; v flipped to the renderer's convention.
+    assert!(m
+        .texcoords
+        .iter()
+        .all(|t| (t[0] == 0.0 || t[0] == 1.0) && (t[1] == 0.0 || t[1] == 1.0)));
+    assert!(m.texcoords.contains(&[0.0, 0.0]) && m.texcoords.contains(&[1.0, 1.0]));
+    // The render vertices split where UVs differ but every one maps onto a welded corner.
+    let rv = RenderVertices::build(&m);
+    assert!(rv.len() > 8 && rv.position_of.iter().all(|&p| p < 8));
+}
+
+#[test]
+fn two_meshes_are_never_welded_and_node_transforms_apply() {
+    assert_valid(&[gltf_asset("two_meshes.gltf")]);
+    let m = load("two_meshes.gltf");
+    // The cubes touch along x = 1 (the right one is translated by 2): 16 positions, not 12.
+    assert_eq!(m.positions.len(), 16);
+    assert_eq!(m.triangles.len(), 24);
+    let (lo, hi) = m.bounds();
+    assert_eq!((lo[0], hi[0]), (-1.0, 3.0));
+    assert!((m.volume() - 16.0).abs() < 1e-12);
+    let shared = m.positions.iter().filter(|p| p[0] == 1.0).count();
+    assert_eq!(shared, 8, "x = 1 corners of both cubes, kept apart");
+}
+
+#[test]
+fn obj2gltf_bunny_matches_the_obj() {
+    let files = [gltf_asset("bunny.glb"), gltf_asset("bunny.gltf")];
+    assert_valid(&files);
+    let obj = common::load_asset("bunny.obj");
+    for f in &files {
+        let m = Mesh::load(f).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(m.positions.len(), obj.positions.len(), "{}", f.display());
+        assert_eq!(m.triangles.len(), obj.triangles.len());
+        // obj2gltf stores f32: the same surface to float32 precision.
+        let rel = (m.volume() - obj.volume()).abs() / obj.volume().abs();
+        assert!(rel < 1e-5, "volume {} vs {}", m.volume(), obj.volume());
+        let (a, b) = (m.bounds(), obj.bounds());
+        for k in 0..3 {
+            assert!((a.0[k] - b.0[k]).abs() < 1e-6 && (a.1[k] - b.1[k]).abs() < 1e-6);
+        }
+        let mat = m.material.expect("obj2gltf wrote the MTL's material");
+        let d = mat.diffuse.unwrap();
+        assert!(
+            (d[0] - 0.8).abs() < 1e-3 && (d[2] - 0.3).abs() < 1e-3,
+            "{d:?}"
+        );
+    }
+}
+
+#[test]
+fn a_required_extension_we_do_not_read_is_refused_by_name() {
+    let p = gltf_asset("required_draco.glb");
+    let e = load_err(&p);
+    assert!(e.contains("KHR_draco_mesh_compression"), "{e}");
+    assert!(e.contains("/extensionsRequired/0"), "{e}");
+    assert!(
+        e.contains("gltf-transform") && e.contains("gltfpack"),
+        "{e}"
+    );
+    assert!(e.contains("required_draco.glb"), "{e}");
+    // The same through the CLI, before any device work.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.ply");
+    let o = pbrcl(&["smooth", p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_clean_failure(&o, &["KHR_draco_mesh_compression"]);
+    assert!(!out.exists(), "nothing written");
+}
+
+/// A copy of octa_u8.gltf (+ .bin) in a temp folder with its JSON and BIN edited.
+fn hostile(
+    edit_json: impl Fn(&mut serde_json::Value),
+    edit_bin: impl Fn(&mut Vec<u8>),
+) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(gltf_asset("octa_u8.gltf")).unwrap()).unwrap();
+    let mut bin = std::fs::read(gltf_asset("octa_u8.bin")).unwrap();
+    edit_json(&mut json);
+    edit_bin(&mut bin);
+    let p = dir.path().join("hostile.gltf");
+    std::fs::write(&p, serde_json::to_vec(&json).unwrap()).unwrap();
+    std::fs::write(dir.path().join("octa_u8.bin"), bin).unwrap();
+    (dir, p)
+}
+
+fn assert_refused(p: &Path, what: &[&str]) {
+    let e = load_err(p);
+    assert!(e.contains(&p.display().to_string()), "names the file: {e}");
+    assert!(e.contains("fix:"), "says the fix: {e}");
+    for w in what {
+        assert!(e.contains(w), "should name {w:?}: {e}");
+    }
+}
+
+#[test]
+fn uris_outside_the_folder_and_missing_buffers_are_refused() {
+    for (uri, why) in [
+        ("../../etc/passwd", "leaves the file's folder"),
+        ("/etc/passwd", "absolute"),
+        ("file:///etc/passwd", "not a relative file name"),
+        ("sub/../../x.bin", "leaves the file's folder"),
+        ("missing.bin", "cannot read"),
+    ] {
+        let (_d, p) = hostile(|j| j["buffers"][0]["uri"] = uri.into(), |_| {});
+        assert_refused(&p, &["/buffers/0", why]);
+    }
+    let (_d, p) = hostile(|j| j["buffers"][0]["byteLength"] = 4096.into(), |_| {});
+    assert_refused(&p, &["/buffers/0", "byteLength is 4096"]);
+}
+
+#[test]
+fn bad_indices_nan_positions_and_huge_accessors_name_their_json_pointer() {
+    // Indices are the last 24 bytes (u8); one points past the 6 vertices.
+    let (_d, p) = hostile(
+        |_| {},
+        |b| {
+            let n = b.len();
+            b[n - 24] = 200;
+        },
+    );
+    assert_refused(&p, &["/meshes/0/primitives/0/indices", "is 200"]);
+    // POSITION is first: vertex 2's y becomes NaN.
+    let (_d, p) = hostile(
+        |_| {},
+        |b| b[28..32].copy_from_slice(&f32::NAN.to_le_bytes()),
+    );
+    assert_refused(
+        &p,
+        &[
+            "/meshes/0/primitives/0/attributes/POSITION",
+            "vertex 2",
+            "finite",
+        ],
+    );
+    // A 2³²-element accessor over 72 bytes: refused before any allocation.
+    let (_d, p) = hostile(|j| j["accessors"][0]["count"] = (1u64 << 32).into(), |_| {});
+    assert_refused(
+        &p,
+        &[
+            "/meshes/0/primitives/0/attributes/POSITION",
+            "4294967296 elements",
+        ],
+    );
+    // A bufferView past its buffer, and a stride shorter than an element.
+    let (_d, p) = hostile(|j| j["bufferViews"][0]["byteLength"] = 1000.into(), |_| {});
+    assert_refused(&p, &["POSITION", "runs past its buffer"]);
+    let (_d, p) = hostile(|j| j["bufferViews"][0]["byteStride"] = 4.into(), |_| {});
+    let e = load_err(&p);
+    assert!(
+        e.contains("byteStride") || e.contains("/bufferViews/0"),
+        "{e}"
+    );
+    // Schema errors (a dangling accessor index) arrive as JSON pointers from the crate's check.
+    let (_d, p) = hostile(
+        |j| j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 99.into(),
+        |_| {},
+    );
+    assert_refused(&p, &["/meshes/0/primitives/0/attributes/POSITION"]);
+}
+
+#[test]
+fn cli_smooths_a_glb_into_ply() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cube.ply");
+    let input = gltf_asset("seam_two_primitives.glb");
+    let o = pbrcl(&[
+        "smooth",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-n",
+        "2",
+        "--device",
+        "pocl",
+        "--json",
+    ]);
+    let summary = common::cli::json_of(&o, "smooth a .glb");
+    assert_eq!(
+        summary["vertices"], 8,
+        "welded across the primitives: {summary}"
+    );
+    let m = Mesh::load(&out).unwrap();
+    assert_eq!((m.positions.len(), m.triangles.len()), (8, 12));
+    // Taubin shrinks the cube's corners towards the centre a little, but keeps it closed.
+    assert!(
+        m.volume() > 0.0 && m.volume() < 8.0,
+        "volume {}",
+        m.volume()
+    );
+}
