@@ -39,10 +39,15 @@ pub enum MeshFormat {
     Ply,
     /// Binary little-endian PLY, gzip'd.
     PlyGz,
+    /// glTF 2.0 JSON with its buffer as a data URI (one self-contained file).
+    Gltf,
+    /// Binary glTF 2.0.
+    Glb,
 }
 
 /// What `-o` accepts for meshes, for messages.
-pub const MESH_CHOICES: &str = ".obj (text), .ply (binary little-endian), .ply.gz (gzip'd PLY)";
+pub const MESH_CHOICES: &str =
+    ".obj (text), .ply (binary little-endian), .ply.gz (gzip'd PLY), .glb or .gltf (glTF 2.0)";
 /// What `-o` accepts for images, for messages.
 pub const IMAGE_CHOICES: &str = ".png, .jpg or .jpeg";
 
@@ -56,6 +61,10 @@ impl MeshFormat {
             Ok(MeshFormat::Ply)
         } else if name.ends_with(".ply.gz") {
             Ok(MeshFormat::PlyGz)
+        } else if name.ends_with(".glb") {
+            Ok(MeshFormat::Glb)
+        } else if name.ends_with(".gltf") {
+            Ok(MeshFormat::Gltf)
         } else {
             Err(MeshError::new(
                 path,

@@ -321,3 +321,100 @@ fn cli_smooths_a_glb_into_ply() {
         m.volume()
     );
 }
+
+fn json_of_gltf(p: &Path) -> serde_json::Value {
+    let b = std::fs::read(p).unwrap();
+    let json = if b.starts_with(b"glTF") {
+        let n = u32::from_le_bytes([b[12], b[13], b[14], b[15]]) as usize;
+        b[20..20 + n].to_vec()
+    } else {
+        b
+    };
+    serde_json::from_slice(&json).unwrap()
+}
+
+fn smooth_to(input: &Path, out: &Path) {
+    let o = pbrcl(&[
+        "smooth",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-n",
+        "3",
+        "--device",
+        "pocl",
+    ]);
+    assert!(o.status.success(), "{}", common::cli::stderr(&o));
+}
+
+#[test]
+fn smooth_writes_gltf_that_keeps_the_file_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    for (input, out) in [
+        ("two_meshes.gltf", "two.gltf"),
+        ("bunny.gltf", "bunny.glb"),
+        ("seam_two_primitives.glb", "cube.glb"),
+    ] {
+        let input = gltf_asset(input);
+        let out = dir.path().join(out);
+        let ply = dir.path().join("same.ply");
+        smooth_to(&input, &out);
+        smooth_to(&input, &ply);
+        assert_valid(std::slice::from_ref(&out));
+        // The smoothed positions read back (float32 in glTF) as the PLY of the same run has them.
+        let (g, p) = (Mesh::load(&out).unwrap(), Mesh::load(&ply).unwrap());
+        assert_eq!(g.triangles, p.triangles, "{}", out.display());
+        let moved = common::max_deviation(&g.positions, &p.positions);
+        assert!(moved < 1e-6 * p.diagonal(), "{}: {moved}", out.display());
+        let orig = Mesh::load(&input).unwrap();
+        assert!(
+            common::max_deviation(&orig.positions, &g.positions) > 1e-3 * p.diagonal(),
+            "smoothed"
+        );
+        // Everything else of the file is kept: nodes, meshes' names, materials.
+        let (a, b) = (json_of_gltf(&input), json_of_gltf(&out));
+        assert_eq!(a["nodes"], b["nodes"]);
+        assert_eq!(a["materials"], b["materials"]);
+        assert_eq!(a["scenes"], b["scenes"]);
+        let prims = |j: &serde_json::Value| {
+            j["meshes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|m| m["primitives"].as_array().unwrap().len())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(prims(&a), prims(&b));
+        assert!(
+            b["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].is_u64(),
+            "normals written"
+        );
+    }
+}
+
+#[test]
+fn obj_converts_to_glb_in_vertex_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.glb");
+    let input = common::asset("dragon_5k.obj");
+    let o = pbrcl(&[
+        "mesh",
+        "convert",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::cli::stderr(&o));
+    assert_valid(std::slice::from_ref(&out));
+    let (g, obj) = (
+        Mesh::load(&out).unwrap(),
+        common::load_asset("dragon_5k.obj"),
+    );
+    assert_eq!(g.positions.len(), obj.positions.len());
+    assert_eq!(g.triangles, obj.triangles);
+    let moved = common::max_deviation(&g.positions, &obj.positions);
+    assert!(
+        moved < 1e-6 * obj.diagonal(),
+        "float32 rounding only: {moved}"
+    );
+}

@@ -82,6 +82,8 @@ pub fn write_mesh(
             write_ply(&mut gz, mesh, positions, normals, header)?;
             gz.finish()?.flush()
         }
+        MeshFormat::Gltf => super::gltf::writer::write(w, false, mesh, positions, normals),
+        MeshFormat::Glb => super::gltf::writer::write(w, true, mesh, positions, normals),
     }
 }
 

@@ -30,10 +30,14 @@ pub fn write(
     normals: &[[f64; 3]],
 ) -> io::Result<()> {
     let source = Path::new(&mesh.source);
-    let (doc, bin) = if super::is_gltf_path(source) && source.is_file() {
-        keep_source(source, positions, normals).map_err(io::Error::other)?
+    let kept = if super::is_gltf_path(source) && source.is_file() {
+        keep_source(source, mesh, positions, normals).map_err(io::Error::other)?
     } else {
-        fresh(mesh, positions, normals)
+        None
+    };
+    let (doc, bin) = match kept {
+        Some(k) => k,
+        None => fresh(mesh, positions, normals),
     };
     write_container(w, glb, doc, bin)
 }
@@ -124,25 +128,26 @@ fn inverse_affine(m: &[[f64; 4]; 4]) -> Option<[[f64; 4]; 4]> {
 }
 
 /// The input glTF with each placed mesh's POSITION/NORMAL replaced; one merged buffer.
+/// `None` when `mesh` is no longer the file's geometry (subdivided, say): it is then written
+/// as a new one-mesh file.
 fn keep_source(
     source: &Path,
+    mesh: &Mesh,
     positions: &[[f64; 3]],
     normals: &[[f64; 3]],
-) -> Result<(Value, Vec<u8>), MeshError> {
+) -> Result<Option<(Value, Vec<u8>)>, MeshError> {
     let bytes = read_file(source)?;
     let file = parse(&bytes, source)?;
     let g = geometry::build(&file)?;
-    if g.mesh.positions.len() != positions.len() || normals.len() != positions.len() {
-        return Err(MeshError::new(
-            source,
-            None,
-            format!(
-                "the file reads as {} positions but {} were given to write",
-                g.mesh.positions.len(),
-                positions.len()
-            ),
-            "write the smoothed mesh of this same file (it changed since it was read?)",
-        ));
+    if g.mesh.positions.len() != positions.len()
+        || normals.len() != positions.len()
+        || g.mesh.triangles != mesh.triangles
+    {
+        log::info!(
+            "{}: the mesh to write is not this file's geometry any more; writing a new glTF",
+            source.display()
+        );
+        return Ok(None);
     }
     let json_bytes: Vec<u8> = if bytes.starts_with(b"glTF") {
         gltf::binary::Glb::from_slice(&bytes)
@@ -217,7 +222,7 @@ fn keep_source(
             attrs["NORMAL"] = na.into();
         }
     }
-    Ok((out.doc, out.bin))
+    Ok(Some((out.doc, out.bin)))
 }
 
 /// Image files beside the input become bufferViews of the merged buffer (data URIs stay).
