@@ -60,7 +60,10 @@ pub fn transform_point(m: &[[f64; 4]; 4], p: [f64; 3]) -> [f64; 3] {
 
 /// The mesh instances of the default scene (or the first), depth first; every mesh once with
 /// the identity when the file has no scene.
-fn instances(file: &GltfFile<'_>) -> Result<Vec<(Option<usize>, usize, [[f64; 4]; 4])>, MeshError> {
+/// A node (if any) placing mesh `.1` under the world matrix `.2`.
+type Placement = (Option<usize>, usize, [[f64; 4]; 4]);
+
+fn instances(file: &GltfFile<'_>) -> Result<Vec<Placement>, MeshError> {
     let doc = &file.document;
     let Some(scene) = doc.default_scene().or_else(|| doc.scenes().next()) else {
         return Ok(doc.meshes().map(|m| (None, m.index(), IDENTITY)).collect());

@@ -50,9 +50,7 @@ struct Out {
 
 impl Out {
     fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
-        }
+        pad4(&mut self.bin, 0);
         let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": data.len()});
         if let Some(t) = target {
             v["target"] = t.into();
@@ -102,29 +100,18 @@ fn unit(n: [f64; 3]) -> [f32; 3] {
     }
 }
 
-/// Inverse of a column-major 4×4 affine matrix (upper 3×3 by cofactors), `None` if singular.
+/// Inverse of a column-major 4×4 matrix, `None` if singular (a zero scale).
 fn inverse_affine(m: &[[f64; 4]; 4]) -> Option<[[f64; 4]; 4]> {
-    let a = |r: usize, c: usize| m[c][r];
-    let det = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1))
-        - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0))
-        + a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
-    if det.abs() < 1e-300 || !det.is_finite() {
-        return None;
+    let m = glam::DMat4::from_cols_array_2d(m);
+    let det = m.determinant();
+    (det.abs() > 1e-300 && det.is_finite()).then(|| m.inverse().to_cols_array_2d())
+}
+
+/// `with` bytes up to a multiple of 4 (glTF aligns every view and chunk).
+fn pad4(b: &mut Vec<u8>, with: u8) {
+    while !b.len().is_multiple_of(4) {
+        b.push(with);
     }
-    let mut inv = [[0.0; 4]; 4];
-    for r in 0..3 {
-        for c in 0..3 {
-            // inv(r, c) = cofactor(c, r) / det
-            let (r1, r2) = ((c + 1) % 3, (c + 2) % 3);
-            let (c1, c2) = ((r + 1) % 3, (r + 2) % 3);
-            inv[c][r] = (a(r1, c1) * a(r2, c2) - a(r1, c2) * a(r2, c1)) / det;
-        }
-    }
-    for r in 0..3 {
-        inv[3][r] = -(0..3).map(|k| inv[k][r] * m[3][k]).sum::<f64>();
-    }
-    inv[3][3] = 1.0;
-    Some(inv)
 }
 
 /// The input glTF with each placed mesh's POSITION/NORMAL replaced; one merged buffer.
@@ -165,9 +152,7 @@ fn keep_source(
     // Merge every buffer into buffer 0, moving the views with them.
     let mut base = Vec::new();
     for b in &file.buffers {
-        while out.bin.len() % 4 != 0 {
-            out.bin.push(0);
-        }
+        pad4(&mut out.bin, 0);
         base.push(out.bin.len());
         out.bin.extend_from_slice(b);
     }
@@ -337,9 +322,7 @@ fn write_container(
     mut doc: Value,
     mut bin: Vec<u8>,
 ) -> io::Result<()> {
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
+    pad4(&mut bin, 0);
     let mut buffer = json!({"byteLength": bin.len()});
     if !glb {
         let b64 = base64::engine::general_purpose::STANDARD.encode(&bin);
@@ -350,9 +333,7 @@ fn write_container(
     if !glb {
         return w.write_all(&text);
     }
-    while text.len() % 4 != 0 {
-        text.push(b' ');
-    }
+    pad4(&mut text, b' ');
     let total = 12 + 8 + text.len() + 8 + bin.len();
     let total = u32::try_from(total).map_err(|_| io::Error::other("a GLB holds at most 4 GiB"))?;
     w.write_all(b"glTF")?;
