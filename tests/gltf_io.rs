@@ -418,3 +418,41 @@ fn obj_converts_to_glb_in_vertex_order() {
         "float32 rounding only: {moved}"
     );
 }
+
+/// `pbrcl render x.glb` (item 1): the scene is framed (a good part of the picture shows the
+/// mesh, not the corner's background), with and without smoothing.
+#[test]
+fn render_frames_a_glb_and_a_gltf() {
+    let dir = tempfile::tempdir().unwrap();
+    for (input, extra) in [
+        ("bunny.glb", &[][..]),
+        ("two_meshes.gltf", &["--smooth", "2"][..]),
+    ] {
+        let out = dir.path().join(format!("{input}.png"));
+        let o = common::cli::command(&[
+            "render",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--samples",
+            "1",
+            "--device",
+            "pocl",
+            "-o",
+        ])
+        .arg(&out)
+        .arg(gltf_asset(input))
+        .args(extra)
+        .output()
+        .expect("run pbrcl");
+        assert!(o.status.success(), "{input}: {}", common::cli::stderr(&o));
+        let img = image::open(&out).expect("a PNG").to_rgba8();
+        let corner = *img.get_pixel(2, 2);
+        let covered = img.pixels().filter(|p| **p != corner).count() as f64 / (160.0 * 120.0);
+        assert!(
+            covered > 0.05 && covered < 0.95,
+            "{input}: the mesh covers {covered} of the frame"
+        );
+    }
+}
