@@ -199,6 +199,14 @@ fn a_required_extension_we_do_not_read_is_refused_by_name() {
     assert!(!out.exists(), "nothing written");
 }
 
+/// `pbrcl smooth INPUT -o OUT -n N --device pocl EXTRA…`.
+fn smooth(input: &Path, out: &Path, n: &str, extra: &[&str]) -> std::process::Output {
+    let (i, o) = (input.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["smooth", i, "-o", o, "-n", n, "--device", "pocl"];
+    args.extend_from_slice(extra);
+    pbrcl(&args)
+}
+
 /// A copy of octa_u8.gltf (+ .bin) in a temp folder with its JSON and BIN edited.
 fn hostile(
     edit_json: impl Fn(&mut serde_json::Value),
@@ -296,17 +304,7 @@ fn cli_smooths_a_glb_into_ply() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cube.ply");
     let input = gltf_asset("seam_two_primitives.glb");
-    let o = pbrcl(&[
-        "smooth",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-n",
-        "2",
-        "--device",
-        "pocl",
-        "--json",
-    ]);
+    let o = smooth(&input, &out, "2", &["--json"]);
     let summary = common::cli::json_of(&o, "smooth a .glb");
     assert_eq!(
         summary["vertices"], 8,
@@ -334,16 +332,7 @@ fn json_of_gltf(p: &Path) -> serde_json::Value {
 }
 
 fn smooth_to(input: &Path, out: &Path) {
-    let o = pbrcl(&[
-        "smooth",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-n",
-        "3",
-        "--device",
-        "pocl",
-    ]);
+    let o = smooth(input, out, "3", &[]);
     assert!(o.status.success(), "{}", common::cli::stderr(&o));
 }
 
