@@ -50,3 +50,59 @@ __kernel void laplacian_distance(__global const real4* restrict in,
     }
     out[i] = total > (real)0 ? p + (s / total) * sum : p;
 }
+
+#ifdef PBRCL_SMOOTH_WEIGHT
+// smooth_weight (user-kernel ABI 2, `smooth --mask`): vertex i moves by w_i · s · Δp_i, with
+// w = weight[i] in [0, 1] (checked by the host). Built only with -D PBRCL_SMOOTH_WEIGHT, so a
+// chain without weights runs the program above unchanged. w = 1: w·s == s exactly, the same
+// arithmetic as laplacian_uniform bit for bit; w = 0: p_i is copied, not recomputed.
+__kernel void laplacian_uniform_weighted(__global const real4* restrict in,
+                                         __global real4* restrict out,
+                                         __global const uint* restrict offsets,
+                                         __global const uint* restrict neighbours,
+                                         const real s,
+                                         const uint n,
+                                         __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    const uint b = offsets[i];
+    const uint e = offsets[i + 1];
+    const real4 p = in[i];
+    const real ws = (real)weight[i] * s;
+    if (b == e || ws == (real)0) { out[i] = p; return; }
+    real4 sum = (real4)(0);
+    for (uint k = b; k < e; ++k) sum += in[neighbours[k]] - p;
+    out[i] = p + (ws / (real)(e - b)) * sum;
+}
+
+// laplacian_distance with the step scaled by weight[i], as above.
+__kernel void laplacian_distance_weighted(__global const real4* restrict in,
+                                          __global real4* restrict out,
+                                          __global const uint* restrict offsets,
+                                          __global const uint* restrict neighbours,
+                                          const real s,
+                                          const uint n,
+                                          __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    const uint b = offsets[i];
+    const uint e = offsets[i + 1];
+    const real4 p = in[i];
+    const real ws = (real)weight[i] * s;
+    if (ws == (real)0) { out[i] = p; return; }
+    real4 sum = (real4)(0);
+    real total = 0;
+    for (uint k = b; k < e; ++k) {
+        const real4 d = in[neighbours[k]] - p;
+        const real len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+        if (len > (real)0) {
+            const real w = (real)1 / len;
+            sum += w * d;
+            total += w;
+        }
+    }
+    out[i] = total > (real)0 ? p + (ws / total) * sum : p;
+}
+#endif

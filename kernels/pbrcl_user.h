@@ -1,4 +1,4 @@
-// pbrcl user-kernel ABI, version 1 (docs/USER_KERNELS.md).
+// pbrcl user-kernel ABI, version 2 (docs/USER_KERNELS.md); ABI 1 kernels run unchanged.
 //
 // `#include "pbrcl_user.h"` at the top of a kernel file. The host binds every argument of the
 // entry kernel by its NAME (it builds with -cl-kernel-arg-info), so the order is yours:
@@ -14,6 +14,9 @@
 //   __global const uint* faces                            3 welded indices a triangle
 //   const uint vertex_count, face_count, frame            frame: 0 on the first frame
 //   const float time, dt                                  seconds (headless: frame / 60)
+//   __global float* smooth_weight     ABI 2: w_i in [0, 1] (1 at the start); the next Taubin
+//                                     step moves vertex i by w_i * lambda (mu) * delta p_i.
+//                                     NaN or outside [0, 1] stops the kernel (frame undone)
 //   anything else: a parameter from the scene's `params = { name = value }`
 //                  (float, int, uint or float4)
 //
@@ -25,10 +28,10 @@
 #define PBRCL_USER_H
 
 #ifndef PBRCL_ABI
-#define PBRCL_ABI 1
+#define PBRCL_ABI 2
 #endif
-#if PBRCL_ABI != 1
-#error "pbrcl_user.h is ABI 1 but the host speaks another PBRCL_ABI"
+#if PBRCL_ABI < 1 || PBRCL_ABI > 2
+#error "pbrcl_user.h is ABI 1-2 but the host speaks another PBRCL_ABI"
 #endif
 
 // The 1-ring of vertex i is ring_neighbours[PBRCL_RING_BEGIN(i) .. PBRCL_RING_END(i)).

@@ -54,6 +54,59 @@ __kernel void laplacian_distance_ring(__global const real4* restrict in,
     out[i] = total > (real)0 ? p + (s / total) * sum : p;
 }
 
+#ifdef PBRCL_SMOOTH_WEIGHT
+// The ring layout's smooth_weight forms (see laplacian_uniform_weighted in laplacian.cl):
+// vertex i (RCM order; the host permutes the weights) moves by weight[i] · s · Δp_i.
+__kernel void laplacian_uniform_ring_weighted(__global const real4* restrict in,
+                                              __global real4* restrict out,
+                                              __global const uint* restrict offsets,
+                                              __global const uint* restrict neighbours,
+                                              const real s,
+                                              const uint n,
+                                              __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    const uint b = offsets[i] & RING_OFFSET_MASK;
+    const uint e = offsets[i + 1] & RING_OFFSET_MASK;
+    const real4 p = in[i];
+    const real ws = (real)weight[i] * s;
+    if (b == e || ws == (real)0) { out[i] = p; return; }
+    real4 sum = (real4)(0);
+    for (uint k = b; k < e; ++k) sum += in[neighbours[k]] - p;
+    out[i] = p + (ws / (real)(e - b)) * sum;
+}
+
+__kernel void laplacian_distance_ring_weighted(__global const real4* restrict in,
+                                               __global real4* restrict out,
+                                               __global const uint* restrict offsets,
+                                               __global const uint* restrict neighbours,
+                                               const real s,
+                                               const uint n,
+                                               __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    const uint b = offsets[i] & RING_OFFSET_MASK;
+    const uint e = offsets[i + 1] & RING_OFFSET_MASK;
+    const real4 p = in[i];
+    const real ws = (real)weight[i] * s;
+    if (ws == (real)0) { out[i] = p; return; }
+    real4 sum = (real4)(0);
+    real total = 0;
+    for (uint k = b; k < e; ++k) {
+        const real4 d = in[neighbours[k]] - p;
+        const real len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+        if (len > (real)0) {
+            const real w = (real)1 / len;
+            sum += w * d;
+            total += w;
+        }
+    }
+    out[i] = total > (real)0 ? p + (ws / total) * sum : p;
+}
+#endif
+
 // Adds face (p, b, c)'s contribution with u = b - p, v = c - p: the same weights as
 // vertex_normals in normals.cl (PBRCL_WEIGHT_*), the same degeneracy rule.
 static inline void add_face(const real4 u, const real4 v, const uint weighting,

@@ -34,6 +34,9 @@ pub enum ComputeError {
     /// Pinned rows are a csr-layout feature (one fan-ordered ring serves both passes).
     #[error("the ring layout cannot pin boundaries (one fan-ordered ring serves the Laplacian and the normals)")]
     RingCannotPin,
+    /// A per-vertex smoothing weight that is NaN or outside [0, 1].
+    #[error("smooth_weight of vertex {vertex} is {value}, not in [0, 1] (0 pins the vertex, 1 smooths it fully)")]
+    SmoothWeight { vertex: usize, value: f32 },
     /// A call the chain's configuration does not allow (which call, and why).
     #[error("{call}: {why}")]
     NotAvailable {

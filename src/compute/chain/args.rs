@@ -46,6 +46,12 @@ impl Laplacian<'_> {
     }
 }
 
+/// The weighted Laplacians' last argument (`*_weighted`, after [`Laplacian`]'s six): the
+/// per-vertex `smooth_weight` buffer.
+pub fn smooth_weight(k: &Kernel, weights: &Mem) -> Result<(), ComputeError> {
+    mem(k, 6, weights)
+}
+
 /// `face_normals` (normals.cl).
 pub struct FaceNormals<'a> {
     pub positions: &'a Mem,

@@ -41,6 +41,7 @@ mod ring;
 mod run;
 mod shared;
 mod topology;
+mod weights;
 
 use rayon::prelude::*;
 use std::time::Instant;
@@ -56,6 +57,7 @@ pub use ring::{
 pub(crate) use shared::Shared;
 pub use shared::{check_shared, SharedBuffers};
 pub use topology::{DeviceTopology, RingList};
+pub use weights::first_bad_weight;
 
 use super::buffers::{mem_size, upload_real4};
 use super::context::{ms_since, ClContext};
@@ -243,6 +245,8 @@ pub struct Chain {
     profile: Profile,
     /// Set when `positions[0]` and `normals` belong to an interop backend.
     shared: Option<Shared>,
+    /// Per-vertex step weights (`smooth_weight`), only once asked for ([`weights`]).
+    smooth_weight: Option<weights::SmoothWeight>,
     /// Host wall time of building it (program, layout, upload).
     pub setup: SetupTimes,
 }
@@ -360,6 +364,7 @@ impl Chain {
             min_cross: reference::min_cross(norm(sub(hi, lo))),
             profile: Profile::default(),
             shared: None,
+            smooth_weight: None,
             setup,
         })
     }

@@ -58,11 +58,14 @@ impl Chain {
                 why: "this chain was made without smoothing's buffers (on_shared_for_client)",
             });
         };
-        let k = self.kernels.laplacian[match self.config.weights {
+        let which = match self.config.weights {
             Weights::Uniform => 0,
             Weights::Distance => 1,
-        }]
-        .clone();
+        };
+        let (k, smooth_weight) = match self.weighted_laplacian(which) {
+            Some((k, w)) => (k, Some(w)),
+            None => (self.kernels.laplacian[which].clone(), None),
+        };
         args::Laplacian {
             input: self.buffer(src),
             output: self.buffer(dst),
@@ -72,6 +75,9 @@ impl Chain {
             n: self.n as u32,
         }
         .set(&k, self.config.precision)?;
+        if let Some(w) = smooth_weight {
+            args::smooth_weight(&k, w)?;
+        }
         self.launch(Stage::Laplacian, &k, self.n)?;
         self.current = dst;
         Ok(())

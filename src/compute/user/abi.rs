@@ -1,10 +1,14 @@
 //! The user-kernel ABI, version [`ABI_VERSION`]: what the host binds to a kernel argument
 //! of each name (docs/USER_KERNELS.md says the same for users; `kernels/pbrcl_user.h` too).
+//! ABI 2 adds `smooth_weight`; every ABI 1 name keeps its meaning, so ABI 1 kernels run as
+//! they are.
 
 use std::fmt::Write as _;
 
 /// `PBRCL_ABI`, defined for every user build; bump on any change of a name's meaning.
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
+/// The oldest version whose kernels still run unchanged (`pbrcl_user.h` accepts both).
+pub const ABI_OLDEST: u32 = 1;
 
 /// What an ABI name is bound to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -27,6 +31,8 @@ pub enum Slot {
     Frame,
     Time,
     Dt,
+    /// ABI 2: the per-vertex step weight of the next Taubin sub-steps.
+    SmoothWeight,
 }
 
 /// How an argument is passed.
@@ -179,6 +185,13 @@ pub const ABI: &[AbiEntry] = &[
         Access::Value,
         "seconds since the previous frame",
     ),
+    e(
+        "smooth_weight",
+        Slot::SmoothWeight,
+        "float*",
+        Access::Writable,
+        "ABI 2: the next Taubin step moves vertex i by w_i·λ·Δp_i (w in [0, 1], 1 at the start)",
+    ),
 ];
 
 const fn e(
@@ -278,7 +291,9 @@ mod tests {
     fn the_header_speaks_this_version() {
         let h = include_str!("../../../kernels/pbrcl_user.h");
         assert!(h.contains(&format!("#define PBRCL_ABI {ABI_VERSION}")));
-        assert!(h.contains(&format!("#if PBRCL_ABI != {ABI_VERSION}")));
+        assert!(h.contains(&format!(
+            "#if PBRCL_ABI < {ABI_OLDEST} || PBRCL_ABI > {ABI_VERSION}"
+        )));
         for a in ABI {
             assert!(
                 h.contains(a.name),

@@ -17,6 +17,7 @@
 
 pub mod abi;
 mod stages;
+mod weight_check;
 
 use std::collections::BTreeMap;
 use std::ffi::CString;

@@ -6,6 +6,7 @@ use std::path::Path;
 use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
 
 use super::abi::Slot;
+use super::weight_check::WeightCheck;
 use super::{
     same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, HANG_FACTOR, SCAN_GROUP,
     SUPPORT,
@@ -110,6 +111,8 @@ struct Owned {
     rest_normals: Option<Mem>,
     scan_range: Vec<Mem>,
     scan_bad: Vec<Mem>,
+    /// The `smooth_weight` snapshot and check, once a kernel writes the weights.
+    weights: Option<WeightCheck>,
 }
 
 /// The host's helper kernels (kernels/user_support.cl).
@@ -253,7 +256,8 @@ impl UserStages {
         .chain(o.scan_range.iter())
         .chain(o.scan_bad.iter())
         .map(crate::compute::buffers::mem_size)
-        .sum()
+        .sum::<u64>()
+            + o.weights.as_ref().map_or(0, WeightCheck::device_bytes)
     }
 
     /// Runs one frame on `chain`'s current positions and normals (on a shared chain, the GL
@@ -293,6 +297,11 @@ impl UserStages {
                 chain.recompute_normals()?;
             }
             self.scan(chain, slot)?;
+            if st_writes_weights(&self.stages[k].program) {
+                if let Some(w) = &self.owned.weights {
+                    w.scan(chain, &self.owned.scan_bad[slot])?;
+                }
+            }
         }
         self.wait_or_hang(chain, &running, clock)?;
         chain_stages(chain.timings(), &mut report);
@@ -301,7 +310,10 @@ impl UserStages {
             .timings()
             .external_ms
             .iter()
-            .filter(|(name, _)| ![SNAPSHOT, SCAN, RESTORE, PACK].contains(name))
+            .filter(|(name, _)| {
+                ![SNAPSHOT, SCAN, RESTORE, PACK].contains(name)
+                    && !WeightCheck::NAMES.contains(name)
+            })
             .map(|(_, ms)| *ms)
             .collect();
         // The first stage whose scan found a bad value: roll the frame back, stop it.
@@ -337,10 +349,12 @@ impl UserStages {
             if let Some(&v) = bad.iter().filter(|&&b| b != u32::MAX).min() {
                 let p = &self.stages[k].program;
                 let message = format!(
-                    "{}: kernel {} wrote NaN or Inf at vertex {v} (frame {}); the frame was undone and the kernel stopped\n  fix: guard the division or sqrt that produced it, then save the file to reload",
+                    "{}: kernel {} wrote NaN or Inf{} at vertex {v} (frame {}); the frame was undone and the kernel stopped\n  fix: guard the division or sqrt that produced it{}, then save the file to reload",
                     p.spec.path.display(),
                     p.entry,
-                    clock.frame
+                    if st_writes_weights(p) { " (or a smooth_weight outside [0, 1])" } else { "" },
+                    clock.frame,
+                    if st_writes_weights(p) { " (clamp smooth_weight to [0, 1])" } else { "" },
                 );
                 let f = StageFailure {
                     stage: k,
@@ -462,6 +476,7 @@ impl UserStages {
                     need.insert(match s {
                         Slot::Positions => Slot::PositionsPrev,
                         Slot::Normals => Slot::NormalsPrev,
+                        Slot::SmoothWeight => Slot::SmoothWeight,
                         _ => Slot::FieldPrev,
                     });
                 }
@@ -485,6 +500,16 @@ impl UserStages {
         .any(|s| need.contains(s));
         if csr_named {
             chain.upload_topology(&self.topology, &self.triangles)?;
+        }
+        if need.contains(&Slot::SmoothWeight) {
+            let writes = running
+                .iter()
+                .any(|&k| st_writes_weights(&self.stages[k].program));
+            if writes && self.owned.weights.is_none() {
+                self.owned.weights = Some(WeightCheck::new(chain)?);
+            } else {
+                chain.enable_smooth_weight()?;
+            }
         }
         let ctx = &chain.cl().context;
         let o = &mut self.owned;
@@ -575,6 +600,7 @@ impl UserStages {
                 Slot::Frame => set(ArgVal::scalar(&clock.frame))?,
                 Slot::Time => set(ArgVal::scalar(&clock.time))?,
                 Slot::Dt => set(ArgVal::scalar(&clock.dt))?,
+                Slot::SmoothWeight => set_mem(chain.smooth_weight_buffer(), "smooth_weight")?,
             }
         }
         Ok(())
@@ -617,6 +643,9 @@ impl UserStages {
         if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
             self.copy(chain, SNAPSHOT, f, fp, false)?;
         }
+        if let Some(w) = &o.weights {
+            w.snapshot(chain)?;
+        }
         Ok(())
     }
 
@@ -635,6 +664,9 @@ impl UserStages {
         }
         if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
             self.copy(chain, RESTORE, fp, f, false)?;
+        }
+        if let Some(w) = &o.weights {
+            w.restore(chain)?;
         }
         Ok(())
     }
@@ -670,6 +702,11 @@ impl UserStages {
         chain.publish()?;
         Ok(())
     }
+}
+
+/// Whether `p` writes `smooth_weight` (ABI 2): its weights are checked after it.
+fn st_writes_weights(p: &UserProgram) -> bool {
+    p.writes(Slot::SmoothWeight)
 }
 
 /// The chain's own stages (Laplacian sub-steps, normals passes) of finished `t` into `r`.
