@@ -159,6 +159,23 @@ pub fn run_with(
     device: Option<&DeviceInfoSummary>,
     topology: Option<&Topology>,
 ) -> Result<SmoothOutput, ComputeError> {
+    run_masked(mesh, job, device, topology, None)
+}
+
+/// As [`run_with`], each vertex's steps scaled by `mask[i]` ∈ [0, 1] (`smooth --mask`, the
+/// chain's `smooth_weight`; refused with the vertex when NaN or outside).
+pub fn run_masked(
+    mesh: &Mesh,
+    job: &SmoothJob,
+    device: Option<&DeviceInfoSummary>,
+    topology: Option<&Topology>,
+    mask: Option<&[f32]>,
+) -> Result<SmoothOutput, ComputeError> {
+    if let Some(m) = mask {
+        if let Some((vertex, value)) = crate::compute::chain::first_bad_weight(m) {
+            return Err(ComputeError::SmoothWeight { vertex, value });
+        }
+    }
     let mut stages = StageTimes::default();
     let t = Instant::now();
     let built;
@@ -181,13 +198,23 @@ pub fn run_with(
         let c = mesh.centre();
         let t0 = Instant::now();
         let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
-        reference::smooth(
-            smoothing_topology,
-            params.weights,
-            params.method,
-            job.iterations,
-            &mut p,
-        );
+        match mask {
+            Some(w) => reference::smooth_weighted(
+                smoothing_topology,
+                params.weights,
+                params.method,
+                job.iterations,
+                &mut p,
+                w,
+            ),
+            None => reference::smooth(
+                smoothing_topology,
+                params.weights,
+                params.method,
+                job.iterations,
+                &mut p,
+            ),
+        }
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
         // Normals in the centred frame too, with the device's degeneracy threshold.
         let mut normals = vec![[0.0, 0.0, 1.0]; p.len()];
@@ -217,6 +244,9 @@ pub fn run_with(
     let mut s = progress::stage("preparing the device", || {
         chain_with_topology(&ctx, mesh, params, full, pinned.as_ref())
     })?;
+    if let Some(m) = mask {
+        s.set_smooth_weights(m)?;
+    }
     let setup = s.setup;
     stages.layout_ms = setup.layout_ms;
     stages.program_build_ms = setup.program_build_ms;

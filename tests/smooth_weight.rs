@@ -194,3 +194,44 @@ fn random_weights_every_frame_stay_bounded() {
         );
     }
 }
+
+/// `smooth --mask` with a mask that is 0 on the open boundary and 1 inside is
+/// `--pin-boundary`, bit for bit, in the csr layout (which pinning runs); and the float64
+/// reference of the weighted step agrees with the device.
+#[test]
+fn a_mask_pinning_the_boundary_equals_pin_boundary() {
+    use pbrcl::smoothing::{self, SmoothJob};
+    let mesh = generate::height_field(24, 0.05, 9);
+    let n = mesh.positions.len();
+    let topo = Topology::build(n, &mesh.triangles);
+    let boundary = topo.boundary_vertices(&mesh.triangles);
+    let mask: Vec<f32> = boundary
+        .iter()
+        .map(|&b| if b { 0.0 } else { 1.0 })
+        .collect();
+    assert!(mask.contains(&0.0) && mask.contains(&1.0));
+    let params = SmoothingParams {
+        layout: Layout::Csr,
+        ..SmoothingParams::DEFAULT
+    };
+    let pinned = SmoothJob::new(
+        SmoothingParams {
+            pin_boundary: true,
+            ..params
+        },
+        40,
+    );
+    let masked = SmoothJob::new(params, 40);
+    let dev = common::pocl();
+    let a = smoothing::run(&mesh, &pinned, Some(&dev)).expect("pinned");
+    let b = smoothing::run_masked(&mesh, &masked, Some(&dev), None, Some(&mask)).expect("masked");
+    assert_eq!(a.positions, b.positions, "mask = pin-boundary, bit for bit");
+    assert_eq!(a.normals, b.normals);
+    let r = smoothing::run_masked(&mesh, &masked, None, None, Some(&mask)).expect("reference");
+    let d = common::max_deviation(&r.positions, &b.positions) / mesh.diagonal();
+    assert!(d < 1e-6, "float64 reference of the weighted step: {d:e}");
+    let mut bad = mask.clone();
+    bad[3] = f32::NAN;
+    let e = smoothing::run_masked(&mesh, &masked, Some(&dev), None, Some(&bad)).expect_err("NaN");
+    assert!(e.to_string().contains("vertex 3"), "{e}");
+}

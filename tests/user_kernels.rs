@@ -511,7 +511,7 @@ fn wrong_signatures_name_the_argument_and_list_the_abi() {
         assert!(matches!(e, UserKernelError::Signature(_)), "{what}: {msg}");
         assert!(msg.contains(want), "{what}: no \"{want}\" in\n{msg}");
         assert!(
-            msg.contains("ring_neighbours") && msg.contains("ABI 1"),
+            msg.contains("ring_neighbours") && msg.contains("ABI 2"),
             "{what}: the ABI is listed"
         );
     }

@@ -261,6 +261,10 @@ fn run_user_kernels(
         errors.extend(c.take_errors());
     });
     result?;
+    // The numbers the legend maps.
+    for (name, f) in pbrcl::engine::components::user_compute::field_stats(root) {
+        println!("field of \"{name}\": {f}");
+    }
     Ok(errors)
 }
 

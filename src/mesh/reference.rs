@@ -64,6 +64,28 @@ pub fn smooth(
     }
 }
 
+/// `smooth` with per-vertex step weights (`smooth_weight`, docs/STABILITY.md): vertex i
+/// moves by w_i · s · Δp_i each sub-step (w = 0: fixed; 1: plain).
+pub fn smooth_weighted(
+    topology: &Topology,
+    weights: Weights,
+    method: Method,
+    iterations: usize,
+    positions: &mut Vec<[f64; 3]>,
+    w: &[f32],
+) {
+    let mut scratch = positions.clone();
+    for _ in 0..iterations {
+        for s in method.sub_steps() {
+            laplacian_step(topology, weights, s, positions, &mut scratch);
+            for ((o, p), &wi) in scratch.iter_mut().zip(positions.iter()).zip(w) {
+                *o = add(*p, scale(sub(*o, *p), wi as f64));
+            }
+            std::mem::swap(positions, &mut scratch);
+        }
+    }
+}
+
 /// Face normals as (b − a) × (c − a): length twice the area, zero for a degenerate face.
 pub fn face_normals(p: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f64; 3]> {
     triangles

@@ -73,6 +73,10 @@ impl App {
         if let Some(mut s) = self.state.take() {
             // The main job says what it did, without RUST_LOG.
             println!("{}", s.summary());
+            for (name, f) in crate::engine::components::user_compute::field_stats(&mut s.scene.root)
+            {
+                println!("pbrcl view: field of \"{name}\": {f}");
+            }
             let gl = s.ctx.gl();
             s.scene.destroy(gl);
             s.pass.destroy(gl);

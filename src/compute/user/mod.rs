@@ -16,6 +16,7 @@
 //!   names some kernel uses.
 
 pub mod abi;
+pub mod plain;
 mod stages;
 mod weight_check;
 

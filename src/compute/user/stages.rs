@@ -240,6 +240,19 @@ impl UserStages {
             .collect()
     }
 
+    /// The field (welded order), when some kernel names it; waits for the queue.
+    pub fn read_field(&self, chain: &Chain) -> Result<Option<Vec<f32>>, UserKernelError> {
+        let Some(f) = &self.owned.field else {
+            return Ok(None);
+        };
+        core::finish(&chain.cl().queue)?;
+        Ok(Some(crate::compute::buffers::read(
+            &chain.cl().queue,
+            f,
+            self.welded,
+        )?))
+    }
+
     /// Device bytes the stages allocated beyond the chain's buffers.
     pub fn device_bytes(&self) -> u64 {
         let o = &self.owned;

@@ -572,6 +572,25 @@ pub fn for_each(actor: &mut Actor, f: &mut dyn FnMut(&str, &mut UserCompute)) {
     }
 }
 
+/// Statistics of each mesh's field (actor name, min/mean/max/sum), depth first: the numbers
+/// the legend maps, for `render`'s and `view`'s summaries. A field that cannot be read is
+/// left out (logged).
+pub fn field_stats(actor: &mut Actor) -> Vec<(String, crate::compute::user::plain::FieldStats)> {
+    let mut out = Vec::new();
+    for_each(
+        actor,
+        &mut |name, c| match c.stages().read_field(c.chain()) {
+            Ok(Some(f)) => out.push((
+                name.to_string(),
+                crate::compute::user::plain::FieldStats::of(&f),
+            )),
+            Ok(None) => {}
+            Err(e) => log::warn!("reading the field of \"{name}\": {e}"),
+        },
+    );
+    out
+}
+
 /// The field displays of the meshes that show one, depth first (for the legends).
 pub fn fields(actor: &Actor) -> Vec<crate::render::legend::FieldDisplay> {
     let mut out = Vec::new();

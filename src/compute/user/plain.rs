@@ -1,0 +1,235 @@
+//! The user kernels with no GL at all (`pbrcl compute`): one csr chain on plain CL buffers
+//! in the file's vertex order (as `smooth` is to the Taubin chain), optionally smoothed
+//! before the kernels each frame, then read back in the input's order and frame. The same
+//! stages as on the GL buffers ([`UserStages`]): the same launches on the same state, so
+//! the same fields.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{Clock, UserKernelError, UserKernelSpec, UserStages};
+use crate::compute::chain::{first_bad_weight, MeshInput};
+use crate::compute::{buffers, ms_since, Chain, ChainConfig, ClContext, ComputeError};
+use crate::mesh::{Mesh, Topology};
+use crate::params::{Layout, Precision, SmoothingParams};
+use crate::smoothing::StageTimes;
+
+/// Taubin (or Gaussian) before the kernels: `frames` frames of one iteration each (the
+/// first `frames` of the run, as `render --smooth N`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlainSmoothing {
+    pub params: SmoothingParams,
+    pub frames: usize,
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct PlainJob<'a> {
+    pub specs: &'a [UserKernelSpec],
+    pub smoothing: Option<PlainSmoothing>,
+    /// Frames of the kernels (at least the smoothing's).
+    pub frames: usize,
+    /// Per-vertex smooth_weight to start from (file order), e.g. a mask.
+    pub weights: Option<&'a [f32]>,
+}
+
+/// min / mean / max / sum over the finite values, and how many are not finite.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FieldStats {
+    pub min: f64,
+    pub mean: f64,
+    pub max: f64,
+    pub sum: f64,
+    pub nan_count: usize,
+}
+
+impl FieldStats {
+    pub fn of(values: &[f32]) -> FieldStats {
+        let (mut min, mut max, mut sum, mut finite) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
+        for &v in values {
+            if v.is_finite() {
+                let v = v as f64;
+                min = min.min(v);
+                max = max.max(v);
+                sum += v;
+                finite += 1;
+            }
+        }
+        if finite == 0 {
+            (min, max) = (f64::NAN, f64::NAN);
+        }
+        FieldStats {
+            min,
+            mean: if finite > 0 {
+                sum / finite as f64
+            } else {
+                f64::NAN
+            },
+            max,
+            sum,
+            nan_count: values.len() - finite,
+        }
+    }
+}
+
+impl std::fmt::Display for FieldStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "min {:.6e}, mean {:.6e}, max {:.6e}, sum {:.6e}",
+            self.min, self.mean, self.max, self.sum
+        )?;
+        if self.nan_count > 0 {
+            write!(f, ", {} not finite", self.nan_count)?;
+        }
+        Ok(())
+    }
+}
+
+/// What a run leaves: the mesh after the last frame in the input's order and frame, the
+/// field and the weights where some kernel names them, and the time of every stage.
+#[derive(Clone, Debug)]
+pub struct PlainOutput {
+    pub positions: Vec<[f64; 3]>,
+    pub normals: Vec<[f64; 3]>,
+    pub field: Option<Vec<f32>>,
+    pub smooth_weight: Option<Vec<f32>>,
+    /// The kernels' entries, in order.
+    pub entries: Vec<String>,
+    /// Topology … read-back (read, stability and write are the caller's).
+    pub stages: StageTimes,
+    /// CL-event ms of the user kernels over all frames (the host's checks are not in it).
+    pub kernel_ms: f64,
+    /// CL-event ms of the Laplacian sub-steps over all frames.
+    pub laplacian_ms: f64,
+    /// The messages of the kernels stopped (NaN, bad weight, too slow); the output is the
+    /// last good state.
+    pub failures: Vec<String>,
+}
+
+/// Runs `job` on `mesh` on the device of `ctx`.
+pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, UserKernelError> {
+    let mut stages = StageTimes::default();
+    let n = mesh.positions.len();
+    let t = Instant::now();
+    let full = Topology::build(n, &mesh.triangles);
+    let params = job.smoothing.map(|s| s.params).unwrap_or_default();
+    let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
+    stages.topology_ms = ms_since(t);
+    if params.precision != Precision::F32 {
+        return Err(ComputeError::SharedNeedsF32.into());
+    }
+    // The csr layout in the file's order: vertex ids in params are the file's.
+    let config = ChainConfig {
+        strategy: crate::compute::Strategy::of(Layout::Csr),
+        ..ChainConfig::of(&SmoothingParams {
+            layout: Layout::Csr,
+            ..params
+        })
+    };
+    let centre = mesh.centre();
+    let mut chain = Chain::new(
+        ctx,
+        MeshInput {
+            positions: &mesh.positions,
+            centre,
+            triangles: &mesh.triangles,
+            topology: &full,
+            pinned: pinned.as_ref(),
+        },
+        config,
+    )?;
+    stages.layout_ms = chain.setup.layout_ms;
+    stages.upload_ms = chain.setup.upload_ms;
+    stages.program_build_ms = chain.setup.program_build_ms;
+    // The ABI's positions carry w = 1 (the GL buffers' homogeneous coordinate).
+    let t = Instant::now();
+    let rest: Vec<[f32; 4]> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            [
+                (p[0] - centre[0]) as f32,
+                (p[1] - centre[1]) as f32,
+                (p[2] - centre[2]) as f32,
+                1.0,
+            ]
+        })
+        .collect();
+    buffers::write(
+        &chain.cl().queue,
+        chain.current_positions(),
+        bytemuck::cast_slice::<[f32; 4], f32>(&rest),
+        None,
+    )?;
+    chain.recompute_normals()?;
+    let (_, rest_normals) = chain.read_raw_f32()?;
+    let rest_normals: Vec<[f32; 4]> = bytemuck::cast_slice(&rest_normals).to_vec();
+    if let Some(w) = job.weights {
+        if let Some((vertex, value)) = first_bad_weight(w) {
+            return Err(ComputeError::SmoothWeight { vertex, value }.into());
+        }
+        chain.set_smooth_weights(w)?;
+    }
+    stages.upload_ms += ms_since(t);
+    let t = Instant::now();
+    let mut user = UserStages::new(
+        &chain,
+        &super::StageMesh {
+            positions: &rest,
+            normals: &rest_normals,
+            triangles: &mesh.triangles,
+            topology: &full,
+        },
+        job.specs,
+    )?;
+    stages.program_build_ms += ms_since(t);
+    let smooth_frames = job.smoothing.map_or(0, |s| s.frames);
+    let method = params.method;
+    let (mut kernel_ms, mut laplacian_ms, mut failures) = (0.0, 0.0, Vec::new());
+    let t = Instant::now();
+    for frame in 0..job.frames.max(smooth_frames) {
+        if frame < smooth_frames {
+            chain.iterate(method, 1)?;
+            chain.recompute_normals()?;
+        }
+        let r = user.run_frame(&mut chain, Clock::fixed(frame as u32))?;
+        kernel_ms += r.kernels_total_ms();
+        laplacian_ms += r.laplacian_ms;
+        failures.extend(r.failures.into_iter().map(|f| f.message));
+    }
+    stages.kernels_ms = ms_since(t);
+    let t = Instant::now();
+    let positions = chain.read_positions()?;
+    let normals = chain.read_normals()?;
+    let field = user.read_field(&chain)?;
+    let smooth_weight = chain.read_smooth_weights()?;
+    stages.read_back_ms = ms_since(t);
+    Ok(PlainOutput {
+        positions,
+        normals,
+        field,
+        smooth_weight,
+        entries: user.entries(),
+        stages,
+        kernel_ms,
+        laplacian_ms,
+        failures,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FieldStats;
+
+    #[test]
+    fn stats_skip_and_count_non_finite_values() {
+        let s = FieldStats::of(&[1.0, f32::NAN, 3.0, f32::INFINITY]);
+        assert_eq!(
+            (s.min, s.mean, s.max, s.sum, s.nan_count),
+            (1.0, 2.0, 3.0, 4.0, 2)
+        );
+        assert!(FieldStats::of(&[f32::NAN]).mean.is_nan());
+    }
+}
