@@ -1,8 +1,9 @@
 //! The user kernels with no GL at all (`pbrcl compute`): one csr chain on plain CL buffers
 //! in the file's vertex order (as `smooth` is to the Taubin chain), optionally smoothed
 //! before the kernels each frame, then read back in the input's order and frame. The same
-//! stages as on the GL buffers ([`UserStages`]): the same launches on the same state, so
-//! the same fields.
+//! stages as on the GL buffers ([`UserStages`]): the same launches on the same state, and
+//! the faces in the order the renderer draws them ([`render_order`]; the vertex→face sums
+//! run in that order), so the same fields as `render --kernel`, bit for bit.
 
 use std::time::Instant;
 
@@ -112,11 +113,7 @@ pub struct PlainOutput {
 pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, UserKernelError> {
     let mut stages = StageTimes::default();
     let n = mesh.positions.len();
-    let t = Instant::now();
-    let full = Topology::build(n, &mesh.triangles);
     let params = job.smoothing.map(|s| s.params).unwrap_or_default();
-    let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
-    stages.topology_ms = ms_since(t);
     if params.precision != Precision::F32 {
         return Err(ComputeError::SharedNeedsF32.into());
     }
@@ -129,22 +126,7 @@ pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, 
         })
     };
     let centre = mesh.centre();
-    let mut chain = Chain::new(
-        ctx,
-        MeshInput {
-            positions: &mesh.positions,
-            centre,
-            triangles: &mesh.triangles,
-            topology: &full,
-            pinned: pinned.as_ref(),
-        },
-        config,
-    )?;
-    stages.layout_ms = chain.setup.layout_ms;
-    stages.upload_ms = chain.setup.upload_ms;
-    stages.program_build_ms = chain.setup.program_build_ms;
     // The ABI's positions carry w = 1 (the GL buffers' homogeneous coordinate).
-    let t = Instant::now();
     let rest: Vec<[f32; 4]> = mesh
         .positions
         .iter()
@@ -157,6 +139,28 @@ pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, 
             ]
         })
         .collect();
+    let t = Instant::now();
+    let triangles = render_order(mesh, &rest);
+    stages.layout_ms = ms_since(t);
+    let t = Instant::now();
+    let full = Topology::build(n, &triangles);
+    let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
+    stages.topology_ms = ms_since(t);
+    let mut chain = Chain::new(
+        ctx,
+        MeshInput {
+            positions: &mesh.positions,
+            centre,
+            triangles: &triangles,
+            topology: &full,
+            pinned: pinned.as_ref(),
+        },
+        config,
+    )?;
+    stages.layout_ms += chain.setup.layout_ms;
+    stages.upload_ms = chain.setup.upload_ms;
+    stages.program_build_ms = chain.setup.program_build_ms;
+    let t = Instant::now();
     buffers::write(
         &chain.cl().queue,
         chain.current_positions(),
@@ -179,7 +183,7 @@ pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, 
         &super::StageMesh {
             positions: &rest,
             normals: &rest_normals,
-            triangles: &mesh.triangles,
+            triangles: &triangles,
             topology: &full,
         },
         job.specs,
@@ -217,6 +221,23 @@ pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, 
         laplacian_ms,
         failures,
     })
+}
+
+/// The triangles over welded vertices in the order `GpuMesh::upload` draws them (render
+/// vertices, spatial then cache order, mapped back to welded positions): the order the
+/// renderer's chain sees them in, so the vertex→face sums round alike. Face ids in the ABI
+/// (`faces`, `vf_faces`) are this order's, on both paths; the output keeps the file's.
+pub fn render_order(mesh: &Mesh, rest: &[[f32; 4]]) -> Vec<[u32; 3]> {
+    use crate::render::gpu_mesh::{cache_order, spatial_order};
+    let rv = crate::mesh::RenderVertices::build(mesh);
+    let positions: Vec<[f32; 4]> = rv.position_of.iter().map(|&p| rest[p as usize]).collect();
+    let mut indices = rv.indices.clone();
+    spatial_order(&mut indices, &positions);
+    cache_order(&mut indices, rv.len());
+    indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]].map(|r| rv.position_of[r as usize]))
+        .collect()
 }
 
 #[cfg(test)]
