@@ -55,43 +55,28 @@ __kernel void laplacian_distance(__global const real4* restrict in,
 // smooth_weight (user-kernel ABI 2, `smooth --mask`): vertex i moves by w_i · s · Δp_i, with
 // w = weight[i] in [0, 1] (checked by the host). Built only with -D PBRCL_SMOOTH_WEIGHT, so a
 // chain without weights runs the program above unchanged. w = 1: w·s == s exactly, the same
-// arithmetic as laplacian_uniform bit for bit; w = 0: p_i is copied, not recomputed.
-__kernel void laplacian_uniform_weighted(__global const real4* restrict in,
-                                         __global real4* restrict out,
-                                         __global const uint* restrict offsets,
-                                         __global const uint* restrict neighbours,
-                                         const real s,
-                                         const uint n,
-                                         __global const float* restrict weight)
+// arithmetic as the kernels above bit for bit; w = 0: p_i is copied, not recomputed. The
+// helpers take the row [b, e) so that ring.cl's forms (masked row starts) share them.
+
+static inline real4 weighted_uniform_at(__global const real4* restrict in,
+                                        __global const uint* restrict neighbours,
+                                        const uint i, const uint b, const uint e,
+                                        const real ws)
 {
-    const uint i = get_global_id(0);
-    if (i >= n) return;
-    const uint b = offsets[i];
-    const uint e = offsets[i + 1];
     const real4 p = in[i];
-    const real ws = (real)weight[i] * s;
-    if (b == e || ws == (real)0) { out[i] = p; return; }
+    if (b == e || ws == (real)0) return p;
     real4 sum = (real4)(0);
     for (uint k = b; k < e; ++k) sum += in[neighbours[k]] - p;
-    out[i] = p + (ws / (real)(e - b)) * sum;
+    return p + (ws / (real)(e - b)) * sum;
 }
 
-// laplacian_distance with the step scaled by weight[i], as above.
-__kernel void laplacian_distance_weighted(__global const real4* restrict in,
-                                          __global real4* restrict out,
-                                          __global const uint* restrict offsets,
-                                          __global const uint* restrict neighbours,
-                                          const real s,
-                                          const uint n,
-                                          __global const float* restrict weight)
+static inline real4 weighted_distance_at(__global const real4* restrict in,
+                                         __global const uint* restrict neighbours,
+                                         const uint i, const uint b, const uint e,
+                                         const real ws)
 {
-    const uint i = get_global_id(0);
-    if (i >= n) return;
-    const uint b = offsets[i];
-    const uint e = offsets[i + 1];
     const real4 p = in[i];
-    const real ws = (real)weight[i] * s;
-    if (ws == (real)0) { out[i] = p; return; }
+    if (ws == (real)0) return p;
     real4 sum = (real4)(0);
     real total = 0;
     for (uint k = b; k < e; ++k) {
@@ -103,6 +88,34 @@ __kernel void laplacian_distance_weighted(__global const real4* restrict in,
             total += w;
         }
     }
-    out[i] = total > (real)0 ? p + (ws / total) * sum : p;
+    return total > (real)0 ? p + (ws / total) * sum : p;
+}
+
+__kernel void laplacian_uniform_weighted(__global const real4* restrict in,
+                                         __global real4* restrict out,
+                                         __global const uint* restrict offsets,
+                                         __global const uint* restrict neighbours,
+                                         const real s,
+                                         const uint n,
+                                         __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    out[i] = weighted_uniform_at(in, neighbours, i, offsets[i], offsets[i + 1],
+                                 (real)weight[i] * s);
+}
+
+__kernel void laplacian_distance_weighted(__global const real4* restrict in,
+                                          __global real4* restrict out,
+                                          __global const uint* restrict offsets,
+                                          __global const uint* restrict neighbours,
+                                          const real s,
+                                          const uint n,
+                                          __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    out[i] = weighted_distance_at(in, neighbours, i, offsets[i], offsets[i + 1],
+                                  (real)weight[i] * s);
 }
 #endif

@@ -55,8 +55,8 @@ __kernel void laplacian_distance_ring(__global const real4* restrict in,
 }
 
 #ifdef PBRCL_SMOOTH_WEIGHT
-// The ring layout's smooth_weight forms (see laplacian_uniform_weighted in laplacian.cl):
-// vertex i (RCM order; the host permutes the weights) moves by weight[i] · s · Δp_i.
+// The ring layout's smooth_weight forms: laplacian.cl's helpers on the masked row starts
+// (vertex i in RCM order; the host permutes the weights).
 __kernel void laplacian_uniform_ring_weighted(__global const real4* restrict in,
                                               __global real4* restrict out,
                                               __global const uint* restrict offsets,
@@ -67,14 +67,8 @@ __kernel void laplacian_uniform_ring_weighted(__global const real4* restrict in,
 {
     const uint i = get_global_id(0);
     if (i >= n) return;
-    const uint b = offsets[i] & RING_OFFSET_MASK;
-    const uint e = offsets[i + 1] & RING_OFFSET_MASK;
-    const real4 p = in[i];
-    const real ws = (real)weight[i] * s;
-    if (b == e || ws == (real)0) { out[i] = p; return; }
-    real4 sum = (real4)(0);
-    for (uint k = b; k < e; ++k) sum += in[neighbours[k]] - p;
-    out[i] = p + (ws / (real)(e - b)) * sum;
+    out[i] = weighted_uniform_at(in, neighbours, i, offsets[i] & RING_OFFSET_MASK,
+                                 offsets[i + 1] & RING_OFFSET_MASK, (real)weight[i] * s);
 }
 
 __kernel void laplacian_distance_ring_weighted(__global const real4* restrict in,
@@ -87,23 +81,8 @@ __kernel void laplacian_distance_ring_weighted(__global const real4* restrict in
 {
     const uint i = get_global_id(0);
     if (i >= n) return;
-    const uint b = offsets[i] & RING_OFFSET_MASK;
-    const uint e = offsets[i + 1] & RING_OFFSET_MASK;
-    const real4 p = in[i];
-    const real ws = (real)weight[i] * s;
-    if (ws == (real)0) { out[i] = p; return; }
-    real4 sum = (real4)(0);
-    real total = 0;
-    for (uint k = b; k < e; ++k) {
-        const real4 d = in[neighbours[k]] - p;
-        const real len = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
-        if (len > (real)0) {
-            const real w = (real)1 / len;
-            sum += w * d;
-            total += w;
-        }
-    }
-    out[i] = total > (real)0 ? p + (ws / total) * sum : p;
+    out[i] = weighted_distance_at(in, neighbours, i, offsets[i] & RING_OFFSET_MASK,
+                                  offsets[i + 1] & RING_OFFSET_MASK, (real)weight[i] * s);
 }
 #endif
 
