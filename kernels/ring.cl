@@ -54,6 +54,38 @@ __kernel void laplacian_distance_ring(__global const real4* restrict in,
     out[i] = total > (real)0 ? p + (s / total) * sum : p;
 }
 
+#ifdef PBRCL_SMOOTH_WEIGHT
+// The ring layout's smooth_weight forms: laplacian.cl's helpers on the masked row starts
+// (vertex i in RCM order; the host permutes the weights).
+__kernel void laplacian_uniform_ring_weighted(__global const real4* restrict in,
+                                              __global real4* restrict out,
+                                              __global const uint* restrict offsets,
+                                              __global const uint* restrict neighbours,
+                                              const real s,
+                                              const uint n,
+                                              __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    out[i] = weighted_uniform_at(in, neighbours, i, offsets[i] & RING_OFFSET_MASK,
+                                 offsets[i + 1] & RING_OFFSET_MASK, (real)weight[i] * s);
+}
+
+__kernel void laplacian_distance_ring_weighted(__global const real4* restrict in,
+                                               __global real4* restrict out,
+                                               __global const uint* restrict offsets,
+                                               __global const uint* restrict neighbours,
+                                               const real s,
+                                               const uint n,
+                                               __global const float* restrict weight)
+{
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    out[i] = weighted_distance_at(in, neighbours, i, offsets[i] & RING_OFFSET_MASK,
+                                  offsets[i + 1] & RING_OFFSET_MASK, (real)weight[i] * s);
+}
+#endif
+
 // Adds face (p, b, c)'s contribution with u = b - p, v = c - p: the same weights as
 // vertex_normals in normals.cl (PBRCL_WEIGHT_*), the same degeneracy rule.
 static inline void add_face(const real4 u, const real4 v, const uint weighting,

@@ -17,8 +17,10 @@
 
 pub mod abi;
 mod limits;
+pub mod plain;
 mod stages;
 mod watchdog;
+mod weight_check;
 
 use std::collections::BTreeMap;
 use std::ffi::CString;
