@@ -494,15 +494,23 @@ fn bind_arguments(
             ));
             continue;
         }
-        // A type the host cannot pass is said first: a value would not help (issue 24).
-        let Some(ty) = ParamType::from_type_name(&type_name)
-            .filter(|_| address == KernelArgAddressQualifier::Private)
-        else {
-            return Err(sig(
+        let ty = ParamType::from_type_name(&type_name)
+            .filter(|_| address == KernelArgAddressQualifier::Private);
+        let cannot_pass = || {
+            sig(
                 format!("a parameter of type {type_name}, which the host cannot pass"),
                 "declare parameters by value as float, int, uint or float4".into(),
-            ));
+            )
         };
+        // A type no value could fill (`__local`, images, double, …) is said first (issue
+        // 24); a `__global` pointer is more likely a misspelt ABI name, said below.
+        let global = matches!(
+            address,
+            KernelArgAddressQualifier::Global | KernelArgAddressQualifier::Constant
+        );
+        if ty.is_none() && (!global || type_name.contains("image")) {
+            return Err(cannot_pass());
+        }
         let Some(value) = spec.params.get(&name) else {
             let params: Vec<&str> = spec.params.keys().map(String::as_str).collect();
             return Err(sig(
@@ -518,6 +526,9 @@ fn bind_arguments(
                     "rename it to an ABI name below, or give it a value: params = {{ {name} = … }}"
                 ),
             ));
+        };
+        let Some(ty) = ty else {
+            return Err(cannot_pass());
         };
         set_param(kernel, index, ty, value).map_err(|(problem, fix)| {
             UserKernelError::Param(Box::new(ParamError {
