@@ -4,8 +4,10 @@
 pub mod bench;
 pub mod bench_variants;
 pub mod chart;
+pub mod compute;
 pub mod info;
 pub mod interop_probe;
+pub mod mesh_fields;
 pub mod meshtool;
 pub mod render;
 pub mod smooth;
@@ -33,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// Smooth a mesh (Taubin or Gaussian) and write it with recomputed normals.
     Smooth(smooth::SmoothArgs),
+    /// Run user kernels on a mesh without GL (plain OpenCL) and write their fields as PLY.
+    Compute(compute::ComputeArgs),
     /// List OpenCL platforms and devices with the extensions that matter here.
     Info(info::InfoArgs),
     /// Benchmarks: the §6.1 frame table (default), kernels, variants, ladder, memory.
@@ -58,6 +62,7 @@ pub enum Command {
 pub fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Smooth(a) => smooth::run(a),
+        Command::Compute(a) => compute::run(a),
         Command::Info(a) => info::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Chart(a) => chart::run(a),

@@ -338,6 +338,52 @@ pub struct SmoothArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Per-vertex smoothing weights from a vertex property of the input PLY (float 0..1, or
+    /// uchar 0..255 scaled by 1/255): each step moves vertex i by w_i·λ·Δp_i, so 0 pins it
+    /// and 1 smooths it fully (docs/USER_KERNELS.md, "smooth --mask").
+    #[arg(long, value_name = "PROPERTY")]
+    pub mask: Option<String>,
+}
+
+/// `--mask NAME`: the input's vertex property `name` as weights in [0, 1] (uchar / 255);
+/// a missing property, a value count that is not the vertex count, NaN or a value outside
+/// [0, 1] is an error naming the vertex and the fix.
+pub fn mask_weights(mesh: &Mesh, name: &str) -> anyhow::Result<Vec<f32>> {
+    let Some(p) = mesh.vertex_property(name) else {
+        let have: Vec<&str> = mesh
+            .vertex_properties
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        bail!(
+            "{}: --mask {name}: the input has no vertex property \"{name}\" (it has: {})\n  fix: give one of its vertex properties, or add one (float 0..1, or uchar 0..255) to the PLY's vertex element",
+            mesh.source,
+            if have.is_empty() { "none".to_string() } else { have.join(", ") }
+        );
+    };
+    if p.values.len() != mesh.positions.len() {
+        bail!(
+            "{}: --mask {name}: {} values for {} vertices\n  fix: give the property one value a vertex",
+            mesh.source,
+            p.values.len(),
+            mesh.positions.len()
+        );
+    }
+    let uchar = p.file_type == "uchar";
+    let w: Vec<f32> = if uchar {
+        p.values.iter().map(|&v| v / 255.0).collect()
+    } else {
+        p.values.clone()
+    };
+    if let Some((i, _)) = pbrcl::compute::chain::first_bad_weight(&w) {
+        bail!(
+            "{}: --mask {name}: vertex {i} has {name} = {}, not in [{}]\n  fix: give every vertex a weight from 0 (pinned) to 1 (smoothed fully); NaN is not a weight",
+            mesh.source,
+            p.values[i],
+            if uchar { "0, 255" } else { "0, 1" }
+        );
+    }
+    Ok(w)
 }
 
 /// The most iterations one command accepts (10⁷ Taubin iterations is hours even on a GPU).
@@ -367,6 +413,11 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         None => mesh::default_mesh(),
     };
     let read_ms = ms_since(t);
+    let mask = args
+        .mask
+        .as_deref()
+        .map(|name| mask_weights(&mesh, name))
+        .transpose()?;
     let t = Instant::now();
     let device = choose_device(args.params.device)?;
     let choose_ms = ms_since(t);
@@ -378,7 +429,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     let stability_ms = ms_since(t);
     let before = mesh.bounds();
-    let out = smoothing::run(&mesh, &job, device.as_ref())
+    let out = smoothing::run_masked(&mesh, &job, device.as_ref(), None, mask.as_deref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
     let steps = job.params.method.sub_steps().len();
     let per_iteration: Vec<f64> = out
@@ -425,6 +476,10 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         k_pass_band: prediction.and_then(|p| p.k_pass_band),
         predicted_low_frequency_growth: prediction.map(|p| p.low_frequency_growth),
         predicted_gain_at_k_max: prediction.map(|p| p.gain_at_k_max),
+        mask: args.mask.clone(),
+        stability_note: mask
+            .is_some()
+            .then(|| super::compute::WEIGHTS_NOTE.to_string()),
         stages: StageTimes {
             read_ms,
             stability_ms,
@@ -434,7 +489,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         },
     };
     if args.check {
-        let reference = smoothing::run(&mesh, &job, None)?;
+        let reference = smoothing::run_masked(&mesh, &job, None, None, mask.as_deref())?;
         let (d, a) = smoothing::deviation(&out, &reference);
         summary.max_deviation_vs_reference = Some(d / mesh.diagonal());
         summary.max_normal_angle_vs_reference = Some(a);
@@ -511,6 +566,10 @@ pub struct Summary {
     pub predicted_low_frequency_growth: Option<f64>,
     /// f(k_max)^N: the predicted gain of the highest frequency.
     pub predicted_gain_at_k_max: Option<f64>,
+    /// `--mask`: the vertex property that weighted the steps.
+    pub mask: Option<String>,
+    /// With weights on: why the stability check and predictions are conservative.
+    pub stability_note: Option<String>,
     /// Wall ms of every stage of the command, read to write.
     pub stages: StageTimes,
 }
@@ -563,6 +622,9 @@ fn print_summary(s: &Summary) {
             s.predicted_gain_at_k_max.unwrap_or(f64::NAN),
         ),
         (None, _) => println!("stability   not predicted ({:?} weights are nonlinear)", s.weights),
+    }
+    if let (Some(m), Some(n)) = (&s.mask, &s.stability_note) {
+        println!("mask        {m}: {n}");
     }
     if let (Some(d), Some(a)) = (
         s.max_deviation_vs_reference,

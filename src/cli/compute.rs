@@ -1,0 +1,230 @@
+//! `pbrcl compute`: the user kernels with no GL context (plain OpenCL buffers, as `smooth`
+//! is to the Taubin chain), then the mesh and its fields written as PLY vertex properties.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Args;
+use serde::Serialize;
+
+use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
+use pbrcl::compute::{ms_since, ClContext};
+use pbrcl::mesh::{self, write, Mesh};
+use pbrcl::output::MeshFormat;
+use pbrcl::smoothing::StageTimes;
+
+use super::smooth::{choose_device, SmoothParams, MAX_ITERATIONS};
+use super::user_kernel::KernelArgs;
+
+#[derive(Args)]
+pub struct ComputeArgs {
+    /// Input mesh (.obj, .ply, .ply.gz); the embedded Stanford bunny when omitted.
+    pub input: Option<PathBuf>,
+    /// Output: binary .ply (or .ply.gz): positions and normals after the last frame, in the
+    /// input's vertex order and frame, the field as float vertex properties `quality` (what
+    /// MeshLab and CloudCompare read) and `field`, and `smooth_weight` when a kernel wrote it.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// A user kernel (OpenCL C, docs/USER_KERNELS.md); repeat it to run several in order.
+    #[arg(long, value_name = "FILE.cl", required = true)]
+    pub kernel: Vec<PathBuf>,
+    /// The __kernel to run in each --kernel file (default: the file's only one).
+    #[arg(long, value_name = "NAME")]
+    pub entry: Option<String>,
+    /// A parameter of the kernels, NAME=VALUE (a number, or x,y,z for a float4).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Recompute vertex normals after each kernel.
+    #[arg(long)]
+    pub kernel_normals: bool,
+    /// Smooth for N frames (one iteration each) before the kernels, on the same chain.
+    #[arg(long, default_value_t = 0)]
+    pub smooth: usize,
+    /// Frames of the kernels (at least --smooth's).
+    #[arg(long, default_value_t = 1)]
+    pub frames: usize,
+    #[command(flatten)]
+    pub smoothing: SmoothParams,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--json`: the stages as `smooth --json`, and each field's statistics.
+#[derive(Serialize)]
+struct Summary {
+    input: String,
+    output: String,
+    vertices: usize,
+    faces: usize,
+    device: String,
+    kernels: Vec<String>,
+    frames: usize,
+    smooth_frames: usize,
+    /// CL-event ms of the user kernels, all frames.
+    kernel_ms: f64,
+    /// CL-event ms of the Laplacian sub-steps, all frames.
+    laplacian_ms: f64,
+    /// name → statistics (`field`, `smooth_weight`).
+    fields: Vec<(String, FieldStats)>,
+    /// With weights on: why the stability check is conservative.
+    stability_note: Option<String>,
+    failures: Vec<String>,
+    stages: StageTimes,
+}
+
+/// The note every output carries when weights steered the smoothing.
+pub const WEIGHTS_NOTE: &str = "per-vertex smoothing weights were on: the stability check and its predictions describe the unweighted Laplacian K; W·K's eigenvalues lie in [0, k_max(K)], so a run the check passes is stable and its refusals and predicted growth are conservative (docs/STABILITY.md)";
+
+pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    if args.json {
+        pbrcl::progress::set_quiet(true);
+    }
+    if MeshFormat::from_path(&args.output)? == MeshFormat::Obj {
+        bail!(
+            "{}: compute writes the kernels' fields as PLY vertex properties, which OBJ cannot hold\n  fix: name the output .ply or .ply.gz (e.g. -o {})",
+            args.output.display(),
+            args.output.with_extension("ply").display()
+        );
+    }
+    if args.smooth > MAX_ITERATIONS || args.frames > MAX_ITERATIONS {
+        bail!("--smooth and --frames take at most {MAX_ITERATIONS} frames");
+    }
+    if args.frames == 0 {
+        bail!("--frames 0: give 1 or more frames of the kernels");
+    }
+    let request = KernelArgs {
+        kernel: args.kernel.clone(),
+        entry: args.entry.clone(),
+        params: args.params.clone(),
+        kernel_normals: args.kernel_normals,
+        field_range: "auto".into(),
+    }
+    .request()?
+    .context("compute needs a --kernel FILE.cl")?;
+    let smoothing = if args.smooth > 0 {
+        let job = args.smoothing.job(args.smooth)?;
+        if job.params.precision != pbrcl::compute::Precision::F32 {
+            bail!("--precision f64: the user kernels' buffers hold float32\n  fix: drop --precision f64 (float64 smoothing alone runs in `pbrcl smooth`)");
+        }
+        if args.smoothing.layout == Some(pbrcl::params::Layout::Ring) {
+            bail!("--layout ring: the kernels run on the csr layout in the file's vertex order\n  fix: drop --layout");
+        }
+        Some(PlainSmoothing {
+            params: job.params,
+            frames: args.smooth,
+        })
+    } else {
+        None
+    };
+    let output = write::MeshOutput::create(&args.output)?;
+    let t = Instant::now();
+    let mesh = match &args.input {
+        Some(p) => pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?,
+        None => mesh::default_mesh(),
+    };
+    let read_ms = ms_since(t);
+    let t = Instant::now();
+    let Some(device) = choose_device(args.smoothing.device)? else {
+        bail!("compute runs OpenCL kernels: --device cpu (the float64 reference) has none\n  fix: --device auto, gpu or pocl");
+    };
+    let ctx = ClContext::new(&device)?;
+    let context_ms = ms_since(t);
+    let t = Instant::now();
+    if smoothing.is_some() {
+        args.smoothing
+            .stability(&mesh, Some(&device), args.smooth)
+            .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
+    }
+    let stability_ms = ms_since(t);
+    let out = plain::run(
+        &ctx,
+        &mesh,
+        &PlainJob {
+            specs: &request.specs,
+            smoothing,
+            frames: args.frames,
+            weights: None,
+        },
+    )?;
+    let mut fields = Vec::new();
+    if let Some(f) = &out.field {
+        fields.push(("field".to_string(), FieldStats::of(f)));
+    }
+    if let Some(w) = &out.smooth_weight {
+        fields.push(("smooth_weight".to_string(), FieldStats::of(w)));
+    }
+    let note =
+        (out.smooth_weight.is_some() && smoothing.is_some()).then(|| WEIGHTS_NOTE.to_string());
+    let header = format!(
+        "computed by pbrcl {}: {} on {} ({} frames)\nsource: {}",
+        env!("CARGO_PKG_VERSION"),
+        out.entries.join(" -> "),
+        device.label(),
+        args.frames.max(args.smooth),
+        mesh.source
+    );
+    let t = Instant::now();
+    let props = super::mesh_fields::properties(out.field.as_deref(), out.smooth_weight.as_deref());
+    pbrcl::progress::stage(&format!("writing {}", args.output.display()), || {
+        super::mesh_fields::commit(output, &mesh, &out.positions, &out.normals, props, &header)
+    })?;
+    let write_ms = ms_since(t);
+    let summary = Summary {
+        input: mesh.source.clone(),
+        output: args.output.display().to_string(),
+        vertices: mesh.positions.len(),
+        faces: mesh.triangles.len(),
+        device: device.label(),
+        kernels: out.entries.clone(),
+        frames: args.frames.max(args.smooth),
+        smooth_frames: args.smooth,
+        kernel_ms: out.kernel_ms,
+        laplacian_ms: out.laplacian_ms,
+        fields,
+        stability_note: note,
+        failures: out.failures.clone(),
+        stages: StageTimes {
+            read_ms,
+            stability_ms,
+            context_ms,
+            write_ms,
+            total_ms: ms_since(start),
+            ..out.stages
+        },
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        let fields: Vec<String> = summary
+            .fields
+            .iter()
+            .map(|(n, s)| format!("{n} {s}"))
+            .collect();
+        println!(
+            "compute: {} on {} ({} vertices) on {}: {} frames{}, kernels {:.3} ms; {}; wrote {}\nstages   {}",
+            summary.kernels.join(" → "),
+            summary.input,
+            summary.vertices,
+            summary.device,
+            summary.frames,
+            if args.smooth > 0 { format!(" ({} smoothed first)", args.smooth) } else { String::new() },
+            summary.kernel_ms,
+            if fields.is_empty() { "no field".to_string() } else { fields.join("; ") },
+            summary.output,
+            summary.stages.line()
+        );
+        if let Some(n) = &summary.stability_note {
+            println!("note     {n}");
+        }
+    }
+    if !summary.failures.is_empty() {
+        bail!(
+            "{}\n(the output holds the last good state)",
+            summary.failures.join("\n")
+        );
+    }
+    Ok(())
+}
