@@ -53,10 +53,13 @@ fn text(o: &Output) -> String {
     )
 }
 
-/// The first marker of README.md: (its whole text, its ID, its value).
+/// The first marker of README.md (an ID follows `fig:`; the prose's `fig:…` example is no
+/// marker): (its whole text, its ID, its value).
 fn first_marker(readme: &str) -> (String, String, String) {
     let start = readme
-        .find("<!-- fig:")
+        .match_indices("<!-- fig:")
+        .map(|(i, _)| i)
+        .find(|&i| readme[i + "<!-- fig:".len()..].starts_with(|c: char| c.is_ascii_alphanumeric()))
         .expect("README.md has a fig marker");
     let rest = &readme[start..];
     let end = rest.find("<!-- /fig -->").unwrap() + "<!-- /fig -->".len();
