@@ -25,47 +25,13 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, Once};
 
-use crate::mesh::MeshError;
+use crate::mesh::{Mesh, MeshError, MeshFormat};
 
 /// The error type of this module: names the path, what is wrong and the fix.
 pub type OutputError = MeshError;
 
-/// Mesh formats, chosen by the output's extension.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MeshFormat {
-    /// Wavefront OBJ text (`v`, `vt`, `vn`, `f`).
-    Obj,
-    /// Binary little-endian PLY.
-    Ply,
-    /// Binary little-endian PLY, gzip'd.
-    PlyGz,
-}
-
-/// What `-o` accepts for meshes, for messages.
-pub const MESH_CHOICES: &str = ".obj (text), .ply (binary little-endian), .ply.gz (gzip'd PLY)";
 /// What `-o` accepts for images, for messages.
 pub const IMAGE_CHOICES: &str = ".png, .jpg or .jpeg";
-
-impl MeshFormat {
-    /// The format `path`'s extension names (case-insensitive), or an error listing the choices.
-    pub fn from_path(path: &Path) -> Result<MeshFormat, OutputError> {
-        let name = path.to_string_lossy().to_lowercase();
-        if name.ends_with(".obj") {
-            Ok(MeshFormat::Obj)
-        } else if name.ends_with(".ply") {
-            Ok(MeshFormat::Ply)
-        } else if name.ends_with(".ply.gz") {
-            Ok(MeshFormat::PlyGz)
-        } else {
-            Err(MeshError::new(
-                path,
-                None,
-                "unknown mesh output format",
-                format!("name the output with one of {MESH_CHOICES}"),
-            ))
-        }
-    }
-}
 
 /// Image formats, chosen by the output's extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -367,6 +333,44 @@ fn install_signal_cleanup() {
     }
 }
 
+/// A claimed mesh output: its format is known (from the extension) before any work.
+pub struct MeshOutput {
+    out: Output,
+    format: MeshFormat,
+}
+
+impl MeshOutput {
+    /// Checks the extension ([`MeshFormat::from_path`]) and claims the path.
+    pub fn create(path: &Path) -> Result<MeshOutput, OutputError> {
+        let format = MeshFormat::from_path(path)?;
+        Ok(MeshOutput {
+            out: Output::create(path)?,
+            format,
+        })
+    }
+
+    pub fn format(&self) -> MeshFormat {
+        self.format
+    }
+
+    pub fn path(&self) -> &Path {
+        self.out.path()
+    }
+
+    /// Writes `mesh`'s faces (and UVs) with `positions` and `normals` in the claimed format.
+    pub fn commit(
+        self,
+        mesh: &Mesh,
+        positions: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        header: &str,
+    ) -> Result<(), OutputError> {
+        let format = self.format;
+        self.out
+            .commit(|w| format.save(w, mesh, positions, normals, header))
+    }
+}
+
 /// A claimed image output: the format is checked at claim, before any rendering.
 pub struct ImageOutput {
     out: Output,
@@ -445,23 +449,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn formats_from_extensions() {
-        assert_eq!(
-            MeshFormat::from_path(Path::new("a/B.OBJ")).unwrap(),
-            MeshFormat::Obj
-        );
-        assert_eq!(
-            MeshFormat::from_path(Path::new("x.ply")).unwrap(),
-            MeshFormat::Ply
-        );
-        assert_eq!(
-            MeshFormat::from_path(Path::new("x.Ply.GZ")).unwrap(),
-            MeshFormat::PlyGz
-        );
-        for bad in ["x.stl", "x.gz", "x", "x.obj.gz"] {
-            let e = MeshFormat::from_path(Path::new(bad)).unwrap_err();
-            assert!(e.fix.contains(".ply.gz"), "{bad}: {e}");
-        }
+    fn image_formats_from_extensions() {
         assert_eq!(
             ImageFormat::from_path(Path::new("a.JPG")).unwrap(),
             ImageFormat::Jpeg
@@ -487,6 +475,15 @@ mod tests {
         assert!(pending().is_empty() || !pending().iter().any(|p| p.starts_with(dir.path())));
         assert!(Output::create(Path::new("/nonexistent-dir/x.obj")).is_err());
         assert!(Output::create(dir.path()).is_err());
+    }
+
+    #[test]
+    fn unwritable_mesh_path_fails_at_create_and_leaves_nothing() {
+        assert!(MeshOutput::create(Path::new("/nonexistent-dir/x.obj")).is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let e = MeshOutput::create(&dir.path().join("m.stl")).err().unwrap();
+        assert!(e.fix.contains(".ply.gz"), "{e}");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 
     #[test]

@@ -6,8 +6,9 @@ mod common;
 
 use std::path::Path;
 
-use pbrcl::mesh::write::{self, MeshFormat, MeshOutput};
+use pbrcl::mesh::write::{self, MeshFormat};
 use pbrcl::mesh::{obj, ply, reference, Mesh, Topology};
+use pbrcl::output::MeshOutput;
 use pbrcl::params::NormalWeighting;
 
 fn normals(m: &Mesh) -> Vec<[f64; 3]> {

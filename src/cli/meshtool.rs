@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 
 use pbrcl::mesh::reference;
-use pbrcl::mesh::{self, generate, subdivide, write, Mesh, Topology};
+use pbrcl::mesh::{self, generate, subdivide, Mesh, Topology};
 use pbrcl::params::NormalWeighting;
 
 #[derive(Args)]
@@ -95,7 +95,7 @@ fn check_generate(surface: Surface, level: u32, sigma: f64) -> anyhow::Result<()
 pub fn run(args: MeshArgs) -> anyhow::Result<()> {
     let (mesh, output) = match args.command {
         MeshCommand::Convert { input, output } => {
-            let out = write::MeshOutput::create(&output)?;
+            let out = pbrcl::output::MeshOutput::create(&output)?;
             (Mesh::load(&input)?, (out, output))
         }
         MeshCommand::Subdivide {
@@ -109,7 +109,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
                     4u64.pow(levels)
                 );
             }
-            let out = write::MeshOutput::create(&output)?;
+            let out = pbrcl::output::MeshOutput::create(&output)?;
             let mut m = Mesh::load(&input)?;
             for _ in 0..levels {
                 let (p, t) = subdivide::midpoint(&m.positions, &m.triangles);
@@ -131,7 +131,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             seed,
         } => {
             check_generate(surface, level, sigma)?;
-            let out = write::MeshOutput::create(&output)?;
+            let out = pbrcl::output::MeshOutput::create(&output)?;
             let m = match surface {
                 Surface::NoisySphere => generate::noisy_sphere(level, 1.0, sigma, seed),
                 Surface::Torus => generate::torus(16 << level, 8 << level, 1.0, 0.3, sigma, seed),

@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
-use pbrcl::mesh::{self, write, Mesh, Topology};
+use pbrcl::mesh::{self, Mesh, Topology};
 use pbrcl::params::{
     num, Layout, Method, NormalWeighting, Param, SmoothingParams, Weights, DEFAULT_LAMBDA,
     DEFAULT_MU,
@@ -359,7 +359,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
     let output = args
         .output
         .as_deref()
-        .map(write::MeshOutput::create)
+        .map(pbrcl::output::MeshOutput::create)
         .transpose()?;
     let t = Instant::now();
     let mesh = match &args.input {

@@ -4,6 +4,7 @@
 //! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
 //! and every command's output can be compared vertex by vertex with other tools.
 
+pub mod format;
 pub mod generate;
 pub mod obj;
 pub mod ply;
@@ -16,6 +17,7 @@ pub mod write;
 
 use std::path::{Path, PathBuf};
 
+pub use format::MeshFormat;
 pub use render_vertices::RenderVertices;
 pub use topology::Topology;
 
@@ -72,21 +74,9 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Loads an OBJ or a PLY (optionally `.ply.gz`) by its extension.
+    /// Loads a mesh in the format its extension names ([`MeshFormat::for_input`]).
     pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-        let name = path.to_string_lossy().to_lowercase();
-        if name.ends_with(".obj") {
-            obj::load(path)
-        } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
-            ply::load(path)
-        } else {
-            Err(MeshError::new(
-                path,
-                None,
-                "unknown mesh format",
-                "give a file ending in .obj, .ply or .ply.gz",
-            ))
-        }
+        MeshFormat::for_input(path)?.load(path)
     }
 
     /// The per-vertex property called `name`, if the file had one.

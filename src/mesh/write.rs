@@ -1,5 +1,5 @@
-//! Writing meshes: OBJ text or binary PLY (optionally gzip'd), by the output's extension,
-//! atomically (see [`crate::output`]).
+//! Writing meshes: OBJ text or binary PLY (optionally gzip'd), in the format the output's
+//! extension names ([`MeshFormat`]; the atomic file claim is `crate::output::MeshOutput`).
 //!
 //! Both writers format on all cores: the vertices and faces are cut into blocks that rayon
 //! formats into byte buffers, written out in order. Floats are printed in their shortest
@@ -10,62 +10,19 @@
 //! never rounds a position. Normals are `float` (they are recomputed on every load anyway).
 
 use std::io::{self, Write};
-use std::path::Path;
 
 use rayon::prelude::*;
 
+pub use super::format::MeshFormat;
 pub use super::ply::write_ply;
-use super::{Mesh, MeshError};
-pub use crate::output::MeshFormat;
-use crate::output::Output;
-
-/// The claimed output of a mesh command; kept under its old name for callers.
-pub type AtomicOutput = Output;
+use super::Mesh;
 
 /// Elements formatted per parallel task.
 const BLOCK: usize = 1 << 15;
 /// Blocks formatted per round before they are written (bounds the memory in flight).
 const ROUND: usize = 64;
 
-/// A claimed mesh output: its format is known (from the extension) before any work.
-pub struct MeshOutput {
-    out: Output,
-    format: MeshFormat,
-}
-
-impl MeshOutput {
-    /// Checks the extension ([`MeshFormat::from_path`]) and claims the path.
-    pub fn create(path: &Path) -> Result<MeshOutput, MeshError> {
-        let format = MeshFormat::from_path(path)?;
-        Ok(MeshOutput {
-            out: Output::create(path)?,
-            format,
-        })
-    }
-
-    pub fn format(&self) -> MeshFormat {
-        self.format
-    }
-
-    pub fn path(&self) -> &Path {
-        self.out.path()
-    }
-
-    /// Writes `mesh`'s faces (and UVs) with `positions` and `normals` in the claimed format.
-    pub fn commit(
-        self,
-        mesh: &Mesh,
-        positions: &[[f64; 3]],
-        normals: &[[f64; 3]],
-        header: &str,
-    ) -> Result<(), MeshError> {
-        let format = self.format;
-        self.out
-            .commit(|w| write_mesh(w, format, mesh, positions, normals, header))
-    }
-}
-
-/// Writes in `format`; `header` becomes comment lines.
+/// Writes in `format` ([`MeshFormat::save`]); `header` becomes comment lines.
 pub fn write_mesh(
     w: &mut dyn Write,
     format: MeshFormat,
@@ -74,16 +31,7 @@ pub fn write_mesh(
     normals: &[[f64; 3]],
     header: &str,
 ) -> io::Result<()> {
-    match format {
-        MeshFormat::Obj => write_obj(w, mesh, positions, normals, header),
-        MeshFormat::Ply => write_ply(w, mesh, positions, normals, header),
-        MeshFormat::PlyGz => {
-            // Level 1: several times faster than the default for ~10 % more bytes on meshes.
-            let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::fast());
-            write_ply(&mut gz, mesh, positions, normals, header)?;
-            gz.finish()?.flush()
-        }
-    }
+    format.save(w, mesh, positions, normals, header)
 }
 
 /// Formats `items` block by block on all cores and writes the blocks in order.
@@ -180,25 +128,6 @@ pub fn write_obj(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::fs;
-
-    #[test]
-    fn unwritable_path_fails_at_create_and_failed_write_leaves_nothing() {
-        assert!(MeshOutput::create(Path::new("/nonexistent-dir/x.obj")).is_err());
-        let dir = tempfile::tempdir().unwrap();
-        let e = MeshOutput::create(&dir.path().join("m.stl")).err().unwrap();
-        assert!(e.fix.contains(".ply.gz"), "{e}");
-        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
-        let out = dir.path().join("m.obj");
-        let o = AtomicOutput::create(&out).unwrap();
-        let r = o.commit(|w| {
-            w.write_all(b"v 0 0 0\n")?;
-            Err(std::io::Error::other("disk full"))
-        });
-        assert!(r.is_err());
-        assert!(!out.exists());
-        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
-    }
 
     #[test]
     fn obj_floats_round_trip_exactly() {

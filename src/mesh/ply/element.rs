@@ -14,6 +14,7 @@ use super::limits::{push_within, Limits, INITIAL_RESERVE};
 /// Elements are processed every this many for the progress bar.
 pub(super) const TICK: usize = 1 << 16;
 
+/// A number from the body: integers stay exact.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Num {
     Int(i64),

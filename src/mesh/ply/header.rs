@@ -9,6 +9,7 @@ use ply_rs_bw::ply::{ElementDef, PropertyType, ScalarType};
 use super::super::obj::MAX_LINE_BYTES;
 use super::super::MeshError;
 
+/// The header, read line by line with the same 16 MiB cap as OBJ lines (for each line and
 /// for the whole header), so a header of endless bytes (/dev/zero, a 3 GB comment, a binary
 /// body with no `end_header`) fails with a message instead of exhausting memory. Also
 /// refuses an element declared twice. Returns the header's bytes and its line count.

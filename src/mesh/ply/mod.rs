@@ -85,6 +85,25 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
+/// Writes binary little-endian PLY ([`write_ply`]), gzip'd when `gzip`.
+pub fn save(
+    w: &mut dyn io::Write,
+    mesh: &Mesh,
+    positions: &[[f64; 3]],
+    normals: &[[f64; 3]],
+    header: &str,
+    gzip: bool,
+) -> io::Result<()> {
+    if !gzip {
+        return write_ply(w, mesh, positions, normals, header);
+    }
+    // Level 1: several times faster than the default for ~10 % more bytes on meshes.
+    let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::fast());
+    write_ply(&mut gz, mesh, positions, normals, header)?;
+    io::Write::flush(gz.finish()?)
+}
+
+/// Parses PLY from any reader; `path` only names the file in messages.
 pub fn parse<R: BufRead>(reader: &mut R, path: &Path) -> Result<Mesh, MeshError> {
     let limits = Limits {
         elements_hint: None,
