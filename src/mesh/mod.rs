@@ -1,5 +1,11 @@
 //! Meshes: loading (OBJ, PLY), welded topology, generators, and the float64 CPU reference.
 //!
+//! What lives here: the [`Mesh`] type, one reader and writer per file format (`obj`,
+//! `ply/`) chosen by extension only in `format` ([`MeshFormat`]), topology and render-vertex
+//! maps, generators, subdivision, reordering and the float64 reference. It imports only
+//! `params` (the reference's smoothing parameters): no GL, no CL, no `output`; everything
+//! else may import it (`output` claims files and calls [`MeshFormat::save`]).
+//!
 //! A [`Mesh`] keeps the file's own positions (the OBJ `v` lines, the PLY `vertex` element) in
 //! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
 //! and every command's output can be compared vertex by vertex with other tools.
