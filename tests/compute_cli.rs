@@ -109,7 +109,7 @@ fn masked_input(tag: &str, values: impl Fn(usize, bool) -> f32, file_type: &str)
     });
     let p = dir().join(format!("masked-{tag}-{file_type}.ply"));
     let normals = vec![[0.0, 0.0, 1.0]; m.positions.len()];
-    mesh::write::MeshOutput::create(&p)
+    pbrcl::output::MeshOutput::create(&p)
         .unwrap()
         .commit(&m, &m.positions, &normals, "test input")
         .unwrap();

@@ -10,8 +10,8 @@ use serde::Serialize;
 
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
 use pbrcl::compute::{ms_since, ClContext};
-use pbrcl::mesh::{self, write, Mesh};
-use pbrcl::output::MeshFormat;
+use pbrcl::mesh::MeshFormat;
+use pbrcl::mesh::{self, Mesh};
 use pbrcl::smoothing::StageTimes;
 
 use super::smooth::{choose_device, SmoothParams, MAX_ITERATIONS};
@@ -101,6 +101,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         params: args.params.clone(),
         kernel_normals: args.kernel_normals,
         field_range: "auto".into(),
+        kernel_timeout: None,
     }
     .request()?
     .context("compute needs a --kernel FILE.cl")?;
@@ -119,7 +120,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let output = write::MeshOutput::create(&args.output)?;
+    let output = pbrcl::output::MeshOutput::create(&args.output)?;
     let t = Instant::now();
     let mesh = match &args.input {
         Some(p) => pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?,

@@ -2,7 +2,8 @@
 //! `render --save-mesh`): the field as `quality` (what MeshLab and CloudCompare read) and
 //! `field`, and `smooth_weight` when a kernel wrote it.
 
-use pbrcl::mesh::{write::MeshOutput, Mesh, VertexProperty};
+use pbrcl::mesh::{Mesh, VertexProperty};
+use pbrcl::output::MeshOutput;
 
 /// The properties of a field and of the weights, in the mesh's vertex order.
 pub fn properties(field: Option<&[f32]>, weights: Option<&[f32]>) -> Vec<VertexProperty> {

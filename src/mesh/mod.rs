@@ -1,9 +1,16 @@
 //! Meshes: loading (OBJ, PLY, glTF), welded topology, generators, and the float64 CPU reference.
 //!
+//! What lives here: the [`Mesh`] type, one reader and writer per file format (`obj`, `gltf/`,
+//! `ply/`) chosen by extension only in `format` ([`MeshFormat`]), topology and render-vertex
+//! maps, generators, subdivision, reordering and the float64 reference. It imports only
+//! `params` (the reference's smoothing parameters): no GL, no CL, no `output`; everything
+//! else may import it (`output` claims files and calls [`MeshFormat::save`]).
+//!
 //! A [`Mesh`] keeps the file's own positions (the OBJ `v` lines, the PLY `vertex` element) in
 //! the file's order: smoothing runs on these welded positions so that a UV seam never tears,
 //! and every command's output can be compared vertex by vertex with other tools.
 
+pub mod format;
 pub mod generate;
 pub mod gltf;
 pub mod obj;
@@ -17,6 +24,7 @@ pub mod write;
 
 use std::path::{Path, PathBuf};
 
+pub use format::MeshFormat;
 pub use render_vertices::RenderVertices;
 pub use topology::Topology;
 
@@ -73,23 +81,9 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Loads an OBJ, a PLY (optionally `.ply.gz`) or a glTF (`.gltf`, `.glb`) by its extension.
+    /// Loads a mesh in the format its extension names ([`MeshFormat::for_input`]).
     pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-        let name = path.to_string_lossy().to_lowercase();
-        if name.ends_with(".obj") {
-            obj::load(path)
-        } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
-            ply::load(path)
-        } else if self::gltf::is_gltf_path(path) {
-            self::gltf::load(path)
-        } else {
-            Err(MeshError::new(
-                path,
-                None,
-                "unknown mesh format",
-                "give a file ending in .obj, .ply, .ply.gz, .gltf or .glb",
-            ))
-        }
+        MeshFormat::for_input(path)?.load(path)
     }
 
     /// The per-vertex property called `name`, if the file had one.
