@@ -4,6 +4,7 @@
 //! and never across meshes, so each instance is its own connected part of the Taubin chain.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use gltf::mesh::Mode;
 use gltf::Semantic;
@@ -11,6 +12,26 @@ use gltf::Semantic;
 use super::super::{Mesh, MeshError};
 use super::accessor::{read_indices, read_vec, Use};
 use super::container::GltfFile;
+
+/// A multiply-xor hasher for the weld's exact position keys: they are float bits, not
+/// attacker-chosen strings worth SipHash (a hostile file can only make its own load slower,
+/// and its size bounds that), and the weld is the reader's hot loop.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for c in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..c.len()].copy_from_slice(c);
+            self.0 = (self.0.rotate_left(26) ^ u64::from_le_bytes(w))
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+}
 
 /// Where one glTF mesh instance's vertices went in the welded [`Mesh`].
 #[derive(Clone, Debug)]
@@ -119,7 +140,7 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
         };
         let first_position = mesh.positions.len() as u32;
         // Exact f32 bits of the local position (−0 as +0) → welded global index.
-        let mut weld: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut weld: HashMap<[u32; 3], u32, BuildHasherDefault<KeyHasher>> = HashMap::default();
         let mut welded_per_prim = Vec::new();
         for prim in gm.primitives() {
             let at = format!("/meshes/{mesh_index}/primitives/{}", prim.index());
@@ -171,6 +192,7 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
                 }
                 None => None,
             };
+            weld.reserve(local.len());
             let mut welded = Vec::with_capacity(local.len());
             for (k, p) in local.iter().enumerate() {
                 if !p.iter().all(|c| c.is_finite()) {
