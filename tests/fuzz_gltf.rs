@@ -7,11 +7,12 @@
 //!
 //! CI runs `PROPTEST_CASES` cases (default 300) from a fixed seed.
 
+mod common;
+
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 use pbrcl::mesh::Mesh;
 
@@ -126,25 +127,14 @@ fn number_spans(json: &str) -> Vec<(usize, usize)> {
 }
 
 fn check(loaded: &Result<Mesh, pbrcl::mesh::MeshError>, name: &str) -> Result<(), TestCaseError> {
-    match loaded {
-        Ok(m) => {
-            for p in &m.positions {
-                prop_assert!(p.iter().all(|x| x.is_finite()), "{name}: {p:?}");
+    common::fuzz::check_loaded(loaded, name)?;
+    // glTF's UVs come from their own accessors: their indices are checked too.
+    if let Ok(m) = loaded {
+        if let Some(uv) = &m.triangle_texcoords {
+            prop_assert_eq!(uv.len(), m.triangles.len());
+            for t in uv {
+                prop_assert!(t.iter().all(|&i| (i as usize) < m.texcoords.len()));
             }
-            for t in &m.triangles {
-                prop_assert!(t.iter().all(|&i| (i as usize) < m.positions.len()));
-            }
-            if let Some(uv) = &m.triangle_texcoords {
-                prop_assert_eq!(uv.len(), m.triangles.len());
-                for t in uv {
-                    prop_assert!(t.iter().all(|&i| (i as usize) < m.texcoords.len()));
-                }
-            }
-        }
-        Err(e) => {
-            let s = e.to_string();
-            prop_assert!(s.starts_with(name), "{s}");
-            prop_assert!(s.contains("\n  fix: "), "{s}");
         }
     }
     Ok(())
@@ -152,15 +142,6 @@ fn check(loaded: &Result<Mesh, pbrcl::mesh::MeshError>, name: &str) -> Result<()
 
 #[test]
 fn fuzz_gltf_reader() {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(300);
-    let config = Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
-    };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf");
     let originals: Vec<(Vec<u8>, Mesh)> = FILES
         .iter()
@@ -169,8 +150,8 @@ fn fuzz_gltf_reader() {
             (std::fs::read(&p).unwrap(), Mesh::load(&p).unwrap())
         })
         .collect();
-    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[21; 32]);
-    let mut runner = TestRunner::new_with_rng(config, rng);
+    let mut runner = common::fuzz::runner(300, 21);
+    let cases = runner.config().cases;
     let dir = tempfile::tempdir().unwrap();
     let (loaded, refused) = (Cell::new(0usize), Cell::new(0usize));
     runner

@@ -7,12 +7,13 @@
 //!
 //! CI runs `PROPTEST_CASES` cases (default 300) from a fixed seed, a second or two.
 
+mod common;
+
 use std::cell::Cell;
 use std::io::Write;
 use std::path::Path;
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 use pbrcl::mesh::write::{write_mesh, MeshFormat};
 use pbrcl::mesh::{ply, Mesh};
@@ -159,38 +160,10 @@ fn mutate(mut b: Vec<u8>, m: &Mutation) -> Vec<u8> {
     b
 }
 
-fn check(loaded: &Result<Mesh, pbrcl::mesh::MeshError>, name: &str) -> Result<(), TestCaseError> {
-    match loaded {
-        Ok(m) => {
-            for p in &m.positions {
-                prop_assert!(p.iter().all(|x| x.is_finite()), "{name}: {p:?}");
-            }
-            for t in &m.triangles {
-                prop_assert!(t.iter().all(|&i| (i as usize) < m.positions.len()));
-            }
-        }
-        Err(e) => {
-            let s = e.to_string();
-            prop_assert!(s.starts_with(name), "{s}");
-            prop_assert!(s.contains("\n  fix: "), "{s}");
-        }
-    }
-    Ok(())
-}
-
 #[test]
 fn fuzz_ply_reader() {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(300);
-    let config = Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
-    };
-    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[14; 32]);
-    let mut runner = TestRunner::new_with_rng(config, rng);
+    let mut runner = common::fuzz::runner(300, 14);
+    let cases = runner.config().cases;
     let dir = tempfile::tempdir().unwrap();
     let (loaded, refused) = (Cell::new(0usize), Cell::new(0usize));
     runner
@@ -202,9 +175,9 @@ fn fuzz_ply_reader() {
             let path = dir.path().join(name);
             std::fs::write(&path, &bytes).unwrap();
             let r = Mesh::load(&path);
-            check(&r, path.to_str().unwrap())?;
+            common::fuzz::check_loaded(&r, path.to_str().unwrap())?;
             if !gz {
-                check(&ply::parse(&mut &bytes[..], Path::new(name)), name)?;
+                common::fuzz::check_loaded(&ply::parse(&mut &bytes[..], Path::new(name)), name)?;
             }
             if let Mutation::None = m {
                 let mesh = r.as_ref().map_err(|e| TestCaseError::fail(e.to_string()))?;
