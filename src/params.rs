@@ -249,6 +249,17 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `v` with `digits` decimals when that reads well (|v| in 1e-4 … 1e9, or 0), else in
+/// scientific notation with as many: k_PB at λ = 1e-300 is `2.0000e300`, not 300 digits.
+pub fn fixed(v: f64, digits: usize) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) {
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.digits$e}")
+    }
+}
+
 /// `s` with control characters escaped (`\n`, `\u{1b}`, …), for names from files and
 /// paths put into messages: a terminal escape or a newline in a name is shown, not obeyed.
 pub fn printable(s: &str) -> String {
@@ -261,6 +272,23 @@ pub fn printable(s: &str) -> String {
             }
         })
         .collect()
+}
+
+/// `s` with each line cut to `max` characters (`… (N more)`) and control characters
+/// escaped: a message quoting a file's line stays readable whatever the line holds.
+pub fn cut_lines(s: &str, max: usize) -> String {
+    s.lines()
+        .map(|l| {
+            let n = l.chars().count();
+            let head: String = l.chars().take(max).collect();
+            if n > max {
+                format!("{} … ({} more characters)", printable(&head), n - max)
+            } else {
+                printable(&head)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// `v` rounded to three significant digits and printed by [`num`], if the rounded value is

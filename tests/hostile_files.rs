@@ -52,6 +52,13 @@ fn tri_ply(vertices: u64, extra: &str) -> Vec<u8> {
     b
 }
 
+/// `text` written to `dir/name`, its path.
+fn written(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    fs::write(&p, text).unwrap();
+    p
+}
+
 fn load_bytes(dir: &Path, name: &str, bytes: &[u8]) -> Result<Mesh, String> {
     let p = dir.join(name);
     fs::write(&p, bytes).unwrap();
@@ -364,4 +371,144 @@ fn binary_ply_without_end_header_and_duplicate_elements_say_what_is_wrong() {
     )
     .unwrap_err();
     assert!(e.contains("element `vertex` is declared twice"), "{e}");
+}
+
+/// Issue 24: a PLY with no vertices is refused as an empty OBJ is; a property declared
+/// twice is named (not "more values than the header declares").
+#[test]
+fn a_ply_with_no_vertices_or_a_property_twice_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = load_bytes(
+        dir.path(),
+        "empty.ply",
+        b"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n",
+    )
+    .unwrap_err();
+    assert!(e.contains("empty.ply: the file has no vertices"), "{e}");
+    assert!(e.contains("fix:"), "{e}");
+    let b = String::from_utf8_lossy(&tri_ply(3, ""))
+        .replace("property float z\n", "property float z\nproperty float x\n");
+    let e = load_bytes(dir.path(), "twice.ply", b.as_bytes()).unwrap_err();
+    assert!(
+        e.contains("element `vertex` declares property `x` twice (lines 4 and 7)"),
+        "{e}"
+    );
+    assert!(!e.contains("more values"), "{e}");
+    // Through the binary: exit 1, the message, nothing written.
+    let out = dir.path().join("o.ply");
+    let o = pbrcl(&["smooth", s(&dir.path().join("empty.ply")), "-o", s(&out)]);
+    assert_clean_failure(&o, &["no vertices"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!out.exists() && temps(dir.path()).is_empty());
+}
+
+#[test]
+fn an_obj_index_past_i64_is_out_of_range_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = written(
+        dir.path(),
+        "huge.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+    );
+    let e = Mesh::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("index 99999999999999999999 is out of range"),
+        "{e}"
+    );
+    assert!(e.contains(":4") && e.contains("fix:"), "{e}");
+    assert!(!e.contains("not an integer"), "{e}");
+}
+
+/// Three faces on one edge: the volume before is 0, so no relative change is printed.
+#[test]
+fn a_zero_volume_prints_an_absolute_change() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = written(
+        dir.path(),
+        "fin.obj",
+        "v 0 0 0\nv 1 0 0\nv 0.5 1 0\nv 0.5 -1 0\nv 0.5 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+    );
+    let out = dir.path().join("o.obj");
+    let o = pbrcl(&["smooth", s(&p), "-o", s(&out), "--device", "cpu"]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let line = text.lines().find(|l| l.starts_with("volume")).unwrap();
+    println!("{line}");
+    assert!(line.contains("no relative change"), "{line}");
+    assert!(!line.contains('%'), "{line}");
+}
+
+/// Huge and tiny λ/μ: every number in scientific notation when it needs it, no NaN, and a
+/// suggested fix `smooth` accepts.
+#[test]
+fn extreme_lambda_and_mu_give_readable_numbers() {
+    let o = pbrcl(&["stability", "--lambda", "1e-300"]);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
+    println!("{out}");
+    assert!(!out.contains("panicked"), "{out}");
+    assert!(
+        out.lines().all(|l| l.len() < 400),
+        "a line of digits: {out}"
+    );
+    let o = pbrcl(&["stability", "--lambda", "1e308", "--mu", "-1e308"]);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
+    println!("{out}");
+    assert!(!out.contains("NaN") && !out.contains("panicked"), "{out}");
+    assert!(out.contains("fix:") || o.status.success(), "{out}");
+}
+
+#[test]
+fn smooth_under_force_does_not_offer_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.obj");
+    let mut args: Vec<&str> =
+        "smooth --lambda 0.9 --mu -1.5 --iterations 3 --force --device cpu -o"
+            .split(' ')
+            .collect();
+    args.push(s(&out));
+    let o = pbrcl(&args);
+    let err = stderr(&o);
+    println!("{err}");
+    assert!(err.contains("warning (--force)"), "{err}");
+    assert!(!err.contains("pass --force"), "{err}");
+}
+
+#[test]
+fn a_huge_scene_line_is_cut_and_escapes_in_names_are_shown_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("big.toml");
+    let line = format!("x = {}{}\n", "[".repeat(1_400_000), "]".repeat(1_400_000));
+    fs::write(&scene, line).unwrap();
+    let out = dir.path().join("o.png");
+    let o = pbrcl(&["render", s(&scene), "-o", s(&out)]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", &err[..err.len().min(2000)]);
+    assert!(err.len() < 4000, "{} bytes of message", err.len());
+    assert!(!err.contains("panicked"), "{}", &err[..err.len().min(2000)]);
+    let named = dir.path().join("named.toml");
+    fs::write(
+        &named,
+        "[[actor]]\nname = \"\\u001b[31mred\"\nmesh = { path = \"builtin:icosphere\" }\nposition = [0.0, nan, 0.0]\n",
+    )
+    .unwrap();
+    let o = pbrcl(&["render", s(&named), "-o", s(&out)]);
+    let err = stderr(&o);
+    println!("{err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains('\u{1b}'), "a raw escape: {err:?}");
+    assert!(err.contains("\\u{1b}[31mred"), "{err}");
+    assert!(!out.exists() && temps(dir.path()).is_empty());
+}
+
+#[test]
+fn bench_kernels_takes_a_sphere_as_the_other_benches_do() {
+    let o = pbrcl(&[
+        "bench", "kernels", "sphere:3", "--device", "pocl", "--repeat", "1",
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("sphere"),
+        "{err}"
+    );
 }

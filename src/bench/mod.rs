@@ -228,10 +228,11 @@ pub fn kernels(args: &KernelBenchOptions) -> anyhow::Result<()> {
             generate::noisy_sphere(8, 1.0, 0.01, 1),
         ]
     } else {
+        // `sphere:L` and `torus:RINGSxSIDES` as the other benches take them.
         args.meshes
             .iter()
-            .map(|p| Mesh::load(p))
-            .collect::<Result<_, _>>()?
+            .map(|p| frame::load_mesh(Some(&p.to_string_lossy()), 0))
+            .collect::<anyhow::Result<_>>()?
     };
     let mut records = Vec::new();
     for m in &meshes {

@@ -165,7 +165,8 @@ impl From<FrameArgs> for frame::FrameOptions {
 /// `pbrcl bench kernels`.
 #[derive(Args, Clone, Debug)]
 pub struct KernelBenchArgs {
-    /// Meshes to time; noisy spheres of ≈ 41k and 655k vertices when none are given.
+    /// Meshes to time (paths, `sphere:L` or `torus:RINGSxSIDES`); noisy spheres of ≈ 41k
+    /// and 655k vertices when none are given.
     pub meshes: Vec<PathBuf>,
     #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,

@@ -9,6 +9,7 @@ use clap::Args;
 use serde::Serialize;
 
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
+use pbrcl::compute::user::UserKernelError;
 use pbrcl::compute::{ms_since, ClContext};
 use pbrcl::mesh::MeshFormat;
 use pbrcl::mesh::{self, Mesh};
@@ -44,6 +45,10 @@ pub struct ComputeArgs {
     /// Frames of the kernels (at least --smooth's).
     #[arg(long, default_value_t = 1)]
     pub frames: usize,
+    /// Seconds a frame of the kernels may run before the run is given up on (nothing is
+    /// written); default 10 × max_ms + 1 s.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub kernel_timeout: Option<f64>,
     #[command(flatten)]
     pub smoothing: SmoothParams,
     /// Print the summary as one JSON object.
@@ -101,7 +106,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         params: args.params.clone(),
         kernel_normals: args.kernel_normals,
         field_range: "auto".into(),
-        kernel_timeout: None,
+        kernel_timeout: args.kernel_timeout,
     }
     .request()?
     .context("compute needs a --kernel FILE.cl")?;
@@ -140,7 +145,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     }
     let stability_ms = ms_since(t);
-    let out = plain::run(
+    let out = match plain::run(
         &ctx,
         &mesh,
         &PlainJob {
@@ -149,7 +154,11 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             frames: args.frames,
             weights: None,
         },
-    )?;
+    ) {
+        // A queue that cannot drain: no destructor may wait on it (pbrcl::exit).
+        Err(e @ UserKernelError::Hung { .. }) => pbrcl::exit::abandon(&e.into()),
+        other => other?,
+    };
     let mut fields = Vec::new();
     if let Some(f) = &out.field {
         fields.push(("field".to_string(), FieldStats::of(f)));

@@ -246,7 +246,12 @@ impl SmoothParams {
         match a.result {
             Ok(p) => Ok(Some(p)),
             Err(e) if self.force => {
-                eprintln!("{}: {}", CLI_KNOBS.forced, e.explain(&CLI_KNOBS));
+                // Under --force already: the fix does not offer it again.
+                let knobs = stability::Knobs {
+                    force: "",
+                    ..CLI_KNOBS
+                };
+                eprintln!("{}: {}", CLI_KNOBS.forced, e.explain(&knobs));
                 Ok(Some(stability::predict(
                     method,
                     a.bounds.upper,
@@ -466,8 +471,7 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         },
         volume_before,
         volume_after,
-        volume_change_percent: 100.0 * (volume_after - volume_before)
-            / volume_before.abs().max(f64::MIN_POSITIVE),
+        volume_change_percent: relative_percent(volume_before, volume_after, before),
         bbox_before: [before.0, before.1],
         bbox_after: [after.0, after.1],
         max_deviation_vs_reference: None,
@@ -606,16 +610,26 @@ fn print_summary(s: &Summary) {
         "time        {:.4} ms per iteration, {:.4} ms per normals pass",
         s.ms_per_iteration, s.ms_per_normals
     );
-    println!(
-        "volume      {:.6e} → {:.6e} ({:+.4} %)",
-        s.volume_before, s.volume_after, s.volume_change_percent
-    );
+    if s.volume_change_percent.is_finite() {
+        println!(
+            "volume      {:.6e} → {:.6e} ({:+.4} %)",
+            s.volume_before, s.volume_after, s.volume_change_percent
+        );
+    } else {
+        // A zero base has no relative change (an open or flat mesh): the change itself.
+        println!(
+            "volume      {:.6e} → {:.6e} ({:+.3e}; the volume before is 0, so no relative change)",
+            s.volume_before,
+            s.volume_after,
+            s.volume_after - s.volume_before
+        );
+    }
     println!("bbox before {}", bb(&s.bbox_before));
     println!("bbox after  {}", bb(&s.bbox_after));
     match (s.k_max, s.k_pass_band) {
         (Some(k), kpb) => println!(
             "stability   k_max ≤ {k:.4}, k_PB {}, predicted growth over {} iterations: low frequencies ×{:.4}, k_max ×{:.3e}",
-            kpb.map(|v| format!("{v:.4}"))
+            kpb.map(|v| pbrcl::params::fixed(v, 4))
                 .unwrap_or_else(|| "none".into()),
             s.iterations,
             s.predicted_low_frequency_growth.unwrap_or(f64::NAN),
@@ -635,9 +649,30 @@ fn print_summary(s: &Summary) {
     println!("stages      {}", s.stages.line());
 }
 
+/// 100 × (after − before) / before, or NaN (JSON null) when `before` is zero next to the
+/// mesh's size (`bounds`' diagonal cubed): a relative change of nothing is no number.
+fn relative_percent(before: f64, after: f64, bounds: ([f64; 3], [f64; 3])) -> f64 {
+    let d: f64 = (0..3)
+        .map(|k| (bounds.1[k] - bounds.0[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if before.abs() <= 1e-12 * d.powi(3) || before == 0.0 {
+        f64::NAN
+    } else {
+        100.0 * (after - before) / before.abs()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::fix_lines;
+
+    #[test]
+    fn a_zero_volume_has_no_relative_change() {
+        let b = ([0.0; 3], [1.0; 3]);
+        assert!(super::relative_percent(0.0, 2.9e-5, b).is_nan());
+        assert_eq!(super::relative_percent(2.0, 3.0, b), 50.0);
+    }
     use pbrcl::platform::{version, GlInfo, GlVersion, REQUIRED_GL};
 
     /// The library's refusal names no flag; the CLI adds the fix users always saw.

@@ -79,25 +79,27 @@ pub fn run(args: StabilityArgs) -> anyhow::Result<()> {
         mesh.positions.len()
     );
     println!(
-        "k_max       {k_max:.6} ({bounds}, {lanczos_ms:.0} ms); f(k) = −1 at k = {:.6}",
-        stability::divergence_frequency(method)
+        "k_max       {k_max:.6} ({bounds}, {lanczos_ms:.0} ms); f(k) = −1 at k = {}",
+        pbrcl::params::fixed(stability::divergence_frequency(method), 6)
     );
     println!("method      {method} × {} iterations", args.iterations);
     println!(
         "k_PB        {}",
         p.k_pass_band
-            .map(|v| format!("{v:.5}"))
+            .map(|v| pbrcl::params::fixed(v, 5))
             .unwrap_or_else(|| "none (shrinks every frequency)".into())
     );
     println!(
-        "f(k_max)    {:.5} → ×{:.3e} after N ({})",
-        p.f_at_k_max,
+        "f(k_max)    {} → ×{:.3e} after N ({})",
+        pbrcl::params::fixed(p.f_at_k_max, 5),
         p.gain_at_k_max,
         if p.diverges { "DIVERGES" } else { "decays" }
     );
     println!(
-        "low band    peak f = {:.6} at k = {:.4} → ×{:.4e} after N",
-        p.low_frequency_gain, p.k_peak, p.low_frequency_growth
+        "low band    peak f = {} at k = {} → ×{:.4e} after N",
+        pbrcl::params::fixed(p.low_frequency_gain, 6),
+        pbrcl::params::fixed(p.k_peak, 4),
+        p.low_frequency_growth
     );
     let ks = stability::shape_frequency(&topology, &mesh.positions);
     println!(

@@ -42,6 +42,7 @@
 //! normals = false             # recompute vertex normals after it
 //! field_range = [0.0, 2.0]    # the colour map's range, or "auto" (each frame's min..max)
 //! max_ms = 1000.0             # a slower launch stops the kernel
+//! timeout_s = 11.0            # a frame still running then ends the run (10 × max_ms + 1 s)
 //! ```
 //!
 //! Every value is checked by [`setup`] before anything is loaded: NaN and ±inf nowhere;
@@ -151,6 +152,8 @@ pub struct ComputeDef {
     pub normals: bool,
     pub field_range: Option<toml::Value>,
     pub max_ms: Option<f64>,
+    /// `--kernel-timeout` for this kernel; a command line's wins.
+    pub timeout_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -215,7 +218,13 @@ pub struct MaterialDef {
 
 /// Parses scene TOML; `origin` names it in messages.
 pub fn parse(text: &str, origin: &str) -> anyhow::Result<SceneDef> {
-    toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))
+    // The parser quotes the offending line: a 2.8 MB line is cut, escapes are shown escaped.
+    toml::from_str(text).map_err(|e| {
+        anyhow!(
+            "{origin}: {}",
+            crate::params::cut_lines(&e.to_string(), 200)
+        )
+    })
 }
 
 /// Reads and builds a scene file; relative paths inside resolve against its folder.
@@ -577,8 +586,10 @@ struct Walk {
 
 impl Walk {
     fn actor(&mut self, a: &ActorDef, index: &str, parent: DMat4) -> anyhow::Result<ActorSetup> {
-        let name = a.name.clone().unwrap_or_else(|| index.to_string());
-        let at = match &a.name {
+        // Control characters (a terminal escape, a newline) are shown escaped, never obeyed.
+        let shown = a.name.as_deref().map(crate::params::printable);
+        let name = shown.clone().unwrap_or_else(|| index.to_string());
+        let at = match &shown {
             Some(n) => format!("{index} \"{n}\":"),
             None => format!("{index}:"),
         };
@@ -859,6 +870,17 @@ fn compute_spec(c: &ComputeDef, at: &str) -> anyhow::Result<(UserKernelSpec, Opt
         )?,
         None => crate::compute::user::DEFAULT_MAX_MS,
     };
+    let timeout_s = match c.timeout_s {
+        Some(t) => Some(in_range(
+            at,
+            "timeout_s",
+            t,
+            (0.0, true),
+            crate::compute::user::MAX_TIMEOUT_S,
+            "give the seconds a frame may run before the run ends, e.g. timeout_s = 5.0",
+        )?),
+        None => None,
+    };
     let range = match &c.field_range {
         None => None,
         Some(toml::Value::String(s)) if s == "auto" => Some(FieldRange::Auto),
@@ -909,7 +931,7 @@ fn compute_spec(c: &ComputeDef, at: &str) -> anyhow::Result<(UserKernelSpec, Opt
             params,
             normals_after: c.normals,
             max_ms,
-            timeout_s: None,
+            timeout_s,
         },
         range,
     ))

@@ -368,9 +368,15 @@ fn parse_chunk_into(
 /// A face index within a chunk: positive → (0-based, None); negative → (0, Some(r)) with `r`
 /// relative to the chunk's first element (`defined` are defined in the chunk so far).
 fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), BadIndex> {
-    let i: i64 = word
-        .parse()
-        .map_err(|_| BadIndex::NotInteger(word.to_string()))?;
+    let digits = word.strip_prefix('-').unwrap_or(word);
+    let i: i64 = word.parse().map_err(|_| {
+        // All digits but past i64: a huge index, not a word (issue 24).
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+            BadIndex::TooLarge(word.to_string())
+        } else {
+            BadIndex::NotInteger(word.to_string())
+        }
+    })?;
     if i == 0 {
         return Err(BadIndex::Zero);
     }
@@ -381,7 +387,7 @@ fn chunk_index(word: &str, defined: usize) -> Result<(u32, Option<i64>), BadInde
         .ok()
         .filter(|&z| z != u32::MAX)
         .map(|z| (z, None))
-        .ok_or(BadIndex::TooLarge(i))
+        .ok_or_else(|| BadIndex::TooLarge(i.to_string()))
 }
 
 /// Why a face corner's index is unusable; the caller adds the line and the fix.
@@ -391,8 +397,8 @@ enum BadIndex {
     NotInteger(String),
     #[error("index 0 (OBJ indices start at 1)")]
     Zero,
-    #[error("index {0} is too large")]
-    TooLarge(i64),
+    #[error("index {0} is out of range (at most 4294967295)")]
+    TooLarge(String),
 }
 
 /// The file so far: chunks merged in order.
@@ -732,7 +738,13 @@ mod tests {
         );
         assert_eq!(
             chunk_index("4294967297", 0).unwrap_err().to_string(),
-            "index 4294967297 is too large"
+            "index 4294967297 is out of range (at most 4294967295)"
+        );
+        assert_eq!(
+            chunk_index("99999999999999999999", 0)
+                .unwrap_err()
+                .to_string(),
+            "index 99999999999999999999 is out of range (at most 4294967295)"
         );
         let e = parse_str("v 1 nan 0\n").unwrap_err();
         assert!(e.message.contains("vertex position \"nan\" is not"), "{e}");

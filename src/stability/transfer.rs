@@ -161,11 +161,11 @@ impl StabilityError {
                 p.method, p.f_at_k_max, p.k_max, p.f_at_k_max.abs(), growth_text(p)
             ),
             StabilityError::Inflates(p) => format!(
-                "{} inflates the low frequencies by {:.6}× per iteration (peak of f at k = {:.4}, pass band k_PB = {}), {}: the mesh would blow up.",
+                "{} inflates the low frequencies by {}× per iteration (peak of f at k = {}, pass band k_PB = {}), {}: the mesh would blow up.",
                 p.method,
-                p.low_frequency_gain,
-                p.k_peak,
-                p.k_pass_band.map(|k| format!("{k:.4}")).unwrap_or_default(),
+                crate::params::fixed(p.low_frequency_gain, 6),
+                crate::params::fixed(p.k_peak, 4),
+                p.k_pass_band.map(|k| crate::params::fixed(k, 4)).unwrap_or_default(),
                 growth_text(p)
             ),
             StabilityError::Unproven { prediction: p, lower } => format!(
@@ -179,14 +179,16 @@ impl StabilityError {
     pub fn fix(&self, knobs: &Knobs) -> String {
         match self {
             StabilityError::Diverges(p) | StabilityError::Unproven { prediction: p, .. } => {
-                format!("{}; or {}", stable_hint(p, knobs), knobs.force)
+                or_force(stable_hint(p, knobs), knobs)
             }
-            StabilityError::Inflates(p) => format!(
-                "fewer iterations (×{MAX_GROWTH:.0} after {:.0}), or λ and μ with a smaller |λ + μ| (e.g. {} {:.4}); or {}",
-                p.iterations_to_grow(MAX_GROWTH),
-                knobs.mu,
-                milder_mu(p),
-                knobs.force
+            StabilityError::Inflates(p) => or_force(
+                format!(
+                    "fewer iterations (×{MAX_GROWTH:.0} after {:.0}), or λ and μ with a smaller |λ + μ| (e.g. {} {:.4})",
+                    p.iterations_to_grow(MAX_GROWTH),
+                    knobs.mu,
+                    milder_mu(p),
+                ),
+                knobs,
             ),
         }
     }
@@ -194,6 +196,16 @@ impl StabilityError {
     /// The message and its `fix:` line, as every front end prints them.
     pub fn explain(&self, knobs: &Knobs) -> String {
         format!("{}\n  fix: {}", self.message(), self.fix(knobs))
+    }
+}
+
+/// `fix`, then `; or` the knob that overrides the check, when there is one (a run already
+/// under --force has none left to offer).
+fn or_force(fix: String, knobs: &Knobs) -> String {
+    if knobs.force.is_empty() {
+        fix
+    } else {
+        format!("{fix}; or {}", knobs.force)
     }
 }
 
@@ -305,8 +317,18 @@ pub fn divergence_frequency(method: Method) -> f64 {
     match method {
         Method::Gaussian { lambda } if lambda > 0.0 => 2.0 / lambda,
         Method::Taubin { lambda, mu } if lambda * mu < 0.0 => {
-            let (p, s) = (lambda * mu, lambda + mu);
-            (s - (s * s - 8.0 * p).sqrt()) / (2.0 * p)
+            let root = |l: f64, m: f64| {
+                let (p, s) = (l * m, l + m);
+                (s - (s * s - 8.0 * p).sqrt()) / (2.0 * p)
+            };
+            let k = root(lambda, mu);
+            if k.is_finite() {
+                return k;
+            }
+            // λμ overflowed (λ = 1e308, μ = −1e308): the root of the pair scaled to
+            // max(|λ|, |μ|) = 1, scaled back.
+            let m = lambda.abs().max(mu.abs());
+            root(lambda / m, mu / m) / m
         }
         _ => f64::INFINITY,
     }

@@ -282,7 +282,7 @@ impl Running {
                 p.k_max,
                 p.f_at_k_max,
                 p.k_pass_band
-                    .map(|k| format!("{k:.4}"))
+                    .map(|k| crate::params::fixed(k, 4))
                     .unwrap_or_else(|| "none".into())
             ),
             Ok(None) => {}

@@ -12,7 +12,8 @@ use super::super::MeshError;
 /// The header, read line by line with the same 16 MiB cap as OBJ lines (for each line and
 /// for the whole header), so a header of endless bytes (/dev/zero, a 3 GB comment, a binary
 /// body with no `end_header`) fails with a message instead of exhausting memory. Also
-/// refuses an element declared twice. Returns the header's bytes and its line count.
+/// refuses an element, or a property of one element, declared twice (the parser keeps
+/// one of them, and the data would then have more values than the header). Returns the header's bytes and its line count.
 pub(super) fn read_header_bytes<R: BufRead>(
     r: &mut R,
     path: &Path,
@@ -36,6 +37,8 @@ pub(super) fn read_header_bytes<R: BufRead>(
     }
     let mut bytes = Vec::with_capacity(1024);
     let mut elements: Vec<(String, usize)> = Vec::new();
+    // The current element's properties: (name, line).
+    let mut properties: Vec<(String, usize)> = Vec::new();
     let mut line = 0usize;
     loop {
         let start = bytes.len();
@@ -96,6 +99,22 @@ pub(super) fn read_header_bytes<R: BufRead>(
                     ));
                 }
                 elements.push((name, line));
+                properties.clear();
+            }
+            Some("property") => {
+                let name = words.last().unwrap_or("").to_string();
+                if let Some((_, first)) = properties.iter().find(|(n, _)| *n == name) {
+                    let element = elements.last().map_or("", |(e, _)| e.as_str());
+                    return Err(MeshError::new(
+                        path,
+                        Some(line),
+                        format!(
+                            "element `{element}` declares property `{name}` twice (lines {first} and {line})"
+                        ),
+                        "each property may appear once in an element; remove or rename the duplicate, or re-export the file",
+                    ));
+                }
+                properties.push((name, line));
             }
             _ => {}
         }

@@ -70,6 +70,15 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
         memory: available_memory(),
     };
     let mesh = parse_limited(&mut reader, path, Some(&tick), limits)?;
+    if mesh.positions.is_empty() {
+        // As an empty OBJ is: nothing to smooth or draw (issue 24).
+        return Err(MeshError::new(
+            path,
+            None,
+            "the file has no vertices (`element vertex 0`, or no vertex element)",
+            "give a PLY with `vertex` and `face` elements",
+        ));
+    }
     if gz {
         // The CRC and length of each member are checked only at its end: read to the end.
         io::copy(&mut reader, &mut io::sink()).map_err(|e| {
