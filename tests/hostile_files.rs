@@ -455,6 +455,9 @@ fn extreme_lambda_and_mu_give_readable_numbers() {
     println!("{out}");
     assert!(!out.contains("NaN") && !out.contains("panicked"), "{out}");
     assert!(out.contains("fix:") || o.status.success(), "{out}");
+    // The pair suggested is one `smooth` takes: |μ| = λ is not.
+    assert!(out.contains("use the defaults λ = 0.5 μ = -0.53"), "{out}");
+    assert!(!out.contains("same μ/λ"), "{out}");
 }
 
 #[test]

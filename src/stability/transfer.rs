@@ -224,8 +224,18 @@ fn growth_text(p: &Prediction) -> String {
 fn stable_hint(p: &Prediction, k: &Knobs) -> String {
     match p.method {
         Method::Taubin { lambda, mu } => {
-            // Largest λ (keeping μ/λ) with f(k_max) ≥ −1, with a 5 % margin.
+            // Largest λ (keeping μ/λ) with f(k_max) ≥ −1, with a 5 % margin; a ratio
+            // `smooth` refuses (|μ| ≤ λ: λ = 1e308, μ = −1e308) gets the defaults only.
             let r = mu / lambda;
+            if r.is_nan() || r >= -1.0 {
+                return format!(
+                    "use the defaults {} {} {} {} (Taubin needs 0 < λ < −μ)",
+                    k.lambda,
+                    num(DEFAULT_LAMBDA),
+                    k.mu,
+                    num(DEFAULT_MU)
+                );
+            }
             let lam = bisect_stable(|l| {
                 transfer(
                     Method::Taubin {
