@@ -406,3 +406,156 @@ fn a_kernel_file_that_is_an_endless_stream_ends_at_its_cap() {
     assert!(took < Duration::from_secs(30), "{took:?}");
     assert!(!dir.path().join("out.png").exists() && temps(dir.path()).is_empty());
 }
+
+/// A kernel writing 1.6 GB past `positions` (CPU OpenCL: a SIGSEGV of the whole process).
+const FAR: &str = "__kernel void far(__global float4* positions, const uint vertex_count) {\n  uint i = get_global_id(0);\n  if (i < vertex_count) positions[i + 100000000] = (float4)(1.0f);\n}\n";
+/// A kernel writing 1000 elements past the end of `field` (lands in the heap unseen).
+const STRAY: &str = "__kernel void stray(__global float* field, const uint vertex_count) {\n  uint i = get_global_id(0);\n  if (i < vertex_count) field[i + vertex_count + 1000] = 1.0f;\n}\n";
+
+const CRASHED: [&str; 5] = [
+    "far.cl: kernel far crashed on its first frame with SIGSEGV",
+    "in a trial process",
+    "not run here",
+    "vertex_count",
+    "fix:",
+];
+const STRAYED: [&str; 5] = [
+    "stray.cl: kernel stray writes outside its buffers on its first frame",
+    "field[",
+    "(vertex_count + 1000)",
+    "not run here",
+    "fix:",
+];
+
+#[test]
+fn a_kernel_that_writes_far_out_of_bounds_is_refused_by_its_trial_in_render_bench_and_compute() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("far.cl");
+    fs::write(&k, FAR).unwrap();
+    let (o, took) = {
+        let mut c = common::cli::command(&["render", "--width", "32", "--height", "18"]);
+        c.args(["--device", "pocl", "-o"])
+            .arg(dir.path().join("out.png"))
+            .arg(root().join("assets/bunny.obj"))
+            .arg("--kernel")
+            .arg(&k);
+        bounded(c, Duration::from_secs(60))
+    };
+    assert_failed_cleanly(&o, &CRASHED);
+    println!("render refused it after {took:?}");
+    let mut c = common::cli::command(&["bench", "frame", "sphere:2", "--frames", "2"]);
+    c.args([
+        "--warmup", "0", "--width", "32", "--height", "18", "--device", "pocl",
+    ])
+    .arg("--kernel")
+    .arg(&k);
+    assert_failed_cleanly(&bounded(c, Duration::from_secs(60)).0, &CRASHED);
+    let mut c = common::cli::command(&["compute", "--device", "pocl", "-o"]);
+    c.arg(dir.path().join("out.ply")).arg("--kernel").arg(&k);
+    assert_failed_cleanly(&bounded(c, Duration::from_secs(60)).0, &CRASHED);
+    assert!(!dir.path().join("out.png").exists() && !dir.path().join("out.ply").exists());
+    assert!(temps(dir.path()).is_empty(), "{:?}", temps(dir.path()));
+}
+
+#[test]
+fn a_kernel_whose_writes_stray_past_a_buffer_is_named_with_the_element() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("stray.cl");
+    fs::write(&k, STRAY).unwrap();
+    let o = render_kernel(dir.path(), &k, &[]);
+    assert_failed_cleanly(&o, &STRAYED);
+    let mut c = common::cli::command(&["compute", "--device", "pocl", "-o"]);
+    c.arg(dir.path().join("out.ply")).arg("--kernel").arg(&k);
+    assert_failed_cleanly(&bounded(c, Duration::from_secs(60)).0, &STRAYED);
+    assert!(!dir.path().join("out.png").exists() && !dir.path().join("out.ply").exists());
+    assert!(temps(dir.path()).is_empty());
+}
+
+#[test]
+fn a_huge_private_array_is_refused_with_its_size_and_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("big.cl");
+    fs::write(&k, "__kernel void big(__global float* field, const uint vertex_count) {\n  float a[1048576];\n  uint i = get_global_id(0);\n  if (i >= vertex_count) return;\n  for (uint j = 0; j < 1048576; j++) a[j] = (float)(i + j);\n  field[i] = a[(i * 7919u) % 1048576u];\n}\n").unwrap();
+    let o = render_kernel(dir.path(), &k, &[]);
+    let err = assert_failed_cleanly(&o, &["big.cl: kernel big", "fix:"]);
+    assert!(
+        err.contains("KiB of private memory") || err.contains("crashed on its first frame"),
+        "{err}"
+    );
+    assert!(!dir.path().join("out.png").exists() && temps(dir.path()).is_empty());
+}
+
+#[test]
+fn a_kernel_that_never_ends_ends_compute_within_a_second_of_its_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let k = spin_kernel(dir.path());
+    let out = dir.path().join("out.ply");
+    let mut c = common::cli::command(&["compute", "--device", "pocl", "--frames", "3"]);
+    c.args(["--kernel-timeout", "1", "-o"])
+        .arg(&out)
+        .arg(root().join("assets/bunny.obj"))
+        .arg("--kernel")
+        .arg(&k);
+    let (o, took) = bounded(c, Duration::from_secs(60));
+    assert_failed_cleanly(&o, &HUNG);
+    assert!(!out.exists() && temps(dir.path()).is_empty());
+    println!("compute gave up after {took:?}");
+}
+
+/// The viewer's reload path ([`UserStages::rebuild`], then a frame): a save that crashes its
+/// trial keeps the previous program, which goes on running.
+#[test]
+fn a_reloaded_kernel_that_crashes_its_trial_keeps_the_previous_program() {
+    use pbrcl::compute::user::{Clock, StageMesh, UserKernelSpec, UserStages};
+    use pbrcl::compute::ClContext;
+    pbrcl::compute::user::trial::enable(PathBuf::from(env!("CARGO_BIN_EXE_pbrcl")));
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("far.cl");
+    fs::write(&k, "__kernel void far(__global float* field, const uint vertex_count) {\n  uint i = get_global_id(0); if (i < vertex_count) field[i] = 2.0f;\n}\n").unwrap();
+    let mesh = pbrcl::mesh::generate::icosphere(2, 1.0);
+    let n = mesh.positions.len();
+    let topology = pbrcl::mesh::Topology::build(n, &mesh.triangles);
+    let ctx = ClContext::new(&common::pocl()).expect("PoCL");
+    let (mut chain, rest, normals) = common::csr_chain(&ctx, &mesh, &topology);
+    let mut stages = UserStages::new(
+        &chain,
+        &StageMesh {
+            positions: &rest,
+            normals: &normals,
+            triangles: &mesh.triangles,
+            topology: &topology,
+        },
+        &[UserKernelSpec::new(&k)],
+    )
+    .unwrap();
+    let r = stages.run_frame(&mut chain, Clock::fixed(0)).unwrap();
+    assert!(r.failures.is_empty(), "{:?}", r.failures);
+    fs::write(
+        &k,
+        FAR.replace(
+            "__global float4* positions",
+            "__global float4* positions, __global float* field",
+        ),
+    )
+    .unwrap();
+    stages.rebuild(chain.cl(), 0).expect("it builds");
+    let (r, took) = {
+        let t = Instant::now();
+        (
+            stages.run_frame(&mut chain, Clock::fixed(1)).unwrap(),
+            t.elapsed(),
+        )
+    };
+    let msg = &r.failures.first().expect("the trial's failure").message;
+    println!("--- reload\n{msg}\n(after {took:?})");
+    for w in CRASHED
+        .iter()
+        .chain(["the previous program keeps running"].iter())
+    {
+        assert!(msg.contains(w), "{w:?}: {msg}");
+    }
+    let r = stages.run_frame(&mut chain, Clock::fixed(2)).unwrap();
+    assert!(r.failures.is_empty() && stages.stopped()[0].is_none());
+    let field = stages.read_field(&chain).unwrap().expect("a field");
+    assert!(field.iter().all(|&f| f == 2.0), "the previous program ran");
+}

@@ -11,11 +11,10 @@ use std::path::{Path, PathBuf};
 
 use std::cell::RefCell;
 
-use pbrcl::compute::chain::MeshInput;
 use pbrcl::compute::user::{
     Clock, FrameReport, ParamValue, StageMesh, Stopped, UserKernelError, UserKernelSpec, UserStages,
 };
-use pbrcl::compute::{Chain, ChainConfig, ClContext};
+use pbrcl::compute::{Chain, ClContext};
 use pbrcl::mesh::{generate, Mesh, Topology};
 
 fn example(name: &str) -> PathBuf {
@@ -40,29 +39,10 @@ struct Rig {
 fn rig(mesh: &Mesh) -> Rig {
     let cl = ClContext::new(&common::pocl()).unwrap();
     let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let mut chain = Chain::new(
-        &cl,
-        MeshInput {
-            positions: &mesh.positions,
-            centre: mesh.centre(),
-            triangles: &mesh.triangles,
-            topology: &topology,
-            pinned: None,
-        },
-        ChainConfig::csr_f32(),
-    )
-    .unwrap();
-    chain.recompute_normals().unwrap();
-    chain.finish().unwrap();
-    let (p, n) = chain.read_raw_f32().unwrap();
-    let v4 = |w: &[f32]| {
-        w.chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect::<Vec<_>>()
-    };
+    let (chain, p0, n0) = common::csr_chain(&cl, mesh, &topology);
     Rig {
-        p0: v4(&p),
-        n0: v4(&n),
+        p0,
+        n0,
         chain: RefCell::new(chain),
         triangles: mesh.triangles.clone(),
         topology,

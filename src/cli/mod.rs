@@ -56,11 +56,23 @@ pub enum Command {
     /// GPU-machine check of an interop backend: bit-exactness and acquire/release overhead.
     #[command(hide = true)]
     InteropProbe(interop_probe::InteropProbeArgs),
+    /// The trial process of a user kernel's first frame (stdin → stdout, see
+    /// `compute::user::trial`); the program runs it, not the user.
+    #[command(name = "__trial-frame", hide = true)]
+    TrialFrame,
 }
 
 /// Parses the process' arguments (exiting with clap's message on bad ones) and runs the command.
 pub fn run() -> anyhow::Result<()> {
-    match Cli::parse().command {
+    let command = Cli::parse().command;
+    if !matches!(command, Command::TrialFrame) {
+        // A new user kernel's first frame on a CPU device runs in `pbrcl __trial-frame`.
+        if let Ok(exe) = std::env::current_exe() {
+            pbrcl::compute::user::trial::enable(exe);
+        }
+    }
+    match command {
+        Command::TrialFrame => pbrcl::compute::user::trial::serve(),
         Command::Smooth(a) => smooth::run(a),
         Command::Compute(a) => compute::run(a),
         Command::Info(a) => info::run(a),

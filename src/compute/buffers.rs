@@ -15,6 +15,9 @@ pub fn upload<T: Pod + ocl::OclPrm>(
 ) -> Result<Mem, ComputeError> {
     let one = [T::zeroed()];
     let d = if data.is_empty() { &one[..] } else { data };
+    if super::guard::enabled() {
+        return super::guard::upload(context, flags, d);
+    }
     // SAFETY: `copy_host_ptr` copies `d.len()` elements from a live slice during the call;
     // the buffer keeps no pointer to it.
     unsafe {

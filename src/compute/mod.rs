@@ -2,7 +2,8 @@
 //!
 //! * [`context`]: a context and a profiling queue ([`ClContext`]).
 //! * [`program`]: the one program-build helper (sources, generated `-D` constants, the log).
-//! * [`buffers`]: uploads and read-backs through bytemuck.
+//! * [`buffers`]: uploads and read-backs through bytemuck ([`guard`]: canaries around them
+//!   in a user kernel's trial process).
 //! * [`profile`]: CL events by stage, turned into [`Timings`].
 //! * [`chain`]: the device chain ([`Chain`]) with its layout as a strategy; the seam other
 //!   clients (user kernels) build on is documented there.
@@ -13,6 +14,7 @@ pub mod chain;
 pub mod context;
 pub mod device;
 pub mod error;
+pub mod guard;
 pub mod profile;
 pub mod program;
 pub mod spectral;

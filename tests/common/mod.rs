@@ -131,3 +131,30 @@ pub fn assert_gl_matches_kernels_alone(
     );
     (pos, nrm)
 }
+
+/// `mesh` on a plain csr float32 chain (the mesh's order, standing in for a shared one),
+/// its normals from the chain's own pass, and the float4 positions and normals it starts
+/// from (what user kernels see as their rest state).
+pub fn csr_chain(
+    cl: &pbrcl::compute::ClContext,
+    mesh: &Mesh,
+    topology: &pbrcl::mesh::Topology,
+) -> (pbrcl::compute::Chain, Vec<[f32; 4]>, Vec<[f32; 4]>) {
+    let mut chain = pbrcl::compute::Chain::new(
+        cl,
+        pbrcl::compute::chain::MeshInput {
+            positions: &mesh.positions,
+            centre: mesh.centre(),
+            triangles: &mesh.triangles,
+            topology,
+            pinned: None,
+        },
+        pbrcl::compute::ChainConfig::csr_f32(),
+    )
+    .expect("a csr chain");
+    chain.recompute_normals().expect("normals");
+    chain.finish().expect("finish");
+    let (p, n) = chain.read_raw_f32().expect("read-back");
+    let v4 = |w: &[f32]| bytemuck::cast_slice::<f32, [f32; 4]>(w).to_vec();
+    (chain, v4(&p), v4(&n))
+}

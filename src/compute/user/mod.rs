@@ -19,6 +19,7 @@ pub mod abi;
 mod limits;
 pub mod plain;
 mod stages;
+pub mod trial;
 mod watchdog;
 mod weight_check;
 
@@ -50,7 +51,7 @@ pub const HANG_FACTOR: f64 = 10.0;
 pub const MAX_TIMEOUT_S: f64 = 3600.0;
 
 /// One `[[actor.compute]]` table (or `--kernel FILE`), validated by the scene loader.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UserKernelSpec {
     /// The `.cl` file (resolved: relative to the scene's folder or the working directory).
     pub path: PathBuf,
@@ -82,7 +83,7 @@ impl UserKernelSpec {
 }
 
 /// A parameter's value as the scene wrote it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum ParamValue {
     Int(i64),
     Float(f64),
@@ -187,6 +188,10 @@ pub enum UserKernelError {
         seconds: f64,
         frame: u32,
     },
+    /// Refused by its first frame's trial ([`trial`]): a crash, a write outside its
+    /// buffers; the message names the kernel, its file and what happened.
+    #[error("{0}")]
+    Trial(String),
     /// Past its size cap ([`crate::input::KERNEL_CAP`]).
     #[error("{0}")]
     Input(crate::input::InputError),

@@ -14,6 +14,11 @@ use super::{
 use crate::compute::{Chain, ClContext};
 use crate::mesh::Topology;
 
+mod first_frame;
+mod report;
+
+pub use report::{Clock, FrameReport, StageFailure, Stopped};
+
 /// The mesh the stages run on, welded, in the chain's (= the shared buffers') order.
 pub struct StageMesh<'a> {
     /// Welded positions (xyz, w) as the buffers hold them: the rest state.
@@ -25,78 +30,16 @@ pub struct StageMesh<'a> {
     pub topology: &'a Topology,
 }
 
-/// The clock a frame runs at.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Clock {
-    pub frame: u32,
-    pub time: f32,
-    pub dt: f32,
-}
-
-impl Clock {
-    /// Frame `frame` at a fixed 60 Hz (headless runs: reproducible).
-    pub fn fixed(frame: u32) -> Clock {
-        Clock {
-            frame,
-            time: frame as f32 / 60.0,
-            dt: 1.0 / 60.0,
-        }
-    }
-}
-
-/// Why a kernel was stopped.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Stopped {
-    /// It wrote NaN/Inf at `vertex` (the frame was rolled back).
-    NonFinite { vertex: u32 },
-    /// One launch took `ms` > `max_ms`.
-    TooSlow { ms: f64, max_ms: f64 },
-    /// A rebuild failed; the previous program keeps running (not stopped).
-    Launch(String),
-}
-
-/// A stopped kernel: which, why, as the message the user sees.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StageFailure {
-    pub stage: usize,
-    pub why: Stopped,
-    pub message: String,
-}
-
-/// What one frame did.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FrameReport {
-    /// CL-event ms of each running kernel (entry name, ms), in order.
-    pub kernel_ms: Vec<(String, f64)>,
-    /// CL-event ms of the host's own work: snapshots, normals, scans, pack, seams.
-    pub support_ms: f64,
-    /// CL-event ms of the Laplacian sub-steps the chain ran before the kernels this frame
-    /// (a smoothing client's, [`crate::engine::components::UserCompute::with_smoothing`]);
-    /// not in `support_ms`.
-    pub laplacian_ms: f64,
-    /// How many sub-steps that was.
-    pub sub_steps: usize,
-    /// CL-event ms of the chain's normals passes this frame (the smoothing's and the
-    /// kernels' `normals = true`); part of `support_ms`.
-    pub normals_ms: f64,
-    /// Kernels stopped this frame.
-    pub failures: Vec<StageFailure>,
-    /// The field's range this frame (finite min, max), when a kernel has a field.
-    pub field_range: Option<[f32; 2]>,
-}
-
-impl FrameReport {
-    pub fn kernels_total_ms(&self) -> f64 {
-        self.kernel_ms.iter().map(|(_, m)| m).sum()
-    }
-}
-
 /// One stage: the program that runs and whether it was stopped.
 struct Stage {
     program: UserProgram,
     /// The entry's name for the chain's profile (interned: `Stage::External` is `'static`).
     profile_name: &'static str,
     stopped: Option<StageFailure>,
+    /// Whether its first frame ran (in a trial process on a CPU device, [`super::trial`]).
+    trialed: bool,
+    /// The program a reload replaced, kept until the new one's trial passed.
+    previous: Option<UserProgram>,
 }
 
 /// Buffers the host makes for the ABI names in use (and for its own checks); the CSRs and
@@ -144,6 +87,10 @@ pub struct UserStages {
     welded: usize,
     /// The last good frame's field range (kept through a rolled-back frame).
     last_range: Option<[f32; 2]>,
+    /// In the trial process: each kernel announced, its guards checked after it.
+    child: bool,
+    /// The field the first frame starts from (the trial process: the parent's).
+    seed_field: Option<Vec<f32>>,
 }
 
 impl UserStages {
@@ -179,6 +126,8 @@ impl UserStages {
             triangles: mesh.triangles.to_vec(),
             welded,
             last_range: None,
+            child: false,
+            seed_field: None,
         };
         for spec in specs {
             let program = UserProgram::build(cl, spec)?;
@@ -186,6 +135,8 @@ impl UserStages {
                 profile_name: intern(&program.entry),
                 program,
                 stopped: None,
+                trialed: false,
+                previous: None,
             });
         }
         Ok(s)
@@ -222,11 +173,15 @@ impl UserStages {
     pub fn rebuild(&mut self, cl: &ClContext, k: usize) -> Result<(), UserKernelError> {
         let spec = self.stages[k].program.spec.clone();
         let program = UserProgram::build(cl, &spec)?;
-        self.stages[k] = Stage {
-            profile_name: intern(&program.entry),
-            program,
-            stopped: None,
-        };
+        let old = std::mem::replace(&mut self.stages[k].program, program);
+        let st = &mut self.stages[k];
+        // The program that last ran keeps its place until the new one's trial passes.
+        if st.trialed {
+            st.previous = Some(old);
+        }
+        st.profile_name = intern(&st.program.entry);
+        st.stopped = None;
+        st.trialed = false;
         Ok(())
     }
 
@@ -300,12 +255,32 @@ impl UserStages {
             return Ok(report);
         }
         self.ensure_buffers(chain, &running)?;
+        let trial = self.trial_first_frame(chain, &running, clock)?;
+        if let first_frame::Trial::Reverted(f) = trial {
+            report.failures.push(f);
+            self.publish(chain)?;
+            chain.finish()?;
+            return Ok(report);
+        }
         let n = self.welded;
         self.snapshot(chain)?;
         for (slot, &k) in running.iter().enumerate() {
             self.bind_frame(k, chain, clock)?;
+            if self.child {
+                super::trial::before_stage(slot);
+            }
             let st = &self.stages[k];
-            chain.enqueue_external(st.profile_name, &st.program.kernel, n)?;
+            // A driver's refusal (CL_OUT_OF_RESOURCES, …) names the kernel.
+            chain
+                .enqueue_external(st.profile_name, &st.program.kernel, n)
+                .map_err(|e| UserKernelError::Entry {
+                    path: crate::params::printable(&st.program.spec.path.display().to_string()),
+                    problem: format!("kernel {}: the device refused its launch: {e}", st.program.entry),
+                    fix: "use less private or local memory, fewer arguments, or a smaller loop; the device's limits are in `pbrcl info`".into(),
+                })?;
+            if self.child {
+                self.check_guards(chain, k)?;
+            }
             if st.program.spec.normals_after {
                 chain.recompute_normals()?;
             }
@@ -424,6 +399,9 @@ impl UserStages {
         self.publish(chain)?;
         chain.finish()?;
         report.support_ms = before + total_ms(chain.timings());
+        if let first_frame::Trial::Passed { state, new } = trial {
+            self.compare_first_frame(chain, &state, &new, clock, &mut report)?;
+        }
         Ok(report)
     }
 
@@ -520,6 +498,7 @@ impl UserStages {
             }
         }
         let ctx = &chain.cl().context;
+        let seed = self.seed_field.take();
         let o = &mut self.owned;
         let rw = core::MEM_READ_WRITE;
         let ro = MemFlags::new().read_only();
@@ -529,7 +508,10 @@ impl UserStages {
             Ok(unsafe { core::create_buffer::<_, f32>(ctx, rw, len.max(1), None)? })
         };
         if need.contains(&Slot::Field) && o.field.is_none() {
-            o.field = Some(crate::compute::buffers::upload(ctx, rw, &vec![0f32; n])?);
+            let start = seed
+                .filter(|f| f.len() == n)
+                .unwrap_or_else(|| vec![0f32; n]);
+            o.field = Some(crate::compute::buffers::upload(ctx, rw, &start)?);
         }
         if need.contains(&Slot::FieldPrev) && o.field_prev.is_none() {
             o.field_prev = Some(empty(n)?);
@@ -564,52 +546,64 @@ impl UserStages {
         Ok(())
     }
 
-    /// Sets stage `k`'s ABI arguments for this frame.
-    fn bind_frame(&self, k: usize, chain: &Chain, clock: Clock) -> Result<(), UserKernelError> {
+    /// The buffer bound to `slot` and what it is called in a message; `None`: a value.
+    fn slot_mem<'a>(
+        &'a self,
+        slot: Slot,
+        chain: &'a Chain,
+    ) -> Option<(Option<&'a Mem>, &'static str)> {
         let o = &self.owned;
-        let p = &self.stages[k].program;
         let t = chain.topology();
         let csr = t.csr();
-        let missing = |what: &'static str| {
-            UserKernelError::Cl(core::Error::from(format!(
-                "the chain has no {what} (upload_topology)"
-            )))
-        };
+        Some(match slot {
+            Slot::Positions => (Some(chain.current_positions()), "positions"),
+            Slot::Normals => (Some(chain.normals_buffer()), "normals"),
+            Slot::Field => (o.field.as_ref(), "field"),
+            Slot::PositionsPrev => (o.positions_prev.as_ref(), "positions_prev"),
+            Slot::NormalsPrev => (o.normals_prev.as_ref(), "normals_prev"),
+            Slot::FieldPrev => (o.field_prev.as_ref(), "field_prev"),
+            Slot::RestPositions => (o.rest_positions.as_ref(), "rest_positions"),
+            Slot::RestNormals => (o.rest_normals.as_ref(), "rest_normals"),
+            Slot::RingOffsets => (csr.map(|c| c.0), "1-ring CSR"),
+            Slot::RingNeighbours => (csr.map(|c| c.1), "1-ring CSR"),
+            Slot::VfOffsets => (t.face_offsets.as_ref(), "vertex→face CSR"),
+            Slot::VfFaces => (t.faces.as_ref(), "vertex→face CSR"),
+            Slot::Faces => (t.triangles.as_ref(), "faces"),
+            Slot::SmoothWeight => (chain.smooth_weight_buffer(), "smooth_weight"),
+            Slot::VertexCount | Slot::FaceCount | Slot::Frame | Slot::Time | Slot::Dt => {
+                return None
+            }
+        })
+    }
+
+    /// Sets stage `k`'s ABI arguments for this frame.
+    fn bind_frame(&self, k: usize, chain: &Chain, clock: Clock) -> Result<(), UserKernelError> {
+        let p = &self.stages[k].program;
+        let (vertices, faces) = (self.welded as u32, self.triangles.len() as u32);
         for (index, _, b) in &p.args {
             let Binding::Abi { slot, .. } = b else {
                 continue;
             };
-            let kernel = &p.kernel;
-            let set_mem = |m: Option<&Mem>, what: &'static str| -> Result<(), UserKernelError> {
-                let m = m.ok_or_else(|| missing(what))?;
-                core::set_kernel_arg(kernel, *index, ArgVal::mem(m))?;
-                Ok(())
+            let value = match slot {
+                Slot::VertexCount => ArgVal::scalar(&vertices),
+                Slot::FaceCount => ArgVal::scalar(&faces),
+                Slot::Frame => ArgVal::scalar(&clock.frame),
+                Slot::Time => ArgVal::scalar(&clock.time),
+                Slot::Dt => ArgVal::scalar(&clock.dt),
+                _ => {
+                    let Some((m, what)) = self.slot_mem(*slot, chain) else {
+                        continue;
+                    };
+                    let m = m.ok_or_else(|| {
+                        UserKernelError::Cl(core::Error::from(format!(
+                            "the chain has no {what} (upload_topology)"
+                        )))
+                    })?;
+                    core::set_kernel_arg(&p.kernel, *index, ArgVal::mem(m))?;
+                    continue;
+                }
             };
-            let set = |v: ArgVal| -> Result<(), UserKernelError> {
-                core::set_kernel_arg(kernel, *index, v)?;
-                Ok(())
-            };
-            match slot {
-                Slot::Positions => set_mem(Some(chain.current_positions()), "positions")?,
-                Slot::Normals => set_mem(Some(chain.normals_buffer()), "normals")?,
-                Slot::Field => set_mem(o.field.as_ref(), "field")?,
-                Slot::PositionsPrev => set_mem(o.positions_prev.as_ref(), "positions_prev")?,
-                Slot::NormalsPrev => set_mem(o.normals_prev.as_ref(), "normals_prev")?,
-                Slot::FieldPrev => set_mem(o.field_prev.as_ref(), "field_prev")?,
-                Slot::RestPositions => set_mem(o.rest_positions.as_ref(), "rest_positions")?,
-                Slot::RestNormals => set_mem(o.rest_normals.as_ref(), "rest_normals")?,
-                Slot::RingOffsets => set_mem(csr.map(|c| c.0), "1-ring CSR")?,
-                Slot::RingNeighbours => set_mem(csr.map(|c| c.1), "1-ring CSR")?,
-                Slot::VfOffsets => set_mem(t.face_offsets.as_ref(), "vertex→face CSR")?,
-                Slot::VfFaces => set_mem(t.faces.as_ref(), "vertex→face CSR")?,
-                Slot::Faces => set_mem(t.triangles.as_ref(), "faces")?,
-                Slot::VertexCount => set(ArgVal::scalar(&(self.welded as u32)))?,
-                Slot::FaceCount => set(ArgVal::scalar(&(self.triangles.len() as u32)))?,
-                Slot::Frame => set(ArgVal::scalar(&clock.frame))?,
-                Slot::Time => set(ArgVal::scalar(&clock.time))?,
-                Slot::Dt => set(ArgVal::scalar(&clock.dt))?,
-                Slot::SmoothWeight => set_mem(chain.smooth_weight_buffer(), "smooth_weight")?,
-            }
+            core::set_kernel_arg(&p.kernel, *index, value)?;
         }
         Ok(())
     }
