@@ -3,9 +3,10 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::compute::chain::MeshInput;
+use crate::compute::chain::{HostLayout, MeshInput};
+use crate::compute::warmup::{Prepared, Warmup};
 use crate::compute::{
     ms_since, Chain, ChainConfig, ClContext, ComputeError, DeviceInfoSummary, Timings,
 };
@@ -44,7 +45,8 @@ impl SmoothJob {
 
 /// Host wall milliseconds of each stage of a whole command, start to end (`smooth --json`
 /// carries them; `render --smooth` and `view` log them). Stages a command does not run stay 0.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct StageTimes {
     /// Reading and welding the input file.
     pub read_ms: f64,
@@ -54,7 +56,8 @@ pub struct StageTimes {
     pub stability_ms: f64,
     /// Reordering (RCM) and the ring layout.
     pub layout_ms: f64,
-    /// The CL context and queue.
+    /// The CL context and queue (with a start-up thread: the wait for it, see
+    /// `device_thread_ms`).
     pub context_ms: f64,
     /// Building the kernels' program.
     pub program_build_ms: f64,
@@ -68,6 +71,9 @@ pub struct StageTimes {
     pub write_ms: f64,
     /// The whole command (includes what the stages above do not name).
     pub total_ms: f64,
+    /// The start-up thread's own time (device choice, context, program), overlapped with
+    /// read, topology and layout: not a stage of the sum (0 without that thread).
+    pub device_thread_ms: f64,
 }
 
 impl StageTimes {
@@ -81,7 +87,14 @@ impl StageTimes {
             .map(|(k, v)| format!("{k} {}", fmt_ms(v)))
             .collect();
         parts.push(format!("total {}", fmt_ms(self.total_ms)));
-        parts.join(", ")
+        let mut line = parts.join(", ");
+        if self.device_thread_ms > 0.0 {
+            line.push_str(&format!(
+                " (device, context and program {} on a thread, overlapped)",
+                fmt_ms(self.device_thread_ms)
+            ));
+        }
+        line
     }
 
     /// (name, ms) of every stage but the total, in pipeline order.
@@ -162,12 +175,33 @@ pub fn run_with(
     run_masked(mesh, job, device, topology, None)
 }
 
+/// Where a run's device comes from: chosen already (`None`: the float64 reference), or
+/// being made ready on a start-up thread ([`Warmup`]) while this run builds the topology and
+/// the layout.
+pub enum DeviceSource<'a> {
+    Ready(Option<&'a DeviceInfoSummary>),
+    Warming(Warmup<ComputeError>),
+}
+
 /// As [`run_with`], each vertex's steps scaled by `mask[i]` ∈ [0, 1] (`smooth --mask`, the
 /// chain's `smooth_weight`; refused with the vertex when NaN or outside).
 pub fn run_masked(
     mesh: &Mesh,
     job: &SmoothJob,
     device: Option<&DeviceInfoSummary>,
+    topology: Option<&Topology>,
+    mask: Option<&[f32]>,
+) -> Result<SmoothOutput, ComputeError> {
+    run_from(mesh, job, DeviceSource::Ready(device), topology, mask)
+}
+
+/// [`run_masked`] with the device from `source`: a warming device is joined only after the
+/// topology and the layout are built, so its context and program cost only what they were
+/// not hidden behind (the `context` stage is that wait; `device_thread_ms` the thread's own).
+pub fn run_from(
+    mesh: &Mesh,
+    job: &SmoothJob,
+    source: DeviceSource,
     topology: Option<&Topology>,
     mask: Option<&[f32]>,
 ) -> Result<SmoothOutput, ComputeError> {
@@ -192,65 +226,53 @@ pub fn run_masked(
     let pinned = pinned_for(full, mesh, params.pin_boundary);
     let smoothing_topology = pinned.as_ref().unwrap_or(full);
     stages.topology_ms = ms_since(t);
-    let Some(device) = device else {
-        // Relative to the centre, like the device: far from the origin even float64 would
-        // otherwise lose digits the kernels keep.
-        let c = mesh.centre();
-        let t0 = Instant::now();
-        let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
-        match mask {
-            Some(w) => reference::smooth_weighted(
-                smoothing_topology,
-                params.weights,
-                params.method,
-                job.iterations,
-                &mut p,
-                w,
-            ),
-            None => reference::smooth(
-                smoothing_topology,
-                params.weights,
-                params.method,
-                job.iterations,
-                &mut p,
-            ),
-        }
-        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        // Normals in the centred frame too, with the device's degeneracy threshold.
-        let mut normals = vec![[0.0, 0.0, 1.0]; p.len()];
-        reference::vertex_normals_into(
-            &p,
-            &mesh.triangles,
-            full,
-            params.normal_weighting,
-            reference::min_cross(mesh.diagonal()),
-            &mut normals,
-        );
-        let p: Vec<[f64; 3]> = p.into_iter().map(|q| add(q, c)).collect();
-        stages.kernels_ms = ms_since(t0);
-        return Ok(SmoothOutput {
-            positions: p,
-            normals,
-            device: "reference (float64 CPU)".into(),
-            layout: None,
-            timings: Timings::default(),
-            wall_ms,
-            stages,
-        });
+    // No device: the float64 reference on the host, the same job.
+    let reference = |stages| reference_run(mesh, job, full, smoothing_topology, mask, stages);
+    if let DeviceSource::Ready(None) = source {
+        return Ok(reference(stages));
+    }
+    let config = ChainConfig::of(params);
+    let input = MeshInput {
+        positions: &mesh.positions,
+        centre: mesh.centre(),
+        triangles: &mesh.triangles,
+        topology: full,
+        pinned: pinned.as_ref(),
     };
+    let layout = progress::stage("laying the mesh out", || {
+        HostLayout::build(&input, config.strategy)
+    });
     let t = Instant::now();
-    let ctx = ClContext::new(device)?;
-    stages.context_ms = ms_since(t);
+    let prepared = match source {
+        DeviceSource::Ready(Some(d)) => Prepared::now(d, &config)?,
+        DeviceSource::Warming(w) => match w.join()? {
+            Some(p) => p,
+            None => return Ok(reference(stages)),
+        },
+        DeviceSource::Ready(None) => unreachable!("handled above"),
+    };
+    if prepared.on_thread {
+        stages.context_ms = ms_since(t);
+        stages.device_thread_ms = prepared.thread_ms();
+    } else {
+        // Made on this thread: its stages are its own.
+        stages.context_ms = prepared.context_ms;
+        stages.program_build_ms = prepared.program_build_ms;
+    }
+    let Prepared {
+        device,
+        ctx,
+        program,
+        ..
+    } = prepared;
     let mut s = progress::stage("preparing the device", || {
-        chain_with_topology(&ctx, mesh, params, full, pinned.as_ref())
+        Chain::from_parts(&ctx, input, config, program, layout)
     })?;
     if let Some(m) = mask {
         s.set_smooth_weights(m)?;
     }
-    let setup = s.setup;
-    stages.layout_ms = setup.layout_ms;
-    stages.program_build_ms = setup.program_build_ms;
-    stages.upload_ms = setup.upload_ms;
+    stages.layout_ms = s.setup.layout_ms;
+    stages.upload_ms = s.setup.upload_ms;
     let t0 = Instant::now();
     iterate_with_progress(&mut s, params.method, job.iterations)?;
     s.recompute_normals()?;
@@ -270,6 +292,62 @@ pub fn run_masked(
         wall_ms,
         stages,
     })
+}
+
+/// The float64 CPU reference run of `job` (no device).
+fn reference_run(
+    mesh: &Mesh,
+    job: &SmoothJob,
+    full: &Topology,
+    smoothing_topology: &Topology,
+    mask: Option<&[f32]>,
+    mut stages: StageTimes,
+) -> SmoothOutput {
+    let params = &job.params;
+    // Relative to the centre, like the device: far from the origin even float64 would
+    // otherwise lose digits the kernels keep.
+    let c = mesh.centre();
+    let t0 = Instant::now();
+    let mut p: Vec<[f64; 3]> = mesh.positions.iter().map(|&q| sub(q, c)).collect();
+    match mask {
+        Some(w) => reference::smooth_weighted(
+            smoothing_topology,
+            params.weights,
+            params.method,
+            job.iterations,
+            &mut p,
+            w,
+        ),
+        None => reference::smooth(
+            smoothing_topology,
+            params.weights,
+            params.method,
+            job.iterations,
+            &mut p,
+        ),
+    }
+    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    // Normals in the centred frame too, with the device's degeneracy threshold.
+    let mut normals = vec![[0.0, 0.0, 1.0]; p.len()];
+    reference::vertex_normals_into(
+        &p,
+        &mesh.triangles,
+        full,
+        params.normal_weighting,
+        reference::min_cross(mesh.diagonal()),
+        &mut normals,
+    );
+    let p: Vec<[f64; 3]> = p.into_iter().map(|q| add(q, c)).collect();
+    stages.kernels_ms = ms_since(t0);
+    SmoothOutput {
+        positions: p,
+        normals,
+        device: "reference (float64 CPU)".into(),
+        layout: None,
+        timings: Timings::default(),
+        wall_ms,
+        stages,
+    }
 }
 
 /// `n` iterations; on a terminal, in chunks of about a tenth of a second (each waited for)

@@ -56,12 +56,17 @@ fn smooth_json_carries_every_stage_and_they_fit_in_the_total() {
         "read_ms",
         "topology_ms",
         "layout_ms",
-        "program_build_ms",
         "kernels_ms",
         "write_ms",
     ] {
         assert!(get(k) > 0.0, "{k} is 0: {s}");
     }
+    // The device, its context and program are made on the start-up thread while the file is
+    // read: the thread's own time is reported beside the stages (it overlaps them, so it is
+    // not in the sum), and the main thread's wait for it is the `context` stage.
+    let thread = get("device_thread_ms");
+    assert!(thread > 0.0, "device_thread_ms is 0: {s}");
+    assert_eq!(get("program_build_ms"), 0.0, "{s}");
     let total = get("total_ms");
     assert!(
         sum <= total * 1.001 + 0.01,

@@ -21,14 +21,13 @@ fn flat(m: &Mesh) -> Vec<u32> {
     m.triangles.iter().flatten().copied().collect()
 }
 
-/// The ring layout's RCM renumbering of `m`, applied to its indices, as the live path does.
+/// The ring layout's RCM renumbering of `m`, applied to its triangles as the live path does:
+/// renumbered, then sorted by their smallest new corner (so the blocks the parallel cache
+/// order works on are spatially local even when the file's face order is random).
 fn rcm_indices(m: &Mesh) -> Vec<u32> {
     let topo = Topology::build(m.positions.len(), &m.triangles);
     let perm = reorder::permutation(Order::Rcm, &m.positions, &topo);
-    flat(m)
-        .iter()
-        .map(|&v| perm.old_to_new[v as usize])
-        .collect()
+    perm.triangles(&m.triangles).into_iter().flatten().collect()
 }
 
 fn ordered(mut idx: Vec<u32>, n: usize) -> OrderStats {
@@ -90,13 +89,15 @@ fn a_shuffled_mesh_and_its_original_reach_the_same_acmr() {
         );
         assert!(x.acmr < 0.8 && y.acmr < 0.8, "{x:?} {y:?}");
     }
-    // The restarts follow the RCM numbering: once renumbered, the shuffled file fetches
-    // nearly as locally as the sorted one (RCM's start vertex depends on the numbering, so
-    // the two RCM orders differ a little).
+    // The restarts follow the RCM numbering: once renumbered, the shuffled file wins back
+    // nearly all the locality the shuffle cost (RCM's start vertex depends on the numbering,
+    // and faces of equal smallest corner keep the file's order, so the two differ a little).
     assert!(rb.overfetch < 0.2 * raw.overfetch, "{rb:?} vs {raw:?}");
+    let recovered = (raw.overfetch - rb.overfetch) / (raw.overfetch - ra.overfetch);
     assert!(
-        (ra.overfetch - rb.overfetch).abs() <= 0.25 * ra.overfetch.min(rb.overfetch),
-        "{ra:?} vs {rb:?}"
+        recovered >= 0.95,
+        "RCM recovers {:.1} % of the shuffle's overfetch: {ra:?} vs {rb:?}",
+        100.0 * recovered
     );
     let mut idx = flat(&mixed);
     cache_order(&mut idx, n);

@@ -82,20 +82,8 @@ fn run_once(cmd: &str) -> anyhow::Result<(f64, String)> {
 fn stages_of(stdout: &str) -> Option<crate::smoothing::StageTimes> {
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).ok()?;
     let s = v.get("stages")?;
-    let f = |k: &str| s.get(k).and_then(|x| x.as_f64()).unwrap_or(0.0);
-    Some(crate::smoothing::StageTimes {
-        read_ms: f("read_ms"),
-        topology_ms: f("topology_ms"),
-        stability_ms: f("stability_ms"),
-        layout_ms: f("layout_ms"),
-        context_ms: f("context_ms"),
-        program_build_ms: f("program_build_ms"),
-        upload_ms: f("upload_ms"),
-        kernels_ms: f("kernels_ms"),
-        read_back_ms: f("read_back_ms"),
-        write_ms: f("write_ms"),
-        total_ms: f("total_ms"),
-    })
+    // Keys a record lacks (older records) read as 0, as a stage that did not run.
+    serde_json::from_value(s.clone()).ok()
 }
 
 /// Per-field median of stage tables.
@@ -115,6 +103,7 @@ fn median_stages(all: &[crate::smoothing::StageTimes]) -> crate::smoothing::Stag
         read_back_ms: m(|s| s.read_back_ms),
         write_ms: m(|s| s.write_ms),
         total_ms: m(|s| s.total_ms),
+        device_thread_ms: m(|s| s.device_thread_ms),
     }
 }
 

@@ -173,14 +173,32 @@ pub const FAKE_MAX_ALLOC_ENV: &str = "PBRCL_FAKE_MAX_ALLOC_BYTES";
 
 /// The device `choice` names, with the test seam applied.
 pub fn choose_device(choice: DeviceChoice) -> anyhow::Result<Option<DeviceInfoSummary>> {
+    let fake = fake_max_alloc()?;
+    Ok(choose_with(choice, fake)?)
+}
+
+/// [`choose_device`] with the seam's value read already (a start-up thread runs this).
+fn choose_with(
+    choice: DeviceChoice,
+    fake_max_alloc: Option<u64>,
+) -> Result<Option<DeviceInfoSummary>, pbrcl::compute::ComputeError> {
     let mut device = device::choose(choice)?;
-    if let (Some(d), Ok(v)) = (device.as_mut(), std::env::var(FAKE_MAX_ALLOC_ENV)) {
-        d.max_alloc_bytes = v
-            .trim()
-            .parse()
-            .with_context(|| format!("{FAKE_MAX_ALLOC_ENV}={v} is not a byte count"))?;
+    if let (Some(d), Some(v)) = (device.as_mut(), fake_max_alloc) {
+        d.max_alloc_bytes = v;
     }
     Ok(device)
+}
+
+/// The test seam's byte count, if set.
+fn fake_max_alloc() -> anyhow::Result<Option<u64>> {
+    std::env::var(FAKE_MAX_ALLOC_ENV)
+        .ok()
+        .map(|v| {
+            v.trim()
+                .parse()
+                .with_context(|| format!("{FAKE_MAX_ALLOC_ENV}={v} is not a byte count"))
+        })
+        .transpose()
 }
 
 /// k_max of `topology`'s uniform Laplacian by the fast method (Lanczos on the CPU,
@@ -407,6 +425,13 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(pbrcl::output::MeshOutput::create)
         .transpose()?;
+    // The device, its context and the chain's program on a thread while the file is read
+    // and laid out (pbrcl::compute::warmup); `--check` waits for it here instead.
+    let (choice, fake) = (args.params.device, fake_max_alloc()?);
+    let warmup = pbrcl::compute::warmup::Warmup::start(
+        move || choose_with(choice, fake),
+        pbrcl::compute::ChainConfig::of(&job.params),
+    );
     let t = Instant::now();
     let mesh = match &args.input {
         Some(p) => pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?,
@@ -419,17 +444,14 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         .map(|name| mask_weights(&mesh, name))
         .transpose()?;
     let t = Instant::now();
-    let device = choose_device(args.params.device)?;
-    let choose_ms = ms_since(t);
-    let t = Instant::now();
     let prediction = pbrcl::progress::stage("checking λ/μ", || {
-        args.params
-            .stability(&mesh, device.as_ref(), job.iterations)
+        args.params.stability(&mesh, None, job.iterations)
     })
     .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     let stability_ms = ms_since(t);
     let before = mesh.bounds();
-    let out = smoothing::run_masked(&mesh, &job, device.as_ref(), None, mask.as_deref())
+    let source = smoothing::DeviceSource::Warming(warmup);
+    let out = smoothing::run_from(&mesh, &job, source, None, mask.as_deref())
         .with_context(|| format!("smoothing {}", mesh.source))?;
     let steps = job.params.method.sub_steps().len();
     let per_iteration: Vec<f64> = out
@@ -483,8 +505,6 @@ pub fn run(args: SmoothArgs) -> anyhow::Result<()> {
         stages: StageTimes {
             read_ms,
             stability_ms,
-            // Finding the device (platforms, their devices) is part of setting it up.
-            context_ms: out.stages.context_ms + choose_ms,
             ..out.stages
         },
     };

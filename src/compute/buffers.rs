@@ -4,6 +4,7 @@
 use bytemuck::Pod;
 use ocl::core::{self, CommandQueue, Context, Event, Mem, MemFlags, MemInfo, MemInfoResult};
 
+use super::context::ClContext;
 use super::error::ComputeError;
 use crate::params::Precision;
 
@@ -52,17 +53,61 @@ pub fn real4_words<R: Pod>(data: &[[f64; 3]], origin: [f64; 3], cast: fn(f64) ->
         .collect()
 }
 
-/// A read-write buffer of `real4` from float64 points minus `origin` (w = 0).
-pub fn upload_real4(
-    context: &Context,
+/// Float64 points as `real4` words of one precision, converted once for every buffer made
+/// from them (a chain's ping-pong pair starts from the same positions).
+pub enum Real4Words {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+}
+
+impl Real4Words {
+    /// `data` minus `origin` (w = 0) in `precision`.
+    pub fn of(precision: Precision, data: &[[f64; 3]], origin: [f64; 3]) -> Real4Words {
+        match precision {
+            Precision::F32 => Real4Words::F32(real4_words(data, origin, |x| x as f32)),
+            Precision::F64 => Real4Words::F64(real4_words(data, origin, |x| x)),
+        }
+    }
+
+    /// A read-write buffer holding a copy of the words.
+    pub fn upload(&self, context: &Context) -> Result<Mem, ComputeError> {
+        let flags = MemFlags::new().read_write();
+        match self {
+            Real4Words::F32(w) => upload(context, flags, w),
+            Real4Words::F64(w) => upload(context, flags, w),
+        }
+    }
+}
+
+/// A read-write buffer of `n` copies of the `real4` `value` in `precision`, filled on the
+/// device: no host array of a constant (the fill is enqueued on the in-order queue, so every
+/// later command sees it done).
+pub fn filled_real4(
+    ctx: &ClContext,
     precision: Precision,
-    data: &[[f64; 3]],
-    origin: [f64; 3],
+    n: usize,
+    value: [f64; 4],
 ) -> Result<Mem, ComputeError> {
-    let flags = MemFlags::new().read_write();
-    match precision {
-        Precision::F32 => upload(context, flags, &real4_words(data, origin, |x| x as f32)),
-        Precision::F64 => upload(context, flags, &real4_words(data, origin, |x| x)),
+    let n = n.max(1);
+    let (c, q, flags) = (&ctx.context, &ctx.queue, MemFlags::new().read_write());
+    let [x, y, z, w] = value;
+    // SAFETY: no host pointer: the driver allocates the buffer, and the fill is ahead of
+    // every command that reads it on the in-order queue.
+    unsafe {
+        match precision {
+            Precision::F32 => {
+                let m = core::create_buffer::<_, ocl::prm::Float4>(c, flags, n, None)?;
+                let v = ocl::prm::Float4::new(x as f32, y as f32, z as f32, w as f32);
+                core::enqueue_fill_buffer(q, &m, v, 0, n, None::<Event>, None::<&mut Event>, None)?;
+                Ok(m)
+            }
+            Precision::F64 => {
+                let m = core::create_buffer::<_, ocl::prm::Double4>(c, flags, n, None)?;
+                let v = ocl::prm::Double4::new(x, y, z, w);
+                core::enqueue_fill_buffer(q, &m, v, 0, n, None::<Event>, None::<&mut Event>, None)?;
+                Ok(m)
+            }
+        }
     }
 }
 

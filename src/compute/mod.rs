@@ -7,6 +7,7 @@
 //! * [`chain`]: the device chain ([`Chain`]) with its layout as a strategy; the seam other
 //!   clients (user kernels) build on is documented there.
 //! * [`spectral`]: k_max by power iteration on the device.
+//! * [`warmup`]: the device, its context and the chain's program made on a start-up thread.
 
 pub mod buffers;
 pub mod chain;
@@ -17,6 +18,7 @@ pub mod profile;
 pub mod program;
 pub mod spectral;
 pub mod user;
+pub mod warmup;
 
 pub use crate::params::Precision;
 pub use chain::{Chain, ChainConfig, SetupTimes, SharedBuffers, Strategy};

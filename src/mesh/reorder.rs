@@ -86,6 +86,19 @@ impl Permutation {
             .collect()
     }
 
+    /// [`Permutation::undo`] with `f` applied on the way (one pass, one allocation: the
+    /// chain's read-back converts and re-centres as it un-permutes).
+    pub fn undo_map<T: Copy + Send + Sync, U: Send>(
+        &self,
+        data: &[T],
+        f: impl Fn(T) -> U + Send + Sync,
+    ) -> Vec<U> {
+        self.old_to_new
+            .par_iter()
+            .map(|&k| f(data[k as usize]))
+            .collect()
+    }
+
     /// Triangles with renumbered vertices, sorted by their smallest new vertex (stable, so
     /// equal keys keep the file's order); corner order, hence orientation, is kept.
     pub fn triangles(&self, triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {

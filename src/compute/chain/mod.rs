@@ -36,6 +36,8 @@
 //!   event the release waits on; [`Chain::finish`] moves the events into [`Chain::timings`].
 
 pub mod args;
+mod kernels;
+mod layout;
 mod readback;
 mod ring;
 mod run;
@@ -46,10 +48,12 @@ mod weights;
 use rayon::prelude::*;
 use std::time::Instant;
 
-use ocl::core::{Event, Kernel, Mem, Program};
+use ocl::core::{Event, Mem};
 use serde::Serialize;
 
 pub use super::error::SharedError;
+pub use kernels::ChainProgram;
+pub use layout::HostLayout;
 pub use ring::{
     other_corners, RingLayout, KIND_CLOSED, KIND_IRREGULAR, KIND_OPEN, RING_KIND_SHIFT,
     RING_OFFSET_MASK,
@@ -59,12 +63,11 @@ pub use shared::{check_shared, SharedBuffers};
 pub use topology::{DeviceTopology, RingList};
 pub use weights::first_bad_weight;
 
-use super::buffers::{mem_size, upload_real4};
+use super::buffers::{filled_real4, mem_size, Real4Words};
 use super::context::{ms_since, ClContext};
 use super::error::ComputeError;
 use super::profile::{Profile, Timings};
-use super::program;
-use crate::mesh::reorder::{self, Order, Permutation};
+use crate::mesh::reorder::{Order, Permutation};
 use crate::mesh::{bounds, norm, reference, sub, Topology};
 pub use crate::params::Layout;
 use crate::params::Precision;
@@ -157,48 +160,6 @@ pub struct SetupTimes {
     pub upload_ms: f64,
 }
 
-/// The compiled kernels of a chain (the ring's only in the ring layout).
-struct Kernels {
-    _program: Program,
-    laplacian: [Kernel; 2],
-    face_normals: Kernel,
-    vertex_normals: Kernel,
-    gather_seams: Kernel,
-    /// (ring normals, irregular list).
-    ring: Option<(Kernel, Kernel)>,
-}
-
-impl Kernels {
-    fn build(ctx: &ClContext, config: &ChainConfig) -> Result<Kernels, ComputeError> {
-        use program::{COMMON, LAPLACIAN, NORMALS, RING, SEAMS};
-        let ring = config.strategy.layout == Layout::Ring;
-        let sources: &[program::Source] = if ring {
-            &[COMMON, LAPLACIAN, NORMALS, SEAMS, RING]
-        } else {
-            &[COMMON, LAPLACIAN, NORMALS, SEAMS]
-        };
-        let p = program::build(ctx, sources, config.precision)?;
-        let k = |name: &str| program::kernel(&p, name);
-        let laplacian = if ring {
-            [k("laplacian_uniform_ring")?, k("laplacian_distance_ring")?]
-        } else {
-            [k("laplacian_uniform")?, k("laplacian_distance")?]
-        };
-        Ok(Kernels {
-            laplacian,
-            face_normals: k("face_normals")?,
-            vertex_normals: k("vertex_normals")?,
-            gather_seams: k("gather_seams")?,
-            ring: if ring {
-                Some((k("vertex_normals_ring")?, k("vertex_normals_list")?))
-            } else {
-                None
-            },
-            _program: p,
-        })
-    }
-}
-
 /// Bytes the csr state of a mesh takes (positions ×2, normals, face normals, CSRs, faces)
 /// and its largest single buffer.
 pub fn device_bytes(precision: Precision, n: usize, nf: usize, topology: &Topology) -> (u64, u64) {
@@ -222,7 +183,7 @@ pub type RawF32 = (Vec<f32>, Vec<f32>);
 /// The device state of one mesh and the chain that smooths it; see the module docs.
 pub struct Chain {
     config: ChainConfig,
-    kernels: Kernels,
+    kernels: ChainProgram,
     cl: ClContext,
     n: usize,
     nf: usize,
@@ -258,16 +219,51 @@ impl Chain {
         mesh: MeshInput,
         config: ChainConfig,
     ) -> Result<Chain, ComputeError> {
-        Self::make(ctx, mesh, config, true)
+        Self::make(ctx, mesh, config, true, None)
     }
 
-    /// `new`; without `smoothing`, no pong buffer and no Laplacian rows.
+    /// [`Chain::new`] from parts made apart: `program` (built on a start-up thread, see
+    /// [`crate::compute::warmup`]) and `layout` (built on the host meanwhile, from `mesh`
+    /// with `config.strategy`).
+    pub fn from_parts(
+        ctx: &ClContext,
+        mesh: MeshInput,
+        config: ChainConfig,
+        program: ChainProgram,
+        layout: HostLayout,
+    ) -> Result<Chain, ComputeError> {
+        program.check_for(&config)?;
+        let mut setup = SetupTimes::default();
+        Self::assemble(ctx, &mesh, config, true, None, program, layout, &mut setup)
+    }
+
+    /// `new`; without `smoothing`, no pong buffer and no Laplacian rows; with `vertex`, the
+    /// positions and normals are those buffers (an interop backend's), not uploaded.
     fn make(
         ctx: &ClContext,
         mesh: MeshInput,
         config: ChainConfig,
         smoothing: bool,
+        vertex: Option<(Mem, Mem)>,
     ) -> Result<Chain, ComputeError> {
+        Self::check_input(ctx, &mesh, &config, smoothing)?;
+        let mut setup = SetupTimes::default();
+        let t = Instant::now();
+        let program = ChainProgram::build(ctx, &config)?;
+        setup.program_build_ms = ms_since(t);
+        let layout = HostLayout::build(&mesh, config.strategy);
+        Self::assemble(
+            ctx, &mesh, config, smoothing, vertex, program, layout, &mut setup,
+        )
+    }
+
+    /// Refuses what the layout cannot take, and a mesh the device cannot hold.
+    fn check_input(
+        ctx: &ClContext,
+        mesh: &MeshInput,
+        config: &ChainConfig,
+        smoothing: bool,
+    ) -> Result<(), ComputeError> {
         if mesh.pinned.is_some() && config.strategy.layout == Layout::Ring {
             return Err(ComputeError::RingCannotPin);
         }
@@ -278,41 +274,34 @@ impl Chain {
             });
         }
         let (n, nf) = (mesh.positions.len(), mesh.triangles.len());
-        let (p, strategy) = (config.precision, config.strategy);
-        let (total, largest) = device_bytes(p, n, nf, mesh.topology);
+        let (total, largest) = device_bytes(config.precision, n, nf, mesh.topology);
         // The csr state is the formula's total; the ring's and a client chain's are smaller
         // (checked at allocation).
-        let total = (strategy.layout == Layout::Csr && smoothing).then_some(total);
-        ctx.device.check_fits(largest, total)?;
-        let mut setup = SetupTimes::default();
-        let t = Instant::now();
-        let kernels = Kernels::build(ctx, &config)?;
-        setup.program_build_ms = ms_since(t);
-        let t = Instant::now();
-        let reordered;
-        let (perm, pos, tris, topology) = if strategy.order == Order::None {
-            (
-                Permutation::identity(n),
-                std::borrow::Cow::Borrowed(mesh.positions),
-                std::borrow::Cow::Borrowed(mesh.triangles),
-                mesh.topology,
-            )
-        } else {
-            let perm = reorder::permutation(strategy.order, mesh.positions, mesh.topology);
-            let (tris, topo) = permute_mesh(&perm, mesh.triangles, mesh.topology);
-            reordered = topo;
-            let pos = perm.apply(mesh.positions);
-            (
-                perm,
-                std::borrow::Cow::Owned(pos),
-                std::borrow::Cow::Owned(tris),
-                &reordered,
-            )
-        };
-        let t_ring = Instant::now();
-        let ring = (strategy.layout == Layout::Ring).then(|| RingLayout::build(topology, &tris));
-        log::debug!("ring layout built in {:.1} ms", ms_since(t_ring));
-        setup.layout_ms = ms_since(t);
+        let total = (config.strategy.layout == Layout::Csr && smoothing).then_some(total);
+        ctx.device.check_fits(largest, total)
+    }
+
+    /// The device half: every buffer uploaded once, from the laid-out mesh. The positions
+    /// are converted to `real4` once for both ping-pong buffers, and the initial normals are
+    /// a device-side fill (no host array).
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        ctx: &ClContext,
+        mesh: &MeshInput,
+        config: ChainConfig,
+        smoothing: bool,
+        vertex: Option<(Mem, Mem)>,
+        program: ChainProgram,
+        layout: HostLayout,
+        setup: &mut SetupTimes,
+    ) -> Result<Chain, ComputeError> {
+        if vertex.is_none() {
+            // from_parts comes here without `make`'s check.
+            Self::check_input(ctx, mesh, &config, smoothing)?;
+        }
+        let (n, nf) = (mesh.positions.len(), mesh.triangles.len());
+        let (p, strategy) = (config.precision, config.strategy);
+        setup.layout_ms = layout.layout_ms;
         let t = Instant::now();
         let mut buffers: Vec<(&'static str, u64)> = Vec::new();
         let mut keep = |name: &'static str, m: Mem| -> Mem {
@@ -320,19 +309,21 @@ impl Chain {
             m
         };
         let c = &ctx.context;
-        let pa = keep("positions", upload_real4(c, p, &pos, mesh.centre)?);
+        let words = Real4Words::of(p, &layout.positions, mesh.centre);
+        let pa = match &vertex {
+            Some(shared) => shared.0.clone(),
+            None => keep("positions", words.upload(c)?),
+        };
         let pb = if smoothing {
-            Some(keep(
-                "positions (ping-pong)",
-                upload_real4(c, p, &pos, mesh.centre)?,
-            ))
+            Some(keep("positions (ping-pong)", words.upload(c)?))
         } else {
             None
         };
-        let normals = keep(
-            "normals",
-            upload_real4(c, p, &vec![[0.0, 0.0, 1.0]; n], [0.0; 3])?,
-        );
+        drop(words);
+        let normals = match vertex {
+            Some(shared) => shared.1,
+            None => keep("normals", filled_real4(ctx, p, n, [0.0, 0.0, 1.0, 0.0])?),
+        };
         let topo = DeviceTopology::upload(
             ctx,
             &mut keep,
@@ -340,21 +331,21 @@ impl Chain {
             strategy.layout,
             smoothing,
             strategy.normals,
-            topology,
+            &layout.topology,
             mesh.pinned,
-            &tris,
-            ring,
+            &layout.triangles,
+            layout.ring,
         )?;
         setup.upload_ms = ms_since(t);
         let (lo, hi) = bounds(mesh.positions);
         Ok(Chain {
             config,
-            kernels,
+            kernels: program,
             cl: ctx.clone(),
             n,
             nf,
             centre: mesh.centre,
-            perm,
+            perm: layout.perm,
             positions: pa,
             pong: pb,
             current: 0,
@@ -365,7 +356,7 @@ impl Chain {
             profile: Profile::default(),
             shared: None,
             smooth_weight: None,
-            setup,
+            setup: *setup,
         })
     }
 
@@ -419,11 +410,9 @@ impl Chain {
             return Err(ComputeError::SharedNeedsBufferOrder(config.strategy.order));
         }
         check_shared(mesh.positions.len(), &shared)?;
-        let mut s = Self::make(ctx, mesh, config, smoothing)?;
-        // The GL buffers replace the chain's own positions and normals (freed here).
-        s.positions = shared.positions.clone();
-        s.normals = shared.normals.clone();
-        s.buffers.retain(|b| b.0 != "positions" && b.0 != "normals");
+        // The GL buffers are the chain's positions and normals: nothing of its own for them.
+        let vertex = (shared.positions.clone(), shared.normals.clone());
+        let mut s = Self::make(ctx, mesh, config, smoothing, Some(vertex))?;
         let out = Shared::new(ctx, mesh.positions, mesh.centre, shared.position_of)?;
         s.buffers.push(("seam sources", out.bytes()));
         s.shared = Some(out);

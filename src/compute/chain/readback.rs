@@ -32,27 +32,46 @@ impl Chain {
     /// float64).
     pub fn read_positions(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
         self.finish()?;
-        let raw = buffers::read_real4(
-            &self.cl.queue,
-            self.current_positions(),
-            self.config.precision,
-            self.n,
-        )?;
-        let c = self.centre;
-        Ok(self
-            .perm
-            .undo(&raw)
-            .into_iter()
-            .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
-            .collect())
+        self.read_in_file_order(self.current_positions(), Some(self.centre))
     }
 
     /// Current unit vertex normals in the file's vertex order.
     pub fn read_normals(&mut self) -> Result<Vec<[f64; 3]>, ComputeError> {
         self.finish()?;
-        let raw =
-            buffers::read_real4(&self.cl.queue, &self.normals, self.config.precision, self.n)?;
-        Ok(self.perm.undo(&raw))
+        self.read_in_file_order(&self.normals, None)
+    }
+
+    /// The `real4`s of `mem` in the file's vertex order as float64 triples (plus `centre`
+    /// when given; normals get no `+ 0.0`, which would turn −0 into +0): one device read,
+    /// then one pass that converts, un-permutes and re-centres together.
+    fn read_in_file_order(
+        &self,
+        mem: &Mem,
+        centre: Option<[f64; 3]>,
+    ) -> Result<Vec<[f64; 3]>, ComputeError> {
+        let (q, n) = (&self.cl.queue, self.n);
+        Ok(match self.config.precision {
+            Precision::F32 => {
+                let w = buffers::read::<f32>(q, mem, 4 * n)?;
+                let c: &[[f32; 4]] = bytemuck::cast_slice(&w);
+                match centre {
+                    Some([x, y, z]) => self
+                        .perm
+                        .undo_map(c, |p| [p[0] as f64 + x, p[1] as f64 + y, p[2] as f64 + z]),
+                    None => self
+                        .perm
+                        .undo_map(c, |p| [p[0] as f64, p[1] as f64, p[2] as f64]),
+                }
+            }
+            Precision::F64 => {
+                let w = buffers::read::<f64>(q, mem, 4 * n)?;
+                let c: &[[f64; 4]] = bytemuck::cast_slice(&w);
+                match centre {
+                    Some([x, y, z]) => self.perm.undo_map(c, |p| [p[0] + x, p[1] + y, p[2] + z]),
+                    None => self.perm.undo_map(c, |p| [p[0], p[1], p[2]]),
+                }
+            }
+        })
     }
 
     /// The raw float32 device words of positions and normals in the file's order (4 a

@@ -4,7 +4,7 @@
 use ocl::core::Mem;
 
 use super::ring::RingLayout;
-use crate::compute::buffers::{upload_pairs, upload_real4, upload_u32};
+use crate::compute::buffers::{filled_real4, upload_pairs, upload_u32};
 use crate::compute::context::ClContext;
 use crate::compute::error::ComputeError;
 use crate::mesh::Topology;
@@ -119,7 +119,7 @@ impl DeviceTopology {
             t.faces = Some(keep("vertex→face", upload_u32(c, &topology.faces)?));
             t.face_normals = Some(keep(
                 "face normals",
-                upload_real4(c, precision, &vec![[0.0; 3]; triangles.len()], [0.0; 3])?,
+                filled_real4(ctx, precision, triangles.len(), [0.0; 4])?,
             ));
         }
         Ok(t)

@@ -1,0 +1,89 @@
+//! Start-up that waits for nothing: finding the device, creating its CL context and building
+//! the chain's program depend only on the command line, so they run on a thread while the
+//! main thread reads the file and builds the topology and the layout. The main thread waits
+//! only for what was not hidden (the `context` stage then names that wait).
+
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use super::chain::{ChainConfig, ChainProgram};
+use super::context::{ms_since, ClContext};
+use super::device::DeviceInfoSummary;
+use super::error::ComputeError;
+
+/// A device made ready: its context and queue, and the chain's program built on it.
+pub struct Prepared {
+    pub device: DeviceInfoSummary,
+    pub ctx: ClContext,
+    pub program: ChainProgram,
+    /// The thread's own wall time: choosing the device, the context, the program (ms).
+    pub choose_ms: f64,
+    pub context_ms: f64,
+    pub program_build_ms: f64,
+    /// Made on the start-up thread (its times overlapped the main thread's work).
+    pub on_thread: bool,
+}
+
+impl Prepared {
+    /// On this thread: the context on `device` and the program of `config`.
+    pub fn now(device: &DeviceInfoSummary, config: &ChainConfig) -> Result<Prepared, ComputeError> {
+        let t = Instant::now();
+        let ctx = ClContext::new(device)?;
+        let context_ms = ms_since(t);
+        let t = Instant::now();
+        let program = ChainProgram::build(&ctx, config)?;
+        Ok(Prepared {
+            device: device.clone(),
+            ctx,
+            program,
+            choose_ms: 0.0,
+            context_ms,
+            program_build_ms: ms_since(t),
+            on_thread: false,
+        })
+    }
+
+    /// The thread's whole wall time.
+    pub fn thread_ms(&self) -> f64 {
+        self.choose_ms + self.context_ms + self.program_build_ms
+    }
+}
+
+/// The device being made ready on a thread; `None` from the chooser means the float64 CPU
+/// reference (no device).
+pub struct Warmup<E> {
+    handle: JoinHandle<Result<Option<Prepared>, E>>,
+}
+
+impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
+    /// Starts `choose` (which device, if any), then the context and `config`'s program, on
+    /// a thread of its own.
+    pub fn start(
+        choose: impl FnOnce() -> Result<Option<DeviceInfoSummary>, E> + Send + 'static,
+        config: ChainConfig,
+    ) -> Warmup<E> {
+        let handle = std::thread::Builder::new()
+            .name("pbrcl-device-warmup".into())
+            .spawn(move || {
+                let t = Instant::now();
+                let Some(device) = choose()? else {
+                    return Ok(None);
+                };
+                let choose_ms = ms_since(t);
+                let mut p = Prepared::now(&device, &config)?;
+                p.choose_ms = choose_ms;
+                p.on_thread = true;
+                Ok(Some(p))
+            })
+            .expect("spawning the device start-up thread");
+        Warmup { handle }
+    }
+
+    /// Waits for the thread; a panic there is carried on here.
+    pub fn join(self) -> Result<Option<Prepared>, E> {
+        match self.handle.join() {
+            Ok(r) => r,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+}
