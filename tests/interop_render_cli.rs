@@ -204,3 +204,54 @@ fn interop_probe_is_bit_exact_and_gl_survives_teardown_here() {
         assert!(steps.iter().all(|s| s["gl"] == "ok"), "{r}");
     }
 }
+
+/// `value unit` of the stage line (`12.3 ms`) in ms.
+fn stage_ms(text: &str) -> f64 {
+    let v = text.trim().trim_end_matches(" ms");
+    v.parse()
+        .unwrap_or_else(|_| panic!("a stage time in ms, not '{text}'"))
+}
+
+#[test]
+fn the_stages_of_render_smooth_add_up_to_its_wall_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = std::time::Instant::now();
+    let o = render(dir.path(), "s.png", &["assets/bunny.obj", "--smooth", "3"]);
+    let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let line = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("stages: "))
+        .unwrap_or_else(|| panic!("no stages line in:\n{stdout}"));
+    println!("{line}; the test saw {wall_ms:.0} ms");
+    let mut named = 0.0;
+    let mut total = None;
+    let mut names = Vec::new();
+    for part in line.split(", ") {
+        let i = part
+            .find(|c: char| c.is_ascii_digit())
+            .unwrap_or_else(|| panic!("NAME VALUE ms, not '{part}'"));
+        let (name, value) = (part[..i].trim(), &part[i..]);
+        if name == "total" {
+            total = Some(stage_ms(value));
+        } else {
+            named += stage_ms(value);
+            names.push(name.to_string());
+        }
+    }
+    let total = total.expect("a total");
+    for want in ["GL context", "scene", "smoothing set-up", "render", "write"] {
+        assert!(names.iter().any(|n| n == want), "no '{want}' in {line}");
+    }
+    // Stages under 0.5 ms are left out of the line: at most one a name.
+    assert!(
+        (total - named).abs() <= 0.05 * total,
+        "named {named:.1} ms of {total:.1} ms"
+    );
+    // The command's own total is the process, less its start and exit.
+    assert!(
+        total <= wall_ms && total >= 0.5 * wall_ms,
+        "total {total:.0} ms, process {wall_ms:.0} ms"
+    );
+}

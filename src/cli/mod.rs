@@ -10,6 +10,7 @@ pub mod interop_probe;
 pub mod mesh_fields;
 pub mod meshtool;
 pub mod render;
+pub mod render_stages;
 pub mod smooth;
 pub mod soak;
 pub mod stability;

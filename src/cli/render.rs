@@ -61,6 +61,7 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let mut stages = super::render_stages::RenderStages::start();
     pbrcl::interop::gl_sharing::set_try_unlisted(args.try_unlisted);
     // Claim the output (path and format) before any work.
     let output = pbrcl::output::ImageOutput::create(&args.output)?;
@@ -102,10 +103,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    stages.mark("arguments");
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
     check_frame_size(gl, &args)?;
+    stages.mark("GL context");
     let pass = PbrPass::new(gl)?;
+    stages.mark("shaders");
     let mut scene = match &args.input {
         None => scene_file::default_scene(gl)?,
         Some(p)
@@ -116,6 +120,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         Some(p) => scene_file::scene_for_mesh(gl, p)?,
     };
+    // Read, weld, draw order and upload of every mesh; textures; the environment.
+    stages.mark("scene");
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
@@ -127,10 +133,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         if n + with_kernels == 0 {
             anyhow::bail!("--smooth: the scene has no mesh to smooth");
         }
+        stages.mark("smoothing set-up");
         if n > 0 {
             let mut bar = pbrcl::progress::Bar::new(args.smooth as u64, "smoothing frames");
             let frames = smooth_frames(gl, &mut scene.root, args.smooth, &mut bar)?;
             bar.finish();
+            stages.mark("smoothing");
             log::info!("smoothed {n} mesh(es) for {} frames", args.smooth);
             // The main job says what it did, without RUST_LOG: one line a smoothed mesh.
             for f in frames {
@@ -151,6 +159,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e),
     };
+    stages.mark("user kernels");
     let start = std::time::Instant::now();
     let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
@@ -160,7 +169,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         args.height,
         start.elapsed().as_secs_f64() * 1e3
     );
+    stages.mark("render");
     output.commit(&img)?;
+    stages.mark("write");
     println!(
         "{}: {}×{} ({}, {})",
         args.output.display(),
@@ -171,6 +182,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     );
     scene.destroy(gl);
     pass.destroy(gl);
+    stages.mark("teardown");
+    // The whole command's time by stage (the smoothing set-up has its own line a mesh).
+    println!("{}", stages.line());
     if !errors.is_empty() {
         anyhow::bail!(
             "{}\n(the image shows the last good state)",
