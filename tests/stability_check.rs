@@ -369,3 +369,15 @@ fn smooth_logs_the_bound_verdict_and_render_refuses_what_smooth_refuses() {
     assert!(err.contains("warning (--force)"), "{err}");
     assert!(png.exists());
 }
+
+/// λμ past f64's range (λ = 1e308, μ = −1e308, issue 24): the root of the pair scaled to 1,
+/// scaled back; never NaN.
+#[test]
+fn the_divergence_frequency_of_a_pair_past_f64_is_a_number() {
+    let taubin = |lambda, mu| stability::divergence_frequency(Method::Taubin { lambda, mu });
+    let unit = taubin(1.0, -1.0);
+    assert!((unit - 2f64.sqrt()).abs() < 1e-12, "{unit}");
+    let k = taubin(1e308, -1e308);
+    assert!(k.is_finite() && k > 0.0, "{k}");
+    assert!((k * 1e308 / unit - 1.0).abs() < 1e-6, "{k}");
+}
