@@ -17,6 +17,8 @@ in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
+in vec4 v_color;  // glTF COLOR_0
+in vec2 v_uv1;    // glTF TEXCOORD_1
 #ifdef PBRCL_FIELD_MAP
 in float v_field;
 #endif
@@ -32,6 +34,18 @@ struct Material {
     bool has_roughness_map;
     bool has_ao_map;
     bool has_normal_map;
+    // glTF's model (src/render/surface.rs); `gltf` is off for the thesis' and MTL materials,
+    // which then shade exactly as before it existed.
+    bool gltf;                // maps × factors × COLOR_0, packed metal/rough, UV sets
+    float base_alpha;
+    float normal_scale;
+    float occlusion_strength;
+    vec3 emissive;            // factor × KHR_materials_emissive_strength
+    bool has_emissive_map;
+    int alpha_mode;           // ALPHA_OPAQUE, ALPHA_MASK or ALPHA_BLEND
+    float alpha_cutoff;
+    int uv_set[UV_SLOTS];             // TEXCOORD_0 or _1, per map (base, mr, normal, occlusion, emissive)
+    mat3 uv_transform[UV_SLOTS];      // KHR_texture_transform, in glTF's UV space
 };
 uniform Material u_material;
 
@@ -50,12 +64,18 @@ layout(binding = UNIT_METALLIC) uniform sampler2D u_metallic_map;    // linear, 
 layout(binding = UNIT_ROUGHNESS) uniform sampler2D u_roughness_map;  // linear, red channel
 layout(binding = UNIT_AO) uniform sampler2D u_ao_map;                // linear, red channel
 layout(binding = UNIT_NORMAL) uniform sampler2D u_normal_map;        // linear, tangent space, OpenGL (+y) convention
+layout(binding = UNIT_EMISSIVE) uniform sampler2D u_emissive_map;    // sRGB (glTF emissiveTexture)
+
+#include "gltf_material.glsl"
 
 // Lights, in view space.
 struct Light {
-    int kind;        // LIGHT_DIRECTIONAL or LIGHT_POINT
-    vec3 vector;     // directional: unit vector towards the light; point: position
+    int kind;        // LIGHT_DIRECTIONAL, LIGHT_POINT or LIGHT_SPOT
+    vec3 vector;     // directional: unit vector towards the light; point, spot: position
     vec3 radiance;   // colour × intensity
+    vec3 direction;  // spot: unit vector it shines along
+    float cos_outer; // spot: cosines of the cone's outer and inner half-angles
+    float cos_inner;
 };
 uniform int u_light_count;
 uniform Light u_lights[MAX_LIGHTS];
@@ -109,7 +129,10 @@ vec3 shading_normal(vec3 v) {
         if (tl > 1e-6) {
             t /= tl;
             vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
-            vec3 m = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
+            vec3 m = texture(u_normal_map, u_material.gltf ? gltf_uv(UV_NORMAL) : v_uv).xyz * 2.0 - 1.0;
+            if (u_material.gltf) {
+                m.xy *= u_material.normal_scale;
+            }
             n = normalize(mat3(t, b, n) * m);
         }
     }
@@ -121,10 +144,29 @@ vec3 hemisphere(vec3 dir) {
 }
 
 void main() {
-    vec3 albedo = u_material.has_albedo_map ? texture(u_albedo_map, v_uv).rgb : u_material.albedo;
-    float metallic = u_material.has_metallic_map ? texture(u_metallic_map, v_uv).r : u_material.metallic;
-    float roughness = u_material.has_roughness_map ? texture(u_roughness_map, v_uv).r : u_material.roughness;
-    float ao = u_material.has_ao_map ? texture(u_ao_map, v_uv).r : u_material.ao;
+    vec3 albedo;
+    float metallic;
+    float roughness;
+    float ao;
+    float alpha = 1.0;
+    vec3 emitted = vec3(0.0);
+    if (u_material.gltf) {
+        GltfInputs g = gltf_inputs();
+        albedo = g.albedo;
+        metallic = g.metallic;
+        roughness = g.roughness;
+        ao = g.ao;
+        alpha = g.alpha;
+        emitted = g.emitted;
+        if (u_material.alpha_mode == ALPHA_MASK && alpha < u_material.alpha_cutoff) {
+            discard;
+        }
+    } else {
+        albedo = u_material.has_albedo_map ? texture(u_albedo_map, v_uv).rgb : u_material.albedo;
+        metallic = u_material.has_metallic_map ? texture(u_metallic_map, v_uv).r : u_material.metallic;
+        roughness = u_material.has_roughness_map ? texture(u_roughness_map, v_uv).r : u_material.roughness;
+        ao = u_material.has_ao_map ? texture(u_ao_map, v_uv).r : u_material.ao;
+    }
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 #ifdef PBRCL_FIELD_MAP
     float t = (v_field - u_field.lo) / max(u_field.hi - u_field.lo, 1e-30);
@@ -153,11 +195,17 @@ void main() {
     for (int i = 0; i < u_light_count && i < MAX_LIGHTS; ++i) {
         vec3 l;
         vec3 li = u_lights[i].radiance;
-        if (u_lights[i].kind == LIGHT_POINT) {
+        if (u_lights[i].kind != LIGHT_DIRECTIONAL) {
             vec3 d = u_lights[i].vector - v_position;
             float dist2 = max(dot(d, d), 1e-8);
             l = d * inversesqrt(dist2);
             li /= dist2;  // inverse square law
+            if (u_lights[i].kind == LIGHT_SPOT) {
+                // KHR_lights_punctual's smooth cone: (cd − cos outer)/(cos inner − cos outer), squared.
+                float cd = dot(-l, u_lights[i].direction);
+                float t = clamp((cd - u_lights[i].cos_outer) / max(u_lights[i].cos_inner - u_lights[i].cos_outer, 1e-4), 0.0, 1.0);
+                li *= t * t;
+            }
         } else {
             l = normalize(u_lights[i].vector);
         }
@@ -216,6 +264,13 @@ void main() {
         radiance += (k_d * albedo * hemisphere(n) + spec_a * hemisphere(r)) * ao;
     }
 
-    o_color = u_frame.output_linear ? vec4(radiance * u_frame.exposure, 1.0)
-                              : vec4(display_from_radiance(radiance, u_frame.exposure), 1.0);
+    float out_alpha = 1.0;
+    if (u_material.gltf) {
+        radiance += emitted;
+        if (u_material.alpha_mode == ALPHA_BLEND) {
+            out_alpha = alpha;  // src/render/pbr.rs draws these after the opaque pass, blended
+        }
+    }
+    o_color = u_frame.output_linear ? vec4(radiance * u_frame.exposure, out_alpha)
+                              : vec4(display_from_radiance(radiance, u_frame.exposure), out_alpha);
 }

@@ -187,6 +187,96 @@ def required_extension():
     b.finish("required_draco", glb=True)
 
 
+def png(w, h, pixel):
+    """An RGBA8 PNG, standard library only: `pixel(x, y)` gives (r, g, b, a), row 0 at the top."""
+    import zlib
+    raw = b"".join(b"\0" + bytes(c for x in range(w) for c in pixel(x, y)) for y in range(h))
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def showcase():
+    """The golden scene of issue 21 item 9 (tests/render_gltf.rs): a textured, normal-mapped
+    cube (packed metal/rough, occlusion on TEXCOORD_1, a KHR_texture_transform, MikkTSpace
+    tangents: no TANGENT), an emissive octahedron (KHR_materials_emissive_strength), an
+    alpha-masked double-sided leaf with COLOR_0, a directional and a spot light
+    (KHR_lights_punctual). Images are embedded PNGs in buffer views."""
+    import math
+    b = Builder()
+    d = b.doc
+    d["extensionsUsed"] = ["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_texture_transform"]
+
+    def image(data):
+        d.setdefault("images", []).append({"bufferView": b.view(data), "mimeType": "image/png"})
+        d.setdefault("textures", []).append({"source": len(d["images"]) - 1, "sampler": 0})
+        return len(d["textures"]) - 1
+    d["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}]
+    checker = image(png(8, 8, lambda x, y: (230, 200, 150, 255) if (x + y) % 2 else (60, 90, 160, 255)))
+
+    def bump(x, y):
+        s = 0.6 * math.sin(2 * math.pi * (y + 0.5) / 8)
+        n = (0.0, s, 1.0)
+        ln = math.sqrt(sum(c * c for c in n))
+        return tuple(round((c / ln * 0.5 + 0.5) * 255) for c in n) + (255,)
+    normal = image(png(16, 16, bump))
+    mr = image(png(4, 4, lambda x, y: (0, 90 if x < 2 else 200, 255 if y < 2 else 0, 255)))
+    occl = image(png(4, 4, lambda x, y: (255 if (x in (1, 2) and y in (1, 2)) else 120,) * 3 + (255,)))
+    leaf = image(png(16, 16, lambda x, y: (90, 200, 70, 255 if (x - 7.5) ** 2 + (y - 7.5) ** 2 < 49 else 0)))
+    d["materials"] = [
+        {"name": "tiles", "pbrMetallicRoughness": {
+            "baseColorTexture": {"index": checker, "extensions": {"KHR_texture_transform": {"scale": [2.0, 2.0]}}},
+            "metallicRoughnessTexture": {"index": mr}, "metallicFactor": 1.0, "roughnessFactor": 1.0},
+         "normalTexture": {"index": normal, "scale": 1.0},
+         "occlusionTexture": {"index": occl, "texCoord": 1, "strength": 0.8}},
+        {"name": "glow", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.1, 0.1, 1.0], "roughnessFactor": 0.5},
+         "emissiveFactor": [1.0, 0.45, 0.1],
+         "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}}},
+        {"name": "leaf", "pbrMetallicRoughness": {"baseColorTexture": {"index": leaf}, "metallicFactor": 0.0,
+                                                  "roughnessFactor": 0.7},
+         "alphaMode": "MASK", "alphaCutoff": 0.5, "doubleSided": True},
+    ]
+    # The cube: every face its own 4 vertices, float UVs (glTF: v down the image), normals.
+    p, n, uv, idx = [], [], [], []
+    for normal_v, corners in CUBE_FACES:
+        base = len(p)
+        p += corners
+        n += [normal_v] * 4
+        uv += UV4
+        idx += [base, base + 1, base + 2, base, base + 2, base + 3]
+    cube = {"attributes": {"POSITION": b.positions(p),
+                           "NORMAL": b.accessor(n, FLOAT, "VEC3", target=34962),
+                           "TEXCOORD_0": b.accessor(uv, FLOAT, "VEC2", target=34962),
+                           "TEXCOORD_1": b.accessor(uv, FLOAT, "VEC2", target=34962)},
+            "indices": b.indices(idx), "material": 0}
+    b.mesh([cube], "tiles", {"rotation": [0.0, 0.3826834, 0.0, 0.9238795]})
+    octa_idx = [i for t in OCTA_T for i in t]
+    b.mesh([{"attributes": {"POSITION": b.positions(OCTA_P)}, "indices": b.indices(octa_idx), "material": 1}],
+           "glow", {"translation": [2.2, 0.0, 0.0], "scale": [0.6, 0.6, 0.6]})
+    lp = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
+    leaf_prim = {"attributes": {"POSITION": b.positions(lp),
+                                "NORMAL": b.accessor([(0, 0, 1)] * 4, FLOAT, "VEC3", target=34962),
+                                "TEXCOORD_0": b.accessor(UV4, FLOAT, "VEC2", target=34962),
+                                "COLOR_0": b.accessor([(1.0, 1.0, 1.0), (1.0, 0.6, 0.6), (0.6, 0.6, 1.0),
+                                                       (1.0, 1.0, 1.0)], FLOAT, "VEC3", target=34962)},
+                 "indices": b.indices([0, 1, 2, 0, 2, 3]), "material": 2}
+    b.mesh([leaf_prim], "leaf", {"translation": [-2.2, 0.0, 0.3]})
+    d["extensions"] = {"KHR_lights_punctual": {"lights": [
+        {"type": "directional", "color": [1.0, 0.97, 0.92], "intensity": 2.5},
+        {"type": "spot", "color": [0.7, 0.8, 1.0], "intensity": 40.0,
+         "spot": {"innerConeAngle": 0.3, "outerConeAngle": 0.6}}]}}
+    # Lights as nodes of the scene: the sun from above-front-right, the spot above the cube.
+    for light, node in ((0, {"rotation": [-0.3535534, 0.3535534, 0.1464466, 0.8535534]}),
+                        (1, {"translation": [0.0, 4.0, 1.0], "rotation": [-0.6154122, 0.0, 0.0, 0.7882054]})):
+        node["extensions"] = {"KHR_lights_punctual": {"light": light}}
+        node["name"] = ["sun", "spot"][light]
+        d["nodes"].append(node)
+        d["scenes"][0]["nodes"].append(len(d["nodes"]) - 1)
+    b.finish("showcase", glb=True)
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     octa(U8, "octa_u8")
@@ -199,6 +289,7 @@ def main():
     seam()
     two_meshes()
     required_extension()
+    showcase()
 
 
 if __name__ == "__main__":

@@ -114,6 +114,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         {
             scene_file::load_file(gl, p)?
         }
+        // Unsmoothed and without kernels, a glTF file is drawn as its own scene (its normals,
+        // materials, lights); smoothing needs the welded mesh, which tears nowhere.
+        Some(p)
+            if pbrcl::mesh::gltf::is_gltf_path(p)
+                && args.smooth == 0
+                && args.kernels.kernel.is_empty() =>
+        {
+            pbrcl::engine::gltf_scene::scene_for_file(gl, p)?
+        }
         Some(p) => scene_file::scene_for_mesh(gl, p)?,
     };
     for w in &scene.warnings {

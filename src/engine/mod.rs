@@ -8,6 +8,7 @@
 pub mod actor;
 pub mod component;
 pub mod components;
+pub mod gltf_scene;
 pub mod scene;
 pub mod scene_file;
 pub mod transform;

@@ -33,7 +33,10 @@
 //!
 //! [[actor]]
 //! light = { kind = "directional", color = [1.0, 1.0, 1.0], intensity = 3.0 }
-//! rotation_deg = [-45.0, 30.0, 0.0]
+//! rotation_deg = [-45.0, 30.0, 0.0]   # a spot: kind = "spot", inner_deg = 20.0, outer_deg = 30.0
+//!
+//! [[gltf]]                    # a glTF file's default scene as actors (src/engine/gltf_scene.rs)
+//! path = "helmet.glb"         # and in a mesh table: mesh = { path = "x.glb", mesh = "name" }
 //!
 //! [[actor.compute]]           # after a mesh actor: a user kernel run on its buffers every
 //! kernel = "curv.cl"          # frame (docs/USER_KERNELS.md); several run in order
@@ -88,6 +91,9 @@ pub struct SceneDef {
     pub post: PostDef,
     #[serde(default)]
     pub actor: Vec<ActorDef>,
+    /// `[[gltf]]`: a glTF file's default scene as actors (src/engine/gltf_scene.rs).
+    #[serde(default)]
+    pub gltf: Vec<super::gltf_scene::GltfDef>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -189,6 +195,9 @@ pub struct LightDef {
     pub kind: String,
     pub color: Option<[f32; 3]>,
     pub intensity: Option<f32>,
+    /// Spot lights: the cone's half-angles in degrees (default 0 and 45, as glTF's).
+    pub inner_deg: Option<f32>,
+    pub outer_deg: Option<f32>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -197,6 +206,8 @@ pub struct MeshDef {
     pub path: String,
     /// Centre the mesh on its actor and scale it to this bounding-box diagonal.
     pub fit: Option<f64>,
+    /// A glTF file's mesh by name or index, drawn with the file's own materials.
+    pub mesh: Option<super::gltf_scene::MeshSelector>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -712,12 +723,41 @@ impl Walk {
                 Some(match l.kind.as_str() {
                     "directional" => Light::directional(color, intensity),
                     "point" => Light::point(color, intensity),
+                    "spot" => {
+                        let deg = |field: &str, v: Option<f32>, d: f64| {
+                            in_range(
+                                at,
+                                field,
+                                v.map_or(d, f32_num),
+                                (0.0, false),
+                                90.0,
+                                "give degrees, 0 ≤ inner_deg < outer_deg ≤ 90",
+                            )
+                        };
+                        let inner = deg("light.inner_deg", l.inner_deg, 0.0)?;
+                        let outer = deg("light.outer_deg", l.outer_deg, 45.0)?;
+                        if inner >= outer {
+                            return Err(bad(
+                                at,
+                                "light.inner_deg",
+                                &num(inner),
+                                "less than outer_deg",
+                                "e.g. inner_deg = 20.0, outer_deg = 30.0",
+                            ));
+                        }
+                        Light::spot(
+                            color,
+                            intensity,
+                            inner.to_radians() as f32,
+                            outer.to_radians() as f32,
+                        )
+                    }
                     k => {
                         return Err(bad(
                             at,
                             "light.kind",
                             &format!("\"{k}\""),
-                            "\"directional\" or \"point\"",
+                            "\"directional\", \"point\" or \"spot\"",
                             "kind = \"directional\"",
                         ))
                     }
@@ -969,6 +1009,11 @@ impl<'a> Loader<'a> {
         for (a, s) in def.actor.iter().zip(setup.actors) {
             root.children.push(self.actor(a, s)?);
         }
+        for g in &def.gltf {
+            let g = super::gltf_scene::entry(self.gl, g, &self.base)?;
+            self.warnings.extend(g.warnings);
+            root.children.push(g.root);
+        }
         let mut scene = Scene::new(root, setup.settings);
         // Only a scene that names an environment allocates any IBL object.
         if let (Some(e), Some(settings)) = (&def.environment, setup.environment) {
@@ -991,7 +1036,19 @@ impl<'a> Loader<'a> {
         if let Some(l) = s.light {
             actor.components.push(Box::new(l));
         }
-        if let (Some(m), Some(fit)) = (&a.mesh, s.fit) {
+        if let (Some(m), Some(which)) = (&a.mesh, a.mesh.as_ref().and_then(|m| m.mesh.as_ref())) {
+            let (path, kernels) = (self.resolve(&m.path), !s.compute.is_empty());
+            let g = super::gltf_scene::mesh_entry(self.gl, &path, which, m.fit, kernels)
+                .with_context(|| format!("{}: mesh {}", s.name, m.path))?;
+            if a.material.is_some() {
+                self.warnings.push(format!(
+                    "{}: a glTF mesh is drawn with the file's materials; the material table is not used",
+                    s.name
+                ));
+            }
+            self.warnings.extend(g.warnings);
+            actor.children.push(g.root);
+        } else if let (Some(m), Some(fit)) = (&a.mesh, s.fit) {
             let mesh = self
                 .mesh(&m.path)
                 .with_context(|| format!("{}: mesh {}", s.name, m.path))?;

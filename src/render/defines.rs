@@ -8,6 +8,20 @@ pub const MAX_LIGHTS: usize = 8;
 pub const LIGHT_DIRECTIONAL: u32 = 0;
 /// `LightKind::Point` in GLSL.
 pub const LIGHT_POINT: u32 = 1;
+/// `LightKind::Spot` in GLSL.
+pub const LIGHT_SPOT: u32 = 2;
+
+/// glTF `alphaMode`s (`AlphaMode` in src/render/surface.rs).
+pub const ALPHA_OPAQUE: u32 = 0;
+pub const ALPHA_MASK: u32 = 1;
+pub const ALPHA_BLEND: u32 = 2;
+/// A glTF material's maps, each with its UV set and transform (`u_material.uv_set[slot]`).
+pub const UV_BASE: u32 = 0;
+pub const UV_METAL_ROUGH: u32 = 1;
+pub const UV_NORMAL: u32 = 2;
+pub const UV_OCCLUSION: u32 = 3;
+pub const UV_EMISSIVE: u32 = 4;
+pub const UV_SLOTS: u32 = 5;
 
 /// Texture units of the material maps (thesis §4.3: albedo, metal, roughness, AO, normal).
 pub const UNIT_ALBEDO: u32 = 0;
@@ -18,12 +32,24 @@ pub const UNIT_NORMAL: u32 = 4;
 /// Texture units of the image-based lighting: the GGX-prefiltered cube and the DFG table.
 pub const UNIT_PREFILTERED: u32 = 5;
 pub const UNIT_DFG: u32 = 6;
+/// glTF's emissive map.
+pub const UNIT_EMISSIVE: u32 = 7;
 
 /// The table [`crate::render::glsl::preprocess`] writes into every stage.
 pub const DEFINES: &[(&str, u32)] = &[
     ("MAX_LIGHTS", MAX_LIGHTS as u32),
     ("LIGHT_DIRECTIONAL", LIGHT_DIRECTIONAL),
     ("LIGHT_POINT", LIGHT_POINT),
+    ("LIGHT_SPOT", LIGHT_SPOT),
+    ("ALPHA_OPAQUE", ALPHA_OPAQUE),
+    ("ALPHA_MASK", ALPHA_MASK),
+    ("ALPHA_BLEND", ALPHA_BLEND),
+    ("UV_BASE", UV_BASE),
+    ("UV_METAL_ROUGH", UV_METAL_ROUGH),
+    ("UV_NORMAL", UV_NORMAL),
+    ("UV_OCCLUSION", UV_OCCLUSION),
+    ("UV_EMISSIVE", UV_EMISSIVE),
+    ("UV_SLOTS", UV_SLOTS),
     ("UNIT_ALBEDO", UNIT_ALBEDO),
     ("UNIT_METALLIC", UNIT_METALLIC),
     ("UNIT_ROUGHNESS", UNIT_ROUGHNESS),
@@ -31,4 +57,5 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("UNIT_NORMAL", UNIT_NORMAL),
     ("UNIT_PREFILTERED", UNIT_PREFILTERED),
     ("UNIT_DFG", UNIT_DFG),
+    ("UNIT_EMISSIVE", UNIT_EMISSIVE),
 ];

@@ -11,6 +11,10 @@ pub const FILES: &[(&str, &str)] = &[
     ("brdf.glsl", include_str!("../../glsl/brdf.glsl")),
     ("tonemap.glsl", include_str!("../../glsl/tonemap.glsl")),
     ("colormap.glsl", include_str!("../../glsl/colormap.glsl")),
+    (
+        "gltf_material.glsl",
+        include_str!("../../glsl/gltf_material.glsl"),
+    ),
     ("pbr.vert", include_str!("../../glsl/pbr.vert")),
     ("pbr.frag", include_str!("../../glsl/pbr.frag")),
     (

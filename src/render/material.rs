@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use super::shader::Shader;
+use super::surface::Surface;
 use super::texture::{ColorSpace, Texture};
 
 /// Texture units of the maps: glsl/pbr.frag's bindings, through [`super::glsl::DEFINES`].
@@ -41,6 +42,8 @@ pub struct Material {
     pub normal: Option<Texture>,
     /// The constants used when a map is absent (also what a failed map falls back to).
     pub constants: MaterialConstants,
+    /// glTF's additions (alpha, emission, UV sets, …); the default changes nothing.
+    pub surface: Surface,
 }
 
 /// The constant part of a material.
@@ -83,6 +86,7 @@ impl Material {
             ao: Input::Constant(c.ao),
             normal: None,
             constants: c,
+            surface: Surface::default(),
         }
     }
 
@@ -121,6 +125,7 @@ impl Material {
             ao: ao.map_or(Input::Constant(constants.ao), Input::Map),
             normal,
             constants,
+            surface: Surface::default(),
         }
     }
 
@@ -156,6 +161,7 @@ impl Material {
                 t.bind(gl, unit);
             }
         }
+        self.surface.apply(gl, shader);
     }
 
     /// How many textures this material holds.
@@ -166,6 +172,7 @@ impl Material {
             self.roughness.map(),
             self.ao.map(),
             self.normal.as_ref(),
+            self.surface.emissive_map.as_ref(),
         ]
         .iter()
         .filter(|m| m.is_some())
@@ -179,6 +186,7 @@ impl Material {
             self.roughness.map(),
             self.ao.map(),
             self.normal.as_ref(),
+            self.surface.emissive_map.as_ref(),
         ]
         .into_iter()
         .flatten()

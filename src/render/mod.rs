@@ -12,10 +12,15 @@
 //! wrong enum. The `SAFETY` notes say what a block needs beyond that: sizes of the memory a
 //! call reads or writes, and the objects that must be bound.
 
+pub mod alpha_order;
 pub mod brdf;
 pub mod camera;
 pub mod defines;
+pub mod draw_order;
 pub mod glsl;
+pub mod gltf_images;
+pub mod gltf_material;
+pub mod gpu_extra;
 pub mod gpu_mesh;
 pub mod ibl;
 pub mod legend;
@@ -23,6 +28,7 @@ pub mod material;
 pub mod pbr;
 pub mod post;
 pub mod shader;
+pub mod surface;
 pub mod target;
 pub mod texture;
 pub mod tonemap;

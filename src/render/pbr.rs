@@ -22,19 +22,33 @@ use super::RenderError;
 /// As many lights as `glsl/pbr.frag` has slots for.
 pub use super::defines::MAX_LIGHTS;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightKind {
     Directional,
     Point,
+    /// A point light inside a cone (KHR_lights_punctual's smooth falloff between the angles).
+    Spot(SpotCone),
+}
+
+/// A spot light's cone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotCone {
+    /// Half-angles in radians, 0 ≤ inner < outer ≤ π/2 (glTF's defaults: 0 and π/4).
+    pub inner: f32,
+    pub outer: f32,
+    /// The unit vector it shines along: the actor's −z in the Light component; world space
+    /// in [`LightData`] (filled by `Light::data`).
+    pub direction: DVec3,
 }
 
 impl LightKind {
-    /// The shader's code for the kind (`LIGHT_DIRECTIONAL`, `LIGHT_POINT` in glsl/pbr.frag,
-    /// defined from this through [`super::glsl::DEFINES`]).
+    /// The shader's code for the kind (`LIGHT_DIRECTIONAL`, `LIGHT_POINT`, `LIGHT_SPOT` in
+    /// glsl/pbr.frag, defined from this through [`super::glsl::DEFINES`]).
     pub const fn glsl(self) -> u32 {
         match self {
             LightKind::Directional => super::defines::LIGHT_DIRECTIONAL,
             LightKind::Point => super::defines::LIGHT_POINT,
+            LightKind::Spot(_) => super::defines::LIGHT_SPOT,
         }
     }
 }
@@ -387,15 +401,22 @@ impl PbrPass {
                     LightKind::Directional => {
                         pov.view.transform_vector3(l.vector).normalize_or_zero()
                     }
-                    LightKind::Point => pov.view.transform_point3(l.vector),
+                    LightKind::Point | LightKind::Spot(_) => pov.view.transform_point3(l.vector),
                 };
                 s.set_i32(gl, &format!("u_lights[{i}].kind"), l.kind.glsl() as i32);
                 s.set_vec3(gl, &format!("u_lights[{i}].vector"), v.as_vec3());
                 s.set_vec3(gl, &format!("u_lights[{i}].radiance"), l.radiance);
+                if let LightKind::Spot(c) = l.kind {
+                    let d = pov.view.transform_vector3(c.direction).normalize_or_zero();
+                    s.set_vec3(gl, &format!("u_lights[{i}].direction"), d.as_vec3());
+                    s.set_f32(gl, &format!("u_lights[{i}].cos_outer"), c.outer.cos());
+                    s.set_f32(gl, &format!("u_lights[{i}].cos_inner"), c.inner.cos());
+                }
             }
         }
         let mut bound: &Shader = &self.shader;
-        for (item, field) in items.iter().zip(&fields) {
+        for k in super::alpha_order::draw_order(items, pov.view) {
+            let (item, field) = (&items[k], &fields[k]);
             let s = match (field, field_shader) {
                 (Some(_), Some(fs)) => fs,
                 _ => &self.shader,
@@ -410,12 +431,14 @@ impl PbrPass {
             s.set_mat4(gl, "u_model_view", model_view.as_mat4());
             s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
             item.material.apply(gl, s);
+            super::alpha_order::set_state(gl, &item.material.surface);
             if let Some(f) = field {
                 s.set_f32(gl, "u_field.lo", f.lo);
                 s.set_f32(gl, "u_field.hi", f.hi);
             }
             item.mesh.draw(gl);
         }
+        super::alpha_order::reset_state(gl);
         Ok(())
     }
 

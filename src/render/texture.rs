@@ -122,7 +122,7 @@ impl Texture {
     /// Binds to texture unit `unit`.
     pub fn bind(&self, gl: &glow::Context, unit: u32) {
         // SAFETY: a texture name of the current context; the unit is below the 16 GL 4.5
-        // guarantees (the PBR pass uses 0–6).
+        // guarantees (the PBR pass uses 0–7).
         unsafe {
             gl.active_texture(glow::TEXTURE0 + unit);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.texture));

@@ -271,7 +271,12 @@ fn missing(file: &Path, at: &str, uri: &str, e: &std::io::Error, path: &Path) ->
 }
 
 /// Decodes `data:[mime][;base64],payload` after checking the decoded size can hold `want`.
-fn decode_data_uri(rest: &str, want: usize, at: &str, path: &Path) -> Result<Vec<u8>, MeshError> {
+pub fn decode_data_uri(
+    rest: &str,
+    want: usize,
+    at: &str,
+    path: &Path,
+) -> Result<Vec<u8>, MeshError> {
     let bad = |what: &str| {
         MeshError::new(
             path,

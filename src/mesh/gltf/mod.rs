@@ -7,12 +7,16 @@
 //! - [`accessor`]: accessors (any component type, normalized, sparse), bounds before allocation;
 //! - [`geometry`]: primitives → one welded [`Mesh`] per scene (weld across a mesh's primitives,
 //!   never across meshes; node transforms applied);
-//! - [`material`]: the core metal/roughness factors and the textures the renderer reads today.
+//! - [`material`]: the core metal/roughness factors and the textures the welded mesh keeps;
+//! - [`primitives`]: each primitive unwelded with its own normals, tangents ([`mikk`]), UV sets
+//!   and colours, for the renderer's glTF scenes (src/engine/gltf_scene.rs).
 
 pub mod accessor;
 pub mod container;
 pub mod geometry;
 pub mod material;
+pub mod mikk;
+pub mod primitives;
 pub mod writer;
 
 use std::path::Path;
