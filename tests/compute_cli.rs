@@ -173,3 +173,76 @@ fn bad_masks_are_refused_before_any_work() {
     ]);
     assert_clean_failure(&o, &["--mask nope", "it has: mask"]);
 }
+
+/// `compute SCENE.toml`: the mesh and kernels of the scene's one `[[actor.compute]]` actor
+/// (kernel paths relative to the scene) give the same field as the mesh and `--kernel`.
+#[test]
+fn compute_of_a_scene_runs_its_actors_kernels() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let scene = root.join("assets/scenes/smoothing_and_kernels.toml");
+    let from_scene = dir().join("scene.ply");
+    let o = pbrcl(&[
+        "compute",
+        scene.to_str().unwrap(),
+        "--device",
+        "pocl",
+        "-o",
+        from_scene.to_str().unwrap(),
+    ]);
+    let stdout = common::cli::success_stdout(&o, "compute SCENE");
+    assert!(stdout.contains("mean_curvature"), "{stdout}");
+    // The scene's mesh is the embedded bunny, its kernel mean_curvature with cotangent = 0.
+    let from_args = dir().join("args.ply");
+    let o = pbrcl(&[
+        "compute",
+        "--kernel",
+        &example("mean_curvature.cl"),
+        "--param",
+        "cotangent=0",
+        "--device",
+        "pocl",
+        "-o",
+        from_args.to_str().unwrap(),
+    ]);
+    common::cli::success_stdout(&o, "compute --kernel");
+    let a = Mesh::load(&from_scene).unwrap();
+    let b = Mesh::load(&from_args).unwrap();
+    let bits = |m: &Mesh| {
+        m.vertex_property("field")
+            .expect("field")
+            .values
+            .iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.positions, b.positions);
+}
+
+#[test]
+fn compute_of_a_scene_refuses_what_it_cannot_pick() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = dir().join("refused.ply");
+    // Two actors with kernels: which mesh to write is the user's choice.
+    let two = root.join("assets/scenes/user_kernels.toml");
+    let o = pbrcl(&[
+        "compute",
+        two.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&o, &["user_kernels.toml", "2 actors", "[[actor.compute]]"]);
+    // No kernels anywhere and no --kernel.
+    let none = root.join("assets/scenes/default.toml");
+    let o = pbrcl(&[
+        "compute",
+        none.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_clean_failure(
+        &o,
+        &["default.toml", "no actor has [[actor.compute]]", "--kernel"],
+    );
+    assert!(!out.exists());
+}

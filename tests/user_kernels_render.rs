@@ -62,6 +62,43 @@ fn mean_curvature_golden() {
     );
 }
 
+/// The angle defect (issue 22 item 6a) on the scanned bunny.
+#[test]
+fn gaussian_curvature_golden() {
+    golden(
+        "user_gaussian_curvature",
+        &[
+            "assets/bunny.obj",
+            "--kernel",
+            "kernels/examples/gaussian_curvature.cl",
+            // `=`: a value starting with `-` is not read as a flag.
+            "--field-range=-0.2,0.2",
+        ],
+    );
+}
+
+/// Feature-preserving smoothing (item 6b): the noisy cube after 50 frames of Taubin steered
+/// by the kernel's weights, its creases kept (the field is κ, bright on the creases).
+#[test]
+fn feature_preserving_golden() {
+    golden(
+        "user_feature_preserving",
+        &[
+            "assets/scenes/feature_cube.toml",
+            "--kernel",
+            "kernels/examples/feature_preserving.cl",
+            "--param",
+            "threshold=0.17",
+            "--smooth",
+            "50",
+            "--frames",
+            "50",
+            "--field-range",
+            "0,0.4",
+        ],
+    );
+}
+
 #[test]
 fn heat_golden_from_a_scene() {
     let scene = out_dir().join("heat.toml");

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
 use pbrcl::compute::{ms_since, ClContext};
-use pbrcl::mesh::MeshFormat;
+use pbrcl::engine::mesh_export;
 use pbrcl::mesh::{self, Mesh};
 use pbrcl::smoothing::StageTimes;
 
@@ -19,15 +19,18 @@ use super::user_kernel::KernelArgs;
 
 #[derive(Args)]
 pub struct ComputeArgs {
-    /// Input mesh (.obj, .ply, .ply.gz); the embedded Stanford bunny when omitted.
+    /// Input mesh (.obj, .ply, .ply.gz), or a scene (.toml): the mesh of its actor with
+    /// [[actor.compute]] kernels, which run (before any --kernel); the embedded Stanford
+    /// bunny when omitted.
     pub input: Option<PathBuf>,
     /// Output: binary .ply (or .ply.gz): positions and normals after the last frame, in the
     /// input's vertex order and frame, the field as float vertex properties `quality` (what
     /// MeshLab and CloudCompare read) and `field`, and `smooth_weight` when a kernel wrote it.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// A user kernel (OpenCL C, docs/USER_KERNELS.md); repeat it to run several in order.
-    #[arg(long, value_name = "FILE.cl", required = true)]
+    /// A user kernel (OpenCL C, docs/USER_KERNELS.md); repeat it to run several in order
+    /// (required unless a scene names kernels).
+    #[arg(long, value_name = "FILE.cl")]
     pub kernel: Vec<PathBuf>,
     /// The __kernel to run in each --kernel file (default: the file's only one).
     #[arg(long, value_name = "NAME")]
@@ -49,6 +52,12 @@ pub struct ComputeArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A scene file (by its extension, as `render` tells them).
+fn is_scene(p: &std::path::Path) -> bool {
+    p.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
 }
 
 /// `--json`: the stages as `smooth --json`, and each field's statistics.
@@ -82,13 +91,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
     if args.json {
         pbrcl::progress::set_quiet(true);
     }
-    if MeshFormat::from_path(&args.output)? == MeshFormat::Obj {
-        bail!(
-            "{}: compute writes the kernels' fields as PLY vertex properties, which OBJ cannot hold\n  fix: name the output .ply or .ply.gz (e.g. -o {})",
-            args.output.display(),
-            args.output.with_extension("ply").display()
-        );
-    }
+    mesh_export::check_path(&args.output)?;
     if args.smooth > MAX_ITERATIONS || args.frames > MAX_ITERATIONS {
         bail!("--smooth and --frames take at most {MAX_ITERATIONS} frames");
     }
@@ -103,8 +106,21 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         field_range: "auto".into(),
         kernel_timeout: None,
     }
-    .request()?
-    .context("compute needs a --kernel FILE.cl")?;
+    .request()?;
+    let t = Instant::now();
+    let scene = match &args.input {
+        Some(p) if is_scene(p) => Some(pbrcl::engine::scene_kernels::read(p, request.is_some())?),
+        _ => None,
+    };
+    let specs: Vec<_> = scene
+        .iter()
+        .flat_map(|s| s.specs.iter().cloned())
+        .chain(request.into_iter().flat_map(|r| r.specs))
+        .collect();
+    let scene_ms = ms_since(t);
+    if specs.is_empty() {
+        bail!("compute needs a kernel\n  fix: give --kernel FILE.cl, or a scene with [[actor.compute]] tables");
+    }
     let smoothing = if args.smooth > 0 {
         let job = args.smoothing.job(args.smooth)?;
         if job.params.precision != pbrcl::compute::Precision::F32 {
@@ -122,11 +138,14 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
     };
     let output = pbrcl::output::MeshOutput::create(&args.output)?;
     let t = Instant::now();
-    let mesh = match &args.input {
-        Some(p) => pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?,
-        None => mesh::default_mesh(),
+    let mesh = match (scene, &args.input) {
+        (Some(s), _) => s.mesh,
+        (None, Some(p)) => {
+            pbrcl::progress::stage(&format!("reading {}", p.display()), || Mesh::load(p))?
+        }
+        (None, None) => mesh::default_mesh(),
     };
-    let read_ms = ms_since(t);
+    let read_ms = ms_since(t) + scene_ms;
     let t = Instant::now();
     let Some(device) = choose_device(args.smoothing.device)? else {
         bail!("compute runs OpenCL kernels: --device cpu (the float64 reference) has none\n  fix: --device auto, gpu or pocl");
@@ -144,7 +163,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         &ctx,
         &mesh,
         &PlainJob {
-            specs: &request.specs,
+            specs: &specs,
             smoothing,
             frames: args.frames,
             weights: None,
@@ -168,9 +187,9 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         mesh.source
     );
     let t = Instant::now();
-    let props = super::mesh_fields::properties(out.field.as_deref(), out.smooth_weight.as_deref());
+    let props = mesh_export::field_properties(out.field.as_deref(), out.smooth_weight.as_deref());
     pbrcl::progress::stage(&format!("writing {}", args.output.display()), || {
-        super::mesh_fields::commit(output, &mesh, &out.positions, &out.normals, props, &header)
+        mesh_export::commit_with_fields(output, &mesh, &out.positions, &out.normals, props, &header)
     })?;
     let write_ms = ms_since(t);
     let summary = Summary {

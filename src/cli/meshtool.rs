@@ -22,6 +22,8 @@ pub enum Surface {
     Torus,
     /// Open height field on [−1, 1]² with noise.
     HeightField,
+    /// The cube [−1, 1]³, 2^level quads an edge of each face, noise σ relative to the edge.
+    NoisyCube,
 }
 
 #[derive(Subcommand)]
@@ -65,6 +67,7 @@ fn max_level(surface: Surface) -> u32 {
         Surface::NoisySphere => 9,
         Surface::Torus => 6,
         Surface::HeightField => 8,
+        Surface::NoisyCube => 9,
     }
 }
 
@@ -136,6 +139,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
                 Surface::NoisySphere => generate::noisy_sphere(level, 1.0, sigma, seed),
                 Surface::Torus => generate::torus(16 << level, 8 << level, 1.0, 0.3, sigma, seed),
                 Surface::HeightField => generate::height_field(8u32 << level, sigma, seed),
+                Surface::NoisyCube => generate::noisy_cube(1 << level, sigma, seed),
             };
             (m, (out, output))
         }

@@ -7,7 +7,6 @@ pub mod chart;
 pub mod compute;
 pub mod info;
 pub mod interop_probe;
-pub mod mesh_fields;
 pub mod meshtool;
 pub mod render;
 pub mod smooth;
@@ -52,6 +51,7 @@ pub enum Command {
     /// A long run (10⁵ iterations) printing resident memory, CL allocations and a NaN check.
     Soak(soak::SoakArgs),
     /// Show a scene or mesh in a window with live smoothing (mouse orbit, keys; see --help).
+    #[command(after_help = format!("Keys: {}", pbrcl::viewer::input::HELP))]
     View(view::ViewArgs),
     /// GPU-machine check of an interop backend: bit-exactness and acquire/release overhead.
     #[command(hide = true)]

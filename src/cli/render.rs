@@ -10,7 +10,7 @@ use clap::Args;
 
 use super::value_enum::value_enum;
 use pbrcl::engine::components::{MeshRenderer, MeshSmoothing, SmoothingSettings};
-use pbrcl::engine::{scene_file, Actor};
+use pbrcl::engine::{mesh_export, scene_file, Actor};
 use pbrcl::interop::InteropChoice;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::PbrPass;
@@ -58,12 +58,21 @@ pub struct RenderArgs {
     /// picture, at a fixed 60 Hz clock.
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub frames: u32,
+    /// Also write the mesh after the last frame from the GL buffers, as `pbrcl compute`
+    /// writes it: binary .ply (or .ply.gz), positions and normals in the input's vertex order
+    /// and frame, the kernels' field as float vertex properties `quality` and `field`.
+    #[arg(long, value_name = "OUT.ply")]
+    pub save_mesh: Option<PathBuf>,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     pbrcl::interop::gl_sharing::set_try_unlisted(args.try_unlisted);
     // Claim the output (path and format) before any work.
     let output = pbrcl::output::ImageOutput::create(&args.output)?;
+    let mesh_output = match &args.save_mesh {
+        Some(p) => Some(mesh_export::claim(p)?),
+        None => None,
+    };
     if args.width == 0 || args.height == 0 {
         anyhow::bail!(
             "--width and --height must be at least 1 (got {}×{})\n  fix: e.g. --width 1920 --height 1080",
@@ -151,6 +160,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e),
     };
+    if let Some(out) = mesh_output {
+        save_mesh(gl, &scene.root, out, &args)?;
+    }
     let start = std::time::Instant::now();
     let mut img = scene.render_to_image(gl, &pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
@@ -314,6 +326,26 @@ fn draw_last_good(
     let mut img = scene.render_to_image(gl, pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
     output.commit(&img)?;
+    Ok(())
+}
+
+/// `--save-mesh`: the shown mesh after the last frame, with one summary line.
+fn save_mesh(
+    gl: &glow::Context,
+    root: &Actor,
+    out: pbrcl::output::MeshOutput,
+    args: &RenderArgs,
+) -> anyhow::Result<()> {
+    let path = out.path().display().to_string();
+    let header = format!(
+        "saved by pbrcl {} render ({} kernel frames, {} smoothing frames)",
+        env!("CARGO_PKG_VERSION"),
+        args.frames,
+        args.smooth
+    );
+    let shown =
+        mesh_export::save(gl, root, out, &header).with_context(|| format!("--save-mesh {path}"))?;
+    println!("{}", mesh_export::describe(&shown, &path));
     Ok(())
 }
 

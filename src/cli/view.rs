@@ -33,6 +33,11 @@ pub struct ViewArgs {
     /// Save the last frame (with --frames) or the frame at exit as this PNG.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,
+    /// Write the shown mesh here after the last frame (with --frames) or at exit, and on
+    /// the M key (without it, M writes pbrcl-<ms>.ply): binary .ply from the GL buffers in
+    /// the input's vertex order and frame, the kernels' field as `quality` and `field`.
+    #[arg(long, value_name = "OUT.ply")]
+    pub save_mesh: Option<PathBuf>,
     /// Start with smoothing running (Space toggles it).
     #[arg(long)]
     pub smooth: bool,
@@ -57,6 +62,9 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     // The screenshot's path and format are checked before any window opens.
     if let Some(p) = &args.screenshot {
         pbrcl::output::check_image_path(p)?;
+    }
+    if let Some(p) = &args.save_mesh {
+        pbrcl::engine::mesh_export::check_path(p)?;
     }
     let max = pbrcl::platform::window::MAX_WINDOW_SIDE;
     if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
@@ -95,6 +103,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         vsync: !args.no_vsync,
         frames: args.frames,
         screenshot: args.screenshot,
+        save_mesh: args.save_mesh,
         controls: SmoothingControls {
             force: p.force,
             knobs: super::smooth::CLI_KNOBS,

@@ -8,8 +8,10 @@
 pub mod actor;
 pub mod component;
 pub mod components;
+pub mod mesh_export;
 pub mod scene;
 pub mod scene_file;
+pub mod scene_kernels;
 pub mod transform;
 
 pub use actor::{Actor, Transform};

@@ -60,7 +60,7 @@ use glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
 use serde::Deserialize;
 
 use super::actor::{Actor, Transform};
-use super::components::{Camera, ComputeRequest, Light, MeshRenderer, OrbitController};
+use super::components::{Camera, ComputeRequest, Light, MeshRenderer, MeshSource, OrbitController};
 use super::scene::Scene;
 use crate::compute::user::{FieldRange, ParamValue, UserKernelSpec};
 use crate::mesh::{generate, Mesh};
@@ -1002,6 +1002,10 @@ impl<'a> Loader<'a> {
                 None => MeshRenderer::new(mesh, material),
             };
             actor.components.push(Box::new(renderer));
+            actor.components.push(Box::new(MeshSource {
+                path: m.path.clone(),
+                base: self.base.clone(),
+            }));
             if !s.compute.is_empty() {
                 let specs = s
                     .compute
@@ -1047,31 +1051,14 @@ impl<'a> Loader<'a> {
     }
 
     fn resolve(&self, p: &str) -> PathBuf {
-        let p = Path::new(p);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.base.join(p)
-        }
+        resolve(&self.base, p)
     }
 
     fn mesh(&mut self, path: &str) -> anyhow::Result<Rc<GpuMesh>> {
         if let Some(m) = self.meshes.get(path) {
             return Ok(m.clone());
         }
-        let mesh = match path {
-            "embedded:bunny" => crate::mesh::obj::parse(
-                &mut BufReader::new(BUNNY_OBJ),
-                Path::new("embedded:bunny.obj"),
-                None,
-            )?,
-            "builtin:icosphere" => generate::icosphere(4, 1.0),
-            "builtin:plane" => plane(),
-            p if p.starts_with("builtin:") || p.starts_with("embedded:") => {
-                bail!("unknown built-in mesh \"{p}\": use embedded:bunny, builtin:icosphere or builtin:plane")
-            }
-            p => Mesh::load(&self.resolve(p))?,
-        };
+        let mesh = read_mesh(path, &self.base)?;
         let gpu = Rc::new(upload(self.gl, &mesh)?);
         self.meshes.insert(path.to_string(), gpu.clone());
         Ok(gpu)
@@ -1090,6 +1077,34 @@ impl<'a> Loader<'a> {
             normal: r(&m.normal_map),
         };
         Material::load(self.gl, constants, &maps, &mut self.warnings)
+    }
+}
+
+/// A scene's `mesh.path`: a built-in name, or a file relative to `base` (the scene's folder).
+/// No GL: `compute SCENE` and `--save-mesh` read the same mesh the renderer uploads.
+pub fn read_mesh(path: &str, base: &Path) -> anyhow::Result<Mesh> {
+    Ok(match path {
+        "embedded:bunny" => crate::mesh::obj::parse(
+            &mut BufReader::new(BUNNY_OBJ),
+            Path::new("embedded:bunny.obj"),
+            None,
+        )?,
+        "builtin:icosphere" => generate::icosphere(4, 1.0),
+        "builtin:plane" => plane(),
+        p if p.starts_with("builtin:") || p.starts_with("embedded:") => {
+            bail!("unknown built-in mesh \"{p}\": use embedded:bunny, builtin:icosphere or builtin:plane")
+        }
+        p => Mesh::load(&resolve(base, p))?,
+    })
+}
+
+/// `p` as written, or under `base` when relative.
+fn resolve(base: &Path, p: &str) -> PathBuf {
+    let p = Path::new(p);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
     }
 }
 

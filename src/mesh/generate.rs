@@ -163,6 +163,56 @@ pub fn height_field(n: u32, sigma: f64, seed: u64) -> Mesh {
     }
 }
 
+/// The cube [−1, 1]³ with an `n` × `n` grid of quads (two triangles each) on every face,
+/// outward, welded along the edges, and Gaussian noise of σ = `sigma` × the edge length
+/// (2) on each coordinate: sharp 90° edges for feature-preserving smoothing. `sigma` 0
+/// gives the clean cube in the same vertex order (the truth to measure against).
+pub fn noisy_cube(n: u32, sigma: f64, seed: u64) -> Mesh {
+    let mut rng = Rng::new(seed);
+    let n = n.max(1);
+    let mut ids = std::collections::HashMap::new();
+    let mut positions = Vec::new();
+    let mut triangles = Vec::with_capacity(12 * (n * n) as usize);
+    for axis in 0..3 {
+        for side in [-1i64, 1] {
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            // Grid coordinates in 0..=2n (×2 so ±1 is exact), the key that welds edges.
+            let mut id = |i: u32, j: u32| -> u32 {
+                let mut key = [0i64; 3];
+                key[axis] = side * n as i64;
+                key[u] = 2 * i as i64 - n as i64;
+                key[v] = 2 * j as i64 - n as i64;
+                *ids.entry(key).or_insert_with(|| {
+                    positions.push(key.map(|k| k as f64 / n as f64));
+                    positions.len() as u32 - 1
+                })
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                    // (u, v, axis) is right-handed: counter-clockwise seen from +axis.
+                    if side > 0 {
+                        triangles.extend([[a, b, c], [a, c, d]]);
+                    } else {
+                        triangles.extend([[a, c, b], [a, d, c]]);
+                    }
+                }
+            }
+        }
+    }
+    for p in positions.iter_mut() {
+        for x in p.iter_mut() {
+            *x += 2.0 * sigma * rng.normal();
+        }
+    }
+    Mesh {
+        source: format!("noisy_cube({n}×{n} a face, σ {sigma} × edge, seed {seed})"),
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
 /// Root-mean-square of |p| − radius: the error against the analytic sphere.
 pub fn rms_radial_error(positions: &[[f64; 3]], radius: f64) -> f64 {
     let s: f64 = positions.iter().map(|p| (norm(*p) - radius).powi(2)).sum();

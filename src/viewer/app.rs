@@ -44,6 +44,12 @@ struct Running {
     last_frame: Option<Instant>,
     frames: u64,
     screenshot_request: Option<PathBuf>,
+    /// The M key's mesh file, written after the next frame.
+    mesh_request: Option<PathBuf>,
+    /// Whether `--save-mesh` has been written (by the last of `--frames`).
+    mesh_saved_final: bool,
+    /// Where the M key writes: `--save-mesh`, else a fresh name.
+    save_mesh_path: Option<PathBuf>,
     /// Whether `--screenshot` has been written (by the last of `--frames`).
     saved_final: bool,
     /// A message for the title (a refused key, a saved screenshot) and when it was shown.
@@ -160,7 +166,13 @@ impl ApplicationHandler for App {
             Ok(Flow::Quit) => {
                 // `--screenshot` without `--frames`: the frame on screen when the user quit.
                 let pending = self.options.screenshot.clone().filter(|_| !s.saved_final);
-                match pending.map(|p| s.redraw_to_png(&p)).transpose() {
+                let mesh = self
+                    .options
+                    .save_mesh
+                    .clone()
+                    .filter(|_| !s.mesh_saved_final);
+                let saved = mesh.map(|p| s.save_mesh(&p)).transpose();
+                match saved.and_then(|_| pending.map(|p| s.redraw_to_png(&p)).transpose()) {
                     Ok(_) => self.shutdown(event_loop),
                     Err(e) => self.fail(event_loop, e),
                 }
@@ -319,6 +331,9 @@ impl Running {
             last_frame: None,
             frames: 0,
             screenshot_request: None,
+            mesh_request: None,
+            mesh_saved_final: false,
+            save_mesh_path: o.save_mesh.clone(),
             saved_final: false,
             note: None,
             frame_samples: Vec::new(),
@@ -361,7 +376,8 @@ impl Running {
         if event.repeat && !action.repeats() {
             return Flow::Continue;
         }
-        let smoothing_action = !matches!(action, Action::Screenshot | Action::Quit);
+        let smoothing_action =
+            !matches!(action, Action::Screenshot | Action::SaveMesh | Action::Quit);
         if smoothing_action {
             if let Some(why) = self.smoothing.unavailable() {
                 let msg = format!("smoothing unavailable: {why}");
@@ -380,6 +396,14 @@ impl Running {
             Action::Quit => return Flow::Quit,
             Action::Screenshot => {
                 self.screenshot_request = Some(screenshot::default_path());
+                Ok(())
+            }
+            Action::SaveMesh => {
+                self.mesh_request = Some(
+                    self.save_mesh_path
+                        .clone()
+                        .unwrap_or_else(|| screenshot::default_path().with_extension("ply")),
+                );
                 Ok(())
             }
             Action::ToggleSmoothing => {
@@ -450,6 +474,20 @@ impl Running {
             self.save_back_buffer(&path)?;
             self.saved_final |= last;
         }
+        match (last, o.save_mesh.clone(), self.mesh_request.take()) {
+            // The last of `--frames`: a failure is the run's.
+            (true, Some(p), _) => {
+                self.save_mesh(&p)?;
+                self.mesh_saved_final = true;
+            }
+            // The M key: a refusal goes to the title, the window stays.
+            (_, _, Some(p)) => {
+                if let Err(e) = self.save_mesh(&p) {
+                    self.note(format!("refused: {e:#}"));
+                }
+            }
+            _ => {}
+        }
         self.ctx.swap_buffers()?;
         let kernels = if self.controls.running {
             self.smoothing.last_kernel_ms(&mut self.scene)
@@ -471,6 +509,23 @@ impl Running {
         }
         self.refresh_title(now);
         Ok(if last { Flow::Quit } else { Flow::Continue })
+    }
+
+    /// Writes the shown mesh (the GL buffers after this frame's kernels) to `path`.
+    fn save_mesh(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        use crate::engine::mesh_export;
+        use anyhow::Context;
+        let out = mesh_export::claim(path)?;
+        let header = format!(
+            "saved by pbrcl {} view after {} frames",
+            env!("CARGO_PKG_VERSION"),
+            self.frames
+        );
+        let shown = mesh_export::save(self.ctx.gl(), &self.scene.root, out, &header)
+            .with_context(|| format!("saving the mesh to {}", path.display()))?;
+        let line = mesh_export::describe(&shown, &path.display().to_string());
+        self.note(line);
+        Ok(())
     }
 
     /// Writes the back buffer (the frame just rendered, not yet swapped) to `path`.

@@ -18,6 +18,7 @@ pub enum Action {
     MuUp,
     ResetMesh,
     Screenshot,
+    SaveMesh,
     Quit,
 }
 
@@ -40,7 +41,7 @@ impl Action {
 pub const HELP: &str =
     "drag: orbit | right/middle drag: pan | wheel: zoom | Space: smoothing on/off | \
 T/G: Taubin/Gaussian | +/-: iterations per frame | [ ]: λ | ; ': μ | R: reset mesh | \
-P: screenshot | Esc/Q: quit";
+P: screenshot | M: save the mesh (PLY with the kernels' field) | Esc/Q: quit";
 
 /// The action for a key: the character it types first (so `+` works on any layout), the key's
 /// position second (so `[` works where the layout puts another character there).
@@ -59,6 +60,7 @@ pub fn action_for_key(logical: &Key, physical: PhysicalKey) -> Option<Action> {
             "'" => Some(Action::MuUp),
             "r" | "R" => Some(Action::ResetMesh),
             "p" | "P" => Some(Action::Screenshot),
+            "m" | "M" => Some(Action::SaveMesh),
             "q" | "Q" => Some(Action::Quit),
             _ => None,
         },
@@ -149,6 +151,7 @@ mod tests {
         assert_eq!(action_for_key(&ch("T"), none), Some(Action::Taubin));
         assert_eq!(action_for_key(&ch("+"), none), Some(Action::MoreIterations));
         assert_eq!(action_for_key(&ch("'"), none), Some(Action::MuUp));
+        assert_eq!(action_for_key(&ch("m"), none), Some(Action::SaveMesh));
         assert_eq!(action_for_key(&ch("x"), none), None);
         // A layout that types something else on the bracket key still steps λ.
         assert_eq!(

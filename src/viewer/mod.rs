@@ -40,6 +40,8 @@ pub struct ViewerOptions {
     pub frames: Option<u64>,
     /// Save the last frame here.
     pub screenshot: Option<PathBuf>,
+    /// `--save-mesh`: the shown mesh after the last frame (or at exit) and on the M key.
+    pub save_mesh: Option<PathBuf>,
     /// Initial smoothing parameters (`running`: `--smooth`).
     pub controls: SmoothingControls,
     pub setup: SmoothingSetup,

@@ -73,7 +73,7 @@ pub fn format_title(scene: &str, a: &Averages, backend: &str, smoothing: &str) -
         None => "kernels –".to_string(),
     };
     format!(
-        "pbrcl — {scene} | {:.1} ms ({fps:.0} fps) | {kernels} | {backend} | {smoothing}",
+        "pbrcl — {scene} | {:.1} ms ({fps:.0} fps) | {kernels} | {backend} | {smoothing} | M: save mesh",
         a.frame_ms
     )
 }
@@ -95,5 +95,6 @@ mod tests {
         let title = format_title("bunny", &a, "host-copy", "Taubin");
         assert!(title.contains("15.0 ms") && title.contains("kernels 1.00 ms"));
         assert!(title.contains("host-copy"), "{title}");
+        assert!(title.contains("M: save mesh"), "{title}");
     }
 }

@@ -77,6 +77,11 @@ provenance "$R/tests" "kernels/ src/compute/ src/mesh/ src/stability/" \
 test_record user_kernels "$R/user-kernels/accuracy.txt"
 provenance "$R/user-kernels" "kernels/examples/ kernels/pbrcl_user.h src/compute/user/" \
     "cargo test ${PROFILE[*]} --test user_kernels -- --nocapture --test-threads=1"
+# Issue 22's examples: Gauss–Bonnet sums, feature-preserving smoothing on the noisy cube.
+mkdir -p "$R/user-examples"
+test_record user_examples "$R/user-examples/examples.txt"
+provenance "$R/user-examples" "kernels/examples/ kernels/laplacian.cl src/compute/ src/mesh/generate.rs src/mesh/reference.rs" \
+    "cargo test ${PROFILE[*]} --test user_examples -- --nocapture --test-threads=1"
 
 # The §6.1 frame table on the 23k dragon (committed asset): quick enough for CI.
 step "bench frame, dragon 23k"

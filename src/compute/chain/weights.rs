@@ -75,6 +75,13 @@ impl Chain {
     /// The weights in the mesh's (file) order, when weights are on.
     pub fn read_smooth_weights(&mut self) -> Result<Option<Vec<f32>>, ComputeError> {
         self.finish()?;
+        self.peek_smooth_weights()
+    }
+
+    /// As [`Chain::read_smooth_weights`] through a shared borrow, for `--save-mesh`: the
+    /// blocking read on the in-order queue waits for the work before it; the profile's
+    /// events are left for the chain's owner to settle.
+    pub fn peek_smooth_weights(&self) -> Result<Option<Vec<f32>>, ComputeError> {
         let Some(w) = &self.smooth_weight else {
             return Ok(None);
         };

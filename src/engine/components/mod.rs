@@ -4,6 +4,7 @@ pub mod camera;
 pub mod light;
 pub mod mesh_renderer;
 pub mod mesh_smoothing;
+pub mod mesh_source;
 pub mod orbit;
 pub mod user_compute;
 
@@ -11,5 +12,6 @@ pub use camera::Camera;
 pub use light::Light;
 pub use mesh_renderer::MeshRenderer;
 pub use mesh_smoothing::{FrameTimings, MeshSmoothing, SmoothingSettings};
+pub use mesh_source::MeshSource;
 pub use orbit::OrbitController;
 pub use user_compute::{ComputeRequest, ReloadError, Reloaded, UserCompute};
