@@ -291,4 +291,27 @@ mod tests {
             28
         );
     }
+
+    /// The clean cube is welded and closed (V = 6n² + 2, no boundary), outward (volume 8),
+    /// and the noisy one keeps its vertex order and moves every vertex off the grid.
+    #[test]
+    fn noisy_cube_is_welded_closed_and_outward() {
+        let n = 4;
+        let clean = noisy_cube(n, 0.0, 7);
+        assert_eq!(clean.positions.len(), (6 * n * n + 2) as usize);
+        assert_eq!(clean.triangles.len(), (12 * n * n) as usize);
+        assert!(topology(&clean)
+            .boundary_vertices(&clean.triangles)
+            .iter()
+            .all(|b| !b));
+        assert!((clean.volume() - 8.0).abs() < 1e-12, "{}", clean.volume());
+        let noisy = noisy_cube(n, 0.01, 7);
+        assert_eq!(noisy.triangles, clean.triangles);
+        let moved = noisy
+            .positions
+            .iter()
+            .zip(&clean.positions)
+            .all(|(a, b)| a != b && (0..3).all(|k| (a[k] - b[k]).abs() < 0.2));
+        assert!(moved);
+    }
 }
