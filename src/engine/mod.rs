@@ -9,8 +9,10 @@ pub mod actor;
 pub mod component;
 pub mod components;
 pub mod gltf_scene;
+pub mod mesh_export;
 pub mod scene;
 pub mod scene_file;
+pub mod scene_kernels;
 pub mod transform;
 
 pub use actor::{Actor, Transform};
