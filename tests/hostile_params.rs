@@ -283,7 +283,7 @@ const BAD_SCENES: &[(&str, &str)] = &[
     ("[post]\nbloom_strength = nan\n", "[post] bloom_strength = NaN"),
     ("[post]\nwhite_balance_k = 500.0\n", "[post] white_balance_k = 500"),
     ("[[actor]]\nchildren = [{ light = { kind = \"point\", intensity = nan } }]\n", "actor[0].children[0]: light.intensity"),
-    ("[[actor]]\nname = \"key\"\nlight = { kind = \"spot\" }\n", "actor[0] \"key\": light.kind"),
+    ("[[actor]]\nname = \"key\"\nlight = { kind = \"area\" }\n", "actor[0] \"key\": light.kind"),
 ];
 
 #[test]
