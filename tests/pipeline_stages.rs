@@ -159,3 +159,50 @@ fn bench_e2e_times_whole_commands_and_writes_records() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("smooth /nonexistent.obj"));
 }
+
+/// An error on the main thread while the start-up thread is still inside the OpenCL driver:
+/// the process exits with the error's code, not a driver abort (PoCL's LLVM aborted or
+/// segfaulted in about half of such exits before the start-up thread was joined on drop).
+#[test]
+fn an_error_exit_during_the_device_start_up_is_a_clean_exit() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.obj");
+    std::fs::write(
+        &bad,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+    )
+    .unwrap();
+    let cases: [&[&str]; 2] = [
+        // Refused at the read, while the thread starts the device.
+        &["smooth", bad.to_str().unwrap(), "--device", "pocl"],
+        // Refused after the read (a pair that diverges), the thread likely still busy.
+        &[
+            "smooth",
+            "assets/bunny.obj",
+            "--lambda",
+            "0.9",
+            "--mu",
+            "-1.5",
+            "-n",
+            "100",
+            "--device",
+            "pocl",
+        ],
+    ];
+    for args in cases {
+        for run in 0..6 {
+            let o = pbrcl().args(args).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(
+                o.status.code(),
+                Some(1),
+                "{args:?} run {run}: {:?}\n{err}",
+                o.status
+            );
+            assert!(
+                !err.contains("LLVM ERROR") && !err.contains("terminate called"),
+                "{err}"
+            );
+        }
+    }
+}

@@ -50,9 +50,12 @@ impl Prepared {
 }
 
 /// The device being made ready on a thread; `None` from the chooser means the float64 CPU
-/// reference (no device).
+/// reference (no device). Dropped unjoined (an error on the main thread), it still waits for
+/// the thread: a process that exits while the thread is inside the OpenCL driver's start-up
+/// runs the driver's static destructors under it (PoCL's LLVM aborted with "inconsistency in
+/// registered CommandLine options" or a SIGSEGV on the error exits of `smooth`).
 pub struct Warmup<E> {
-    handle: JoinHandle<Result<Option<Prepared>, E>>,
+    handle: Option<JoinHandle<Result<Option<Prepared>, E>>>,
 }
 
 impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
@@ -76,14 +79,26 @@ impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
                 Ok(Some(p))
             })
             .expect("spawning the device start-up thread");
-        Warmup { handle }
+        Warmup {
+            handle: Some(handle),
+        }
     }
 
     /// Waits for the thread; a panic there is carried on here.
-    pub fn join(self) -> Result<Option<Prepared>, E> {
-        match self.handle.join() {
+    pub fn join(mut self) -> Result<Option<Prepared>, E> {
+        let handle = self.handle.take().expect("joined once: join takes self");
+        match handle.join() {
             Ok(r) => r,
             Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+}
+
+impl<E> Drop for Warmup<E> {
+    fn drop(&mut self) {
+        if let Some(handle) = self.handle.take() {
+            // What it made (or its error) is not wanted: only its end.
+            let _ = handle.join();
         }
     }
 }
