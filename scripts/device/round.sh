@@ -12,6 +12,8 @@ set -uo pipefail
 OUT=${OUT:-results}
 mkdir -p "$OUT"
 B=${PBRCL:-$PWD/.carry/pbrcl}
+# The binary's commit for the records (the device's git metadata is the last landed commit).
+[ -n "${COMMIT:-}" ] && export PBRCL_COMMIT=$COMMIT
 export PBRCL=$B
 exec 3>&1  # part's own lines go to the log even when the command's output is redirected
 part() { # name timeout_s command…
