@@ -13,6 +13,8 @@ packages=(
   libvulkan1 mesa-vulkan-drivers
   # the viewer under X (tests run it in Xvfb)
   libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0 xvfb xauth
+  # key presses into that window (tests/user_kernels_view.rs: the M key saves the mesh)
+  xdotool
   # building the -sys crates
   pkg-config build-essential
   # OBJ edge cases for tests/bad_input.rs (/usr/share/assimp/models)
