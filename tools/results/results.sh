@@ -131,6 +131,12 @@ mkdir -p "$R/stability"
 $B stability --grid --chart "$R/stability/stability_grid" --json "$R/stability/grid.json" >"$R/stability/grid.txt"
 provenance "$R/stability" "src/stability/ src/compute/ kernels/" "pbrcl stability --grid --chart docs/results/pocl/stability/stability_grid --json docs/results/pocl/stability/grid.json"
 
+step "issue 22 targets: compute against smooth (437k, 100 frames), masked smoothing"
+mkdir -p "$R/user-targets"
+python3 tools/results/user_targets.py --pbrcl "$B" --mesh "$BIG" --runs 3 --out "$R/user-targets" >/dev/null
+provenance "$R/user-targets" "src/ kernels/" \
+    "python3 tools/results/user_targets.py --pbrcl target/release/pbrcl --mesh $BIG --runs 3 --out docs/results/pocl/user-targets"
+
 step "peers, kernel against kernel"
 bench/peers.sh --out "$R/peers" >"$R/peers/peers.txt"
 provenance "$R/peers" "kernels/ src/compute/" "bench/peers.sh --out docs/results/pocl/peers"
