@@ -158,10 +158,11 @@ def write_toml(d, path):
             out.append(f"[{k}]")
             out += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
             out.append("")
-    for a in d.get("actor", []):
-        out.append("[[actor]]")
-        out += [f"{kk} = {toml_value(vv)}" for kk, vv in a.items()]
-        out.append("")
+    for table in ("actor", "gltf"):
+        for a in d.get(table, []):
+            out.append(f"[[{table}]]")
+            out += [f"{kk} = {toml_value(vv)}" for kk, vv in a.items()]
+            out.append("")
     with open(path, "w") as f:
         f.write("\n".join(out))
 
@@ -192,6 +193,10 @@ def derived_scene(scene, base, args):
         p = env["path"]
         if not p.startswith("builtin:"):
             env["path"] = os.path.normpath(os.path.join(base, p))
+    for i, g in enumerate(d.get("gltf", [])):
+        g["path"] = os.path.normpath(os.path.join(base, g["path"]))
+        if "fit" in g or isinstance(g.get("scale", 1.0), list):
+            fail(f"{args.scene}: gltf[{i}]: fit and per-axis scale are not exported: give position and a uniform scale")
     for a in d.get("actor", []):
         m = a.get("mesh")
         if m and not (m["path"].startswith("builtin:") or m["path"].startswith("embedded:")):
@@ -203,6 +208,46 @@ def derived_scene(scene, base, args):
 
 # ---------------------------------------------------------------------------------------------
 # The Cycles scene
+
+
+def import_gltf(d):
+    """The scene's [[gltf]] files through Blender's own glTF importer (issue 21, item 8): the
+    file's nodes, meshes with their own normals, materials (Principled BSDF as the importer
+    makes it: textures, factors, alpha, emission) and KHR_lights_punctual lights. Light units
+    as ours: the importer's COMPAT mode makes a Sun's strength the glTF intensity (irradiance,
+    W/m², as ours) and a point or spot light's power 4π × the intensity (ours is radiant
+    intensity, W/sr, over d²); lights are made punctual (radius 0) as glTF's are. The importer
+    converts glTF's y up to Blender's z up, the mapping this script uses; [[gltf]]'s position
+    and uniform scale go on an empty above the file's root nodes."""
+    sc = bpy.context.scene
+    if d.get("gltf") and not hasattr(np, "bool"):
+        # Blender 3.4's importer (gltf2_blender_mesh.py) still says np.bool, which numpy 1.24
+        # (Debian 12's python3-numpy) removed: give the alias back for this process.
+        np.bool = bool
+    for i, g in enumerate(d.get("gltf", [])):
+        before = set(bpy.data.objects)
+        bpy.ops.import_scene.gltf(filepath=g["path"], convert_lighting_mode="COMPAT",
+                                  import_shading="NORMALS")
+        new = [o for o in bpy.data.objects if o not in before]
+        root = bpy.data.objects.new(f"gltf {i}", None)
+        sc.collection.objects.link(root)
+        root.matrix_world = (Matrix.Translation(to_blender(np.array(g.get("position", [0.0, 0.0, 0.0]), dtype=float)))
+                             @ Matrix.Scale(float(g.get("scale", 1.0)), 4))
+        for o in new:
+            if o.parent is None:
+                o.parent = root
+            if o.type == "LIGHT":
+                o.data.shadow_soft_size = 0.0
+            if o.type == "MESH":
+                for m in o.data.materials:
+                    if m and m.node_tree:
+                        for node in m.node_tree.nodes:
+                            if node.type == "BSDF_PRINCIPLED":
+                                node.distribution = "MULTI_GGX"
+        if sc.camera is None:
+            cams = [o for o in new if o.type == "CAMERA"]
+            if cams:
+                sc.camera = cams[0]
 
 
 def build_cycles(d, args, work):
@@ -296,15 +341,30 @@ def build_cycles(d, args, work):
             cam_found = True
         if "light" in a:
             l = a["light"]
-            if l.get("kind", "directional") != "directional":
-                fail(f"{at}: only directional lights are exported (use --single-light)")
-            sun = bpy.data.lights.new("sun", "SUN")
-            sun.energy = l.get("intensity", 1.0)
-            sun.color = l.get("color", [1.0, 1.0, 1.0])
-            sun.angle = 0.0
-            ob = bpy.data.objects.new("sun", sun)
+            kind = l.get("kind", "directional")
+            if kind == "directional":
+                light = bpy.data.lights.new("sun", "SUN")
+                light.energy = l.get("intensity", 1.0)
+                light.angle = 0.0
+            elif kind in ("point", "spot"):
+                # Ours: radiant intensity I (W/sr) over d²; Blender's point and spot power P
+                # gives I = P / 4π inside the cone (a spot is a masked point light).
+                light = bpy.data.lights.new(kind, kind.upper())
+                light.energy = 4.0 * math.pi * l.get("intensity", 1.0)
+                light.shadow_soft_size = 0.0
+                if kind == "spot":
+                    inner = math.radians(l.get("inner_deg", 0.0))
+                    outer = math.radians(l.get("outer_deg", 45.0))
+                    # As Blender's glTF importer maps KHR_lights_punctual's cone; Blender's
+                    # blend is a smoothstep, ours glTF's squared linear ramp (close, not equal).
+                    light.spot_size = 2.0 * outer
+                    light.spot_blend = 1.0 - inner / outer
+            else:
+                fail(f"{at}: light kind {kind} is not exported")
+            light.color = l.get("color", [1.0, 1.0, 1.0])
+            ob = bpy.data.objects.new(kind, light)
             sc.collection.objects.link(ob)
-            # Ours shines along the actor's −z, Blender's Sun along its local −Z: same axes.
+            # Ours shines along the actor's −z, Blender's Sun and Spot along local −Z: same axes.
             ob.matrix_world = blender_matrix(rot, pos)
         if "mesh" in a:
             m = a["mesh"]
@@ -354,7 +414,8 @@ def build_cycles(d, args, work):
             bsdf.inputs["Specular"].default_value = 0.5
             ob.data.materials.clear()
             ob.data.materials.append(bm)
-    if not cam_found:
+    import_gltf(d)
+    if not cam_found and sc.camera is None:
         fail(f"{args.scene}: no camera actor")
 
 
@@ -407,6 +468,9 @@ def cache_key(d, args):
         **({"distribution": args.cycles_distribution} if args.cycles_distribution != "MULTI_GGX" else {}),
         "build_cycles": inspect.getsource(build_cycles),
     }
+    if d.get("gltf"):
+        inputs["import_gltf"] = inspect.getsource(import_gltf)
+        inputs["gltf_sha256"] = [hashlib.sha256(open(g["path"], "rb").read()).hexdigest() for g in d["gltf"]]
     digest = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
     stem = os.path.splitext(os.path.basename(args.scene))[0] + ("_direct" if args.direct_only else "")
     stem += "_ggx" if args.cycles_distribution == "GGX" else ""

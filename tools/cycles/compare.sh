@@ -26,7 +26,7 @@ PBRCL=${PBRCL:-target/release/pbrcl}
 SAMPLES=${SAMPLES:-256}
 SIZE=${SIZE:-512}
 SCENES=${SCENES:-all}
-case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid) ;; *) echo "compare.sh: SCENES=$SCENES: use all or grid" >&2; exit 2 ;; esac
+case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid|gltf) ;; *) echo "compare.sh: SCENES=$SCENES: use all, grid or gltf" >&2; exit 2 ;; esac
 run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" --pbrcl "$PBRCL" 2>&1 | grep -E "^RESULT|error|fix" || true; }
 grid() { run assets/scenes/material_grid.toml --single-light --width "$SIZE" --height "$SIZE" "$@"; }
 # The material grid under one directional light: the thesis' model, then the [settings] options
@@ -34,6 +34,27 @@ grid() { run assets/scenes/material_grid.toml --single-light --width "$SIZE" --h
 # against Cycles with GI, without, and without GI with single-scatter GGX. Cycles renders each
 # reference once (tools/cycles/cache); the variants cost seconds.
 BURLEY_COMP=(--ours 'diffuse="burley"' --ours energy_compensation=true)
+# glTF (issue 21, item 8): the same files through Blender's own glTF importer. The sphere grid
+# as Blender's exporter writes it (tools/cycles/make_sphere_grid.py) under the grid's key light,
+# and the textured showcase under its own sun and spot; direct light only and with GI, ours
+# with the defaults and with the [settings] that close the OBJ grid's gap most.
+gltf_rows() {
+  local g=(assets/scenes/gltf_sphere_grid.toml --single-light --width "$SIZE" --height "$SIZE")
+  local s=(assets/scenes/gltf_showcase.toml --width "$SIZE" --height "$SIZE")
+  run "${g[@]}" --name gltf_grid_sun
+  run "${g[@]}" --name gltf_grid_sun_burley_comp --no-image "${BURLEY_COMP[@]}"
+  run "${g[@]}" --name gltf_grid_sun_direct --direct-only
+  run "${g[@]}" --name gltf_grid_sun_direct_burley_comp --direct-only --no-image "${BURLEY_COMP[@]}"
+  run "${s[@]}" --name gltf_showcase
+  run "${s[@]}" --name gltf_showcase_direct --direct-only
+  run "${s[@]}" --name gltf_showcase_direct_burley_comp --direct-only --no-image "${BURLEY_COMP[@]}"
+}
+if [ "$SCENES" = gltf ]; then
+  gltf_rows
+  "$PYTHON" tools/cycles/flip.py --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
+  echo "wrote the glTF rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
+  exit 0
+fi
 grid --name grid_sun
 grid --name grid_sun_burley_comp "${BURLEY_COMP[@]}"
 grid --name grid_sun_direct --direct-only
@@ -56,6 +77,7 @@ run assets/env/dragon_env.toml --name dragon_env --compensation both --width "$S
 # The same with Cycles' global illumination off (max bounces 0): what GI accounts for.
 run assets/scenes/material_grid.toml --name grid_furnace_direct --environment builtin:uniform --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 run assets/env/dragon_env.toml --name dragon_env_direct --compensation both --direct-only --width "$SIZE" --height "$SIZE"
+gltf_rows
 test -s docs/img/cycles_results.json || { echo "compare.sh: no results written" >&2; exit 1; }
 "$PYTHON" tools/cycles/flip.py --cells "$CELLS"
 echo "wrote docs/img/cycles_results.json, docs/img/cycles_*.png and the table in docs/IBL.md"
