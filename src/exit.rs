@@ -11,7 +11,7 @@ use std::io::Write as _;
 pub fn abandon(e: &anyhow::Error) -> ! {
     crate::output::remove_pending_temporaries();
     let _ = std::io::stdout().flush();
-    eprintln!("error: {e:#}");
+    eprintln!("{}", crate::params::terminal_safe(&format!("error: {e:#}")));
     let _ = std::io::stderr().flush();
     // SAFETY: `_exit` ends the process; nothing after it runs, and no Rust state is used.
     unsafe { libc::_exit(1) }

@@ -9,7 +9,9 @@ fn main() -> ExitCode {
     match cli::run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}{}", cli::smooth::fix_lines(&e));
+            // Escapes a file name carries are shown, not obeyed (issue 24).
+            let m = format!("error: {e:#}{}", cli::smooth::fix_lines(&e));
+            eprintln!("{}", pbrcl::params::terminal_safe(&m));
             ExitCode::FAILURE
         }
     }

@@ -13,10 +13,14 @@
 //!   written through, never replacing the node. A FIFO is opened only at commit, so a
 //!   missing reader cannot stall the claim.
 //!
-//! Temporaries are named `.NAME.PID.N.tmp` and are removed on error, on drop, and on
-//! SIGINT, SIGTERM and SIGHUP (the process then dies of the signal as it would have).
-//! SIGKILL or a crash cannot be caught: the temporary stays (the target is still intact)
-//! until the next claim of the same target, which removes those of dead processes.
+//! On Linux the temporary is an unnamed `O_TMPFILE` in the target's folder: it has no name
+//! while it is written, so SIGKILL or a crash leaves nothing visible (issue 24 item 4). Only
+//! once complete and synced is it linked as `.NAME.PID.N.tmp` and renamed over the target.
+//! Where the file system refuses `O_TMPFILE` the temporary is that named file from the
+//! claim on. Named temporaries are removed on error, on drop, and on SIGINT, SIGTERM and
+//! SIGHUP (the process then dies of the signal as it would have); one a SIGKILL left stays
+//! (the target is still intact) until the next claim of the same target, which removes
+//! those of dead processes.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
@@ -64,10 +68,13 @@ impl ImageFormat {
 enum Kind {
     /// Temporary beside the target, renamed over it at commit.
     Atomic {
+        /// The temporary's name: from the claim on, or (`unnamed`) only once complete.
         temp: PathBuf,
+        /// An `O_TMPFILE` with no name until [`Output::commit`] links it as `temp`.
+        unnamed: bool,
         file: Option<File>,
-        /// The replaced file's metadata, to keep its mode and owner.
-        old: Option<fs::Metadata>,
+        /// The replaced file's metadata, to keep its mode and owner (boxed: it is large).
+        old: Option<Box<fs::Metadata>>,
     },
     /// A device node, opened at claim and written through.
     Device(Option<File>),
@@ -133,19 +140,26 @@ impl Output {
             _ => {
                 remove_stale_temporaries(&target);
                 let temp = temp_path(&target);
-                register(&temp);
-                let file = File::create(&temp).map_err(|e| {
-                    unregister(&temp);
-                    err(
-                        path,
-                        format!("cannot write here: {e}"),
-                        "choose a writable folder for the output (-o), or create it first",
-                    )
-                })?;
+                let (file, unnamed) = match open_unnamed(dir_and_name(&target).0) {
+                    Ok(f) => (f, true),
+                    Err(_) => {
+                        register(&temp);
+                        let f = File::create(&temp).map_err(|e| {
+                            unregister(&temp);
+                            err(
+                                path,
+                                format!("cannot write here: {e}"),
+                                "choose a writable folder for the output (-o), or create it first",
+                            )
+                        })?;
+                        (f, false)
+                    }
+                };
                 Kind::Atomic {
                     temp,
+                    unnamed,
                     file: Some(file),
-                    old: meta,
+                    old: meta.map(Box::new),
                 }
             }
         };
@@ -166,10 +180,15 @@ impl Output {
         &self.target
     }
 
-    /// The temporary being written, if this output is replaced atomically (tests, messages).
+    /// The visible temporary being written, if this output is replaced atomically through a
+    /// named file (`None` for an unnamed `O_TMPFILE`: nothing to see until commit).
     pub fn temp_path(&self) -> Option<&Path> {
         match &self.kind {
-            Kind::Atomic { temp, .. } => Some(temp),
+            Kind::Atomic {
+                temp,
+                unnamed: false,
+                ..
+            } => Some(temp),
             _ => None,
         }
     }
@@ -189,7 +208,12 @@ impl Output {
             )
         };
         match &mut self.kind {
-            Kind::Atomic { temp, file, old } => {
+            Kind::Atomic {
+                temp,
+                unnamed,
+                file,
+                old,
+            } => {
                 let file = file.take().expect("committed once");
                 let result = (|| {
                     let mut w = BufWriter::with_capacity(1 << 20, file);
@@ -199,6 +223,10 @@ impl Output {
                         keep_mode_and_owner(&f, old)?;
                     }
                     f.sync_all()?;
+                    if *unnamed {
+                        register(temp);
+                        link_unnamed(&f, temp)?;
+                    }
                     drop(f);
                     fs::rename(&*temp, &self.target)
                 })();
@@ -228,6 +256,7 @@ impl Drop for Output {
     fn drop(&mut self) {
         if let Kind::Atomic {
             temp,
+            unnamed: false,
             file: Some(_),
             ..
         } = &self.kind
@@ -255,6 +284,42 @@ fn keep_mode_and_owner(f: &File, old: &fs::Metadata) -> io::Result<()> {
         let _ = std::os::unix::fs::fchown(f, Some(old.uid()), Some(old.gid()));
     }
     Ok(())
+}
+
+/// An unnamed file in `dir` (`O_TMPFILE`): it vanishes with the process unless linked.
+fn open_unnamed(dir: &Path) -> io::Result<File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    OpenOptions::new()
+        .write(true)
+        .custom_flags(libc::O_TMPFILE)
+        .mode(0o666)
+        .open(dir)
+}
+
+/// Gives the unnamed file `f` the name `to` (through `/proc/self/fd`, which needs no
+/// privilege, unlike `AT_EMPTY_PATH`).
+fn link_unnamed(f: &File, to: &Path) -> io::Result<()> {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::io::AsRawFd;
+    let from = CString::new(format!("/proc/self/fd/{}", f.as_raw_fd())).expect("no NUL");
+    let to = CString::new(to.as_os_str().as_bytes())
+        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "a NUL in the path"))?;
+    // SAFETY: both are NUL-terminated paths that outlive the call.
+    let r = unsafe {
+        libc::linkat(
+            libc::AT_FDCWD,
+            from.as_ptr(),
+            libc::AT_FDCWD,
+            to.as_ptr(),
+            libc::AT_SYMLINK_FOLLOW,
+        )
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
 }
 
 /// Follows `path` through symlinks (relative links resolve against their own folder).
@@ -514,7 +579,12 @@ mod tests {
         let out = dir.path().join("m.obj");
         fs::write(&out, b"old").unwrap();
         let o = Output::create(&out).unwrap();
-        assert!(o.temp_path().unwrap().exists());
+        assert!(o.temp_path().is_none(), "an unnamed temporary on Linux");
+        assert_eq!(
+            fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "nothing visible"
+        );
         let r = o.commit(|w| {
             w.write_all(b"v 0 0 0\n")?;
             Err(io::Error::other("disk full"))
@@ -559,11 +629,42 @@ mod tests {
     }
 
     #[test]
-    fn dropped_claim_removes_its_temporary() {
+    fn a_claim_shows_no_temporary_and_its_commit_leaves_only_the_target() {
         let dir = tempfile::tempdir().unwrap();
-        let o = Output::create(&dir.path().join("x.png")).unwrap();
-        let t = o.temp_path().unwrap().to_path_buf();
-        assert!(t.exists());
+        let out = dir.path().join("x.png");
+        fs::write(&out, b"old").unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        fs::set_permissions(&out, fs::Permissions::from_mode(0o640)).unwrap();
+        let o = Output::create(&out).unwrap();
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        o.commit(|w| w.write_all(b"new")).unwrap();
+        assert_eq!(fs::read(&out).unwrap(), b"new");
+        let mode = fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o640, "the old file's mode is kept");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(!pending().iter().any(|p| p.starts_with(dir.path())));
+        drop(Output::create(&dir.path().join("y.png")).unwrap());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_named_temporary_is_removed_when_its_claim_is_dropped() {
+        // The fallback where O_TMPFILE is refused: a named temporary from the claim on.
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("x.png");
+        let t = temp_path(&target);
+        register(&t);
+        let o = Output {
+            path: target.clone(),
+            target,
+            kind: Kind::Atomic {
+                file: Some(File::create(&t).unwrap()),
+                temp: t.clone(),
+                unnamed: false,
+                old: None,
+            },
+        };
+        assert_eq!(o.temp_path(), Some(t.as_path()));
         drop(o);
         assert!(!t.exists());
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);

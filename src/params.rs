@@ -274,6 +274,21 @@ pub fn printable(s: &str) -> String {
         .collect()
 }
 
+/// `s` as a terminal may show it: control characters escaped (an escape sequence in a
+/// file name prints as `\u{1b}[31m`, not as red), except the line breaks and tabs of a
+/// message's own layout. For whole messages (`error: …`); a name alone takes [`printable`].
+pub fn terminal_safe(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// `s` with each line cut to `max` characters (`… (N more)`) and control characters
 /// escaped: a message quoting a file's line stays readable whatever the line holds.
 pub fn cut_lines(s: &str, max: usize) -> String {

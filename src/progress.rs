@@ -97,7 +97,8 @@ impl Spinner {
             };
         }
         let (tx, rx) = mpsc::channel::<()>();
-        let what = what.to_string();
+        // A path in the label (`reading NAME`) may hold terminal escapes: shown escaped.
+        let what = crate::params::printable(what);
         let thread = std::thread::spawn(move || {
             if rx.recv_timeout(DELAY).is_ok() {
                 return;

@@ -272,13 +272,18 @@ fn sigterm_and_sigint_remove_the_temporary() {
             .spawn()
             .unwrap();
         let start = Instant::now();
-        while temps(dir.path()).is_empty() {
+        // The claim is an unnamed O_TMPFILE: seen in /proc, not in the folder.
+        while !common::cli::claims_unnamed(child.id(), dir.path()) {
             assert!(
                 start.elapsed() < Duration::from_secs(30),
-                "no temporary appeared"
+                "no claim of the output appeared"
             );
             std::thread::sleep(Duration::from_millis(20));
         }
+        assert!(
+            temps(dir.path()).is_empty(),
+            "nothing visible while it waits"
+        );
         let ok = Command::new("kill")
             .args([&format!("-{sig}"), &child.id().to_string()])
             .status()

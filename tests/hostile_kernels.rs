@@ -5,6 +5,8 @@
 
 mod common;
 
+use common::cli::{assert_failed_cleanly, bounded, claims_unnamed};
+
 use std::fs;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -13,46 +15,6 @@ use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Runs `c` to its end, killing it (this child only) and failing the test past `limit`.
-fn bounded(mut c: Command, limit: Duration) -> (Output, Duration) {
-    let start = Instant::now();
-    let mut child = c
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run pbrcl");
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            break;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let o = child.wait_with_output().unwrap();
-            panic!(
-                "still running after {limit:?} (killed): {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let elapsed = start.elapsed();
-    (child.wait_with_output().unwrap(), elapsed)
-}
-
-/// Exit code 1 (a clean failure), not a signal; no panic; each of `what` in stderr.
-fn assert_failed_cleanly(o: &Output, what: &[&str]) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    println!("--- {what:?}\n{}", err.trim());
-    assert_eq!(o.status.signal(), None, "killed by a signal: {err}");
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(!err.contains("memory allocation"), "{err}");
-    for w in what {
-        assert!(err.contains(w), "message should name {w:?}: {err}");
-    }
-    err
 }
 
 /// Files in `dir` that look like temporaries (`.tmp`).
@@ -134,8 +96,11 @@ fn a_kernel_that_never_ends_ends_the_viewer() {
     let x = common::xvfb::Xvfb::start();
     let dir = tempfile::tempdir().unwrap();
     let k = spin_kernel(dir.path());
+    let shot = dir.path().join("shot.png");
     let mut c = common::cli::command(&["view", "--device", "pocl", "--frames", "100"]);
     c.args(["--width", "320", "--height", "180", "--kernel-timeout", "1"])
+        .arg("--screenshot")
+        .arg(&shot)
         .arg(root().join("assets/bunny.obj"))
         .arg("--kernel")
         .arg(&k)
@@ -143,7 +108,17 @@ fn a_kernel_that_never_ends_ends_the_viewer() {
         .env("LIBGL_ALWAYS_SOFTWARE", "1")
         .env_remove("WAYLAND_DISPLAY");
     let (o, took) = bounded(c, Duration::from_secs(60));
-    assert_failed_cleanly(&o, &HUNG);
+    let err = assert_failed_cleanly(&o, &HUNG);
+    // The screenshot that was due: the last good state, as render writes its image.
+    assert!(err.contains("shot.png shows the last good state"), "{err}");
+    let img = image::open(&shot)
+        .expect("the last good screenshot")
+        .to_rgba8();
+    assert!(
+        img.pixels().any(|p| p[0] != img.get_pixel(0, 0)[0]),
+        "the mesh is drawn, not an empty frame"
+    );
+    assert!(temps(dir.path()).is_empty(), "{:?}", temps(dir.path()));
     println!("view gave up after {took:?}");
 }
 
@@ -207,10 +182,14 @@ fn render_spinning(dir: &Path) -> std::process::Child {
         .spawn()
         .unwrap();
     let start = Instant::now();
-    while temps(dir).is_empty() {
-        assert!(start.elapsed() < Duration::from_secs(30), "no temporary");
+    while !claims_unnamed(child.id(), dir) {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no claim of the output"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
+    assert!(temps(dir).is_empty(), "the claim is an unnamed O_TMPFILE");
     // Past the build and into the frame: the kernel is busy.
     std::thread::sleep(Duration::from_secs(3));
     assert!(child.try_wait().unwrap().is_none(), "still in its kernel");
@@ -249,12 +228,21 @@ fn a_signal_mid_kernel_removes_the_temporary() {
 }
 
 #[test]
-fn a_crash_mid_kernel_leaves_a_temporary_the_next_run_removes() {
+fn a_crash_mid_kernel_leaves_no_visible_temporary() {
     let dir = tempfile::tempdir().unwrap();
     let mut child = render_spinning(dir.path());
     child.kill().unwrap(); // SIGKILL: nothing can clean up
     child.wait().unwrap();
-    assert_eq!(temps(dir.path()).len(), 1, "what a crash leaves");
+    let left: Vec<_> = fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        left,
+        ["spin.cl"],
+        "only the kernel: no temporary, no output"
+    );
     let out = dir.path().join("out.png");
     let o = common::cli::command(&["render", "--width", "32", "--height", "18", "-o"])
         .arg(&out)

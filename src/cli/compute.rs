@@ -97,11 +97,13 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         pbrcl::progress::set_quiet(true);
     }
     mesh_export::check_path(&args.output)?;
-    if args.smooth > MAX_ITERATIONS || args.frames > MAX_ITERATIONS {
-        bail!("--smooth and --frames take at most {MAX_ITERATIONS} frames");
+    for (flag, n) in [("--smooth", args.smooth), ("--frames", args.frames)] {
+        if n > MAX_ITERATIONS {
+            bail!("{flag} {n} is above the cap of {MAX_ITERATIONS} frames\n  fix: give {flag} 1 to {MAX_ITERATIONS} (for more, run compute again on its output)");
+        }
     }
     if args.frames == 0 {
-        bail!("--frames 0: give 1 or more frames of the kernels");
+        bail!("--frames 0: give 1 or more frames of the kernels\n  fix: e.g. --frames 10");
     }
     let request = KernelArgs {
         kernel: args.kernel.clone(),

@@ -334,19 +334,7 @@ fn draw_last_good(
     output: pbrcl::output::ImageOutput,
 ) -> anyhow::Result<()> {
     let gl = ctx.gl();
-    fn swap(gl: &glow::Context, actor: &mut Actor) -> anyhow::Result<()> {
-        let good = actor
-            .component::<pbrcl::engine::components::UserCompute>()
-            .and_then(|c| c.last_good());
-        let name = actor.name.clone();
-        if let (Some([p, n]), Some(mr)) = (good, actor.component_mut::<MeshRenderer>()) {
-            std::rc::Rc::get_mut(&mut mr.mesh)
-                .ok_or_else(|| anyhow::anyhow!("actor \"{name}\" shares its mesh"))?
-                .set_vertex_buffers(gl, p, n);
-        }
-        actor.children.iter_mut().try_for_each(|c| swap(gl, c))
-    }
-    swap(gl, &mut scene.root)?;
+    pbrcl::engine::components::user_compute::show_last_good(gl, &mut scene.root)?;
     let mut img = scene.render_to_image(gl, pass, args.width, args.height, args.samples)?;
     pbrcl::render::legend::draw_all(&mut img, &super::user_kernel::fields(&scene.root));
     output.commit(&img)?;

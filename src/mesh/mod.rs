@@ -1,7 +1,7 @@
 //! Meshes: loading (OBJ, PLY, glTF), welded topology, generators, and the float64 CPU reference.
 //!
 //! What lives here: the [`Mesh`] type, one reader and writer per file format (`obj`, `gltf/`,
-//! `ply/`) chosen by extension only in `format` ([`MeshFormat`]), topology and render-vertex
+//! `ply/`) chosen by extension (or first bytes) only in `format` ([`MeshFormat`]), topology and render-vertex
 //! maps, generators, subdivision, reordering and the float64 reference. It imports only
 //! `params` (the reference's smoothing parameters): no GL, no CL, no `output`; everything
 //! else may import it (`output` claims files and calls [`MeshFormat::save`]).
@@ -81,9 +81,10 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Loads a mesh in the format its extension names ([`MeshFormat::for_input`]).
+    /// Loads a mesh in the format its extension names, or (no known ending: a pipe, a FIFO)
+    /// its first bytes show ([`format::read_mesh`]).
     pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-        MeshFormat::for_input(path)?.load(path)
+        format::read_mesh(path)
     }
 
     /// The per-vertex property called `name`, if the file had one.
@@ -148,7 +149,7 @@ pub fn volume(p: &[[f64; 3]], tris: &[[u32; 3]]) -> f64 {
 
 /// An error on user input: names the file, the line where known, what is wrong and the fix.
 #[derive(Debug, thiserror::Error)]
-#[error("{}{}: {message}\n  fix: {fix}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+#[error("{}{}: {message}\n  fix: {fix}", crate::params::printable(&path.display().to_string()), line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct MeshError {
     pub path: PathBuf,
     pub line: Option<usize>,

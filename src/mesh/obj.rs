@@ -25,17 +25,9 @@ pub const MAX_LINE_BYTES: u64 = 16 << 20;
 
 /// Loads an OBJ file: `v`, `vt`, `f` (polygons fan-triangulated, negative indices relative),
 /// `mtllib`/`usemtl` for the first material. `vn` lines are read past: normals are recomputed.
-pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-    let file = File::open(path).map_err(|e| {
-        MeshError::new(
-            path,
-            None,
-            format!("cannot open: {e}"),
-            "check the path and that the file is readable",
-        )
-    })?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
-    let file = crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP);
+/// `file` holds the bytes of `path`, `len` long where known (0: a stream); the caller opens
+/// and caps it ([`crate::mesh::format`]).
+pub fn load_from(file: impl Read, len: u64, path: &Path) -> Result<Mesh, MeshError> {
     let mut reader = BufReader::with_capacity(1 << 20, file);
     let progress = Progress::new(len, path);
     let mesh = parse(&mut reader, path, Some(&progress))?;
@@ -525,6 +517,18 @@ impl Merged {
                 None,
                 format!("not an OBJ: no `v` lines{what}"),
                 "give a Wavefront OBJ file with `v` and `f` lines",
+            ));
+        }
+        if mesh.triangles.is_empty() {
+            // Nothing to smooth or draw, as an empty file (issue 24).
+            return Err(MeshError::new(
+                path,
+                None,
+                format!(
+                    "the file has {} vertices and no faces (no `f` line of 3 or more vertices)",
+                    mesh.positions.len()
+                ),
+                "give an OBJ with `f` lines: a mesh, not a point cloud",
             ));
         }
         if let Some((m, line)) = max_index {

@@ -71,8 +71,21 @@ impl App {
 
     fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
         if crate::compute::user::is_hung(&e) {
-            // A kernel that never ends: no shutdown (it would wait on its queue), out now.
-            crate::exit::abandon(&e);
+            // A kernel that never ends: the due screenshot of the last good state (as
+            // `render` writes its image), then no shutdown (it would wait on its queue).
+            let due = self.options.screenshot.clone();
+            let note = self
+                .state
+                .as_mut()
+                .zip(due)
+                .map(|(s, p)| match s.last_good_to_png(&p) {
+                    Ok(()) => format!("{} shows the last good state", p.display()),
+                    Err(w) => format!("no screenshot written: {w:#}"),
+                });
+            match note {
+                Some(n) => crate::exit::abandon(&anyhow::anyhow!("{e:#}\n({n})")),
+                None => crate::exit::abandon(&e),
+            }
         }
         self.error.get_or_insert(e);
         self.shutdown(event_loop);
@@ -250,6 +263,14 @@ impl Running {
             anyhow::bail!("--kernel: the scene has no mesh to run it on");
         }
         let mut watch_result = Ok(());
+        if o.screenshot.is_some() {
+            // What a due screenshot shows if a frame never ends.
+            crate::engine::components::user_compute::for_each(&mut scene.root, &mut |_, c| {
+                if watch_result.is_ok() {
+                    watch_result = c.keep_last_good(ctx.gl(), true);
+                }
+            });
+        }
         crate::engine::components::user_compute::for_each(&mut scene.root, &mut |name, c| {
             if watch_result.is_ok() {
                 watch_result = c.watch().map(|()| {
@@ -537,6 +558,15 @@ impl Running {
         screenshot::save(&img, path)?;
         self.note(format!("screenshot: {} ({w}×{h})", path.display()));
         Ok(())
+    }
+
+    /// After a frame was given up on: the meshes' last good buffers drawn and saved.
+    fn last_good_to_png(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        crate::engine::components::user_compute::show_last_good(
+            self.ctx.gl(),
+            &mut self.scene.root,
+        )?;
+        self.redraw_to_png(path)
     }
 
     /// Renders the current state once more (no update) and saves it: the back buffer is

@@ -18,6 +18,7 @@
 pub mod abi;
 mod limits;
 pub mod plain;
+mod source;
 mod stages;
 pub mod trial;
 mod watchdog;
@@ -26,6 +27,7 @@ mod weight_check;
 use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use ocl::core::{
     self, ArgVal, Kernel, KernelArgAddressQualifier, KernelArgInfo, KernelArgInfoResult, Program,
@@ -33,6 +35,7 @@ use ocl::core::{
 
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
+pub use source::{map_log, prepare_source};
 pub use stages::{Clock, FrameReport, StageFailure, StageMesh, Stopped, UserStages};
 pub use watchdog::{hang_budget_ms, is_hung, timeout_s};
 
@@ -237,6 +240,8 @@ enum Binding {
 /// A built, checked user kernel.
 pub struct UserProgram {
     pub spec: UserKernelSpec,
+    /// The file's text as read and built (handed to the trial process).
+    pub text: Arc<str>,
     /// The entry kernel's name.
     pub entry: String,
     // The program stays alive with its kernel.
@@ -246,17 +251,20 @@ pub struct UserProgram {
 }
 
 impl UserProgram {
-    /// Reads, builds and checks `spec`'s file on `cl`.
+    /// Reads (once: [`source::kernel_text`]), builds and checks `spec`'s file on `cl`.
     pub fn build(cl: &ClContext, spec: &UserKernelSpec) -> Result<UserProgram, UserKernelError> {
+        let text = source::kernel_text(&spec.path)?;
+        Self::build_text(cl, spec, text)
+    }
+
+    /// Builds and checks `text`, read from `spec.path` (the trial process gets the text
+    /// its parent read: a FIFO gives its bytes once).
+    pub fn build_text(
+        cl: &ClContext,
+        spec: &UserKernelSpec,
+        text: Arc<str>,
+    ) -> Result<UserProgram, UserKernelError> {
         let path = crate::params::printable(&spec.path.display().to_string());
-        let text = crate::input::read_text_bounded(&spec.path, "kernel", crate::input::KERNEL_CAP)
-            .map_err(|e| match e {
-                crate::input::InputError::Read { source, .. } => UserKernelError::Read {
-                    path: path.clone(),
-                    source,
-                },
-                too_long => UserKernelError::Input(too_long),
-            })?;
         let source = prepare_source(&spec.path, &text);
         let device = cl.device.device_id;
         let program = core::create_program_with_source(
@@ -332,6 +340,7 @@ impl UserProgram {
         let args = bind_arguments(&kernel, &path, &entry, spec)?;
         Ok(UserProgram {
             spec: spec.clone(),
+            text,
             entry,
             _program: program,
             kernel,
@@ -364,58 +373,6 @@ fn list_or_none(names: &[String]) -> String {
     } else {
         names.join(", ")
     }
-}
-
-/// The text handed to the compiler: the ABI header, then `#line 1 "FILE"` so diagnostics
-/// name the user's file and line, then the file with its `#include "pbrcl_user.h"` lines
-/// blanked (the header is already in; blank, so the line numbers stay).
-pub fn prepare_source(path: &Path, text: &str) -> String {
-    let mut s = String::with_capacity(HEADER.len() + text.len() + 64);
-    s.push_str(HEADER);
-    let name = path
-        .display()
-        .to_string()
-        .replace('\\', "/")
-        .replace('"', "'")
-        // A newline would end the directive and make the rest live source (issue 24).
-        .replace(char::is_control, "?");
-    s.push_str(&format!("\n#line 1 \"{name}\"\n"));
-    for line in text.lines() {
-        let t = line.trim_start();
-        let is_header = t.starts_with('#')
-            && t[1..].trim_start().starts_with("include")
-            && t.contains("pbrcl_user.h");
-        if !is_header {
-            s.push_str(line);
-        }
-        s.push('\n');
-    }
-    s
-}
-
-/// The compiler's log with the header's lines out of the way: diagnostics already name the
-/// user's file through `#line`; a driver that ignores it prints `<source>:N` or similar,
-/// which is rewritten to FILE:(N − header lines).
-pub fn map_log(log: &str, path: &Path) -> String {
-    let offset = HEADER.lines().count() + 2;
-    let name = path.display().to_string();
-    let mut out = String::new();
-    for line in log.trim_end_matches('\0').lines() {
-        let mut mapped = None;
-        for prefix in ["<source>:", "<kernel>:", "input.cl:", "<built-in>:"] {
-            if let Some(rest) = line.strip_prefix(prefix) {
-                let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
-                if let Ok(n) = digits.parse::<usize>() {
-                    if n > offset {
-                        mapped = Some(format!("{name}:{}{}", n - offset, &rest[digits.len()..]));
-                    }
-                }
-            }
-        }
-        out.push_str(&mapped.unwrap_or_else(|| line.to_string()));
-        out.push('\n');
-    }
-    out.trim_end().to_string()
 }
 
 /// Checks each argument of `kernel` against the ABI and `spec.params`, sets the params.

@@ -6,6 +6,7 @@
 
 use ocl::core::{self, ArgVal, Kernel, Mem, Program};
 
+use super::stages::enqueue_copy;
 use super::{UserKernelError, SCAN_GROUP};
 use crate::compute::Chain;
 
@@ -60,30 +61,16 @@ impl WeightCheck {
         })
     }
 
-    fn copy(
-        &self,
-        chain: &mut Chain,
-        name: &'static str,
-        src: &Mem,
-        dst: &Mem,
-    ) -> Result<(), UserKernelError> {
-        core::set_kernel_arg(&self.copy, 0, ArgVal::mem(src))?;
-        core::set_kernel_arg(&self.copy, 1, ArgVal::mem(dst))?;
-        core::set_kernel_arg(&self.copy, 2, ArgVal::scalar(&(self.n as u32)))?;
-        chain.enqueue_external(name, &self.copy, self.n)?;
-        Ok(())
-    }
-
     /// The weights at the start of the frame into the snapshot.
     pub fn snapshot(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
         let w = Self::weights(chain)?;
-        self.copy(chain, SNAPSHOT, &w, &self.prev)
+        enqueue_copy(chain, SNAPSHOT, &self.copy, &w, &self.prev, self.n)
     }
 
     /// The snapshot back (the frame is undone).
     pub fn restore(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
         let w = Self::weights(chain)?;
-        self.copy(chain, RESTORE, &self.prev, &w)
+        enqueue_copy(chain, RESTORE, &self.copy, &self.prev, &w, self.n)
     }
 
     /// After a kernel that writes the weights: its first bad weight into `first_bad` (the

@@ -21,7 +21,6 @@ mod writer;
 pub use writer::write_ply;
 
 use std::cell::Cell;
-use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read};
 use std::path::Path;
 use std::rc::Rc;
@@ -37,24 +36,16 @@ use header::{plan, read_header_bytes, type_name, Prop, Role};
 use limits::{available_memory, reserve, Limits};
 
 /// Loads `vertex` x/y/z (and s/t or u/v if present) and `face` vertex_indices (polygons
-/// fan-triangulated) from a `.ply` or `.ply.gz`. A progress bar (on the file's bytes)
-/// appears only once a load has taken over a second, as for OBJ.
-pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-    let file = File::open(path).map_err(|e| {
-        MeshError::new(
-            path,
-            None,
-            format!("cannot open: {e}"),
-            "check the path and that the file is readable",
-        )
-    })?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+/// fan-triangulated) from `file`, the bytes of a `.ply` (`gz`: a `.ply.gz`) at `path`, `len`
+/// bytes long where known (0: a stream). The caller opens it and caps it
+/// ([`crate::mesh::format`]). A progress bar (on the file's bytes) appears only once a load
+/// has taken over a second, as for OBJ.
+pub fn load_from(file: impl Read, len: u64, path: &Path, gz: bool) -> Result<Mesh, MeshError> {
     let done = Rc::new(Cell::new(0u64));
     let counted = Counting {
-        inner: crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP),
+        inner: file,
         done: done.clone(),
     };
-    let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
     // Every member of a multi-member gzip (valid, `zcat` reads them all).
     let inner: Box<dyn Read> = if gz {
         Box::new(flate2::read::MultiGzDecoder::new(BufReader::new(counted)))

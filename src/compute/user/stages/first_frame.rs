@@ -67,6 +67,10 @@ impl UserStages {
                     .iter()
                     .map(|&k| self.stages[k].program.entry.clone())
                     .collect(),
+                texts: running
+                    .iter()
+                    .map(|&k| self.stages[k].program.text.to_string())
+                    .collect(),
                 specs,
                 clock,
             },

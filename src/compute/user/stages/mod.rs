@@ -3,21 +3,23 @@
 
 use std::path::Path;
 
-use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
+use ocl::core::{self, ArgVal, Event, Mem, MemFlags};
 
 use super::abi::Slot;
 use super::weight_check::WeightCheck;
 use super::{
     hang_budget_ms, same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, SCAN_GROUP,
-    SUPPORT,
 };
 use crate::compute::{Chain, ClContext};
 use crate::mesh::Topology;
 
 mod first_frame;
 mod report;
+mod support;
 
 pub use report::{Clock, FrameReport, StageFailure, Stopped};
+pub(super) use support::enqueue_copy;
+use support::{build_support, Support, PACK, RESTORE, SCAN, SNAPSHOT};
 
 /// The mesh the stages run on, welded, in the chain's (= the shared buffers') order.
 pub struct StageMesh<'a> {
@@ -58,21 +60,6 @@ struct Owned {
     weights: Option<WeightCheck>,
 }
 
-/// The host's helper kernels (kernels/user_support.cl).
-struct Support {
-    _program: Program,
-    scan: Kernel,
-    pack: Kernel,
-    copy4: Kernel,
-    copy1: Kernel,
-}
-
-/// Names of the helper launches in the chain's profile ([`Timings::external_ms`]).
-const SNAPSHOT: &str = "pbrcl_snapshot";
-const SCAN: &str = "pbrcl_scan";
-const RESTORE: &str = "pbrcl_restore";
-const PACK: &str = "pbrcl_pack_field";
-
 /// The user kernels of one mesh, run in order as stages of its [`Chain`]; see the module
 /// docs.
 pub struct UserStages {
@@ -102,6 +89,17 @@ impl UserStages {
         mesh: &StageMesh,
         specs: &[UserKernelSpec],
     ) -> Result<UserStages, UserKernelError> {
+        Self::with_texts(chain, mesh, specs, &[])
+    }
+
+    /// As [`UserStages::new`], with `texts[k]` (where given) as the text of `specs[k]`'s
+    /// file instead of reading it: the trial process builds what its parent read.
+    pub fn with_texts(
+        chain: &Chain,
+        mesh: &StageMesh,
+        specs: &[UserKernelSpec],
+        texts: &[String],
+    ) -> Result<UserStages, UserKernelError> {
         let welded = mesh.positions.len();
         if chain.vertex_count() != welded || chain.face_count() != mesh.triangles.len() {
             return Err(UserKernelError::Entry {
@@ -129,8 +127,11 @@ impl UserStages {
             child: false,
             seed_field: None,
         };
-        for spec in specs {
-            let program = UserProgram::build(cl, spec)?;
+        for (k, spec) in specs.iter().enumerate() {
+            let program = match texts.get(k) {
+                Some(t) => UserProgram::build_text(cl, spec, t.as_str().into())?,
+                None => UserProgram::build(cl, spec)?,
+            };
             s.stages.push(Stage {
                 profile_name: intern(&program.entry),
                 program,
@@ -607,103 +608,6 @@ impl UserStages {
         }
         Ok(())
     }
-
-    /// Enqueues a copy of `len` words from `src` to `dst` as a chain stage named `name`.
-    fn copy(
-        &self,
-        chain: &mut Chain,
-        name: &'static str,
-        src: &Mem,
-        dst: &Mem,
-        vec4: bool,
-    ) -> Result<(), UserKernelError> {
-        let k = if vec4 {
-            &self.support.copy4
-        } else {
-            &self.support.copy1
-        };
-        core::set_kernel_arg(k, 0, ArgVal::mem(src))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(dst))?;
-        core::set_kernel_arg(k, 2, ArgVal::scalar(&(self.welded as u32)))?;
-        chain.enqueue_external(name, k, self.welded)?;
-        Ok(())
-    }
-
-    /// Copies the current state into the _prev buffers that exist.
-    fn snapshot(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let (pos, nrm) = (
-            chain.current_positions().clone(),
-            chain.normals_buffer().clone(),
-        );
-        if let Some(p) = &o.positions_prev {
-            self.copy(chain, SNAPSHOT, &pos, p, true)?;
-        }
-        if let Some(p) = &o.normals_prev {
-            self.copy(chain, SNAPSHOT, &nrm, p, true)?;
-        }
-        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            self.copy(chain, SNAPSHOT, f, fp, false)?;
-        }
-        if let Some(w) = &o.weights {
-            w.snapshot(chain)?;
-        }
-        Ok(())
-    }
-
-    /// Puts the snapshot back (a kernel wrote NaN/Inf).
-    fn restore(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let (pos, nrm) = (
-            chain.current_positions().clone(),
-            chain.normals_buffer().clone(),
-        );
-        if let Some(p) = &o.positions_prev {
-            self.copy(chain, RESTORE, p, &pos, true)?;
-        }
-        if let Some(p) = &o.normals_prev {
-            self.copy(chain, RESTORE, p, &nrm, true)?;
-        }
-        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            self.copy(chain, RESTORE, fp, f, false)?;
-        }
-        if let Some(w) = &o.weights {
-            w.restore(chain)?;
-        }
-        Ok(())
-    }
-
-    /// The scan after a stage, into its slot's buffers.
-    fn scan(&self, chain: &mut Chain, slot: usize) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let k = &self.support.scan;
-        let pos = chain.current_positions().clone();
-        let field = o.field.as_ref();
-        core::set_kernel_arg(k, 0, ArgVal::mem(&pos))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(chain.normals_buffer()))?;
-        // Without a field any buffer stands in; has_field = 0 keeps it unread.
-        core::set_kernel_arg(k, 2, ArgVal::mem(field.unwrap_or(&pos)))?;
-        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.welded as u32)))?;
-        core::set_kernel_arg(k, 4, ArgVal::scalar(&(field.is_some() as u32)))?;
-        core::set_kernel_arg(k, 5, ArgVal::mem(&o.scan_range[slot]))?;
-        core::set_kernel_arg(k, 6, ArgVal::mem(&o.scan_bad[slot]))?;
-        // The chain rounds the global size up to its work group, the scan's group size.
-        chain.enqueue_external(SCAN, k, self.welded)?;
-        Ok(())
-    }
-
-    /// The field into normals.w, then the chain's publish (the UV-seam gather).
-    fn publish(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
-        if let Some(f) = &self.owned.field {
-            let s = &self.support;
-            core::set_kernel_arg(&s.pack, 0, ArgVal::mem(chain.normals_buffer()))?;
-            core::set_kernel_arg(&s.pack, 1, ArgVal::mem(f))?;
-            core::set_kernel_arg(&s.pack, 2, ArgVal::scalar(&(self.welded as u32)))?;
-            chain.enqueue_external(PACK, &s.pack, self.welded)?;
-        }
-        chain.publish()?;
-        Ok(())
-    }
 }
 
 /// Whether `p` writes `smooth_weight` (ABI 2): its weights are checked after it.
@@ -746,24 +650,4 @@ fn intern(name: &str) -> &'static str {
     let s: &'static str = Box::leak(name.to_string().into_boxed_str());
     set.insert(s);
     s
-}
-
-fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> {
-    let text = format!("// ---- kernels/user_support.cl\n{SUPPORT}");
-    let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
-    let program = crate::compute::program::build_text(cl, &text, &opts).map_err(|e| match e {
-        crate::compute::ComputeError::Build { device, log } => UserKernelError::Build {
-            path: "kernels/user_support.cl".into(),
-            device,
-            log,
-        },
-        other => UserKernelError::Compute(other),
-    })?;
-    Ok(Support {
-        scan: core::create_kernel(&program, "pbrcl_scan")?,
-        pack: core::create_kernel(&program, "pbrcl_pack_field")?,
-        copy4: core::create_kernel(&program, "pbrcl_copy4")?,
-        copy1: core::create_kernel(&program, "pbrcl_copy1")?,
-        _program: program,
-    })
 }

@@ -77,7 +77,7 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
         let b = chain.enable_smooth_weight()?.clone();
         buffers::write(&q, &b, w, None)?;
     }
-    let mut stages = UserStages::new(
+    let mut stages = UserStages::with_texts(
         &chain,
         &StageMesh {
             positions: &job.rest_positions,
@@ -86,6 +86,7 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
             topology: &topology,
         },
         &job.header.specs,
+        &job.header.texts,
     )?;
     stages.trial_child(job.state.field.clone());
     writeln!(out, "built")?;

@@ -25,6 +25,10 @@ pub struct Header {
     pub specs: Vec<UserKernelSpec>,
     /// The entry names the parent built, in order (for its messages).
     pub entries: Vec<String>,
+    /// The text of each kernel as the parent read it: the trial reads no file (a FIFO
+    /// gives its bytes once).
+    #[serde(default)]
+    pub texts: Vec<String>,
     pub clock: Clock,
 }
 
@@ -122,6 +126,7 @@ mod tests {
                 device: "d".into(),
                 specs: vec![UserKernelSpec::new("a.cl")],
                 entries: vec!["a".into()],
+                texts: vec!["__kernel void a() {}".into()],
                 clock: Clock::fixed(3),
             },
             rest_positions: vec![[1.0, 2.0, 3.0, 1.0]],
@@ -139,6 +144,7 @@ mod tests {
         let back = Job::read(&mut bytes.as_slice()).unwrap();
         assert_eq!(back.state, job.state);
         assert_eq!(back.header.specs, job.header.specs);
+        assert_eq!(back.header.texts, job.header.texts);
         assert_eq!(back.triangles, job.triangles);
     }
 }
