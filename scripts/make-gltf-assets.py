@@ -277,6 +277,107 @@ def showcase():
     b.finish("showcase", glb=True)
 
 
+def tangent_sphere():
+    """A bumpy UV sphere with the file's own NORMAL and TANGENT and a normal map (issue 21 item
+    4: `smooth` must recompute the tangents of a file that had them). Vertices are split at the
+    u seam and at the poles (one pole vertex a segment), as exporters write a UV sphere; the
+    node rotates and moves it, so the writer's frame change is exercised too."""
+    import math
+    seg, rings = 16, 8
+    b = Builder()
+    d = b.doc
+
+    def radius(i, j):
+        return 1.0 + 0.12 * math.sin(3 * 2 * math.pi * i / seg) * math.sin(2 * math.pi * j / rings)
+
+    def position(i, j):
+        # Index arithmetic (not sin(2*pi)) keeps the seam and the poles bit-identical.
+        i %= seg
+        if j in (0, rings):
+            return (0.0, 1.0 if j == 0 else -1.0, 0.0)
+        th, ph = math.pi * j / rings, 2 * math.pi * i / seg
+        r = radius(i, j)
+        return (r * math.sin(th) * math.cos(ph), r * math.cos(th), r * math.sin(th) * math.sin(ph))
+
+    def key(i, j):
+        return (0, j) if j in (0, rings) else (i % seg, j)
+
+    def sub(a, c):
+        return tuple(x - y for x, y in zip(a, c))
+
+    def cross(a, c):
+        return (a[1] * c[2] - a[2] * c[1], a[2] * c[0] - a[0] * c[2], a[0] * c[1] - a[1] * c[0])
+
+    def dot(a, c):
+        return sum(x * y for x, y in zip(a, c))
+
+    def unit(a):
+        ln = math.sqrt(dot(a, a))
+        return tuple(x / ln for x in a)
+    verts, idx = [], []  # verts: (i as u position, j); poles get one vertex per segment
+    index = {}
+
+    def vertex(iu, j):
+        k = (iu, j)
+        if k not in index:
+            index[k] = len(verts)
+            verts.append(k)
+        return index[k]
+    for j in range(rings):
+        for i in range(seg):
+            if j == 0:
+                tris = [((i + 0.5, 0), (i, 1), (i + 1, 1))]
+            elif j == rings - 1:
+                tris = [((i, j), (i + 0.5, rings), (i + 1, j))]
+            else:
+                tris = [((i, j), (i, j + 1), (i + 1, j + 1)), ((i, j), (i + 1, j + 1), (i + 1, j))]
+            for t in tris:
+                pts = [position(math.floor(a), c) for a, c in t]
+                n = cross(sub(pts[1], pts[0]), sub(pts[2], pts[0]))
+                if dot(n, pts[0]) + dot(n, pts[1]) < 0:
+                    t = (t[0], t[2], t[1])
+                idx += [vertex(*c) for c in t]
+    # The file's normals: area-weighted over the welded triangles.
+    acc = {}
+    for t in range(0, len(idx), 3):
+        pts = [position(math.floor(verts[v][0]), verts[v][1]) for v in idx[t:t + 3]]
+        n = cross(sub(pts[1], pts[0]), sub(pts[2], pts[0]))
+        for v in idx[t:t + 3]:
+            k = key(math.floor(verts[v][0]), verts[v][1])
+            acc[k] = tuple(a + c for a, c in zip(acc.get(k, (0.0, 0.0, 0.0)), n))
+    p, nrm, tan, uv = [], [], [], []
+    for iu, j in verts:
+        n = unit(acc[key(math.floor(iu), j)])
+        ph, th = 2 * math.pi * iu / seg, math.pi * j / rings
+        du = (-math.sin(ph), 0.0, math.cos(ph))  # along increasing u
+        t = unit(sub(du, tuple(dot(du, n) * c for c in n)))
+        north = (-math.cos(th) * math.cos(ph), math.sin(th), -math.cos(th) * math.sin(ph))
+        w = 1.0 if dot(cross(n, t), north) > 0 else -1.0  # cross(n, t) * w: the image's top
+        p.append(position(math.floor(iu), j))
+        nrm.append(n)
+        tan.append(t + (w,))
+        uv.append((iu / seg, j / rings))
+    d["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}]
+
+    def bump(x, y):
+        s = 0.5 * math.sin(2 * math.pi * (x + 0.5) / 8)
+        n = unit((s, 0.0, 1.0))
+        return tuple(round((c * 0.5 + 0.5) * 255) for c in n) + (255,)
+    d["images"] = [{"bufferView": b.view(png(16, 16, bump)), "mimeType": "image/png"}]
+    d["textures"] = [{"source": 0, "sampler": 0}]
+    d["materials"] = [{"name": "bumpy", "normalTexture": {"index": 0, "scale": 1.0},
+                       "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.3, 0.2, 1.0],
+                                                "metallicFactor": 0.0, "roughnessFactor": 0.5}}]
+    prim = {"attributes": {"POSITION": b.positions(p),
+                           "NORMAL": b.accessor(nrm, FLOAT, "VEC3", target=34962),
+                           "TANGENT": b.accessor(tan, FLOAT, "VEC4", target=34962),
+                           "TEXCOORD_0": b.accessor(uv, FLOAT, "VEC2", target=34962)},
+            "indices": b.indices(idx), "material": 0}
+    b.mesh([prim], "sphere", {"translation": [0.5, -0.25, 1.0],
+                              "rotation": [0.0, 0.3826834, 0.0, 0.9238795]})
+    b.finish("tangent_sphere", glb=True)
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     octa(U8, "octa_u8")
@@ -290,6 +391,7 @@ def main():
     two_meshes()
     required_extension()
     showcase()
+    tangent_sphere()
 
 
 if __name__ == "__main__":

@@ -445,3 +445,56 @@ fn render_frames_a_glb_and_a_gltf() {
         );
     }
 }
+
+/// The primitives of `p`'s mesh 0 as the renderer reads them (file NORMAL and TANGENT).
+fn primitives_of(p: &Path) -> Vec<pbrcl::mesh::gltf::primitives::Primitive> {
+    let bytes = pbrcl::mesh::gltf::read_file(p).unwrap();
+    let file = pbrcl::mesh::gltf::parse(&bytes, p).unwrap();
+    pbrcl::mesh::gltf::primitives::read(&file, 0).unwrap()
+}
+
+/// Item 4: `smooth in.glb -o out.glb` on a file with TANGENTs writes new ones for the smoothed
+/// mesh (MikkTSpace on the new normals): unit, perpendicular to the new normals, still along
+/// the file's u direction with the same handedness. The file's own tangents are not
+/// perpendicular to the smoothed normals, so keeping them would fail here.
+#[test]
+fn smooth_recomputes_the_tangents_of_a_file_that_had_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = gltf_asset("tangent_sphere.glb");
+    assert_valid(std::slice::from_ref(&input));
+    let out = dir.path().join("sphere.glb");
+    let o = smooth(&input, &out, "10", &[]);
+    assert!(o.status.success(), "{}", common::cli::stderr(&o));
+    assert_valid(std::slice::from_ref(&out));
+    let (a, b) = (json_of_gltf(&input), json_of_gltf(&out));
+    let (ta, tb) = (
+        &a["meshes"][0]["primitives"][0]["attributes"]["TANGENT"],
+        &b["meshes"][0]["primitives"][0]["attributes"]["TANGENT"],
+    );
+    assert!(
+        tb.is_u64() && ta != tb,
+        "a new TANGENT accessor: {ta} → {tb}"
+    );
+    assert_eq!(a["materials"], b["materials"]);
+    assert_eq!(a["nodes"], b["nodes"]);
+    let (old, new) = (&primitives_of(&input)[0], &primitives_of(&out)[0]);
+    let (old_t, new_t) = (
+        old.tangents.as_ref().expect("the input has TANGENT"),
+        new.tangents.as_ref().expect("the output has TANGENT"),
+    );
+    assert!(new.file_normals);
+    assert_eq!(old_t.len(), new_t.len());
+    let dot = |t: &[f32; 4], n: &[f64; 3]| (0..3).map(|c| f64::from(t[c]) * n[c]).sum::<f64>();
+    let stale = (old_t.iter().zip(&new.normals))
+        .map(|(t, n)| dot(t, n).abs())
+        .fold(0.0, f64::max);
+    assert!(stale > 0.05, "the smoothing changed the normals: {stale}");
+    for (k, ((t, n), o)) in new_t.iter().zip(&new.normals).zip(old_t).enumerate() {
+        let len = (0..3).map(|c| t[c] * t[c]).sum::<f32>().sqrt();
+        assert!((len - 1.0).abs() < 1e-4, "vertex {k}: |t| = {len}");
+        assert!(dot(t, n).abs() < 1e-4, "vertex {k}: t·n = {}", dot(t, n));
+        assert_eq!(t[3], o[3], "vertex {k}: handedness");
+        let along = (0..3).map(|c| t[c] * o[c]).sum::<f32>();
+        assert!(along > 0.8, "vertex {k}: new·old tangent {along}");
+    }
+}

@@ -1,7 +1,8 @@
 //! Writing glTF (issue 21 item 4). From a glTF input the file is kept whole (nodes, materials,
 //! textures, extensions, extras: its JSON is edited, not rebuilt) and only each placed mesh's
-//! `POSITION` and `NORMAL` are replaced by new accessors holding the smoothed positions and
-//! recomputed normals, brought back into the mesh's own frame. From an OBJ/PLY a one-mesh scene
+//! `POSITION` and `NORMAL` (and `TANGENT`, where it had one) are replaced by new accessors
+//! holding the smoothed positions and recomputed normals and tangents, brought back into the
+//! mesh's own frame. From an OBJ/PLY a one-mesh scene
 //! is written. The output is self-contained: every buffer and image file merged into one buffer
 //! (the GLB BIN chunk, or a base64 data URI in a `.gltf`), so it can be written anywhere.
 
@@ -12,7 +13,10 @@ use base64::Engine as _;
 use serde_json::{json, Value};
 
 use super::super::{Mesh, MeshError, RenderVertices};
-use super::container::{parse, read_file, resolve_uri};
+use gltf::Semantic;
+
+use super::accessor::{read_indices, read_vec, Use};
+use super::container::{parse, read_file, resolve_uri, GltfFile};
 use super::geometry::{self, transform_point};
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -76,6 +80,92 @@ impl Out {
         }
         push(&mut self.doc, "accessors", a)
     }
+
+    fn vec4(&mut self, v: &[[f32; 4]]) -> usize {
+        let data: Vec<u8> = v.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+        let view = self.view(&data, Some(ARRAY_BUFFER));
+        let a =
+            json!({"bufferView": view, "componentType": FLOAT, "count": v.len(), "type": "VEC4"});
+        push(&mut self.doc, "accessors", a)
+    }
+}
+
+/// Tangents for a primitive that had a `TANGENT`, recomputed for its new positions and
+/// normals (`None` when it had none: nothing is added). MikkTSpace on the UV set of the
+/// material's normal map (glTF 2.0 §3.7.2.1), as the reader computes them for a file without
+/// tangents; where that gives none (no such UV set, a vertex no triangle uses, no tangent
+/// space) the file's tangent made perpendicular to the new normal, keeping its sign.
+fn new_tangents(
+    file: &GltfFile<'_>,
+    mesh_index: usize,
+    prim: &gltf::Primitive<'_>,
+    local: &[[f32; 3]],
+    normals: &[[f32; 3]],
+) -> Result<Option<Vec<[f32; 4]>>, MeshError> {
+    let Some(ta) = prim.get(&Semantic::Tangents) else {
+        return Ok(None);
+    };
+    let at = format!("/meshes/{mesh_index}/primitives/{}", prim.index());
+    let use_at = |what: &str| Use {
+        file,
+        pointer: format!("{at}/{what}"),
+    };
+    let old = read_vec::<4>(&use_at("attributes/TANGENT"), &ta)?;
+    let set = prim
+        .material()
+        .normal_texture()
+        .map_or(0, |t| t.tex_coord());
+    let uv = match prim.get(&Semantic::TexCoords(set)) {
+        Some(a) => Some(read_vec::<2>(
+            &use_at(&format!("attributes/TEXCOORD_{set}")),
+            &a,
+        )?),
+        None => None,
+    };
+    let list = match prim.indices() {
+        Some(a) => read_indices(&use_at("indices"), &a, local.len())?,
+        None => (0..local.len() as u32).collect(),
+    };
+    let tris: Vec<[u32; 3]> = geometry::triangles(prim.mode(), &list)
+        .into_iter()
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    let n64: Vec<[f64; 3]> = normals.iter().map(|n| n.map(f64::from)).collect();
+    let mut t = match &uv {
+        Some(uv) if uv.len() == local.len() && old.len() == local.len() => {
+            super::mikk::tangents(local, &n64, uv, &tris)
+        }
+        _ => {
+            log::info!(
+                "{}{at}: no TEXCOORD_{set} for the normal map; its TANGENTs are only made \
+                 perpendicular to the new normals",
+                file.path.display()
+            );
+            vec![[0.0; 4]; local.len()]
+        }
+    };
+    for (k, t) in t.iter_mut().enumerate() {
+        let n = normals[k];
+        let keep = |v: [f32; 3]| {
+            let d = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+            let v = std::array::from_fn(|c| v[c] - d * n[c]);
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            (l > 1e-6 && l.is_finite()).then(|| v.map(|c| c / l))
+        };
+        if let Some([x, y, z]) = keep([t[0], t[1], t[2]]) {
+            *t = [x, y, z, if t[3] < 0.0 { -1.0 } else { 1.0 }];
+            continue;
+        }
+        let o = old.get(k).copied().unwrap_or([1.0, 0.0, 0.0, 1.0]);
+        let w = if o[3] < 0.0 { -1.0 } else { 1.0 };
+        // The file's tangent, else any direction perpendicular to the normal.
+        let xyz = keep([o[0], o[1], o[2]])
+            .or_else(|| keep([1.0, 0.0, 0.0]))
+            .or_else(|| keep([0.0, 1.0, 0.0]))
+            .unwrap_or([1.0, 0.0, 0.0]);
+        *t = [xyz[0], xyz[1], xyz[2], w];
+    }
+    Ok(Some(t))
 }
 
 /// Appends `v` to the array `doc[key]` (made if missing); returns its index.
@@ -200,11 +290,22 @@ fn keep_source(
                     }))
                 })
                 .collect();
+            let tangents = match file.document.meshes().nth(inst.mesh) {
+                Some(gm) => match gm.primitives().nth(p) {
+                    Some(prim) => new_tangents(&file, inst.mesh, &prim, &local, &local_n)?,
+                    None => None,
+                },
+                None => None,
+            };
             let pa = out.vec3(&local, true);
             let na = out.vec3(&local_n, false);
+            let ta = tangents.map(|t| out.vec4(&t));
             let attrs = &mut out.doc["meshes"][inst.mesh]["primitives"][p]["attributes"];
             attrs["POSITION"] = pa.into();
             attrs["NORMAL"] = na.into();
+            if let Some(ta) = ta {
+                attrs["TANGENT"] = ta.into();
+            }
         }
     }
     Ok(Some((out.doc, out.bin)))
