@@ -412,3 +412,35 @@ fn view_refuses_a_diverging_lambda_mu_with_the_prediction_unless_forced() {
     assert!(out.status.success(), "{log}");
     assert!(log.contains("warning (--force)"), "{log}");
 }
+
+/// Issue 21 item 1: `pbrcl view x.glb` draws the file's own scene (its meshes, materials,
+/// NORMALs and lights), the scene `pbrcl render x.glb` draws, not a welded single mesh.
+#[test]
+fn view_of_a_glb_shows_what_render_shows() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (shot, headless) = (dir.path().join("view.png"), dir.path().join("render.png"));
+    let glb = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf/showcase.glb");
+    let glb = glb.to_str().expect("utf-8");
+    let size = ["--width", "320", "--height", "240"];
+    let mut args = vec![glb, "--frames", "2", "--screenshot"];
+    args.push(shot.to_str().expect("utf-8"));
+    args.extend(size);
+    let out = view(Some(&x.display), &args, Duration::from_secs(240));
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(
+        text(&out).contains("drawn as its own scene"),
+        "smoothing is off on the unwelded scene: {}",
+        text(&out)
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_pbrcl"))
+        .args(["render", glb, "--samples", "4", "-o"])
+        .arg(&headless)
+        .args(size)
+        .output()
+        .expect("running pbrcl render");
+    assert!(out.status.success(), "{}", text(&out));
+    let d = mean_difference(&shot, &headless);
+    eprintln!("view vs render of showcase.glb: {d:.3} levels on average");
+    assert!(d < 1.0, "view and render of a .glb differ by {d:.2} levels");
+}

@@ -10,7 +10,7 @@ use clap::Args;
 
 use super::value_enum::value_enum;
 use pbrcl::engine::components::{MeshRenderer, MeshSmoothing, SmoothingSettings};
-use pbrcl::engine::{mesh_export, scene_file, Actor};
+use pbrcl::engine::{mesh_export, Actor};
 use pbrcl::interop::InteropChoice;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::PbrPass;
@@ -119,25 +119,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     stages.mark("GL context");
     let pass = PbrPass::new(gl)?;
     stages.mark("shaders");
-    let mut scene = match &args.input {
-        None => scene_file::default_scene(gl)?,
-        Some(p)
-            if p.extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("toml")) =>
-        {
-            scene_file::load_file(gl, p)?
-        }
-        // Unsmoothed and without kernels, a glTF file is drawn as its own scene (its normals,
-        // materials, lights); smoothing needs the welded mesh, which tears nowhere.
-        Some(p)
-            if pbrcl::mesh::gltf::is_gltf_path(p)
-                && args.smooth == 0
-                && args.kernels.kernel.is_empty() =>
-        {
-            pbrcl::engine::gltf_scene::scene_for_file(gl, p)?
-        }
-        Some(p) => scene_file::scene_for_mesh(gl, p)?,
-    };
+    // Unsmoothed and without kernels, a glTF file is drawn as its own scene (its normals,
+    // materials, lights); smoothing needs the welded mesh, which tears nowhere.
+    let welded = args.smooth > 0 || !args.kernels.kernel.is_empty();
+    let mut scene = pbrcl::engine::input_scene::scene_for_input(gl, args.input.as_deref(), welded)?;
     // Read, weld, draw order and upload of every mesh; textures; the environment.
     stages.mark("scene");
     for w in &scene.warnings {

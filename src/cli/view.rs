@@ -14,7 +14,9 @@ use super::smooth::{MethodName, SmoothParams};
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
-    /// A scene (.toml) or a mesh (.obj, .ply, .ply.gz); none shows the embedded default scene.
+    /// A scene (.toml), a mesh (.obj, .ply, .ply.gz) or a glTF file (.glb, .gltf: its own
+    /// scene as `render` draws it; with --smooth or --kernel its welded mesh); none shows the
+    /// embedded default scene.
     pub input: Option<PathBuf>,
     /// Window width in logical pixels (HiDPI screens get more physical ones).
     #[arg(long, default_value_t = 1280, allow_negative_numbers = true)]

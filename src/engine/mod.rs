@@ -9,6 +9,7 @@ pub mod actor;
 pub mod component;
 pub mod components;
 pub mod gltf_scene;
+pub mod input_scene;
 pub mod mesh_export;
 pub mod scene;
 pub mod scene_file;

@@ -16,7 +16,7 @@ use super::input::{self, Action, MouseState};
 use super::smoothing::SmoothingHook;
 use super::title::{self, FrameStats};
 use super::{rig, screenshot, ViewerOptions};
-use crate::engine::{scene_file, Scene};
+use crate::engine::{input_scene, Scene};
 use crate::platform::window::{WindowContext, WindowOptions};
 use crate::platform::GlContext;
 use crate::render::{PbrPass, RenderTarget};
@@ -211,23 +211,17 @@ impl Running {
         )?;
         let gl = ctx.gl();
         let pass = PbrPass::new(gl)?;
-        let (mut scene, scene_name) = match &o.input {
-            None => (scene_file::default_scene(gl)?, "default scene".to_string()),
-            Some(p) => {
-                let scene = if p
-                    .extension()
-                    .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
-                {
-                    scene_file::load_file(gl, p)?
-                } else {
-                    scene_file::scene_for_mesh(gl, p)?
-                };
-                let name = p
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| p.display().to_string());
-                (scene, name)
-            }
+        // The same scene as `pbrcl render` of this input: a glTF file is drawn as its own
+        // scene unless it starts smoothed (--smooth) or runs kernels (the welded mesh).
+        let welded = o.controls.running || o.kernels.is_some();
+        let drawn = input_scene::drawn(o.input.as_deref(), welded);
+        let mut scene = input_scene::scene_for_input(gl, o.input.as_deref(), welded)?;
+        let scene_name = match &o.input {
+            None => "default scene".to_string(),
+            Some(p) => p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| p.display().to_string()),
         };
         for w in &scene.warnings {
             eprintln!("warning: {w}");
@@ -269,6 +263,12 @@ impl Running {
                     "the mesh runs user kernels (--kernel or [[actor.compute]]); --smooth smooths it before them"
                 )
             })
+        } else if drawn == input_scene::Drawn::GltfScene {
+            // Its primitives are split at seams: smoothing one would tear it.
+            Err(anyhow::anyhow!(
+                "the glTF file is drawn as its own scene; start with --smooth to smooth its \
+                 welded mesh"
+            ))
         } else {
             SmoothingHook::attach(&mut scene, &ctx, &o.setup, &controls)
         };
