@@ -3,6 +3,17 @@
 // (B, G) in one linear map; occlusion is lerped by its strength; each map reads its own UV set
 // through its KHR_texture_transform. The thesis' and MTL materials never come here.
 
+// KHR_lights_punctual's `range` (0: none), its recommended smooth window:
+// clamp(1 − (d/range)⁴, 0, 1)², so the light ends at d = range.
+float range_window(float dist2, float range) {
+    if (range <= 0.0) {
+        return 1.0;
+    }
+    float r2 = dist2 / (range * range);
+    float w = clamp(1.0 - r2 * r2, 0.0, 1.0);
+    return w * w;
+}
+
 vec2 gltf_uv(int slot) {
     vec2 uv = u_material.uv_set[slot] == 1 ? v_uv1 : v_uv;
     return (u_material.uv_transform[slot] * vec3(uv, 1.0)).xy;

@@ -76,6 +76,7 @@ struct Light {
     vec3 direction;  // spot: unit vector it shines along
     float cos_outer; // spot: cosines of the cone's outer and inner half-angles
     float cos_inner;
+    float range;     // point, spot: KHR_lights_punctual's range (0: none)
 };
 uniform int u_light_count;
 uniform Light u_lights[MAX_LIGHTS];
@@ -200,6 +201,7 @@ void main() {
             float dist2 = max(dot(d, d), 1e-8);
             l = d * inversesqrt(dist2);
             li /= dist2;  // inverse square law
+            li *= range_window(dist2, u_lights[i].range);
             if (u_lights[i].kind == LIGHT_SPOT) {
                 // KHR_lights_punctual's smooth cone: (cd − cos outer)/(cos inner − cos outer), squared.
                 float cd = dot(-l, u_lights[i].direction);

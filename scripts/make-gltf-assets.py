@@ -378,6 +378,60 @@ def tangent_sphere():
     b.finish("tangent_sphere", glb=True)
 
 
+def texture_transform_and_range():
+    """Issue 21 item 3 (tests/render_gltf.rs): `texture_transform.glb`, one quad facing +z as
+    two meshes: "plain", normal-mapped by stripes (the left half of the image tilts the normal
+    towards +x, the right half towards -x), and "rotated", the same map through a
+    KHR_texture_transform rotation of 90 degrees (the occlusion texture too), so its stripes
+    run across v; and `range_light.glb`: an 8 x 8 white quad under a point light 1 above its
+    centre whose KHR_lights_punctual range is 3."""
+    import math
+    quad_p = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
+    for name in ("texture_transform", "range_light"):
+        b = Builder()
+        d = b.doc
+        if name == "texture_transform":
+            d["extensionsUsed"] = ["KHR_texture_transform"]
+            d["samplers"] = [{"magFilter": 9728, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}]
+
+            def stripes(x, y):
+                n = (0.6 if x < 8 else -0.6, 0.0, 0.8)
+                return tuple(round((c * 0.5 + 0.5) * 255) for c in n) + (255,)
+            d["images"] = [{"bufferView": b.view(png(16, 16, stripes)), "mimeType": "image/png"},
+                           {"bufferView": b.view(png(2, 2, lambda x, y: (255, 255, 255, 255))),
+                            "mimeType": "image/png"}]
+            d["textures"] = [{"source": 0, "sampler": 0}, {"source": 1, "sampler": 0}]
+            rot = {"KHR_texture_transform": {"rotation": math.pi / 2}}
+            pbr = {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6}
+            d["materials"] = [
+                {"name": "plain", "normalTexture": {"index": 0}, "pbrMetallicRoughness": pbr},
+                {"name": "rotated", "normalTexture": {"index": 0, "extensions": rot},
+                 "occlusionTexture": {"index": 1, "extensions": rot}, "pbrMetallicRoughness": pbr},
+            ]
+            attrs = {"POSITION": b.positions(quad_p),
+                     "NORMAL": b.accessor([(0, 0, 1)] * 4, FLOAT, "VEC3", target=34962),
+                     # u along +x, the image's top towards +y: cross(n, t) * w = +y.
+                     "TANGENT": b.accessor([(1, 0, 0, 1)] * 4, FLOAT, "VEC4", target=34962),
+                     "TEXCOORD_0": b.accessor(UV4, FLOAT, "VEC2", target=34962)}
+            idx = b.indices([0, 1, 2, 0, 2, 3])
+            b.mesh([{"attributes": attrs, "indices": idx, "material": 0}], "plain")
+            b.mesh([{"attributes": attrs, "indices": idx, "material": 1}], "rotated",
+                   {"translation": [3.0, 0.0, 0.0]})
+        else:
+            d["extensionsUsed"] = ["KHR_lights_punctual"]
+            d["materials"] = [{"name": "white", "pbrMetallicRoughness": {
+                "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}]
+            attrs = {"POSITION": b.positions([(4 * x, 4 * y, 0) for x, y, _ in quad_p]),
+                     "NORMAL": b.accessor([(0, 0, 1)] * 4, FLOAT, "VEC3", target=34962)}
+            b.mesh([{"attributes": attrs, "indices": b.indices([0, 1, 2, 0, 2, 3]), "material": 0}], "floor")
+            d["extensions"] = {"KHR_lights_punctual": {"lights": [
+                {"type": "point", "color": [1.0, 1.0, 1.0], "intensity": 20.0, "range": 3.0}]}}
+            d["nodes"].append({"name": "bulb", "translation": [0.0, 0.0, 1.0],
+                               "extensions": {"KHR_lights_punctual": {"light": 0}}})
+            d["scenes"][0]["nodes"].append(len(d["nodes"]) - 1)
+        b.finish(name, glb=True)
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     octa(U8, "octa_u8")
@@ -392,6 +446,7 @@ def main():
     required_extension()
     showcase()
     tangent_sphere()
+    texture_transform_and_range()
 
 
 if __name__ == "__main__":

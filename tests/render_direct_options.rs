@@ -70,6 +70,7 @@ fn lit_sphere(
         kind: LightKind::Directional,
         vector: DVec3::from_array(l),
         radiance: Vec3::ONE,
+        range: 0.0,
     }];
     let items = [DrawItem {
         mesh: &mesh,

@@ -279,3 +279,139 @@ light = {{ {light}, intensity = 20.0 }}
         assert!(e.contains(key) && e.contains("fix:"), "{e}");
     }
 }
+
+/// A scene of `assets/gltf` rendered with no ambient light on a black background.
+fn render_dark(
+    body: &str,
+    w: u32,
+    h: u32,
+) -> (image::RgbaImage, Vec<std::rc::Rc<pbrcl::render::Material>>) {
+    let ctx = common::gl_context();
+    let gl = ctx.gl();
+    let pass = pbrcl::render::PbrPass::new(gl).unwrap();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf");
+    let text = format!(
+        "[settings]\nbackground = [0.0, 0.0, 0.0]\nambient_sky = [0.0, 0.0, 0.0]\n\
+         ambient_ground = [0.0, 0.0, 0.0]\n{body}"
+    );
+    let def = scene_file::parse(&text, "dark test").unwrap();
+    let mut scene = scene_file::build(gl, &def, &dir).unwrap();
+    let mut materials = Vec::new();
+    scene.root.visit(glam::DMat4::IDENTITY, &mut |a, _| {
+        for c in &a.components {
+            if let Some(m) = c.as_any().downcast_ref::<MeshRenderer>() {
+                materials.push(m.material.clone());
+            }
+        }
+    });
+    let img = scene.render_to_image(gl, &pass, w, h, 1).unwrap();
+    scene.destroy(gl);
+    (img, materials)
+}
+
+fn luma(img: &image::RgbaImage, x: u32, y: u32) -> i32 {
+    let p = img.get_pixel(x, y).0;
+    p[0] as i32 + p[1] as i32 + p[2] as i32
+}
+
+/// KHR_texture_transform on a normal texture (item 3): the quad's normal map tilts the left
+/// half of the image towards the light (+x), the right half away. Untransformed, the quad's
+/// left and right halves differ and its top and bottom do not; rotated by 90° (u' = −v) the
+/// stripes run across v, so top and bottom differ and left and right do not. The occlusion
+/// texture of the same material carries the same transform.
+#[test]
+fn a_rotated_texture_transform_turns_the_normal_map() {
+    assert_valid(&common::asset("gltf/texture_transform.glb"));
+    let quadrants = |mesh: &str| {
+        let body = format!(
+            r#"
+[[actor]]
+position = [0.0, 0.0, 3.0]
+camera = {{ projection = "perspective", fov_deg = 40.0 }}
+
+[[actor]]
+mesh = {{ path = "texture_transform.glb", mesh = "{mesh}" }}
+
+[[actor]]
+position = [3.0, 0.0, 1.0]
+look_at = [0.0, 0.0, 0.0]
+light = {{ kind = "directional", intensity = 3.0 }}
+"#
+        );
+        let (img, materials) = render_dark(&body, 160, 120);
+        // (±0.5, ±0.5) on the quad: 27 px from the centre at this distance and field of view.
+        let q = [(53, 33), (107, 33), (53, 87), (107, 87)].map(|(x, y)| luma(&img, x, y));
+        (q, materials)
+    };
+    let ([tl, tr, bl, br], plain) = quadrants("plain");
+    println!("plain: {tl} {tr} / {bl} {br}");
+    assert!(tl - tr > 60 && bl - br > 60, "left lit, right not");
+    assert!((tl - bl).abs() < 6 && (tr - br).abs() < 6, "top = bottom");
+    let ([tl, tr, bl, br], rotated) = quadrants("rotated");
+    println!("rotated: {tl} {tr} / {bl} {br}");
+    assert!(
+        bl - tl > 60 && br - tr > 60,
+        "bottom (v > 0.5 → u' in 0…0.5) lit, top not"
+    );
+    assert!((tl - tr).abs() < 6 && (bl - br).abs() < 6, "left = right");
+    use pbrcl::render::defines::{UV_NORMAL, UV_OCCLUSION};
+    let turned =
+        pbrcl::render::surface::UvMap::khr(0, [0.0, 0.0], std::f32::consts::FRAC_PI_2, [1.0, 1.0]);
+    for slot in [UV_NORMAL, UV_OCCLUSION] {
+        assert_eq!(rotated[0].surface.uv[slot as usize], turned, "slot {slot}");
+    }
+    assert_eq!(plain[0].surface.uv[UV_NORMAL as usize], Default::default());
+}
+
+/// KHR_lights_punctual's `range` (item 3): the point light 1 above the floor's centre with
+/// range 3 lights nothing at d ≥ 3 (the window clamp(1 − (d/r)⁴, 0, 1)² is 0 there) and lights
+/// within it; the same light from the scene file, without a range, still lights d > 3.
+#[test]
+fn a_point_light_with_a_range_ends_there() {
+    assert_valid(&common::asset("gltf/range_light.glb"));
+    let camera = "[[actor]]\nposition = [0.0, 0.0, 6.0]\n\
+                  camera = { projection = \"perspective\", fov_deg = 60.0 }\n";
+    let (ranged, _) = render_dark(
+        &format!("{camera}[[gltf]]\npath = \"range_light.glb\"\n"),
+        320,
+        240,
+    );
+    let (plain, _) = render_dark(
+        &format!(
+            "{camera}[[actor]]\nmesh = {{ path = \"range_light.glb\", mesh = \"floor\" }}\n\
+             [[actor]]\nposition = [0.0, 0.0, 1.0]\nlight = {{ kind = \"point\", intensity = 20.0 }}\n"
+        ),
+        320,
+        240,
+    );
+    // The centre row (y = 0 on the floor): x of each pixel's centre, d from the light.
+    let half = 6.0 * (30.0f64).to_radians().tan();
+    let (mut beyond, mut within, mut lit_beyond) = (0, 0, 0);
+    for px in 0..320u32 {
+        let x = (px as f64 + 0.5 - 160.0) / 120.0 * half;
+        let d = (1.0 + x * x).sqrt();
+        if x.abs() > 3.9 {
+            continue; // off the floor
+        }
+        if d >= 3.02 {
+            beyond += 1;
+            assert_eq!(luma(&ranged, px, 120), 0, "px {px}: d = {d:.3} ≥ range 3");
+            lit_beyond += (luma(&plain, px, 120) > 0) as u32;
+        } else if d <= 2.7 {
+            within += 1;
+            assert!(
+                luma(&ranged, px, 120) > 0,
+                "px {px}: d = {d:.3} within the range"
+            );
+            assert!(
+                luma(&plain, px, 120) >= luma(&ranged, px, 120),
+                "the window only darkens"
+            );
+        }
+    }
+    assert!(
+        beyond > 20 && within > 100,
+        "{beyond} px beyond, {within} within"
+    );
+    assert_eq!(lit_beyond, beyond, "without the range the light goes on");
+}

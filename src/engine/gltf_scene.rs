@@ -273,14 +273,24 @@ fn light(l: &gltf::khr_lights_punctual::Light<'_>) -> Light {
     use gltf::khr_lights_punctual::Kind;
     let color = Vec3::from(l.color());
     let i = l.intensity();
-    match l.kind() {
+    // The spec asks range > 0; anything else is read as no range (the inverse square alone).
+    let range = l.range().filter(|r| *r > 0.0 && r.is_finite());
+    if range.is_none() && l.range().is_some() {
+        log::warn!(
+            "/extensions/KHR_lights_punctual/lights/{}: range {:?} is not > 0; ignored",
+            l.index(),
+            l.range()
+        );
+    }
+    let light = match l.kind() {
         Kind::Directional => Light::directional(color, i),
         Kind::Point => Light::point(color, i),
         Kind::Spot {
             inner_cone_angle,
             outer_cone_angle,
         } => Light::spot(color, i, inner_cone_angle, outer_cone_angle),
-    }
+    };
+    light.with_range(range)
 }
 
 /// `pbrcl render x.glb` (unsmoothed): the default scene's camera and settings, the file's

@@ -85,26 +85,58 @@ pub fn load(
             ColorSpace::Linear,
         )
     });
-    // Normal and occlusion textures: a UV set, no transform, and a number (scale, strength).
-    let mut extra = |k: u32, t: Option<(gltf::Texture, u32, f32)>, what: &str| match t {
-        Some((tex, set, value)) => {
+    // Normal and occlusion textures: a UV set, its KHR_texture_transform (which the crate
+    // reads only on base/metal-rough/emissive textures: taken from the JSON here) and a number
+    // (scale, strength).
+    let mut transformed: Vec<(u32, UvMap)> = Vec::new();
+    let mut notes = Vec::new();
+    let mut extra = |k: u32,
+                     t: Option<(gltf::Texture, u32, f32, Option<gltf::json::Value>)>,
+                     what: &str| match t {
+        Some((tex, set, value, tt)) => {
             slot(k, set, None);
+            if let Some(v) = tt {
+                let (map, bad) = khr_from_json(set, &v);
+                transformed.push((k, map));
+                if let Some(bad) = bad {
+                    notes.push(format!(
+                        "{}: {at}/{what}/extensions/KHR_texture_transform: {bad}; using the \
+                         extension's default there",
+                        file.path.display()
+                    ));
+                }
+            }
             (texture(tex, what, ColorSpace::Linear), value)
         }
         None => (None, 1.0),
     };
-    let n = m
-        .normal_texture()
-        .map(|n| (n.texture(), n.tex_coord(), n.scale()));
+    const KHR: &str = "KHR_texture_transform";
+    let n = m.normal_texture().map(|n| {
+        (
+            n.texture(),
+            n.tex_coord(),
+            n.scale(),
+            n.extension_value(KHR).cloned(),
+        )
+    });
     let (normal, normal_scale) = extra(UV_NORMAL, n, "normalTexture");
-    let o = m
-        .occlusion_texture()
-        .map(|o| (o.texture(), o.tex_coord(), o.strength()));
+    let o = m.occlusion_texture().map(|o| {
+        (
+            o.texture(),
+            o.tex_coord(),
+            o.strength(),
+            o.extension_value(KHR).cloned(),
+        )
+    });
     let (occlusion, occlusion_strength) = extra(UV_OCCLUSION, o, "occlusionTexture");
     let emissive_map = m.emissive_texture().and_then(|i| {
         slot(UV_EMISSIVE, i.tex_coord(), i.texture_transform());
         texture(i.texture(), "emissiveTexture", ColorSpace::Srgb)
     });
+    for (k, map) in transformed {
+        uv[k as usize] = map;
+    }
+    warnings.extend(notes);
     let strength = m.emissive_strength().unwrap_or(1.0);
     let constants = MaterialConstants {
         albedo: Vec3::new(r, g, b),
@@ -135,5 +167,84 @@ pub fn load(
             double_sided: m.double_sided(),
             uv,
         },
+    }
+}
+
+/// A `KHR_texture_transform` object (offset, rotation, scale, texCoord; each defaulted as the
+/// extension says) as a [`UvMap`] on UV set `set`; the second value names a malformed field.
+fn khr_from_json(set: u32, v: &gltf::json::Value) -> (UvMap, Option<String>) {
+    let mut bad = None;
+    let mut num = |key: &str, default: f32| -> f32 {
+        match v.get(key) {
+            None => default,
+            Some(x) => match x.as_f64().filter(|x| x.is_finite()) {
+                Some(x) => x as f32,
+                None => {
+                    bad = Some(format!("{key} is {x}, not a number"));
+                    default
+                }
+            },
+        }
+    };
+    let rotation = num("rotation", 0.0);
+    let mut pair = |key: &str, default: [f32; 2]| -> [f32; 2] {
+        let Some(x) = v.get(key) else {
+            return default;
+        };
+        let a: Option<Vec<f32>> = x.as_array().and_then(|a| {
+            a.iter()
+                .map(|c| c.as_f64().filter(|c| c.is_finite()).map(|c| c as f32))
+                .collect()
+        });
+        match a.as_deref() {
+            Some(&[a, b]) => [a, b],
+            _ => {
+                bad = Some(format!("{key} is {x}, not two numbers"));
+                default
+            }
+        }
+    };
+    let offset = pair("offset", [0.0, 0.0]);
+    let scale = pair("scale", [1.0, 1.0]);
+    let set = match v.get("texCoord") {
+        None => set,
+        Some(x) => match x.as_u64().and_then(|c| u32::try_from(c).ok()) {
+            Some(c) => c,
+            None => {
+                bad = Some(format!("texCoord is {x}, not a set index"));
+                set
+            }
+        },
+    };
+    (UvMap::khr(set, offset, rotation, scale), bad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn khr_json_defaults_and_overrides_like_the_crate() {
+        let v: gltf::json::Value = serde_json::json!({"offset": [0.5, 0.25], "rotation": 1.0, "scale": [2.0, 3.0], "texCoord": 1});
+        let (m, bad) = khr_from_json(0, &v);
+        assert_eq!(bad, None);
+        assert_eq!(m, UvMap::khr(1, [0.5, 0.25], 1.0, [2.0, 3.0]));
+        let (m, bad) = khr_from_json(1, &serde_json::json!({}));
+        assert_eq!(
+            (m, bad),
+            (
+                UvMap {
+                    set: 1,
+                    ..UvMap::default()
+                },
+                None
+            )
+        );
+        let (m, bad) = khr_from_json(0, &serde_json::json!({"scale": [2.0], "rotation": 0.5}));
+        assert_eq!(m, UvMap::khr(0, [0.0, 0.0], 0.5, [1.0, 1.0]));
+        assert!(
+            bad.is_some_and(|b| b.contains("scale")),
+            "malformed scale named"
+        );
     }
 }

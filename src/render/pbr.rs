@@ -62,6 +62,9 @@ pub struct LightData {
     /// Colour × intensity (irradiance at normal incidence for directional lights, intensity
     /// in W/sr-like units for point lights, divided by d² in the shader).
     pub radiance: Vec3,
+    /// Point and spot: where the light ends (KHR_lights_punctual's `range`, world units);
+    /// 0 for none.
+    pub range: f32,
 }
 
 /// The lights of a frame.
@@ -406,6 +409,7 @@ impl PbrPass {
                 s.set_i32(gl, &format!("u_lights[{i}].kind"), l.kind.glsl() as i32);
                 s.set_vec3(gl, &format!("u_lights[{i}].vector"), v.as_vec3());
                 s.set_vec3(gl, &format!("u_lights[{i}].radiance"), l.radiance);
+                s.set_f32(gl, &format!("u_lights[{i}].range"), l.range);
                 if let LightKind::Spot(c) = l.kind {
                     let d = pov.view.transform_vector3(c.direction).normalize_or_zero();
                     s.set_vec3(gl, &format!("u_lights[{i}].direction"), d.as_vec3());

@@ -12,6 +12,9 @@ pub struct Light {
     /// Linear RGB.
     pub color: Vec3,
     pub intensity: f32,
+    /// Point and spot: the distance where the light ends (KHR_lights_punctual's `range`, in
+    /// the actor's frame), `None` for the inverse square law alone.
+    pub range: Option<f32>,
 }
 
 impl Light {
@@ -20,6 +23,7 @@ impl Light {
             kind: LightKind::Directional,
             color,
             intensity,
+            range: None,
         }
     }
 
@@ -28,6 +32,7 @@ impl Light {
             kind: LightKind::Point,
             color,
             intensity,
+            range: None,
         }
     }
 
@@ -41,7 +46,14 @@ impl Light {
             }),
             color,
             intensity,
+            range: None,
         }
+    }
+
+    /// With a `range` (point and spot lights; a directional light has none).
+    pub fn with_range(mut self, range: Option<f32>) -> Light {
+        self.range = range;
+        self
     }
 
     /// World-space data for the shader, given the actor's world transform. A directional light
@@ -62,6 +74,11 @@ impl Light {
             kind,
             vector,
             radiance: self.color * self.intensity,
+            // The range scales with the actor (a scene fitted to size scales its lights').
+            range: match (self.kind, self.range) {
+                (LightKind::Directional, _) | (_, None) => 0.0,
+                (_, Some(r)) => (f64::from(r) * world.transform_vector3(DVec3::X).length()) as f32,
+            },
         }
     }
 }
