@@ -5,6 +5,7 @@
 pub mod e2e;
 pub mod frame;
 pub mod frame_setup;
+pub mod gltf_read;
 pub mod memory;
 pub mod record;
 pub mod stability_grid;

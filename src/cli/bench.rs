@@ -42,6 +42,8 @@ pub enum BenchCommand {
     Memory(MemoryArgs),
     /// Whole commands as child processes, A B A B …: median wall time and each stage.
     E2e(E2eArgs),
+    /// A .glb's read + weld against a memcpy of its BIN chunk, and the load's peak RSS.
+    Read(ReadArgs),
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -52,6 +54,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         Some(BenchCommand::Ladder(a)) => pbrcl::bench::variants::ladder(&a.into()),
         Some(BenchCommand::Memory(a)) => memory::run(&a.into()),
         Some(BenchCommand::E2e(a)) => e2e::run(&a.into()),
+        Some(BenchCommand::Read(a)) => pbrcl::bench::gltf_read::run(&a.into()),
         None if args.ladder => {
             pbrcl::bench::variants::ladder(&pbrcl::bench::variants::LadderOptions {
                 device: args.frame.device,
@@ -259,6 +262,35 @@ impl From<E2eArgs> for e2e::E2eOptions {
             commands: a.commands,
             runs: a.runs,
             warmup: a.warmup,
+            out: a.out,
+            json: a.json,
+        }
+    }
+}
+
+/// `pbrcl bench read`.
+#[derive(Args, Clone, Debug)]
+pub struct ReadArgs {
+    /// The .glb to read (e.g. the 1.75M-vertex dragon: docs/results/pocl/gltf-read/README.md).
+    pub glb: PathBuf,
+    /// The same mesh as PLY: its `Mesh::load` is timed beside the .glb's.
+    #[arg(long)]
+    pub ply: Option<PathBuf>,
+    /// Timed repetitions of each step (after one warm-up).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl From<ReadArgs> for pbrcl::bench::gltf_read::ReadOptions {
+    fn from(a: ReadArgs) -> Self {
+        pbrcl::bench::gltf_read::ReadOptions {
+            glb: a.glb,
+            ply: a.ply,
+            repeat: a.repeat,
             out: a.out,
             json: a.json,
         }
