@@ -134,7 +134,20 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
     let buffer_bytes: usize = file.buffers.iter().map(|b| b.len()).sum();
     let budget = 64 * (buffer_bytes / 12) + (1 << 20);
     let mut read = 0usize;
-    for (node, mesh_index, matrix) in instances(file)? {
+    let placements = instances(file)?;
+    // Corner UVs only when some placed triangle primitive has TEXCOORD_0: a mesh without UVs
+    // then holds no per-corner arrays while it loads (the peak RSS of a big file).
+    let want_uv = placements.iter().any(|(_, m, _)| {
+        doc.meshes().nth(*m).is_some_and(|gm| {
+            gm.primitives().any(|p| {
+                matches!(
+                    p.mode(),
+                    Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+                ) && p.get(&Semantic::TexCoords(0)).is_some()
+            })
+        })
+    });
+    for (node, mesh_index, matrix) in placements {
         let Some(gm) = doc.meshes().nth(mesh_index) else {
             continue;
         };
@@ -193,6 +206,7 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
                 None => None,
             };
             weld.reserve(local.len());
+            mesh.positions.reserve(local.len());
             let mut welded = Vec::with_capacity(local.len());
             for (k, p) in local.iter().enumerate() {
                 if !p.iter().all(|c| c.is_finite()) {
@@ -211,6 +225,7 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
             }
             let uv_base = mesh.texcoords.len() as u32;
             match &uv {
+                _ if !want_uv => {}
                 Some(v) => {
                     any_uv = true;
                     // glTF's v runs down the image, the renderer's (OBJ's `vt`) up it.
@@ -236,7 +251,18 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
                 }
                 None => (0..local.len() as u32).collect(),
             };
-            for t in triangles(mode, &list) {
+            // A list's triangles are read in place; strips and fans are converted first.
+            let listed = matches!(mode, Mode::Triangles);
+            let tris: Box<dyn Iterator<Item = [u32; 3]> + '_> = if listed {
+                Box::new(list.chunks_exact(3).map(|t| [t[0], t[1], t[2]]))
+            } else {
+                Box::new(triangles(mode, &list).into_iter())
+            };
+            mesh.triangles.reserve(list.len() / 3);
+            if want_uv {
+                corner_uv.reserve(list.len() / 3);
+            }
+            for t in tris {
                 let w = t.map(|i| welded[i as usize]);
                 // A triangle that welds onto itself (strip restarts, zero-area by index) has no
                 // edges to smooth along; it is dropped, as the PLY/OBJ readers drop them.
@@ -244,7 +270,9 @@ pub fn build(file: &GltfFile<'_>) -> Result<Geometry, MeshError> {
                     continue;
                 }
                 mesh.triangles.push(w);
-                corner_uv.push(t.map(|i| uv_base + i));
+                if want_uv {
+                    corner_uv.push(t.map(|i| uv_base + i));
+                }
             }
             welded_per_prim.push(welded);
         }
