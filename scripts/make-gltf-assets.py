@@ -277,6 +277,161 @@ def showcase():
     b.finish("showcase", glb=True)
 
 
+def tangent_sphere():
+    """A bumpy UV sphere with the file's own NORMAL and TANGENT and a normal map (issue 21 item
+    4: `smooth` must recompute the tangents of a file that had them). Vertices are split at the
+    u seam and at the poles (one pole vertex a segment), as exporters write a UV sphere; the
+    node rotates and moves it, so the writer's frame change is exercised too."""
+    import math
+    seg, rings = 16, 8
+    b = Builder()
+    d = b.doc
+
+    def radius(i, j):
+        return 1.0 + 0.12 * math.sin(3 * 2 * math.pi * i / seg) * math.sin(2 * math.pi * j / rings)
+
+    def position(i, j):
+        # Index arithmetic (not sin(2*pi)) keeps the seam and the poles bit-identical.
+        i %= seg
+        if j in (0, rings):
+            return (0.0, 1.0 if j == 0 else -1.0, 0.0)
+        th, ph = math.pi * j / rings, 2 * math.pi * i / seg
+        r = radius(i, j)
+        return (r * math.sin(th) * math.cos(ph), r * math.cos(th), r * math.sin(th) * math.sin(ph))
+
+    def key(i, j):
+        return (0, j) if j in (0, rings) else (i % seg, j)
+
+    def sub(a, c):
+        return tuple(x - y for x, y in zip(a, c))
+
+    def cross(a, c):
+        return (a[1] * c[2] - a[2] * c[1], a[2] * c[0] - a[0] * c[2], a[0] * c[1] - a[1] * c[0])
+
+    def dot(a, c):
+        return sum(x * y for x, y in zip(a, c))
+
+    def unit(a):
+        ln = math.sqrt(dot(a, a))
+        return tuple(x / ln for x in a)
+    verts, idx = [], []  # verts: (i as u position, j); poles get one vertex per segment
+    index = {}
+
+    def vertex(iu, j):
+        k = (iu, j)
+        if k not in index:
+            index[k] = len(verts)
+            verts.append(k)
+        return index[k]
+    for j in range(rings):
+        for i in range(seg):
+            if j == 0:
+                tris = [((i + 0.5, 0), (i, 1), (i + 1, 1))]
+            elif j == rings - 1:
+                tris = [((i, j), (i + 0.5, rings), (i + 1, j))]
+            else:
+                tris = [((i, j), (i, j + 1), (i + 1, j + 1)), ((i, j), (i + 1, j + 1), (i + 1, j))]
+            for t in tris:
+                pts = [position(math.floor(a), c) for a, c in t]
+                n = cross(sub(pts[1], pts[0]), sub(pts[2], pts[0]))
+                if dot(n, pts[0]) + dot(n, pts[1]) < 0:
+                    t = (t[0], t[2], t[1])
+                idx += [vertex(*c) for c in t]
+    # The file's normals: area-weighted over the welded triangles.
+    acc = {}
+    for t in range(0, len(idx), 3):
+        pts = [position(math.floor(verts[v][0]), verts[v][1]) for v in idx[t:t + 3]]
+        n = cross(sub(pts[1], pts[0]), sub(pts[2], pts[0]))
+        for v in idx[t:t + 3]:
+            k = key(math.floor(verts[v][0]), verts[v][1])
+            acc[k] = tuple(a + c for a, c in zip(acc.get(k, (0.0, 0.0, 0.0)), n))
+    p, nrm, tan, uv = [], [], [], []
+    for iu, j in verts:
+        n = unit(acc[key(math.floor(iu), j)])
+        ph, th = 2 * math.pi * iu / seg, math.pi * j / rings
+        du = (-math.sin(ph), 0.0, math.cos(ph))  # along increasing u
+        t = unit(sub(du, tuple(dot(du, n) * c for c in n)))
+        north = (-math.cos(th) * math.cos(ph), math.sin(th), -math.cos(th) * math.sin(ph))
+        w = 1.0 if dot(cross(n, t), north) > 0 else -1.0  # cross(n, t) * w: the image's top
+        p.append(position(math.floor(iu), j))
+        nrm.append(n)
+        tan.append(t + (w,))
+        uv.append((iu / seg, j / rings))
+    d["samplers"] = [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}]
+
+    def bump(x, y):
+        s = 0.5 * math.sin(2 * math.pi * (x + 0.5) / 8)
+        n = unit((s, 0.0, 1.0))
+        return tuple(round((c * 0.5 + 0.5) * 255) for c in n) + (255,)
+    d["images"] = [{"bufferView": b.view(png(16, 16, bump)), "mimeType": "image/png"}]
+    d["textures"] = [{"source": 0, "sampler": 0}]
+    d["materials"] = [{"name": "bumpy", "normalTexture": {"index": 0, "scale": 1.0},
+                       "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.3, 0.2, 1.0],
+                                                "metallicFactor": 0.0, "roughnessFactor": 0.5}}]
+    prim = {"attributes": {"POSITION": b.positions(p),
+                           "NORMAL": b.accessor(nrm, FLOAT, "VEC3", target=34962),
+                           "TANGENT": b.accessor(tan, FLOAT, "VEC4", target=34962),
+                           "TEXCOORD_0": b.accessor(uv, FLOAT, "VEC2", target=34962)},
+            "indices": b.indices(idx), "material": 0}
+    b.mesh([prim], "sphere", {"translation": [0.5, -0.25, 1.0],
+                              "rotation": [0.0, 0.3826834, 0.0, 0.9238795]})
+    b.finish("tangent_sphere", glb=True)
+
+
+def texture_transform_and_range():
+    """Issue 21 item 3 (tests/render_gltf.rs): `texture_transform.glb`, one quad facing +z as
+    two meshes: "plain", normal-mapped by stripes (the left half of the image tilts the normal
+    towards +x, the right half towards -x), and "rotated", the same map through a
+    KHR_texture_transform rotation of 90 degrees (the occlusion texture too), so its stripes
+    run across v; and `range_light.glb`: an 8 x 8 white quad under a point light 1 above its
+    centre whose KHR_lights_punctual range is 3."""
+    import math
+    quad_p = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
+    for name in ("texture_transform", "range_light"):
+        b = Builder()
+        d = b.doc
+        if name == "texture_transform":
+            d["extensionsUsed"] = ["KHR_texture_transform"]
+            d["samplers"] = [{"magFilter": 9728, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}]
+
+            def stripes(x, y):
+                n = (0.6 if x < 8 else -0.6, 0.0, 0.8)
+                return tuple(round((c * 0.5 + 0.5) * 255) for c in n) + (255,)
+            d["images"] = [{"bufferView": b.view(png(16, 16, stripes)), "mimeType": "image/png"},
+                           {"bufferView": b.view(png(2, 2, lambda x, y: (255, 255, 255, 255))),
+                            "mimeType": "image/png"}]
+            d["textures"] = [{"source": 0, "sampler": 0}, {"source": 1, "sampler": 0}]
+            rot = {"KHR_texture_transform": {"rotation": math.pi / 2}}
+            pbr = {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.6}
+            d["materials"] = [
+                {"name": "plain", "normalTexture": {"index": 0}, "pbrMetallicRoughness": pbr},
+                {"name": "rotated", "normalTexture": {"index": 0, "extensions": rot},
+                 "occlusionTexture": {"index": 1, "extensions": rot}, "pbrMetallicRoughness": pbr},
+            ]
+            attrs = {"POSITION": b.positions(quad_p),
+                     "NORMAL": b.accessor([(0, 0, 1)] * 4, FLOAT, "VEC3", target=34962),
+                     # u along +x, the image's top towards +y: cross(n, t) * w = +y.
+                     "TANGENT": b.accessor([(1, 0, 0, 1)] * 4, FLOAT, "VEC4", target=34962),
+                     "TEXCOORD_0": b.accessor(UV4, FLOAT, "VEC2", target=34962)}
+            idx = b.indices([0, 1, 2, 0, 2, 3])
+            b.mesh([{"attributes": attrs, "indices": idx, "material": 0}], "plain")
+            b.mesh([{"attributes": attrs, "indices": idx, "material": 1}], "rotated",
+                   {"translation": [3.0, 0.0, 0.0]})
+        else:
+            d["extensionsUsed"] = ["KHR_lights_punctual"]
+            d["materials"] = [{"name": "white", "pbrMetallicRoughness": {
+                "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}]
+            attrs = {"POSITION": b.positions([(4 * x, 4 * y, 0) for x, y, _ in quad_p]),
+                     "NORMAL": b.accessor([(0, 0, 1)] * 4, FLOAT, "VEC3", target=34962)}
+            b.mesh([{"attributes": attrs, "indices": b.indices([0, 1, 2, 0, 2, 3]), "material": 0}], "floor")
+            d["extensions"] = {"KHR_lights_punctual": {"lights": [
+                {"type": "point", "color": [1.0, 1.0, 1.0], "intensity": 20.0, "range": 3.0}]}}
+            d["nodes"].append({"name": "bulb", "translation": [0.0, 0.0, 1.0],
+                               "extensions": {"KHR_lights_punctual": {"light": 0}}})
+            d["scenes"][0]["nodes"].append(len(d["nodes"]) - 1)
+        b.finish(name, glb=True)
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     octa(U8, "octa_u8")
@@ -290,6 +445,8 @@ def main():
     two_meshes()
     required_extension()
     showcase()
+    tangent_sphere()
+    texture_transform_and_range()
 
 
 if __name__ == "__main__":
