@@ -326,6 +326,20 @@ fn a_second_camera_is_a_warning_naming_both() {
     );
 }
 
+/// `pbrcl render SCENE_OR_MESH` at 32×32 into `out`.
+fn render_32(scene: &str, out: &Path) -> Output {
+    pbrcl(&[
+        "render",
+        scene,
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "-o",
+        out.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn a_bad_scene_through_render_names_the_file_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -335,18 +349,37 @@ fn a_bad_scene_through_render_names_the_file_and_writes_nothing() {
         "bad.toml",
         &format!("{CAMERA}[[actor]]\nname = \"sun\"\nlight = {{ kind = \"directional\", intensity = nan }}\n{BALL}"),
     );
-    let o = pbrcl(&[
-        "render",
-        &scene,
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_32(&scene, &out);
     assert_clean_failure(&o, &["bad.toml", "actor[1] \"sun\": light.intensity = NaN"]);
     assert!(!out.exists());
+}
+
+/// A 3-vector of four or two values was once cut to its first three (four) or refused with
+/// serde's bare "invalid length" (two); both are refused naming the file, the line with the
+/// field, the count and the fix, with exit code 1 and nothing written.
+#[test]
+fn a_position_of_four_or_two_values_is_refused_with_exit_code_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.png");
+    for (v, n) in [("[0.0, 0.3, 3.0, 1.0]", 4), ("[0.0, 0.3]", 2)] {
+        let scene = write(
+            dir.path(),
+            "vec.toml",
+            &format!("[[actor]]\nname = \"camera\"\nposition = {v}\ncamera = {{ fov_deg = 35.0 }}\n{BALL}"),
+        );
+        let o = render_32(&scene, &out);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert_clean_failure(
+            &o,
+            &[
+                "vec.toml",
+                &format!("position = {v}"),
+                &format!("{n} values where this field takes exactly three"),
+                "fix: give three numbers",
+            ],
+        );
+        assert!(!out.exists());
+    }
 }
 
 #[test]
@@ -358,16 +391,7 @@ fn warnings_print_once() {
         "tex.toml",
         &format!("{CAMERA}[[actor]]\nname = \"spare\"\ncamera = {{}}\n{BALL}material = {{ albedo_map = \"no/such/albedo.png\" }}\n"),
     );
-    let o = pbrcl(&[
-        "render",
-        &scene,
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_32(&scene, &out);
     let err = stderr(&o);
     println!("{err}");
     assert!(o.status.success(), "{err}");
@@ -387,16 +411,7 @@ fn an_mtl_out_of_range_is_clamped_with_one_warning_not_refused() {
         "mtllib m.mtl\nusemtl red\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
     );
     let out = dir.path().join("r.png");
-    let o = pbrcl(&[
-        "render",
-        &obj,
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = render_32(&obj, &out);
     let err = stderr(&o);
     println!("{err}");
     assert!(o.status.success(), "{err}");

@@ -327,6 +327,7 @@ pub struct GltfDef {
     /// Relative to the scene file.
     pub path: String,
     /// Where the file's origin goes (default: the scene's origin).
+    #[serde(default, deserialize_with = "super::scene_file::three")]
     pub position: Option<[f64; 3]>,
     /// A uniform scale on the file's scene (default 1).
     pub scale: Option<f64>,
