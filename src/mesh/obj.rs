@@ -14,7 +14,10 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::{Mesh, MeshError, MtlMaterial};
+use super::{Mesh, MeshError};
+use mtl::load_material;
+
+mod mtl;
 
 /// Coordinates beyond ±this are refused (OBJ and PLY): the device stores positions as float32
 /// relative to the centre, and cross products of larger edges (≥ 1.8e19) overflow it.
@@ -614,62 +617,6 @@ enum BadFloat {
     Word(String),
 }
 
-/// The material a mesh uses: the `usemtl` one, else the MTL's first. A broken MTL is a
-/// warning, not an error: the mesh still loads with default material constants.
-fn load_material(lib: &Path, usemtl: Option<&str>) -> Option<MtlMaterial> {
-    let materials = match read_mtl(lib) {
-        Ok(m) => m,
-        Err(e) => {
-            log::warn!(
-                "{}: material library not loaded ({e}); using default material",
-                lib.display()
-            );
-            return None;
-        }
-    };
-    let m = usemtl
-        .and_then(|name| materials.iter().find(|m| m.name == name))
-        .or(materials.first())?;
-    let dir = lib.parent().unwrap_or(Path::new("."));
-    let tex = |t: &Option<String>| t.as_ref().map(|t| dir.join(t.trim()));
-    let param = |k: &str| m.unknown_param.get(k).map(|s| s.trim().to_string());
-    Some(MtlMaterial {
-        name: m.name.clone(),
-        diffuse: m.diffuse,
-        diffuse_texture: tex(&m.diffuse_texture),
-        normal_texture: tex(&m.normal_texture).or_else(|| param("map_Bump").map(|t| dir.join(t))),
-        roughness: param("Pr").and_then(|s| s.parse().ok()),
-        roughness_texture: param("map_Pr").map(|t| dir.join(t)),
-        metallic: param("Pm").and_then(|s| s.parse().ok()),
-        metallic_texture: param("map_Pm").map(|t| dir.join(t)),
-    })
-}
-
-/// Reads a material library, capped at [`MAX_LINE_BYTES`] in all (so at most that per line,
-/// as OBJ lines are): `mtllib /dev/zero` or a runaway file is refused, not buffered.
-fn read_mtl(lib: &Path) -> Result<Vec<tobj::Material>, MtlError> {
-    let file = File::open(lib)?;
-    let mut bytes = Vec::new();
-    file.take(MAX_LINE_BYTES + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > MAX_LINE_BYTES {
-        return Err(MtlError::TooLong {
-            limit_mib: MAX_LINE_BYTES >> 20,
-        });
-    }
-    Ok(tobj::load_mtl_buf(&mut &bytes[..])?.0)
-}
-
-/// Why a material library was not loaded (a warning: the mesh loads without it).
-#[derive(Debug, thiserror::Error)]
-enum MtlError {
-    #[error("{0}")]
-    Io(#[from] std::io::Error),
-    #[error("it is longer than {limit_mib} MiB, which no material library needs")]
-    TooLong { limit_mib: u64 },
-    #[error("{0}")]
-    Parse(#[from] tobj::LoadError),
-}
-
 /// A progress bar that appears only once a load has taken over a second.
 pub struct Progress {
     total: u64,
@@ -718,112 +665,4 @@ impl Progress {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn parse_str(s: &str) -> Result<Mesh, MeshError> {
-        parse(&mut s.as_bytes(), Path::new("t.obj"), None)
-    }
-
-    /// The helpers' typed errors print what the messages always said.
-    #[test]
-    fn bad_words_read_as_before() {
-        assert_eq!(
-            chunk_index("x", 0).unwrap_err().to_string(),
-            "`x` is not an integer"
-        );
-        assert_eq!(
-            chunk_index("0", 0).unwrap_err().to_string(),
-            "index 0 (OBJ indices start at 1)"
-        );
-        assert_eq!(
-            chunk_index("4294967297", 0).unwrap_err().to_string(),
-            "index 4294967297 is out of range (at most 4294967295)"
-        );
-        assert_eq!(
-            chunk_index("99999999999999999999", 0)
-                .unwrap_err()
-                .to_string(),
-            "index 99999999999999999999 is out of range (at most 4294967295)"
-        );
-        let e = parse_str("v 1 nan 0\n").unwrap_err();
-        assert!(e.message.contains("vertex position \"nan\" is not"), "{e}");
-        let e = parse_str("v 1 2\n").unwrap_err();
-        assert!(
-            e.message.contains("vertex position \"(missing)\" is not"),
-            "{e}"
-        );
-        let e = parse_str("v 0 0 0\nf 1 0 1\n").unwrap_err();
-        assert_eq!(e.line, Some(2));
-        assert!(e.message.contains("`0`: index 0 (OBJ"), "{e}");
-    }
-
-    #[test]
-    fn keeps_vertex_order_and_unreferenced_vertices() {
-        let m = parse_str("v 0 0 0\nv 9 9 9\nv 1 0 0\nv 0 1 0\nf 1 3 4\n").unwrap();
-        assert_eq!(m.positions.len(), 4);
-        assert_eq!(m.positions[1], [9.0, 9.0, 9.0]);
-        assert_eq!(m.triangles, vec![[0, 2, 3]]);
-    }
-
-    #[test]
-    fn groups_share_positions() {
-        let m =
-            parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ng a\nf 1 2 3\ng b\nf 2 4 3\n").unwrap();
-        assert_eq!(m.positions.len(), 4);
-        assert_eq!(m.triangles, vec![[0, 1, 2], [1, 3, 2]]);
-    }
-
-    #[test]
-    fn quads_fan_and_negative_indices() {
-        let m = parse_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\n").unwrap();
-        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-    }
-
-    #[test]
-    fn crlf_and_bom_and_texcoords() {
-        let m = parse_str("\u{feff}v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nvt 0 0\r\nvt 1 0\r\nvt 0 1\r\nf 1/1 2/2 3/3\r\n")
-            .unwrap();
-        assert_eq!(m.triangle_texcoords.unwrap(), vec![[0, 1, 2]]);
-    }
-
-    #[test]
-    fn errors_name_the_line() {
-        let e = parse_str("v 0 0 0\nv 1 0 nan\n").unwrap_err();
-        assert_eq!(e.line, Some(2));
-        let e = parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err();
-        assert_eq!(e.line, Some(4));
-        assert!(e.message.contains("out of range"), "{e}");
-        let e = parse_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 0 2\n").unwrap_err();
-        assert!(e.message.contains("index 0"), "{e}");
-        let e = parse_str("v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap_err();
-        assert!(e.message.contains("2 corner"), "{e}");
-        let e = parse_str("").unwrap_err();
-        assert!(e.message.contains("empty"), "{e}");
-        let e = parse_str("hello world\nthis is text\n").unwrap_err();
-        assert!(e.message.contains("not an OBJ"), "{e}");
-        let e = parse(&mut &b"\xff\xfev\x000\x00"[..], Path::new("u.obj"), None).unwrap_err();
-        assert!(e.message.contains("UTF-16"), "{e}");
-        let e = parse(
-            &mut &b"v\x00 \x000\x00 \x000\x00"[..],
-            Path::new("u.obj"),
-            None,
-        )
-        .unwrap_err();
-        assert!(e.message.contains("UTF-16"), "{e}");
-        let e = parse(
-            &mut &b"\x00v\x00 \x000\x00 \x000"[..],
-            Path::new("u.obj"),
-            None,
-        )
-        .unwrap_err();
-        assert!(e.message.contains("UTF-16"), "{e}");
-        let e = parse(
-            &mut &b"\x7fELF\x02\x01\x01\x00\x00\x00"[..],
-            Path::new("b.obj"),
-            None,
-        )
-        .unwrap_err();
-        assert!(e.message.contains("binary"), "{e}");
-    }
-}
+mod tests;
