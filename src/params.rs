@@ -3,6 +3,7 @@
 use std::fmt;
 
 /// Laplacian weights w_ij of eq. 2.1.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Weights {
@@ -14,6 +15,7 @@ pub enum Weights {
 }
 
 /// How face normals are combined into a vertex normal.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NormalWeighting {
@@ -39,6 +41,7 @@ impl NormalWeighting {
 }
 
 /// Floating-point width of the device state.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
@@ -58,6 +61,7 @@ impl Precision {
 }
 
 /// The device layout a smoothing run uses (docs/RESULTS.md §2–3 chose the default).
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {

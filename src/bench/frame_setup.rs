@@ -46,7 +46,7 @@ pub struct FrameOptions {
     /// Shuffle the mesh's vertices and faces first (a file nobody sorted).
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
-    /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
+    /// everywhere) or `file` (the file's face order), to measure the difference.
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
     pub out: Option<PathBuf>,
@@ -62,6 +62,7 @@ pub struct FrameOptions {
 }
 
 /// The triangle order `bench frame` draws in.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IndexOrder {

@@ -14,8 +14,6 @@ use pbrcl::params::Weights;
 use pbrcl::platform::GlBackend;
 use pbrcl::smoothing::Layout;
 
-use super::value_enum::value_enum;
-
 #[derive(Args)]
 #[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
@@ -92,18 +90,18 @@ pub struct FrameArgs {
     /// Taubin iterations (λ + μ) per frame.
     #[arg(long, default_value_t = 1)]
     pub iterations_per_frame: usize,
-    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Device layout of both phases: ring (fan-ordered 1-ring, fused normals, the GL buffers
     /// renumbered in RCM order) or csr (the thesis' layout, file order, two-pass normals).
-    #[arg(long, value_parser = value_enum::<Layout>(), default_value_t = Layout::default())]
+    #[arg(long, value_enum, default_value_t = Layout::default())]
     pub layout: Layout,
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Interop backend for the with-rendering phase.
-    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
-    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Auto)]
+    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Kernels alone only (no GL).
     #[arg(long)]
@@ -113,7 +111,7 @@ pub struct FrameArgs {
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
     /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
-    #[arg(long, value_parser = value_enum::<IndexOrder>(), default_value_t = IndexOrder::Cache)]
+    #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.
     #[arg(long)]
@@ -168,11 +166,11 @@ pub struct KernelBenchArgs {
     /// Meshes to time (paths, `sphere:L` or `torus:RINGSxSIDES`); noisy spheres of ≈ 41k
     /// and 655k vertices when none are given.
     pub meshes: Vec<PathBuf>,
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
-    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
-    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Timed repetitions of each kernel (after one warm-up).
     #[arg(long, default_value_t = 30)]
@@ -212,7 +210,7 @@ pub struct MemoryArgs {
     /// Midpoint subdivisions (default 2 for the default mesh, else 0).
     #[arg(long)]
     pub subdivide: Option<u32>,
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -7,15 +7,13 @@ use clap::Args;
 use pbrcl::bench::variants::{LadderOptions, VariantOptions};
 use pbrcl::compute::DeviceChoice;
 
-use super::value_enum::value_enum;
-
 #[derive(Args, Clone, Debug)]
 pub struct VariantArgs {
     /// Mesh (path or `sphere:L`); default `sphere:8`, the 655k noisy sphere.
     pub mesh: Option<String>,
     #[arg(long, default_value_t = 0)]
     pub subdivide: u32,
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Timed repetitions of each kernel (after one warm-up).
     #[arg(long, default_value_t = 30)]
@@ -54,7 +52,7 @@ impl From<VariantArgs> for VariantOptions {
 
 #[derive(Args, Clone, Debug)]
 pub struct LadderArgs {
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     #[arg(long, default_value_t = 20)]
     pub repeat: usize,

@@ -3,7 +3,6 @@
 
 use clap::Args;
 
-use super::value_enum::value_enum;
 use pbrcl::compute::{device, DeviceChoice};
 use pbrcl::interop::{self, InteropKind};
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
@@ -14,10 +13,10 @@ pub struct InfoArgs {
     #[arg(long)]
     pub json: bool,
     /// Headless GL context to test the interop backends with.
-    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Auto)]
+    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// CL device the host-copy, mapped and external-memory backends would use.
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
 }
 

@@ -21,7 +21,6 @@ use anyhow::{bail, Context};
 use clap::Args;
 use glow::HasContext;
 
-use super::value_enum::value_enum;
 use pbrcl::compute::ClContext;
 use pbrcl::compute::{median, percentile, DeviceChoice};
 use pbrcl::engine::components::{MeshSmoothing, SmoothingSettings};
@@ -36,14 +35,14 @@ pub struct InteropProbeArgs {
     /// Mesh to smooth (OBJ/PLY).
     pub input: Option<PathBuf>,
     /// Backend to check against host-copy and the kernels alone.
-    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::ExternalMemory)]
+    #[arg(long, value_enum, default_value_t = InteropChoice::ExternalMemory)]
     pub interop: InteropChoice,
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Gpu)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Gpu)]
     pub device: DeviceChoice,
-    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Egl)]
+    #[arg(long, value_enum, default_value_t = GlBackend::Egl)]
     pub gl: GlBackend,
     /// Device layout of the component (and of the kernels alone it is compared with).
-    #[arg(long, value_parser = value_enum::<Layout>(), default_value_t = Layout::default())]
+    #[arg(long, value_enum, default_value_t = Layout::default())]
     pub layout: Layout,
     /// Smoothing frames for the bit-exact comparison.
     #[arg(long, default_value_t = 20, allow_negative_numbers = true)]

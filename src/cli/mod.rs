@@ -1,5 +1,7 @@
 //! The command line: one module per subcommand; each turns its arguments into library calls
-//! and prints. Only this module knows clap.
+//! and prints. Everything of clap lives here except `derive(clap::ValueEnum)` on the
+//! library's enums, behind the library's `clap` feature (which this binary turns on), so a
+//! value's name and help are the enum's own.
 
 pub mod bench;
 pub mod bench_variants;
@@ -14,8 +16,8 @@ pub mod smooth;
 pub mod soak;
 pub mod stability;
 pub mod user_kernel;
-pub mod value_enum;
-pub mod values;
+#[cfg(test)]
+mod values;
 pub mod view;
 
 use clap::{Parser, Subcommand};

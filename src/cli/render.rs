@@ -8,7 +8,6 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use super::value_enum::value_enum;
 use pbrcl::engine::components::{MeshRenderer, MeshSmoothing, SmoothingSettings};
 use pbrcl::engine::{mesh_export, scene_file, Actor};
 use pbrcl::interop::InteropChoice;
@@ -32,7 +31,7 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 4, allow_negative_numbers = true)]
     pub samples: u32,
     /// Headless GL: EGL device platform, OSMesa, or the first that works.
-    #[arg(long, value_parser = value_enum::<GlBackend>(), default_value_t = GlBackend::Auto)]
+    #[arg(long, value_enum, default_value_t = GlBackend::Auto)]
     pub gl: GlBackend,
     /// Smooth every mesh for N frames (one iteration each) before rendering; 0 = off.
     #[arg(
@@ -44,7 +43,7 @@ pub struct RenderArgs {
     pub smooth: usize,
     /// How CL reaches the GL buffers: the first that works, or one backend (an error if it
     /// cannot work here).
-    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
     /// gl-sharing: ask the driver for a GL-shared CL context even where no device lists
     /// cl_khr_gl_sharing, and report its answer.

@@ -17,8 +17,6 @@ use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
 
-use super::value_enum::{cli_value_enum, value_enum};
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
     Taubin,
@@ -38,16 +36,16 @@ pub struct SmoothParams {
     #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
-    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Vertex normal weighting.
-    #[arg(long, value_parser = value_enum::<NormalWeighting>(), default_value_t = NormalWeighting::Area)]
+    #[arg(long, value_enum, default_value_t = NormalWeighting::Area)]
     pub normals: NormalWeighting,
     /// OpenCL device: auto (GPU, else PoCL), gpu, pocl, or cpu (the float64 reference).
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Device precision (f64 needs cl_khr_fp64).
-    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
     /// Keep vertices on open boundaries in place.
     #[arg(long)]
@@ -62,55 +60,9 @@ pub struct SmoothParams {
     /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
     /// the default, output still in the input's order) or csr (file order, two-pass normals;
     /// the default with --pin-boundary, which the ring layout cannot do).
-    #[arg(long, value_parser = value_enum::<Layout>())]
+    #[arg(long, value_enum)]
     pub layout: Option<Layout>,
 }
-
-// The command line's names and per-value help for the smoothing parameters (the library's
-// enums know nothing of clap; see `super::value_enum`). The help is the enums' own docs.
-cli_value_enum!(Weights {
-    /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
-    Uniform => "uniform",
-    /// w_ij ∝ 1/|p_j − p_i| (Fujiwara), Open3D's choice; recomputed at every sub-step.
-    Distance => "distance",
-});
-
-cli_value_enum!(NormalWeighting {
-    /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
-    Area => "area",
-    /// Σ of unit face normals.
-    Uniform => "uniform",
-    /// Σ of unit face normals times the corner angle (Thürmer & Wüthrich).
-    Angle => "angle",
-});
-
-cli_value_enum!(Precision {
-    F32 => "f32",
-    F64 => "f64",
-});
-
-cli_value_enum!(Layout {
-    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
-    /// then vertex). The only layout that can pin boundaries.
-    Csr => "csr",
-    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
-    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
-    /// instead of 128 device bytes a vertex, the same error against the float64 reference
-    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
-    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
-    Ring => "ring",
-});
-
-cli_value_enum!(DeviceChoice {
-    /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
-    Auto => "auto",
-    /// An OpenCL GPU device; an error if there is none.
-    Gpu => "gpu",
-    /// PoCL, the portable CPU implementation (what CI runs).
-    Pocl => "pocl",
-    /// No OpenCL: the float64 CPU reference.
-    Cpu => "cpu",
-});
 
 /// `--lambda 0.5 --mu -0.53`: the defaults (`params::DEFAULT_LAMBDA`, `DEFAULT_MU`) as flags.
 fn default_flags() -> String {

@@ -10,7 +10,6 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::value_enum::value_enum;
 use pbrcl::compute::DeviceChoice;
 use pbrcl::mesh::{self, Mesh};
 use pbrcl::stability::{self, Class, Grid, GRID_ITERATIONS, GRID_LAMBDAS, GRID_MUS, GRID_TAU};
@@ -35,7 +34,7 @@ pub struct StabilityArgs {
     )]
     pub iterations: usize,
     /// OpenCL device for k_max (and the grid's runs); cpu = the float64 reference.
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Run the (λ, μ) grid on a noisy sphere and on assets/dragon_23k.obj instead.
     #[arg(long)]

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Args;
 
-use super::value_enum::value_enum;
 use pbrcl::interop::InteropChoice;
 use pbrcl::platform::PlatformError;
 use pbrcl::viewer::{self, MethodKind, SmoothingControls, SmoothingSetup, ViewerOptions};
@@ -42,7 +41,7 @@ pub struct ViewArgs {
     #[arg(long)]
     pub smooth: bool,
     /// CL↔GL interop backend.
-    #[arg(long, value_parser = value_enum::<InteropChoice>(), default_value_t = InteropChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = InteropChoice::Auto)]
     pub interop: InteropChoice,
     /// gl-sharing: ask the driver for a GL-shared CL context even where no device lists
     /// cl_khr_gl_sharing, and report its answer.

@@ -8,6 +8,7 @@ use serde::Serialize;
 use super::error::ComputeError;
 
 /// What `--device` asks for.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DeviceChoice {

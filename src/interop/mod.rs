@@ -1,6 +1,6 @@
 //! CL ↔ GL interop (thesis §5.6): the OpenCL chain writes the very buffers OpenGL draws.
 //!
-//! Four backends sit behind one trait, [`Interop`] (see DESIGN.md, "Interop"):
+//! Four backends sit behind one trait, [`Interop`] (docs/ARCHITECTURE.md shows where it sits):
 //! * [`InteropKind::GlSharing`] — the thesis' path: `cl_khr_gl_sharing`, `clCreateFromGLBuffer`
 //!   on the VBOs, `clEnqueueAcquire/ReleaseGLObjects` ([`gl_sharing`]).
 //! * [`InteropKind::ExternalMemory`] — Vulkan-exported memory imported by GL and CL
@@ -27,6 +27,10 @@
 //!   leaves unbound.
 //! * [`Interop::destroy`] frees GL objects the backend created (external-memory's imported
 //!   buffers); the CL objects drop with the backend.
+//!
+//! What may import it: the engine (MeshSmoothing and UserCompute own a backend), the
+//! benchmarks, the viewer and the command line. It imports compute (the CL context), the
+//! renderer's vertex buffers, the platform's GL context and meshes.
 
 pub mod backend;
 pub mod external_memory;
@@ -85,6 +89,7 @@ impl fmt::Display for InteropKind {
 }
 
 /// What `--interop` asks for.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum InteropChoice {

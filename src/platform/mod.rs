@@ -3,6 +3,9 @@
 //! Everything above this module only sees [`GlContext`]: a current context and its
 //! [`glow::Context`]. A windowed context (glutin-winit, for the viewer) becomes one more
 //! implementor of the same trait, so the renderer never knows where its frames go.
+//!
+//! What may import it: interop, the engine, the viewer, the benchmarks and the command line.
+//! It imports the renderer's size limits only (an arrow that should point the other way).
 
 pub mod egl;
 pub mod osmesa;
@@ -14,6 +17,7 @@ use std::fmt;
 pub use version::{GlInfo, GlVersion, REQUIRED_GL};
 
 /// Which headless GL implementation to use (`--gl`).
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GlBackend {
     /// EGL device platform first, then OSMesa.
@@ -24,6 +28,7 @@ pub enum GlBackend {
     /// Mesa's off-screen library, `libOSMesa.so.8`, loaded at run time.
     Osmesa,
     /// GLX on an X11 window (the viewer's window context; not a headless choice).
+    #[cfg_attr(feature = "clap", value(skip))]
     Glx,
 }
 
