@@ -352,7 +352,7 @@ fn reference_run(
 
 /// `n` iterations; on a terminal, in chunks of about a tenth of a second (each waited for)
 /// under a progress bar. The chunks enqueue the same kernels in the same order, so the result
-/// is the same bit for bit; without a terminal it is one enqueue, as before.
+/// is the same bit for bit; without a terminal it is one enqueue.
 pub fn iterate_with_progress(s: &mut Chain, method: Method, n: usize) -> Result<(), ComputeError> {
     let mut bar = progress::Bar::new(n as u64, "smoothing");
     if !bar.is_live() {

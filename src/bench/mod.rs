@@ -1,6 +1,10 @@
 //! Kernel benchmarks: time per Laplacian sub-step and per normals pass from CL profiling
 //! events, and each kernel's effective bandwidth — the bytes it must move (from the mesh's
 //! sizes) over its time — as a fraction of the device's copy bandwidth measured in the same run.
+//!
+//! What lives here: every `pbrcl bench` job (the §6.1 frame table in `frame`, kernels,
+//! layout variants and the ladder, memory, whole commands in `e2e`) and their records.
+//! It may import anything in the library; only the command line (`cli/bench*.rs`) imports it.
 
 pub mod e2e;
 pub mod frame;

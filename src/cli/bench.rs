@@ -110,7 +110,7 @@ pub struct FrameArgs {
     #[arg(long)]
     pub shuffle: bool,
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
-    /// everywhere) or `file` (the file's face order, as before it), to measure the difference.
+    /// everywhere) or `file` (the file's face order), to measure the difference.
     #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
     /// Results folder: frame.json and frame.csv go there.

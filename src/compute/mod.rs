@@ -9,6 +9,11 @@
 //!   clients (user kernels) build on is documented there.
 //! * [`spectral`]: k_max by power iteration on the device.
 //! * [`warmup`]: the device, its context and the chain's program made on a start-up thread.
+//!
+//! What may import it: the smoothing run, the engine's components, interop, the benchmarks,
+//! the viewer and the command line. It imports meshes, parameters, the stability predictions
+//! and the smoothing run's stage times, and no GL (`compute` without GL borrows the
+//! renderer's triangle orders only).
 
 pub mod buffers;
 pub mod chain;

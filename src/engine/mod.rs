@@ -4,6 +4,11 @@
 //! before rendering. The components that make a picture (Camera, MeshRenderer, Light) are
 //! read by [`Scene::render`]; others (OrbitController, and MeshSmoothing, which smooths its
 //! mesh's GL vertex buffers in place through OpenCL) only act in `update`.
+//!
+//! What lives here: actors, components, the scene and its files (`scene_file/`, glTF scenes
+//! in `gltf_scene`, a scene's user kernels without GL in `scene_kernels`). It sits above the
+//! renderer, interop, compute and meshes and may import them; the viewer, the benchmarks and
+//! the command line import it.
 
 pub mod actor;
 pub mod component;

@@ -5,6 +5,8 @@
 //! rendering takes into an FBO. Modules: [`app`] (the winit event loop), [`input`] (keys and
 //! gestures), [`controls`] (smoothing parameters kept valid), [`rig`] (orbit camera),
 //! [`title`] (frame statistics), [`screenshot`], [`smoothing`] (the MeshSmoothing hook).
+//!
+//! It may import anything in the library; only the command line (`pbrcl view`) imports it.
 
 pub mod app;
 pub mod controls;

@@ -34,6 +34,9 @@
 //!   on demand (only the parts not already on the device).
 //! * [`Chain::wait_for`] / [`Chain::last_event`]: the interop acquire to wait on and the
 //!   event the release waits on; [`Chain::finish`] moves the events into [`Chain::timings`].
+//!
+//! What may import it: [`crate::smoothing`], the engine's MeshSmoothing, user kernels (which
+//! run as stages of a chain), the benchmarks and the command line.
 
 pub mod args;
 mod kernels;

@@ -1,8 +1,8 @@
 //! `smooth_weight` (user-kernel ABI 2, `smooth --mask`): a per-vertex factor w_i ∈ [0, 1] on
 //! every Laplacian sub-step, p_i' = p_i + w_i · s · Δp_i. Weight 0 pins a vertex, 1 is plain
 //! smoothing. The buffer and the weighted kernels (`-D PBRCL_SMOOTH_WEIGHT`, a program of
-//! their own) exist only once weights are asked for: a chain without them runs the same
-//! program as before, bit for bit. With W = diag(w) the step matrix I − s·W·K keeps the
+//! their own) exist only once weights are asked for: a chain without them runs the
+//! unweighted program, bit for bit. With W = diag(w) the step matrix I − s·W·K keeps the
 //! eigenvalues of W·K in [0, 2] (docs/STABILITY.md, "Per-vertex weights").
 
 use ocl::core::{Kernel, Mem, Program};

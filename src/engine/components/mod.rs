@@ -1,4 +1,9 @@
-//! The engine's components: Camera (§5.2), MeshRenderer (§5.3), Light, OrbitController, MeshSmoothing (§5.6).
+//! The engine's components: Camera (§5.2), MeshRenderer (§5.3), Light, OrbitController,
+//! MeshSmoothing (§5.6), MeshSource and UserCompute (user kernels on a mesh).
+//!
+//! Each is a [`super::Component`] on an actor; the scene, the scene loader, the viewer, the
+//! benchmarks and the command line attach and query them. They may import anything below
+//! the engine (renderer, interop, compute, meshes).
 
 pub mod camera;
 pub mod light;

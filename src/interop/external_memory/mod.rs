@@ -23,6 +23,8 @@
 //! Files: `gl.rs` loads the `GL_EXT_memory_object(_fd)` entry points and imports an fd as a
 //! buffer; `cl.rs` loads `cl_khr_external_memory` and queries the CL device; this file is the
 //! backend that ties them to a Vulkan allocation.
+//!
+//! What may import it: [`super`] (the backend choice) only.
 
 mod cl;
 mod gl;

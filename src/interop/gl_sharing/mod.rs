@@ -12,6 +12,8 @@
 //! be checked without it is unit-tested (tests.rs): the property lists, device matching, the
 //! platform order, the refusal, and `acquire`/`release` themselves, run against a recording
 //! stub of the CL calls ([`SharingCalls`]) so that an ordering bug fails a test.
+//!
+//! What may import it: [`super`] (the backend choice) and `interop-probe` in the command line.
 
 use std::ffi::c_void;
 

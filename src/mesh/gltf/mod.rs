@@ -10,6 +10,9 @@
 //! - [`material`]: the core metal/roughness factors and the textures the welded mesh keeps;
 //! - [`primitives`]: each primitive unwelded with its own normals, tangents ([`mikk`]), UV sets
 //!   and colours, for the renderer's glTF scenes (src/engine/gltf_scene.rs).
+//!
+//! What may import it: `mesh::format` (the reader behind `.gltf`/`.glb`), the renderer's glTF
+//! materials and images, the engine's glTF scenes and the command line.
 
 pub mod accessor;
 pub mod container;
