@@ -170,6 +170,20 @@ impl MeshError {
             fix: fix.into(),
         }
     }
+
+    /// Opens a mesh file for reading, with its length for the progress bar (0 if unknown).
+    pub(crate) fn open(path: &Path) -> Result<(std::fs::File, u64), MeshError> {
+        let file = std::fs::File::open(path).map_err(|e| {
+            MeshError::new(
+                path,
+                None,
+                format!("cannot open: {e}"),
+                "check the path and that the file is readable",
+            )
+        })?;
+        let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+        Ok((file, len))
+    }
 }
 
 // Small float64 vector helpers shared by the reference, the generators and the loaders.

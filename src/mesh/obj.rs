@@ -7,7 +7,6 @@
 //! welded position in file order, faces keep global indices, and every error names its line.
 //! Materials are still read with `tobj::load_mtl`.
 
-use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -29,15 +28,7 @@ pub const MAX_LINE_BYTES: u64 = 16 << 20;
 /// Loads an OBJ file: `v`, `vt`, `f` (polygons fan-triangulated, negative indices relative),
 /// `mtllib`/`usemtl` for the first material. `vn` lines are read past: normals are recomputed.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-    let file = File::open(path).map_err(|e| {
-        MeshError::new(
-            path,
-            None,
-            format!("cannot open: {e}"),
-            "check the path and that the file is readable",
-        )
-    })?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let (file, len) = MeshError::open(path)?;
     let file = crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP);
     let mut reader = BufReader::with_capacity(1 << 20, file);
     let progress = Progress::new(len, path);

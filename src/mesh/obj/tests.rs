@@ -9,7 +9,7 @@ fn parse_str(s: &str) -> Result<Mesh, MeshError> {
 
 /// The helpers' typed errors print what the messages always said.
 #[test]
-fn bad_words_read_as_before() {
+fn typed_errors_print_their_messages() {
     assert_eq!(
         chunk_index("x", 0).unwrap_err().to_string(),
         "`x` is not an integer"
@@ -85,27 +85,15 @@ fn errors_name_the_line() {
     assert!(e.message.contains("empty"), "{e}");
     let e = parse_str("hello world\nthis is text\n").unwrap_err();
     assert!(e.message.contains("not an OBJ"), "{e}");
-    let e = parse(&mut &b"\xff\xfev\x000\x00"[..], Path::new("u.obj"), None).unwrap_err();
-    assert!(e.message.contains("UTF-16"), "{e}");
-    let e = parse(
-        &mut &b"v\x00 \x000\x00 \x000\x00"[..],
-        Path::new("u.obj"),
-        None,
-    )
-    .unwrap_err();
-    assert!(e.message.contains("UTF-16"), "{e}");
-    let e = parse(
-        &mut &b"\x00v\x00 \x000\x00 \x000"[..],
-        Path::new("u.obj"),
-        None,
-    )
-    .unwrap_err();
-    assert!(e.message.contains("UTF-16"), "{e}");
-    let e = parse(
-        &mut &b"\x7fELF\x02\x01\x01\x00\x00\x00"[..],
-        Path::new("b.obj"),
-        None,
-    )
-    .unwrap_err();
-    assert!(e.message.contains("binary"), "{e}");
+    // UTF-16 (either byte order, with or without a BOM) and binary files.
+    for (bytes, file, what) in [
+        (&b"\xff\xfev\x000\x00"[..], "u.obj", "UTF-16"),
+        (&b"v\x00 \x000\x00 \x000\x00"[..], "u.obj", "UTF-16"),
+        (&b"\x00v\x00 \x000\x00 \x000"[..], "u.obj", "UTF-16"),
+        (&b"\x7fELF\x02\x01\x01\x00\x00\x00"[..], "b.obj", "binary"),
+    ] {
+        let mut reader = bytes;
+        let e = parse(&mut reader, Path::new(file), None).unwrap_err();
+        assert!(e.message.contains(what), "{file}: {e}");
+    }
 }

@@ -11,6 +11,9 @@
 //! decoded on all cores; anything else, and the rest of a face element from the first
 //! record that breaks the layout, goes through the per-element reader, whose results and
 //! errors the block readers reproduce exactly (the tests compare the two).
+//!
+//! What may import it: `mesh::format` (the reader and writer behind `.ply`/`.ply.gz`) only;
+//! everyone else loads through [`crate::mesh::Mesh::load`].
 
 mod block;
 mod element;
@@ -21,7 +24,6 @@ mod writer;
 pub use writer::write_ply;
 
 use std::cell::Cell;
-use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read};
 use std::path::Path;
 use std::rc::Rc;
@@ -40,15 +42,7 @@ use limits::{available_memory, reserve, Limits};
 /// fan-triangulated) from a `.ply` or `.ply.gz`. A progress bar (on the file's bytes)
 /// appears only once a load has taken over a second, as for OBJ.
 pub fn load(path: &Path) -> Result<Mesh, MeshError> {
-    let file = File::open(path).map_err(|e| {
-        MeshError::new(
-            path,
-            None,
-            format!("cannot open: {e}"),
-            "check the path and that the file is readable",
-        )
-    })?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let (file, len) = MeshError::open(path)?;
     let done = Rc::new(Cell::new(0u64));
     let counted = Counting {
         inner: crate::input::Bounded::new(file, path, "mesh", crate::input::MESH_CAP),

@@ -1,3 +1,5 @@
+use std::fs::File;
+
 use super::block::TASK_RECORDS;
 use super::*;
 
