@@ -54,9 +54,10 @@
 //! [`MAX_DEPTH_RATIO`]. An error names the table or actor, the field, the value, the allowed
 //! range and a fix; a second camera (only the first renders) is a warning.
 //!
-//! The parts: [`schema`] is the file as serde reads it (the `*Def` structs, no checks);
-//! [`validation`] checks every value and derives the GL-free [`SceneSetup`]; [`loading`]
-//! turns a checked scene into actors, uploading meshes, materials and the environment.
+//! The parts: `schema.rs` is the file as serde reads it (the `*Def` structs, no checks);
+//! `validation.rs` checks every value and derives the GL-free [`SceneSetup`] (a user-kernel
+//! table through `compute_spec.rs`); `loading.rs` turns a checked scene into actors, uploading
+//! meshes, materials and the environment.
 
 use std::path::Path;
 
@@ -64,6 +65,7 @@ use anyhow::{anyhow, Context};
 
 use super::scene::Scene;
 
+mod compute_spec;
 mod loading;
 mod schema;
 #[cfg(test)]
