@@ -17,8 +17,6 @@ use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
 
-use super::value_enum::{cli_value_enum, value_enum};
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodName {
     Taubin,
@@ -38,16 +36,16 @@ pub struct SmoothParams {
     #[arg(long, default_value_t = pbrcl::params::DEFAULT_MU, allow_hyphen_values = true)]
     pub mu: f64,
     /// Laplacian weights: uniform 1/|N(i)| (thesis) or inverse edge length (Open3D).
-    #[arg(long, value_parser = value_enum::<Weights>(), default_value_t = Weights::Uniform)]
+    #[arg(long, value_enum, default_value_t = Weights::Uniform)]
     pub weights: Weights,
     /// Vertex normal weighting.
-    #[arg(long, value_parser = value_enum::<NormalWeighting>(), default_value_t = NormalWeighting::Area)]
+    #[arg(long, value_enum, default_value_t = NormalWeighting::Area)]
     pub normals: NormalWeighting,
     /// OpenCL device: auto (GPU, else PoCL), gpu, pocl, or cpu (the float64 reference).
-    #[arg(long, value_parser = value_enum::<DeviceChoice>(), default_value_t = DeviceChoice::Auto)]
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// Device precision (f64 needs cl_khr_fp64).
-    #[arg(long, value_parser = value_enum::<Precision>(), default_value_t = Precision::F32)]
+    #[arg(long, value_enum, default_value_t = Precision::F32)]
     pub precision: Precision,
     /// Keep vertices on open boundaries in place.
     #[arg(long)]
@@ -62,55 +60,9 @@ pub struct SmoothParams {
     /// Device layout: ring (the 1-ring in fan order, vertices in RCM order, fused normals;
     /// the default, output still in the input's order) or csr (file order, two-pass normals;
     /// the default with --pin-boundary, which the ring layout cannot do).
-    #[arg(long, value_parser = value_enum::<Layout>())]
+    #[arg(long, value_enum)]
     pub layout: Option<Layout>,
 }
-
-// The command line's names and per-value help for the smoothing parameters (the library's
-// enums know nothing of clap; see `super::value_enum`). The help is the enums' own docs.
-cli_value_enum!(Weights {
-    /// w_ij = 1/|N(i)|, the thesis' choice (Taubin 1995).
-    Uniform => "uniform",
-    /// w_ij ∝ 1/|p_j − p_i| (Fujiwara), Open3D's choice; recomputed at every sub-step.
-    Distance => "distance",
-});
-
-cli_value_enum!(NormalWeighting {
-    /// Σ (b−a)×(c−a): each face weighted by twice its area (the default; cheapest).
-    Area => "area",
-    /// Σ of unit face normals.
-    Uniform => "uniform",
-    /// Σ of unit face normals times the corner angle (Thürmer & Wüthrich).
-    Angle => "angle",
-});
-
-cli_value_enum!(Precision {
-    F32 => "f32",
-    F64 => "f64",
-});
-
-cli_value_enum!(Layout {
-    /// The thesis' layout: the 1-ring CSR in the file's vertex order, two-pass normals (face,
-    /// then vertex). The only layout that can pin boundaries.
-    Csr => "csr",
-    /// The default everywhere: the 1-ring in fan order, vertices in reverse Cuthill–McKee
-    /// order, one fused normals pass; 2.5–3× faster a frame on meshes beyond the caches, 44
-    /// instead of 128 device bytes a vertex, the same error against the float64 reference
-    /// (docs/RESULTS.md §3). Output keeps the input's order (live, the GL buffers are
-    /// renumbered in RCM order instead). Cannot pin boundaries: pinned jobs run csr.
-    Ring => "ring",
-});
-
-cli_value_enum!(DeviceChoice {
-    /// The best device: a GPU if any platform has one, else a CPU OpenCL device (PoCL).
-    Auto => "auto",
-    /// An OpenCL GPU device; an error if there is none.
-    Gpu => "gpu",
-    /// PoCL, the portable CPU implementation (what CI runs).
-    Pocl => "pocl",
-    /// No OpenCL: the float64 CPU reference.
-    Cpu => "cpu",
-});
 
 /// `--lambda 0.5 --mu -0.53`: the defaults (`params::DEFAULT_LAMBDA`, `DEFAULT_MU`) as flags.
 fn default_flags() -> String {
@@ -684,61 +636,4 @@ fn relative_percent(before: f64, after: f64, bounds: ([f64; 3], [f64; 3])) -> f6
 }
 
 #[cfg(test)]
-mod tests {
-    use super::fix_lines;
-
-    #[test]
-    fn a_zero_volume_has_no_relative_change() {
-        let b = ([0.0; 3], [1.0; 3]);
-        assert!(super::relative_percent(0.0, 2.9e-5, b).is_nan());
-        assert_eq!(super::relative_percent(2.0, 3.0, b), 50.0);
-    }
-    use pbrcl::platform::{version, GlInfo, GlVersion, REQUIRED_GL};
-
-    /// The library's refusal names no flag; the CLI adds the fix users always saw.
-    #[test]
-    fn a_too_old_gl_gets_its_fix_from_the_cli() {
-        let old = GlInfo {
-            vendor: "Mesa".into(),
-            renderer: "softpipe".into(),
-            version_string: "3.3 (Core Profile) Mesa 20.0".into(),
-            version: GlVersion { major: 3, minor: 3 },
-        };
-        let e = anyhow::Error::from(version::require(&old, REQUIRED_GL).unwrap_err());
-        assert!(!e.to_string().contains("--gl"), "{e}");
-        assert_eq!(
-            format!("{e}{}", fix_lines(&e)),
-            "OpenGL 3.3 (softpipe) is too old: pbrcl needs OpenGL 4.5 core (GLSL 450)\n  \
-             fix: use a driver with GL 4.5 (Mesa ≥ 20 llvmpipe has it), or pick another one with --gl"
-        );
-    }
-
-    /// An incomplete framebuffer, typed all the way up (bare, or inside a `RenderError`),
-    /// still gets the flags users always saw, once.
-    #[test]
-    fn an_incomplete_framebuffer_gets_its_fix_from_the_cli() {
-        use pbrcl::render::{target::TargetError, RenderError};
-        let t = || TargetError::Incomplete {
-            what: "the HDR framebuffer".into(),
-            width: 40000,
-            height: 40000,
-            samples: 4,
-            status: 0x8cd6,
-            out_of_memory: true,
-            bytes: 12 << 30,
-        };
-        let fix = "\n  fix: render smaller (--width, --height) or with fewer --samples";
-        let bare = anyhow::Error::from(t());
-        assert!(!bare.to_string().contains("--width"), "{bare}");
-        assert_eq!(fix_lines(&bare), fix);
-        let wrapped = anyhow::Error::from(RenderError::Target(t())).context("rendering");
-        assert_eq!(
-            format!("{wrapped:#}{}", fix_lines(&wrapped)),
-            format!(
-                "rendering: GL: the HDR framebuffer of 40000×40000 px with 4 sample(s) is \
-                 incomplete (status 0x8cd6, GL_OUT_OF_MEMORY): it needs about 12.0 GiB, more \
-                 than the driver gives one buffer or has free{fix}"
-            )
-        );
-    }
-}
+mod tests;

@@ -160,15 +160,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshError> {
         let (message, fix) = m.split_once("\n  fix: ").unwrap_or((&m, "unset it"));
         MeshError::new(path, None, message, fix)
     })?;
-    let file = std::fs::File::open(path).map_err(|e| {
-        MeshError::new(
-            path,
-            None,
-            format!("cannot open: {e}"),
-            "check the path and that the file is readable",
-        )
-    })?;
-    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let (file, len) = MeshError::open(path)?;
     let bounded = crate::input::Bounded::new(file, path, "mesh", cap);
     let tripped = bounded.tripped();
     let too_long = bounded.too_long();

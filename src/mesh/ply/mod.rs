@@ -11,6 +11,9 @@
 //! decoded on all cores; anything else, and the rest of a face element from the first
 //! record that breaks the layout, goes through the per-element reader, whose results and
 //! errors the block readers reproduce exactly (the tests compare the two).
+//!
+//! What may import it: `mesh::format` (the reader and writer behind `.ply`/`.ply.gz`) only;
+//! everyone else loads through [`crate::mesh::Mesh::load`].
 
 mod block;
 mod element;
