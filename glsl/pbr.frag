@@ -23,32 +23,7 @@ in vec2 v_uv1;    // glTF TEXCOORD_1
 in float v_field;
 #endif
 
-// Material (§4.6): each input a map or a constant (src/render/material.rs sets it).
-struct Material {
-    vec3 albedo;
-    float metallic;
-    float roughness;
-    float ao;
-    bool has_albedo_map;
-    bool has_metallic_map;
-    bool has_roughness_map;
-    bool has_ao_map;
-    bool has_normal_map;
-    // glTF's model (src/render/surface.rs); `gltf` is off for the thesis' and MTL materials,
-    // which then shade exactly as before it existed.
-    bool gltf;                // maps × factors × COLOR_0, packed metal/rough, UV sets
-    float base_alpha;
-    float normal_scale;
-    float occlusion_strength;
-    vec3 emissive;            // factor × KHR_materials_emissive_strength
-    bool has_emissive_map;
-    int alpha_mode;           // ALPHA_OPAQUE, ALPHA_MASK or ALPHA_BLEND
-    float alpha_cutoff;
-    int uv_set[UV_SLOTS];             // TEXCOORD_0 or _1, per map (base, mr, normal, occlusion, emissive)
-    mat3 uv_transform[UV_SLOTS];      // KHR_texture_transform, in glTF's UV space
-};
-uniform Material u_material;
-
+#include "material_inputs.glsl"
 #ifdef PBRCL_FIELD_MAP
 // A user kernel's scalar field (normals.w) as colour: viridis over [lo, hi] replaces the
 // albedo (as a dielectric), so the PBR shading still shows the shape. Only in the variant
@@ -59,14 +34,12 @@ struct FieldMap {
 };
 uniform FieldMap u_field;
 #endif
-layout(binding = UNIT_ALBEDO) uniform sampler2D u_albedo_map;        // sRGB texture: sampled as linear
-layout(binding = UNIT_METALLIC) uniform sampler2D u_metallic_map;    // linear, red channel
-layout(binding = UNIT_ROUGHNESS) uniform sampler2D u_roughness_map;  // linear, red channel
-layout(binding = UNIT_AO) uniform sampler2D u_ao_map;                // linear, red channel
-layout(binding = UNIT_NORMAL) uniform sampler2D u_normal_map;        // linear, tangent space, OpenGL (+y) convention
-layout(binding = UNIT_EMISSIVE) uniform sampler2D u_emissive_map;    // sRGB (glTF emissiveTexture)
+#include "material_maps.glsl"
 
 #include "gltf_material.glsl"
+#ifdef PBRCL_SHADOWS
+#include "shadow.glsl"
+#endif
 
 // Lights, in view space.
 struct Light {
@@ -192,6 +165,10 @@ void main() {
     }
 
     vec3 radiance = vec3(0.0);
+#ifdef PBRCL_SHADOWS
+    float direct_all = 0.0;      // the lights' irradiance (luminance) without shadows
+    float direct_visible = 0.0;  // and with them: the shadow catcher's ratio
+#endif
     for (int i = 0; i < u_light_count && i < MAX_LIGHTS; ++i) {
         vec3 l;
         vec3 li = u_lights[i].radiance;
@@ -209,6 +186,13 @@ void main() {
         } else {
             l = normalize(u_lights[i].vector);
         }
+#ifdef PBRCL_SHADOWS
+        float vis = shadow_visibility(i, l);
+        float e_light = dot(li, vec3(0.2126, 0.7152, 0.0722)) * max(dot(normalize(v_normal), l), 0.0);
+        direct_all += e_light;
+        direct_visible += e_light * vis;
+        li *= vis;
+#endif
         vec3 hs = l + v;
         vec3 h = hs / max(length(hs), 1e-6);
         float NoL = dot(n, l);
@@ -221,6 +205,16 @@ void main() {
         }
     }
 
+#ifdef PBRCL_SHADOWS
+    if (u_ground_catcher) {
+        // [settings] ground = "shadow": only the shadow shows, as black over the background
+        // with alpha 1 − (A + lit) / (A + all), A the ambient irradiance (Cycles' catcher ratio).
+        float a = dot(u_env.present ? max(sh_irradiance_over_pi(u_env.sh, u_env.world_from_view * n), 0.0) * u_env.intensity : hemisphere(n), vec3(0.2126, 0.7152, 0.0722)) * ao;
+        float ratio = (a + direct_visible) / max(a + direct_all, 1e-8);
+        o_color = vec4(0.0, 0.0, 0.0, clamp(1.0 - ratio, 0.0, 1.0));
+        return;
+    }
+#endif
     // Ambient: AO darkens this term only (§4.6), never the direct light.
     vec3 F0 = F0_from(albedo, metallic);
     vec3 r = reflect(-v, n);

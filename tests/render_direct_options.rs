@@ -70,6 +70,7 @@ fn lit_sphere(
         kind: LightKind::Directional,
         vector: DVec3::from_array(l),
         radiance: Vec3::ONE,
+        shadows: false,
     }];
     let items = [DrawItem {
         mesh: &mesh,
@@ -80,6 +81,7 @@ fn lit_sphere(
         environment: None,
         post: PostSettings::default(),
         output_linear: true,
+        ground: None,
     };
     pass.render_with(
         gl,

@@ -194,6 +194,7 @@ fn furnace(
         environment: Some(&env),
         post: PostSettings::default(),
         output_linear: true,
+        ground: None,
     };
     pass.render_with(
         gl,

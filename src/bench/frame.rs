@@ -74,6 +74,10 @@ pub struct FrameRecord {
     /// Host wall time of a whole frame (to glFinish), smoothing off / on.
     pub frame_off_ms: Option<Stat>,
     pub frame_on_ms: Option<Stat>,
+    /// The shadow pass of each frame with smoothing on (host, glFinish before and after it,
+    /// so its own GPU time): the default scene's key light casts. `None` with no casting
+    /// light. (Screen-space AO is not implemented: no AO row.)
+    pub shadow_pass_ms: Option<Stat>,
     pub fps_off: Option<f64>,
     pub fps_on: Option<f64>,
     /// acquire + release per frame (host time; host-copy's read + upload is in it).
@@ -238,6 +242,7 @@ struct RenderSamples {
     publish_ms: Vec<f64>,
     compute_ms: Vec<f64>,
     overhead_ms: Vec<f64>,
+    shadow_ms: Vec<f64>,
 }
 
 fn render_phases(
@@ -272,6 +277,7 @@ fn render_phases(
     let fb = offscreen(gl, args)?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
+    pass.measure_phases.set(true);
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {
         smoothing.set_enabled(on);
         let mut s = RenderSamples::default();
@@ -290,6 +296,7 @@ fn render_phases(
             if f >= args.warmup {
                 s.gl_ms.push(gl_ms);
                 s.wall_ms.push(wall);
+                s.shadow_ms.extend(pass.last_shadow_ms());
                 if on {
                     s.laplacian_ms.push(t.laplacian_ms);
                     s.normals_ms.push(t.normals_ms);
@@ -366,6 +373,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
         gl_render_on_ms: None,
         frame_off_ms: None,
         frame_on_ms: None,
+        shadow_pass_ms: None,
         fps_off: None,
         fps_on: None,
         interop_overhead_ms: None,
@@ -392,6 +400,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
         rec.fps_on = Some(1e3 / fon.median);
         rec.frame_off_ms = Some(fo);
         rec.frame_on_ms = Some(fon);
+        rec.shadow_pass_ms = (!on.shadow_ms.is_empty()).then(|| Stat::of(&on.shadow_ms));
         rec.interop_overhead_ms = Some(Stat::of(&on.overhead_ms));
         rec.provenance = prov;
     }
@@ -492,6 +501,10 @@ pub fn table(r: &FrameRecord) -> String {
     s += &row(
         "whole frame (host, to glFinish), smoothing on",
         r.frame_on_ms.as_ref(),
+    );
+    s += &row(
+        "shadow pass (host, glFinish to glFinish), on",
+        r.shadow_pass_ms.as_ref(),
     );
     let f = |x: Option<f64>| x.map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into());
     s += &format!(

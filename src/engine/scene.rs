@@ -18,6 +18,8 @@ pub struct Scene {
     pub environment: Option<Rc<Environment>>,
     /// Bloom / white balance (`[post]`), off by default.
     pub post: PostSettings,
+    /// `[settings] ground`, when not "none".
+    pub ground: Option<crate::render::shadow::Ground>,
     /// Problems met while loading that did not stop it (a missing texture, …).
     pub warnings: Vec<String>,
     started: bool,
@@ -31,6 +33,7 @@ impl Scene {
             settings,
             environment: None,
             post: PostSettings::default(),
+            ground: None,
             warnings: Vec::new(),
             started: false,
             time: 0.0,
@@ -94,6 +97,7 @@ impl Scene {
             environment: self.environment.as_deref(),
             post: self.post,
             output_linear: false,
+            ground: self.ground.as_ref(),
         };
         pass.render_with(gl, target, &pov, &settings, &lights, &items, &frame)?;
         Ok(())
@@ -112,6 +116,9 @@ impl Scene {
         walk(&mut self.root, gl);
         if let Some(env) = self.environment.take() {
             env.destroy(gl);
+        }
+        if let Some(g) = self.ground.take() {
+            g.destroy(gl);
         }
     }
 }

@@ -8,6 +8,8 @@
 //! energy_compensation = false # Filament's multiple-scattering term on every specular lobe
 //! metallic_blend = "thesis"   # or "gltf": the diffuse weighted by F(0.04), not F(F0)
 //! diffuse = "lambert"         # or "burley" (Disney 2012) for the direct lights
+//! shadow_resolution = 2048    # shadow maps' texels a side (lights with shadows = true)
+//! ground = "none"             # or "shadow" (a shadow catcher) or "tile", under the scene
 //!
 //! [environment]              # optional: image-based lighting from an equirectangular HDR
 //! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere
@@ -34,6 +36,7 @@
 //! [[actor]]
 //! light = { kind = "directional", color = [1.0, 1.0, 1.0], intensity = 3.0 }
 //! rotation_deg = [-45.0, 30.0, 0.0]   # a spot: kind = "spot", inner_deg = 20.0, outer_deg = 30.0
+//!                                     # shadows = true: casts shadow maps (directional, spot)
 //!
 //! [[gltf]]                    # a glTF file's default scene as actors (src/engine/gltf_scene.rs)
 //! path = "helmet.glb"         # and in a mesh table: mesh = { path = "x.glb", mesh = "name" }
@@ -124,6 +127,9 @@ pub struct SettingsDef {
     pub energy_compensation: Option<bool>,
     pub metallic_blend: Option<String>,
     pub diffuse: Option<String>,
+    /// Shadow maps' texels a side and the ground (src/render/shadow/settings.rs).
+    pub shadow_resolution: Option<i64>,
+    pub ground: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -201,6 +207,8 @@ pub struct LightDef {
     /// Spot lights: the cone's half-angles in degrees (default 0 and 45, as glTF's).
     pub inner_deg: Option<f32>,
     pub outer_deg: Option<f32>,
+    /// Casts shadows (default false).
+    pub shadows: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -524,6 +532,7 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
                 ))
             }
         },
+        shadow: crate::render::shadow::settings::parse(s.shadow_resolution, s.ground.as_deref())?,
     };
     let environment = match &def.environment {
         None => None,
@@ -776,6 +785,11 @@ impl Walk {
             }
             None => None,
         };
+        let light = crate::render::shadow::settings::light(
+            at,
+            light,
+            a.light.as_ref().and_then(|l| l.shadows),
+        )?;
         let fit = match &a.mesh {
             Some(m) => Some(match m.fit {
                 Some(f) => Some(in_range(
@@ -1042,6 +1056,7 @@ impl<'a> Loader<'a> {
             scene.environment = Some(Rc::new(self.environment(e, settings)?));
         }
         scene.post = setup.post;
+        scene.ground = crate::render::shadow::Ground::new(self.gl, setup.settings.shadow.ground)?;
         scene.warnings = self.warnings;
         Ok(scene)
     }

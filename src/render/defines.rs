@@ -34,6 +34,10 @@ pub const UNIT_PREFILTERED: u32 = 5;
 pub const UNIT_DFG: u32 = 6;
 /// glTF's emissive map.
 pub const UNIT_EMISSIVE: u32 = 7;
+/// The shadow maps' depth array (src/render/shadow/mod.rs), one layer per casting light.
+pub const UNIT_SHADOW: u32 = 8;
+/// Lights that may cast shadows in one frame (layers of the array).
+pub const MAX_SHADOWS: usize = 4;
 
 /// The table [`crate::render::glsl::preprocess`] writes into every stage.
 pub const DEFINES: &[(&str, u32)] = &[
@@ -58,4 +62,6 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("UNIT_PREFILTERED", UNIT_PREFILTERED),
     ("UNIT_DFG", UNIT_DFG),
     ("UNIT_EMISSIVE", UNIT_EMISSIVE),
+    ("UNIT_SHADOW", UNIT_SHADOW),
+    ("MAX_SHADOWS", MAX_SHADOWS as u32),
 ];

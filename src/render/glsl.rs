@@ -47,6 +47,23 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../glsl/ibl_skybox.frag"),
     ),
     ("post.frag", include_str!("../../glsl/post.frag")),
+    (
+        "material_inputs.glsl",
+        include_str!("../../glsl/material_inputs.glsl"),
+    ),
+    (
+        "material_maps.glsl",
+        include_str!("../../glsl/material_maps.glsl"),
+    ),
+    ("shadow.glsl", include_str!("../../glsl/shadow.glsl")),
+    (
+        "shadow_depth.vert",
+        include_str!("../../glsl/shadow_depth.vert"),
+    ),
+    (
+        "shadow_depth.frag",
+        include_str!("../../glsl/shadow_depth.frag"),
+    ),
 ];
 
 /// The embedded text of `glsl/<name>`.

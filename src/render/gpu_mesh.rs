@@ -62,6 +62,9 @@ pub struct GpuMesh {
     pub centre: DVec3,
     /// Bounding-box diagonal, for fitting cameras and scales.
     pub diagonal: f64,
+    /// Half the bounding box's sides, around `centre`: the box shadow frusta and the ground
+    /// are fitted to.
+    pub half_extent: DVec3,
     /// How a user kernel's field (normals.w) is shown; `None`: not at all (the usual case).
     pub field: crate::render::legend::FieldSlot,
     /// glTF's `COLOR_0` (location 4) and `TEXCOORD_1` (location 5), when a primitive has them
@@ -127,6 +130,8 @@ impl GpuMesh {
         }
         let rv = RenderVertices::build(mesh);
         let centre = DVec3::from(mesh.centre());
+        let (lo, hi) = mesh.bounds();
+        let half_extent = 0.5 * (DVec3::from(hi) - DVec3::from(lo));
         let positions: Vec<[f32; 4]> = rv
             .position_of
             .iter()
@@ -201,6 +206,7 @@ impl GpuMesh {
                 welded_order: None,
                 centre,
                 diagonal: mesh.diagonal(),
+                half_extent,
                 field: Default::default(),
                 extra_vbos: [None, None],
             })

@@ -28,6 +28,7 @@ pub mod material;
 pub mod pbr;
 pub mod post;
 pub mod shader;
+pub mod shadow;
 pub mod surface;
 pub mod target;
 pub mod texture;

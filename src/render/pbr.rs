@@ -62,6 +62,8 @@ pub struct LightData {
     /// Colour × intensity (irradiance at normal incidence for directional lights, intensity
     /// in W/sr-like units for point lights, divided by d² in the shader).
     pub radiance: Vec3,
+    /// Casts shadows (a scene light's `shadows = true`; src/render/shadow/mod.rs).
+    pub shadows: bool,
 }
 
 /// The lights of a frame.
@@ -96,6 +98,8 @@ pub struct RenderSettings {
     pub metallic_blend: MetallicBlend,
     /// The direct lights' diffuse lobe; the ambient/IBL diffuse stays Lambertian.
     pub diffuse: DiffuseModel,
+    /// Shadow-map size and the ground (`[settings] shadow_resolution`, `ground`).
+    pub shadow: super::shadow::ShadowSettings,
 }
 
 /// The diffuse lobe under direct lights.
@@ -135,6 +139,7 @@ impl Default for RenderSettings {
             energy_compensation: false,
             metallic_blend: MetallicBlend::Thesis,
             diffuse: DiffuseModel::Lambert,
+            shadow: super::shadow::ShadowSettings::default(),
         }
     }
 }
@@ -156,6 +161,16 @@ pub struct FrameOptions<'a> {
     pub post: PostSettings,
     /// Write radiance × exposure instead of display values (a float target; tests).
     pub output_linear: bool,
+    /// `[settings] ground`: drawn under the items' bounds, after them.
+    pub ground: Option<&'a super::shadow::Ground>,
+}
+
+/// What [`PbrPass::draw_scene`] draws: the lights, the items and which lights cast.
+#[derive(Clone, Copy)]
+struct SceneDraw<'a> {
+    lights: &'a [LightData],
+    items: &'a [DrawItem<'a>],
+    casting: &'a [super::shadow::CastingLight],
 }
 
 /// `u_frame` of glsl/pbr.frag: what every draw of a frame shares.
@@ -186,13 +201,24 @@ impl FrameUniforms {
     }
 }
 
+/// [`PbrPass`]'s program variants, as bits.
+pub const VARIANT_FIELD: usize = 1;
+pub const VARIANT_SHADOWS: usize = 2;
+
 /// The PBR program and its state.
 pub struct PbrPass {
     pub shader: Shader,
-    /// The same program with `PBRCL_FIELD_MAP` defined (a user kernel's field as colour),
-    /// linked the first time a frame draws a mesh with a field: meshes without one draw with
-    /// `shader`, exactly the program they had before there were fields.
-    field_shader: std::cell::OnceCell<Shader>,
+    /// The same program with `PBRCL_FIELD_MAP` (a user kernel's field as colour), with
+    /// `PBRCL_SHADOWS` (glsl/shadow.glsl) or both defined, indexed by [`VARIANT_FIELD`] |
+    /// [`VARIANT_SHADOWS`] − 1, each linked the first time a frame needs it: a scene without
+    /// fields or shadows draws with `shader`, exactly the program it had before they existed.
+    variants: [std::cell::OnceCell<Shader>; 3],
+    /// The shadow maps' depth program and array, made the first time a light casts.
+    shadow: RefCell<Option<super::shadow::ShadowPass>>,
+    /// When set, the shadow pass is timed on the host between two glFinish calls
+    /// (`bench frame`); [`PbrPass::last_shadow_ms`] has the last frame's.
+    pub measure_phases: std::cell::Cell<bool>,
+    last_shadow_ms: std::cell::Cell<Option<f64>>,
     /// Created the first time a frame needs post-processing.
     post: RefCell<Option<PostProcessor>>,
     /// The DFG table for energy compensation without an environment (which brings its own),
@@ -204,15 +230,28 @@ impl PbrPass {
     pub fn new(gl: &glow::Context) -> Result<PbrPass, ShaderError> {
         Ok(PbrPass {
             shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
-            field_shader: std::cell::OnceCell::new(),
+            variants: Default::default(),
+            shadow: RefCell::new(None),
+            measure_phases: std::cell::Cell::new(false),
+            last_shadow_ms: std::cell::Cell::new(None),
             post: RefCell::new(None),
             dfg: std::cell::OnceCell::new(),
         })
     }
 
-    /// The field variant ([`PbrPass::field_shader`]), linked on first use.
-    fn field_shader(&self, gl: &glow::Context) -> Result<&Shader, ShaderError> {
-        if self.field_shader.get().is_none() {
+    /// The variant of `flags` ([`VARIANT_FIELD`] | [`VARIANT_SHADOWS`], not 0), linked on
+    /// first use.
+    fn variant(&self, gl: &glow::Context, flags: usize) -> Result<&Shader, ShaderError> {
+        let cell = &self.variants[flags - 1];
+        if cell.get().is_none() {
+            let defines: String = [
+                (VARIANT_FIELD, "PBRCL_FIELD_MAP"),
+                (VARIANT_SHADOWS, "PBRCL_SHADOWS"),
+            ]
+            .iter()
+            .filter(|(bit, _)| flags & bit != 0)
+            .map(|(_, name)| format!("#define {name} 1\n"))
+            .collect();
             let with_define = |name: &str| -> Result<ShaderSource, ShaderError> {
                 let text = crate::render::glsl::embedded(name)
                     .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))?;
@@ -221,15 +260,65 @@ impl PbrPass {
                     name,
                     text.replacen(
                         "#version 450 core\n",
-                        "#version 450 core\n#define PBRCL_FIELD_MAP 1\n#line 2 0\n",
+                        &format!("#version 450 core\n{defines}#line 2 0\n"),
                         1,
                     ),
                 ))
             };
             let shader = Shader::new(gl, &with_define("pbr.vert")?, &with_define("pbr.frag")?)?;
-            let _ = self.field_shader.set(shader);
+            let _ = cell.set(shader);
         }
-        Ok(self.field_shader.get().expect("set above"))
+        Ok(cell.get().expect("set above"))
+    }
+
+    /// The last shadow pass's host time (glFinish to glFinish) while
+    /// [`PbrPass::measure_phases`] is set; `None` when that frame cast no shadow.
+    pub fn last_shadow_ms(&self) -> Option<f64> {
+        self.last_shadow_ms.get()
+    }
+
+    /// Bytes the shadow maps hold (0 until a light casts).
+    pub fn shadow_bytes(&self) -> u64 {
+        self.shadow.borrow().as_ref().map_or(0, |s| s.bytes())
+    }
+
+    /// Draws the shadow maps of the frame's casting lights (none: nothing is allocated).
+    fn shadow_pass(
+        &self,
+        gl: &glow::Context,
+        settings: &RenderSettings,
+        lights: &[LightData],
+        items: &[DrawItem],
+    ) -> Result<Vec<super::shadow::CastingLight>, RenderError> {
+        self.last_shadow_ms.set(None);
+        if !lights.iter().take(MAX_LIGHTS).any(|l| l.shadows) {
+            return Ok(Vec::new());
+        }
+        let measure = self.measure_phases.get();
+        let finish = || {
+            // SAFETY: glFinish takes no pointers; `gl` is the current context.
+            unsafe { gl.finish() }
+        };
+        if measure {
+            finish();
+        }
+        let t0 = std::time::Instant::now();
+        let mut slot = self.shadow.borrow_mut();
+        if slot.is_none() {
+            *slot = Some(super::shadow::ShadowPass::new(gl)?);
+        }
+        let casting = slot.as_mut().expect("created above").render(
+            gl,
+            lights,
+            items,
+            settings.shadow.resolution,
+        )?;
+        if measure && !casting.is_empty() {
+            finish();
+            self.last_shadow_ms
+                .set(Some(t0.elapsed().as_secs_f64() * 1e3));
+        }
+        Ok(casting)
     }
 
     /// Renders `items` seen from `pov` into `target` (cleared to the background first).
@@ -272,6 +361,8 @@ impl PbrPass {
             // Before any target is bound: the table may be rendered on the GPU first.
             let _ = self.dfg.set(super::ibl::dfg_texture(gl)?);
         }
+        // Before any target is bound: the shadow pass binds its own framebuffer.
+        let casting = self.shadow_pass(gl, settings, lights, items)?;
         if frame.post.active() {
             let samples = match target {
                 RenderTarget::Offscreen(f) => f.samples,
@@ -283,17 +374,26 @@ impl PbrPass {
             }
             let post = slot.as_mut().expect("created above");
             post.begin(gl, w, h, samples)?;
-            self.draw_scene(gl, (w, h), pov, settings, lights, items, frame, true)?;
+            let scene = SceneDraw {
+                lights,
+                items,
+                casting: &casting,
+            };
+            self.draw_scene(gl, (w, h), pov, settings, &scene, frame, true)?;
             post.finish(gl, target, &frame.post)
         } else {
             target.bind(gl);
+            let scene = SceneDraw {
+                lights,
+                items,
+                casting: &casting,
+            };
             self.draw_scene(
                 gl,
                 (w, h),
                 pov,
                 settings,
-                lights,
-                items,
+                &scene,
                 frame,
                 frame.output_linear,
             )?;
@@ -310,11 +410,15 @@ impl PbrPass {
         (w, h): (u32, u32),
         pov: &PointOfView,
         settings: &RenderSettings,
-        lights: &[LightData],
-        items: &[DrawItem],
+        scene: &SceneDraw,
         frame: &FrameOptions,
         linear: bool,
     ) -> Result<(), RenderError> {
+        let SceneDraw {
+            lights,
+            items,
+            casting,
+        } = *scene;
         let bg = settings.background * settings.exposure;
         let display = |c: f32| {
             if linear {
@@ -351,8 +455,14 @@ impl PbrPass {
             .iter()
             .map(|i| crate::render::legend::peek(&i.mesh.field))
             .collect();
+        let shadowed = !casting.is_empty();
+        let shadow_bit = if shadowed { VARIANT_SHADOWS } else { 0 };
+        let main = match shadowed {
+            true => self.variant(gl, VARIANT_SHADOWS)?,
+            false => &self.shader,
+        };
         let field_shader = match fields.iter().any(Option::is_some) {
-            true => Some(self.field_shader(gl)?),
+            true => Some(self.variant(gl, VARIANT_FIELD | shadow_bit)?),
             false => None,
         };
         if settings.energy_compensation && frame.environment.is_none() {
@@ -371,7 +481,7 @@ impl PbrPass {
         }
         // The frame's uniforms, on each program the frame draws with (the field variant last,
         // so the plain one is bound when the items start).
-        for s in field_shader.iter().copied().chain([&self.shader]) {
+        for s in field_shader.iter().copied().chain([main]) {
             s.bind(gl);
             s.set_mat4(gl, "u_projection", projection.as_mat4());
             FrameUniforms {
@@ -413,13 +523,18 @@ impl PbrPass {
                     s.set_f32(gl, &format!("u_lights[{i}].cos_inner"), c.inner.cos());
                 }
             }
+            if shadowed {
+                let world_from_view = pov.view.inverse();
+                let res = settings.shadow.resolution;
+                super::shadow::ShadowPass::apply(gl, s, casting, world_from_view, res);
+            }
         }
-        let mut bound: &Shader = &self.shader;
+        let mut bound: &Shader = main;
         for k in super::alpha_order::draw_order(items, pov.view) {
             let (item, field) = (&items[k], &fields[k]);
             let s = match (field, field_shader) {
                 (Some(_), Some(fs)) => fs,
-                _ => &self.shader,
+                _ => main,
             };
             if !std::ptr::eq(s, bound) {
                 s.bind(gl);
@@ -439,7 +554,61 @@ impl PbrPass {
             item.mesh.draw(gl);
         }
         super::alpha_order::reset_state(gl);
+        if let Some(g) = frame.ground {
+            self.draw_ground(gl, pov, g, items, shadowed, main, bound);
+        }
         Ok(())
+    }
+
+    /// The ground under `items`: a tiled floor shaded like them, or (with shadows to show)
+    /// the shadow catcher, blended over what is behind it without writing depth.
+    #[allow(clippy::too_many_arguments)]
+    fn draw_ground(
+        &self,
+        gl: &glow::Context,
+        pov: &PointOfView,
+        g: &super::shadow::Ground,
+        items: &[DrawItem],
+        shadowed: bool,
+        s: &Shader,
+        bound: &Shader,
+    ) {
+        use super::shadow::{Bounds, Ground, GroundMode};
+        let catcher = g.mode == GroundMode::Shadow;
+        let Some(bounds) = Bounds::of_items(items) else {
+            return;
+        };
+        if g.mode == GroundMode::None || (catcher && !shadowed) {
+            return;
+        }
+        if !std::ptr::eq(s, bound) {
+            s.bind(gl);
+        }
+        let model_view = pov.view * Ground::model(&bounds);
+        let normal_matrix = DMat3::from_mat4(model_view).inverse().transpose();
+        s.set_mat4(gl, "u_model_view", model_view.as_mat4());
+        s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
+        g.material.apply(gl, s);
+        super::alpha_order::set_state(gl, &g.material.surface);
+        if catcher {
+            s.set_bool(gl, "u_ground_catcher", true);
+            // SAFETY: fixed-function state on the current context.
+            unsafe {
+                gl.enable(glow::BLEND);
+                gl.blend_func_separate(
+                    glow::SRC_ALPHA,
+                    glow::ONE_MINUS_SRC_ALPHA,
+                    glow::ZERO,
+                    glow::ONE,
+                );
+                gl.depth_mask(false);
+            }
+        }
+        g.mesh.draw(gl);
+        if catcher {
+            s.set_bool(gl, "u_ground_catcher", false);
+        }
+        super::alpha_order::reset_state(gl);
     }
 
     /// Whether a frame has needed the post pass (its RGBA16F buffers exist): a scene without
@@ -450,7 +619,10 @@ impl PbrPass {
 
     pub fn destroy(&self, gl: &glow::Context) {
         self.shader.destroy(gl);
-        if let Some(s) = self.field_shader.get() {
+        for s in self.variants.iter().filter_map(|v| v.get()) {
+            s.destroy(gl);
+        }
+        if let Some(s) = self.shadow.borrow_mut().take() {
             s.destroy(gl);
         }
         if let Some(p) = self.post.borrow_mut().take() {

@@ -12,6 +12,8 @@ pub struct Light {
     /// Linear RGB.
     pub color: Vec3,
     pub intensity: f32,
+    /// Casts shadows (`shadows = true`; off unless a scene asks).
+    pub shadows: bool,
 }
 
 impl Light {
@@ -20,6 +22,7 @@ impl Light {
             kind: LightKind::Directional,
             color,
             intensity,
+            shadows: false,
         }
     }
 
@@ -28,6 +31,7 @@ impl Light {
             kind: LightKind::Point,
             color,
             intensity,
+            shadows: false,
         }
     }
 
@@ -41,6 +45,7 @@ impl Light {
             }),
             color,
             intensity,
+            shadows: false,
         }
     }
 
@@ -62,6 +67,7 @@ impl Light {
             kind,
             vector,
             radiance: self.color * self.intensity,
+            shadows: self.shadows,
         }
     }
 }
