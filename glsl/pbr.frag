@@ -210,7 +210,8 @@ void main() {
         // [settings] ground = "shadow": only the shadow shows, as black over the background
         // with alpha 1 − (A + lit) / (A + all), A the ambient irradiance (Cycles' catcher ratio).
         float a = dot(u_env.present ? max(sh_irradiance_over_pi(u_env.sh, u_env.world_from_view * n), 0.0) * u_env.intensity : hemisphere(n), vec3(0.2126, 0.7152, 0.0722)) * ao;
-        float ratio = (a + direct_visible) / max(a + direct_all, 1e-8);
+        // Where no light reaches (outside a spot's cone, no ambient) nothing is shadowed.
+        float ratio = a + direct_all > 1e-6 ? (a + direct_visible) / (a + direct_all) : 1.0;
         o_color = vec4(0.0, 0.0, 0.0, clamp(1.0 - ratio, 0.0, 1.0));
         return;
     }
