@@ -71,6 +71,7 @@ fn lit_sphere(
         vector: DVec3::from_array(l),
         radiance: Vec3::ONE,
         range: 0.0,
+        shadows: false,
     }];
     let items = [DrawItem {
         mesh: &mesh,
@@ -81,6 +82,7 @@ fn lit_sphere(
         environment: None,
         post: PostSettings::default(),
         output_linear: true,
+        ground: None,
     };
     pass.render_with(
         gl,

@@ -15,6 +15,8 @@ pub struct Light {
     /// Point and spot: the distance where the light ends (KHR_lights_punctual's `range`, in
     /// the actor's frame), `None` for the inverse square law alone.
     pub range: Option<f32>,
+    /// Casts shadows (`shadows = true`; off unless a scene asks).
+    pub shadows: bool,
 }
 
 impl Light {
@@ -24,6 +26,7 @@ impl Light {
             color,
             intensity,
             range: None,
+            shadows: false,
         }
     }
 
@@ -33,6 +36,7 @@ impl Light {
             color,
             intensity,
             range: None,
+            shadows: false,
         }
     }
 
@@ -47,6 +51,7 @@ impl Light {
             color,
             intensity,
             range: None,
+            shadows: false,
         }
     }
 
@@ -79,6 +84,7 @@ impl Light {
                 (LightKind::Directional, _) | (_, None) => 0.0,
                 (_, Some(r)) => (f64::from(r) * world.transform_vector3(DVec3::X).length()) as f32,
             },
+            shadows: self.shadows,
         }
     }
 }

@@ -119,6 +119,7 @@ impl<'a> Loader<'a> {
             scene.environment = Some(Rc::new(self.environment(e, settings)?));
         }
         scene.post = setup.post;
+        scene.ground = crate::render::shadow::Ground::new(self.gl, setup.settings.shadow.ground)?;
         scene.warnings = self.warnings;
         Ok(scene)
     }

@@ -8,6 +8,8 @@
 //! energy_compensation = false # Filament's multiple-scattering term on every specular lobe
 //! metallic_blend = "thesis"   # or "gltf": the diffuse weighted by F(0.04), not F(F0)
 //! diffuse = "lambert"         # or "burley" (Disney 2012) for the direct lights
+//! shadow_resolution = 2048    # shadow maps' texels a side (lights with shadows = true)
+//! ground = "none"             # or "shadow" (a shadow catcher) or "tile", under the scene
 //!
 //! [environment]              # optional: image-based lighting from an equirectangular HDR
 //! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere
@@ -34,6 +36,8 @@
 //! [[actor]]
 //! light = { kind = "directional", color = [1.0, 1.0, 1.0], intensity = 3.0 }
 //! rotation_deg = [-45.0, 30.0, 0.0]   # a spot: kind = "spot", inner_deg = 20.0, outer_deg = 30.0
+//!                                     # shadows = true: casts shadow maps (directional, spot)
+//!                                     # range = 5.0: point and spot lights end there (glTF's window)
 //!
 //! [[gltf]]                    # a glTF file's default scene as actors (src/engine/gltf_scene.rs)
 //! path = "helmet.glb"         # and in a mesh table: mesh = { path = "x.glb", mesh = "name" }

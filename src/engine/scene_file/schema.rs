@@ -77,6 +77,9 @@ pub struct SettingsDef {
     pub energy_compensation: Option<bool>,
     pub metallic_blend: Option<String>,
     pub diffuse: Option<String>,
+    /// Shadow maps' texels a side and the ground (src/render/shadow/settings.rs).
+    pub shadow_resolution: Option<i64>,
+    pub ground: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -159,6 +162,11 @@ pub struct LightDef {
     /// Spot lights: the cone's half-angles in degrees (default 0 and 45, as glTF's).
     pub inner_deg: Option<f32>,
     pub outer_deg: Option<f32>,
+    /// Casts shadows (default false).
+    pub shadows: Option<bool>,
+    /// Point and spot lights: where the light ends (KHR_lights_punctual's `range`, in the
+    /// actor's frame); without it the inverse square law alone.
+    pub range: Option<f32>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -211,6 +211,7 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
                 ))
             }
         },
+        shadow: crate::render::shadow::settings::parse(s.shadow_resolution, s.ground.as_deref())?,
     };
     let environment = match &def.environment {
         None => None,
@@ -418,7 +419,27 @@ impl Walk {
                     MAX_RADIANCE,
                     "give a finite intensity ≥ 0, e.g. intensity = 3.0",
                 )? as f32;
-                Some(match l.kind.as_str() {
+                let range = match l.range {
+                    None => None,
+                    Some(_) if l.kind == "directional" => {
+                        return Err(bad(
+                            at,
+                            "light.range",
+                            &num(f32_num(l.range.unwrap_or(0.0))),
+                            "only point and spot lights (a directional light has no distance)",
+                            "drop range, or use kind = \"point\" or \"spot\"",
+                        ))
+                    }
+                    Some(r) => Some(in_range(
+                        at,
+                        "light.range",
+                        f32_num(r),
+                        (0.0, true),
+                        1e9,
+                        "give a distance > 0, e.g. range = 5.0",
+                    )? as f32),
+                };
+                let mut light = match l.kind.as_str() {
                     "directional" => Light::directional(color, intensity),
                     "point" => Light::point(color, intensity),
                     "spot" => {
@@ -459,10 +480,17 @@ impl Walk {
                             "kind = \"directional\"",
                         ))
                     }
-                })
+                };
+                light.range = range;
+                Some(light)
             }
             None => None,
         };
+        let light = crate::render::shadow::settings::light(
+            at,
+            light,
+            a.light.as_ref().and_then(|l| l.shadows),
+        )?;
         let fit = match &a.mesh {
             Some(m) => Some(match m.fit {
                 Some(f) => Some(in_range(
