@@ -22,6 +22,7 @@ const PAGES: &[(&str, &[&str])] = &[
     ("bench_ladder", &["bench", "ladder"]),
     ("bench_memory", &["bench", "memory"]),
     ("bench_e2e", &["bench", "e2e"]),
+    ("bench_read", &["bench", "read"]),
     ("chart", &["chart"]),
     ("mesh", &["mesh"]),
     ("mesh_convert", &["mesh", "convert"]),
@@ -81,15 +82,16 @@ fn every_help_page_is_its_golden_file_byte_for_byte() {
     assert!(changed.is_empty(), "{}", changed.join("\n"));
 }
 
-/// The pages above are every visible subcommand (a new one needs its golden file too).
-#[test]
-fn the_pages_cover_every_visible_subcommand() {
-    let o = common::cli::pbrcl(&["--help"]);
+/// The visible subcommands `pbrcl ARGS --help` lists (none when it lists no Commands:).
+fn commands_of(args: &[&str]) -> Vec<String> {
+    let mut a = args.to_vec();
+    a.push("--help");
+    let o = common::cli::pbrcl(&a);
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
-    let commands: Vec<&str> = text
-        .split("Commands:")
-        .nth(1)
-        .expect("a Commands: section")
+    let Some(section) = text.split("Commands:").nth(1) else {
+        return Vec::new();
+    };
+    section
         .split("\n\n")
         .next()
         .unwrap()
@@ -98,12 +100,24 @@ fn the_pages_cover_every_visible_subcommand() {
         .filter_map(|l| l.strip_prefix("  ").filter(|r| !r.starts_with(' ')))
         .filter_map(|l| l.split_whitespace().next())
         .filter(|c| *c != "help")
-        .collect();
+        .map(str::to_string)
+        .collect()
+}
+
+/// The pages above are every visible subcommand, nested ones too (`bench read`): a new one
+/// needs its golden file.
+#[test]
+fn the_pages_cover_every_visible_subcommand() {
+    let commands = commands_of(&[]);
     assert!(commands.len() >= 10, "{commands:?}");
-    for c in commands {
-        assert!(
-            PAGES.iter().any(|(_, args)| args.first() == Some(&c)),
-            "pbrcl {c} has no golden help page"
-        );
+    let covered = |path: &[&str]| PAGES.iter().any(|(_, args)| *args == path);
+    for c in &commands {
+        assert!(covered(&[c]), "pbrcl {c} has no golden help page");
+        for sub in commands_of(&[c]) {
+            assert!(
+                covered(&[c, &sub]),
+                "pbrcl {c} {sub} has no golden help page"
+            );
+        }
     }
 }

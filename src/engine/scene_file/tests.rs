@@ -68,3 +68,43 @@ fn a_scale_takes_one_number_or_exactly_three() {
     assert!(scale("[1.0, 2.0, 3.0, 4.0]").is_err());
     assert!(scale("[1.0, 2.0]").is_err());
 }
+
+#[test]
+fn a_point_or_spot_light_takes_a_range_and_a_directional_one_refuses_it() {
+    for kind in ["point", "spot"] {
+        let def = parse(
+            &format!("[[actor]]\nlight = {{ kind = \"{kind}\", range = 2.5 }}\n"),
+            "s.toml",
+        )
+        .unwrap();
+        let s = setup(&def).unwrap();
+        assert_eq!(
+            s.actors[0].light.as_ref().unwrap().range,
+            Some(2.5),
+            "{kind}"
+        );
+    }
+    let def = parse("[[actor]]\nlight = { kind = \"point\" }\n", "s.toml").unwrap();
+    assert_eq!(
+        setup(&def).unwrap().actors[0].light.as_ref().unwrap().range,
+        None
+    );
+    for (light, words) in [
+        (
+            "{ kind = \"directional\", range = 2.0 }",
+            "only point and spot lights",
+        ),
+        ("{ kind = \"point\", range = 0.0 }", "give a distance > 0"),
+        ("{ kind = \"spot\", range = -1.0 }", "give a distance > 0"),
+    ] {
+        let def = parse(&format!("[[actor]]\nlight = {light}\n"), "s.toml").unwrap();
+        let e = match setup(&def) {
+            Ok(_) => panic!("accepted: {light}"),
+            Err(e) => format!("{e:#}"),
+        };
+        assert!(
+            e.contains("light.range") && e.contains(words),
+            "{light}: {e}"
+        );
+    }
+}

@@ -2,7 +2,6 @@ use std::fs::File;
 
 use super::block::TASK_RECORDS;
 use super::*;
-use std::fs::File;
 
 const QUAD_HEADER: &str = "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
 
