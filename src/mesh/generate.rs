@@ -260,6 +260,24 @@ pub fn topology(m: &Mesh) -> Topology {
     Topology::build(m.positions.len(), &m.triangles)
 }
 
+/// A 2×2 square in the xz plane facing +y, UVs 0–1 (for textured materials).
+pub fn plane() -> Mesh {
+    Mesh {
+        source: "builtin:plane".into(),
+        positions: vec![
+            [-1.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 0.0, -1.0],
+            [-1.0, 0.0, -1.0],
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+        triangle_texcoords: Some(vec![[0, 1, 2], [0, 2, 3]]),
+        material: None,
+        vertex_properties: Vec::new(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -247,7 +247,7 @@ pub fn read_mesh(path: &str, base: &Path) -> anyhow::Result<Mesh> {
             None,
         )?,
         "builtin:icosphere" => generate::icosphere(4, 1.0),
-        "builtin:plane" => plane(),
+        "builtin:plane" => crate::mesh::generate::plane(),
         p if p.starts_with("builtin:") || p.starts_with("embedded:") => {
             bail!("unknown built-in mesh \"{p}\": use embedded:bunny, builtin:icosphere or builtin:plane")
         }
@@ -270,22 +270,4 @@ fn upload(gl: &glow::Context, mesh: &Mesh) -> anyhow::Result<GpuMesh> {
         bail!("{}: no triangles to draw", mesh.source);
     }
     GpuMesh::upload(gl, mesh).map_err(|e| anyhow!("{}: uploading to the GPU: {e}", mesh.source))
-}
-
-/// A 2×2 square in the xz plane facing +y, UVs 0–1 (for textured materials).
-pub fn plane() -> Mesh {
-    Mesh {
-        source: "builtin:plane".into(),
-        positions: vec![
-            [-1.0, 0.0, 1.0],
-            [1.0, 0.0, 1.0],
-            [1.0, 0.0, -1.0],
-            [-1.0, 0.0, -1.0],
-        ],
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
-        triangle_texcoords: Some(vec![[0, 1, 2], [0, 2, 3]]),
-        material: None,
-        vertex_properties: Vec::new(),
-    }
 }

@@ -76,7 +76,7 @@ mod schema;
 mod tests;
 mod validation;
 
-pub use loading::{plane, read_mesh, scene_for_mesh};
+pub use loading::{read_mesh, scene_for_mesh};
 pub(crate) use schema::three;
 pub use schema::{
     ActorDef, CameraDef, ComputeDef, EnvironmentDef, LightDef, MaterialDef, MeshDef, OrbitDef,

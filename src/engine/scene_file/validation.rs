@@ -486,11 +486,7 @@ impl Walk {
             }
             None => None,
         };
-        let light = crate::render::shadow::settings::light(
-            at,
-            light,
-            a.light.as_ref().and_then(|l| l.shadows),
-        )?;
+        let light = light_shadows(at, light, a.light.as_ref().and_then(|l| l.shadows))?;
         let fit = match &a.mesh {
             Some(m) => Some(match m.fit {
                 Some(f) => Some(in_range(
@@ -659,4 +655,25 @@ fn camera(c: &CameraDef, at: &str) -> anyhow::Result<Camera> {
         projection,
         exposure,
     })
+}
+
+/// `light` with its `shadows` key (default off: a scene that names none renders as before
+/// shadows existed); point lights cannot cast yet.
+fn light_shadows(
+    at: &str,
+    light: Option<Light>,
+    shadows: Option<bool>,
+) -> anyhow::Result<Option<Light>> {
+    let Some(mut light) = light else {
+        return Ok(None);
+    };
+    let shadows = shadows.unwrap_or(false);
+    if shadows && light.kind == crate::render::pbr::LightKind::Point {
+        anyhow::bail!(
+            "{at} light.shadows = true: a point light casts no shadow here (cube maps are not \
+             done)\n  fix: use kind = \"spot\" pointed at the scene, or shadows = false"
+        );
+    }
+    light.shadows = shadows;
+    Ok(Some(light))
 }

@@ -53,7 +53,7 @@ impl Ground {
         if mode == GroundMode::None {
             return Ok(None);
         }
-        let mut plane = crate::engine::scene_file::plane();
+        let mut plane = crate::mesh::generate::plane();
         if mode == GroundMode::Tile {
             for t in &mut plane.texcoords {
                 *t = [t[0] * TILES, t[1] * TILES];

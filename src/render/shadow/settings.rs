@@ -1,10 +1,8 @@
-//! `[settings] shadow_resolution` and `ground`, and a light's `shadows`, checked before
-//! anything is loaded (src/engine/scene_file.rs calls these); errors name the table, the key,
+//! `[settings] shadow_resolution` and `ground`, checked before anything is loaded
+//! (engine/scene_file/validation.rs calls [`parse`], and checks a light's `shadows` itself); errors name the table, the key,
 //! the value, what is allowed and the fix (the loader adds the file).
 
 use super::GroundMode;
-use crate::engine::components::Light;
-use crate::render::pbr::LightKind;
 
 /// The default map size: 2048² (16 MiB a light), a texel of 1/1000 of the scene's size.
 pub const DEFAULT_RESOLUTION: u32 = 2048;
@@ -53,27 +51,6 @@ pub fn parse(resolution: Option<i64>, ground: Option<&str>) -> anyhow::Result<Sh
         })?,
     };
     Ok(ShadowSettings { resolution, ground })
-}
-
-/// `light` with its `shadows` key (default off: a scene that names none renders as before
-/// shadows existed); point lights cannot cast yet.
-pub fn light(
-    at: &str,
-    light: Option<Light>,
-    shadows: Option<bool>,
-) -> anyhow::Result<Option<Light>> {
-    let Some(mut light) = light else {
-        return Ok(None);
-    };
-    let shadows = shadows.unwrap_or(false);
-    if shadows && light.kind == LightKind::Point {
-        anyhow::bail!(
-            "{at} light.shadows = true: a point light casts no shadow here (cube maps are not \
-             done)\n  fix: use kind = \"spot\" pointed at the scene, or shadows = false"
-        );
-    }
-    light.shadows = shadows;
-    Ok(Some(light))
 }
 
 #[cfg(test)]
