@@ -58,9 +58,19 @@ step() { echo "== [$(($(date +%s) - start)) s] $*"; }
 
 # QUICK reuses `make test`'s dev build (the kernels are PoCL's own compilation either way, and
 # the float64 reference has no fast-math, so the accuracy records are the same bits).
-if [ "$QUICK" = 1 ]; then PROFILE=(); B=$ROOT/target/debug/pbrcl; else PROFILE=(--release); B=$ROOT/target/release/pbrcl; fi
-step "build (${PROFILE[*]:-dev})"
-$CARGO build "${PROFILE[@]}" --quiet
+# `cargo test --no-run --all-targets` is the very build `make test` made (a plain `cargo build`
+# unifies dependency features without the dev-dependencies, so it would build and link again).
+if [ "$QUICK" = 1 ]; then
+  PROFILE=()
+  B=$ROOT/target/debug/pbrcl
+  step "build (dev, make test's)"
+  $CARGO test --no-run --all-targets --quiet
+else
+  PROFILE=(--release)
+  B=$ROOT/target/release/pbrcl
+  step "build (release)"
+  $CARGO build --release --quiet
+fi
 
 # Tests whose printed values are records: accuracy against the float64 reference, the
 # noise/volume predictions, the user kernels. --test-threads=1 keeps their output in order.
