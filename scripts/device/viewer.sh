@@ -103,14 +103,21 @@ grep -iE "gl-sharing|clGetExtensionFunctionAddressForPlatform|clGetGLContextInfo
 if grep -q "interop: using gl-sharing" "$OUT/view_gl_sharing.txt" 2>/dev/null; then
   echo "== 3b. NVIDIA accepted gl-sharing: $FRAMES frames each way, screenshots compared bit for bit"
   view view_gl_sharing_long nvidia --smooth --interop gl-sharing --try-unlisted --device gpu \
-    --frames "$FRAMES" --screenshot "$OUT/view_gl_sharing.png" || fail=1
+    --frames "$FRAMES" --screenshot "$OUT/view_gl_sharing.png" --save-mesh "$OUT/gl_sharing.ply" || fail=1
   view view_em_same nvidia --smooth --interop external-memory --device gpu \
-    --frames "$FRAMES" --screenshot "$OUT/view_em_same.png" || fail=1
+    --frames "$FRAMES" --screenshot "$OUT/view_em_same.png" --save-mesh "$OUT/em_same.ply" || fail=1
   if cmp -s "$OUT/view_gl_sharing.png" "$OUT/view_em_same.png"; then
     echo "  gl-sharing and external-memory screenshots identical after $FRAMES frames"
   else
     echo "  FAIL: gl-sharing and external-memory screenshots differ"; fail=1
   fi
+  # The GL buffers themselves (--save-mesh reads them back after the last frame), bit for bit.
+  if [ -s "$OUT/gl_sharing.ply" ] && cmp "$OUT/gl_sharing.ply" "$OUT/em_same.ply"; then
+    echo "  gl-sharing and external-memory GL buffers identical after $FRAMES frames ($(stat -c %s "$OUT/gl_sharing.ply") bytes of PLY, sha256 $(sha256sum < "$OUT/gl_sharing.ply" | cut -c1-16))"
+  else
+    echo "  FAIL: gl-sharing and external-memory GL buffers differ (or none was written)"; fail=1
+  fi
+  rm -f "$OUT/gl_sharing.ply" "$OUT/em_same.ply"
 fi
 
 echo "== 4. if NVIDIA GLX failed: Mesa's GLX (llvmpipe) on the same Xvfb, to tell X from driver"
