@@ -419,6 +419,30 @@ def build_cycles(d, args, work):
         fail(f"{args.scene}: no camera actor")
 
 
+def add_ground(d):
+    """[settings] ground = "shadow" as ours places it (src/render/shadow/ground.rs): a plane under
+    the world box of every mesh (each mesh's own box through its matrix, joined), centred on it
+    at its lowest point (our y, Blender's z), 12 bounding radii (half the box's diagonal) to each
+    side, made a Cycles shadow catcher (ours draws the shadow as black over the background with
+    Cycles' catcher ratio). Outside build_cycles so the other scenes' cache keys stay."""
+    mode = d.get("settings", {}).get("ground", "none")
+    if mode == "none":
+        return
+    if mode != "shadow":
+        fail(f'[settings] ground = "{mode}": only "shadow" (a shadow catcher) is exported to Cycles')
+    bpy.context.view_layer.update()  # bound_box and matrix_world are stale until evaluated
+    meshes = [o for o in bpy.context.scene.objects if o.type == "MESH"]
+    if not meshes:
+        return
+    corners = np.array([(o.matrix_world @ Vector(c))[:] for o in meshes for c in o.bound_box])
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    half = 12.0 * max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
+    bpy.ops.mesh.primitive_plane_add(size=2.0, location=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]))
+    ob = bpy.context.active_object
+    ob.scale = (half, half, 1.0)
+    ob.is_shadow_catcher = True
+
+
 def env_label(d):
     env = d.get("environment")
     if env is None:
@@ -468,6 +492,8 @@ def cache_key(d, args):
         **({"distribution": args.cycles_distribution} if args.cycles_distribution != "MULTI_GGX" else {}),
         "build_cycles": inspect.getsource(build_cycles),
     }
+    if d.get("settings", {}).get("ground", "none") != "none":
+        inputs["add_ground"] = inspect.getsource(add_ground)
     if d.get("gltf"):
         inputs["import_gltf"] = inspect.getsource(import_gltf)
         inputs["gltf_sha256"] = [hashlib.sha256(open(g["path"], "rb").read()).hexdigest() for g in d["gltf"]]
@@ -478,7 +504,7 @@ def cache_key(d, args):
 
 
 # [settings] keys Cycles sees (the rest shape only our render, e.g. the shading-model options).
-CYCLES_SETTINGS = ("exposure", "background", "ambient_sky", "ambient_ground")
+CYCLES_SETTINGS = ("exposure", "background", "ambient_sky", "ambient_ground", "ground")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -534,6 +560,7 @@ def main():
     # Cycles, once per (scene as Cycles sees it, size, samples, GI, this script's Cycles setup):
     # the three EXRs are cached under --cache, so our side can be iterated on in seconds.
     build_cycles(d, args, args.work)
+    add_ground(d)
     if args.cycles_distribution != "MULTI_GGX":
         for m in bpy.data.materials:
             if m.node_tree and "Principled BSDF" in m.node_tree.nodes:

@@ -26,7 +26,7 @@ PBRCL=${PBRCL:-target/release/pbrcl}
 SAMPLES=${SAMPLES:-256}
 SIZE=${SIZE:-512}
 SCENES=${SCENES:-all}
-case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid|gltf) ;; *) echo "compare.sh: SCENES=$SCENES: use all, grid or gltf" >&2; exit 2 ;; esac
+case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid|gltf|shadows) ;; *) echo "compare.sh: SCENES=$SCENES: use all, grid, gltf or shadows" >&2; exit 2 ;; esac
 run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" --pbrcl "$PBRCL" 2>&1 | grep -E "^RESULT|error|fix" || true; }
 grid() { run assets/scenes/material_grid.toml --single-light --width "$SIZE" --height "$SIZE" "$@"; }
 # The material grid under one directional light: the thesis' model, then the [settings] options
@@ -49,6 +49,27 @@ gltf_rows() {
   run "${s[@]}" --name gltf_showcase_direct --direct-only
   run "${s[@]}" --name gltf_showcase_direct_burley_comp --direct-only --no-image "${BURLEY_COMP[@]}"
 }
+# Shadows and a ground (issue 25, item 4): the dragon under one sun and the material grid under
+# one spot, both casting onto a shadow-catching ground (ours `ground = "shadow"`, Cycles' shadow
+# catcher on the same plane), nothing else lighting them; direct light only first (the targets),
+# then with GI (Cycles' catcher plane still bounces light onto the objects; ours does not).
+shadow_rows() {
+  local dr=(assets/scenes/sun_ground_dragon.toml --width "$SIZE" --height "$SIZE")
+  local gr=(assets/scenes/spot_ground_grid.toml --width "$SIZE" --height "$SIZE")
+  run "${dr[@]}" --name shadow_dragon_sun_direct --direct-only
+  run "${gr[@]}" --name shadow_grid_spot_direct --direct-only
+  run "${gr[@]}" --name shadow_grid_spot_direct_burley_comp --direct-only --no-image "${BURLEY_COMP[@]}"
+  run "${dr[@]}" --name shadow_dragon_sun
+  run "${gr[@]}" --name shadow_grid_spot
+}
+if [ "$SCENES" = shadows ]; then
+  shadow_rows
+  # The grid's cells too: flip.py rewrites every per-sphere table between its markers.
+  "$PYTHON" tools/cycles/flip.py --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley,shadow_dragon_sun_direct,shadow_grid_spot_direct
+  "$PYTHON" tools/cycles/shadow_edge.py
+  echo "wrote the shadow rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
+  exit 0
+fi
 if [ "$SCENES" = gltf ]; then
   gltf_rows
   "$PYTHON" tools/cycles/flip.py --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
@@ -78,6 +99,9 @@ run assets/env/dragon_env.toml --name dragon_env --compensation both --width "$S
 run assets/scenes/material_grid.toml --name grid_furnace_direct --environment builtin:uniform --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 run assets/env/dragon_env.toml --name dragon_env_direct --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 gltf_rows
+shadow_rows
+CELLS=$CELLS,shadow_dragon_sun_direct,shadow_grid_spot_direct
 test -s docs/img/cycles_results.json || { echo "compare.sh: no results written" >&2; exit 1; }
 "$PYTHON" tools/cycles/flip.py --cells "$CELLS"
+"$PYTHON" tools/cycles/shadow_edge.py
 echo "wrote docs/img/cycles_results.json, docs/img/cycles_*.png and the table in docs/IBL.md"

@@ -123,7 +123,9 @@ def label(r):
     o = r["options"]
     scene = {"grid_sun": "material grid, one directional light",
              "grid_furnace": "material grid, white furnace",
-             "dragon_env": "dragon, courtyard map"}
+             "dragon_env": "dragon, courtyard map",
+             "shadow_dragon_sun": "dragon on a shadow-catching ground, one sun",
+             "shadow_grid_spot": "material grid on a shadow-catching ground, one spot"}
     base = next((k for k in scene if r["name"].startswith(k)), r["name"])
     text = scene.get(base, base)
     if o.get("energy_compensation") is not None:
@@ -199,9 +201,9 @@ def main():
         if cells:
             err, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR", applyMagma=False)
             r["cells"] = cell_stats(cells, err[..., 0], z["ours"], z["cycles"], mask)
-            if r["name"] in args.cells:
-                magma, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR")
-                write_png(magma, os.path.join(os.path.dirname(args.results), f"cycles_{r['name']}_flip.png"))
+        if r["name"] in args.cells:
+            magma, _, _ = flip.evaluate(z["cycles"], z["ours"], "LDR")
+            write_png(magma, os.path.join(os.path.dirname(args.results), f"cycles_{r['name']}_flip.png"))
         r["flip"] = {"implementation": f"flip-evaluator {importlib.metadata.version('flip-evaluator')} (NVIDIA), LDR",
                      "ppd": 67.02, "reference": "Cycles"}
         print(f"{r['name']:<28} FLIP {r['flip_mean']:.4f} frame, {r['flip_mean_objects']} objects "
