@@ -1,6 +1,6 @@
 // Image-based lighting helpers shared by the IBL precomputation passes (ibl_dfg.frag,
 // ibl_prefilter.frag), the skybox and the PBR pass. Include after brdf.glsl.
-// Mirrored in src/render/ibl.rs (equirect mapping, SH basis) and src/render/brdf.rs (DFG).
+// Mirrored in src/render/passes/ibl.rs (equirect mapping, SH basis) and src/render/brdf.rs (DFG).
 
 // World direction → equirectangular texture coordinate. World is y up; the mapping is the one
 // Blender's Environment Texture uses once its z-up axes are mapped to ours

@@ -1,7 +1,7 @@
 #version 450 core
 // The split-sum DFG table (Karis 2013), one texel per (n·v, roughness) at texel centres:
 // x = (i + ½)/N is n·v, y = (j + ½)/N the perceptual roughness. Written into an RG16F
-// texture once a process (src/render/ibl.rs); 8 bits are too coarse for it.
+// texture once a process (src/render/passes/ibl.rs); 8 bits are too coarse for it.
 
 #include "brdf.glsl"
 #include "ibl_common.glsl"

@@ -1,7 +1,7 @@
-// The material's uniforms (src/render/material.rs and surface.rs set them), shared by
+// The material's uniforms (src/render/material/mod.rs and surface.rs set them), shared by
 // pbr.frag and shadow_depth.frag (an alpha-masked material casts a masked shadow).
 
-// Material (§4.6): each input a map or a constant (src/render/material.rs sets it).
+// Material (§4.6): each input a map or a constant (src/render/material/mod.rs sets it).
 struct Material {
     vec3 albedo;
     float metallic;
@@ -12,8 +12,8 @@ struct Material {
     bool has_roughness_map;
     bool has_ao_map;
     bool has_normal_map;
-    // glTF's model (src/render/surface.rs); `gltf` is off for the thesis' and MTL materials,
-    // which then shade exactly as before it existed.
+    // glTF's model (src/render/material/surface.rs); `gltf` is off for the thesis' and MTL materials,
+    // which then take none of its branches (the thesis' model alone).
     bool gltf;                // maps × factors × COLOR_0, packed metal/rough, UV sets
     float base_alpha;
     float normal_scale;

@@ -1,4 +1,4 @@
-// The material's maps on their units (src/render/material.rs binds them), shared by pbr.frag
+// The material's maps on their units (src/render/material/mod.rs binds them), shared by pbr.frag
 // and shadow_depth.frag; after material_inputs.glsl.
 layout(binding = UNIT_ALBEDO) uniform sampler2D u_albedo_map;        // sRGB texture: sampled as linear
 layout(binding = UNIT_METALLIC) uniform sampler2D u_metallic_map;    // linear, red channel

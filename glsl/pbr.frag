@@ -11,7 +11,7 @@
 #endif
 
 // MAX_LIGHTS, LIGHT_DIRECTIONAL, LIGHT_POINT, UNIT_*: #defines from the Rust table
-// (src/render/glsl.rs, DEFINES), prepended when the shader is loaded.
+// (src/render/core/glsl.rs, DEFINES), prepended when the shader is loaded.
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -27,7 +27,7 @@ in float v_field;
 #ifdef PBRCL_FIELD_MAP
 // A user kernel's scalar field (normals.w) as colour: viridis over [lo, hi] replaces the
 // albedo (as a dielectric), so the PBR shading still shows the shape. Only in the variant
-// src/render/pbr.rs links for meshes with a field; the plain program has none of it.
+// src/render/passes/pbr.rs links for meshes with a field; the plain program has none of it.
 struct FieldMap {
     float lo;
     float hi;
@@ -70,7 +70,7 @@ struct Frame {
 };
 uniform Frame u_frame;
 
-// Image-based lighting (src/render/ibl.rs), when the scene names an environment map: it then
+// Image-based lighting (src/render/passes/ibl.rs), when the scene names an environment map: it then
 // replaces the hemisphere above. Directions are looked up in world space.
 struct Environment {
     bool present;
@@ -157,7 +157,7 @@ void main() {
 
     // Energy compensation of the direct lights' specular lobe (Filament, "Fr *=
     // pixel.energyCompensation"): dfg.y is the lobe's single-scatter albedo at F0 = 1, from the
-    // same DFG table as the IBL (src/render/pbr.rs binds it when the option is on).
+    // same DFG table as the IBL (src/render/passes/pbr.rs binds it when the option is on).
     bool options = u_frame.energy_compensation || u_frame.gltf_blend || u_frame.burley_diffuse;
     vec3 spec_scale = vec3(1.0);
     if (u_frame.energy_compensation) {
@@ -265,7 +265,7 @@ void main() {
     if (u_material.gltf) {
         radiance += emitted;
         if (u_material.alpha_mode == ALPHA_BLEND) {
-            out_alpha = alpha;  // src/render/pbr.rs draws these after the opaque pass, blended
+            out_alpha = alpha;  // src/render/passes/pbr.rs draws these after the opaque pass, blended
         }
     }
     o_color = u_frame.output_linear ? vec4(radiance * u_frame.exposure, out_alpha)

@@ -1,5 +1,5 @@
 #version 450 core
-// Post-processing (src/render/post.rs), only when a scene's [post] table turns something on:
+// Post-processing (src/render/passes/post.rs), only when a scene's [post] table turns something on:
 // bloom from the HDR frame's mip pyramid, white balance (a von Kries matrix in linear sRGB), then
 // the same ACES + sRGB as the PBR pass (exposure was applied there).
 

@@ -1,5 +1,5 @@
-// Shadow maps (src/render/shadow/mod.rs), included by pbr.frag in its PBRCL_SHADOWS variant
-// only: a scene without shadows draws with the program it had before they existed.
+// Shadow maps (src/render/passes/shadow/mod.rs), included by pbr.frag in its PBRCL_SHADOWS variant
+// only: a scene without shadows draws with the plain program, which has none of this code.
 // One depth layer per shadow-casting light; PCF over a rotated 16-tap Poisson disk with the
 // hardware's 2×2 comparison per tap; the receiver is pushed along its normal by a texel-sized
 // offset (and the casters by glPolygonOffset), so neither acne nor peter-panning grows with

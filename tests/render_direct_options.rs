@@ -20,9 +20,9 @@ use pbrcl::platform::GlContext;
 use pbrcl::render::brdf::{
     brdf_cos, brdf_cos_options, dfg_quadrature, energy_compensation, f0_from, Cosines,
 };
-use pbrcl::render::ibl;
 use pbrcl::render::material::MaterialConstants;
-use pbrcl::render::pbr::{DrawItem, LightData, LightKind, PointOfView, RenderSettings};
+use pbrcl::render::passes::ibl;
+use pbrcl::render::passes::pbr::{DrawItem, LightData, LightKind, PointOfView, RenderSettings};
 use pbrcl::render::{
     ColorFormat, DiffuseModel, FrameOptions, Framebuffer, GpuMesh, Material, MetallicBlend,
     PbrPass, PostSettings, Projection, RenderTarget,

@@ -6,7 +6,7 @@ mod common;
 use glow::HasContext;
 use pbrcl::platform::{version, GlContext, GlInfo, GlVersion, PlatformError, REQUIRED_GL};
 use pbrcl::render::brdf::{self, Cosines};
-use pbrcl::render::glsl::ShaderSource;
+use pbrcl::render::core::glsl::ShaderSource;
 use pbrcl::render::{
     tonemap, ColorFormat, ColorSpace, Framebuffer, PbrPass, Shader, ShaderError, Texture,
 };

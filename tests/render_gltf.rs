@@ -12,8 +12,8 @@ use pbrcl::engine::components::{Light, MeshRenderer};
 use pbrcl::engine::{gltf_scene, scene_file, Actor};
 use pbrcl::mesh::gltf::{container, primitives};
 use pbrcl::platform::GlContext;
-use pbrcl::render::pbr::LightKind;
-use pbrcl::render::surface::AlphaMode;
+use pbrcl::render::material::surface::AlphaMode;
+use pbrcl::render::passes::pbr::LightKind;
 
 fn showcase() -> PathBuf {
     common::asset("gltf/showcase.glb")
@@ -191,16 +191,16 @@ fn oversized_images_are_refused_from_their_header() {
         png.extend(&body);
         png.extend(crc32(&body).to_be_bytes());
     }
-    let e = pbrcl::render::gltf_images::decode_checked(&png).unwrap_err();
+    let e = pbrcl::render::material::gltf_images::decode_checked(&png).unwrap_err();
     assert!(e.contains("100000×100000") && e.contains("fix:"), "{e}");
-    assert!(pbrcl::render::gltf_images::decode_checked(b"not an image").is_err());
+    assert!(pbrcl::render::material::gltf_images::decode_checked(b"not an image").is_err());
     // A small image of the same kind decodes, texel for texel.
     let small = image::RgbaImage::from_fn(3, 2, |x, y| {
         image::Rgba([x as u8 * 80, y as u8 * 200, 7, 255])
     });
     let mut bytes = std::io::Cursor::new(Vec::new());
     small.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
-    let back = pbrcl::render::gltf_images::decode_checked(bytes.get_ref()).unwrap();
+    let back = pbrcl::render::material::gltf_images::decode_checked(bytes.get_ref()).unwrap();
     assert_eq!(back, small);
 }
 
@@ -355,8 +355,12 @@ light = {{ kind = "directional", intensity = 3.0 }}
     );
     assert!((tl - tr).abs() < 6 && (bl - br).abs() < 6, "left = right");
     use pbrcl::render::defines::{UV_NORMAL, UV_OCCLUSION};
-    let turned =
-        pbrcl::render::surface::UvMap::khr(0, [0.0, 0.0], std::f32::consts::FRAC_PI_2, [1.0, 1.0]);
+    let turned = pbrcl::render::material::surface::UvMap::khr(
+        0,
+        [0.0, 0.0],
+        std::f32::consts::FRAC_PI_2,
+        [1.0, 1.0],
+    );
     for slot in [UV_NORMAL, UV_OCCLUSION] {
         assert_eq!(rotated[0].surface.uv[slot as usize], turned, "slot {slot}");
     }

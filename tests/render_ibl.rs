@@ -20,9 +20,9 @@ use pbrcl::engine::{scene_file, Scene};
 use pbrcl::mesh::generate;
 use pbrcl::platform::GlContext;
 use pbrcl::render::brdf::dfg_quadrature;
-use pbrcl::render::ibl::{self, DFG_SIZE};
 use pbrcl::render::material::MaterialConstants;
-use pbrcl::render::pbr::{DrawItem, PointOfView, RenderSettings};
+use pbrcl::render::passes::ibl::{self, DFG_SIZE};
+use pbrcl::render::passes::pbr::{DrawItem, PointOfView, RenderSettings};
 use pbrcl::render::{
     ColorFormat, Environment, EnvironmentSettings, EquirectImage, FrameOptions, Framebuffer,
     GpuMesh, Material, PbrPass, PostSettings, Projection, RenderTarget,

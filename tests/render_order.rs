@@ -7,7 +7,7 @@ mod common;
 use pbrcl::mesh::reorder::{self, Order};
 use pbrcl::mesh::{generate, Mesh, RenderVertices, Topology};
 use pbrcl::platform::GlContext;
-use pbrcl::render::gpu_mesh::{
+use pbrcl::render::core::gpu_mesh::{
     cache_order, spatial_order, GpuMeshError, OrderStats, PARALLEL_CACHE_ORDER_ABOVE,
 };
 

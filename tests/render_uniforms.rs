@@ -5,9 +5,9 @@
 mod common;
 
 use pbrcl::platform::GlContext;
-use pbrcl::render::glsl::{preprocess, ShaderSource, DEFINES};
-use pbrcl::render::pbr::{LightKind, MAX_LIGHTS};
-use pbrcl::render::shader::declared_uniforms;
+use pbrcl::render::core::glsl::{preprocess, ShaderSource, DEFINES};
+use pbrcl::render::core::shader::declared_uniforms;
+use pbrcl::render::passes::pbr::{LightKind, MAX_LIGHTS};
 use pbrcl::render::Shader;
 
 fn probe(gl: &glow::Context, fragment: &str) -> Shader {

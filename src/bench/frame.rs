@@ -28,7 +28,7 @@ use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Layout, SmoothingParams};
 use crate::params::{Method, NormalWeighting, Weights};
 use crate::platform::{GlContext, HeadlessContext};
-use crate::render::gpu_mesh::OrderStats;
+use crate::render::core::gpu_mesh::OrderStats;
 use crate::render::{GpuMesh, PbrPass, RenderTarget};
 
 /// One §6.1 table.

@@ -348,7 +348,7 @@ fn save_mesh(
 /// Refuses a size or sample count this GL cannot give, before any scene is loaded (the
 /// driver's own answer is an opaque "framebuffer incomplete" after the work).
 fn check_frame_size(gl: &glow::Context, args: &RenderArgs) -> anyhow::Result<()> {
-    let limits = pbrcl::render::target::SizeLimits::query(gl);
+    let limits = pbrcl::render::core::target::SizeLimits::query(gl);
     let (mw, mh) = limits.max_size();
     limits.check_size(args.width, args.height).map_err(|e| {
         anyhow::anyhow!(

@@ -74,7 +74,7 @@ fn default_flags() -> String {
 pub fn fix_lines(e: &anyhow::Error) -> String {
     use pbrcl::compute::ComputeError;
     use pbrcl::platform::PlatformError;
-    use pbrcl::render::target::TargetError;
+    use pbrcl::render::core::target::TargetError;
     use pbrcl::render::RenderError;
     let compute = |c: &ComputeError| match c {
         ComputeError::TooLarge { .. } => {

@@ -15,8 +15,9 @@ use glam::{DMat4, DQuat, DVec3, Vec3};
 use super::actor::{Actor, Transform};
 use super::components::{Camera, Light, MeshRenderer};
 use crate::mesh::gltf::{container, primitives, GltfFile};
-use crate::render::gpu_extra::ExtraAttributes;
-use crate::render::{gltf_material, GpuMesh, Material, Projection};
+use crate::render::core::gpu_extra::ExtraAttributes;
+use crate::render::material::gltf as gltf_material;
+use crate::render::{GpuMesh, Material, Projection};
 
 /// The actors of a file's scene and what the caller frames or completes them with.
 pub struct GltfScene {

@@ -7,7 +7,9 @@ use glam::DMat4;
 use super::actor::Actor;
 use super::component::UpdateContext;
 use super::components::{Camera, Light, MeshRenderer};
-use crate::render::pbr::{DrawItem, FrameOptions, LightData, PbrPass, PointOfView, RenderSettings};
+use crate::render::passes::pbr::{
+    DrawItem, FrameOptions, LightData, PbrPass, PointOfView, RenderSettings,
+};
 use crate::render::{Environment, PostSettings, RenderTarget};
 
 /// A scene: the root actor is the scene itself (§5.1).
@@ -19,7 +21,7 @@ pub struct Scene {
     /// Bloom / white balance (`[post]`), off by default.
     pub post: PostSettings,
     /// `[settings] ground`, when not "none".
-    pub ground: Option<crate::render::shadow::Ground>,
+    pub ground: Option<crate::render::passes::shadow::Ground>,
     /// Problems met while loading that did not stop it (a missing texture, …).
     pub warnings: Vec<String>,
     started: bool,

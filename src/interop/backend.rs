@@ -10,7 +10,7 @@ use ocl::core::{Event, Mem};
 
 use super::{Interop, InteropError, InteropKind};
 use crate::compute::ClContext;
-use crate::render::gpu_mesh::VertexBuffers;
+use crate::render::core::gpu_mesh::VertexBuffers;
 
 /// The state every backend holds. `M` is `[positions, normals]`; external-memory keeps them in
 /// a [`ManuallyDrop`] because they must go before the Vulkan memory they import.

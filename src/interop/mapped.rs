@@ -22,7 +22,7 @@ use ocl::core::{self, Event, Mem, MemFlags};
 use super::{pick_chain_device, Backend, BackendCore, InteropError, InteropKind, NoChainDevice};
 use crate::compute::{ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
-use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
+use crate::render::core::gpu_mesh::{GpuMesh, VertexBuffers};
 
 const KIND: InteropKind = InteropKind::Mapped;
 

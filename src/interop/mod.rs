@@ -45,7 +45,7 @@ use ocl::core::Event;
 
 use crate::compute::{ClContext, ComputeError, DeviceChoice};
 use crate::platform::GlContext;
-use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
+use crate::render::core::gpu_mesh::{GpuMesh, VertexBuffers};
 
 pub use backend::{Backend, BackendCore};
 pub use gl_sharing::GlSharing;

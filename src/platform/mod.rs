@@ -68,7 +68,7 @@ pub enum PlatformError {
     /// The window's drawable is beyond what this GL can render into. The CLI adds the fix.
     #[error("window GL context: the window's drawable is {limit}")]
     DrawableTooLarge {
-        limit: crate::render::target::TargetError,
+        limit: crate::render::core::target::TargetError,
         /// The largest drawable, physical px.
         max: (u32, u32),
         scale: f64,

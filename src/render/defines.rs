@@ -1,4 +1,4 @@
-//! Constants the shaders share with Rust, written once here: [`crate::render::glsl::preprocess`]
+//! Constants the shaders share with Rust, written once here: [`crate::render::core::glsl::preprocess`]
 //! puts [`DEFINES`] after each stage's `#version` line as `#define NAME value`, so no GLSL file
 //! mirrors them by hand. The modules that bind these units or lights use the same names.
 
@@ -11,7 +11,7 @@ pub const LIGHT_POINT: u32 = 1;
 /// `LightKind::Spot` in GLSL.
 pub const LIGHT_SPOT: u32 = 2;
 
-/// glTF `alphaMode`s (`AlphaMode` in src/render/surface.rs).
+/// glTF `alphaMode`s (`AlphaMode` in src/render/material/surface.rs).
 pub const ALPHA_OPAQUE: u32 = 0;
 pub const ALPHA_MASK: u32 = 1;
 pub const ALPHA_BLEND: u32 = 2;
@@ -34,12 +34,12 @@ pub const UNIT_PREFILTERED: u32 = 5;
 pub const UNIT_DFG: u32 = 6;
 /// glTF's emissive map.
 pub const UNIT_EMISSIVE: u32 = 7;
-/// The shadow maps' depth array (src/render/shadow/mod.rs), one layer per casting light.
+/// The shadow maps' depth array (src/render/passes/shadow/mod.rs), one layer per casting light.
 pub const UNIT_SHADOW: u32 = 8;
 /// Lights that may cast shadows in one frame (layers of the array).
 pub const MAX_SHADOWS: usize = 4;
 
-/// The table [`crate::render::glsl::preprocess`] writes into every stage.
+/// The table [`crate::render::core::glsl::preprocess`] writes into every stage.
 pub const DEFINES: &[(&str, u32)] = &[
     ("MAX_LIGHTS", MAX_LIGHTS as u32),
     ("LIGHT_DIRECTIONAL", LIGHT_DIRECTIONAL),

@@ -32,7 +32,7 @@ fn a_too_old_gl_gets_its_fix_from_the_cli() {
 /// still gets the flags users always saw, once.
 #[test]
 fn an_incomplete_framebuffer_gets_its_fix_from_the_cli() {
-    use pbrcl::render::{target::TargetError, RenderError};
+    use pbrcl::render::{core::target::TargetError, RenderError};
     let t = || TargetError::Incomplete {
         what: "the HDR framebuffer".into(),
         width: 40000,

@@ -228,7 +228,7 @@ pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, 
 /// renderer's chain sees them in, so the vertex→face sums round alike. Face ids in the ABI
 /// (`faces`, `vf_faces`) are this order's, on both paths; the output keeps the file's.
 pub fn render_order(mesh: &Mesh, rest: &[[f32; 4]]) -> Vec<[u32; 3]> {
-    use crate::render::gpu_mesh::{cache_order, spatial_order};
+    use crate::render::core::gpu_mesh::{cache_order, spatial_order};
     let rv = crate::mesh::RenderVertices::build(mesh);
     let positions: Vec<[f32; 4]> = rv.position_of.iter().map(|&p| rest[p as usize]).collect();
     let mut indices = rv.indices.clone();

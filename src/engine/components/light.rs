@@ -4,7 +4,7 @@
 use glam::{DMat4, DVec3, Vec3};
 
 use crate::engine::Component;
-use crate::render::pbr::{LightData, LightKind, SpotCone};
+use crate::render::passes::pbr::{LightData, LightKind, SpotCone};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {

@@ -119,7 +119,8 @@ impl<'a> Loader<'a> {
             scene.environment = Some(Rc::new(self.environment(e, settings)?));
         }
         scene.post = setup.post;
-        scene.ground = crate::render::shadow::Ground::new(self.gl, setup.settings.shadow.ground)?;
+        scene.ground =
+            crate::render::passes::shadow::Ground::new(self.gl, setup.settings.shadow.ground)?;
         scene.warnings = self.warnings;
         Ok(scene)
     }

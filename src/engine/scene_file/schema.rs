@@ -77,7 +77,7 @@ pub struct SettingsDef {
     pub energy_compensation: Option<bool>,
     pub metallic_blend: Option<String>,
     pub diffuse: Option<String>,
-    /// Shadow maps' texels a side and the ground (src/render/shadow/settings.rs).
+    /// Shadow maps' texels a side and the ground (src/render/passes/shadow/settings.rs).
     pub shadow_resolution: Option<i64>,
     pub ground: Option<String>,
 }

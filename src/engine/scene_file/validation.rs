@@ -211,7 +211,7 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
                 ))
             }
         },
-        shadow: crate::render::shadow::settings::parse(s.shadow_resolution, s.ground.as_deref())?,
+        shadow: crate::render::passes::shadow::settings::parse(s.shadow_resolution, s.ground.as_deref())?,
     };
     let environment = match &def.environment {
         None => None,
@@ -668,7 +668,7 @@ fn light_shadows(
         return Ok(None);
     };
     let shadows = shadows.unwrap_or(false);
-    if shadows && light.kind == crate::render::pbr::LightKind::Point {
+    if shadows && light.kind == crate::render::passes::pbr::LightKind::Point {
         anyhow::bail!(
             "{at} light.shadows = true: a point light casts no shadow here (cube maps are not \
              done)\n  fix: use kind = \"spot\" pointed at the scene, or shadows = false"

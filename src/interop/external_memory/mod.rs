@@ -50,7 +50,7 @@ use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice, VulkanError}
 use super::{Backend, BackendCore, InteropError, InteropKind};
 use crate::compute::{device, ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
-use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
+use crate::render::core::gpu_mesh::{GpuMesh, VertexBuffers};
 use cl::cl_error;
 
 const KIND: InteropKind = InteropKind::ExternalMemory;

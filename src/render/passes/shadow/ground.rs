@@ -6,8 +6,8 @@
 use glam::{DMat4, DVec3, Vec3};
 
 use super::Bounds;
+use crate::render::core::{ColorSpace, Texture};
 use crate::render::material::{Input, Material, MaterialConstants};
-use crate::render::texture::{ColorSpace, Texture};
 use crate::render::GpuMesh;
 
 /// How the ground shows.

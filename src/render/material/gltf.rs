@@ -7,10 +7,10 @@
 
 use glam::Vec3;
 
-use super::material::{Input, Material, MaterialConstants};
 use super::surface::{AlphaMode, Surface, UvMap};
-use super::texture::{ColorSpace, Texture};
+use super::{Input, Material, MaterialConstants};
 use crate::mesh::gltf::GltfFile;
+use crate::render::core::{ColorSpace, Texture};
 
 /// glTF's default material (§3.9.6: white, metallic 1, roughness 1) when a primitive names none.
 pub fn default_material() -> Material {
@@ -68,7 +68,7 @@ pub fn load(
             },
         };
     };
-    use super::defines::{UV_BASE, UV_EMISSIVE, UV_METAL_ROUGH, UV_NORMAL, UV_OCCLUSION};
+    use crate::render::defines::{UV_BASE, UV_EMISSIVE, UV_METAL_ROUGH, UV_NORMAL, UV_OCCLUSION};
     let base = pbr.base_color_texture().and_then(|i| {
         slot(UV_BASE, i.tex_coord(), i.texture_transform());
         texture(

@@ -4,65 +4,65 @@
 //! Each included file is given a GLSL source-string number with `#line 1 N`; the driver reports
 //! errors as `N:line`, which [`SourceMap`] turns back into `file:line`.
 
-pub use super::defines::DEFINES;
+pub use crate::render::defines::DEFINES;
 
 /// Every file under `glsl/`, by name.
 pub const FILES: &[(&str, &str)] = &[
-    ("brdf.glsl", include_str!("../../glsl/brdf.glsl")),
-    ("tonemap.glsl", include_str!("../../glsl/tonemap.glsl")),
-    ("colormap.glsl", include_str!("../../glsl/colormap.glsl")),
+    ("brdf.glsl", include_str!("../../../glsl/brdf.glsl")),
+    ("tonemap.glsl", include_str!("../../../glsl/tonemap.glsl")),
+    ("colormap.glsl", include_str!("../../../glsl/colormap.glsl")),
     (
         "gltf_material.glsl",
-        include_str!("../../glsl/gltf_material.glsl"),
+        include_str!("../../../glsl/gltf_material.glsl"),
     ),
-    ("pbr.vert", include_str!("../../glsl/pbr.vert")),
-    ("pbr.frag", include_str!("../../glsl/pbr.frag")),
+    ("pbr.vert", include_str!("../../../glsl/pbr.vert")),
+    ("pbr.frag", include_str!("../../../glsl/pbr.frag")),
     (
         "fullscreen.vert",
-        include_str!("../../glsl/fullscreen.vert"),
+        include_str!("../../../glsl/fullscreen.vert"),
     ),
     (
         "brdf_probe.frag",
-        include_str!("../../glsl/brdf_probe.frag"),
+        include_str!("../../../glsl/brdf_probe.frag"),
     ),
     (
         "texture_probe.frag",
-        include_str!("../../glsl/texture_probe.frag"),
+        include_str!("../../../glsl/texture_probe.frag"),
     ),
     (
         "ibl_common.glsl",
-        include_str!("../../glsl/ibl_common.glsl"),
+        include_str!("../../../glsl/ibl_common.glsl"),
     ),
-    ("ibl_dfg.frag", include_str!("../../glsl/ibl_dfg.frag")),
+    ("ibl_dfg.frag", include_str!("../../../glsl/ibl_dfg.frag")),
     (
         "ibl_prefilter.frag",
-        include_str!("../../glsl/ibl_prefilter.frag"),
+        include_str!("../../../glsl/ibl_prefilter.frag"),
     ),
     (
         "ibl_skybox.vert",
-        include_str!("../../glsl/ibl_skybox.vert"),
+        include_str!("../../../glsl/ibl_skybox.vert"),
     ),
     (
         "ibl_skybox.frag",
-        include_str!("../../glsl/ibl_skybox.frag"),
+        include_str!("../../../glsl/ibl_skybox.frag"),
     ),
-    ("post.frag", include_str!("../../glsl/post.frag")),
+    ("post.frag", include_str!("../../../glsl/post.frag")),
     (
         "material_inputs.glsl",
-        include_str!("../../glsl/material_inputs.glsl"),
+        include_str!("../../../glsl/material_inputs.glsl"),
     ),
     (
         "material_maps.glsl",
-        include_str!("../../glsl/material_maps.glsl"),
+        include_str!("../../../glsl/material_maps.glsl"),
     ),
-    ("shadow.glsl", include_str!("../../glsl/shadow.glsl")),
+    ("shadow.glsl", include_str!("../../../glsl/shadow.glsl")),
     (
         "shadow_depth.vert",
-        include_str!("../../glsl/shadow_depth.vert"),
+        include_str!("../../../glsl/shadow_depth.vert"),
     ),
     (
         "shadow_depth.frag",
-        include_str!("../../glsl/shadow_depth.frag"),
+        include_str!("../../../glsl/shadow_depth.frag"),
     ),
 ];
 

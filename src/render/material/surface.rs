@@ -1,15 +1,15 @@
-//! What glTF's metal/roughness material adds to the thesis' [`super::Material`] (issue 21):
+//! What glTF's metal/roughness material adds to the thesis' [`crate::render::Material`] (issue 21):
 //! factors that multiply their maps, base alpha and `alphaMode`, the packed
 //! metallic-roughness map, normal scale, occlusion strength, emission, `doubleSided`, and per
 //! map a UV set and `KHR_texture_transform`. [`Surface::default`] is the thesis' material
-//! exactly (`u_material.gltf` off), so OBJ/MTL and scene materials shade as before.
+//! exactly (`u_material.gltf` off), so OBJ/MTL and scene materials take none of glTF's branches.
 
 use glam::{Mat3, Vec3};
 
-use super::shader::Shader;
-use super::texture::Texture;
+use crate::render::core::Shader;
+use crate::render::core::Texture;
 
-pub use super::defines::{UNIT_EMISSIVE, UV_SLOTS};
+pub use crate::render::defines::{UNIT_EMISSIVE, UV_SLOTS};
 
 /// glTF's `alphaMode`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -25,9 +25,9 @@ pub enum AlphaMode {
 impl AlphaMode {
     const fn glsl(self) -> u32 {
         match self {
-            AlphaMode::Opaque => super::defines::ALPHA_OPAQUE,
-            AlphaMode::Mask(_) => super::defines::ALPHA_MASK,
-            AlphaMode::Blend => super::defines::ALPHA_BLEND,
+            AlphaMode::Opaque => crate::render::defines::ALPHA_OPAQUE,
+            AlphaMode::Mask(_) => crate::render::defines::ALPHA_MASK,
+            AlphaMode::Blend => crate::render::defines::ALPHA_BLEND,
         }
     }
 }

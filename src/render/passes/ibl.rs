@@ -19,9 +19,9 @@ use std::sync::OnceLock;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use glow::HasContext;
 
-use super::shader::Shader;
-use super::texture::TextureError;
-use super::RenderError;
+use crate::render::core::Shader;
+use crate::render::core::TextureError;
+use crate::render::RenderError;
 
 /// DFG table size (n·v × roughness) and the quadrature points per texel (64 rings × 16
 /// azimuths, `dfg_integrate` in glsl/ibl_common.glsl).
@@ -30,7 +30,7 @@ pub const DFG_SAMPLES: u32 = 1024;
 /// Prefiltered cube: levels (roughness = level / (levels − 1)) and samples per texel.
 pub const PREFILTER_LEVELS: u32 = 6;
 pub const PREFILTER_SAMPLES: u32 = 256;
-pub use super::defines::{UNIT_DFG, UNIT_PREFILTERED};
+pub use crate::render::defines::{UNIT_DFG, UNIT_PREFILTERED};
 /// Largest f16 value: the source texture is RGBA16F.
 const F16_MAX: f32 = 65_504.0;
 
@@ -81,7 +81,7 @@ unsafe fn upload_dfg(gl: &glow::Context, tex: glow::Texture, table: &[[f32; 2]])
 }
 
 /// The DFG table alone, for energy compensation of direct lights in a scene without an
-/// environment (src/render/pbr.rs). Counted by [`textures_created`].
+/// environment (src/render/passes/pbr.rs). Counted by [`textures_created`].
 pub fn dfg_texture(gl: &glow::Context) -> Result<glow::Texture, RenderError> {
     let table = preserving_framebuffer(gl, || dfg_table(gl))?;
     let tex = create_texture(gl)?;
@@ -122,7 +122,7 @@ pub struct EquirectImage {
 impl EquirectImage {
     /// Reads an equirectangular image (Radiance .hdr; LDR files are decoded to linear floats).
     pub fn load(path: &Path) -> Result<EquirectImage, TextureError> {
-        let img = crate::render::texture::decode_bounded(path)?;
+        let img = crate::render::core::texture::decode_bounded(path)?;
         let rgb = img.to_rgb32f();
         let (width, height) = rgb.dimensions();
         let texels = rgb.pixels().map(|p| p.0).collect();

@@ -1,15 +1,15 @@
 //! Optional post-processing, off by default (a scene's `[post]` table): bloom and white
-//! balance, the last of the features the thesis' §6.2 names as missing. When neither is on the
-//! PBR pass writes display values straight into the target, as before; when one is, it renders
-//! linear radiance into an RGBA16F buffer owned here, and `glsl/post.frag` tone-maps it into the
-//! target.
+//! balance, the last of the features the thesis' §6.2 names as missing. When neither is on, the
+//! PBR pass writes display values straight into the target and nothing here is allocated; when
+//! one is, it renders linear radiance into an RGBA16F buffer owned here, and `glsl/post.frag`
+//! tone-maps it into the target.
 
 use glam::{DMat3, DVec3, Mat3};
 use glow::HasContext;
 
-use super::shader::Shader;
-use super::target::RenderTarget;
-use super::RenderError;
+use crate::render::core::RenderTarget;
+use crate::render::core::Shader;
+use crate::render::RenderError;
 
 /// What the post pass does.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -185,13 +185,15 @@ impl PostProcessor {
                 let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
                 if status != glow::FRAMEBUFFER_COMPLETE {
                     // RGBA16F colour and 24-bit depth per sample.
-                    return Err(RenderError::Target(super::target::incomplete(
-                        gl,
-                        "the HDR framebuffer",
-                        status,
-                        (width, height, samples),
-                        12,
-                    )));
+                    return Err(RenderError::Target(
+                        crate::render::core::target::incomplete(
+                            gl,
+                            "the HDR framebuffer",
+                            status,
+                            (width, height, samples),
+                            12,
+                        ),
+                    ));
                 }
                 self.size = (width, height, samples);
             }

@@ -1,16 +1,28 @@
-//! Materials (§4.6): albedo, metallic, roughness, AO and a normal map, each a map or a
-//! constant. A map that cannot be loaded falls back to the constant with a warning naming it.
+//! What a surface is made of, as the PBR shader's `u_material` uniforms: the thesis' material
+//! (§4.6: albedo, metallic, roughness, AO and a normal map, each a map or a constant; a map that
+//! cannot be loaded falls back to the constant with a warning naming it), what glTF adds to it
+//! ([`surface`]), and a glTF material and its images read into both ([`gltf`],
+//! [`gltf_images`]).
+//!
+//! May import `render::core` (textures, shaders), `render::defines`, meshes (the glTF file) and
+//! values; never `render::passes`, which draws with these.
+
+pub mod gltf;
+pub mod gltf_images;
+pub mod surface;
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use super::shader::Shader;
-use super::surface::Surface;
-use super::texture::{ColorSpace, Texture};
+use crate::render::core::Shader;
+use crate::render::core::{ColorSpace, Texture};
+use surface::Surface;
 
-/// Texture units of the maps: glsl/pbr.frag's bindings, through [`super::glsl::DEFINES`].
-pub use super::defines::{UNIT_ALBEDO, UNIT_AO, UNIT_METALLIC, UNIT_NORMAL, UNIT_ROUGHNESS};
+/// Texture units of the maps: glsl/pbr.frag's bindings, through [`crate::render::core::glsl::DEFINES`].
+pub use crate::render::defines::{
+    UNIT_ALBEDO, UNIT_AO, UNIT_METALLIC, UNIT_NORMAL, UNIT_ROUGHNESS,
+};
 
 /// One material input: a texture, or the same value everywhere.
 #[derive(Debug)]

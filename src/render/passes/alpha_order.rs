@@ -6,7 +6,7 @@ use glam::DMat4;
 use glow::HasContext;
 
 use super::pbr::DrawItem;
-use super::surface::{AlphaMode, Surface};
+use crate::render::material::surface::{AlphaMode, Surface};
 
 /// Indices of `items` in drawing order.
 pub fn draw_order(items: &[DrawItem], view: DMat4) -> Vec<usize> {

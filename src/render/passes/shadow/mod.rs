@@ -15,11 +15,11 @@ pub mod settings;
 use glam::{DMat4, DVec3};
 use glow::HasContext;
 
-use super::defines::{MAX_LIGHTS, MAX_SHADOWS};
 use super::pbr::{DrawItem, LightData, LightKind};
-use super::shader::{Shader, ShaderError};
-use super::surface::AlphaMode;
-use super::RenderError;
+use crate::render::core::{Shader, ShaderError};
+use crate::render::defines::{MAX_LIGHTS, MAX_SHADOWS};
+use crate::render::material::surface::AlphaMode;
+use crate::render::RenderError;
 
 pub use ground::{Ground, GroundMode};
 pub use settings::ShadowSettings;
@@ -156,7 +156,7 @@ struct ShadowMaps {
 
 impl ShadowMaps {
     fn new(gl: &glow::Context, resolution: u32, layers: usize) -> Result<ShadowMaps, RenderError> {
-        let max = super::target::SizeLimits::query(gl).max_texture_size;
+        let max = crate::render::core::target::SizeLimits::query(gl).max_texture_size;
         if resolution > max {
             return Err(RenderError::Gl(format!(
                 "[settings] shadow_resolution = {resolution}: this GL allows at most {max} \
@@ -215,13 +215,15 @@ impl ShadowMaps {
             if status != glow::FRAMEBUFFER_COMPLETE {
                 gl.delete_framebuffer(fbo);
                 gl.delete_texture(texture);
-                return Err(RenderError::Target(super::target::incomplete(
-                    gl,
-                    "the shadow map array",
-                    status,
-                    (resolution, resolution * layers as u32, 1),
-                    4,
-                )));
+                return Err(RenderError::Target(
+                    crate::render::core::target::incomplete(
+                        gl,
+                        "the shadow map array",
+                        status,
+                        (resolution, resolution * layers as u32, 1),
+                        4,
+                    ),
+                ));
             }
             Ok(ShadowMaps {
                 texture,
@@ -356,7 +358,7 @@ impl ShadowPass {
             }
             gl.disable(glow::POLYGON_OFFSET_FILL);
             gl.disable(glow::DEPTH_CLAMP);
-            gl.active_texture(glow::TEXTURE0 + super::defines::UNIT_SHADOW);
+            gl.active_texture(glow::TEXTURE0 + crate::render::defines::UNIT_SHADOW);
             gl.bind_texture(glow::TEXTURE_2D_ARRAY, Some(maps.texture));
             gl.active_texture(glow::TEXTURE0);
         }

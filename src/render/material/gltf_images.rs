@@ -5,9 +5,9 @@
 
 use glow::HasContext;
 
-use super::texture::{ColorSpace, Texture};
 use crate::mesh::gltf::container::{decode_data_uri, resolve_uri};
 use crate::mesh::gltf::GltfFile;
+use crate::render::core::{ColorSpace, Texture};
 
 /// The largest image side read (GL 4.5 guarantees 16384) and the texels decoded at most.
 pub const MAX_SIDE: u32 = 16384;

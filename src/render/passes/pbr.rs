@@ -1,26 +1,26 @@
 //! The PBR pass: Cook-Torrance direct light per the thesis' equations (glsl/brdf.glsl), an
 //! ambient term darkened by AO (a sky/ground hemisphere, or image-based lighting from an
-//! environment map, src/render/ibl.rs), exposure, ACES and sRGB output, into any target;
-//! optionally through the post pass (src/render/post.rs).
+//! environment map, src/render/passes/ibl.rs), exposure, ACES and sRGB output, into any target;
+//! optionally through the post pass (src/render/passes/post.rs).
 
 use std::cell::RefCell;
 
 use glam::{DMat3, DMat4, DVec3, Vec3};
 use glow::HasContext;
 
-use super::camera::Projection;
-use super::glsl::ShaderSource;
-use super::gpu_mesh::GpuMesh;
 use super::ibl::Environment;
-use super::material::Material;
 use super::post::{PostProcessor, PostSettings};
-use super::shader::{Shader, ShaderError};
-use super::target::RenderTarget;
-use super::tonemap;
-use super::RenderError;
+use crate::render::camera::Projection;
+use crate::render::core::glsl::ShaderSource;
+use crate::render::core::GpuMesh;
+use crate::render::core::RenderTarget;
+use crate::render::core::{Shader, ShaderError};
+use crate::render::material::Material;
+use crate::render::tonemap;
+use crate::render::RenderError;
 
 /// As many lights as `glsl/pbr.frag` has slots for.
-pub use super::defines::MAX_LIGHTS;
+pub use crate::render::defines::MAX_LIGHTS;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightKind {
@@ -43,12 +43,12 @@ pub struct SpotCone {
 
 impl LightKind {
     /// The shader's code for the kind (`LIGHT_DIRECTIONAL`, `LIGHT_POINT`, `LIGHT_SPOT` in
-    /// glsl/pbr.frag, defined from this through [`super::glsl::DEFINES`]).
+    /// glsl/pbr.frag, defined from this through [`crate::render::core::glsl::DEFINES`]).
     pub const fn glsl(self) -> u32 {
         match self {
-            LightKind::Directional => super::defines::LIGHT_DIRECTIONAL,
-            LightKind::Point => super::defines::LIGHT_POINT,
-            LightKind::Spot(_) => super::defines::LIGHT_SPOT,
+            LightKind::Directional => crate::render::defines::LIGHT_DIRECTIONAL,
+            LightKind::Point => crate::render::defines::LIGHT_POINT,
+            LightKind::Spot(_) => crate::render::defines::LIGHT_SPOT,
         }
     }
 }
@@ -65,7 +65,7 @@ pub struct LightData {
     /// Point and spot: where the light ends (KHR_lights_punctual's `range`, world units);
     /// 0 for none.
     pub range: f32,
-    /// Casts shadows (a scene light's `shadows = true`; src/render/shadow/mod.rs).
+    /// Casts shadows (a scene light's `shadows = true`; src/render/passes/shadow/mod.rs).
     pub shadows: bool,
 }
 
@@ -214,7 +214,7 @@ pub struct PbrPass {
     /// The same program with `PBRCL_FIELD_MAP` (a user kernel's field as colour), with
     /// `PBRCL_SHADOWS` (glsl/shadow.glsl) or both defined, indexed by [`VARIANT_FIELD`] |
     /// [`VARIANT_SHADOWS`] − 1, each linked the first time a frame needs it: a scene without
-    /// fields or shadows draws with `shader`, exactly the program it had before they existed.
+    /// fields or shadows draws with `shader`, which has none of their code.
     variants: [std::cell::OnceCell<Shader>; 3],
     /// The shadow maps' depth program and array, made the first time a light casts.
     shadow: RefCell<Option<super::shadow::ShadowPass>>,
@@ -256,7 +256,7 @@ impl PbrPass {
             .map(|(_, name)| format!("#define {name} 1\n"))
             .collect();
             let with_define = |name: &str| -> Result<ShaderSource, ShaderError> {
-                let text = crate::render::glsl::embedded(name)
+                let text = crate::render::core::glsl::embedded(name)
                     .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))?;
                 // After the #version line, keeping the file's line numbers.
                 Ok(ShaderSource::new(
