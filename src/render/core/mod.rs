@@ -2,7 +2,8 @@
 //! shading. A [`Shader`] is a linked program built from `glsl/` files ([`glsl`] embeds them and
 //! resolves their `#include`s and `#define`s), a [`Texture`] an image on the GPU, a
 //! [`RenderTarget`] where a frame goes (a window or an offscreen [`Framebuffer`]), a
-//! [`GpuMesh`] a mesh's vertex buffers (the ones the compute side writes).
+//! [`GpuMesh`] a mesh's vertex buffers (the ones the compute side writes), and a [`GlState`]
+//! the depth, culling and blending a draw needs, applied in one place.
 //!
 //! May import `render::defines` (the constants every shader gets), `render::legend` (the field
 //! slot a `GpuMesh` carries), [`crate::render::RenderError`], meshes and values. Never
@@ -13,10 +14,12 @@ pub mod glsl;
 pub mod gpu_extra;
 pub mod gpu_mesh;
 pub mod shader;
+pub mod state;
 pub mod target;
 pub mod texture;
 
 pub use gpu_mesh::{GpuMesh, VertexBuffers};
 pub use shader::{Shader, ShaderError};
+pub use state::{Blend, GlState};
 pub use target::{ColorFormat, Framebuffer, RenderTarget};
 pub use texture::{ColorSpace, Texture, TextureError};

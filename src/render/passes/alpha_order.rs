@@ -1,12 +1,12 @@
 //! Draw order and per-draw GL state for glTF's `alphaMode` and `doubleSided`: opaque and
 //! masked items first, in the caller's order; blended ones after them, back to front by
 //! their origin's view depth (per object, not per triangle), with depth writes off.
-
-use glam::DMat4;
-use glow::HasContext;
+//! [`state`] is the [`GlState`] each draws with.
 
 use super::pbr::DrawItem;
+use crate::render::core::{Blend, GlState};
 use crate::render::material::surface::{AlphaMode, Surface};
+use glam::DMat4;
 
 /// Indices of `items` in drawing order.
 pub fn draw_order(items: &[DrawItem], view: DMat4) -> Vec<usize> {
@@ -22,34 +22,14 @@ pub fn draw_order(items: &[DrawItem], view: DMat4) -> Vec<usize> {
     order
 }
 
-/// Culling, blending and depth writes for one draw.
-pub fn set_state(gl: &glow::Context, s: &Surface) {
-    // SAFETY: fixed-function state on the current context.
-    unsafe {
-        if s.double_sided {
-            gl.disable(glow::CULL_FACE);
-        } else {
-            gl.enable(glow::CULL_FACE);
-            gl.cull_face(glow::BACK);
-        }
-        if s.alpha == AlphaMode::Blend {
-            gl.enable(glow::BLEND);
-            // The target's alpha stays 1: the image is opaque whatever was blended into it.
-            gl.blend_func_separate(
-                glow::SRC_ALPHA,
-                glow::ONE_MINUS_SRC_ALPHA,
-                glow::ONE,
-                glow::ONE_MINUS_SRC_ALPHA,
-            );
-            gl.depth_mask(false);
-        } else {
-            gl.disable(glow::BLEND);
-            gl.depth_mask(true);
-        }
+/// Culling, blending and depth writes for one draw of a surface: a blended one is drawn
+/// "over" without writing depth, one that is not `doubleSided` with its back faces culled.
+pub fn state(s: &Surface) -> GlState {
+    let blended = s.alpha == AlphaMode::Blend;
+    GlState {
+        cull_back: !s.double_sided,
+        blend: if blended { Blend::Over } else { Blend::Off },
+        depth_write: !blended,
+        ..GlState::OPAQUE
     }
-}
-
-/// The state the pass starts from (no culling, no blending, depth writes on).
-pub fn reset_state(gl: &glow::Context) {
-    set_state(gl, &Surface::default());
 }

@@ -19,8 +19,8 @@ use std::sync::OnceLock;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use glow::HasContext;
 
-use crate::render::core::Shader;
 use crate::render::core::TextureError;
+use crate::render::core::{GlState, Shader};
 use crate::render::RenderError;
 
 /// DFG table size (n·v × roughness) and the quadrature points per texel (64 rings × 16
@@ -327,8 +327,7 @@ pub fn compute_dfg_gpu(
                 )));
             }
             gl.viewport(0, 0, size as i32, size as i32);
-            gl.disable(glow::DEPTH_TEST);
-            gl.disable(glow::BLEND);
+            GlState::FULL_SCREEN.apply(gl);
             shader.bind(gl);
             shader.set_vec2(gl, "u_size", Vec2::splat(size as f32));
             shader.set_i32(gl, "u_samples", samples as i32);
@@ -481,9 +480,7 @@ impl Environment {
                     PREFILTER_LEVELS as i32 - 1,
                 );
                 gl.bind_texture(glow::TEXTURE_CUBE_MAP, None);
-                gl.enable(glow::TEXTURE_CUBE_MAP_SEAMLESS);
-                gl.disable(glow::DEPTH_TEST);
-                gl.disable(glow::BLEND);
+                GlState::FULL_SCREEN.apply(gl);
                 let fbo = gl.create_framebuffer().map_err(RenderError::Gl)?;
                 gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
                 prefilter.bind(gl);
@@ -564,7 +561,6 @@ impl Environment {
         }
         // SAFETY: textures of this context, on units the PBR shader declares for them.
         unsafe {
-            gl.enable(glow::TEXTURE_CUBE_MAP_SEAMLESS);
             gl.active_texture(glow::TEXTURE0 + UNIT_PREFILTERED);
             gl.bind_texture(glow::TEXTURE_CUBE_MAP, Some(self.prefiltered));
             gl.active_texture(glow::TEXTURE0 + UNIT_DFG);
@@ -589,16 +585,13 @@ impl Environment {
         s.set_f32(gl, "u_intensity", self.settings.intensity);
         s.set_f32(gl, "u_exposure", exposure);
         s.set_bool(gl, "u_output_linear", output_linear);
-        // SAFETY: state changes and a texture of this context.
+        GlState::FULL_SCREEN.apply(gl);
+        // SAFETY: a texture of this context, on the unit the skybox shader reads.
         unsafe {
-            gl.disable(glow::DEPTH_TEST);
-            gl.depth_mask(false);
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.source));
             full_screen_triangle(gl)?;
             gl.bind_texture(glow::TEXTURE_2D, None);
-            gl.depth_mask(true);
-            gl.enable(glow::DEPTH_TEST);
         }
         Ok(())
     }

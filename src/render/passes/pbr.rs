@@ -14,6 +14,7 @@ use crate::render::camera::Projection;
 use crate::render::core::glsl::ShaderSource;
 use crate::render::core::GpuMesh;
 use crate::render::core::RenderTarget;
+use crate::render::core::{Blend, GlState};
 use crate::render::core::{Shader, ShaderError};
 use crate::render::material::Material;
 use crate::render::tonemap;
@@ -383,7 +384,7 @@ impl PbrPass {
                 casting: &casting,
             };
             self.draw_scene(gl, (w, h), pov, settings, &scene, frame, true)?;
-            post.finish(gl, target, &frame.post)
+            post.finish(gl, target, &frame.post)?;
         } else {
             target.bind(gl);
             let scene = SceneDraw {
@@ -401,8 +402,10 @@ impl PbrPass {
                 frame.output_linear,
             )?;
             target.finish(gl);
-            Ok(())
         }
+        // Whatever draws next (a caller's own full-screen pass) starts from the default.
+        GlState::OPAQUE.apply(gl);
+        Ok(())
     }
 
     /// Clears and draws into the bound framebuffer.
@@ -430,13 +433,10 @@ impl PbrPass {
                 tonemap::linear_to_srgb(tonemap::tonemap_aces(c as f64)) as f32
             }
         };
-        // SAFETY: fixed-function state on the current context.
+        // Depth writes on for the clear.
+        GlState::OPAQUE.apply(gl);
+        // SAFETY: clearing the bound framebuffer of the current context.
         unsafe {
-            gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(glow::LESS);
-            gl.disable(glow::CULL_FACE);
-            gl.disable(glow::BLEND);
-            gl.enable(glow::MULTISAMPLE);
             gl.clear_color(display(bg.x), display(bg.y), display(bg.z), 1.0);
             gl.clear_depth_f64(1.0);
             gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
@@ -550,14 +550,13 @@ impl PbrPass {
             s.set_mat4(gl, "u_model_view", model_view.as_mat4());
             s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
             item.material.apply(gl, s);
-            super::alpha_order::set_state(gl, &item.material.surface);
+            super::alpha_order::state(&item.material.surface).apply(gl);
             if let Some(f) = field {
                 s.set_f32(gl, "u_field.lo", f.lo);
                 s.set_f32(gl, "u_field.hi", f.hi);
             }
             item.mesh.draw(gl);
         }
-        super::alpha_order::reset_state(gl);
         if let Some(g) = frame.ground {
             self.draw_ground(gl, pov, g, items, shadowed, main, bound);
         }
@@ -593,26 +592,18 @@ impl PbrPass {
         s.set_mat4(gl, "u_model_view", model_view.as_mat4());
         s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
         g.material.apply(gl, s);
-        super::alpha_order::set_state(gl, &g.material.surface);
+        let mut state = super::alpha_order::state(&g.material.surface);
         if catcher {
             s.set_bool(gl, "u_ground_catcher", true);
-            // SAFETY: fixed-function state on the current context.
-            unsafe {
-                gl.enable(glow::BLEND);
-                gl.blend_func_separate(
-                    glow::SRC_ALPHA,
-                    glow::ONE_MINUS_SRC_ALPHA,
-                    glow::ZERO,
-                    glow::ONE,
-                );
-                gl.depth_mask(false);
-            }
+            // Over what is behind it, the background's alpha kept, no depth written.
+            state.blend = Blend::OverKeepAlpha;
+            state.depth_write = false;
         }
+        state.apply(gl);
         g.mesh.draw(gl);
         if catcher {
             s.set_bool(gl, "u_ground_catcher", false);
         }
-        super::alpha_order::reset_state(gl);
     }
 
     /// Whether a frame has needed the post pass (its RGBA16F buffers exist): a scene without

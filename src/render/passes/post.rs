@@ -7,8 +7,8 @@
 use glam::{DMat3, DVec3, Mat3};
 use glow::HasContext;
 
-use crate::render::core::RenderTarget;
 use crate::render::core::Shader;
+use crate::render::core::{GlState, RenderTarget};
 use crate::render::RenderError;
 
 /// What the post pass does.
@@ -247,9 +247,9 @@ impl PostProcessor {
             .map(|t| white_balance_matrix(t as f64).as_mat3())
             .unwrap_or(Mat3::IDENTITY);
         s.set_mat3(gl, "u_white_balance", wb);
+        GlState::FULL_SCREEN.apply(gl);
         // SAFETY: the texture is bound above on unit 0; a throwaway VAO.
         unsafe {
-            gl.disable(glow::DEPTH_TEST);
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.hdr));
             let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
@@ -258,7 +258,6 @@ impl PostProcessor {
             gl.bind_vertex_array(None);
             gl.delete_vertex_array(vao);
             gl.bind_texture(glow::TEXTURE_2D, None);
-            gl.enable(glow::DEPTH_TEST);
         }
         target.finish(gl);
         Ok(())

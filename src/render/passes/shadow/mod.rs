@@ -16,7 +16,7 @@ use glam::{DMat4, DVec3};
 use glow::HasContext;
 
 use super::pbr::{DrawItem, LightData, LightKind};
-use crate::render::core::{Shader, ShaderError};
+use crate::render::core::{GlState, Shader, ShaderError};
 use crate::render::defines::{MAX_LIGHTS, MAX_SHADOWS};
 use crate::render::material::surface::AlphaMode;
 use crate::render::RenderError;
@@ -28,6 +28,15 @@ pub use settings::ShadowSettings;
 pub const NORMAL_OFFSET_TEXELS: f64 = 1.5;
 /// The PCF kernel's radius, in texels.
 pub const PCF_RADIUS_TEXELS: f32 = 1.5;
+
+/// The casters' depth: clamped rather than clipped at the frustum's planes (a caster in front
+/// of the near plane still casts), both sides drawn, and offset by a slope-scaled amount (the
+/// depth moves back by about one texel's slope) against acne.
+const DEPTH_STATE: GlState = GlState {
+    depth_clamp: true,
+    polygon_offset: Some((2.0, 2.0)),
+    ..GlState::OPAQUE
+};
 
 /// An axis-aligned box in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -318,20 +327,12 @@ impl ShadowPass {
         }
         let maps = self.maps.as_ref().expect("allocated above");
         let s = &self.depth;
-        // SAFETY: fixed-function state and objects of the current context; the attached layer
-        // is below the array's layer count.
+        DEPTH_STATE.apply(gl);
+        // SAFETY: objects of the current context; the attached layer is below the array's
+        // layer count.
         unsafe {
             gl.bind_framebuffer(glow::FRAMEBUFFER, Some(maps.fbo));
             gl.viewport(0, 0, resolution as i32, resolution as i32);
-            gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(glow::LESS);
-            gl.depth_mask(true);
-            gl.disable(glow::BLEND);
-            gl.disable(glow::CULL_FACE);
-            gl.enable(glow::DEPTH_CLAMP);
-            // Slope-scaled: the casters' depth moves back by about one texel's slope.
-            gl.enable(glow::POLYGON_OFFSET_FILL);
-            gl.polygon_offset(2.0, 2.0);
             s.bind(gl);
             for c in &casting {
                 gl.framebuffer_texture_layer(
@@ -356,8 +357,10 @@ impl ShadowPass {
                     item.mesh.draw(gl);
                 }
             }
-            gl.disable(glow::POLYGON_OFFSET_FILL);
-            gl.disable(glow::DEPTH_CLAMP);
+        }
+        GlState::OPAQUE.apply(gl);
+        // SAFETY: the array this pass created, on the unit glsl/shadow.glsl reads it from.
+        unsafe {
             gl.active_texture(glow::TEXTURE0 + crate::render::defines::UNIT_SHADOW);
             gl.bind_texture(glow::TEXTURE_2D_ARRAY, Some(maps.texture));
             gl.active_texture(glow::TEXTURE0);
