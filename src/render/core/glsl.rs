@@ -71,20 +71,19 @@ pub fn embedded(name: &str) -> Option<&'static str> {
     FILES.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
 }
 
-/// A shader stage's source: a file name (for messages) and its text.
+/// A shader stage's source: a file name (for messages), its text, and the names of the
+/// variant it is built as (each `#define NAME 1` after `#version`, see [`preprocess`]).
 #[derive(Clone, Debug)]
 pub struct ShaderSource {
     pub name: String,
     pub text: String,
+    pub defines: Vec<String>,
 }
 
 impl ShaderSource {
     /// One of the embedded `glsl/` files.
     pub fn embedded(name: &str) -> Option<ShaderSource> {
-        embedded(name).map(|t| ShaderSource {
-            name: name.to_string(),
-            text: t.to_string(),
-        })
+        embedded(name).map(|t| ShaderSource::new(name, t))
     }
 
     /// A source given by the caller (tests, run-time overrides).
@@ -92,7 +91,14 @@ impl ShaderSource {
         ShaderSource {
             name: name.into(),
             text: text.into(),
+            defines: Vec::new(),
         }
+    }
+
+    /// The variant with `names` defined (as 1), for the file's `#ifdef`s.
+    pub fn with_defines(mut self, names: &[&str]) -> ShaderSource {
+        self.defines.extend(names.iter().map(|n| n.to_string()));
+        self
     }
 }
 
@@ -121,33 +127,47 @@ pub enum IncludeError {
         line: usize,
         name: String,
     },
+    #[error(
+        "glsl/{file}: no #version line, which the #defines go after\n  fix: start the stage \
+         with `#version 450 core`"
+    )]
+    NoVersion { file: String },
 }
 
 /// Expands `#include "x.glsl"` (one level deep is all the shaders need, but nesting works)
-/// from the embedded files, and puts [`DEFINES`] after the top file's `#version` line (a
-/// `#line` directive keeps the driver's line numbers those of the file). An unknown include
-/// is an error naming the including line.
+/// from the embedded files, and puts [`DEFINES`] and then the source's variant `defines` after
+/// the top file's `#version` line (a `#line` directive keeps the driver's line numbers those
+/// of the file). An unknown include, or a stage without `#version`, is an error naming the
+/// file (and the including line).
 pub fn preprocess(source: &ShaderSource) -> Result<(String, SourceMap), IncludeError> {
     let mut map = SourceMap {
         files: vec![source.name.clone()],
     };
     let mut out = String::with_capacity(source.text.len() * 2);
-    expand(&source.text, 0, &mut map, &mut out, 0)?;
+    if !expand(&source.text, 0, &mut map, &mut out, 0, &source.defines)? {
+        return Err(IncludeError::NoVersion {
+            file: source.name.clone(),
+        });
+    }
     Ok((out, map))
 }
 
+/// Writes `text` expanded into `out`; whether a top-level `#version` line was met (and the
+/// defines written after it).
 fn expand(
     text: &str,
     index: usize,
     map: &mut SourceMap,
     out: &mut String,
     depth: usize,
-) -> Result<(), IncludeError> {
+    variant: &[String],
+) -> Result<bool, IncludeError> {
     if depth > 8 {
         return Err(IncludeError::TooDeep {
             file: map.files[index].clone(),
         });
     }
+    let mut versioned = false;
     for (i, line) in text.lines().enumerate() {
         let trimmed = line.trim_start();
         if let Some(rest) = trimmed.strip_prefix("#include") {
@@ -160,21 +180,25 @@ fn expand(
             let child = map.files.len();
             map.files.push(name.to_string());
             out.push_str(&format!("#line 1 {child}\n"));
-            expand(body, child, map, out, depth + 1)?;
+            expand(body, child, map, out, depth + 1, &[])?;
             // Back in the includer, at the line after the #include.
             out.push_str(&format!("#line {} {index}\n", i + 2));
         } else {
             out.push_str(line);
             out.push('\n');
-            if depth == 0 && trimmed.starts_with("#version") {
+            if depth == 0 && trimmed.starts_with("#version") && !versioned {
+                versioned = true;
                 for (name, value) in DEFINES {
                     out.push_str(&format!("#define {name} {value}\n"));
+                }
+                for name in variant {
+                    out.push_str(&format!("#define {name} 1\n"));
                 }
                 out.push_str(&format!("#line {} {index}\n", i + 2));
             }
         }
     }
-    Ok(())
+    Ok(versioned)
 }
 
 /// Rewrites a driver log's `N:L(C)` (Mesa) and `N(L)` (NVIDIA) prefixes as `glsl/file:L`, and
@@ -235,10 +259,10 @@ mod tests {
 
     #[test]
     fn an_unknown_include_names_the_including_file_and_line() {
-        let src = ShaderSource {
-            name: "probe.frag".into(),
-            text: "#version 450 core\n\n#include \"nope.glsl\"\n".into(),
-        };
+        let src = ShaderSource::new(
+            "probe.frag",
+            "#version 450 core\n\n#include \"nope.glsl\"\n",
+        );
         let e = preprocess(&src).unwrap_err();
         assert!(
             matches!(&e, IncludeError::Missing { file, line: 3, name } if file == "probe.frag" && name == "nope.glsl"),
@@ -247,6 +271,34 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "glsl/probe.frag:3: #include \"nope.glsl\": no such file in glsl/"
+        );
+    }
+
+    #[test]
+    fn a_variant_defines_its_names_after_the_table_and_keeps_line_numbers() {
+        let src = ShaderSource::new("v.frag", "#version 450 core\n#ifdef X\nint x;\n#endif\n")
+            .with_defines(&["X", "Y"]);
+        let (text, _) = preprocess(&src).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let n = DEFINES.len();
+        assert_eq!(lines[0], "#version 450 core");
+        assert_eq!(lines[1 + n], "#define X 1");
+        assert_eq!(lines[2 + n], "#define Y 1");
+        assert_eq!(lines[3 + n], "#line 2 0");
+        assert_eq!(lines[4 + n], "#ifdef X");
+    }
+
+    #[test]
+    fn a_stage_without_version_is_refused_by_name() {
+        let e = preprocess(&ShaderSource::new("bare.frag", "void main() {}\n")).unwrap_err();
+        assert!(
+            matches!(&e, IncludeError::NoVersion { file } if file == "bare.frag"),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with("glsl/bare.frag: no #version line"),
+            "{e}"
         );
     }
 }

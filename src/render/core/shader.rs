@@ -49,11 +49,23 @@ impl Shader {
         vertex: &str,
         fragment: &str,
     ) -> Result<Shader, ShaderError> {
-        let v = ShaderSource::embedded(vertex)
-            .ok_or_else(|| ShaderError::Include(format!("no glsl/{vertex}")))?;
-        let f = ShaderSource::embedded(fragment)
-            .ok_or_else(|| ShaderError::Include(format!("no glsl/{fragment}")))?;
-        Shader::new(gl, &v, &f)
+        Shader::embedded_variant(gl, vertex, fragment, &[])
+    }
+
+    /// [`Shader::from_embedded`] with `defines` set in both stages (`#define NAME 1` after
+    /// `#version`), for the files' `#ifdef` variants.
+    pub fn embedded_variant(
+        gl: &glow::Context,
+        vertex: &str,
+        fragment: &str,
+        defines: &[&str],
+    ) -> Result<Shader, ShaderError> {
+        let stage = |name: &str| {
+            ShaderSource::embedded(name)
+                .map(|s| s.with_defines(defines))
+                .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))
+        };
+        Shader::new(gl, &stage(vertex)?, &stage(fragment)?)
     }
 
     /// Compiles and links two stages.

@@ -11,7 +11,6 @@ use glow::HasContext;
 use super::ibl::Environment;
 use super::post::{PostProcessor, PostSettings};
 use crate::render::camera::Projection;
-use crate::render::core::glsl::ShaderSource;
 use crate::render::core::GpuMesh;
 use crate::render::core::RenderTarget;
 use crate::render::core::{Blend, GlState};
@@ -248,28 +247,15 @@ impl PbrPass {
     fn variant(&self, gl: &glow::Context, flags: usize) -> Result<&Shader, ShaderError> {
         let cell = &self.variants[flags - 1];
         if cell.get().is_none() {
-            let defines: String = [
+            let defines: Vec<&str> = [
                 (VARIANT_FIELD, "PBRCL_FIELD_MAP"),
                 (VARIANT_SHADOWS, "PBRCL_SHADOWS"),
             ]
             .iter()
             .filter(|(bit, _)| flags & bit != 0)
-            .map(|(_, name)| format!("#define {name} 1\n"))
+            .map(|(_, name)| *name)
             .collect();
-            let with_define = |name: &str| -> Result<ShaderSource, ShaderError> {
-                let text = crate::render::core::glsl::embedded(name)
-                    .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))?;
-                // After the #version line, keeping the file's line numbers.
-                Ok(ShaderSource::new(
-                    name,
-                    text.replacen(
-                        "#version 450 core\n",
-                        &format!("#version 450 core\n{defines}#line 2 0\n"),
-                        1,
-                    ),
-                ))
-            };
-            let shader = Shader::new(gl, &with_define("pbr.vert")?, &with_define("pbr.frag")?)?;
+            let shader = Shader::embedded_variant(gl, "pbr.vert", "pbr.frag", &defines)?;
             let _ = cell.set(shader);
         }
         Ok(cell.get().expect("set above"))
