@@ -311,7 +311,9 @@ impl PbrPass {
         Ok(casting)
     }
 
-    /// Renders `items` seen from `pov` into `target` (cleared to the background first).
+    /// Renders `items` seen from `pov` into `target` (cleared to the background first). A GL
+    /// failure (a program that will not link, a framebuffer the driver will not complete) is
+    /// the caller's to report: the frame is then incomplete.
     pub fn render(
         &self,
         gl: &glow::Context,
@@ -320,18 +322,9 @@ impl PbrPass {
         settings: &RenderSettings,
         lights: &[LightData],
         items: &[DrawItem],
-    ) {
-        if let Err(e) = self.render_with(
-            gl,
-            target,
-            pov,
-            settings,
-            lights,
-            items,
-            &FrameOptions::default(),
-        ) {
-            log::error!("PBR pass: {e}");
-        }
+    ) -> Result<(), RenderError> {
+        let plain = FrameOptions::default();
+        self.render_with(gl, target, pov, settings, lights, items, &plain)
     }
 
     /// [`PbrPass::render`] with an environment, post-processing or linear output.
