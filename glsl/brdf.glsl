@@ -46,12 +46,17 @@ float G_Smith(float NoV, float NoL, float k) {
     return G_SchlickGGX(NoV, k) * G_SchlickGGX(NoL, k);
 }
 
-// Eq. 4.9, Fresnel-Schlick: F = F0 + (1 − F0)(1 − v·h)⁵ (the power as products: exact and
-// the same on every driver).
-vec3 F_Schlick(float VoH, vec3 F0) {
-    float x = clamp(1.0 - VoH, 0.0, 1.0);
+// x⁵ as products (x² x² x): exact and the same on every driver, where pow() is not; Schlick's
+// Fresnel and the DFG integral (ibl_common.glsl) weigh by it. Burley's diffuse below multiplies
+// (FD90 − 1) in first, in the order its Rust mirror and the goldens have.
+float pow5(float x) {
     float x2 = x * x;
-    return F0 + (1.0 - F0) * (x2 * x2 * x);
+    return x2 * x2 * x;
+}
+
+// Eq. 4.9, Fresnel-Schlick: F = F0 + (1 − F0)(1 − v·h)⁵.
+vec3 F_Schlick(float VoH, vec3 F0) {
+    return F0 + (1.0 - F0) * pow5(clamp(1.0 - VoH, 0.0, 1.0));
 }
 
 // Eq. 4.4, Lambert: f_d = albedo / π.
@@ -125,6 +130,17 @@ vec3 brdf_cos_options(float NoV, float NoL, float NoH, float VoH, vec3 albedo, f
     }
     vec3 f = diffuse + spec_scale * specular_CookTorrance(NoV, NoL, NoH, VoH, perceptual_roughness, F0);
     return f * NoL;
+}
+
+// Filament's multiple-scattering energy compensation of a specular lobe ("Fr *=
+// pixel.energyCompensation"), 1 + F0 (1/E1 − 1): E1 = dfg.y is the lobe's single-scatter
+// albedo at F0 = 1 (the DFG table), so a rough metal gets back the energy single-scatter GGX
+// loses. For the direct lights' lobe, the IBL's E and (with glTF's blend) the dielectric's.
+vec3 energy_compensation(vec3 F0, float E1) {
+    return 1.0 + F0 * (1.0 / max(E1, 1e-4) - 1.0);
+}
+float energy_compensation(float F0, float E1) {
+    return 1.0 + F0 * (1.0 / max(E1, 1e-4) - 1.0);
 }
 
 // Ambient specular without an environment map: Karis' analytic fit of the split-sum DFG term

@@ -99,9 +99,7 @@ vec2 dfg_integrate(float NoV, float perceptual_roughness, uint samples) {
             if (NoL > 0.0 && VoH > 0.0) {
                 float G = G_Smith(NoV, max(NoL, MIN_NOV), k);
                 float Gv = G * VoH / (ct * NoV);
-                float x = 1.0 - VoH;
-                float x2 = x * x;
-                ring += vec2(x2 * x2 * x * Gv, Gv);
+                ring += vec2(pow5(1.0 - VoH) * Gv, Gv);
             }
         }
         acc += ring * (du * phi_max / (PI * float(DFG_AZIMUTHS)));

@@ -11,7 +11,7 @@
 #endif
 
 // MAX_LIGHTS, LIGHT_DIRECTIONAL, LIGHT_POINT, UNIT_*: #defines from the Rust table
-// (src/render/core/glsl.rs, DEFINES), prepended when the shader is loaded.
+// (src/render/defines.rs), put after #version when the shader is loaded.
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -64,7 +64,7 @@ struct Frame {
     bool orthographic;   // parallel view rays: v is +z everywhere
     bool output_linear;  // write radiance × exposure (post pass, float readback tests)
     // [settings] options, both off by default (the thesis' model):
-    bool energy_compensation;  // Filament's 1 + F0 (1/dfg.y − 1) on the direct lights' specular too
+    bool energy_compensation;  // energy_compensation (brdf.glsl) on the direct lights' specular too
     bool gltf_blend;           // glTF's metal/dielectric mix: diffuse weighted by F(0.04)
     bool burley_diffuse;       // Burley's diffuse for the direct lights (the ambient stays Lambert)
 };
@@ -77,7 +77,7 @@ struct Environment {
     float intensity;
     vec3 sh[9];                 // irradiance / π, SH order 2
     float max_lod;              // last level of the prefiltered cube
-    bool energy_compensation;   // Filament's 1 + F0 (1/dfg.y − 1)
+    bool energy_compensation;   // energy_compensation (brdf.glsl) on the IBL's specular
     mat3 world_from_view;
 };
 uniform Environment u_env;
@@ -162,7 +162,7 @@ void main() {
     vec3 spec_scale = vec3(1.0);
     if (u_frame.energy_compensation) {
         float e1 = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g;
-        spec_scale = 1.0 + F0_from(albedo, metallic) * (1.0 / max(e1, 1e-4) - 1.0);
+        spec_scale = energy_compensation(F0_from(albedo, metallic), e1);
     }
 
     vec3 radiance = vec3(0.0);
@@ -229,14 +229,14 @@ void main() {
         vec2 dfg = textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).rg;
         vec3 E = mix(vec3(dfg.x), vec3(dfg.y), F0);
         if (u_env.energy_compensation) {
-            E *= 1.0 + F0 * (1.0 / max(dfg.y, 1e-4) - 1.0);
+            E *= energy_compensation(F0, dfg.y);
         }
         vec3 k_d = (1.0 - E) * (1.0 - metallic);
         if (u_frame.gltf_blend) {
             // The dielectric lobe's own split-sum albedo (compensated alike) weights the diffuse.
             float E_d = mix(dfg.x, dfg.y, 0.04);
             if (u_env.energy_compensation) {
-                E_d *= 1.0 + 0.04 * (1.0 / max(dfg.y, 1e-4) - 1.0);
+                E_d *= energy_compensation(0.04, dfg.y);
             }
             k_d = vec3((1.0 - E_d) * (1.0 - metallic));
         }
@@ -254,7 +254,7 @@ void main() {
         if (u_frame.gltf_blend) {
             vec3 spec_d = env_brdf_approx(vec3(0.04), roughness, NoV);
             if (u_frame.energy_compensation) {
-                spec_d *= 1.0 + 0.04 * (1.0 / max(textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g, 1e-4) - 1.0);
+                spec_d *= energy_compensation(0.04, textureLod(u_env_dfg, vec2(NoV, roughness), 0.0).g);
             }
             k_d = (1.0 - spec_d) * (1.0 - metallic);
         }
