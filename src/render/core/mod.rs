@@ -20,6 +20,6 @@ pub mod texture;
 
 pub use gpu_mesh::{GpuMesh, VertexBuffers};
 pub use shader::{Shader, ShaderError};
-pub use state::{Blend, GlState};
+pub use state::{draw_full_screen, Blend, GlState};
 pub use target::{ColorFormat, Framebuffer, RenderTarget};
 pub use texture::{ColorSpace, Texture, TextureError};

@@ -1,8 +1,11 @@
 //! The fixed-function state of a draw as one value: every pass says what it draws with as a
 //! [`GlState`] and [`GlState::apply`] is the one place that turns it into GL calls, so no draw
-//! depends on what an earlier pass happened to leave enabled.
+//! depends on what an earlier pass happened to leave enabled. [`draw_full_screen`] is the
+//! full-screen triangle the skybox, the post pass and the IBL precomputation draw.
 
 use glow::HasContext;
+
+use crate::render::RenderError;
 
 /// How a fragment's colour is combined with the target's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,4 +102,20 @@ impl GlState {
             }
         }
     }
+}
+
+/// Draws the full-screen triangle with the bound program in [`GlState::FULL_SCREEN`]: no
+/// vertex buffers, the vertex stage makes the corners from `gl_VertexID` (glsl/fullscreen.vert,
+/// glsl/ibl_skybox.vert).
+pub fn draw_full_screen(gl: &glow::Context) -> Result<(), RenderError> {
+    GlState::FULL_SCREEN.apply(gl);
+    // SAFETY: a throwaway VAO on the current context; nothing is read from it.
+    unsafe {
+        let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
+        gl.bind_vertex_array(Some(vao));
+        gl.draw_arrays(glow::TRIANGLES, 0, 3);
+        gl.bind_vertex_array(None);
+        gl.delete_vertex_array(vao);
+    }
+    Ok(())
 }

@@ -20,7 +20,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3};
 use glow::HasContext;
 
 use crate::render::core::TextureError;
-use crate::render::core::{GlState, Shader};
+use crate::render::core::{draw_full_screen, Shader};
 use crate::render::RenderError;
 
 /// DFG table size (n·v × roughness) and the quadrature points per texel (64 rings × 16
@@ -250,19 +250,6 @@ pub fn sh9_eval(sh: &[Vec3; 9], n: [f64; 3]) -> Vec3 {
         .fold(Vec3::ZERO, |acc, (b, c)| acc + *c * *b as f32)
 }
 
-/// Draws the full-screen triangle (no vertex buffers) with the bound program.
-fn full_screen_triangle(gl: &glow::Context) -> Result<(), RenderError> {
-    // SAFETY: a throwaway VAO on the current context.
-    unsafe {
-        let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
-        gl.bind_vertex_array(Some(vao));
-        gl.draw_arrays(glow::TRIANGLES, 0, 3);
-        gl.bind_vertex_array(None);
-        gl.delete_vertex_array(vao);
-    }
-    Ok(())
-}
-
 fn set_linear_clamp(gl: &glow::Context, target: u32, mipmapped: bool) {
     let min = if mipmapped {
         glow::LINEAR_MIPMAP_LINEAR
@@ -327,11 +314,10 @@ pub fn compute_dfg_gpu(
                 )));
             }
             gl.viewport(0, 0, size as i32, size as i32);
-            GlState::FULL_SCREEN.apply(gl);
             shader.bind(gl);
             shader.set_vec2(gl, "u_size", Vec2::splat(size as f32));
             shader.set_i32(gl, "u_samples", samples as i32);
-            full_screen_triangle(gl)?;
+            draw_full_screen(gl)?;
             let mut px = vec![0f32; (size * size * 2) as usize];
             gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
             let bytes = std::slice::from_raw_parts_mut(px.as_mut_ptr().cast::<u8>(), px.len() * 4);
@@ -480,7 +466,6 @@ impl Environment {
                     PREFILTER_LEVELS as i32 - 1,
                 );
                 gl.bind_texture(glow::TEXTURE_CUBE_MAP, None);
-                GlState::FULL_SCREEN.apply(gl);
                 let fbo = gl.create_framebuffer().map_err(RenderError::Gl)?;
                 gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
                 prefilter.bind(gl);
@@ -517,7 +502,7 @@ impl Environment {
                             )));
                         }
                         prefilter.set_i32(gl, "u_face", face as i32);
-                        full_screen_triangle(gl)?;
+                        draw_full_screen(gl)?;
                     }
                 }
                 gl.bind_texture(glow::TEXTURE_2D, None);
@@ -585,12 +570,11 @@ impl Environment {
         s.set_f32(gl, "u_intensity", self.settings.intensity);
         s.set_f32(gl, "u_exposure", exposure);
         s.set_bool(gl, "u_output_linear", output_linear);
-        GlState::FULL_SCREEN.apply(gl);
         // SAFETY: a texture of this context, on the unit the skybox shader reads.
         unsafe {
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.source));
-            full_screen_triangle(gl)?;
+            draw_full_screen(gl)?;
             gl.bind_texture(glow::TEXTURE_2D, None);
         }
         Ok(())

@@ -8,7 +8,7 @@ use glam::{DMat3, DVec3, Mat3};
 use glow::HasContext;
 
 use crate::render::core::Shader;
-use crate::render::core::{GlState, RenderTarget};
+use crate::render::core::{draw_full_screen, RenderTarget};
 use crate::render::RenderError;
 
 /// What the post pass does.
@@ -247,18 +247,14 @@ impl PostProcessor {
             .map(|t| white_balance_matrix(t as f64).as_mat3())
             .unwrap_or(Mat3::IDENTITY);
         s.set_mat3(gl, "u_white_balance", wb);
-        GlState::FULL_SCREEN.apply(gl);
-        // SAFETY: the texture is bound above on unit 0; a throwaway VAO.
+        // SAFETY: the HDR texture this value owns, on the unit post.frag reads.
         unsafe {
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.hdr));
-            let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
-            gl.bind_vertex_array(Some(vao));
-            gl.draw_arrays(glow::TRIANGLES, 0, 3);
-            gl.bind_vertex_array(None);
-            gl.delete_vertex_array(vao);
-            gl.bind_texture(glow::TEXTURE_2D, None);
         }
+        draw_full_screen(gl)?;
+        // SAFETY: unbinding on the current context.
+        unsafe { gl.bind_texture(glow::TEXTURE_2D, None) };
         target.finish(gl);
         Ok(())
     }
