@@ -1,10 +1,29 @@
 //! The scalar field of user kernels on screen: the range a mesh's field is shown over
 //! ([`FieldDisplay`], set by the compute side each frame, read by the PBR pass), and the
 //! legend (viridis bar, its ends, a title) drawn into screenshots and PNGs on the CPU, so
-//! every image that shows a field says what its colours mean.
+//! every image that shows a field says what its colours mean. The embedded font it draws with
+//! is registered here ([`init_fonts`]), for the charts too.
 
 use std::cell::Cell;
 use std::rc::Rc;
+use std::sync::Once;
+
+/// The family name every plotters text uses (the legend's here, the charts' in `chart`).
+pub const FONT: &str = "sans-serif";
+
+/// Registers the embedded font (DejaVu Sans, `assets/fonts/`, its licence beside it) with
+/// plotters once per process, so no system fonts are needed; call before drawing text.
+pub fn init_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        const DEJAVU: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        // Other styles fall back to Normal. The font is embedded and known-good.
+        if plotters::style::register_font(FONT, plotters::style::FontStyle::Normal, DEJAVU).is_err()
+        {
+            log::error!("embedded chart font could not be registered");
+        }
+    });
+}
 
 /// How a mesh's field (normals.w) is coloured: viridis from `lo` to `hi`.
 #[derive(Clone, Debug, PartialEq)]
@@ -90,7 +109,7 @@ fn draw_at(img: &mut image::RgbaImage, d: &FieldDisplay, slot: u32) {
         return;
     }
     let mut panel = vec![0u8; (pw * ph * 3) as usize];
-    crate::chart::init_fonts();
+    init_fonts();
     {
         let root = BitMapBackend::with_buffer(&mut panel, (pw, ph)).into_drawing_area();
         let _ = root.fill(&RGBColor(24, 24, 28));
@@ -111,7 +130,7 @@ fn draw_at(img: &mut image::RgbaImage, d: &FieldDisplay, slot: u32) {
             ));
         }
         let size = (13.0 * scale).round();
-        let font = (crate::chart::FONT, size).into_font().color(&WHITE);
+        let font = (FONT, size).into_font().color(&WHITE);
         let _ = root.draw(&Text::new(
             d.label.clone(),
             (pad, (6.0 * scale) as i32),
