@@ -1,6 +1,6 @@
 // Image-based lighting helpers shared by the IBL precomputation passes (ibl_dfg.frag,
 // ibl_prefilter.frag), the skybox and the PBR pass. Include after brdf.glsl.
-// Mirrored in src/render/ibl.rs (equirect mapping, SH basis) and src/render/brdf.rs (DFG).
+// Mirrored in src/render/passes/ibl.rs (equirect mapping, SH basis) and src/render/brdf.rs (DFG).
 
 // World direction → equirectangular texture coordinate. World is y up; the mapping is the one
 // Blender's Environment Texture uses once its z-up axes are mapped to ours
@@ -99,9 +99,7 @@ vec2 dfg_integrate(float NoV, float perceptual_roughness, uint samples) {
             if (NoL > 0.0 && VoH > 0.0) {
                 float G = G_Smith(NoV, max(NoL, MIN_NOV), k);
                 float Gv = G * VoH / (ct * NoV);
-                float x = 1.0 - VoH;
-                float x2 = x * x;
-                ring += vec2(x2 * x2 * x * Gv, Gv);
+                ring += vec2(pow5(1.0 - VoH) * Gv, Gv);
             }
         }
         acc += ring * (du * phi_max / (PI * float(DFG_AZIMUTHS)));
