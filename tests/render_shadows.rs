@@ -263,3 +263,56 @@ fn spot_shadow_on_the_catcher_matches_its_golden() {
         150,
     );
 }
+
+/// The sphere scene with the ball swapped for `showcase.glb`'s alpha-masked leaf (a 2 × 2 quad
+/// whose texture keeps a disc of radius 0.875), lying flat one unit above the floor.
+fn leaf_scene() -> String {
+    sphere_scene(true).replace(
+        "name = \"ball\"\nposition = [0.0, 1.0, 0.0]\nscale = 0.5\nmesh = { path = \"builtin:icosphere\" }\nmaterial = { albedo = [0.8, 0.8, 0.8], roughness = 0.6 }",
+        "name = \"leaf\"\nposition = [0.0, 1.0, 0.0]\nrotation_deg = [-90.0, 0.0, 0.0]\nmesh = { path = \"showcase.glb\", mesh = \"leaf\" }",
+    )
+}
+
+/// An alpha-masked material casts a masked shadow: the floor under the leaf's disc is black,
+/// and under the quad's corner (inside the quad, outside the disc, where alpha < cutoff) it is
+/// as lit as with no leaf at all; a golden of the whole picture.
+#[test]
+fn an_alpha_masked_leaf_casts_a_masked_shadow() {
+    let text = leaf_scene();
+    assert!(text.contains("mesh = \"leaf\""), "the ball was replaced");
+    let gltf_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/gltf");
+    let ctx = common::gl_context();
+    let gl = ctx.gl();
+    let pass = PbrPass::new(gl).unwrap();
+    let def = scene_file::parse(&text, "leaf scene").unwrap();
+    let mut scene = scene_file::build(gl, &def, &gltf_dir).unwrap();
+    let img = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
+    let no_leaf = sphere_scene(false);
+    let mut bare = build(gl, &no_leaf);
+    let pass_bare = PbrPass::new(gl).unwrap();
+    let img_bare = bare.render_to_image(gl, &pass_bare, W, H, 1).unwrap();
+    // Under the disc (r = 0.55 < 0.875) where the camera sees the floor past the leaf's edge.
+    let under_disc = DVec3::new(0.0, 0.0, 0.55);
+    let under_corner = DVec3::new(0.94, 0.0, 0.94);
+    let (disc, corner) = (
+        value_at(&img, &scene, under_disc),
+        value_at(&img, &scene, under_corner),
+    );
+    let corner_bare = value_at(&img_bare, &bare, under_corner);
+    println!("masked leaf: under the disc {disc}/255, under the corner {corner}/255 (no leaf {corner_bare}/255)");
+    assert!(disc <= 1, "under the disc: {disc}/255, want 0 ± 1");
+    assert!(
+        corner.abs_diff(corner_bare) <= 1 && corner > 60,
+        "under the quad's masked-out corner: {corner}/255, want {corner_bare} (lit, as without the leaf)"
+    );
+    scene.destroy(gl);
+    bare.destroy(gl);
+    pass.destroy(gl);
+    pass_bare.destroy(gl);
+    common::golden::check(
+        "shadow_masked_leaf",
+        |gl| scene_file::build(gl, &scene_file::parse(&leaf_scene(), "leaf")?, &gltf_dir),
+        W,
+        H,
+    );
+}
