@@ -8,6 +8,7 @@
 //! * [`chain`]: the device chain ([`Chain`]) with its layout as a strategy; the seam other
 //!   clients (user kernels) build on is documented there.
 //! * [`spectral`]: k_max by power iteration on the device.
+//! * [`ao`]: per-vertex ambient occlusion (rays through a BVH refit on the device).
 //! * [`warmup`]: the device, its context and the chain's program made on a start-up thread.
 //!
 //! What may import it: the smoothing run, the engine's components, interop, the benchmarks,
@@ -15,6 +16,7 @@
 //! and the smoothing run's stage times, and no GL (`compute` without GL borrows the
 //! renderer's triangle orders only).
 
+pub mod ao;
 pub mod buffers;
 pub mod chain;
 pub mod context;
