@@ -21,6 +21,8 @@ in vec4 v_color;  // glTF COLOR_0
 in vec2 v_uv1;    // glTF TEXCOORD_1
 #ifdef PBRCL_FIELD_MAP
 in float v_field;
+#else
+in float v_occlusion;  // vertex AO (pbr.vert)
 #endif
 
 #include "material_inputs.glsl"
@@ -141,6 +143,11 @@ void main() {
         roughness = u_material.has_roughness_map ? texture(u_roughness_map, v_uv).r : u_material.roughness;
         ao = u_material.has_ao_map ? texture(u_ao_map, v_uv).r : u_material.ao;
     }
+#ifndef PBRCL_FIELD_MAP
+    // Vertex AO: like the AO map, the ambient/IBL term only. Clamped: an MSAA sample outside
+    // its triangle extrapolates the varying, which could go below 0 (brighter) there.
+    ao *= 1.0 - clamp(v_occlusion, 0.0, 1.0);
+#endif
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 #ifdef PBRCL_FIELD_MAP
     float t = (v_field - u_field.lo) / max(u_field.hi - u_field.lo, 1e-30);

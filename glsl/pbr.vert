@@ -4,7 +4,7 @@
 // matrix, composed in float64 on the CPU, carries the centre back.
 
 layout(location = 0) in vec4 a_position;  // xyz used, w unused (the compute side's float4)
-layout(location = 1) in vec4 a_normal;    // xyz used; w: a user kernel's field (PBRCL_FIELD_MAP)
+layout(location = 1) in vec4 a_normal;    // xyz used; w: a user kernel's field (PBRCL_FIELD_MAP) or vertex AO's occlusion
 layout(location = 2) in vec2 a_uv;
 layout(location = 3) in vec4 a_tangent;   // xyz tangent, w handedness of the bitangent
 layout(location = 4) in vec4 a_color;     // glTF COLOR_0 (white when the mesh has none)
@@ -22,6 +22,8 @@ out vec4 v_color;
 out vec2 v_uv1;
 #ifdef PBRCL_FIELD_MAP
 out float v_field;  // a user kernel's field, for the colour map (pbr.frag)
+#else
+out float v_occlusion;  // vertex AO's 1 − AO (src/compute/ao); the normals kernels leave 0
 #endif
 
 void main() {
@@ -34,6 +36,8 @@ void main() {
     v_uv1 = a_uv1;
 #ifdef PBRCL_FIELD_MAP
     v_field = a_normal.w;
+#else
+    v_occlusion = a_normal.w;
 #endif
     gl_Position = u_projection * p;
 }

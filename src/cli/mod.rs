@@ -11,6 +11,7 @@ pub mod info;
 pub mod interop_probe;
 pub mod meshtool;
 pub mod render;
+pub mod render_ao;
 pub mod render_stages;
 pub mod smooth;
 pub mod soak;

@@ -62,6 +62,8 @@ pub struct RenderArgs {
     /// and frame, the kernels' field as float vertex properties `quality` and `field`.
     #[arg(long, value_name = "OUT.ply")]
     pub save_mesh: Option<PathBuf>,
+    #[command(flatten)]
+    pub ao: super::render_ao::AoArgs,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
@@ -111,6 +113,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    let ao_rays = args.ao.rays()?;
+    if ao_rays.is_some() && !args.kernels.kernel.is_empty() {
+        anyhow::bail!(
+            "--vertex-ao writes normals.w, which --kernel's field also uses\n  fix: drop one of them"
+        );
+    }
+    // AO traces on the smoothing's shared buffers, so it brings a (never stepped) smoothing.
+    let chain_settings = match ao_rays {
+        Some(_) => Some(super::render_ao::smoothing_for_ao(settings, &args.params)?),
+        None => settings,
+    };
     stages.mark("arguments");
     let ctx = HeadlessContext::new(args.gl)?;
     let gl = ctx.gl();
@@ -120,7 +133,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     stages.mark("shaders");
     // Unsmoothed and without kernels, a glTF file is drawn as its own scene (its normals,
     // materials, lights); smoothing needs the welded mesh, which tears nowhere.
-    let welded = args.smooth > 0 || !args.kernels.kernel.is_empty();
+    let welded = chain_settings.is_some() || !args.kernels.kernel.is_empty();
     let mut scene = pbrcl::engine::input_scene::scene_for_input(gl, args.input.as_deref(), welded)?;
     // Read, weld, draw order and upload of every mesh; textures; the environment.
     stages.mark("scene");
@@ -128,15 +141,23 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         eprintln!("warning: {w}");
     }
     let request = args.kernels.request()?;
-    if let Some(settings) = settings {
+    if let Some(settings) = chain_settings {
         // Meshes with user kernels are smoothed by their UserCompute (one chain); the rest here.
         let (n, with_kernels) =
             attach_smoothing(&ctx, &mut scene.root, settings, &args, request.is_some())?;
         if n + with_kernels == 0 {
-            anyhow::bail!("--smooth: the scene has no mesh to smooth");
+            let flag = if args.smooth > 0 {
+                "--smooth"
+            } else {
+                "--vertex-ao"
+            };
+            anyhow::bail!("{flag}: the scene has no mesh to smooth");
+        }
+        if let Some(rays) = ao_rays {
+            super::render_ao::attach(gl, &mut scene.root, rays, args.ao.ao_distance)?;
         }
         stages.mark("smoothing set-up");
-        if n > 0 {
+        if n > 0 && args.smooth > 0 {
             let mut bar = pbrcl::progress::Bar::new(args.smooth as u64, "smoothing frames");
             let frames = smooth_frames(gl, &mut scene.root, args.smooth, &mut bar)?;
             bar.finish();
@@ -147,6 +168,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 log::info!("actor \"{}\" stages: {}", f.actor, f.stages.line());
                 println!("{}", f.summary());
             }
+        }
+        if ao_rays.is_some() {
+            super::render_ao::trace(gl, &mut scene.root, args.smooth > 0)?;
+            stages.mark("vertex AO");
         }
     }
     let errors = match run_user_kernels(&ctx, &mut scene.root, &args, request, settings) {

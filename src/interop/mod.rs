@@ -202,7 +202,8 @@ pub trait Interop {
     fn buffers(&self) -> VertexBuffers;
     /// `vec4` f32 positions of all render vertices (welded first), relative to the centre.
     fn cl_positions(&self) -> &ocl::core::Mem;
-    /// `vec4` f32 unit normals of all render vertices (w = 0).
+    /// `vec4` f32 unit normals of all render vertices (w = 0, or a user field, or vertex AO's
+    /// occlusion: `compute::ao`).
     fn cl_normals(&self) -> &ocl::core::Mem;
     /// Hands the buffers to CL. The chain's first command must wait on the returned event
     /// (`None`: nothing to wait for).
