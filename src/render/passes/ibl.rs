@@ -19,9 +19,9 @@ use std::sync::OnceLock;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use glow::HasContext;
 
-use super::shader::Shader;
-use super::texture::TextureError;
-use super::RenderError;
+use crate::render::core::TextureError;
+use crate::render::core::{draw_full_screen, Shader};
+use crate::render::RenderError;
 
 /// DFG table size (n·v × roughness) and the quadrature points per texel (64 rings × 16
 /// azimuths, `dfg_integrate` in glsl/ibl_common.glsl).
@@ -30,7 +30,7 @@ pub const DFG_SAMPLES: u32 = 1024;
 /// Prefiltered cube: levels (roughness = level / (levels − 1)) and samples per texel.
 pub const PREFILTER_LEVELS: u32 = 6;
 pub const PREFILTER_SAMPLES: u32 = 256;
-pub use super::defines::{UNIT_DFG, UNIT_PREFILTERED};
+pub use crate::render::defines::{UNIT_DFG, UNIT_PREFILTERED};
 /// Largest f16 value: the source texture is RGBA16F.
 const F16_MAX: f32 = 65_504.0;
 
@@ -81,7 +81,7 @@ unsafe fn upload_dfg(gl: &glow::Context, tex: glow::Texture, table: &[[f32; 2]])
 }
 
 /// The DFG table alone, for energy compensation of direct lights in a scene without an
-/// environment (src/render/pbr.rs). Counted by [`textures_created`].
+/// environment (src/render/passes/pbr.rs). Counted by [`textures_created`].
 pub fn dfg_texture(gl: &glow::Context) -> Result<glow::Texture, RenderError> {
     let table = preserving_framebuffer(gl, || dfg_table(gl))?;
     let tex = create_texture(gl)?;
@@ -122,7 +122,7 @@ pub struct EquirectImage {
 impl EquirectImage {
     /// Reads an equirectangular image (Radiance .hdr; LDR files are decoded to linear floats).
     pub fn load(path: &Path) -> Result<EquirectImage, TextureError> {
-        let img = crate::render::texture::decode_bounded(path)?;
+        let img = crate::render::core::texture::decode_bounded(path)?;
         let rgb = img.to_rgb32f();
         let (width, height) = rgb.dimensions();
         let texels = rgb.pixels().map(|p| p.0).collect();
@@ -250,19 +250,6 @@ pub fn sh9_eval(sh: &[Vec3; 9], n: [f64; 3]) -> Vec3 {
         .fold(Vec3::ZERO, |acc, (b, c)| acc + *c * *b as f32)
 }
 
-/// Draws the full-screen triangle (no vertex buffers) with the bound program.
-fn full_screen_triangle(gl: &glow::Context) -> Result<(), RenderError> {
-    // SAFETY: a throwaway VAO on the current context.
-    unsafe {
-        let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
-        gl.bind_vertex_array(Some(vao));
-        gl.draw_arrays(glow::TRIANGLES, 0, 3);
-        gl.bind_vertex_array(None);
-        gl.delete_vertex_array(vao);
-    }
-    Ok(())
-}
-
 fn set_linear_clamp(gl: &glow::Context, target: u32, mipmapped: bool) {
     let min = if mipmapped {
         glow::LINEAR_MIPMAP_LINEAR
@@ -327,12 +314,10 @@ pub fn compute_dfg_gpu(
                 )));
             }
             gl.viewport(0, 0, size as i32, size as i32);
-            gl.disable(glow::DEPTH_TEST);
-            gl.disable(glow::BLEND);
             shader.bind(gl);
             shader.set_vec2(gl, "u_size", Vec2::splat(size as f32));
             shader.set_i32(gl, "u_samples", samples as i32);
-            full_screen_triangle(gl)?;
+            draw_full_screen(gl)?;
             let mut px = vec![0f32; (size * size * 2) as usize];
             gl.pixel_store_i32(glow::PACK_ALIGNMENT, 4);
             let bytes = std::slice::from_raw_parts_mut(px.as_mut_ptr().cast::<u8>(), px.len() * 4);
@@ -481,9 +466,6 @@ impl Environment {
                     PREFILTER_LEVELS as i32 - 1,
                 );
                 gl.bind_texture(glow::TEXTURE_CUBE_MAP, None);
-                gl.enable(glow::TEXTURE_CUBE_MAP_SEAMLESS);
-                gl.disable(glow::DEPTH_TEST);
-                gl.disable(glow::BLEND);
                 let fbo = gl.create_framebuffer().map_err(RenderError::Gl)?;
                 gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
                 prefilter.bind(gl);
@@ -520,7 +502,7 @@ impl Environment {
                             )));
                         }
                         prefilter.set_i32(gl, "u_face", face as i32);
-                        full_screen_triangle(gl)?;
+                        draw_full_screen(gl)?;
                     }
                 }
                 gl.bind_texture(glow::TEXTURE_2D, None);
@@ -564,7 +546,6 @@ impl Environment {
         }
         // SAFETY: textures of this context, on units the PBR shader declares for them.
         unsafe {
-            gl.enable(glow::TEXTURE_CUBE_MAP_SEAMLESS);
             gl.active_texture(glow::TEXTURE0 + UNIT_PREFILTERED);
             gl.bind_texture(glow::TEXTURE_CUBE_MAP, Some(self.prefiltered));
             gl.active_texture(glow::TEXTURE0 + UNIT_DFG);
@@ -589,16 +570,12 @@ impl Environment {
         s.set_f32(gl, "u_intensity", self.settings.intensity);
         s.set_f32(gl, "u_exposure", exposure);
         s.set_bool(gl, "u_output_linear", output_linear);
-        // SAFETY: state changes and a texture of this context.
+        // SAFETY: a texture of this context, on the unit the skybox shader reads.
         unsafe {
-            gl.disable(glow::DEPTH_TEST);
-            gl.depth_mask(false);
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.source));
-            full_screen_triangle(gl)?;
+            draw_full_screen(gl)?;
             gl.bind_texture(glow::TEXTURE_2D, None);
-            gl.depth_mask(true);
-            gl.enable(glow::DEPTH_TEST);
         }
         Ok(())
     }
