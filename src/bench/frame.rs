@@ -11,18 +11,17 @@
 //!    its CL events, interop overhead (acquire + release) from its host timings.
 
 use std::rc::Rc;
-use std::time::Instant;
 
 use anyhow::Context as _;
-use glow::HasContext;
 use serde::Serialize;
 
-use super::frame_setup::{offscreen, scene_with, Timer};
+use super::frame_setup::{offscreen, scene_with, TimedFrame, Timer};
 pub use super::frame_setup::{FrameOptions, IndexOrder};
 use super::record::{self, Provenance, Stat};
 use super::variant_chain::{NormalsLayout, Variant, VariantChain};
 use crate::compute::{device, ClContext, Precision};
 use crate::engine::components::{MeshSmoothing, SmoothingSettings};
+use crate::engine::{FrameInfo, FrameLoop};
 use crate::mesh::RenderVertices;
 use crate::mesh::{generate, subdivide, Mesh, Topology};
 use crate::params::{Layout, SmoothingParams};
@@ -281,31 +280,25 @@ fn render_phases(
     let mut run = |on: bool| -> anyhow::Result<RenderSamples> {
         smoothing.set_enabled(on);
         let mut s = RenderSamples::default();
-        for f in 0..args.warmup + args.frames {
-            let t0 = Instant::now();
-            let t = smoothing.step(gl)?.clone();
-            scene.update(gl, 1.0 / 60.0)?;
-            timer.begin(gl);
-            scene.render(gl, &pass, &target)?;
-            target.finish(gl);
-            timer.end(gl);
-            // SAFETY: glFinish takes no pointers; `gl` is the current context.
-            unsafe { gl.finish() };
-            let wall = t0.elapsed().as_secs_f64() * 1e3;
-            let gl_ms = timer.ms(gl);
-            if f >= args.warmup {
-                s.gl_ms.push(gl_ms);
-                s.wall_ms.push(wall);
-                s.shadow_ms.extend(pass.last_shadow_ms());
-                if on {
-                    s.laplacian_ms.push(t.laplacian_ms);
-                    s.normals_ms.push(t.normals_ms);
-                    s.publish_ms.push(t.publish_ms);
-                    s.compute_ms.push(t.kernels_ms());
-                    s.overhead_ms.push(t.overhead_ms());
-                }
+        let step = |_: &FrameInfo| -> anyhow::Result<_> { Ok(smoothing.step(gl)?.clone()) };
+        let mut frame = TimedFrame::new(gl, &mut scene, &pass, &target, &timer, step);
+        let n = args.warmup + args.frames;
+        FrameLoop::headless().run(&mut frame, n, |fr, f, times| {
+            if (f as usize) < args.warmup {
+                return Ok(());
             }
-        }
+            s.gl_ms.push(fr.timer.ms(gl));
+            s.wall_ms.push(times.wall_ms);
+            s.shadow_ms.extend(fr.pass.last_shadow_ms());
+            if let (true, Some(t)) = (on, &fr.last) {
+                s.laplacian_ms.push(t.laplacian_ms);
+                s.normals_ms.push(t.normals_ms);
+                s.publish_ms.push(t.publish_ms);
+                s.compute_ms.push(t.kernels_ms());
+                s.overhead_ms.push(t.overhead_ms());
+            }
+            Ok(())
+        })?;
         Ok(s)
     };
     let off = run(false)?;

@@ -9,11 +9,11 @@ use glow::HasContext;
 use serde::Serialize;
 
 use crate::compute::DeviceChoice;
-use crate::engine::{scene_file, MeshRenderer, Scene};
+use crate::engine::{scene_file, FrameInfo, FrameStages, MeshRenderer, Scene};
 use crate::interop::InteropChoice;
 use crate::params::{Layout, Weights};
 use crate::platform::GlBackend;
-use crate::render::{ColorFormat, Framebuffer, GpuMesh};
+use crate::render::{ColorFormat, Framebuffer, GpuMesh, PbrPass, RenderTarget};
 
 #[derive(Clone, Debug)]
 pub struct FrameOptions {
@@ -160,4 +160,63 @@ pub(crate) fn offscreen(gl: &glow::Context, args: &FrameOptions) -> anyhow::Resu
         ColorFormat::Rgba8,
         1,
     )?)
+}
+
+/// A timed frame of the default scene, the phases of [`crate::engine::FrameLoop`]: the scene
+/// updates at the loop's step, `compute` is the phase's own (a smoothing step, the user
+/// kernels) and keeps what it returns for the samples, the render goes into the offscreen
+/// target inside a GL_TIME_ELAPSED query, and present is `glFinish`, so the loop's wall time
+/// is the whole frame's.
+pub(crate) struct TimedFrame<'a, T, C> {
+    pub gl: &'a glow::Context,
+    pub scene: &'a mut Scene,
+    pub pass: &'a PbrPass,
+    pub target: &'a RenderTarget<'a>,
+    pub timer: &'a Timer,
+    pub compute: C,
+    /// What the last `compute` returned.
+    pub last: Option<T>,
+}
+
+impl<'a, T, C: FnMut(&FrameInfo) -> anyhow::Result<T>> TimedFrame<'a, T, C> {
+    pub fn new(
+        gl: &'a glow::Context,
+        scene: &'a mut Scene,
+        pass: &'a PbrPass,
+        target: &'a RenderTarget<'a>,
+        timer: &'a Timer,
+        compute: C,
+    ) -> Self {
+        TimedFrame {
+            gl,
+            scene,
+            pass,
+            target,
+            timer,
+            compute,
+            last: None,
+        }
+    }
+}
+
+impl<T, C: FnMut(&FrameInfo) -> anyhow::Result<T>> FrameStages for TimedFrame<'_, T, C> {
+    fn update(&mut self, frame: &FrameInfo) -> anyhow::Result<()> {
+        self.scene.update(self.gl, frame.dt)
+    }
+    fn compute(&mut self, frame: &FrameInfo) -> anyhow::Result<()> {
+        self.last = Some((self.compute)(frame)?);
+        Ok(())
+    }
+    fn render(&mut self, _frame: &FrameInfo) -> anyhow::Result<()> {
+        self.timer.begin(self.gl);
+        self.scene.render(self.gl, self.pass, self.target)?;
+        self.target.finish(self.gl);
+        self.timer.end(self.gl);
+        Ok(())
+    }
+    fn present(&mut self, _frame: &FrameInfo) -> anyhow::Result<()> {
+        // SAFETY: glFinish takes no pointers; `gl` is the current context.
+        unsafe { self.gl.finish() };
+        Ok(())
+    }
 }

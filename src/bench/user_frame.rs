@@ -8,16 +8,15 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::rc::Rc;
-use std::time::Instant;
 
 use anyhow::anyhow;
-use glow::HasContext;
 use serde::Serialize;
 
-use super::frame_setup::{offscreen, scene_with, FrameOptions, Timer};
+use super::frame_setup::{offscreen, scene_with, FrameOptions, TimedFrame, Timer};
 use super::record::Stat;
 use crate::compute::user::{parse_param, Clock, UserKernelSpec, DEFAULT_MAX_MS};
 use crate::engine::components::{ComputeRequest, SmoothingSettings, UserCompute};
+use crate::engine::{FrameInfo, FrameLoop};
 use crate::mesh::Mesh;
 use crate::params::{Method, SmoothingParams};
 use crate::platform::{GlContext, HeadlessContext};
@@ -164,38 +163,34 @@ fn phase(
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
     let mut s = Samples::default();
-    for f in 0..args.warmup + args.frames {
-        let t0 = Instant::now();
-        let r = match c.step(gl, Clock::fixed(f as u32)) {
-            Ok(r) => r.clone(),
-            // Its queue never drains: out now, without the drops that would wait on it.
-            Err(e) if crate::compute::user::is_hung(&e) => crate::exit::abandon(&e),
-            Err(e) => return Err(e),
+    let step = |f: &FrameInfo| match c.step(gl, Clock::fixed(f.index)) {
+        Ok(r) => match r.failures.first() {
+            Some(fail) => anyhow::bail!("{}", fail.message),
+            None => Ok(r.clone()),
+        },
+        // Its queue never drains: out now, without the drops that would wait on it.
+        Err(e) if crate::compute::user::is_hung(&e) => crate::exit::abandon(&e),
+        Err(e) => Err(e),
+    };
+    let mut frame = TimedFrame::new(gl, &mut scene, &pass, &target, &timer, step);
+    let n = args.warmup + args.frames;
+    FrameLoop::headless().run(&mut frame, n, |fr, f, times| {
+        let Some(r) = fr.last.as_ref().filter(|_| f as usize >= args.warmup) else {
+            return Ok(());
         };
-        if let Some(fail) = r.failures.first() {
-            anyhow::bail!("{}", fail.message);
-        }
-        scene.update(gl, 1.0 / 60.0)?;
-        timer.begin(gl);
-        scene.render(gl, &pass, &target)?;
-        target.finish(gl);
-        timer.end(gl);
-        // SAFETY: a plain GL call on the current context.
-        unsafe { gl.finish() };
-        if f >= args.warmup {
-            s.wall.push(t0.elapsed().as_secs_f64() * 1e3);
-            s.gl.push(timer.ms(gl));
-            s.kernels.push(r.kernels_total_ms());
-            s.laplacian.push(r.laplacian_ms);
-            s.normals.push(r.normals_ms);
-            // Alone, as before: the checks with any normals pass a kernel asked for; after
-            // Taubin the normals are a row of their own.
-            s.checks.push(match smoothing {
-                Some(_) => r.support_ms - r.normals_ms,
-                None => r.support_ms,
-            });
-        }
-    }
+        s.wall.push(times.wall_ms);
+        s.gl.push(fr.timer.ms(gl));
+        s.kernels.push(r.kernels_total_ms());
+        s.laplacian.push(r.laplacian_ms);
+        s.normals.push(r.normals_ms);
+        // Alone, as before: the checks with any normals pass a kernel asked for; after
+        // Taubin the normals are a row of their own.
+        s.checks.push(match smoothing {
+            Some(_) => r.support_ms - r.normals_ms,
+            None => r.support_ms,
+        });
+        Ok(())
+    })?;
     s.entries = c.stages().entries();
     s.backend = c.backend().to_string();
     s.bytes_per_vertex = (c.stages().device_bytes() + c.chain().device_bytes()) as f64

@@ -8,10 +8,10 @@ use anyhow::{bail, Context};
 use clap::Args;
 use serde::Serialize;
 
+use pbrcl::compute::user::is_hung;
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
-use pbrcl::compute::user::UserKernelError;
 use pbrcl::compute::{ms_since, ClContext};
-use pbrcl::engine::mesh_export;
+use pbrcl::engine::{mesh_export, ComputeOnly, FrameInfo, FrameLoop};
 use pbrcl::mesh::{self, Mesh};
 use pbrcl::smoothing::StageTimes;
 
@@ -166,7 +166,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     }
     let stability_ms = ms_since(t);
-    let out = match plain::run(
+    let run = plain::PlainRun::new(
         &ctx,
         &mesh,
         &PlainJob {
@@ -175,9 +175,18 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             frames: args.frames,
             weights: None,
         },
-    ) {
+    )
+    .map_err(anyhow::Error::from)
+    .and_then(|mut run| {
+        // The engine's loop in compute-only mode: no GL, the kernels at its fixed clock.
+        let frames = run.frames();
+        let mut stages = ComputeOnly(|f: &FrameInfo| Ok(run.frame(f.index)?));
+        FrameLoop::compute_only().run(&mut stages, frames, |_, _, _| Ok(()))?;
+        Ok(run.finish()?)
+    });
+    let out = match run {
         // A queue that cannot drain: no destructor may wait on it (pbrcl::exit).
-        Err(e @ UserKernelError::Hung { .. }) => pbrcl::exit::abandon(&e.into()),
+        Err(e) if is_hung(&e) => pbrcl::exit::abandon(&e),
         other => other?,
     };
     let mut fields = Vec::new();

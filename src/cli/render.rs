@@ -9,7 +9,7 @@ use anyhow::Context;
 use clap::Args;
 
 use pbrcl::engine::components::{MeshRenderer, MeshSmoothing, SmoothingSettings};
-use pbrcl::engine::{mesh_export, Actor};
+use pbrcl::engine::{mesh_export, Actor, ComputeOnly, FrameInfo, FrameLoop};
 use pbrcl::interop::InteropChoice;
 use pbrcl::platform::{GlBackend, GlContext, HeadlessContext};
 use pbrcl::render::PbrPass;
@@ -257,25 +257,24 @@ fn run_user_kernels(
         let mut kernels = Vec::new();
         let mut laplacian = Vec::with_capacity(smooth_frames);
         let mut wall = Vec::new();
-        for frame in 0..frames {
-            if frame as usize == smooth_frames {
+        let mut stages = ComputeOnly(|f: &FrameInfo| {
+            if f.index as usize == smooth_frames {
                 if let Some(s) = c.smoothing_mut() {
                     s.set_enabled(false);
                 }
             }
-            match c.step(gl, pbrcl::compute::user::Clock::fixed(frame)) {
-                Ok(r) => {
-                    kernels.push(r.kernels_total_ms());
-                    if r.sub_steps > 0 {
-                        laplacian.push(r.laplacian_ms + r.normals_ms);
-                    }
-                }
-                Err(e) => {
-                    result = Err(e.context(format!("user kernels of actor \"{name}\"")));
-                    return;
-                }
+            let r = c.step(gl, pbrcl::compute::user::Clock::fixed(f.index))?;
+            kernels.push(r.kernels_total_ms());
+            if r.sub_steps > 0 {
+                laplacian.push(r.laplacian_ms + r.normals_ms);
             }
             wall.push(c.last_wall_ms());
+            Ok(())
+        });
+        let ran = FrameLoop::compute_only().run(&mut stages, frames as usize, |_, _, _| Ok(()));
+        if let Err(e) = ran {
+            result = Err(e.context(format!("user kernels of actor \"{name}\"")));
+            return;
         }
         c.set_paused(true);
         if let Some(s) = c.smoothing_mut() {
@@ -461,12 +460,16 @@ fn smooth_frames(
     if let Some(c) = actor.component_mut::<MeshSmoothing>() {
         let mut kernels = Vec::with_capacity(frames);
         let mut wall = Vec::with_capacity(frames);
-        for k in 0..frames {
+        let mut stages = ComputeOnly(|_: &FrameInfo| {
             let t = c.step(gl)?;
             kernels.push(t.kernels_ms());
             wall.push(t.wall_ms);
+            Ok(())
+        });
+        FrameLoop::compute_only().run(&mut stages, frames, |_, k, _| {
             bar.set(k as u64 + 1);
-        }
+            Ok(())
+        })?;
         c.set_enabled(false);
         let (vertices, triangles) = counts.unwrap_or_default();
         out.push(SmoothedMesh {

@@ -5,6 +5,9 @@
 //! read by [`Scene::render`]; others (OrbitController, and MeshSmoothing, which smooths its
 //! mesh's GL vertex buffers in place through OpenCL) only act in `update`.
 //!
+//! Every front end runs frames through [`FrameLoop`] (`frame_loop`): update → compute →
+//! render → present, or compute-only without GL.
+//!
 //! What lives here: actors, components, the scene and its files (`scene_file/`, glTF scenes
 //! in `gltf_scene`, a scene's user kernels without GL in `scene_kernels`). It sits above the
 //! renderer, interop, compute and meshes and may import them; the viewer, the benchmarks and
@@ -13,6 +16,7 @@
 pub mod actor;
 pub mod component;
 pub mod components;
+pub mod frame_loop;
 pub mod gltf_scene;
 pub mod input_scene;
 pub mod mesh_export;
@@ -24,4 +28,5 @@ pub mod transform;
 pub use actor::{Actor, Transform};
 pub use component::{Component, UpdateContext};
 pub use components::{Camera, Light, MeshRenderer, OrbitController};
+pub use frame_loop::{ComputeOnly, FrameInfo, FrameLoop, FrameStages, PhaseTimes};
 pub use scene::Scene;

@@ -1,5 +1,6 @@
-//! The winit 0.30 application: creates the window on `resumed`, renders a frame on every
-//! `RedrawRequested` (update, then `Scene::render` into the default framebuffer), turns input
+//! The winit 0.30 application: creates the window on `resumed`, runs a frame of the engine's
+//! loop on every `RedrawRequested` (update → compute → render into the default framebuffer →
+//! present: screenshot, swap), turns input
 //! into orbit gestures and smoothing parameters, and stops on a key, `--frames` or an error.
 
 use std::path::PathBuf;
@@ -16,7 +17,7 @@ use super::input::{self, Action, MouseState};
 use super::smoothing::SmoothingHook;
 use super::title::{self, FrameStats};
 use super::{rig, screenshot, ViewerOptions};
-use crate::engine::{input_scene, Scene};
+use crate::engine::{input_scene, FrameInfo, FrameLoop, FrameStages, Scene};
 use crate::platform::window::{WindowContext, WindowOptions};
 use crate::platform::GlContext;
 use crate::render::{PbrPass, RenderTarget};
@@ -41,7 +42,8 @@ struct Running {
     mouse: MouseState,
     scale_factor: f64,
     stats: FrameStats,
-    last_frame: Option<Instant>,
+    /// The engine's loop: its wall clock gives each frame's `dt`.
+    frame_loop: FrameLoop,
     frames: u64,
     screenshot_request: Option<PathBuf>,
     /// The M key's mesh file, written after the next frame.
@@ -349,7 +351,7 @@ impl Running {
             mouse: MouseState::default(),
             scale_factor,
             stats: FrameStats::new(Instant::now()),
-            last_frame: None,
+            frame_loop: FrameLoop::windowed(),
             frames: 0,
             screenshot_request: None,
             mesh_request: None,
@@ -461,55 +463,26 @@ impl Running {
         Flow::Continue
     }
 
-    /// One frame: update (orbit, smoothing), render into the window, screenshot, swap.
+    /// One frame through the engine's loop ([`WindowFrame`]), then the title's statistics.
     fn frame(&mut self, o: &ViewerOptions) -> anyhow::Result<Flow> {
         let now = Instant::now();
-        let dt = self
-            .last_frame
-            .map(|t| now.duration_since(t).as_secs_f64())
-            .unwrap_or(0.0);
-        self.last_frame = Some(now);
-        let (w, h) = self.ctx.size();
-        if w == 0 || h == 0 {
+        let (width, height) = self.ctx.size();
+        if width == 0 || height == 0 {
+            self.frame_loop.skip();
             return Ok(Flow::Continue); // minimised
         }
-        self.smoothing.apply(&mut self.scene, &self.controls);
-        let gl = self.ctx.gl();
-        self.scene.update(gl, dt)?;
-        self.scene.render(
-            gl,
-            &self.pass,
-            &RenderTarget::Default {
-                width: w,
-                height: h,
-            },
-        )?;
-        self.frames += 1;
-        let last = o.frames.is_some_and(|n| self.frames >= n);
-        let path = if last {
-            o.screenshot.clone().or(self.screenshot_request.take())
-        } else {
-            self.screenshot_request.take()
+        let mut frame_loop = self.frame_loop;
+        let mut stages = WindowFrame {
+            s: self,
+            o,
+            size: (width, height),
+            dt: 0.0,
+            last: false,
         };
-        if let Some(path) = path {
-            self.save_back_buffer(&path)?;
-            self.saved_final |= last;
-        }
-        match (last, o.save_mesh.clone(), self.mesh_request.take()) {
-            // The last of `--frames`: a failure is the run's.
-            (true, Some(p), _) => {
-                self.save_mesh(&p)?;
-                self.mesh_saved_final = true;
-            }
-            // The M key: a refusal goes to the title, the window stays.
-            (_, _, Some(p)) => {
-                if let Err(e) = self.save_mesh(&p) {
-                    self.note(format!("refused: {e:#}"));
-                }
-            }
-            _ => {}
-        }
-        self.ctx.swap_buffers()?;
+        let ran = frame_loop.frame(&mut stages);
+        let (dt, last) = (stages.dt, stages.last);
+        self.frame_loop = frame_loop;
+        ran?;
         let kernels = if self.controls.running {
             self.smoothing.last_kernel_ms(&mut self.scene)
         } else {
@@ -607,5 +580,72 @@ impl Running {
         }
         log::debug!("title: {t}");
         self.ctx.window().set_title(&t);
+    }
+}
+
+/// The viewer's frame, the phases of the engine's [`FrameLoop`]: update applies the controls,
+/// compute is the scene's update (its MeshSmoothing and UserCompute components run their
+/// chains there, the orbit moves with them), render draws into the window's default
+/// framebuffer, present writes any due screenshot or mesh and swaps.
+struct WindowFrame<'a> {
+    s: &'a mut Running,
+    o: &'a ViewerOptions,
+    size: (u32, u32),
+    /// The frame's `dt` (s), for the title.
+    dt: f64,
+    /// Whether this was the last of `--frames`.
+    last: bool,
+}
+
+impl FrameStages for WindowFrame<'_> {
+    fn update(&mut self, frame: &FrameInfo) -> anyhow::Result<()> {
+        self.dt = frame.dt;
+        self.s.smoothing.apply(&mut self.s.scene, &self.s.controls);
+        Ok(())
+    }
+
+    fn compute(&mut self, frame: &FrameInfo) -> anyhow::Result<()> {
+        self.s.scene.update(self.s.ctx.gl(), frame.dt)
+    }
+
+    fn render(&mut self, _frame: &FrameInfo) -> anyhow::Result<()> {
+        let (width, height) = self.size;
+        let s = &mut *self.s;
+        s.scene.render(
+            s.ctx.gl(),
+            &s.pass,
+            &RenderTarget::Default { width, height },
+        )?;
+        s.frames += 1;
+        self.last = self.o.frames.is_some_and(|n| s.frames >= n);
+        Ok(())
+    }
+
+    fn present(&mut self, _frame: &FrameInfo) -> anyhow::Result<()> {
+        let (s, o, last) = (&mut *self.s, self.o, self.last);
+        let path = if last {
+            o.screenshot.clone().or(s.screenshot_request.take())
+        } else {
+            s.screenshot_request.take()
+        };
+        if let Some(path) = path {
+            s.save_back_buffer(&path)?;
+            s.saved_final |= last;
+        }
+        match (last, o.save_mesh.clone(), s.mesh_request.take()) {
+            // The last of `--frames`: a failure is the run's.
+            (true, Some(p), _) => {
+                s.save_mesh(&p)?;
+                s.mesh_saved_final = true;
+            }
+            // The M key: a refusal goes to the title, the window stays.
+            (_, _, Some(p)) => {
+                if let Err(e) = s.save_mesh(&p) {
+                    s.note(format!("refused: {e:#}"));
+                }
+            }
+            _ => {}
+        }
+        Ok(s.ctx.swap_buffers()?)
     }
 }

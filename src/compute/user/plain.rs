@@ -109,118 +109,178 @@ pub struct PlainOutput {
     pub failures: Vec<String>,
 }
 
-/// Runs `job` on `mesh` on the device of `ctx`.
+/// Runs `job` on `mesh` on the device of `ctx`: [`PlainRun::new`], every frame, then
+/// [`PlainRun::finish`] (`pbrcl compute` drives the frames through the engine's frame loop).
 pub fn run(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainOutput, UserKernelError> {
-    let mut stages = StageTimes::default();
-    let n = mesh.positions.len();
-    let params = job.smoothing.map(|s| s.params).unwrap_or_default();
-    if params.precision != Precision::F32 {
-        return Err(ComputeError::SharedNeedsF32.into());
+    let mut run = PlainRun::new(ctx, mesh, job)?;
+    for frame in 0..run.frames() {
+        run.frame(frame as u32)?;
     }
-    // The csr layout in the file's order: vertex ids in params are the file's.
-    let config = ChainConfig {
-        strategy: crate::compute::Strategy::of(Layout::Csr),
-        ..ChainConfig::of(&SmoothingParams {
-            layout: Layout::Csr,
-            ..params
-        })
-    };
-    let centre = mesh.centre();
-    // The ABI's positions carry w = 1 (the GL buffers' homogeneous coordinate).
-    let rest: Vec<[f32; 4]> = mesh
-        .positions
-        .iter()
-        .map(|p| {
-            [
-                (p[0] - centre[0]) as f32,
-                (p[1] - centre[1]) as f32,
-                (p[2] - centre[2]) as f32,
-                1.0,
-            ]
-        })
-        .collect();
-    let t = Instant::now();
-    let triangles = render_order(mesh, &rest);
-    stages.layout_ms = ms_since(t);
-    let t = Instant::now();
-    let full = Topology::build(n, &triangles);
-    let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
-    stages.topology_ms = ms_since(t);
-    let mut chain = Chain::new(
-        ctx,
-        MeshInput {
-            positions: &mesh.positions,
-            centre,
-            triangles: &triangles,
-            topology: &full,
-            pinned: pinned.as_ref(),
-        },
-        config,
-    )?;
-    stages.layout_ms += chain.setup.layout_ms;
-    stages.upload_ms = chain.setup.upload_ms;
-    stages.program_build_ms = chain.setup.program_build_ms;
-    let t = Instant::now();
-    buffers::write(
-        &chain.cl().queue,
-        chain.current_positions(),
-        bytemuck::cast_slice::<[f32; 4], f32>(&rest),
-        None,
-    )?;
-    chain.recompute_normals()?;
-    let (_, rest_normals) = chain.read_raw_f32()?;
-    let rest_normals: Vec<[f32; 4]> = bytemuck::cast_slice(&rest_normals).to_vec();
-    if let Some(w) = job.weights {
-        if let Some((vertex, value)) = first_bad_weight(w) {
-            return Err(ComputeError::SmoothWeight { vertex, value }.into());
+    run.finish()
+}
+
+/// A plain run between its set-up and its read-back: the chain, the stages, what the frames
+/// so far added up to.
+pub struct PlainRun {
+    chain: Chain,
+    user: UserStages,
+    method: crate::params::Method,
+    smooth_frames: usize,
+    frames: usize,
+    stages: StageTimes,
+    kernel_ms: f64,
+    laplacian_ms: f64,
+    failures: Vec<String>,
+}
+
+impl PlainRun {
+    /// Sets `job` up on `mesh` on the device of `ctx`: draw order, topology, the chain, the
+    /// rest state's normals, the kernels' programs.
+    pub fn new(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainRun, UserKernelError> {
+        let mut stages = StageTimes::default();
+        let n = mesh.positions.len();
+        let params = job.smoothing.map(|s| s.params).unwrap_or_default();
+        if params.precision != Precision::F32 {
+            return Err(ComputeError::SharedNeedsF32.into());
         }
-        chain.set_smooth_weights(w)?;
-    }
-    stages.upload_ms += ms_since(t);
-    let t = Instant::now();
-    let mut user = UserStages::new(
-        &chain,
-        &super::StageMesh {
-            positions: &rest,
-            normals: &rest_normals,
-            triangles: &triangles,
-            topology: &full,
-        },
-        job.specs,
-    )?;
-    stages.program_build_ms += ms_since(t);
-    let smooth_frames = job.smoothing.map_or(0, |s| s.frames);
-    let method = params.method;
-    let (mut kernel_ms, mut laplacian_ms, mut failures) = (0.0, 0.0, Vec::new());
-    let t = Instant::now();
-    for frame in 0..job.frames.max(smooth_frames) {
-        if frame < smooth_frames {
-            chain.iterate(method, 1)?;
-            chain.recompute_normals()?;
+        // The csr layout in the file's order: vertex ids in params are the file's.
+        let config = ChainConfig {
+            strategy: crate::compute::Strategy::of(Layout::Csr),
+            ..ChainConfig::of(&SmoothingParams {
+                layout: Layout::Csr,
+                ..params
+            })
+        };
+        let centre = mesh.centre();
+        // The ABI's positions carry w = 1 (the GL buffers' homogeneous coordinate).
+        let rest: Vec<[f32; 4]> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                [
+                    (p[0] - centre[0]) as f32,
+                    (p[1] - centre[1]) as f32,
+                    (p[2] - centre[2]) as f32,
+                    1.0,
+                ]
+            })
+            .collect();
+        let t = Instant::now();
+        let triangles = render_order(mesh, &rest);
+        stages.layout_ms = ms_since(t);
+        let t = Instant::now();
+        let full = Topology::build(n, &triangles);
+        let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
+        stages.topology_ms = ms_since(t);
+        let mut chain = Chain::new(
+            ctx,
+            MeshInput {
+                positions: &mesh.positions,
+                centre,
+                triangles: &triangles,
+                topology: &full,
+                pinned: pinned.as_ref(),
+            },
+            config,
+        )?;
+        stages.layout_ms += chain.setup.layout_ms;
+        stages.upload_ms = chain.setup.upload_ms;
+        stages.program_build_ms = chain.setup.program_build_ms;
+        let t = Instant::now();
+        buffers::write(
+            &chain.cl().queue,
+            chain.current_positions(),
+            bytemuck::cast_slice::<[f32; 4], f32>(&rest),
+            None,
+        )?;
+        chain.recompute_normals()?;
+        let (_, rest_normals) = chain.read_raw_f32()?;
+        let rest_normals: Vec<[f32; 4]> = bytemuck::cast_slice(&rest_normals).to_vec();
+        if let Some(w) = job.weights {
+            if let Some((vertex, value)) = first_bad_weight(w) {
+                return Err(ComputeError::SmoothWeight { vertex, value }.into());
+            }
+            chain.set_smooth_weights(w)?;
         }
-        let r = user.run_frame(&mut chain, Clock::fixed(frame as u32))?;
-        kernel_ms += r.kernels_total_ms();
-        laplacian_ms += r.laplacian_ms;
-        failures.extend(r.failures.into_iter().map(|f| f.message));
+        stages.upload_ms += ms_since(t);
+        let t = Instant::now();
+        let user = UserStages::new(
+            &chain,
+            &super::StageMesh {
+                positions: &rest,
+                normals: &rest_normals,
+                triangles: &triangles,
+                topology: &full,
+            },
+            job.specs,
+        )?;
+        stages.program_build_ms += ms_since(t);
+        let smooth_frames = job.smoothing.map_or(0, |s| s.frames);
+        let method = params.method;
+        Ok(PlainRun {
+            chain,
+            user,
+            method,
+            smooth_frames,
+            frames: job.frames.max(smooth_frames),
+            stages,
+            kernel_ms: 0.0,
+            laplacian_ms: 0.0,
+            failures: Vec::new(),
+        })
     }
-    stages.kernels_ms = ms_since(t);
-    let t = Instant::now();
-    let positions = chain.read_positions()?;
-    let normals = chain.read_normals()?;
-    let field = user.read_field(&chain)?;
-    let smooth_weight = chain.read_smooth_weights()?;
-    stages.read_back_ms = ms_since(t);
-    Ok(PlainOutput {
-        positions,
-        normals,
-        field,
-        smooth_weight,
-        entries: user.entries(),
-        stages,
-        kernel_ms,
-        laplacian_ms,
-        failures,
-    })
+
+    /// Frames the run takes: the kernels' or the smoothing's, whichever is more.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// One frame: an iteration of the smoothing (during its frames), then the kernels at
+    /// the fixed clock of `frame`.
+    pub fn frame(&mut self, frame: u32) -> Result<(), UserKernelError> {
+        let t = Instant::now();
+        if (frame as usize) < self.smooth_frames {
+            self.chain.iterate(self.method, 1)?;
+            self.chain.recompute_normals()?;
+        }
+        let r = self.user.run_frame(&mut self.chain, Clock::fixed(frame))?;
+        self.kernel_ms += r.kernels_total_ms();
+        self.laplacian_ms += r.laplacian_ms;
+        self.failures
+            .extend(r.failures.into_iter().map(|f| f.message));
+        self.stages.kernels_ms += ms_since(t);
+        Ok(())
+    }
+
+    /// Reads the mesh, the field and the weights back.
+    pub fn finish(self) -> Result<PlainOutput, UserKernelError> {
+        let PlainRun {
+            mut chain,
+            user,
+            mut stages,
+            kernel_ms,
+            laplacian_ms,
+            failures,
+            ..
+        } = self;
+        let t = Instant::now();
+        let positions = chain.read_positions()?;
+        let normals = chain.read_normals()?;
+        let field = user.read_field(&chain)?;
+        let smooth_weight = chain.read_smooth_weights()?;
+        stages.read_back_ms = ms_since(t);
+        Ok(PlainOutput {
+            positions,
+            normals,
+            field,
+            smooth_weight,
+            entries: user.entries(),
+            stages,
+            kernel_ms,
+            laplacian_ms,
+            failures,
+        })
+    }
 }
 
 /// The triangles over welded vertices in the order `GpuMesh::upload` draws them (render
