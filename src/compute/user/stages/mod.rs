@@ -438,7 +438,9 @@ impl UserStages {
                     });
                 }
                 std::thread::sleep(pause);
-                pause = (pause * 2).min(std::time::Duration::from_millis(10));
+                // At most 1 ms past the frame's end (a 10 ms cap added up to ~5 ms a frame
+                // to `compute`'s frames, issue 22); the budget is checked as often.
+                pause = (pause * 2).min(std::time::Duration::from_millis(1));
             }
         }
         chain.finish()?;
