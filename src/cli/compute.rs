@@ -8,14 +8,15 @@ use anyhow::{bail, Context};
 use clap::Args;
 use serde::Serialize;
 
+use pbrcl::compute::ms_since;
 use pbrcl::compute::user::is_hung;
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
-use pbrcl::compute::{ms_since, ClContext};
+use pbrcl::compute::warmup::Warmup;
 use pbrcl::engine::{mesh_export, ComputeOnly, FrameInfo, FrameLoop};
 use pbrcl::mesh::{self, Mesh};
 use pbrcl::smoothing::StageTimes;
 
-use super::smooth::{choose_device, SmoothParams, MAX_ITERATIONS};
+use super::smooth::{choose_with, fake_max_alloc, SmoothParams, MAX_ITERATIONS};
 use super::user_kernel::KernelArgs;
 
 #[derive(Args)]
@@ -144,6 +145,13 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         None
     };
     let output = pbrcl::output::MeshOutput::create(&args.output)?;
+    // The device, its context and the chain's program on a thread while the mesh is read,
+    // as `smooth` does (pbrcl::compute::warmup).
+    let (choice, fake) = (args.smoothing.device, fake_max_alloc()?);
+    let warmup = Warmup::start(
+        move || choose_with(choice, fake),
+        plain::chain_config(smoothing),
+    );
     let t = Instant::now();
     let mesh = match (scene, &args.input) {
         (Some(s), _) => s.mesh,
@@ -154,11 +162,13 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
     };
     let read_ms = ms_since(t) + scene_ms;
     let t = Instant::now();
-    let Some(device) = choose_device(args.smoothing.device)? else {
+    let Some(prepared) = warmup.join()? else {
         bail!("compute runs OpenCL kernels: --device cpu (the float64 reference) has none\n  fix: --device auto, gpu or pocl");
     };
-    let ctx = ClContext::new(&device)?;
+    // What the thread did not hide behind the read.
     let context_ms = ms_since(t);
+    let device_thread_ms = prepared.thread_ms();
+    let (device, ctx) = (prepared.device, prepared.ctx);
     let t = Instant::now();
     if smoothing.is_some() {
         args.smoothing
@@ -166,7 +176,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     }
     let stability_ms = ms_since(t);
-    let run = plain::PlainRun::new(
+    let run = plain::PlainRun::with_program(
         &ctx,
         &mesh,
         &PlainJob {
@@ -175,6 +185,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             frames: args.frames,
             weights: None,
         },
+        Some(prepared.program),
     )
     .map_err(anyhow::Error::from)
     .and_then(|mut run| {
@@ -230,6 +241,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             read_ms,
             stability_ms,
             context_ms,
+            device_thread_ms,
             write_ms,
             total_ms: ms_since(start),
             ..out.stages

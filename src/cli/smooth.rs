@@ -130,7 +130,7 @@ pub fn choose_device(choice: DeviceChoice) -> anyhow::Result<Option<DeviceInfoSu
 }
 
 /// [`choose_device`] with the seam's value read already (a start-up thread runs this).
-fn choose_with(
+pub(super) fn choose_with(
     choice: DeviceChoice,
     fake_max_alloc: Option<u64>,
 ) -> Result<Option<DeviceInfoSummary>, pbrcl::compute::ComputeError> {
@@ -142,7 +142,7 @@ fn choose_with(
 }
 
 /// The test seam's byte count, if set.
-fn fake_max_alloc() -> anyhow::Result<Option<u64>> {
+pub(super) fn fake_max_alloc() -> anyhow::Result<Option<u64>> {
     std::env::var(FAKE_MAX_ALLOC_ENV)
         .ok()
         .map(|v| {

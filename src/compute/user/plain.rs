@@ -10,7 +10,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::{Clock, UserKernelError, UserKernelSpec, UserStages};
-use crate::compute::chain::{first_bad_weight, MeshInput};
+use crate::compute::chain::{first_bad_weight, ChainProgram, HostLayout, MeshInput};
 use crate::compute::{buffers, ms_since, Chain, ChainConfig, ClContext, ComputeError};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Precision, SmoothingParams};
@@ -137,20 +137,24 @@ impl PlainRun {
     /// Sets `job` up on `mesh` on the device of `ctx`: draw order, topology, the chain, the
     /// rest state's normals, the kernels' programs.
     pub fn new(ctx: &ClContext, mesh: &Mesh, job: &PlainJob) -> Result<PlainRun, UserKernelError> {
+        Self::with_program(ctx, mesh, job, None)
+    }
+
+    /// [`PlainRun::new`] with the chain's program built already, for [`chain_config`] on
+    /// `ctx` (by a start-up thread while the mesh was read, [`crate::compute::warmup`]).
+    pub fn with_program(
+        ctx: &ClContext,
+        mesh: &Mesh,
+        job: &PlainJob,
+        program: Option<ChainProgram>,
+    ) -> Result<PlainRun, UserKernelError> {
         let mut stages = StageTimes::default();
         let n = mesh.positions.len();
         let params = job.smoothing.map(|s| s.params).unwrap_or_default();
         if params.precision != Precision::F32 {
             return Err(ComputeError::SharedNeedsF32.into());
         }
-        // The csr layout in the file's order: vertex ids in params are the file's.
-        let config = ChainConfig {
-            strategy: crate::compute::Strategy::of(Layout::Csr),
-            ..ChainConfig::of(&SmoothingParams {
-                layout: Layout::Csr,
-                ..params
-            })
-        };
+        let config = chain_config(job.smoothing);
         let centre = mesh.centre();
         // The ABI's positions carry w = 1 (the GL buffers' homogeneous coordinate).
         let rest: Vec<[f32; 4]> = mesh
@@ -172,17 +176,22 @@ impl PlainRun {
         let full = Topology::build(n, &triangles);
         let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
         stages.topology_ms = ms_since(t);
-        let mut chain = Chain::new(
-            ctx,
-            MeshInput {
-                positions: &mesh.positions,
-                centre,
-                triangles: &triangles,
-                topology: &full,
-                pinned: pinned.as_ref(),
-            },
-            config,
-        )?;
+        let input = MeshInput {
+            positions: &mesh.positions,
+            centre,
+            triangles: &triangles,
+            topology: &full,
+            pinned: pinned.as_ref(),
+        };
+        let mut chain = match program {
+            None => Chain::new(ctx, input, config)?,
+            Some(program) => {
+                let t = Instant::now();
+                let layout = HostLayout::build(&input, config.strategy);
+                stages.layout_ms += ms_since(t);
+                Chain::from_parts(ctx, input, config, program, layout)?
+            }
+        };
         stages.layout_ms += chain.setup.layout_ms;
         stages.upload_ms = chain.setup.upload_ms;
         stages.program_build_ms = chain.setup.program_build_ms;
@@ -279,6 +288,19 @@ impl PlainRun {
             kernel_ms,
             laplacian_ms,
             failures,
+        })
+    }
+}
+
+/// The chain a plain run smooths and runs its kernels on: the csr layout in the file's
+/// order (vertex ids in params are the file's), the smoothing's parameters or the defaults.
+pub fn chain_config(smoothing: Option<PlainSmoothing>) -> ChainConfig {
+    let params = smoothing.map(|s| s.params).unwrap_or_default();
+    ChainConfig {
+        strategy: crate::compute::Strategy::of(Layout::Csr),
+        ..ChainConfig::of(&SmoothingParams {
+            layout: Layout::Csr,
+            ..params
         })
     }
 }
