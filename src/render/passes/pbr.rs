@@ -1,26 +1,26 @@
 //! The PBR pass: Cook-Torrance direct light per the thesis' equations (glsl/brdf.glsl), an
 //! ambient term darkened by AO (a sky/ground hemisphere, or image-based lighting from an
-//! environment map, src/render/ibl.rs), exposure, ACES and sRGB output, into any target;
-//! optionally through the post pass (src/render/post.rs).
+//! environment map, src/render/passes/ibl.rs), exposure, ACES and sRGB output, into any target;
+//! optionally through the post pass (src/render/passes/post.rs).
 
 use std::cell::RefCell;
 
 use glam::{DMat3, DMat4, DVec3, Vec3};
 use glow::HasContext;
 
-use super::camera::Projection;
-use super::glsl::ShaderSource;
-use super::gpu_mesh::GpuMesh;
 use super::ibl::Environment;
-use super::material::Material;
 use super::post::{PostProcessor, PostSettings};
-use super::shader::{Shader, ShaderError};
-use super::target::RenderTarget;
-use super::tonemap;
-use super::RenderError;
+use crate::render::camera::Projection;
+use crate::render::core::GpuMesh;
+use crate::render::core::RenderTarget;
+use crate::render::core::{Blend, GlState};
+use crate::render::core::{Shader, ShaderError};
+use crate::render::material::Material;
+use crate::render::tonemap;
+use crate::render::RenderError;
 
 /// As many lights as `glsl/pbr.frag` has slots for.
-pub use super::defines::MAX_LIGHTS;
+pub use crate::render::defines::MAX_LIGHTS;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightKind {
@@ -43,12 +43,12 @@ pub struct SpotCone {
 
 impl LightKind {
     /// The shader's code for the kind (`LIGHT_DIRECTIONAL`, `LIGHT_POINT`, `LIGHT_SPOT` in
-    /// glsl/pbr.frag, defined from this through [`super::glsl::DEFINES`]).
+    /// glsl/pbr.frag, defined from this through [`crate::render::core::glsl::DEFINES`]).
     pub const fn glsl(self) -> u32 {
         match self {
-            LightKind::Directional => super::defines::LIGHT_DIRECTIONAL,
-            LightKind::Point => super::defines::LIGHT_POINT,
-            LightKind::Spot(_) => super::defines::LIGHT_SPOT,
+            LightKind::Directional => crate::render::defines::LIGHT_DIRECTIONAL,
+            LightKind::Point => crate::render::defines::LIGHT_POINT,
+            LightKind::Spot(_) => crate::render::defines::LIGHT_SPOT,
         }
     }
 }
@@ -65,7 +65,7 @@ pub struct LightData {
     /// Point and spot: where the light ends (KHR_lights_punctual's `range`, world units);
     /// 0 for none.
     pub range: f32,
-    /// Casts shadows (a scene light's `shadows = true`; src/render/shadow/mod.rs).
+    /// Casts shadows (a scene light's `shadows = true`; src/render/passes/shadow/mod.rs).
     pub shadows: bool,
 }
 
@@ -214,7 +214,7 @@ pub struct PbrPass {
     /// The same program with `PBRCL_FIELD_MAP` (a user kernel's field as colour), with
     /// `PBRCL_SHADOWS` (glsl/shadow.glsl) or both defined, indexed by [`VARIANT_FIELD`] |
     /// [`VARIANT_SHADOWS`] − 1, each linked the first time a frame needs it: a scene without
-    /// fields or shadows draws with `shader`, exactly the program it had before they existed.
+    /// fields or shadows draws with `shader`, which has none of their code.
     variants: [std::cell::OnceCell<Shader>; 3],
     /// The shadow maps' depth program and array, made the first time a light casts.
     shadow: RefCell<Option<super::shadow::ShadowPass>>,
@@ -247,28 +247,15 @@ impl PbrPass {
     fn variant(&self, gl: &glow::Context, flags: usize) -> Result<&Shader, ShaderError> {
         let cell = &self.variants[flags - 1];
         if cell.get().is_none() {
-            let defines: String = [
+            let defines: Vec<&str> = [
                 (VARIANT_FIELD, "PBRCL_FIELD_MAP"),
                 (VARIANT_SHADOWS, "PBRCL_SHADOWS"),
             ]
             .iter()
             .filter(|(bit, _)| flags & bit != 0)
-            .map(|(_, name)| format!("#define {name} 1\n"))
+            .map(|(_, name)| *name)
             .collect();
-            let with_define = |name: &str| -> Result<ShaderSource, ShaderError> {
-                let text = crate::render::glsl::embedded(name)
-                    .ok_or_else(|| ShaderError::Include(format!("no glsl/{name}")))?;
-                // After the #version line, keeping the file's line numbers.
-                Ok(ShaderSource::new(
-                    name,
-                    text.replacen(
-                        "#version 450 core\n",
-                        &format!("#version 450 core\n{defines}#line 2 0\n"),
-                        1,
-                    ),
-                ))
-            };
-            let shader = Shader::new(gl, &with_define("pbr.vert")?, &with_define("pbr.frag")?)?;
+            let shader = Shader::embedded_variant(gl, "pbr.vert", "pbr.frag", &defines)?;
             let _ = cell.set(shader);
         }
         Ok(cell.get().expect("set above"))
@@ -324,7 +311,9 @@ impl PbrPass {
         Ok(casting)
     }
 
-    /// Renders `items` seen from `pov` into `target` (cleared to the background first).
+    /// Renders `items` seen from `pov` into `target` (cleared to the background first). A GL
+    /// failure (a program that will not link, a framebuffer the driver will not complete) is
+    /// the caller's to report: the frame is then incomplete.
     pub fn render(
         &self,
         gl: &glow::Context,
@@ -333,18 +322,9 @@ impl PbrPass {
         settings: &RenderSettings,
         lights: &[LightData],
         items: &[DrawItem],
-    ) {
-        if let Err(e) = self.render_with(
-            gl,
-            target,
-            pov,
-            settings,
-            lights,
-            items,
-            &FrameOptions::default(),
-        ) {
-            log::error!("PBR pass: {e}");
-        }
+    ) -> Result<(), RenderError> {
+        let plain = FrameOptions::default();
+        self.render_with(gl, target, pov, settings, lights, items, &plain)
     }
 
     /// [`PbrPass::render`] with an environment, post-processing or linear output.
@@ -383,7 +363,7 @@ impl PbrPass {
                 casting: &casting,
             };
             self.draw_scene(gl, (w, h), pov, settings, &scene, frame, true)?;
-            post.finish(gl, target, &frame.post)
+            post.finish(gl, target, &frame.post)?;
         } else {
             target.bind(gl);
             let scene = SceneDraw {
@@ -401,8 +381,10 @@ impl PbrPass {
                 frame.output_linear,
             )?;
             target.finish(gl);
-            Ok(())
         }
+        // Whatever draws next (a caller's own full-screen pass) starts from the default.
+        GlState::OPAQUE.apply(gl);
+        Ok(())
     }
 
     /// Clears and draws into the bound framebuffer.
@@ -430,13 +412,10 @@ impl PbrPass {
                 tonemap::linear_to_srgb(tonemap::tonemap_aces(c as f64)) as f32
             }
         };
-        // SAFETY: fixed-function state on the current context.
+        // Depth writes on for the clear.
+        GlState::OPAQUE.apply(gl);
+        // SAFETY: clearing the bound framebuffer of the current context.
         unsafe {
-            gl.enable(glow::DEPTH_TEST);
-            gl.depth_func(glow::LESS);
-            gl.disable(glow::CULL_FACE);
-            gl.disable(glow::BLEND);
-            gl.enable(glow::MULTISAMPLE);
             gl.clear_color(display(bg.x), display(bg.y), display(bg.z), 1.0);
             gl.clear_depth_f64(1.0);
             gl.clear(glow::COLOR_BUFFER_BIT | glow::DEPTH_BUFFER_BIT);
@@ -550,14 +529,13 @@ impl PbrPass {
             s.set_mat4(gl, "u_model_view", model_view.as_mat4());
             s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
             item.material.apply(gl, s);
-            super::alpha_order::set_state(gl, &item.material.surface);
+            super::alpha_order::state(&item.material.surface).apply(gl);
             if let Some(f) = field {
                 s.set_f32(gl, "u_field.lo", f.lo);
                 s.set_f32(gl, "u_field.hi", f.hi);
             }
             item.mesh.draw(gl);
         }
-        super::alpha_order::reset_state(gl);
         if let Some(g) = frame.ground {
             self.draw_ground(gl, pov, g, items, shadowed, main, bound);
         }
@@ -593,26 +571,18 @@ impl PbrPass {
         s.set_mat4(gl, "u_model_view", model_view.as_mat4());
         s.set_mat3(gl, "u_normal_matrix", normal_matrix.as_mat3());
         g.material.apply(gl, s);
-        super::alpha_order::set_state(gl, &g.material.surface);
+        let mut state = super::alpha_order::state(&g.material.surface);
         if catcher {
             s.set_bool(gl, "u_ground_catcher", true);
-            // SAFETY: fixed-function state on the current context.
-            unsafe {
-                gl.enable(glow::BLEND);
-                gl.blend_func_separate(
-                    glow::SRC_ALPHA,
-                    glow::ONE_MINUS_SRC_ALPHA,
-                    glow::ZERO,
-                    glow::ONE,
-                );
-                gl.depth_mask(false);
-            }
+            // Over what is behind it, the background's alpha kept, no depth written.
+            state.blend = Blend::OverKeepAlpha;
+            state.depth_write = false;
         }
+        state.apply(gl);
         g.mesh.draw(gl);
         if catcher {
             s.set_bool(gl, "u_ground_catcher", false);
         }
-        super::alpha_order::reset_state(gl);
     }
 
     /// Whether a frame has needed the post pass (its RGBA16F buffers exist): a scene without
