@@ -22,7 +22,8 @@
 //!   [`Interop::release`] with the chain's last event. Between the two, CL owns the buffers
 //!   and GL must not touch them; once `release` returns, GL commands issued afterwards see
 //!   every CL write (the backend did whatever sync it needs: `clFinish`, an event wait, a
-//!   copy). Outside the bracket CL must not touch them.
+//!   copy). Outside the bracket CL must not touch them. Callers keep it through
+//!   [`SharedChain::frame`] ([`frame`]): the chain is enqueued on only inside a [`Frame`].
 //! * `release` may replace nothing in GL state other than the bound `ARRAY_BUFFER`, which it
 //!   leaves unbound.
 //! * [`Interop::destroy`] frees GL objects the backend created (external-memory's imported
@@ -34,6 +35,7 @@
 
 pub mod backend;
 pub mod external_memory;
+pub mod frame;
 pub mod gl_sharing;
 pub mod host_copy;
 pub mod mapped;
@@ -48,6 +50,7 @@ use crate::platform::GlContext;
 use crate::render::gpu_mesh::{GpuMesh, VertexBuffers};
 
 pub use backend::{Backend, BackendCore};
+pub use frame::{BracketTimes, Frame, SharedChain};
 pub use gl_sharing::GlSharing;
 pub use host_copy::HostCopy;
 

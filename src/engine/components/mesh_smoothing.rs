@@ -11,6 +11,8 @@
 //!   `Rc` (external-memory may swap its VBOs).
 //! * Per frame, [`Component::update`] (or [`MeshSmoothing::step`] directly): acquire →
 //!   (λ → μ) × `iterations_per_frame` → normals → publish → release.
+//!   One [`Frame`] of its [`SharedChain`] (`interop::frame`); a client whose stages follow
+//!   on the same chain (UserCompute) opens it with [`MeshSmoothing::client_frame`].
 //! * One [`Chain`] ([`Chain::on_shared`]) in either device layout
 //!   ([`SmoothingParams::layout`], [`MeshSmoothing::layout`]): [`Layout::Ring`] (the chart's
 //!   pick: fan-ordered 1-ring in RCM order, one fused normals pass): the component first
@@ -40,7 +42,7 @@ use crate::compute::{
     ms_since, Chain, ChainConfig, ClContext, DeviceChoice, Precision, SharedBuffers, Strategy,
 };
 use crate::engine::{Component, UpdateContext};
-use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::interop::{self, BracketTimes, Frame, InteropChoice, InteropKind, SharedChain};
 use crate::mesh::reorder::{self, Order};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Method, SmoothingParams, Weights};
@@ -105,13 +107,24 @@ impl FrameTimings {
     pub fn overhead_ms(&self) -> f64 {
         self.acquire_ms + self.release_ms
     }
+
+    /// These kernel timings with the host times of the bracket they ran in.
+    fn with_bracket(self, t: BracketTimes) -> FrameTimings {
+        FrameTimings {
+            chain_ms: t.stages_ms,
+            acquire_ms: t.acquire_ms,
+            release_ms: t.release_ms,
+            wall_ms: t.wall_ms,
+            ..self
+        }
+    }
 }
 
 /// Smoothing of one GpuMesh; see the module docs.
 pub struct MeshSmoothing {
     settings: SmoothingSettings,
-    interop: Box<dyn Interop>,
-    smoother: Chain,
+    /// The backend and the chain on its buffers: every frame is one [`Frame`] of it.
+    shared: SharedChain,
     refused: Vec<String>,
     last: FrameTimings,
     reset_pending: bool,
@@ -289,8 +302,7 @@ impl MeshSmoothing {
         stages.total_ms = ms_since(start);
         let mut s = MeshSmoothing {
             settings,
-            interop,
-            smoother,
+            shared: SharedChain::new(interop, smoother)?,
             refused,
             last: FrameTimings::default(),
             reset_pending: true,
@@ -325,98 +337,40 @@ impl MeshSmoothing {
         if iterations == 0 && !self.reset_pending {
             return Ok(&self.last);
         }
-        self.smoother.clear_timings();
-        let t0 = Instant::now();
-        let acquired = self.interop.acquire(gl)?;
-        let acquire_ms = ms_since(t0);
-        if let Some(e) = &acquired {
-            self.smoother.wait_for(e);
+        let steps = (self.settings.params.method, iterations);
+        let mut frame = smoothing_frame(&mut self.shared, gl, &mut self.reset_pending, steps)?;
+        if iterations > 0 {
+            frame.chain().publish()?;
         }
-        let tc = Instant::now();
-        // Wait for the chain before releasing, so `release_ms` is the release alone (host-copy's
-        // blocking read would otherwise hide the kernels in it). Costs no overlap that matters:
-        // every backend waits for the chain before GL may draw anyway.
-        let chain =
-            self.enqueue_chain(iterations)
-                .and_then(|()| match self.smoother.last_event() {
-                    Some(e) => ocl::core::wait_for_event(e).map_err(anyhow::Error::from),
-                    None => Ok(()),
-                });
-        let chain_ms = ms_since(tc);
-        let t1 = Instant::now();
-        let last = self.smoother.last_event().cloned();
-        // Release even when the chain failed, so GL gets its buffers back.
-        let released = self.interop.release(gl, last.as_ref());
-        let release_ms = ms_since(t1);
-        chain?;
-        released?;
-        self.smoother.finish()?;
-        self.last = FrameTimings {
-            chain_ms,
-            acquire_ms,
-            release_ms,
-            wall_ms: ms_since(t0),
-            ..kernel_timings(&self.smoother)
-        };
+        let t = frame.release()?;
+        self.last = kernel_timings(self.shared.chain()).with_bracket(t);
         if iterations > 0 {
             self.frames += 1;
         }
         Ok(&self.last)
     }
 
-    fn enqueue_chain(&mut self, iterations: usize) -> anyhow::Result<()> {
-        self.enqueue_steps(iterations)?;
-        if iterations > 0 {
-            self.smoother.publish()?;
-        }
-        Ok(())
-    }
-
-    /// A pending reset, then `iterations` Taubin steps and the normals; no publish (the
-    /// caller's frame decides where it ends).
-    fn enqueue_steps(&mut self, iterations: usize) -> anyhow::Result<()> {
-        if self.reset_pending {
-            self.smoother.reset()?;
-            self.reset_pending = false;
-        }
-        if iterations > 0 {
-            self.smoother
-                .iterate(self.settings.params.method, iterations)?;
-            self.smoother.recompute_normals()?;
-        }
-        Ok(())
-    }
-
-    /// This frame's smoothing for a client whose stages follow on the same chain, inside the
-    /// same acquire/release (UserCompute): a pending reset, then, if enabled, the iterations
-    /// and the normals, without the publish (the client's frame ends with it). Returns the
-    /// iterations enqueued.
-    pub(crate) fn enqueue_for_client(&mut self) -> anyhow::Result<usize> {
+    /// Opens this frame's bracket for a client whose stages follow on the same chain
+    /// (UserCompute): acquire, a pending reset, then, if enabled, the iterations and the
+    /// normals, without the publish (the client's frame ends with it).
+    pub fn client_frame<'a>(
+        &'a mut self,
+        gl: &'a glow::Context,
+    ) -> anyhow::Result<ClientFrame<'a>> {
         let iterations = if self.settings.enabled {
             self.settings.iterations_per_frame
         } else {
             0
         };
-        self.enqueue_steps(iterations)?;
+        let steps = (self.settings.params.method, iterations);
+        let frame = smoothing_frame(&mut self.shared, gl, &mut self.reset_pending, steps)?;
         if iterations > 0 {
             self.frames += 1;
         }
-        Ok(iterations)
-    }
-
-    /// The timings of a frame a client ran ([`MeshSmoothing::enqueue_for_client`]), for
-    /// [`MeshSmoothing::last_timings`].
-    pub(crate) fn set_client_timings(&mut self, timings: FrameTimings) {
-        self.last = timings;
-    }
-
-    pub(crate) fn interop(&self) -> &dyn Interop {
-        self.interop.as_ref()
-    }
-
-    /// The interop backend and the chain, for a client running in the same bracket.
-    pub(crate) fn parts_mut(&mut self) -> (&mut dyn Interop, &mut Chain) {
-        (self.interop.as_mut(), &mut self.smoother)
+        Ok(ClientFrame {
+            frame,
+            last: &mut self.last,
+        })
     }
 
     /// What the GL buffers of a component with `settings` hold after `frames` frames, computed
@@ -477,7 +431,7 @@ impl MeshSmoothing {
 
     pub fn set_weights(&mut self, weights: Weights) {
         self.settings.params.weights = weights;
-        self.smoother.set_weights(weights);
+        self.shared.set_weights(weights);
     }
 
     pub fn set_iterations_per_frame(&mut self, n: usize) {
@@ -494,7 +448,7 @@ impl MeshSmoothing {
 
     /// The device layout that runs (`settings().device_layout()`).
     pub fn layout(&self) -> Layout {
-        self.smoother.layout()
+        self.shared.chain().layout()
     }
 
     /// Device bytes of the smoothing state beyond the shared (GL) position and normal buffers:
@@ -502,18 +456,19 @@ impl MeshSmoothing {
     /// seam sources.
     pub fn state_bytes(&self) -> u64 {
         // Its ping buffer and normals are the shared ones: what it allocated is beyond them.
-        self.smoother.device_bytes()
+        self.shared.chain().device_bytes()
     }
 
-    /// The device chain (the seam for clients that add kernels on the same buffers; see
-    /// `compute::chain`).
+    /// The backend and the chain, to read; a client enqueues only inside
+    /// [`MeshSmoothing::client_frame`].
+    pub fn shared(&self) -> &SharedChain {
+        &self.shared
+    }
+
+    /// The device chain, to read (timings, buffers); a client enqueues on it only inside
+    /// [`MeshSmoothing::client_frame`].
     pub fn chain(&self) -> &Chain {
-        &self.smoother
-    }
-
-    /// The device chain, mutably (to enqueue on it between frames' acquire and release).
-    pub fn chain_mut(&mut self) -> &mut Chain {
-        &mut self.smoother
+        self.shared.chain()
     }
 
     /// Timings of the last frame that ran the chain.
@@ -522,7 +477,7 @@ impl MeshSmoothing {
     }
 
     pub fn backend(&self) -> InteropKind {
-        self.interop.kind()
+        self.shared.kind()
     }
 
     /// Why each backend tried before this one was refused (`--interop auto`).
@@ -536,12 +491,12 @@ impl MeshSmoothing {
     }
 
     pub fn cl(&self) -> &ClContext {
-        self.interop.cl()
+        self.shared.cl()
     }
 
     /// Frees GL objects the interop backend created (also what `Component::destroy` does).
     pub fn destroy(&mut self, gl: &glow::Context) {
-        self.interop.destroy(gl);
+        self.shared.destroy(gl);
     }
 
     /// Frames smoothed since creation or the last reset.
@@ -558,6 +513,56 @@ impl Component for MeshSmoothing {
 
     fn destroy(&mut self, gl: &glow::Context) {
         MeshSmoothing::destroy(self, gl);
+    }
+}
+
+/// A frame of `shared` with this frame's smoothing enqueued: a pending reset (cleared),
+/// then `iterations` steps of `method` and the normals; no publish (the caller's frame
+/// decides where it ends).
+fn smoothing_frame<'a>(
+    shared: &'a mut SharedChain,
+    gl: &'a glow::Context,
+    reset_pending: &mut bool,
+    (method, iterations): (Method, usize),
+) -> anyhow::Result<Frame<'a>> {
+    let mut frame = shared.frame(gl)?;
+    let chain = frame.chain();
+    if *reset_pending {
+        chain.reset()?;
+        *reset_pending = false;
+    }
+    if iterations > 0 {
+        chain.iterate(method, iterations)?;
+        chain.recompute_normals()?;
+    }
+    Ok(frame)
+}
+
+/// A smoothing frame a client continues ([`MeshSmoothing::client_frame`]): its stages go on
+/// [`ClientFrame::chain`], and [`ClientFrame::release`] ends the bracket.
+pub struct ClientFrame<'a> {
+    frame: Frame<'a>,
+    /// The component's last timings, written at the release.
+    last: &'a mut FrameTimings,
+}
+
+impl ClientFrame<'_> {
+    /// The chain, to enqueue the client's stages on after the smoothing's.
+    pub fn chain(&mut self) -> &mut Chain {
+        self.frame.chain()
+    }
+
+    /// Ends the bracket; the smoothing's last timings become `kernels` (the client read
+    /// them from its profile: sub-steps, Laplacian, normals) with the bracket's host times.
+    pub fn release(self, kernels: FrameTimings) -> anyhow::Result<BracketTimes> {
+        let t = self.frame.release()?;
+        *self.last = kernels.with_bracket(t);
+        Ok(t)
+    }
+
+    /// A stage never finished: no release, no wait ([`Frame::abandon`]).
+    pub fn abandon(self) {
+        self.frame.abandon();
     }
 }
 

@@ -16,7 +16,7 @@ pub mod user_compute;
 pub use camera::Camera;
 pub use light::Light;
 pub use mesh_renderer::MeshRenderer;
-pub use mesh_smoothing::{FrameTimings, MeshSmoothing, SmoothingSettings};
+pub use mesh_smoothing::{ClientFrame, FrameTimings, MeshSmoothing, SmoothingSettings};
 pub use mesh_source::MeshSource;
 pub use orbit::OrbitController;
 pub use user_compute::{ComputeRequest, ReloadError, Reloaded, UserCompute};

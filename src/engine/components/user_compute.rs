@@ -35,9 +35,9 @@ use crate::compute::user::{
 };
 use crate::compute::DeviceChoice;
 use crate::compute::{Chain, ChainConfig, ClContext, SharedBuffers};
-use crate::engine::components::{FrameTimings, MeshSmoothing, SmoothingSettings};
+use crate::engine::components::{ClientFrame, FrameTimings, MeshSmoothing, SmoothingSettings};
 use crate::engine::{Component, UpdateContext};
-use crate::interop::{self, Interop, InteropChoice, InteropKind};
+use crate::interop::{self, Frame, InteropChoice, InteropKind, SharedChain};
 use crate::mesh::Topology;
 use crate::platform::GlContext;
 use crate::render::legend::{FieldDisplay, FieldSlot};
@@ -62,26 +62,58 @@ impl Component for ComputeRequest {}
 /// Who owns the backend and the chain the kernels are stages of.
 enum Host {
     /// The kernels alone: their own backend and a client chain (no smoothing buffers).
-    Kernels {
-        interop: Box<dyn Interop>,
-        chain: Box<Chain>,
-    },
+    Kernels(Box<SharedChain>),
     /// Smoothing first: the MeshSmoothing's backend and chain.
     Smoothing(Box<MeshSmoothing>),
 }
 
 impl Host {
-    fn chain(&self) -> &Chain {
+    /// The backend and the chain the kernels run on, to read.
+    fn shared(&self) -> &SharedChain {
         match self {
-            Host::Kernels { chain, .. } => chain,
-            Host::Smoothing(m) => m.chain(),
+            Host::Kernels(k) => k,
+            Host::Smoothing(m) => m.shared(),
         }
     }
 
-    fn interop(&self) -> &dyn Interop {
+    fn chain(&self) -> &Chain {
+        self.shared().chain()
+    }
+}
+
+/// A frame's open bracket, the kernels' own or the smoothing's they continue.
+enum Open<'a> {
+    Kernels(Frame<'a>),
+    Smoothing(ClientFrame<'a>),
+}
+
+impl Open<'_> {
+    fn chain(&mut self) -> &mut Chain {
         match self {
-            Host::Kernels { interop, .. } => interop.as_ref(),
-            Host::Smoothing(m) => m.interop(),
+            Open::Kernels(f) => f.chain(),
+            Open::Smoothing(f) => f.chain(),
+        }
+    }
+
+    /// Ends the bracket; with smoothing, its timings become the frame's chain stages.
+    fn release(self, report: &FrameReport) -> anyhow::Result<()> {
+        match self {
+            Open::Kernels(f) => f.release().map(drop),
+            Open::Smoothing(f) => f
+                .release(FrameTimings {
+                    sub_steps: report.sub_steps,
+                    laplacian_ms: report.laplacian_ms,
+                    normals_ms: report.normals_ms,
+                    ..Default::default()
+                })
+                .map(drop),
+        }
+    }
+
+    fn abandon(self) {
+        match self {
+            Open::Kernels(f) => f.abandon(),
+            Open::Smoothing(f) => f.abandon(),
         }
     }
 }
@@ -188,13 +220,8 @@ impl UserCompute {
                         position_of: &gpu_mesh.position_of,
                     },
                 )?;
-                (
-                    Host::Kernels {
-                        interop,
-                        chain: Box::new(chain),
-                    },
-                    refused,
-                )
+                let shared = SharedChain::new(interop, chain)?;
+                (Host::Kernels(Box::new(shared)), refused)
             }
         };
         let mesh = StageMesh {
@@ -241,61 +268,26 @@ impl UserCompute {
             );
         }
         let stages = &mut *self.stages;
-        let hung = &mut self.hung;
-        let (report, smoothing) = match &mut *self.host {
-            Host::Kernels { interop, chain } => {
-                let acquired = interop.acquire(gl)?;
-                if let Some(e) = &acquired {
-                    chain.wait_for(e);
-                }
-                let ran = match stages.run_frame(chain, clock) {
-                    // Never wait on a frame given up on: no release, no drop (module docs).
-                    Err(e @ UserKernelError::Hung { .. }) => {
-                        *hung = true;
-                        return Err(e.into());
-                    }
-                    other => other,
-                };
-                // Release even when the frame failed, so GL gets its buffers back.
-                let released = interop.release(gl, chain.last_event());
-                let report = ran?;
-                released?;
-                (report, None)
+        // One bracket: acquire → (the smoothing →) the kernels → release. A frame given up
+        // on is abandoned: no release, no wait, no drop (module docs).
+        let mut frame = match &mut *self.host {
+            Host::Kernels(shared) => Open::Kernels(shared.frame(gl)?),
+            // Taubin → normals, then the kernels on the same chain.
+            Host::Smoothing(m) => Open::Smoothing(m.client_frame(gl)?),
+        };
+        let report = match stages.run_frame(frame.chain(), clock) {
+            Err(e @ UserKernelError::Hung { .. }) => {
+                frame.abandon();
+                self.hung = true;
+                return Err(e.into());
             }
-            Host::Smoothing(m) => {
-                let acquired = m.parts_mut().0.acquire(gl)?;
-                if let Some(e) = &acquired {
-                    m.parts_mut().1.wait_for(e);
-                }
-                // Taubin → normals, then the kernels on the same chain: one bracket.
-                let ran = match m.enqueue_for_client().and_then(|_| {
-                    stages
-                        .run_frame(m.parts_mut().1, clock)
-                        .map_err(anyhow::Error::from)
-                }) {
-                    Err(e) if crate::compute::user::is_hung(&e) => {
-                        *hung = true;
-                        return Err(e);
-                    }
-                    other => other,
-                };
-                let (interop, chain) = m.parts_mut();
-                let released = interop.release(gl, chain.last_event());
+            ran => {
                 let report = ran?;
-                released?;
-                (report, Some(m))
+                frame.release(&report)?;
+                report
             }
         };
         self.last_wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        if let Some(m) = smoothing {
-            m.set_client_timings(FrameTimings {
-                sub_steps: report.sub_steps,
-                laplacian_ms: report.laplacian_ms,
-                normals_ms: report.normals_ms,
-                wall_ms: self.last_wall_ms,
-                ..Default::default()
-            });
-        }
 
         self.frames += 1;
         for f in &report.failures {
@@ -426,7 +418,7 @@ impl UserCompute {
     }
 
     pub fn backend(&self) -> InteropKind {
-        self.host.interop().kind()
+        self.host.shared().kind()
     }
 
     pub fn refused(&self) -> &[String] {
@@ -516,7 +508,7 @@ impl UserCompute {
         }
         let _ = self.keep_last_good(gl, false);
         match &mut *self.host {
-            Host::Kernels { interop, .. } => interop.destroy(gl),
+            Host::Kernels(k) => k.destroy(gl),
             Host::Smoothing(m) => m.destroy(gl),
         }
     }
