@@ -101,11 +101,11 @@ fn the_topology_is_uploaded_on_demand_and_only_what_is_missing() {
     let mut csr = Chain::new(&ctx, input, config(Layout::Csr)).unwrap();
     let before = csr.buffers().len();
     let t = csr.upload_topology(&topo, &m.triangles).unwrap();
-    assert!(t.csr().is_some() && t.faces.is_some() && t.triangles.is_some());
+    assert!(t.csr().is_some() && t.faces().is_some() && t.triangles().is_some());
     assert_eq!(csr.buffers().len(), before);
     // The ring holds only its rows: the 1-ring, vertex→face CSR and faces are added once.
     let mut ring = Chain::new(&ctx, input, config(Layout::Ring)).unwrap();
-    assert!(ring.topology().csr().is_none() && ring.topology().faces.is_none());
+    assert!(ring.topology().csr().is_none() && ring.topology().faces().is_none());
     let before = ring.device_bytes();
     ring.upload_topology(&topo, &m.triangles).unwrap();
     let added = ring.device_bytes() - before;

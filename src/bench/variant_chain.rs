@@ -15,10 +15,12 @@
 use std::borrow::Cow;
 use std::time::Instant;
 
-use ocl::core::{Kernel, Mem, Program};
+use ocl::core::{Mem, Program};
 use serde::Serialize;
 
+use crate::compute::bind::NamedKernel;
 use crate::compute::buffers::{mem_size, upload_pairs, upload_u32};
+use crate::compute::chain::args::RowNormals;
 use crate::compute::chain::{other_corners, permute_mesh, MeshInput};
 use crate::compute::{
     ms_since, program, Chain, ChainConfig, ClContext, ComputeError, Precision, Strategy,
@@ -169,7 +171,7 @@ pub fn fan_pairs(topology: &Topology, triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
 /// The fan layout's normals: its program and buffers on the chain's context.
 struct Fan {
     _program: Program,
-    kernel: Kernel,
+    kernel: NamedKernel,
     face_offsets: Mem,
     fan: Mem,
 }
@@ -254,7 +256,7 @@ impl VariantChain {
             chain.setup.program_build_ms += ms_since(t);
             let t = Instant::now();
             let fan = Fan {
-                kernel: program::kernel(&p, "vertex_normals_fan")?,
+                kernel: NamedKernel::with_args(&p, "vertex_normals_fan", &RowNormals::FAN_NAMES)?,
                 face_offsets: upload_u32(&ctx.context, &topo.face_offsets)?,
                 fan: upload_pairs(&ctx.context, &pairs)?,
                 _program: p,
@@ -266,8 +268,7 @@ impl VariantChain {
         };
         let (irregular, irregular_faces) = chain
             .topology()
-            .ring_list
-            .as_ref()
+            .ring_list()
             .map_or((0, 0), |l| (l.count, l.fan_entries));
         let bytes = variant_bytes(
             variant.precision,
@@ -301,7 +302,7 @@ impl VariantChain {
         // The fan kernel's parameters are those of the ring's fused pass (positions, a row
         // CSR, normals, n, weighting, min_cross).
         let c = &self.chain;
-        let args = crate::compute::chain::args::RowNormals {
+        let args = RowNormals {
             positions: c.current_positions(),
             offsets: &fan.face_offsets,
             rows: &fan.fan,
@@ -313,7 +314,7 @@ impl VariantChain {
         args.set(&fan.kernel, self.variant.precision)?;
         let n = c.vertex_count();
         self.chain
-            .enqueue_external(FAN_STAGE, &fan.kernel.clone(), n)
+            .enqueue_external(FAN_STAGE, &fan.kernel.kernel().clone(), n)
     }
 
     pub fn finish(&mut self) -> Result<(), ComputeError> {

@@ -43,6 +43,13 @@ pub enum ComputeError {
         call: &'static str,
         why: &'static str,
     },
+    /// The host's binding of a built-in kernel and its `.cl` signature disagree.
+    #[error("kernel {kernel}: {problem} (it declares: {declared})\n  fix: this is a bug: make the host's binding (compute/chain/args.rs and its peers) and kernels/*.cl name the same arguments")]
+    Binding {
+        kernel: String,
+        problem: String,
+        declared: String,
+    },
     #[error("OpenCL call failed: {0}")]
     Cl(#[from] ocl::core::Error),
 }

@@ -4,6 +4,7 @@
 //! * [`program`]: the one program-build helper (sources, generated `-D` constants, the log).
 //! * [`buffers`]: uploads and read-backs through bytemuck ([`guard`]: canaries around them
 //!   in a user kernel's trial process).
+//! * [`bind`]: every kernel's arguments set by name, from its own argument info.
 //! * [`profile`]: CL events by stage, turned into [`Timings`].
 //! * [`chain`]: the device chain ([`Chain`]) with its layout as a strategy; the seam other
 //!   clients (user kernels) build on is documented there.
@@ -15,6 +16,7 @@
 //! and the smoothing run's stage times, and no GL (`compute` without GL borrows the
 //! renderer's triangle orders only).
 
+pub mod bind;
 pub mod buffers;
 pub mod chain;
 pub mod context;

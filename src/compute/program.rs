@@ -74,9 +74,13 @@ pub const DEFINES: [(&str, u32); 8] = [
     ("RING_KIND_IRREGULAR", KIND_IRREGULAR),
 ];
 
-/// The build options: OpenCL C 1.2, the shared constants, and `PBRCL_FP64` for float64.
+/// OpenCL C 1.2 and the kernels' argument info, which every kernel is bound by
+/// ([`crate::compute::bind`]).
+pub const BASE_OPTIONS: &str = "-cl-std=CL1.2 -cl-kernel-arg-info";
+
+/// The build options: [`BASE_OPTIONS`], the shared constants, and `PBRCL_FP64` for float64.
 pub fn build_options(precision: Precision) -> String {
-    let mut opts = String::from("-cl-std=CL1.2");
+    let mut opts = String::from(BASE_OPTIONS);
     if precision == Precision::F64 {
         opts.push_str(" -D PBRCL_FP64=1");
     }

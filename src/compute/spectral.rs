@@ -5,8 +5,9 @@
 //! Its own small program (kernels/common.cl + kernels/spectral.cl), so it needs nothing from
 //! the smoothing chain but the device context.
 
-use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, Program};
+use ocl::core::{self, Event, Mem, MemFlags, Program};
 
+use super::bind::{Arg, NamedKernel};
 use super::buffers::{self, upload_u32};
 use super::context::ClContext;
 use super::error::ComputeError;
@@ -32,15 +33,15 @@ pub struct DeviceSpectrum {
 
 struct SpectralKernels {
     _program: Program,
-    step: Kernel,
-    reduce: Kernel,
+    step: NamedKernel,
+    reduce: NamedKernel,
 }
 
 fn build(ctx: &ClContext, precision: Precision) -> Result<SpectralKernels, ComputeError> {
     let program = program::build(ctx, &[program::COMMON, program::SPECTRAL], precision)?;
     Ok(SpectralKernels {
-        step: program::kernel(&program, "power_step")?,
-        reduce: program::kernel(&program, "power_reduce")?,
+        step: NamedKernel::with_args(&program, "power_step", &PowerStep::NAMES)?,
+        reduce: NamedKernel::with_args(&program, "power_reduce", &PowerReduce::NAMES)?,
         _program: program,
     })
 }
@@ -83,11 +84,9 @@ fn read_real(
     })
 }
 
-fn local_real(precision: Precision, len: usize) -> ArgVal<'static> {
-    match precision {
-        Precision::F32 => ArgVal::local::<f32>(&len),
-        Precision::F64 => ArgVal::local::<f64>(&len),
-    }
+/// `len` `real`s of `__local` scratch.
+fn local_real(precision: Precision, len: usize) -> Arg<'static> {
+    Arg::Local(len * precision.real4_bytes() / 4)
 }
 
 /// `power_step` (spectral.cl): y = K x over the CSR, per-group partial sums of the quotient.
@@ -104,15 +103,26 @@ struct PowerStep<'a> {
 }
 
 impl PowerStep<'_> {
-    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        core::set_kernel_arg(k, 0, ArgVal::mem(self.x))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(self.y))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(self.offsets))?;
-        core::set_kernel_arg(k, 3, ArgVal::mem(self.neighbours))?;
-        core::set_kernel_arg(k, 4, ArgVal::mem(self.scale))?;
-        core::set_kernel_arg(k, 5, ArgVal::mem(self.partials))?;
-        core::set_kernel_arg(k, 6, local_real(p, self.scratch))?;
-        Ok(core::set_kernel_arg(k, 7, ArgVal::scalar(&self.n))?)
+    const NAMES: [&'static str; 8] = [
+        "x",
+        "y",
+        "offsets",
+        "neighbours",
+        "scale",
+        "partials",
+        "scratch",
+        "n",
+    ];
+
+    fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("x", self.x)?;
+        k.set("y", self.y)?;
+        k.set("offsets", self.offsets)?;
+        k.set("neighbours", self.neighbours)?;
+        k.set("scale", self.scale)?;
+        k.set("partials", self.partials)?;
+        k.set("scratch", local_real(p, self.scratch))?;
+        k.set("n", self.n)
     }
 }
 
@@ -128,13 +138,15 @@ struct PowerReduce<'a> {
 }
 
 impl PowerReduce<'_> {
-    fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        core::set_kernel_arg(k, 0, ArgVal::mem(self.partials))?;
-        core::set_kernel_arg(k, 1, ArgVal::scalar(&self.groups))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(self.scale))?;
-        core::set_kernel_arg(k, 3, ArgVal::mem(self.history))?;
-        core::set_kernel_arg(k, 4, ArgVal::scalar(&self.iter))?;
-        Ok(core::set_kernel_arg(k, 5, local_real(p, self.scratch))?)
+    const NAMES: [&'static str; 6] = ["partials", "groups", "scale", "history", "iter", "scratch"];
+
+    fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("partials", self.partials)?;
+        k.set("groups", self.groups)?;
+        k.set("scale", self.scale)?;
+        k.set("history", self.history)?;
+        k.set("iter", self.iter)?;
+        k.set("scratch", local_real(p, self.scratch))
     }
 }
 
@@ -205,7 +217,7 @@ pub fn k_max(
         unsafe {
             core::enqueue_kernel(
                 &ctx.queue,
-                &k.step,
+                k.step.kernel(),
                 1,
                 None,
                 &[groups * GROUP, 1, 1],
@@ -215,7 +227,7 @@ pub fn k_max(
             )?;
             core::enqueue_kernel(
                 &ctx.queue,
-                &k.reduce,
+                k.reduce.kernel(),
                 1,
                 None,
                 &[GROUP, 1, 1],

@@ -1,29 +1,12 @@
-//! Typed argument setters, one per kernel of the chain: each kernel's parameter list is
-//! written once, here, next to its `.cl` signature, and callers fill named fields. (ocl's
-//! standard `Kernel::builder` needs `Buffer<T>`; the chain works on raw `Mem` handles because
-//! interop backends hand it theirs.)
+//! The chain's kernels' arguments, bound by name ([`crate::compute::bind`]): each kernel's
+//! parameter names are written once, here (`NAMES`, checked against the `.cl` signature
+//! when the program is built, [`NamedKernel::with_args`]), and callers fill named fields.
 
-use ocl::core::{self, ArgVal, Kernel, Mem};
+use ocl::core::Mem;
 
+use crate::compute::bind::{Arg, NamedKernel};
 use crate::compute::error::ComputeError;
 use crate::params::Precision;
-
-fn mem(k: &Kernel, idx: u32, m: &Mem) -> Result<(), ComputeError> {
-    Ok(core::set_kernel_arg(k, idx, ArgVal::mem(m))?)
-}
-
-fn uint(k: &Kernel, idx: u32, v: u32) -> Result<(), ComputeError> {
-    Ok(core::set_kernel_arg(k, idx, ArgVal::scalar(&v))?)
-}
-
-/// A `real` argument: float or double by the program's precision.
-fn real(k: &Kernel, idx: u32, precision: Precision, v: f64) -> Result<(), ComputeError> {
-    match precision {
-        Precision::F32 => core::set_kernel_arg(k, idx, ArgVal::scalar(&(v as f32)))?,
-        Precision::F64 => core::set_kernel_arg(k, idx, ArgVal::scalar(&v))?,
-    }
-    Ok(())
-}
 
 /// `laplacian_{uniform,distance}` (laplacian.cl) and their `_ring` forms (ring.cl).
 pub struct Laplacian<'a> {
@@ -36,20 +19,25 @@ pub struct Laplacian<'a> {
 }
 
 impl Laplacian<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.input)?;
-        mem(k, 1, self.output)?;
-        mem(k, 2, self.offsets)?;
-        mem(k, 3, self.neighbours)?;
-        real(k, 4, p, self.s)?;
-        uint(k, 5, self.n)
+    pub const NAMES: [&'static str; 6] = ["in", "out", "offsets", "neighbours", "s", "n"];
+    /// The weighted forms (`*_weighted`): the same and the per-vertex `smooth_weight`.
+    pub const WEIGHTED: [&'static str; 7] =
+        ["in", "out", "offsets", "neighbours", "s", "n", "weight"];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("in", self.input)?;
+        k.set("out", self.output)?;
+        k.set("offsets", self.offsets)?;
+        k.set("neighbours", self.neighbours)?;
+        k.set("s", Arg::Real(p, self.s))?;
+        k.set("n", self.n)
     }
 }
 
-/// The weighted Laplacians' last argument (`*_weighted`, after [`Laplacian`]'s six): the
-/// per-vertex `smooth_weight` buffer.
-pub fn smooth_weight(k: &Kernel, weights: &Mem) -> Result<(), ComputeError> {
-    mem(k, 6, weights)
+/// The weighted Laplacians' `weight` argument (after [`Laplacian`]'s): the per-vertex
+/// `smooth_weight` buffer.
+pub fn smooth_weight(k: &NamedKernel, weights: &Mem) -> Result<(), ComputeError> {
+    k.set("weight", weights)
 }
 
 /// `face_normals` (normals.cl).
@@ -61,11 +49,13 @@ pub struct FaceNormals<'a> {
 }
 
 impl FaceNormals<'_> {
-    pub fn set(&self, k: &Kernel) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.triangles)?;
-        mem(k, 2, self.face_normals)?;
-        uint(k, 3, self.nf)
+    pub const NAMES: [&'static str; 4] = ["pos", "tris", "face_n", "nf"];
+
+    pub fn set(&self, k: &NamedKernel) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("tris", self.triangles)?;
+        k.set("face_n", self.face_normals)?;
+        k.set("nf", self.nf)
     }
 }
 
@@ -83,21 +73,34 @@ pub struct VertexNormals<'a> {
 }
 
 impl VertexNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.face_normals)?;
-        mem(k, 1, self.face_offsets)?;
-        mem(k, 2, self.faces)?;
-        mem(k, 3, self.positions)?;
-        mem(k, 4, self.triangles)?;
-        mem(k, 5, self.normals)?;
-        uint(k, 6, self.n)?;
-        uint(k, 7, self.weighting)?;
-        real(k, 8, p, self.min_cross)
+    pub const NAMES: [&'static str; 9] = [
+        "face_n",
+        "vf_offsets",
+        "vf_faces",
+        "pos",
+        "tris",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("face_n", self.face_normals)?;
+        k.set("vf_offsets", self.face_offsets)?;
+        k.set("vf_faces", self.faces)?;
+        k.set("pos", self.positions)?;
+        k.set("tris", self.triangles)?;
+        k.set("normals", self.normals)?;
+        k.set("n", self.n)?;
+        k.set("weighting", self.weighting)?;
+        k.set("min_cross", Arg::Real(p, self.min_cross))
     }
 }
 
 /// `vertex_normals_ring` (ring.cl), and `vertex_normals_fan` (fan.cl, bench), whose
-/// parameters are the same: positions, a row CSR, normals, n, weighting, min_cross.
+/// parameters are the same but the row CSR's names: positions, a row CSR, normals, n,
+/// weighting, min_cross.
 pub struct RowNormals<'a> {
     pub positions: &'a Mem,
     pub offsets: &'a Mem,
@@ -109,14 +112,40 @@ pub struct RowNormals<'a> {
 }
 
 impl RowNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.offsets)?;
-        mem(k, 2, self.rows)?;
-        mem(k, 3, self.normals)?;
-        uint(k, 4, self.n)?;
-        uint(k, 5, self.weighting)?;
-        real(k, 6, p, self.min_cross)
+    /// `vertex_normals_ring`'s names; `vertex_normals_fan` calls its rows `vf_offsets`, `fan`.
+    pub const NAMES: [&'static str; 7] = [
+        "pos",
+        "offsets",
+        "ring",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+    pub const FAN_NAMES: [&'static str; 7] = [
+        "pos",
+        "vf_offsets",
+        "fan",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+
+    /// Binds by the names `k` was made with ([`RowNormals::NAMES`] or `FAN_NAMES`).
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        let names = if k.declares("fan") {
+            Self::FAN_NAMES
+        } else {
+            Self::NAMES
+        };
+        k.set(names[0], self.positions)?;
+        k.set(names[1], self.offsets)?;
+        k.set(names[2], self.rows)?;
+        k.set(names[3], self.normals)?;
+        k.set(names[4], self.n)?;
+        k.set(names[5], self.weighting)?;
+        k.set(names[6], Arg::Real(p, self.min_cross))
     }
 }
 
@@ -133,15 +162,26 @@ pub struct ListNormals<'a> {
 }
 
 impl ListNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.list)?;
-        mem(k, 2, self.list_offsets)?;
-        mem(k, 3, self.fan)?;
-        mem(k, 4, self.normals)?;
-        uint(k, 5, self.count)?;
-        uint(k, 6, self.weighting)?;
-        real(k, 7, p, self.min_cross)
+    pub const NAMES: [&'static str; 8] = [
+        "pos",
+        "list",
+        "list_offsets",
+        "fan",
+        "normals",
+        "count",
+        "weighting",
+        "min_cross",
+    ];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("list", self.list)?;
+        k.set("list_offsets", self.list_offsets)?;
+        k.set("fan", self.fan)?;
+        k.set("normals", self.normals)?;
+        k.set("count", self.count)?;
+        k.set("weighting", self.weighting)?;
+        k.set("min_cross", Arg::Real(p, self.min_cross))
     }
 }
 
@@ -155,11 +195,13 @@ pub struct Seams<'a> {
 }
 
 impl Seams<'_> {
-    pub fn set(&self, k: &Kernel) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.normals)?;
-        mem(k, 2, self.sources)?;
-        uint(k, 3, self.welded)?;
-        uint(k, 4, self.seams)
+    pub const NAMES: [&'static str; 5] = ["pos", "normals", "source", "welded", "seams"];
+
+    pub fn set(&self, k: &NamedKernel) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("normals", self.normals)?;
+        k.set("source", self.sources)?;
+        k.set("welded", self.welded)?;
+        k.set("seams", self.seams)
     }
 }

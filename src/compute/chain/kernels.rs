@@ -2,9 +2,12 @@
 //! configuration (layout, precision), never on the mesh, so start-up can build them on a
 //! thread while the host reads the file and lays the mesh out ([`crate::compute::warmup`]).
 
-use ocl::core::{Kernel, Program};
+use ocl::core::Program;
+
+use super::args::{FaceNormals, Laplacian, ListNormals, RowNormals, Seams, VertexNormals};
 
 use super::{ChainConfig, Layout};
+use crate::compute::bind::NamedKernel;
 use crate::compute::context::ClContext;
 use crate::compute::error::ComputeError;
 use crate::compute::program;
@@ -15,12 +18,12 @@ pub struct ChainProgram {
     _program: Program,
     /// What it was built for: a chain of another layout or precision refuses it.
     built_for: (Layout, Precision),
-    pub(super) laplacian: [Kernel; 2],
-    pub(super) face_normals: Kernel,
-    pub(super) vertex_normals: Kernel,
-    pub(super) gather_seams: Kernel,
+    pub(super) laplacian: [NamedKernel; 2],
+    pub(super) face_normals: NamedKernel,
+    pub(super) vertex_normals: NamedKernel,
+    pub(super) gather_seams: NamedKernel,
     /// (ring normals, irregular list).
-    pub(super) ring: Option<(Kernel, Kernel)>,
+    pub(super) ring: Option<(NamedKernel, NamedKernel)>,
 }
 
 impl ChainProgram {
@@ -34,20 +37,30 @@ impl ChainProgram {
             &[COMMON, LAPLACIAN, NORMALS, SEAMS]
         };
         let p = program::build(ctx, sources, config.precision)?;
-        let k = |name: &str| program::kernel(&p, name);
+        // Each kernel's names are checked against the host's binding (`args`) here.
+        let k = |name: &str, args: &[&str]| NamedKernel::with_args(&p, name, args);
         let laplacian = if ring {
-            [k("laplacian_uniform_ring")?, k("laplacian_distance_ring")?]
+            [
+                k("laplacian_uniform_ring", &Laplacian::NAMES)?,
+                k("laplacian_distance_ring", &Laplacian::NAMES)?,
+            ]
         } else {
-            [k("laplacian_uniform")?, k("laplacian_distance")?]
+            [
+                k("laplacian_uniform", &Laplacian::NAMES)?,
+                k("laplacian_distance", &Laplacian::NAMES)?,
+            ]
         };
         Ok(ChainProgram {
             built_for: (config.strategy.layout, config.precision),
             laplacian,
-            face_normals: k("face_normals")?,
-            vertex_normals: k("vertex_normals")?,
-            gather_seams: k("gather_seams")?,
+            face_normals: k("face_normals", &FaceNormals::NAMES)?,
+            vertex_normals: k("vertex_normals", &VertexNormals::NAMES)?,
+            gather_seams: k("gather_seams", &Seams::NAMES)?,
             ring: if ring {
-                Some((k("vertex_normals_ring")?, k("vertex_normals_list")?))
+                Some((
+                    k("vertex_normals_ring", &RowNormals::NAMES)?,
+                    k("vertex_normals_list", &ListNormals::NAMES)?,
+                ))
             } else {
                 None
             },

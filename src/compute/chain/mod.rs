@@ -63,7 +63,7 @@ pub use ring::{
 };
 pub(crate) use shared::Shared;
 pub use shared::{check_shared, SharedBuffers};
-pub use topology::{DeviceTopology, RingList};
+pub use topology::{DeviceTopology, NormalsTopology, RingList, Rows, TwoPass};
 pub use weights::first_bad_weight;
 
 use super::buffers::{filled_real4, mem_size, Real4Words};
@@ -471,7 +471,7 @@ impl Chain {
 
     /// Vertices the ring layout could not put in fan order (0 for csr).
     pub fn irregular(&self) -> usize {
-        self.topo.ring_list.as_ref().map_or(0, |l| l.count)
+        self.topo.ring_list().map_or(0, |l| l.count)
     }
 
     /// Buffer `k` of the ping-pong pair (1 is only current on a chain with a pong buffer).

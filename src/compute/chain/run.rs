@@ -3,7 +3,9 @@
 
 use ocl::core::{self, Event, Kernel};
 
+use super::topology::NormalsTopology;
 use super::{args, Chain};
+use crate::compute::bind::NamedKernel;
 use crate::compute::error::ComputeError;
 use crate::compute::profile::Stage;
 use crate::params::{Method, Weights};
@@ -11,7 +13,22 @@ use crate::params::{Method, Weights};
 impl Chain {
     /// Enqueues `kernel` over `items` work-items (rounded up to the work group) after the
     /// last command and profiles it as `stage`.
-    fn launch(&mut self, stage: Stage, kernel: &Kernel, items: usize) -> Result<(), ComputeError> {
+    fn launch(
+        &mut self,
+        stage: Stage,
+        kernel: &NamedKernel,
+        items: usize,
+    ) -> Result<(), ComputeError> {
+        self.launch_raw(stage, kernel.kernel(), items)
+    }
+
+    /// [`Chain::launch`] of a kernel the caller bound itself (a user kernel, by its ABI).
+    fn launch_raw(
+        &mut self,
+        stage: Stage,
+        kernel: &Kernel,
+        items: usize,
+    ) -> Result<(), ComputeError> {
         let wg = self.config.strategy.work_group.max(1);
         let global = [items.div_ceil(wg).max(1) * wg, 1, 1];
         let mut event = Event::null();
@@ -42,17 +59,14 @@ impl Chain {
         kernel: &Kernel,
         items: usize,
     ) -> Result<(), ComputeError> {
-        self.launch(Stage::External(name), kernel, items)
+        self.launch_raw(Stage::External(name), kernel, items)
     }
 
     /// Enqueues one Laplacian sub-step with scale `s` (ping-pong).
     pub fn laplacian_step(&mut self, s: f64) -> Result<(), ComputeError> {
         let (src, dst) = (self.current, 1 - self.current);
-        let (Some(_), Some(offsets), Some(neighbours)) = (
-            &self.pong,
-            &self.topo.laplacian_offsets,
-            &self.topo.laplacian_neighbours,
-        ) else {
+        // Both or neither: a chain is made with smoothing's buffers or without.
+        let (Some(_), Some(rows)) = (&self.pong, &self.topo.laplacian) else {
             return Err(ComputeError::NotAvailable {
                 call: "laplacian_step",
                 why: "this chain was made without smoothing's buffers (on_shared_for_client)",
@@ -69,8 +83,8 @@ impl Chain {
         args::Laplacian {
             input: self.buffer(src),
             output: self.buffer(dst),
-            offsets,
-            neighbours,
+            offsets: &rows.offsets,
+            neighbours: &rows.entries,
             s,
             n: self.n as u32,
         }
@@ -108,22 +122,14 @@ impl Chain {
         let weighting = self.config.normal_weighting.code();
         let (n, nf) = (self.n as u32, self.nf as u32);
         let pos = self.current_positions().clone();
-        let mut launches: Vec<(Stage, Kernel, usize)> = Vec::new();
-        let t = &self.topo;
-        match &self.kernels.ring {
-            Some((ring, list)) => {
-                let (Some(offsets), Some(rows)) = (&t.laplacian_offsets, &t.laplacian_neighbours)
-                else {
-                    return Err(ComputeError::NotAvailable {
-                        call: "recompute_normals",
-                        why: "the ring's rows were not uploaded",
-                    });
-                };
+        let mut launches: Vec<(Stage, NamedKernel, usize)> = Vec::new();
+        match (&self.topo.normals, &self.kernels.ring) {
+            (NormalsTopology::Ring { rows, list }, Some((ring, list_kernel))) => {
                 let k = ring.clone();
                 args::RowNormals {
                     positions: &pos,
-                    offsets,
-                    rows,
+                    offsets: &rows.offsets,
+                    rows: &rows.entries,
                     normals: &self.normals,
                     n,
                     weighting,
@@ -131,8 +137,8 @@ impl Chain {
                 }
                 .set(&k, p)?;
                 launches.push((Stage::VertexNormals, k, self.n));
-                if let Some(l) = &t.ring_list {
-                    let k = list.clone();
+                if let Some(l) = list {
+                    let k = list_kernel.clone();
                     args::ListNormals {
                         positions: &pos,
                         list: &l.list,
@@ -147,20 +153,12 @@ impl Chain {
                     launches.push((Stage::VertexNormals, k, l.count));
                 }
             }
-            None => {
-                let (Some(tris), Some(fo), Some(faces), Some(fnormals)) =
-                    (&t.triangles, &t.face_offsets, &t.faces, &t.face_normals)
-                else {
-                    return Err(ComputeError::NotAvailable {
-                        call: "recompute_normals",
-                        why: "the two-pass normals' buffers were not uploaded",
-                    });
-                };
+            (NormalsTopology::TwoPass(t), None) => {
                 let k = self.kernels.face_normals.clone();
                 args::FaceNormals {
                     positions: &pos,
-                    triangles: tris,
-                    face_normals: fnormals,
+                    triangles: &t.triangles,
+                    face_normals: &t.face_normals,
                     nf,
                 }
                 .set(&k)?;
@@ -169,11 +167,11 @@ impl Chain {
                 }
                 let k = self.kernels.vertex_normals.clone();
                 args::VertexNormals {
-                    face_normals: fnormals,
-                    face_offsets: fo,
-                    faces,
+                    face_normals: &t.face_normals,
+                    face_offsets: &t.face_offsets,
+                    faces: &t.faces,
                     positions: &pos,
-                    triangles: tris,
+                    triangles: &t.triangles,
                     normals: &self.normals,
                     n,
                     weighting,
@@ -181,6 +179,12 @@ impl Chain {
                 }
                 .set(&k, p)?;
                 launches.push((Stage::VertexNormals, k, self.n));
+            }
+            _ => {
+                return Err(ComputeError::NotAvailable {
+                    call: "recompute_normals",
+                    why: "the layout's normals buffers were not uploaded",
+                })
             }
         }
         for (stage, k, items) in launches {

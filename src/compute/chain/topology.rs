@@ -21,43 +21,58 @@ pub struct RingList {
     pub fan_entries: usize,
 }
 
-/// The device buffers of a chain's connectivity, in its vertex order. `None`: not uploaded
-/// (see [`super::Chain::upload_topology`]).
+/// A CSR on the device: row starts and entries.
+pub struct Rows {
+    pub offsets: Mem,
+    pub entries: Mem,
+}
+
+/// The two-pass normals' buffers (csr): faces, the vertex→face CSR, the per-face `real4`.
+pub struct TwoPass {
+    /// Faces, 3 `uint` each.
+    pub triangles: Mem,
+    pub face_offsets: Mem,
+    pub faces: Mem,
+    pub face_normals: Mem,
+}
+
+/// What a chain's normals pass runs on, by layout: a launch matches it once.
+pub enum NormalsTopology {
+    /// csr: face normals to a buffer, then the gather over the vertex→face CSR.
+    TwoPass(TwoPass),
+    /// ring: one fused pass over the Laplacian's own rows, then the irregular vertices
+    /// (`None` when there are none).
+    Ring { rows: Rows, list: Option<RingList> },
+    /// No normals pass of its own ([`super::Strategy::normals`] off).
+    Absent,
+}
+
+/// The device buffers of a chain's connectivity, in its vertex order, laid out so that each
+/// pass finds all it runs on in one place: the Laplacian's rows, the normals pass's
+/// buffers, and what a client asked for on top ([`super::Chain::upload_topology`]).
 pub struct DeviceTopology {
     /// The Laplacian's rows: csr, the 1-ring CSR (pinned rows empty when pinning); ring, the
     /// fan-ordered rows with their kinds in the top bits of the offsets. `None` on a chain
     /// without smoothing ([`super::Chain::on_shared_for_client`]).
-    pub laplacian_offsets: Option<Mem>,
-    pub laplacian_neighbours: Option<Mem>,
+    pub laplacian: Option<Rows>,
     /// Whether the Laplacian's rows are the plain, full 1-ring CSR.
     pub laplacian_is_csr: bool,
-    /// The ring layout's irregular vertices (`None` when there are none, or for csr).
-    pub ring_list: Option<RingList>,
-    /// The full 1-ring CSR, where it is not the Laplacian's (uploaded on demand).
-    pub csr: Option<(Mem, Mem)>,
-    /// Faces, 3 `uint` each.
-    pub triangles: Option<Mem>,
-    /// The vertex→face CSR.
-    pub face_offsets: Option<Mem>,
-    pub faces: Option<Mem>,
-    /// The two-pass normals' per-face `real4`.
-    pub face_normals: Option<Mem>,
+    pub normals: NormalsTopology,
+    /// Uploaded on demand where the above do not hold them: the full 1-ring CSR, the faces
+    /// and the vertex→face CSR.
+    extra: Extra,
+}
+
+/// A client's on-demand uploads.
+#[derive(Default)]
+struct Extra {
+    csr: Option<Rows>,
+    triangles: Option<Mem>,
+    face_offsets: Option<Mem>,
+    faces: Option<Mem>,
 }
 
 impl DeviceTopology {
-    /// Nothing uploaded: the starting point each layout fills in.
-    const EMPTY: DeviceTopology = DeviceTopology {
-        laplacian_offsets: None,
-        laplacian_neighbours: None,
-        laplacian_is_csr: false,
-        ring_list: None,
-        csr: None,
-        triangles: None,
-        face_offsets: None,
-        faces: None,
-        face_normals: None,
-    };
-
     /// Uploads what `layout` runs on (the Laplacian's rows when `smoothing`, the two-pass
     /// normals' buffers when `normals`); `keep` names and accounts each buffer.
     #[allow(clippy::too_many_arguments)]
@@ -74,13 +89,17 @@ impl DeviceTopology {
         ring: Option<RingLayout>,
     ) -> Result<DeviceTopology, ComputeError> {
         let c = &ctx.context;
-        let mut t = match (layout, ring) {
-            _ if !smoothing => DeviceTopology::EMPTY,
+        let u32s = |keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
+                    name: &'static str,
+                    v: &[u32]| { upload_u32(c, v).map(|m| keep(name, m)) };
+        let mut ring_normals = None;
+        let (laplacian, laplacian_is_csr) = match (layout, ring) {
+            _ if !smoothing => (None, false),
             (Layout::Ring, Some(r)) => {
-                let ring_list = if r.irregular() > 0 {
+                let list = if r.irregular() > 0 {
                     Some(RingList {
-                        list: keep("irregular list", upload_u32(c, &r.list)?),
-                        offsets: keep("irregular offsets", upload_u32(c, &r.list_offsets)?),
+                        list: u32s(keep, "irregular list", &r.list)?,
+                        offsets: u32s(keep, "irregular offsets", &r.list_offsets)?,
                         fan: keep("irregular fans", upload_pairs(c, &r.list_fan)?),
                         count: r.irregular(),
                         fan_entries: r.list_fan.len(),
@@ -88,53 +107,95 @@ impl DeviceTopology {
                 } else {
                     None
                 };
-                DeviceTopology {
-                    laplacian_offsets: Some(keep("ring offsets", upload_u32(c, &r.offsets)?)),
-                    laplacian_neighbours: Some(keep("ring", upload_u32(c, &r.ring)?)),
-                    laplacian_is_csr: false,
-                    ring_list,
-                    ..DeviceTopology::EMPTY
-                }
+                let rows = Rows {
+                    offsets: u32s(keep, "ring offsets", &r.offsets)?,
+                    entries: u32s(keep, "ring", &r.ring)?,
+                };
+                // The fused normals pass runs over the same rows (handles, not copies).
+                ring_normals = Some(NormalsTopology::Ring {
+                    rows: Rows {
+                        offsets: rows.offsets.clone(),
+                        entries: rows.entries.clone(),
+                    },
+                    list,
+                });
+                (Some(rows), false)
             }
             _ => {
                 let rows = pinned.unwrap_or(topology);
-                DeviceTopology {
-                    laplacian_offsets: Some(keep(
-                        "1-ring offsets",
-                        upload_u32(c, &rows.neighbour_offsets)?,
-                    )),
-                    laplacian_neighbours: Some(keep("1-ring", upload_u32(c, &rows.neighbours)?)),
-                    laplacian_is_csr: pinned.is_none(),
-                    ..DeviceTopology::EMPTY
-                }
+                let rows = Rows {
+                    offsets: u32s(keep, "1-ring offsets", &rows.neighbour_offsets)?,
+                    entries: u32s(keep, "1-ring", &rows.neighbours)?,
+                };
+                (Some(rows), pinned.is_none())
             }
         };
-        if layout == Layout::Csr && normals {
-            let flat: &[u32] = bytemuck::cast_slice(triangles);
-            t.triangles = Some(keep("triangles", upload_u32(c, flat)?));
-            t.face_offsets = Some(keep(
-                "vertex→face offsets",
-                upload_u32(c, &topology.face_offsets)?,
-            ));
-            t.faces = Some(keep("vertex→face", upload_u32(c, &topology.faces)?));
-            t.face_normals = Some(keep(
-                "face normals",
-                filled_real4(ctx, precision, triangles.len(), [0.0; 4])?,
-            ));
+        let normals = match ring_normals {
+            Some(r) => r,
+            None if layout == Layout::Csr && normals => {
+                let flat: &[u32] = bytemuck::cast_slice(triangles);
+                NormalsTopology::TwoPass(TwoPass {
+                    triangles: u32s(keep, "triangles", flat)?,
+                    face_offsets: u32s(keep, "vertex→face offsets", &topology.face_offsets)?,
+                    faces: u32s(keep, "vertex→face", &topology.faces)?,
+                    face_normals: keep(
+                        "face normals",
+                        filled_real4(ctx, precision, triangles.len(), [0.0; 4])?,
+                    ),
+                })
+            }
+            None => NormalsTopology::Absent,
+        };
+        Ok(DeviceTopology {
+            laplacian,
+            laplacian_is_csr,
+            normals,
+            extra: Extra::default(),
+        })
+    }
+
+    /// The two-pass normals' buffers, when the chain has them.
+    fn two_pass(&self) -> Option<&TwoPass> {
+        match &self.normals {
+            NormalsTopology::TwoPass(t) => Some(t),
+            _ => None,
         }
-        Ok(t)
+    }
+
+    /// The ring layout's irregular vertices, when there are some.
+    pub fn ring_list(&self) -> Option<&RingList> {
+        match &self.normals {
+            NormalsTopology::Ring { list, .. } => list.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// Faces, 3 `uint` each, where uploaded.
+    pub fn triangles(&self) -> Option<&Mem> {
+        self.two_pass()
+            .map(|t| &t.triangles)
+            .or(self.extra.triangles.as_ref())
+    }
+
+    /// The vertex→face CSR's row starts, where uploaded.
+    pub fn face_offsets(&self) -> Option<&Mem> {
+        self.two_pass()
+            .map(|t| &t.face_offsets)
+            .or(self.extra.face_offsets.as_ref())
+    }
+
+    /// The vertex→face CSR's entries, where uploaded.
+    pub fn faces(&self) -> Option<&Mem> {
+        self.two_pass()
+            .map(|t| &t.faces)
+            .or(self.extra.faces.as_ref())
     }
 
     /// The full 1-ring CSR (offsets, neighbours), whichever buffers hold it.
     pub fn csr(&self) -> Option<(&Mem, &Mem)> {
-        if let (true, Some(o), Some(n)) = (
-            self.laplacian_is_csr,
-            &self.laplacian_offsets,
-            &self.laplacian_neighbours,
-        ) {
-            Some((o, n))
-        } else {
-            self.csr.as_ref().map(|(o, n)| (o, n))
+        match (&self.laplacian, self.laplacian_is_csr) {
+            (Some(r), true) => Some((&r.offsets, &r.entries)),
+            _ => self.extra.csr.as_ref().map(|r| (&r.offsets, &r.entries)),
         }
     }
 
@@ -149,23 +210,23 @@ impl DeviceTopology {
     ) -> Result<(), ComputeError> {
         let c = &ctx.context;
         if self.csr().is_none() {
-            self.csr = Some((
-                keep("1-ring offsets", upload_u32(c, &full.neighbour_offsets)?),
-                keep("1-ring", upload_u32(c, &full.neighbours)?),
-            ));
+            self.extra.csr = Some(Rows {
+                offsets: keep("1-ring offsets", upload_u32(c, &full.neighbour_offsets)?),
+                entries: keep("1-ring", upload_u32(c, &full.neighbours)?),
+            });
         }
-        if self.triangles.is_none() {
+        if self.triangles().is_none() {
             let flat: &[u32] = bytemuck::cast_slice(triangles);
-            self.triangles = Some(keep("triangles", upload_u32(c, flat)?));
+            self.extra.triangles = Some(keep("triangles", upload_u32(c, flat)?));
         }
-        if self.face_offsets.is_none() {
-            self.face_offsets = Some(keep(
+        if self.face_offsets().is_none() {
+            self.extra.face_offsets = Some(keep(
                 "vertex→face offsets",
                 upload_u32(c, &full.face_offsets)?,
             ));
         }
-        if self.faces.is_none() {
-            self.faces = Some(keep("vertex→face", upload_u32(c, &full.faces)?));
+        if self.faces().is_none() {
+            self.extra.faces = Some(keep("vertex→face", upload_u32(c, &full.faces)?));
         }
         Ok(())
     }

@@ -5,9 +5,11 @@
 //! unweighted program, bit for bit. With W = diag(w) the step matrix I − s·W·K keeps the
 //! eigenvalues of W·K in [0, 2] (docs/STABILITY.md, "Per-vertex weights").
 
-use ocl::core::{Kernel, Mem, Program};
+use ocl::core::{Mem, Program};
 
+use super::args::Laplacian;
 use super::{Chain, Layout};
+use crate::compute::bind::NamedKernel;
 use crate::compute::buffers::{self, mem_size};
 use crate::compute::error::ComputeError;
 use crate::compute::program;
@@ -19,7 +21,7 @@ pub const DEFINE: &str = "PBRCL_SMOOTH_WEIGHT";
 pub(super) struct SmoothWeight {
     pub buffer: Mem,
     /// (uniform, distance), in the chain's layout.
-    pub laplacian: [Kernel; 2],
+    pub laplacian: [NamedKernel; 2],
     _program: Program,
 }
 
@@ -90,7 +92,7 @@ impl Chain {
     }
 
     /// The weighted Laplacian of `weights` (0 uniform, 1 distance) and the weights, when on.
-    pub(super) fn weighted_laplacian(&self, weights: usize) -> Option<(Kernel, &Mem)> {
+    pub(super) fn weighted_laplacian(&self, weights: usize) -> Option<(NamedKernel, &Mem)> {
         self.smooth_weight
             .as_ref()
             .map(|w| (w.laplacian[weights].clone(), &w.buffer))
@@ -110,7 +112,7 @@ impl Chain {
             program::build_options(self.config.precision)
         );
         let p = program::build_text(&self.cl, &program::join(sources), &opts)?;
-        let k = |name: &str| program::kernel(&p, name);
+        let k = |name: &str| NamedKernel::with_args(&p, name, &Laplacian::WEIGHTED);
         let laplacian = if ring {
             [
                 k("laplacian_uniform_ring_weighted")?,

@@ -29,9 +29,7 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use ocl::core::{
-    self, ArgVal, Kernel, KernelArgAddressQualifier, KernelArgInfo, KernelArgInfoResult, Program,
-};
+use ocl::core::{self, ArgVal, Kernel, KernelArgAddressQualifier, Program};
 
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
@@ -382,31 +380,12 @@ fn bind_arguments(
     entry: &str,
     spec: &UserKernelSpec,
 ) -> Result<Vec<(u32, String, Binding)>, UserKernelError> {
-    let n = match core::get_kernel_info(kernel, core::KernelInfo::NumArgs)? {
-        core::KernelInfoResult::NumArgs(n) => n,
-        _ => 0,
-    };
-    let mut out = Vec::with_capacity(n as usize);
-    for index in 0..n {
-        let info = |what| core::get_kernel_arg_info(kernel, index, what, None);
-        let name = match info(KernelArgInfo::Name)? {
-            KernelArgInfoResult::Name(s) => s.trim_end_matches('\0').to_string(),
-            _ => String::new(),
-        };
-        let type_name = match info(KernelArgInfo::TypeName)? {
-            KernelArgInfoResult::TypeName(s) => abi::normalise_type(&s),
-            _ => String::new(),
-        };
-        let address = match info(KernelArgInfo::AddressQualifier)? {
-            KernelArgInfoResult::AddressQualifier(a) => a,
-            _ => KernelArgAddressQualifier::Private,
-        };
-        let is_const = match info(KernelArgInfo::TypeQualifier)? {
-            KernelArgInfoResult::TypeQualifier(q) => {
-                q.contains(core::KernelArgTypeQualifier::CONST)
-            }
-            _ => false,
-        };
+    // The one argument-info path every kernel is bound by (`compute::bind`).
+    let decls = crate::compute::bind::arg_info(kernel)?;
+    let mut out = Vec::with_capacity(decls.len());
+    for (index, d) in (0u32..).zip(decls) {
+        let (name, address, is_const) = (d.name, d.address, d.is_const);
+        let type_name = abi::normalise_type(&d.type_name);
         let sig = |problem: String, fix: String| {
             UserKernelError::Signature(Box::new(SignatureError {
                 path: path.into(),

@@ -4,10 +4,11 @@
 //! after each such kernel that marks the first weight that is NaN or outside [0, 1] as a bad
 //! vertex of that kernel's scan, so it is stopped and its frame undone as for a NaN write.
 
-use ocl::core::{self, ArgVal, Kernel, Mem, Program};
+use ocl::core::{self, Mem, Program};
 
 use super::stages::enqueue_copy;
 use super::{UserKernelError, SCAN_GROUP};
+use crate::compute::bind::NamedKernel;
 use crate::compute::Chain;
 
 /// The check's kernels (kernels/user_weight.cl).
@@ -20,8 +21,8 @@ const SCAN: &str = "pbrcl_scan_weight";
 /// The weights' snapshot and the kernels that check and copy them.
 pub(super) struct WeightCheck {
     prev: Mem,
-    scan: Kernel,
-    copy: Kernel,
+    scan: NamedKernel,
+    copy: NamedKernel,
     _program: Program,
     n: usize,
 }
@@ -33,7 +34,10 @@ impl WeightCheck {
         chain.enable_smooth_weight()?;
         let cl = chain.cl();
         let text = format!("// ---- kernels/user_weight.cl\n{SOURCE}");
-        let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
+        let opts = format!(
+            "{} -D PBRCL_SCAN_GROUP={SCAN_GROUP}",
+            crate::compute::program::BASE_OPTIONS
+        );
         let program = crate::compute::program::build_text(cl, &text, &opts)?;
         // SAFETY: no host pointer; n ≥ 1 floats.
         let prev = unsafe {
@@ -41,8 +45,12 @@ impl WeightCheck {
         };
         Ok(WeightCheck {
             prev,
-            scan: core::create_kernel(&program, "pbrcl_scan_weight")?,
-            copy: core::create_kernel(&program, "pbrcl_copy_weight")?,
+            scan: NamedKernel::with_args(
+                &program,
+                "pbrcl_scan_weight",
+                &["weight", "n", "first_bad"],
+            )?,
+            copy: NamedKernel::with_args(&program, "pbrcl_copy_weight", &["src", "dst", "n"])?,
             _program: program,
             n,
         })
@@ -77,10 +85,10 @@ impl WeightCheck {
     /// kernel's pbrcl_scan result, one u32 a work group; the smaller vertex wins).
     pub fn scan(&self, chain: &mut Chain, first_bad: &Mem) -> Result<(), UserKernelError> {
         let w = Self::weights(chain)?;
-        core::set_kernel_arg(&self.scan, 0, ArgVal::mem(&w))?;
-        core::set_kernel_arg(&self.scan, 1, ArgVal::scalar(&(self.n as u32)))?;
-        core::set_kernel_arg(&self.scan, 2, ArgVal::mem(first_bad))?;
-        chain.enqueue_external(SCAN, &self.scan, self.n)?;
+        self.scan.set("weight", &w)?;
+        self.scan.set("n", self.n as u32)?;
+        self.scan.set("first_bad", first_bad)?;
+        chain.enqueue_external(SCAN, self.scan.kernel(), self.n)?;
         Ok(())
     }
 

@@ -567,9 +567,9 @@ impl UserStages {
             Slot::RestNormals => (o.rest_normals.as_ref(), "rest_normals"),
             Slot::RingOffsets => (csr.map(|c| c.0), "1-ring CSR"),
             Slot::RingNeighbours => (csr.map(|c| c.1), "1-ring CSR"),
-            Slot::VfOffsets => (t.face_offsets.as_ref(), "vertex→face CSR"),
-            Slot::VfFaces => (t.faces.as_ref(), "vertex→face CSR"),
-            Slot::Faces => (t.triangles.as_ref(), "faces"),
+            Slot::VfOffsets => (t.face_offsets(), "vertex→face CSR"),
+            Slot::VfFaces => (t.faces(), "vertex→face CSR"),
+            Slot::Faces => (t.triangles(), "faces"),
             Slot::SmoothWeight => (chain.smooth_weight_buffer(), "smooth_weight"),
             Slot::VertexCount | Slot::FaceCount | Slot::Frame | Slot::Time | Slot::Dt => {
                 return None

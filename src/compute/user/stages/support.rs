@@ -2,19 +2,20 @@
 //! snapshot and restore of a frame's state, the NaN/Inf scan after each stage, and the
 //! field's pack into `normals.w` before the chain's publish.
 
-use ocl::core::{self, ArgVal, Kernel, Mem, Program};
+use ocl::core::{Mem, Program};
 
 use super::super::{UserKernelError, SCAN_GROUP, SUPPORT};
 use super::UserStages;
+use crate::compute::bind::NamedKernel;
 use crate::compute::{Chain, ClContext};
 
 /// The host's helper kernels (kernels/user_support.cl).
 pub(super) struct Support {
     _program: Program,
-    pub scan: Kernel,
-    pub pack: Kernel,
-    pub copy4: Kernel,
-    pub copy1: Kernel,
+    pub scan: NamedKernel,
+    pub pack: NamedKernel,
+    pub copy4: NamedKernel,
+    pub copy1: NamedKernel,
 }
 
 /// Names of the helper launches in the chain's profile ([`Timings::external_ms`]).
@@ -28,15 +29,15 @@ pub(super) const PACK: &str = "pbrcl_pack_field";
 pub fn enqueue_copy(
     chain: &mut Chain,
     name: &'static str,
-    copy: &Kernel,
+    copy: &NamedKernel,
     src: &Mem,
     dst: &Mem,
     n: usize,
 ) -> Result<(), UserKernelError> {
-    core::set_kernel_arg(copy, 0, ArgVal::mem(src))?;
-    core::set_kernel_arg(copy, 1, ArgVal::mem(dst))?;
-    core::set_kernel_arg(copy, 2, ArgVal::scalar(&(n as u32)))?;
-    chain.enqueue_external(name, copy, n)?;
+    copy.set("src", src)?;
+    copy.set("dst", dst)?;
+    copy.set("n", n as u32)?;
+    chain.enqueue_external(name, copy.kernel(), n)?;
     Ok(())
 }
 
@@ -108,16 +109,16 @@ impl UserStages {
         let k = &self.support.scan;
         let pos = chain.current_positions().clone();
         let field = o.field.as_ref();
-        core::set_kernel_arg(k, 0, ArgVal::mem(&pos))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(chain.normals_buffer()))?;
+        k.set("pos", &pos)?;
+        k.set("nrm", chain.normals_buffer())?;
         // Without a field any buffer stands in; has_field = 0 keeps it unread.
-        core::set_kernel_arg(k, 2, ArgVal::mem(field.unwrap_or(&pos)))?;
-        core::set_kernel_arg(k, 3, ArgVal::scalar(&(self.welded as u32)))?;
-        core::set_kernel_arg(k, 4, ArgVal::scalar(&(field.is_some() as u32)))?;
-        core::set_kernel_arg(k, 5, ArgVal::mem(&o.scan_range[slot]))?;
-        core::set_kernel_arg(k, 6, ArgVal::mem(&o.scan_bad[slot]))?;
+        k.set("field", field.unwrap_or(&pos))?;
+        k.set("n", self.welded as u32)?;
+        k.set("has_field", field.is_some() as u32)?;
+        k.set("range", &o.scan_range[slot])?;
+        k.set("first_bad", &o.scan_bad[slot])?;
         // The chain rounds the global size up to its work group, the scan's group size.
-        chain.enqueue_external(SCAN, k, self.welded)?;
+        chain.enqueue_external(SCAN, k.kernel(), self.welded)?;
         Ok(())
     }
 
@@ -125,10 +126,10 @@ impl UserStages {
     pub(super) fn publish(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
         if let Some(f) = &self.owned.field {
             let s = &self.support;
-            core::set_kernel_arg(&s.pack, 0, ArgVal::mem(chain.normals_buffer()))?;
-            core::set_kernel_arg(&s.pack, 1, ArgVal::mem(f))?;
-            core::set_kernel_arg(&s.pack, 2, ArgVal::scalar(&(self.welded as u32)))?;
-            chain.enqueue_external(PACK, &s.pack, self.welded)?;
+            s.pack.set("normals", chain.normals_buffer())?;
+            s.pack.set("field", f)?;
+            s.pack.set("n", self.welded as u32)?;
+            chain.enqueue_external(PACK, s.pack.kernel(), self.welded)?;
         }
         chain.publish()?;
         Ok(())
@@ -137,7 +138,10 @@ impl UserStages {
 
 pub(super) fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> {
     let text = format!("// ---- kernels/user_support.cl\n{SUPPORT}");
-    let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
+    let opts = format!(
+        "{} -D PBRCL_SCAN_GROUP={SCAN_GROUP}",
+        crate::compute::program::BASE_OPTIONS
+    );
     let program = crate::compute::program::build_text(cl, &text, &opts).map_err(|e| match e {
         crate::compute::ComputeError::Build { device, log } => UserKernelError::Build {
             path: "kernels/user_support.cl".into(),
@@ -146,11 +150,24 @@ pub(super) fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> 
         },
         other => UserKernelError::Compute(other),
     })?;
+    let k = |name, args: &[&str]| NamedKernel::with_args(&program, name, args);
+    let copy = ["src", "dst", "n"];
     Ok(Support {
-        scan: core::create_kernel(&program, "pbrcl_scan")?,
-        pack: core::create_kernel(&program, "pbrcl_pack_field")?,
-        copy4: core::create_kernel(&program, "pbrcl_copy4")?,
-        copy1: core::create_kernel(&program, "pbrcl_copy1")?,
+        scan: k(
+            "pbrcl_scan",
+            &[
+                "pos",
+                "nrm",
+                "field",
+                "n",
+                "has_field",
+                "range",
+                "first_bad",
+            ],
+        )?,
+        pack: k("pbrcl_pack_field", &["normals", "field", "n"])?,
+        copy4: k("pbrcl_copy4", &copy)?,
+        copy1: k("pbrcl_copy1", &copy)?,
         _program: program,
     })
 }
