@@ -15,12 +15,12 @@
 use std::borrow::Cow;
 use std::time::Instant;
 
-use ocl::core::{Mem, Program};
+use ocl::core::Program;
 use serde::Serialize;
 
 use crate::compute::bind::NamedKernel;
-use crate::compute::buffers::{mem_size, upload_pairs, upload_u32};
-use crate::compute::chain::args::RowNormals;
+use crate::compute::buffers::{mem_size, upload_pairs, upload_u32, DeviceBuffer};
+use crate::compute::chain::args::{NormalsOut, RowNormals};
 use crate::compute::chain::{other_corners, permute_mesh, MeshInput};
 use crate::compute::{
     ms_since, program, Chain, ChainConfig, ClContext, ComputeError, Precision, Strategy,
@@ -172,8 +172,8 @@ pub fn fan_pairs(topology: &Topology, triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
 struct Fan {
     _program: Program,
     kernel: NamedKernel,
-    face_offsets: Mem,
-    fan: Mem,
+    face_offsets: DeviceBuffer<u32>,
+    fan: DeviceBuffer<[u32; 2]>,
 }
 
 /// Name of the fan normals in the chain's profile.
@@ -256,7 +256,11 @@ impl VariantChain {
             chain.setup.program_build_ms += ms_since(t);
             let t = Instant::now();
             let fan = Fan {
-                kernel: NamedKernel::with_args(&p, "vertex_normals_fan", &RowNormals::FAN_NAMES)?,
+                kernel: NamedKernel::with_args(
+                    &p,
+                    "vertex_normals_fan",
+                    &RowNormals::<[u32; 2]>::NAMES,
+                )?,
                 face_offsets: upload_u32(&ctx.context, &topo.face_offsets)?,
                 fan: upload_pairs(&ctx.context, &pairs)?,
                 _program: p,
@@ -306,10 +310,12 @@ impl VariantChain {
             positions: c.current_positions(),
             offsets: &fan.face_offsets,
             rows: &fan.fan,
-            normals: c.normals_buffer(),
             n: c.vertex_count() as u32,
-            weighting: self.variant.normals.code(),
-            min_cross: c.min_cross(),
+            out: NormalsOut {
+                normals: c.normals_buffer(),
+                weighting: self.variant.normals.code(),
+                min_cross: c.min_cross(),
+            },
         };
         args.set(&fan.kernel, self.variant.precision)?;
         let n = c.vertex_count();

@@ -15,6 +15,7 @@ use ocl::core::{
     Program,
 };
 
+use super::buffers::DeviceBuffer;
 use super::error::ComputeError;
 use crate::params::Precision;
 
@@ -66,10 +67,19 @@ pub fn arg_info(kernel: &Kernel) -> Result<Vec<ArgDecl>, core::Error> {
 pub enum Arg<'a> {
     Mem(&'a Mem),
     Uint(u32),
+    Int(i32),
+    Float(f32),
+    Float4([f32; 4]),
     /// A `real`: float or double by the program's precision.
     Real(Precision, f64),
     /// `__local` scratch of this many bytes.
     Local(usize),
+}
+
+impl<'a, T> From<&'a DeviceBuffer<T>> for Arg<'a> {
+    fn from(b: &'a DeviceBuffer<T>) -> Arg<'a> {
+        Arg::Mem(b.mem())
+    }
 }
 
 impl<'a> From<&'a Mem> for Arg<'a> {
@@ -139,18 +149,7 @@ impl NamedKernel {
 
     /// Sets argument `name`.
     pub fn set<'a>(&self, name: &str, arg: impl Into<Arg<'a>>) -> Result<(), ComputeError> {
-        let index = self.index(name)?;
-        let k = &self.kernel;
-        match arg.into() {
-            Arg::Mem(m) => core::set_kernel_arg(k, index, ArgVal::mem(m))?,
-            Arg::Uint(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v))?,
-            Arg::Real(Precision::F32, v) => {
-                core::set_kernel_arg(k, index, ArgVal::scalar(&(v as f32)))?
-            }
-            Arg::Real(Precision::F64, v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v))?,
-            Arg::Local(bytes) => core::set_kernel_arg(k, index, ArgVal::local::<u8>(&bytes))?,
-        }
-        Ok(())
+        Ok(set_at(&self.kernel, self.index(name)?, arg.into())?)
     }
 
     /// The position of argument `name`.
@@ -166,11 +165,6 @@ impl NamedKernel {
             })
     }
 
-    /// Whether it has an argument `name`.
-    pub fn declares(&self, name: &str) -> bool {
-        self.names.iter().any(|d| d == name)
-    }
-
     /// The CL kernel, to enqueue.
     pub fn kernel(&self) -> &Kernel {
         &self.kernel
@@ -178,6 +172,25 @@ impl NamedKernel {
 
     pub fn entry(&self) -> &str {
         &self.entry
+    }
+}
+
+/// Sets argument `index` of `kernel`: the one `clSetKernelArg` of the crate, for a user
+/// kernel whose indices its ABI check found by name (`compute::user`), and for
+/// [`NamedKernel::set`].
+pub fn set_at(kernel: &Kernel, index: u32, arg: Arg) -> Result<(), core::Error> {
+    let k = kernel;
+    match arg {
+        Arg::Mem(m) => core::set_kernel_arg(k, index, ArgVal::mem(m)),
+        Arg::Uint(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
+        Arg::Int(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
+        Arg::Float(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
+        Arg::Float4([x, y, z, w]) => {
+            core::set_kernel_arg(k, index, ArgVal::vector(&ocl::prm::Float4::new(x, y, z, w)))
+        }
+        Arg::Real(Precision::F32, v) => core::set_kernel_arg(k, index, ArgVal::scalar(&(v as f32))),
+        Arg::Real(Precision::F64, v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
+        Arg::Local(bytes) => core::set_kernel_arg(k, index, ArgVal::local::<u8>(&bytes)),
     }
 }
 

@@ -1,12 +1,64 @@
 //! Device buffers from host slices and back, through bytemuck's `Pod` (no hand-rolled byte
 //! views). OpenCL has no zero-sized buffers: an empty upload gets one zeroed element.
 
+use std::marker::PhantomData;
+use std::ops::Deref;
+
 use bytemuck::Pod;
 use ocl::core::{self, CommandQueue, Context, Event, Mem, MemFlags, MemInfo, MemInfoResult};
 
 use super::context::ClContext;
 use super::error::ComputeError;
 use crate::params::Precision;
+
+/// `real4`: float4 or double4 by the program's precision (chosen at run time, so a marker,
+/// not a host type).
+#[derive(Clone, Copy, Debug)]
+pub enum Real4 {}
+
+/// A device buffer with its element type in its type: `u32`, `[u32; 2]` (`uint2`), `f32`,
+/// or [`Real4`], so one kernel argument cannot be handed another's buffer. It dereferences
+/// to the raw handle for the calls that take any buffer (reads, writes, copies).
+pub struct DeviceBuffer<T> {
+    mem: Mem,
+    element: PhantomData<fn() -> T>,
+}
+
+impl<T> DeviceBuffer<T> {
+    /// `mem` as a buffer of `T`, for memory made elsewhere (an interop backend's VBO: `vec4`
+    /// float32, the [`Real4`] of a float32 chain), whose maker vouches for its layout.
+    pub fn wrap(mem: Mem) -> DeviceBuffer<T> {
+        DeviceBuffer {
+            mem,
+            element: PhantomData,
+        }
+    }
+
+    /// The raw handle.
+    pub fn mem(&self) -> &Mem {
+        &self.mem
+    }
+}
+
+impl<T: Pod + ocl::OclPrm> DeviceBuffer<T> {
+    /// A buffer holding a copy of `data` ([`upload`]).
+    pub fn upload(context: &Context, flags: MemFlags, data: &[T]) -> Result<Self, ComputeError> {
+        upload(context, flags, data).map(DeviceBuffer::wrap)
+    }
+}
+
+impl<T> Clone for DeviceBuffer<T> {
+    fn clone(&self) -> Self {
+        DeviceBuffer::wrap(self.mem.clone())
+    }
+}
+
+impl<T> Deref for DeviceBuffer<T> {
+    type Target = Mem;
+    fn deref(&self) -> &Mem {
+        &self.mem
+    }
+}
 
 /// A device buffer holding a copy of `data` (`Pod`: any bit pattern is a valid value).
 pub fn upload<T: Pod + ocl::OclPrm>(
@@ -31,14 +83,28 @@ pub fn upload<T: Pod + ocl::OclPrm>(
     }
 }
 
+/// A read-write buffer of `n` (≥ 1) elements the device fills (no host data, no guard:
+/// the host's own scratch, never a user's upload).
+pub fn empty<T: ocl::OclPrm>(context: &Context, n: usize) -> Result<DeviceBuffer<T>, ComputeError> {
+    // SAFETY: no host pointer: the driver allocates `n.max(1)` elements.
+    let m = unsafe {
+        core::create_buffer::<_, T>(context, MemFlags::new().read_write(), n.max(1), None)?
+    };
+    Ok(DeviceBuffer::wrap(m))
+}
+
 /// A read-only index buffer.
-pub fn upload_u32(context: &Context, data: &[u32]) -> Result<Mem, ComputeError> {
-    upload(context, MemFlags::new().read_only(), data)
+pub fn upload_u32(context: &Context, data: &[u32]) -> Result<DeviceBuffer<u32>, ComputeError> {
+    DeviceBuffer::upload(context, MemFlags::new().read_only(), data)
 }
 
 /// A read-only buffer of index pairs (`uint2`).
-pub fn upload_pairs(context: &Context, data: &[[u32; 2]]) -> Result<Mem, ComputeError> {
-    upload_u32(context, bytemuck::cast_slice(data))
+pub fn upload_pairs(
+    context: &Context,
+    data: &[[u32; 2]],
+) -> Result<DeviceBuffer<[u32; 2]>, ComputeError> {
+    let flat: &[u32] = bytemuck::cast_slice(data);
+    upload(context, MemFlags::new().read_only(), flat).map(DeviceBuffer::wrap)
 }
 
 /// Float64 points minus `origin` as `real4` words (w = 0) of `precision`.
@@ -73,12 +139,13 @@ impl Real4Words {
     }
 
     /// A read-write buffer holding a copy of the words.
-    pub fn upload(&self, context: &Context) -> Result<Mem, ComputeError> {
+    pub fn upload(&self, context: &Context) -> Result<DeviceBuffer<Real4>, ComputeError> {
         let flags = MemFlags::new().read_write();
         match self {
             Real4Words::F32(w) => upload(context, flags, w),
             Real4Words::F64(w) => upload(context, flags, w),
         }
+        .map(DeviceBuffer::wrap)
     }
 }
 
@@ -90,7 +157,7 @@ pub fn filled_real4(
     precision: Precision,
     n: usize,
     value: [f64; 4],
-) -> Result<Mem, ComputeError> {
+) -> Result<DeviceBuffer<Real4>, ComputeError> {
     let n = n.max(1);
     let (c, q, flags) = (&ctx.context, &ctx.queue, MemFlags::new().read_write());
     let [x, y, z, w] = value;
@@ -102,13 +169,13 @@ pub fn filled_real4(
                 let m = core::create_buffer::<_, ocl::prm::Float4>(c, flags, n, None)?;
                 let v = ocl::prm::Float4::new(x as f32, y as f32, z as f32, w as f32);
                 core::enqueue_fill_buffer(q, &m, v, 0, n, None::<Event>, None::<&mut Event>, None)?;
-                Ok(m)
+                Ok(DeviceBuffer::wrap(m))
             }
             Precision::F64 => {
                 let m = core::create_buffer::<_, ocl::prm::Double4>(c, flags, n, None)?;
                 let v = ocl::prm::Double4::new(x, y, z, w);
                 core::enqueue_fill_buffer(q, &m, v, 0, n, None::<Event>, None::<&mut Event>, None)?;
-                Ok(m)
+                Ok(DeviceBuffer::wrap(m))
             }
         }
     }

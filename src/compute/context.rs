@@ -15,6 +15,16 @@ pub struct ClContext {
 }
 
 impl ClContext {
+    /// Waits until every command on the queue is done.
+    pub fn finish(&self) -> Result<(), ComputeError> {
+        Ok(core::finish(&self.queue)?)
+    }
+
+    /// Submits the queue's commands to the device without waiting.
+    pub fn flush(&self) -> Result<(), ComputeError> {
+        Ok(core::flush(&self.queue)?)
+    }
+
     /// A plain context on `device` (the interop layer makes its own with GL properties).
     pub fn new(device: &DeviceInfoSummary) -> Result<ClContext, ComputeError> {
         let props = ContextProperties::new().platform(device.platform_id);

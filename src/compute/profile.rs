@@ -158,6 +158,16 @@ impl Profile {
     }
 }
 
+/// Whether `event`'s command has finished (without waiting).
+pub fn is_complete(event: &Event) -> Result<bool, ComputeError> {
+    Ok(core::event_is_complete(event)?)
+}
+
+/// Waits for `event`'s command.
+pub fn wait(event: &Event) -> Result<(), ComputeError> {
+    Ok(core::wait_for_event(event)?)
+}
+
 /// Median of a sample (NaN when empty); the statistic every report uses.
 pub fn median(xs: &[f64]) -> f64 {
     percentile(xs, 0.5)

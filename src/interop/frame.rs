@@ -127,7 +127,7 @@ impl Frame<'_> {
         // Waiting first keeps `release_ms` the release alone (host-copy's blocking read
         // would otherwise hide the kernels in it); every backend waits before GL may draw.
         let waited = match self.chain.last_event() {
-            Some(e) => ocl::core::wait_for_event(e).map_err(anyhow::Error::from),
+            Some(e) => crate::compute::profile::wait(e).map_err(anyhow::Error::from),
             None => Ok(()),
         };
         let stages_ms = ms_since(self.acquired);

@@ -1,19 +1,19 @@
 //! The chain's kernels' arguments, bound by name ([`crate::compute::bind`]): each kernel's
 //! parameter names are written once, here (`NAMES`, checked against the `.cl` signature
-//! when the program is built, [`NamedKernel::with_args`]), and callers fill named fields.
-
-use ocl::core::Mem;
+//! when the program is built, [`NamedKernel::with_args`]), and callers fill named fields
+//! whose element types ([`DeviceBuffer`]) are the `.cl` parameters'.
 
 use crate::compute::bind::{Arg, NamedKernel};
+use crate::compute::buffers::{DeviceBuffer, Real4};
 use crate::compute::error::ComputeError;
 use crate::params::Precision;
 
 /// `laplacian_{uniform,distance}` (laplacian.cl) and their `_ring` forms (ring.cl).
 pub struct Laplacian<'a> {
-    pub input: &'a Mem,
-    pub output: &'a Mem,
-    pub offsets: &'a Mem,
-    pub neighbours: &'a Mem,
+    pub input: &'a DeviceBuffer<Real4>,
+    pub output: &'a DeviceBuffer<Real4>,
+    pub offsets: &'a DeviceBuffer<u32>,
+    pub neighbours: &'a DeviceBuffer<u32>,
     pub s: f64,
     pub n: u32,
 }
@@ -36,15 +36,15 @@ impl Laplacian<'_> {
 
 /// The weighted Laplacians' `weight` argument (after [`Laplacian`]'s): the per-vertex
 /// `smooth_weight` buffer.
-pub fn smooth_weight(k: &NamedKernel, weights: &Mem) -> Result<(), ComputeError> {
+pub fn smooth_weight(k: &NamedKernel, weights: &DeviceBuffer<f32>) -> Result<(), ComputeError> {
     k.set("weight", weights)
 }
 
 /// `face_normals` (normals.cl).
 pub struct FaceNormals<'a> {
-    pub positions: &'a Mem,
-    pub triangles: &'a Mem,
-    pub face_normals: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub triangles: &'a DeviceBuffer<u32>,
+    pub face_normals: &'a DeviceBuffer<Real4>,
     pub nf: u32,
 }
 
@@ -59,17 +59,32 @@ impl FaceNormals<'_> {
     }
 }
 
-/// `vertex_normals` (normals.cl): the gather over the vertex→face CSR.
-pub struct VertexNormals<'a> {
-    pub face_normals: &'a Mem,
-    pub face_offsets: &'a Mem,
-    pub faces: &'a Mem,
-    pub positions: &'a Mem,
-    pub triangles: &'a Mem,
-    pub normals: &'a Mem,
-    pub n: u32,
+/// What every vertex-normals pass writes and how: the normals, the weighting code and the
+/// degenerate-face threshold (the same three parameters in each of them).
+#[derive(Clone, Copy)]
+pub struct NormalsOut<'a> {
+    pub normals: &'a DeviceBuffer<Real4>,
     pub weighting: u32,
     pub min_cross: f64,
+}
+
+impl NormalsOut<'_> {
+    fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("normals", self.normals)?;
+        k.set("weighting", self.weighting)?;
+        k.set("min_cross", Arg::Real(p, self.min_cross))
+    }
+}
+
+/// `vertex_normals` (normals.cl): the gather over the vertex→face CSR.
+pub struct VertexNormals<'a> {
+    pub face_normals: &'a DeviceBuffer<Real4>,
+    pub face_offsets: &'a DeviceBuffer<u32>,
+    pub faces: &'a DeviceBuffer<u32>,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub triangles: &'a DeviceBuffer<u32>,
+    pub n: u32,
+    pub out: NormalsOut<'a>,
 }
 
 impl VertexNormals<'_> {
@@ -91,29 +106,31 @@ impl VertexNormals<'_> {
         k.set("vf_faces", self.faces)?;
         k.set("pos", self.positions)?;
         k.set("tris", self.triangles)?;
-        k.set("normals", self.normals)?;
         k.set("n", self.n)?;
-        k.set("weighting", self.weighting)?;
-        k.set("min_cross", Arg::Real(p, self.min_cross))
+        self.out.set(k, p)
     }
 }
 
 /// `vertex_normals_ring` (ring.cl), and `vertex_normals_fan` (fan.cl, bench), whose
-/// parameters are the same but the row CSR's names: positions, a row CSR, normals, n,
-/// weighting, min_cross.
-pub struct RowNormals<'a> {
-    pub positions: &'a Mem,
-    pub offsets: &'a Mem,
-    pub rows: &'a Mem,
-    pub normals: &'a Mem,
+/// parameters are the same but the rows' element and names ([`RowEntry`]): positions, a
+/// row CSR, normals, n, weighting, min_cross.
+pub struct RowNormals<'a, R> {
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub offsets: &'a DeviceBuffer<u32>,
+    /// `uint` ring entries, or the fan's `uint2` (b, c) corners.
+    pub rows: &'a DeviceBuffer<R>,
     pub n: u32,
-    pub weighting: u32,
-    pub min_cross: f64,
+    pub out: NormalsOut<'a>,
 }
 
-impl RowNormals<'_> {
-    /// `vertex_normals_ring`'s names; `vertex_normals_fan` calls its rows `vf_offsets`, `fan`.
-    pub const NAMES: [&'static str; 7] = [
+/// The row element of a fused normals pass, and the names its kernel declares.
+pub trait RowEntry {
+    const NAMES: [&'static str; 7];
+}
+
+/// `vertex_normals_ring`: the Laplacian's fan-ordered `uint` rows.
+impl RowEntry for u32 {
+    const NAMES: [&'static str; 7] = [
         "pos",
         "offsets",
         "ring",
@@ -122,7 +139,11 @@ impl RowNormals<'_> {
         "weighting",
         "min_cross",
     ];
-    pub const FAN_NAMES: [&'static str; 7] = [
+}
+
+/// `vertex_normals_fan`: per-vertex `uint2` face corners over the vertex→face rows.
+impl RowEntry for [u32; 2] {
+    const NAMES: [&'static str; 7] = [
         "pos",
         "vf_offsets",
         "fan",
@@ -131,34 +152,29 @@ impl RowNormals<'_> {
         "weighting",
         "min_cross",
     ];
+}
 
-    /// Binds by the names `k` was made with ([`RowNormals::NAMES`] or `FAN_NAMES`).
+impl<R: RowEntry> RowNormals<'_, R> {
+    pub const NAMES: [&'static str; 7] = R::NAMES;
+
     pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
-        let names = if k.declares("fan") {
-            Self::FAN_NAMES
-        } else {
-            Self::NAMES
-        };
+        let names = Self::NAMES;
         k.set(names[0], self.positions)?;
         k.set(names[1], self.offsets)?;
         k.set(names[2], self.rows)?;
-        k.set(names[3], self.normals)?;
         k.set(names[4], self.n)?;
-        k.set(names[5], self.weighting)?;
-        k.set(names[6], Arg::Real(p, self.min_cross))
+        self.out.set(k, p)
     }
 }
 
 /// `vertex_normals_list` (ring.cl): the ring layout's irregular vertices.
 pub struct ListNormals<'a> {
-    pub positions: &'a Mem,
-    pub list: &'a Mem,
-    pub list_offsets: &'a Mem,
-    pub fan: &'a Mem,
-    pub normals: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub list: &'a DeviceBuffer<u32>,
+    pub list_offsets: &'a DeviceBuffer<u32>,
+    pub fan: &'a DeviceBuffer<[u32; 2]>,
     pub count: u32,
-    pub weighting: u32,
-    pub min_cross: f64,
+    pub out: NormalsOut<'a>,
 }
 
 impl ListNormals<'_> {
@@ -178,18 +194,16 @@ impl ListNormals<'_> {
         k.set("list", self.list)?;
         k.set("list_offsets", self.list_offsets)?;
         k.set("fan", self.fan)?;
-        k.set("normals", self.normals)?;
         k.set("count", self.count)?;
-        k.set("weighting", self.weighting)?;
-        k.set("min_cross", Arg::Real(p, self.min_cross))
+        self.out.set(k, p)
     }
 }
 
 /// `gather_seams` (seams.cl).
 pub struct Seams<'a> {
-    pub positions: &'a Mem,
-    pub normals: &'a Mem,
-    pub sources: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub normals: &'a DeviceBuffer<Real4>,
+    pub sources: &'a DeviceBuffer<u32>,
     pub welded: u32,
     pub seams: u32,
 }

@@ -58,7 +58,7 @@ impl ChainProgram {
             gather_seams: k("gather_seams", &Seams::NAMES)?,
             ring: if ring {
                 Some((
-                    k("vertex_normals_ring", &RowNormals::NAMES)?,
+                    k("vertex_normals_ring", &RowNormals::<u32>::NAMES)?,
                     k("vertex_normals_list", &ListNormals::NAMES)?,
                 ))
             } else {

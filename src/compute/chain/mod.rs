@@ -63,10 +63,11 @@ pub use ring::{
 };
 pub(crate) use shared::Shared;
 pub use shared::{check_shared, SharedBuffers};
+use topology::kept;
 pub use topology::{DeviceTopology, NormalsTopology, RingList, Rows, TwoPass};
 pub use weights::first_bad_weight;
 
-use super::buffers::{filled_real4, mem_size, Real4Words};
+use super::buffers::{filled_real4, mem_size, DeviceBuffer, Real4, Real4Words};
 use super::context::{ms_since, ClContext};
 use super::error::ComputeError;
 use super::profile::{Profile, Timings};
@@ -194,13 +195,13 @@ pub struct Chain {
     /// The device order (identity unless the strategy reorders a plain chain).
     perm: Permutation,
     /// The ping buffer (on a shared chain, the GL positions).
-    positions: Mem,
+    positions: DeviceBuffer<Real4>,
     /// The pong buffer of the Laplacian's Jacobi steps; `None` on a chain without smoothing
     /// ([`Chain::on_shared_for_client`]).
-    pong: Option<Mem>,
+    pong: Option<DeviceBuffer<Real4>>,
     /// 0: `positions` holds the latest, 1: `pong` does.
     current: usize,
-    normals: Mem,
+    normals: DeviceBuffer<Real4>,
     topo: DeviceTopology,
     /// (buffer, bytes as CL_MEM_SIZE reports it) of what the chain allocated.
     buffers: Vec<(&'static str, u64)>,
@@ -247,7 +248,7 @@ impl Chain {
         mesh: MeshInput,
         config: ChainConfig,
         smoothing: bool,
-        vertex: Option<(Mem, Mem)>,
+        vertex: Option<[DeviceBuffer<Real4>; 2]>,
     ) -> Result<Chain, ComputeError> {
         Self::check_input(ctx, &mesh, &config, smoothing)?;
         let mut setup = SetupTimes::default();
@@ -293,7 +294,7 @@ impl Chain {
         mesh: &MeshInput,
         config: ChainConfig,
         smoothing: bool,
-        vertex: Option<(Mem, Mem)>,
+        vertex: Option<[DeviceBuffer<Real4>; 2]>,
         program: ChainProgram,
         layout: HostLayout,
         setup: &mut SetupTimes,
@@ -307,25 +308,25 @@ impl Chain {
         setup.layout_ms = layout.layout_ms;
         let t = Instant::now();
         let mut buffers: Vec<(&'static str, u64)> = Vec::new();
-        let mut keep = |name: &'static str, m: Mem| -> Mem {
-            buffers.push((name, mem_size(&m)));
-            m
-        };
+        let mut keep = |name: &'static str, m: &Mem| buffers.push((name, mem_size(m)));
         let c = &ctx.context;
         let words = Real4Words::of(p, &layout.positions, mesh.centre);
         let pa = match &vertex {
-            Some(shared) => shared.0.clone(),
-            None => keep("positions", words.upload(c)?),
+            Some([positions, _]) => positions.clone(),
+            None => kept(&mut keep, "positions", words.upload(c)?),
         };
         let pb = if smoothing {
-            Some(keep("positions (ping-pong)", words.upload(c)?))
+            Some(kept(&mut keep, "positions (ping-pong)", words.upload(c)?))
         } else {
             None
         };
         drop(words);
         let normals = match vertex {
-            Some(shared) => shared.1,
-            None => keep("normals", filled_real4(ctx, p, n, [0.0, 0.0, 1.0, 0.0])?),
+            Some([_, normals]) => normals,
+            None => {
+                let up = filled_real4(ctx, p, n, [0.0, 0.0, 1.0, 0.0])?;
+                kept(&mut keep, "normals", up)
+            }
         };
         let topo = DeviceTopology::upload(
             ctx,
@@ -414,7 +415,11 @@ impl Chain {
         }
         check_shared(mesh.positions.len(), &shared)?;
         // The GL buffers are the chain's positions and normals: nothing of its own for them.
-        let vertex = (shared.positions.clone(), shared.normals.clone());
+        // `vec4` float32: the real4 of a float32 chain (checked above).
+        let vertex = [
+            DeviceBuffer::wrap(shared.positions.clone()),
+            DeviceBuffer::wrap(shared.normals.clone()),
+        ];
         let mut s = Self::make(ctx, mesh, config, smoothing, Some(vertex))?;
         let out = Shared::new(ctx, mesh.positions, mesh.centre, shared.position_of)?;
         s.buffers.push(("seam sources", out.bytes()));
@@ -475,7 +480,7 @@ impl Chain {
     }
 
     /// Buffer `k` of the ping-pong pair (1 is only current on a chain with a pong buffer).
-    fn buffer(&self, k: usize) -> &Mem {
+    fn buffer(&self, k: usize) -> &DeviceBuffer<Real4> {
         match (k, &self.pong) {
             (1, Some(p)) => p,
             _ => &self.positions,
@@ -483,14 +488,14 @@ impl Chain {
     }
 
     /// The buffer that holds the current positions.
-    pub fn current_positions(&self) -> &Mem {
+    pub fn current_positions(&self) -> &DeviceBuffer<Real4> {
         self.buffer(self.current)
     }
 
     /// (current, other): the ping-pong pair; a client's Jacobi step reads the first and
     /// writes the second, then calls [`Chain::advance`]. `None` on a chain without a pong
     /// buffer ([`Chain::on_shared_for_client`]).
-    pub fn positions_buffers(&self) -> Option<(&Mem, &Mem)> {
+    pub fn positions_buffers(&self) -> Option<(&DeviceBuffer<Real4>, &DeviceBuffer<Real4>)> {
         self.pong.as_ref()?;
         Some((self.buffer(self.current), self.buffer(1 - self.current)))
     }
@@ -503,7 +508,7 @@ impl Chain {
         }
     }
 
-    pub fn normals_buffer(&self) -> &Mem {
+    pub fn normals_buffer(&self) -> &DeviceBuffer<Real4> {
         &self.normals
     }
 
@@ -536,10 +541,7 @@ impl Chain {
         let mut added: Vec<(&'static str, u64)> = Vec::new();
         self.topo.upload_csr(
             &cl,
-            &mut |name, m| {
-                added.push((name, mem_size(&m)));
-                m
-            },
+            &mut |name, m| added.push((name, mem_size(m))),
             full,
             triangles,
         )?;

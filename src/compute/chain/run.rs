@@ -123,6 +123,11 @@ impl Chain {
         let (n, nf) = (self.n as u32, self.nf as u32);
         let pos = self.current_positions().clone();
         let mut launches: Vec<(Stage, NamedKernel, usize)> = Vec::new();
+        let out = args::NormalsOut {
+            normals: &self.normals,
+            weighting,
+            min_cross: self.min_cross,
+        };
         match (&self.topo.normals, &self.kernels.ring) {
             (NormalsTopology::Ring { rows, list }, Some((ring, list_kernel))) => {
                 let k = ring.clone();
@@ -130,10 +135,8 @@ impl Chain {
                     positions: &pos,
                     offsets: &rows.offsets,
                     rows: &rows.entries,
-                    normals: &self.normals,
                     n,
-                    weighting,
-                    min_cross: self.min_cross,
+                    out,
                 }
                 .set(&k, p)?;
                 launches.push((Stage::VertexNormals, k, self.n));
@@ -144,10 +147,8 @@ impl Chain {
                         list: &l.list,
                         list_offsets: &l.offsets,
                         fan: &l.fan,
-                        normals: &self.normals,
                         count: l.count as u32,
-                        weighting,
-                        min_cross: self.min_cross,
+                        out,
                     }
                     .set(&k, p)?;
                     launches.push((Stage::VertexNormals, k, l.count));
@@ -172,10 +173,8 @@ impl Chain {
                     faces: &t.faces,
                     positions: &pos,
                     triangles: &t.triangles,
-                    normals: &self.normals,
                     n,
-                    weighting,
-                    min_cross: self.min_cross,
+                    out,
                 }
                 .set(&k, p)?;
                 launches.push((Stage::VertexNormals, k, self.n));
@@ -202,8 +201,8 @@ impl Chain {
             let mut event = Event::null();
             core::enqueue_copy_buffer::<f32, _, _, _>(
                 &self.cl.queue,
-                self.buffer(1),
-                &self.positions,
+                self.buffer(1).mem(),
+                self.positions.mem(),
                 0,
                 0,
                 self.config.precision.real4_bytes() / 4 * self.n,

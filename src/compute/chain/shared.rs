@@ -3,7 +3,7 @@
 
 use ocl::core::{CommandQueue, Event, Mem};
 
-use crate::compute::buffers::{self, mem_size};
+use crate::compute::buffers::{self, mem_size, DeviceBuffer};
 use crate::compute::context::ClContext;
 use crate::compute::error::{ComputeError, SharedError};
 
@@ -23,7 +23,7 @@ pub(crate) struct Shared {
     /// Render vertices in the shared buffers (≥ `n`).
     pub render_count: usize,
     /// The welded position of each seam copy (render vertex `n + e`).
-    pub seam_sources: Mem,
+    pub seam_sources: DeviceBuffer<u32>,
     /// The welded positions at creation, `vec4` f32 relative to the centre, for `reset`.
     pub initial: Vec<f32>,
 }

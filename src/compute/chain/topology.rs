@@ -4,7 +4,7 @@
 use ocl::core::Mem;
 
 use super::ring::RingLayout;
-use crate::compute::buffers::{filled_real4, upload_pairs, upload_u32};
+use crate::compute::buffers::{filled_real4, upload_pairs, upload_u32, DeviceBuffer, Real4};
 use crate::compute::context::ClContext;
 use crate::compute::error::ComputeError;
 use crate::mesh::Topology;
@@ -13,27 +13,36 @@ use crate::params::Precision;
 
 /// The ring layout's irregular vertices: their ids, fan rows and fan entries (b, c).
 pub struct RingList {
-    pub list: Mem,
-    pub offsets: Mem,
-    pub fan: Mem,
+    pub list: DeviceBuffer<u32>,
+    pub offsets: DeviceBuffer<u32>,
+    pub fan: DeviceBuffer<[u32; 2]>,
     pub count: usize,
     /// Entries of `fan` (faces around the irregular vertices).
     pub fan_entries: usize,
 }
 
+/// What accounts for each buffer a chain makes: its name and (the callee reads it) size.
+pub(super) type Keep<'a> = dyn FnMut(&'static str, &Mem) + 'a;
+
+/// `b`, accounted under `name`.
+pub(super) fn kept<T>(keep: &mut Keep, name: &'static str, b: DeviceBuffer<T>) -> DeviceBuffer<T> {
+    keep(name, &b);
+    b
+}
+
 /// A CSR on the device: row starts and entries.
 pub struct Rows {
-    pub offsets: Mem,
-    pub entries: Mem,
+    pub offsets: DeviceBuffer<u32>,
+    pub entries: DeviceBuffer<u32>,
 }
 
 /// The two-pass normals' buffers (csr): faces, the vertex→face CSR, the per-face `real4`.
 pub struct TwoPass {
     /// Faces, 3 `uint` each.
-    pub triangles: Mem,
-    pub face_offsets: Mem,
-    pub faces: Mem,
-    pub face_normals: Mem,
+    pub triangles: DeviceBuffer<u32>,
+    pub face_offsets: DeviceBuffer<u32>,
+    pub faces: DeviceBuffer<u32>,
+    pub face_normals: DeviceBuffer<Real4>,
 }
 
 /// What a chain's normals pass runs on, by layout: a launch matches it once.
@@ -67,9 +76,9 @@ pub struct DeviceTopology {
 #[derive(Default)]
 struct Extra {
     csr: Option<Rows>,
-    triangles: Option<Mem>,
-    face_offsets: Option<Mem>,
-    faces: Option<Mem>,
+    triangles: Option<DeviceBuffer<u32>>,
+    face_offsets: Option<DeviceBuffer<u32>>,
+    faces: Option<DeviceBuffer<u32>>,
 }
 
 impl DeviceTopology {
@@ -78,7 +87,7 @@ impl DeviceTopology {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn upload(
         ctx: &ClContext,
-        keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
+        keep: &mut Keep,
         precision: Precision,
         layout: Layout,
         smoothing: bool,
@@ -89,9 +98,7 @@ impl DeviceTopology {
         ring: Option<RingLayout>,
     ) -> Result<DeviceTopology, ComputeError> {
         let c = &ctx.context;
-        let u32s = |keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
-                    name: &'static str,
-                    v: &[u32]| { upload_u32(c, v).map(|m| keep(name, m)) };
+        let u32s = |keep: &mut Keep, name, v: &[u32]| upload_u32(c, v).map(|b| kept(keep, name, b));
         let mut ring_normals = None;
         let (laplacian, laplacian_is_csr) = match (layout, ring) {
             _ if !smoothing => (None, false),
@@ -100,7 +107,7 @@ impl DeviceTopology {
                     Some(RingList {
                         list: u32s(keep, "irregular list", &r.list)?,
                         offsets: u32s(keep, "irregular offsets", &r.list_offsets)?,
-                        fan: keep("irregular fans", upload_pairs(c, &r.list_fan)?),
+                        fan: kept(keep, "irregular fans", upload_pairs(c, &r.list_fan)?),
                         count: r.irregular(),
                         fan_entries: r.list_fan.len(),
                     })
@@ -138,7 +145,8 @@ impl DeviceTopology {
                     triangles: u32s(keep, "triangles", flat)?,
                     face_offsets: u32s(keep, "vertex→face offsets", &topology.face_offsets)?,
                     faces: u32s(keep, "vertex→face", &topology.faces)?,
-                    face_normals: keep(
+                    face_normals: kept(
+                        keep,
                         "face normals",
                         filled_real4(ctx, precision, triangles.len(), [0.0; 4])?,
                     ),
@@ -171,28 +179,28 @@ impl DeviceTopology {
     }
 
     /// Faces, 3 `uint` each, where uploaded.
-    pub fn triangles(&self) -> Option<&Mem> {
+    pub fn triangles(&self) -> Option<&DeviceBuffer<u32>> {
         self.two_pass()
             .map(|t| &t.triangles)
             .or(self.extra.triangles.as_ref())
     }
 
     /// The vertex→face CSR's row starts, where uploaded.
-    pub fn face_offsets(&self) -> Option<&Mem> {
+    pub fn face_offsets(&self) -> Option<&DeviceBuffer<u32>> {
         self.two_pass()
             .map(|t| &t.face_offsets)
             .or(self.extra.face_offsets.as_ref())
     }
 
     /// The vertex→face CSR's entries, where uploaded.
-    pub fn faces(&self) -> Option<&Mem> {
+    pub fn faces(&self) -> Option<&DeviceBuffer<u32>> {
         self.two_pass()
             .map(|t| &t.faces)
             .or(self.extra.faces.as_ref())
     }
 
     /// The full 1-ring CSR (offsets, neighbours), whichever buffers hold it.
-    pub fn csr(&self) -> Option<(&Mem, &Mem)> {
+    pub fn csr(&self) -> Option<(&DeviceBuffer<u32>, &DeviceBuffer<u32>)> {
         match (&self.laplacian, self.laplacian_is_csr) {
             (Some(r), true) => Some((&r.offsets, &r.entries)),
             _ => self.extra.csr.as_ref().map(|r| (&r.offsets, &r.entries)),
@@ -204,29 +212,34 @@ impl DeviceTopology {
     pub(super) fn upload_csr(
         &mut self,
         ctx: &ClContext,
-        keep: &mut dyn FnMut(&'static str, Mem) -> Mem,
+        keep: &mut Keep,
         full: &Topology,
         triangles: &[[u32; 3]],
     ) -> Result<(), ComputeError> {
         let c = &ctx.context;
         if self.csr().is_none() {
             self.extra.csr = Some(Rows {
-                offsets: keep("1-ring offsets", upload_u32(c, &full.neighbour_offsets)?),
-                entries: keep("1-ring", upload_u32(c, &full.neighbours)?),
+                offsets: kept(
+                    keep,
+                    "1-ring offsets",
+                    upload_u32(c, &full.neighbour_offsets)?,
+                ),
+                entries: kept(keep, "1-ring", upload_u32(c, &full.neighbours)?),
             });
         }
         if self.triangles().is_none() {
             let flat: &[u32] = bytemuck::cast_slice(triangles);
-            self.extra.triangles = Some(keep("triangles", upload_u32(c, flat)?));
+            self.extra.triangles = Some(kept(keep, "triangles", upload_u32(c, flat)?));
         }
         if self.face_offsets().is_none() {
-            self.extra.face_offsets = Some(keep(
+            self.extra.face_offsets = Some(kept(
+                keep,
                 "vertex→face offsets",
                 upload_u32(c, &full.face_offsets)?,
             ));
         }
         if self.faces().is_none() {
-            self.extra.faces = Some(keep("vertex→face", upload_u32(c, &full.faces)?));
+            self.extra.faces = Some(kept(keep, "vertex→face", upload_u32(c, &full.faces)?));
         }
         Ok(())
     }

@@ -5,12 +5,12 @@
 //! unweighted program, bit for bit. With W = diag(w) the step matrix I − s·W·K keeps the
 //! eigenvalues of W·K in [0, 2] (docs/STABILITY.md, "Per-vertex weights").
 
-use ocl::core::{Mem, Program};
+use ocl::core::Program;
 
 use super::args::Laplacian;
 use super::{Chain, Layout};
 use crate::compute::bind::NamedKernel;
-use crate::compute::buffers::{self, mem_size};
+use crate::compute::buffers::{self, mem_size, DeviceBuffer};
 use crate::compute::error::ComputeError;
 use crate::compute::program;
 
@@ -19,7 +19,7 @@ pub const DEFINE: &str = "PBRCL_SMOOTH_WEIGHT";
 
 /// The weights on the device (the chain's vertex order) and the kernels that read them.
 pub(super) struct SmoothWeight {
-    pub buffer: Mem,
+    pub buffer: DeviceBuffer<f32>,
     /// (uniform, distance), in the chain's layout.
     pub laplacian: [NamedKernel; 2],
     _program: Program,
@@ -37,7 +37,7 @@ impl Chain {
     /// Turns per-vertex weights on, all 1 (plain smoothing, bit for bit), and returns the
     /// device buffer (one float a vertex, the chain's order) a client kernel may write.
     /// A second call keeps the weights there.
-    pub fn enable_smooth_weight(&mut self) -> Result<&Mem, ComputeError> {
+    pub fn enable_smooth_weight(&mut self) -> Result<&DeviceBuffer<f32>, ComputeError> {
         if self.smooth_weight.is_none() {
             let ones = vec![1f32; self.n];
             self.install_weights(&ones)?;
@@ -70,7 +70,7 @@ impl Chain {
     }
 
     /// The weights' buffer, when weights are on.
-    pub fn smooth_weight_buffer(&self) -> Option<&Mem> {
+    pub fn smooth_weight_buffer(&self) -> Option<&DeviceBuffer<f32>> {
         self.smooth_weight.as_ref().map(|w| &w.buffer)
     }
 
@@ -92,7 +92,10 @@ impl Chain {
     }
 
     /// The weighted Laplacian of `weights` (0 uniform, 1 distance) and the weights, when on.
-    pub(super) fn weighted_laplacian(&self, weights: usize) -> Option<(NamedKernel, &Mem)> {
+    pub(super) fn weighted_laplacian(
+        &self,
+        weights: usize,
+    ) -> Option<(NamedKernel, &DeviceBuffer<f32>)> {
         self.smooth_weight
             .as_ref()
             .map(|w| (w.laplacian[weights].clone(), &w.buffer))
@@ -124,7 +127,8 @@ impl Chain {
                 k("laplacian_distance_weighted")?,
             ]
         };
-        let buffer = buffers::upload(&self.cl.context, ocl::core::MEM_READ_WRITE, device_order)?;
+        let buffer =
+            DeviceBuffer::upload(&self.cl.context, ocl::core::MEM_READ_WRITE, device_order)?;
         self.buffers.push(("smooth_weight", mem_size(&buffer)));
         self.smooth_weight = Some(SmoothWeight {
             buffer,

@@ -29,7 +29,9 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use ocl::core::{self, ArgVal, Kernel, KernelArgAddressQualifier, Program};
+use ocl::core::{self, Kernel, KernelArgAddressQualifier, Program};
+
+use crate::compute::bind::{set_at, Arg};
 
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
@@ -523,16 +525,10 @@ fn set_param(
         }
     };
     match (ty, v) {
-        (ParamType::Float, ParamValue::Float(x)) => cl(core::set_kernel_arg(
-            kernel,
-            index,
-            ArgVal::scalar(&finite(*x)?),
-        )),
-        (ParamType::Float, ParamValue::Int(i)) => cl(core::set_kernel_arg(
-            kernel,
-            index,
-            ArgVal::scalar(&(*i as f32)),
-        )),
+        (ParamType::Float, ParamValue::Float(x)) => {
+            cl(set_at(kernel, index, Arg::Float(finite(*x)?)))
+        }
+        (ParamType::Float, ParamValue::Int(i)) => cl(set_at(kernel, index, Arg::Float(*i as f32))),
         (ParamType::Int, ParamValue::Int(i)) => {
             let x = i32::try_from(*i).map_err(|_| {
                 (
@@ -540,7 +536,7 @@ fn set_param(
                     "give −2147483648 … 2147483647".to_string(),
                 )
             })?;
-            cl(core::set_kernel_arg(kernel, index, ArgVal::scalar(&x)))
+            cl(set_at(kernel, index, Arg::Int(x)))
         }
         (ParamType::Uint, ParamValue::Int(i)) => {
             let x = u32::try_from(*i).map_err(|_| {
@@ -549,18 +545,14 @@ fn set_param(
                     "give 0 … 4294967295".to_string(),
                 )
             })?;
-            cl(core::set_kernel_arg(kernel, index, ArgVal::scalar(&x)))
+            cl(set_at(kernel, index, Arg::Uint(x)))
         }
         (ParamType::Float4, ParamValue::Vector(v)) if (1..=4).contains(&v.len()) => {
             let mut a = [0f32; 4];
             for (k, x) in v.iter().enumerate() {
                 a[k] = finite(*x)?;
             }
-            cl(core::set_kernel_arg(
-                kernel,
-                index,
-                ArgVal::vector(&ocl::prm::Float4::new(a[0], a[1], a[2], a[3])),
-            ))
+            cl(set_at(kernel, index, Arg::Float4(a)))
         }
         (ParamType::Int | ParamType::Uint, ParamValue::Float(_)) => Err((
             "the argument is an integer".into(),

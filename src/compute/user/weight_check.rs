@@ -9,6 +9,7 @@ use ocl::core::{self, Mem, Program};
 use super::stages::enqueue_copy;
 use super::{UserKernelError, SCAN_GROUP};
 use crate::compute::bind::NamedKernel;
+use crate::compute::buffers::DeviceBuffer;
 use crate::compute::Chain;
 
 /// The check's kernels (kernels/user_weight.cl).
@@ -20,7 +21,7 @@ const SCAN: &str = "pbrcl_scan_weight";
 
 /// The weights' snapshot and the kernels that check and copy them.
 pub(super) struct WeightCheck {
-    prev: Mem,
+    prev: DeviceBuffer<f32>,
     scan: NamedKernel,
     copy: NamedKernel,
     _program: Program,
@@ -39,10 +40,7 @@ impl WeightCheck {
             crate::compute::program::BASE_OPTIONS
         );
         let program = crate::compute::program::build_text(cl, &text, &opts)?;
-        // SAFETY: no host pointer; n ≥ 1 floats.
-        let prev = unsafe {
-            core::create_buffer::<_, f32>(&cl.context, core::MEM_READ_WRITE, n.max(1), None)?
-        };
+        let prev = crate::compute::buffers::empty::<f32>(&cl.context, n)?;
         Ok(WeightCheck {
             prev,
             scan: NamedKernel::with_args(
@@ -62,11 +60,14 @@ impl WeightCheck {
     }
 
     fn weights(chain: &Chain) -> Result<Mem, UserKernelError> {
-        chain.smooth_weight_buffer().cloned().ok_or_else(|| {
-            UserKernelError::Cl(core::Error::from(
-                "the chain has no smooth_weight buffer (enable_smooth_weight)".to_string(),
-            ))
-        })
+        chain
+            .smooth_weight_buffer()
+            .map(|b| b.mem().clone())
+            .ok_or_else(|| {
+                UserKernelError::Cl(core::Error::from(
+                    "the chain has no smooth_weight buffer (enable_smooth_weight)".to_string(),
+                ))
+            })
     }
 
     /// The weights at the start of the frame into the snapshot.

@@ -135,7 +135,7 @@ impl UserStages {
             positions: read4(chain.current_positions())?,
             normals: read4(chain.normals_buffer())?,
             field: read1(self.owned.field.as_ref())?,
-            weights: read1(chain.smooth_weight_buffer())?,
+            weights: read1(chain.smooth_weight_buffer().map(|b| b.mem()))?,
         })
     }
 

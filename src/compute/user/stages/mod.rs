@@ -3,13 +3,15 @@
 
 use std::path::Path;
 
-use ocl::core::{self, ArgVal, Event, Mem, MemFlags};
+use ocl::core::{self, Mem, MemFlags};
 
 use super::abi::Slot;
 use super::weight_check::WeightCheck;
 use super::{
     hang_budget_ms, same_file, Binding, UserKernelError, UserKernelSpec, UserProgram, SCAN_GROUP,
 };
+use crate::compute::bind::{self, Arg};
+use crate::compute::buffers;
 use crate::compute::{Chain, ClContext};
 use crate::mesh::Topology;
 
@@ -201,7 +203,7 @@ impl UserStages {
         let Some(f) = &self.owned.field else {
             return Ok(None);
         };
-        core::finish(&chain.cl().queue)?;
+        chain.cl().finish()?;
         Ok(Some(crate::compute::buffers::read(
             &chain.cl().queue,
             f,
@@ -311,30 +313,9 @@ impl UserStages {
         let mut rolled_back = false;
         let mut last_range = None;
         for (slot, &k) in running.iter().enumerate() {
-            let mut bad = vec![0u32; groups];
-            let mut range = vec![0f32; 2 * groups];
-            // SAFETY: blocking reads of buffers of exactly `groups` u32 / float2 elements,
-            // after the queue finished.
-            unsafe {
-                core::enqueue_read_buffer(
-                    q,
-                    &self.owned.scan_bad[slot],
-                    true,
-                    0,
-                    &mut bad,
-                    None::<&Event>,
-                    None::<&mut Event>,
-                )?;
-                core::enqueue_read_buffer(
-                    q,
-                    &self.owned.scan_range[slot],
-                    true,
-                    0,
-                    &mut range,
-                    None::<&Event>,
-                    None::<&mut Event>,
-                )?;
-            }
+            // Blocking reads of exactly `groups` u32 / float2 elements, after the queue finished.
+            let bad: Vec<u32> = buffers::read(q, &self.owned.scan_bad[slot], groups)?;
+            let range: Vec<f32> = buffers::read(q, &self.owned.scan_range[slot], 2 * groups)?;
             if let Some(&v) = bad.iter().filter(|&&b| b != u32::MAX).min() {
                 let p = &self.stages[k].program;
                 let message = format!(
@@ -415,12 +396,12 @@ impl UserStages {
         running: &[usize],
         clock: Clock,
     ) -> Result<(), UserKernelError> {
-        core::flush(&chain.cl().queue)?;
+        chain.cl().flush()?;
         let budget_ms = hang_budget_ms(running.iter().map(|&k| &self.stages[k].program.spec));
         let start = std::time::Instant::now();
         let mut pause = std::time::Duration::from_micros(20);
         if let Some(last) = chain.last_event().cloned() {
-            while !core::event_is_complete(&last)? {
+            while !crate::compute::profile::is_complete(&last)? {
                 if start.elapsed().as_secs_f64() * 1e3 > budget_ms {
                     // The chain's profile does not say which launch is running: the first
                     // stage, unless it is alone (the message names the file to look at).
@@ -501,18 +482,20 @@ impl UserStages {
         let ctx = &chain.cl().context;
         let seed = self.seed_field.take();
         let o = &mut self.owned;
-        let rw = core::MEM_READ_WRITE;
         let ro = MemFlags::new().read_only();
         let flat4 = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
         let empty = |len: usize| -> Result<Mem, UserKernelError> {
-            // SAFETY: no host pointer; `len` ≥ 1 floats.
-            Ok(unsafe { core::create_buffer::<_, f32>(ctx, rw, len.max(1), None)? })
+            Ok(buffers::empty::<f32>(ctx, len)?.mem().clone())
         };
         if need.contains(&Slot::Field) && o.field.is_none() {
             let start = seed
                 .filter(|f| f.len() == n)
                 .unwrap_or_else(|| vec![0f32; n]);
-            o.field = Some(crate::compute::buffers::upload(ctx, rw, &start)?);
+            o.field = Some(crate::compute::buffers::upload(
+                ctx,
+                MemFlags::new().read_write(),
+                &start,
+            )?);
         }
         if need.contains(&Slot::FieldPrev) && o.field_prev.is_none() {
             o.field_prev = Some(empty(n)?);
@@ -523,26 +506,24 @@ impl UserStages {
         if need.contains(&Slot::NormalsPrev) && o.normals_prev.is_none() {
             o.normals_prev = Some(empty(4 * n)?);
         }
-        if need.contains(&Slot::RestPositions) && o.rest_positions.is_none() {
-            o.rest_positions = Some(crate::compute::buffers::upload(
-                ctx,
-                ro,
-                &flat4(&self.rest_positions),
-            )?);
-        }
-        if need.contains(&Slot::RestNormals) && o.rest_normals.is_none() {
-            o.rest_normals = Some(crate::compute::buffers::upload(
-                ctx,
-                ro,
-                &flat4(&self.rest_normals),
-            )?);
+        // The rest state, read-only, once a kernel names it.
+        for (slot, buffer, host) in [
+            (
+                Slot::RestPositions,
+                &mut o.rest_positions,
+                &self.rest_positions,
+            ),
+            (Slot::RestNormals, &mut o.rest_normals, &self.rest_normals),
+        ] {
+            if need.contains(&slot) && buffer.is_none() {
+                *buffer = Some(buffers::upload(ctx, ro, &flat4(host))?);
+            }
         }
         let groups = n.div_ceil(SCAN_GROUP).max(1);
         while o.scan_range.len() < running.len() {
             o.scan_range.push(empty(2 * groups)?);
-            // SAFETY: no host pointer; `groups` u32s.
             o.scan_bad
-                .push(unsafe { core::create_buffer::<_, u32>(ctx, rw, groups, None)? });
+                .push(buffers::empty::<u32>(ctx, groups)?.mem().clone());
         }
         Ok(())
     }
@@ -557,20 +538,23 @@ impl UserStages {
         let t = chain.topology();
         let csr = t.csr();
         Some(match slot {
-            Slot::Positions => (Some(chain.current_positions()), "positions"),
-            Slot::Normals => (Some(chain.normals_buffer()), "normals"),
+            Slot::Positions => (Some(chain.current_positions().mem()), "positions"),
+            Slot::Normals => (Some(chain.normals_buffer().mem()), "normals"),
             Slot::Field => (o.field.as_ref(), "field"),
             Slot::PositionsPrev => (o.positions_prev.as_ref(), "positions_prev"),
             Slot::NormalsPrev => (o.normals_prev.as_ref(), "normals_prev"),
             Slot::FieldPrev => (o.field_prev.as_ref(), "field_prev"),
             Slot::RestPositions => (o.rest_positions.as_ref(), "rest_positions"),
             Slot::RestNormals => (o.rest_normals.as_ref(), "rest_normals"),
-            Slot::RingOffsets => (csr.map(|c| c.0), "1-ring CSR"),
-            Slot::RingNeighbours => (csr.map(|c| c.1), "1-ring CSR"),
-            Slot::VfOffsets => (t.face_offsets(), "vertex→face CSR"),
-            Slot::VfFaces => (t.faces(), "vertex→face CSR"),
-            Slot::Faces => (t.triangles(), "faces"),
-            Slot::SmoothWeight => (chain.smooth_weight_buffer(), "smooth_weight"),
+            Slot::RingOffsets => (csr.map(|c| c.0.mem()), "1-ring CSR"),
+            Slot::RingNeighbours => (csr.map(|c| c.1.mem()), "1-ring CSR"),
+            Slot::VfOffsets => (t.face_offsets().map(|b| b.mem()), "vertex→face CSR"),
+            Slot::VfFaces => (t.faces().map(|b| b.mem()), "vertex→face CSR"),
+            Slot::Faces => (t.triangles().map(|b| b.mem()), "faces"),
+            Slot::SmoothWeight => (
+                chain.smooth_weight_buffer().map(|b| b.mem()),
+                "smooth_weight",
+            ),
             Slot::VertexCount | Slot::FaceCount | Slot::Frame | Slot::Time | Slot::Dt => {
                 return None
             }
@@ -586,11 +570,11 @@ impl UserStages {
                 continue;
             };
             let value = match slot {
-                Slot::VertexCount => ArgVal::scalar(&vertices),
-                Slot::FaceCount => ArgVal::scalar(&faces),
-                Slot::Frame => ArgVal::scalar(&clock.frame),
-                Slot::Time => ArgVal::scalar(&clock.time),
-                Slot::Dt => ArgVal::scalar(&clock.dt),
+                Slot::VertexCount => Arg::Uint(vertices),
+                Slot::FaceCount => Arg::Uint(faces),
+                Slot::Frame => Arg::Uint(clock.frame),
+                Slot::Time => Arg::Float(clock.time),
+                Slot::Dt => Arg::Float(clock.dt),
                 _ => {
                     let Some((m, what)) = self.slot_mem(*slot, chain) else {
                         continue;
@@ -600,11 +584,11 @@ impl UserStages {
                             "the chain has no {what} (upload_topology)"
                         )))
                     })?;
-                    core::set_kernel_arg(&p.kernel, *index, ArgVal::mem(m))?;
+                    bind::set_at(&p.kernel, *index, Arg::Mem(m))?;
                     continue;
                 }
             };
-            core::set_kernel_arg(&p.kernel, *index, value)?;
+            bind::set_at(&p.kernel, *index, value)?;
         }
         Ok(())
     }

@@ -61,44 +61,42 @@ impl UserStages {
 
     /// Copies the current state into the _prev buffers that exist.
     pub(super) fn snapshot(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
-        let o = &self.owned;
-        let (pos, nrm) = (
-            chain.current_positions().clone(),
-            chain.normals_buffer().clone(),
-        );
-        if let Some(p) = &o.positions_prev {
-            self.copy(chain, SNAPSHOT, &pos, p, true)?;
-        }
-        if let Some(p) = &o.normals_prev {
-            self.copy(chain, SNAPSHOT, &nrm, p, true)?;
-        }
-        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            self.copy(chain, SNAPSHOT, f, fp, false)?;
-        }
-        if let Some(w) = &o.weights {
-            w.snapshot(chain)?;
-        }
-        Ok(())
+        self.copy_state(chain, false)
     }
 
     /// Puts the snapshot back (a kernel wrote NaN/Inf).
     pub(super) fn restore(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
+        self.copy_state(chain, true)
+    }
+
+    /// The current positions, normals, field and weights into their _prev buffers, or
+    /// (`back`) the _prev buffers into them, in that order.
+    fn copy_state(&self, chain: &mut Chain, back: bool) -> Result<(), UserKernelError> {
         let o = &self.owned;
         let (pos, nrm) = (
             chain.current_positions().clone(),
             chain.normals_buffer().clone(),
         );
-        if let Some(p) = &o.positions_prev {
-            self.copy(chain, RESTORE, p, &pos, true)?;
+        let name = if back { RESTORE } else { SNAPSHOT };
+        let pairs: [(Option<&Mem>, Option<&Mem>, bool); 3] = [
+            (Some(pos.mem()), o.positions_prev.as_ref(), true),
+            (Some(nrm.mem()), o.normals_prev.as_ref(), true),
+            (o.field.as_ref(), o.field_prev.as_ref(), false),
+        ];
+        for (current, prev, vec4) in pairs {
+            if let (Some(current), Some(prev)) = (current, prev) {
+                let (src, dst) = if back {
+                    (prev, current)
+                } else {
+                    (current, prev)
+                };
+                self.copy(chain, name, src, dst, vec4)?;
+            }
         }
-        if let Some(p) = &o.normals_prev {
-            self.copy(chain, RESTORE, p, &nrm, true)?;
-        }
-        if let (Some(f), Some(fp)) = (&o.field, &o.field_prev) {
-            self.copy(chain, RESTORE, fp, f, false)?;
-        }
-        if let Some(w) = &o.weights {
-            w.restore(chain)?;
+        match (&o.weights, back) {
+            (Some(w), false) => w.snapshot(chain)?,
+            (Some(w), true) => w.restore(chain)?,
+            (None, _) => {}
         }
         Ok(())
     }
