@@ -17,7 +17,7 @@ use crate::compute::{ms_since, Chain, ClContext};
 use crate::params::Weights;
 
 use super::{Interop, InteropError, InteropKind};
-use crate::render::gpu_mesh::VertexBuffers;
+use crate::render::core::gpu_mesh::VertexBuffers;
 
 /// An interop backend and the chain whose positions and normals are its buffers.
 pub struct SharedChain {

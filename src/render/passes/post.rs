@@ -1,15 +1,15 @@
 //! Optional post-processing, off by default (a scene's `[post]` table): bloom and white
-//! balance, the last of the features the thesis' §6.2 names as missing. When neither is on the
-//! PBR pass writes display values straight into the target, as before; when one is, it renders
-//! linear radiance into an RGBA16F buffer owned here, and `glsl/post.frag` tone-maps it into the
-//! target.
+//! balance, the last of the features the thesis' §6.2 names as missing. When neither is on, the
+//! PBR pass writes display values straight into the target and nothing here is allocated; when
+//! one is, it renders linear radiance into an RGBA16F buffer owned here, and `glsl/post.frag`
+//! tone-maps it into the target.
 
 use glam::{DMat3, DVec3, Mat3};
 use glow::HasContext;
 
-use super::shader::Shader;
-use super::target::RenderTarget;
-use super::RenderError;
+use crate::render::core::Shader;
+use crate::render::core::{draw_full_screen, RenderTarget};
+use crate::render::RenderError;
 
 /// What the post pass does.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -185,13 +185,15 @@ impl PostProcessor {
                 let status = gl.check_framebuffer_status(glow::FRAMEBUFFER);
                 if status != glow::FRAMEBUFFER_COMPLETE {
                     // RGBA16F colour and 24-bit depth per sample.
-                    return Err(RenderError::Target(super::target::incomplete(
-                        gl,
-                        "the HDR framebuffer",
-                        status,
-                        (width, height, samples),
-                        12,
-                    )));
+                    return Err(RenderError::Target(
+                        crate::render::core::target::incomplete(
+                            gl,
+                            "the HDR framebuffer",
+                            status,
+                            (width, height, samples),
+                            12,
+                        ),
+                    ));
                 }
                 self.size = (width, height, samples);
             }
@@ -245,19 +247,14 @@ impl PostProcessor {
             .map(|t| white_balance_matrix(t as f64).as_mat3())
             .unwrap_or(Mat3::IDENTITY);
         s.set_mat3(gl, "u_white_balance", wb);
-        // SAFETY: the texture is bound above on unit 0; a throwaway VAO.
+        // SAFETY: the HDR texture this value owns, on the unit post.frag reads.
         unsafe {
-            gl.disable(glow::DEPTH_TEST);
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(self.hdr));
-            let vao = gl.create_vertex_array().map_err(RenderError::Gl)?;
-            gl.bind_vertex_array(Some(vao));
-            gl.draw_arrays(glow::TRIANGLES, 0, 3);
-            gl.bind_vertex_array(None);
-            gl.delete_vertex_array(vao);
-            gl.bind_texture(glow::TEXTURE_2D, None);
-            gl.enable(glow::DEPTH_TEST);
         }
+        draw_full_screen(gl)?;
+        // SAFETY: unbinding on the current context.
+        unsafe { gl.bind_texture(glow::TEXTURE_2D, None) };
         target.finish(gl);
         Ok(())
     }
