@@ -15,10 +15,12 @@
 use std::borrow::Cow;
 use std::time::Instant;
 
-use ocl::core::{Kernel, Mem, Program};
+use ocl::core::Program;
 use serde::Serialize;
 
-use crate::compute::buffers::{mem_size, upload_pairs, upload_u32};
+use crate::compute::bind::NamedKernel;
+use crate::compute::buffers::{mem_size, upload_pairs, upload_u32, DeviceBuffer};
+use crate::compute::chain::args::{NormalsOut, RowNormals};
 use crate::compute::chain::{other_corners, permute_mesh, MeshInput};
 use crate::compute::{
     ms_since, program, Chain, ChainConfig, ClContext, ComputeError, Precision, Strategy,
@@ -169,9 +171,9 @@ pub fn fan_pairs(topology: &Topology, triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
 /// The fan layout's normals: its program and buffers on the chain's context.
 struct Fan {
     _program: Program,
-    kernel: Kernel,
-    face_offsets: Mem,
-    fan: Mem,
+    kernel: NamedKernel,
+    face_offsets: DeviceBuffer<u32>,
+    fan: DeviceBuffer<[u32; 2]>,
 }
 
 /// Name of the fan normals in the chain's profile.
@@ -254,7 +256,11 @@ impl VariantChain {
             chain.setup.program_build_ms += ms_since(t);
             let t = Instant::now();
             let fan = Fan {
-                kernel: program::kernel(&p, "vertex_normals_fan")?,
+                kernel: NamedKernel::with_args(
+                    &p,
+                    "vertex_normals_fan",
+                    &RowNormals::<[u32; 2]>::NAMES,
+                )?,
                 face_offsets: upload_u32(&ctx.context, &topo.face_offsets)?,
                 fan: upload_pairs(&ctx.context, &pairs)?,
                 _program: p,
@@ -266,8 +272,7 @@ impl VariantChain {
         };
         let (irregular, irregular_faces) = chain
             .topology()
-            .ring_list
-            .as_ref()
+            .ring_list()
             .map_or((0, 0), |l| (l.count, l.fan_entries));
         let bytes = variant_bytes(
             variant.precision,
@@ -301,19 +306,21 @@ impl VariantChain {
         // The fan kernel's parameters are those of the ring's fused pass (positions, a row
         // CSR, normals, n, weighting, min_cross).
         let c = &self.chain;
-        let args = crate::compute::chain::args::RowNormals {
+        let args = RowNormals {
             positions: c.current_positions(),
             offsets: &fan.face_offsets,
             rows: &fan.fan,
-            normals: c.normals_buffer(),
             n: c.vertex_count() as u32,
-            weighting: self.variant.normals.code(),
-            min_cross: c.min_cross(),
+            out: NormalsOut {
+                normals: c.normals_buffer(),
+                weighting: self.variant.normals.code(),
+                min_cross: c.min_cross(),
+            },
         };
         args.set(&fan.kernel, self.variant.precision)?;
         let n = c.vertex_count();
         self.chain
-            .enqueue_external(FAN_STAGE, &fan.kernel.clone(), n)
+            .enqueue_external(FAN_STAGE, &fan.kernel.kernel().clone(), n)
     }
 
     pub fn finish(&mut self) -> Result<(), ComputeError> {

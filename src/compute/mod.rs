@@ -4,6 +4,7 @@
 //! * [`program`]: the one program-build helper (sources, generated `-D` constants, the log).
 //! * [`buffers`]: uploads and read-backs through bytemuck ([`guard`]: canaries around them
 //!   in a user kernel's trial process).
+//! * [`bind`]: every kernel's arguments set by name, from its own argument info.
 //! * [`profile`]: CL events by stage, turned into [`Timings`].
 //! * [`chain`]: the device chain ([`Chain`]) with its layout as a strategy; the seam other
 //!   clients (user kernels) build on is documented there.
@@ -17,6 +18,7 @@
 //! renderer's triangle orders only).
 
 pub mod ao;
+pub mod bind;
 pub mod buffers;
 pub mod chain;
 pub mod context;

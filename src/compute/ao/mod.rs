@@ -13,7 +13,7 @@ pub mod mirror;
 
 use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, ProfilingInfo, Program};
 
-use super::buffers;
+use super::buffers::{self, DeviceBuffer};
 use super::context::ClContext;
 use super::error::ComputeError;
 use super::program::{self, Source};
@@ -90,9 +90,9 @@ pub struct VertexAo {
     tris: Mem,
     lo: Mem,
     hi: Mem,
-    link: Mem,
+    link: DeviceBuffer<[u32; 2]>,
     ao: Mem,
-    seam_sources: Mem,
+    seam_sources: DeviceBuffer<u32>,
     levels: Vec<(u32, u32)>,
     n: usize,
     seam_count: usize,

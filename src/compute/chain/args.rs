@@ -1,165 +1,221 @@
-//! Typed argument setters, one per kernel of the chain: each kernel's parameter list is
-//! written once, here, next to its `.cl` signature, and callers fill named fields. (ocl's
-//! standard `Kernel::builder` needs `Buffer<T>`; the chain works on raw `Mem` handles because
-//! interop backends hand it theirs.)
+//! The chain's kernels' arguments, bound by name ([`crate::compute::bind`]): each kernel's
+//! parameter names are written once, here (`NAMES`, checked against the `.cl` signature
+//! when the program is built, [`NamedKernel::with_args`]), and callers fill named fields
+//! whose element types ([`DeviceBuffer`]) are the `.cl` parameters'.
 
-use ocl::core::{self, ArgVal, Kernel, Mem};
-
+use crate::compute::bind::{Arg, NamedKernel};
+use crate::compute::buffers::{DeviceBuffer, Real4};
 use crate::compute::error::ComputeError;
 use crate::params::Precision;
 
-fn mem(k: &Kernel, idx: u32, m: &Mem) -> Result<(), ComputeError> {
-    Ok(core::set_kernel_arg(k, idx, ArgVal::mem(m))?)
-}
-
-fn uint(k: &Kernel, idx: u32, v: u32) -> Result<(), ComputeError> {
-    Ok(core::set_kernel_arg(k, idx, ArgVal::scalar(&v))?)
-}
-
-/// A `real` argument: float or double by the program's precision.
-fn real(k: &Kernel, idx: u32, precision: Precision, v: f64) -> Result<(), ComputeError> {
-    match precision {
-        Precision::F32 => core::set_kernel_arg(k, idx, ArgVal::scalar(&(v as f32)))?,
-        Precision::F64 => core::set_kernel_arg(k, idx, ArgVal::scalar(&v))?,
-    }
-    Ok(())
-}
-
 /// `laplacian_{uniform,distance}` (laplacian.cl) and their `_ring` forms (ring.cl).
 pub struct Laplacian<'a> {
-    pub input: &'a Mem,
-    pub output: &'a Mem,
-    pub offsets: &'a Mem,
-    pub neighbours: &'a Mem,
+    pub input: &'a DeviceBuffer<Real4>,
+    pub output: &'a DeviceBuffer<Real4>,
+    pub offsets: &'a DeviceBuffer<u32>,
+    pub neighbours: &'a DeviceBuffer<u32>,
     pub s: f64,
     pub n: u32,
 }
 
 impl Laplacian<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.input)?;
-        mem(k, 1, self.output)?;
-        mem(k, 2, self.offsets)?;
-        mem(k, 3, self.neighbours)?;
-        real(k, 4, p, self.s)?;
-        uint(k, 5, self.n)
+    pub const NAMES: [&'static str; 6] = ["in", "out", "offsets", "neighbours", "s", "n"];
+    /// The weighted forms (`*_weighted`): the same and the per-vertex `smooth_weight`.
+    pub const WEIGHTED: [&'static str; 7] =
+        ["in", "out", "offsets", "neighbours", "s", "n", "weight"];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("in", self.input)?;
+        k.set("out", self.output)?;
+        k.set("offsets", self.offsets)?;
+        k.set("neighbours", self.neighbours)?;
+        k.set("s", Arg::Real(p, self.s))?;
+        k.set("n", self.n)
     }
 }
 
-/// The weighted Laplacians' last argument (`*_weighted`, after [`Laplacian`]'s six): the
-/// per-vertex `smooth_weight` buffer.
-pub fn smooth_weight(k: &Kernel, weights: &Mem) -> Result<(), ComputeError> {
-    mem(k, 6, weights)
+/// The weighted Laplacians' `weight` argument (after [`Laplacian`]'s): the per-vertex
+/// `smooth_weight` buffer.
+pub fn smooth_weight(k: &NamedKernel, weights: &DeviceBuffer<f32>) -> Result<(), ComputeError> {
+    k.set("weight", weights)
 }
 
 /// `face_normals` (normals.cl).
 pub struct FaceNormals<'a> {
-    pub positions: &'a Mem,
-    pub triangles: &'a Mem,
-    pub face_normals: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub triangles: &'a DeviceBuffer<u32>,
+    pub face_normals: &'a DeviceBuffer<Real4>,
     pub nf: u32,
 }
 
 impl FaceNormals<'_> {
-    pub fn set(&self, k: &Kernel) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.triangles)?;
-        mem(k, 2, self.face_normals)?;
-        uint(k, 3, self.nf)
+    pub const NAMES: [&'static str; 4] = ["pos", "tris", "face_n", "nf"];
+
+    pub fn set(&self, k: &NamedKernel) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("tris", self.triangles)?;
+        k.set("face_n", self.face_normals)?;
+        k.set("nf", self.nf)
+    }
+}
+
+/// What every vertex-normals pass writes and how: the normals, the weighting code and the
+/// degenerate-face threshold (the same three parameters in each of them).
+#[derive(Clone, Copy)]
+pub struct NormalsOut<'a> {
+    pub normals: &'a DeviceBuffer<Real4>,
+    pub weighting: u32,
+    pub min_cross: f64,
+}
+
+impl NormalsOut<'_> {
+    fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("normals", self.normals)?;
+        k.set("weighting", self.weighting)?;
+        k.set("min_cross", Arg::Real(p, self.min_cross))
     }
 }
 
 /// `vertex_normals` (normals.cl): the gather over the vertex→face CSR.
 pub struct VertexNormals<'a> {
-    pub face_normals: &'a Mem,
-    pub face_offsets: &'a Mem,
-    pub faces: &'a Mem,
-    pub positions: &'a Mem,
-    pub triangles: &'a Mem,
-    pub normals: &'a Mem,
+    pub face_normals: &'a DeviceBuffer<Real4>,
+    pub face_offsets: &'a DeviceBuffer<u32>,
+    pub faces: &'a DeviceBuffer<u32>,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub triangles: &'a DeviceBuffer<u32>,
     pub n: u32,
-    pub weighting: u32,
-    pub min_cross: f64,
+    pub out: NormalsOut<'a>,
 }
 
 impl VertexNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.face_normals)?;
-        mem(k, 1, self.face_offsets)?;
-        mem(k, 2, self.faces)?;
-        mem(k, 3, self.positions)?;
-        mem(k, 4, self.triangles)?;
-        mem(k, 5, self.normals)?;
-        uint(k, 6, self.n)?;
-        uint(k, 7, self.weighting)?;
-        real(k, 8, p, self.min_cross)
+    pub const NAMES: [&'static str; 9] = [
+        "face_n",
+        "vf_offsets",
+        "vf_faces",
+        "pos",
+        "tris",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("face_n", self.face_normals)?;
+        k.set("vf_offsets", self.face_offsets)?;
+        k.set("vf_faces", self.faces)?;
+        k.set("pos", self.positions)?;
+        k.set("tris", self.triangles)?;
+        k.set("n", self.n)?;
+        self.out.set(k, p)
     }
 }
 
 /// `vertex_normals_ring` (ring.cl), and `vertex_normals_fan` (fan.cl, bench), whose
-/// parameters are the same: positions, a row CSR, normals, n, weighting, min_cross.
-pub struct RowNormals<'a> {
-    pub positions: &'a Mem,
-    pub offsets: &'a Mem,
-    pub rows: &'a Mem,
-    pub normals: &'a Mem,
+/// parameters are the same but the rows' element and names ([`RowEntry`]): positions, a
+/// row CSR, normals, n, weighting, min_cross.
+pub struct RowNormals<'a, R> {
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub offsets: &'a DeviceBuffer<u32>,
+    /// `uint` ring entries, or the fan's `uint2` (b, c) corners.
+    pub rows: &'a DeviceBuffer<R>,
     pub n: u32,
-    pub weighting: u32,
-    pub min_cross: f64,
+    pub out: NormalsOut<'a>,
 }
 
-impl RowNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.offsets)?;
-        mem(k, 2, self.rows)?;
-        mem(k, 3, self.normals)?;
-        uint(k, 4, self.n)?;
-        uint(k, 5, self.weighting)?;
-        real(k, 6, p, self.min_cross)
+/// The row element of a fused normals pass, and the names its kernel declares.
+pub trait RowEntry {
+    const NAMES: [&'static str; 7];
+}
+
+/// `vertex_normals_ring`: the Laplacian's fan-ordered `uint` rows.
+impl RowEntry for u32 {
+    const NAMES: [&'static str; 7] = [
+        "pos",
+        "offsets",
+        "ring",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+}
+
+/// `vertex_normals_fan`: per-vertex `uint2` face corners over the vertex→face rows.
+impl RowEntry for [u32; 2] {
+    const NAMES: [&'static str; 7] = [
+        "pos",
+        "vf_offsets",
+        "fan",
+        "normals",
+        "n",
+        "weighting",
+        "min_cross",
+    ];
+}
+
+impl<R: RowEntry> RowNormals<'_, R> {
+    pub const NAMES: [&'static str; 7] = R::NAMES;
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        let names = Self::NAMES;
+        k.set(names[0], self.positions)?;
+        k.set(names[1], self.offsets)?;
+        k.set(names[2], self.rows)?;
+        k.set(names[4], self.n)?;
+        self.out.set(k, p)
     }
 }
 
 /// `vertex_normals_list` (ring.cl): the ring layout's irregular vertices.
 pub struct ListNormals<'a> {
-    pub positions: &'a Mem,
-    pub list: &'a Mem,
-    pub list_offsets: &'a Mem,
-    pub fan: &'a Mem,
-    pub normals: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub list: &'a DeviceBuffer<u32>,
+    pub list_offsets: &'a DeviceBuffer<u32>,
+    pub fan: &'a DeviceBuffer<[u32; 2]>,
     pub count: u32,
-    pub weighting: u32,
-    pub min_cross: f64,
+    pub out: NormalsOut<'a>,
 }
 
 impl ListNormals<'_> {
-    pub fn set(&self, k: &Kernel, p: Precision) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.list)?;
-        mem(k, 2, self.list_offsets)?;
-        mem(k, 3, self.fan)?;
-        mem(k, 4, self.normals)?;
-        uint(k, 5, self.count)?;
-        uint(k, 6, self.weighting)?;
-        real(k, 7, p, self.min_cross)
+    pub const NAMES: [&'static str; 8] = [
+        "pos",
+        "list",
+        "list_offsets",
+        "fan",
+        "normals",
+        "count",
+        "weighting",
+        "min_cross",
+    ];
+
+    pub fn set(&self, k: &NamedKernel, p: Precision) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("list", self.list)?;
+        k.set("list_offsets", self.list_offsets)?;
+        k.set("fan", self.fan)?;
+        k.set("count", self.count)?;
+        self.out.set(k, p)
     }
 }
 
 /// `gather_seams` (seams.cl).
 pub struct Seams<'a> {
-    pub positions: &'a Mem,
-    pub normals: &'a Mem,
-    pub sources: &'a Mem,
+    pub positions: &'a DeviceBuffer<Real4>,
+    pub normals: &'a DeviceBuffer<Real4>,
+    pub sources: &'a DeviceBuffer<u32>,
     pub welded: u32,
     pub seams: u32,
 }
 
 impl Seams<'_> {
-    pub fn set(&self, k: &Kernel) -> Result<(), ComputeError> {
-        mem(k, 0, self.positions)?;
-        mem(k, 1, self.normals)?;
-        mem(k, 2, self.sources)?;
-        uint(k, 3, self.welded)?;
-        uint(k, 4, self.seams)
+    pub const NAMES: [&'static str; 5] = ["pos", "normals", "source", "welded", "seams"];
+
+    pub fn set(&self, k: &NamedKernel) -> Result<(), ComputeError> {
+        k.set("pos", self.positions)?;
+        k.set("normals", self.normals)?;
+        k.set("source", self.sources)?;
+        k.set("welded", self.welded)?;
+        k.set("seams", self.seams)
     }
 }

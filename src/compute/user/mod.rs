@@ -29,9 +29,9 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use ocl::core::{
-    self, ArgVal, Kernel, KernelArgAddressQualifier, KernelArgInfo, KernelArgInfoResult, Program,
-};
+use ocl::core::{self, Kernel, KernelArgAddressQualifier, Program};
+
+use crate::compute::bind::{set_at, Arg};
 
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
@@ -382,31 +382,12 @@ fn bind_arguments(
     entry: &str,
     spec: &UserKernelSpec,
 ) -> Result<Vec<(u32, String, Binding)>, UserKernelError> {
-    let n = match core::get_kernel_info(kernel, core::KernelInfo::NumArgs)? {
-        core::KernelInfoResult::NumArgs(n) => n,
-        _ => 0,
-    };
-    let mut out = Vec::with_capacity(n as usize);
-    for index in 0..n {
-        let info = |what| core::get_kernel_arg_info(kernel, index, what, None);
-        let name = match info(KernelArgInfo::Name)? {
-            KernelArgInfoResult::Name(s) => s.trim_end_matches('\0').to_string(),
-            _ => String::new(),
-        };
-        let type_name = match info(KernelArgInfo::TypeName)? {
-            KernelArgInfoResult::TypeName(s) => abi::normalise_type(&s),
-            _ => String::new(),
-        };
-        let address = match info(KernelArgInfo::AddressQualifier)? {
-            KernelArgInfoResult::AddressQualifier(a) => a,
-            _ => KernelArgAddressQualifier::Private,
-        };
-        let is_const = match info(KernelArgInfo::TypeQualifier)? {
-            KernelArgInfoResult::TypeQualifier(q) => {
-                q.contains(core::KernelArgTypeQualifier::CONST)
-            }
-            _ => false,
-        };
+    // The one argument-info path every kernel is bound by (`compute::bind`).
+    let decls = crate::compute::bind::arg_info(kernel)?;
+    let mut out = Vec::with_capacity(decls.len());
+    for (index, d) in (0u32..).zip(decls) {
+        let (name, address, is_const) = (d.name, d.address, d.is_const);
+        let type_name = abi::normalise_type(&d.type_name);
         let sig = |problem: String, fix: String| {
             UserKernelError::Signature(Box::new(SignatureError {
                 path: path.into(),
@@ -544,16 +525,10 @@ fn set_param(
         }
     };
     match (ty, v) {
-        (ParamType::Float, ParamValue::Float(x)) => cl(core::set_kernel_arg(
-            kernel,
-            index,
-            ArgVal::scalar(&finite(*x)?),
-        )),
-        (ParamType::Float, ParamValue::Int(i)) => cl(core::set_kernel_arg(
-            kernel,
-            index,
-            ArgVal::scalar(&(*i as f32)),
-        )),
+        (ParamType::Float, ParamValue::Float(x)) => {
+            cl(set_at(kernel, index, Arg::Float(finite(*x)?)))
+        }
+        (ParamType::Float, ParamValue::Int(i)) => cl(set_at(kernel, index, Arg::Float(*i as f32))),
         (ParamType::Int, ParamValue::Int(i)) => {
             let x = i32::try_from(*i).map_err(|_| {
                 (
@@ -561,7 +536,7 @@ fn set_param(
                     "give −2147483648 … 2147483647".to_string(),
                 )
             })?;
-            cl(core::set_kernel_arg(kernel, index, ArgVal::scalar(&x)))
+            cl(set_at(kernel, index, Arg::Int(x)))
         }
         (ParamType::Uint, ParamValue::Int(i)) => {
             let x = u32::try_from(*i).map_err(|_| {
@@ -570,18 +545,14 @@ fn set_param(
                     "give 0 … 4294967295".to_string(),
                 )
             })?;
-            cl(core::set_kernel_arg(kernel, index, ArgVal::scalar(&x)))
+            cl(set_at(kernel, index, Arg::Uint(x)))
         }
         (ParamType::Float4, ParamValue::Vector(v)) if (1..=4).contains(&v.len()) => {
             let mut a = [0f32; 4];
             for (k, x) in v.iter().enumerate() {
                 a[k] = finite(*x)?;
             }
-            cl(core::set_kernel_arg(
-                kernel,
-                index,
-                ArgVal::vector(&ocl::prm::Float4::new(a[0], a[1], a[2], a[3])),
-            ))
+            cl(set_at(kernel, index, Arg::Float4(a)))
         }
         (ParamType::Int | ParamType::Uint, ParamValue::Float(_)) => Err((
             "the argument is an integer".into(),

@@ -4,10 +4,12 @@
 //! after each such kernel that marks the first weight that is NaN or outside [0, 1] as a bad
 //! vertex of that kernel's scan, so it is stopped and its frame undone as for a NaN write.
 
-use ocl::core::{self, ArgVal, Kernel, Mem, Program};
+use ocl::core::{self, Mem, Program};
 
 use super::stages::enqueue_copy;
 use super::{UserKernelError, SCAN_GROUP};
+use crate::compute::bind::NamedKernel;
+use crate::compute::buffers::DeviceBuffer;
 use crate::compute::Chain;
 
 /// The check's kernels (kernels/user_weight.cl).
@@ -19,9 +21,9 @@ const SCAN: &str = "pbrcl_scan_weight";
 
 /// The weights' snapshot and the kernels that check and copy them.
 pub(super) struct WeightCheck {
-    prev: Mem,
-    scan: Kernel,
-    copy: Kernel,
+    prev: DeviceBuffer<f32>,
+    scan: NamedKernel,
+    copy: NamedKernel,
     _program: Program,
     n: usize,
 }
@@ -33,16 +35,20 @@ impl WeightCheck {
         chain.enable_smooth_weight()?;
         let cl = chain.cl();
         let text = format!("// ---- kernels/user_weight.cl\n{SOURCE}");
-        let opts = format!("-cl-std=CL1.2 -D PBRCL_SCAN_GROUP={SCAN_GROUP}");
+        let opts = format!(
+            "{} -D PBRCL_SCAN_GROUP={SCAN_GROUP}",
+            crate::compute::program::BASE_OPTIONS
+        );
         let program = crate::compute::program::build_text(cl, &text, &opts)?;
-        // SAFETY: no host pointer; n ≥ 1 floats.
-        let prev = unsafe {
-            core::create_buffer::<_, f32>(&cl.context, core::MEM_READ_WRITE, n.max(1), None)?
-        };
+        let prev = crate::compute::buffers::empty::<f32>(&cl.context, n)?;
         Ok(WeightCheck {
             prev,
-            scan: core::create_kernel(&program, "pbrcl_scan_weight")?,
-            copy: core::create_kernel(&program, "pbrcl_copy_weight")?,
+            scan: NamedKernel::with_args(
+                &program,
+                "pbrcl_scan_weight",
+                &["weight", "n", "first_bad"],
+            )?,
+            copy: NamedKernel::with_args(&program, "pbrcl_copy_weight", &["src", "dst", "n"])?,
             _program: program,
             n,
         })
@@ -54,11 +60,14 @@ impl WeightCheck {
     }
 
     fn weights(chain: &Chain) -> Result<Mem, UserKernelError> {
-        chain.smooth_weight_buffer().cloned().ok_or_else(|| {
-            UserKernelError::Cl(core::Error::from(
-                "the chain has no smooth_weight buffer (enable_smooth_weight)".to_string(),
-            ))
-        })
+        chain
+            .smooth_weight_buffer()
+            .map(|b| b.mem().clone())
+            .ok_or_else(|| {
+                UserKernelError::Cl(core::Error::from(
+                    "the chain has no smooth_weight buffer (enable_smooth_weight)".to_string(),
+                ))
+            })
     }
 
     /// The weights at the start of the frame into the snapshot.
@@ -77,10 +86,10 @@ impl WeightCheck {
     /// kernel's pbrcl_scan result, one u32 a work group; the smaller vertex wins).
     pub fn scan(&self, chain: &mut Chain, first_bad: &Mem) -> Result<(), UserKernelError> {
         let w = Self::weights(chain)?;
-        core::set_kernel_arg(&self.scan, 0, ArgVal::mem(&w))?;
-        core::set_kernel_arg(&self.scan, 1, ArgVal::scalar(&(self.n as u32)))?;
-        core::set_kernel_arg(&self.scan, 2, ArgVal::mem(first_bad))?;
-        chain.enqueue_external(SCAN, &self.scan, self.n)?;
+        self.scan.set("weight", &w)?;
+        self.scan.set("n", self.n as u32)?;
+        self.scan.set("first_bad", first_bad)?;
+        chain.enqueue_external(SCAN, self.scan.kernel(), self.n)?;
         Ok(())
     }
 

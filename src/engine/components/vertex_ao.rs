@@ -86,19 +86,19 @@ impl VertexAo {
         smoothing: &mut MeshSmoothing,
         refit: bool,
     ) -> anyhow::Result<AoTimings> {
-        let (interop, _) = smoothing.parts_mut();
-        if let Some(e) = interop.acquire(gl)? {
-            ocl::core::wait_for_event(&e)?;
-        }
-        let (positions, normals) = (interop.cl_positions(), interop.cl_normals());
+        // The AO kernels go on the chain's own in-order queue, after the bracket's acquire.
+        let mut frame = smoothing.bracket(gl)?;
+        let chain = frame.chain();
+        let positions = chain.current_positions().mem().clone();
+        let normals = chain.normals_buffer().mem().clone();
         let run = match refit {
-            true => self.ao.refit(positions),
+            true => self.ao.refit(&positions),
             false => Ok(()),
         }
-        .and_then(|()| self.ao.trace(positions, normals, &self.settings));
-        // Release even when the trace failed, so GL gets its buffers back (`trace` waited
+        .and_then(|()| self.ao.trace(&positions, &normals, &self.settings));
+        // Released even when the trace failed, so GL gets its buffers back (`trace` waited
         // for the queue, so there is nothing left to wait on).
-        let released = interop.release(gl, None);
+        let released = frame.release();
         run?;
         released?;
         Ok(self.ao.timings())
