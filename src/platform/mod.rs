@@ -5,9 +5,11 @@
 //! implementor of the same trait, so the renderer never knows where its frames go.
 //!
 //! What may import it: interop, the engine, the viewer, the benchmarks and the command line.
-//! It imports the renderer's size limits only (an arrow that should point the other way).
+//! It imports nothing of the renderer: the frame size limits and their error
+//! ([`limits`]) live here, and `render::core::target` re-exports them.
 
 pub mod egl;
+pub mod limits;
 pub mod osmesa;
 pub mod version;
 pub mod window;
@@ -68,7 +70,7 @@ pub enum PlatformError {
     /// The window's drawable is beyond what this GL can render into. The CLI adds the fix.
     #[error("window GL context: the window's drawable is {limit}")]
     DrawableTooLarge {
-        limit: crate::render::core::target::TargetError,
+        limit: crate::platform::limits::TargetError,
         /// The largest drawable, physical px.
         max: (u32, u32),
         scale: f64,

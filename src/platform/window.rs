@@ -167,7 +167,7 @@ impl WindowContext {
         );
         version::require(&info, REQUIRED_GL)?;
         let size = window.inner_size();
-        let limits = crate::render::core::target::SizeLimits::query(&gl);
+        let limits = crate::platform::limits::SizeLimits::query(&gl);
         limits
             .check_size(size.width, size.height)
             .map_err(|limit| PlatformError::DrawableTooLarge {
