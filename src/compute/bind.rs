@@ -69,6 +69,7 @@ pub enum Arg<'a> {
     Uint(u32),
     Int(i32),
     Float(f32),
+    Float2([f32; 2]),
     Float4([f32; 4]),
     /// A `real`: float or double by the program's precision.
     Real(Precision, f64),
@@ -185,6 +186,9 @@ pub fn set_at(kernel: &Kernel, index: u32, arg: Arg) -> Result<(), core::Error> 
         Arg::Uint(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
         Arg::Int(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
         Arg::Float(v) => core::set_kernel_arg(k, index, ArgVal::scalar(&v)),
+        Arg::Float2([x, y]) => {
+            core::set_kernel_arg(k, index, ArgVal::vector(&ocl::prm::Float2::new(x, y)))
+        }
         Arg::Float4([x, y, z, w]) => {
             core::set_kernel_arg(k, index, ArgVal::vector(&ocl::prm::Float4::new(x, y, z, w)))
         }

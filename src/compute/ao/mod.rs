@@ -11,8 +11,9 @@
 pub mod bvh;
 pub mod mirror;
 
-use ocl::core::{self, ArgVal, Event, Kernel, Mem, MemFlags, ProfilingInfo, Program};
+use ocl::core::{self, Event, Kernel, Mem, MemFlags, ProfilingInfo, Program};
 
+use super::bind::{Arg, NamedKernel};
 use super::buffers::{self, DeviceBuffer};
 use super::context::ClContext;
 use super::error::ComputeError;
@@ -83,9 +84,9 @@ pub struct AoTimings {
 /// The BVH on the device and the three kernels, for one mesh of `n` vertices.
 pub struct VertexAo {
     _program: Program,
-    trace: Kernel,
-    seams: Kernel,
-    refit: Kernel,
+    trace: NamedKernel,
+    seams: NamedKernel,
+    refit: NamedKernel,
     cl: ClContext,
     tris: Mem,
     lo: Mem,
@@ -138,9 +139,9 @@ impl VertexAo {
         let lo = buffers::upload(ctx, rw, bvh.lo.as_flattened())?;
         let hi = buffers::upload(ctx, rw, bvh.hi.as_flattened())?;
         Ok(VertexAo {
-            trace: program::kernel(&program, "vertex_ao")?,
-            seams: program::kernel(&program, "ao_seams")?,
-            refit: program::kernel(&program, "bvh_refit")?,
+            trace: NamedKernel::with_args(&program, "vertex_ao", &TRACE_ARGS)?,
+            seams: NamedKernel::with_args(&program, "ao_seams", &SEAM_ARGS)?,
+            refit: NamedKernel::with_args(&program, "bvh_refit", &REFIT_ARGS)?,
             _program: program,
             cl: cl.clone(),
             tris: buffers::upload(ctx, MemFlags::new().read_only(), bvh.tris.as_flattened())?,
@@ -164,16 +165,16 @@ impl VertexAo {
     /// Refits every box to `positions` (the same vertices, moved), deepest level first.
     pub fn refit(&mut self, positions: &Mem) -> Result<(), ComputeError> {
         let k = &self.refit;
-        core::set_kernel_arg(k, 0, ArgVal::mem(positions))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(&self.tris))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(&self.lo))?;
-        core::set_kernel_arg(k, 3, ArgVal::mem(&self.hi))?;
-        core::set_kernel_arg(k, 4, ArgVal::mem(&self.link))?;
+        k.set("pos", positions)?;
+        k.set("tris", &self.tris)?;
+        k.set("node_lo", &self.lo)?;
+        k.set("node_hi", &self.hi)?;
+        k.set("node_link", &self.link)?;
         let mut events = Vec::with_capacity(self.levels.len());
         for &(first, count) in self.levels.iter().rev() {
-            core::set_kernel_arg(k, 5, ArgVal::scalar(&first))?;
-            core::set_kernel_arg(k, 6, ArgVal::scalar(&count))?;
-            self.launch(k, count as usize, &mut events)?;
+            k.set("first", first)?;
+            k.set("count", count)?;
+            self.launch(k.kernel(), count as usize, &mut events)?;
         }
         self.timings.refit_ms = device_ms(&self.cl, &events)?;
         Ok(())
@@ -190,27 +191,25 @@ impl VertexAo {
         settings.check()?;
         let k = &self.trace;
         let n = self.n as u32;
-        core::set_kernel_arg(k, 0, ArgVal::mem(positions))?;
-        core::set_kernel_arg(k, 1, ArgVal::mem(normals))?;
-        core::set_kernel_arg(k, 2, ArgVal::mem(&self.tris))?;
-        core::set_kernel_arg(k, 3, ArgVal::mem(&self.lo))?;
-        core::set_kernel_arg(k, 4, ArgVal::mem(&self.hi))?;
-        core::set_kernel_arg(k, 5, ArgVal::mem(&self.link))?;
-        let reach = ocl::prm::Float2::new(settings.distance, settings.bias);
-        core::set_kernel_arg(k, 6, ArgVal::scalar(&n))?;
-        core::set_kernel_arg(k, 7, ArgVal::scalar(&settings.rays))?;
-        core::set_kernel_arg(k, 8, ArgVal::scalar(&reach))?;
-        core::set_kernel_arg(k, 9, ArgVal::mem(&self.ao))?;
+        k.set("pos", positions)?;
+        k.set("normals", normals)?;
+        k.set("tris", &self.tris)?;
+        k.set("node_lo", &self.lo)?;
+        k.set("node_hi", &self.hi)?;
+        k.set("node_link", &self.link)?;
+        k.set("n", n)?;
+        k.set("rays", settings.rays)?;
+        k.set("reach", Arg::Float2([settings.distance, settings.bias]))?;
+        k.set("ao", &self.ao)?;
         let mut events = Vec::with_capacity(2);
-        self.launch(k, self.n, &mut events)?;
+        self.launch(k.kernel(), self.n, &mut events)?;
         if self.seam_count > 0 {
             let s = &self.seams;
-            let seams = self.seam_count as u32;
-            core::set_kernel_arg(s, 0, ArgVal::mem(normals))?;
-            core::set_kernel_arg(s, 1, ArgVal::mem(&self.seam_sources))?;
-            core::set_kernel_arg(s, 2, ArgVal::scalar(&n))?;
-            core::set_kernel_arg(s, 3, ArgVal::scalar(&seams))?;
-            self.launch(s, self.seam_count, &mut events)?;
+            s.set("normals", normals)?;
+            s.set("source", &self.seam_sources)?;
+            s.set("welded", n)?;
+            s.set("seams", self.seam_count as u32)?;
+            self.launch(s.kernel(), self.seam_count, &mut events)?;
         }
         self.timings.trace_ms = device_ms(&self.cl, &events)?;
         Ok(())
@@ -266,6 +265,31 @@ impl VertexAo {
         Ok(())
     }
 }
+
+/// The arguments of kernels/ao.cl's entry points, checked against its signatures when the
+/// program is built.
+const TRACE_ARGS: [&str; 10] = [
+    "pos",
+    "normals",
+    "tris",
+    "node_lo",
+    "node_hi",
+    "node_link",
+    "n",
+    "rays",
+    "reach",
+    "ao",
+];
+const SEAM_ARGS: [&str; 4] = ["normals", "source", "welded", "seams"];
+const REFIT_ARGS: [&str; 7] = [
+    "pos",
+    "tris",
+    "node_lo",
+    "node_hi",
+    "node_link",
+    "first",
+    "count",
+];
 
 /// Waits for the queue, then sums the events' device time.
 fn device_ms(cl: &ClContext, events: &[Event]) -> Result<f64, ComputeError> {

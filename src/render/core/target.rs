@@ -187,28 +187,13 @@ impl Framebuffer {
 
     /// Reads attachment 0 as 8-bit RGBA, top row first (as image files store it).
     pub fn read_rgba8(&self, gl: &glow::Context) -> image::RgbaImage {
-        let (w, h) = (self.width, self.height);
-        // usize: 32768² RGBA8 (NVIDIA's limit) is 4 GiB, past u32.
-        let mut px = vec![0u8; w as usize * h as usize * 4];
-        // SAFETY: the buffer holds exactly w×h RGBA8 texels; PACK_ALIGNMENT 1.
-        unsafe {
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, Some(self.read_fbo()));
-            gl.read_buffer(glow::COLOR_ATTACHMENT0);
-            gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
-            gl.read_pixels(
-                0,
-                0,
-                w as i32,
-                h as i32,
-                glow::RGBA,
-                glow::UNSIGNED_BYTE,
-                glow::PixelPackData::Slice(Some(&mut px)),
-            );
-            gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
-        }
-        let img =
-            image::RgbaImage::from_raw(w, h, px).unwrap_or_else(|| image::RgbaImage::new(w, h));
-        image::imageops::flip_vertical(&img)
+        read_rgba8_from(
+            gl,
+            Some(self.read_fbo()),
+            glow::COLOR_ATTACHMENT0,
+            self.width,
+            self.height,
+        )
     }
 
     /// Reads attachment `index` as floats, bottom row first (GL order).
@@ -332,4 +317,38 @@ unsafe fn make_fbo(
         ));
     }
     Ok((fbo, colors, depth))
+}
+
+/// Reads colour buffer `buffer` of framebuffer `fbo` (`None`: the default one, e.g.
+/// `glow::BACK` of a window) as 8-bit RGBA, `width`×`height`, top row first (as image files
+/// store it). Leaves the default framebuffer bound for reading.
+pub fn read_rgba8_from(
+    gl: &glow::Context,
+    fbo: Option<glow::Framebuffer>,
+    buffer: u32,
+    width: u32,
+    height: u32,
+) -> image::RgbaImage {
+    // usize: 32768² RGBA8 (NVIDIA's limit) is 4 GiB, past u32.
+    let mut px = vec![0u8; width as usize * height as usize * 4];
+    // SAFETY: the buffer holds exactly width×height RGBA8 texels with PACK_ALIGNMENT 1; a
+    // multisampled default framebuffer is resolved on read.
+    unsafe {
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, fbo);
+        gl.read_buffer(buffer);
+        gl.pixel_store_i32(glow::PACK_ALIGNMENT, 1);
+        gl.read_pixels(
+            0,
+            0,
+            width as i32,
+            height as i32,
+            glow::RGBA,
+            glow::UNSIGNED_BYTE,
+            glow::PixelPackData::Slice(Some(&mut px)),
+        );
+        gl.bind_framebuffer(glow::READ_FRAMEBUFFER, None);
+    }
+    let img = image::RgbaImage::from_raw(width, height, px)
+        .unwrap_or_else(|| image::RgbaImage::new(width, height));
+    image::imageops::flip_vertical(&img)
 }
