@@ -9,8 +9,8 @@ use clap::Args;
 use serde::Serialize;
 
 use pbrcl::compute::ms_since;
-use pbrcl::compute::user::is_hung;
 use pbrcl::compute::user::plain::{self, FieldStats, PlainJob, PlainSmoothing};
+use pbrcl::compute::user::{is_hung, trial, UserStages};
 use pbrcl::compute::warmup::Warmup;
 use pbrcl::engine::{mesh_export, ComputeOnly, FrameInfo, FrameLoop};
 use pbrcl::mesh::{self, Mesh};
@@ -81,6 +81,8 @@ struct Summary {
     kernel_ms: f64,
     /// CL-event ms of the Laplacian sub-steps, all frames.
     laplacian_ms: f64,
+    /// CL-event ms of the guards around the kernels (snapshot, NaN scans, normals), all frames.
+    support_ms: f64,
     /// name → statistics (`field`, `smooth_weight`).
     fields: Vec<(String, FieldStats)>,
     /// With weights on: why the stability check is conservative.
@@ -145,12 +147,27 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         None
     };
     let output = pbrcl::output::MeshOutput::create(&args.output)?;
-    // The device, its context and the chain's program on a thread while the mesh is read,
-    // as `smooth` does (pbrcl::compute::warmup).
+    // The device, its context, the chain's program and the user kernels on a thread while
+    // the mesh is read, as `smooth` does (pbrcl::compute::warmup).
+    let texts = plain::kernel_texts(&specs)?;
     let (choice, fake) = (args.smoothing.device, fake_max_alloc()?);
-    let warmup = Warmup::start(
+    let (thread_specs, thread_texts) = (specs.clone(), texts.clone());
+    let warmup = Warmup::start_then(
         move || choose_with(choice, fake),
         plain::chain_config(smoothing),
+        move |ctx| {
+            // A CPU device's trial process starts first, so its start-up and builds overlap
+            // these and the read (pbrcl::compute::user::trial).
+            let trial = (!ctx.device.is_gpu())
+                .then(|| {
+                    trial::Pending::start(&plain::trial_header(ctx, &thread_specs, &thread_texts))
+                })
+                .flatten();
+            (
+                UserStages::prebuild(ctx, &thread_specs, &thread_texts),
+                trial,
+            )
+        },
     );
     let t = Instant::now();
     let mesh = match (scene, &args.input) {
@@ -162,7 +179,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
     };
     let read_ms = ms_since(t) + scene_ms;
     let t = Instant::now();
-    let Some(prepared) = warmup.join()? else {
+    let Some((prepared, built)) = warmup.join_then()? else {
         bail!("compute runs OpenCL kernels: --device cpu (the float64 reference) has none\n  fix: --device auto, gpu or pocl");
     };
     // What the thread did not hide behind the read.
@@ -176,25 +193,34 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("checking λ/μ on {}", mesh.source))?;
     }
     let stability_ms = ms_since(t);
-    let run = plain::PlainRun::with_program(
-        &ctx,
-        &mesh,
-        &PlainJob {
-            specs: &specs,
-            smoothing,
-            frames: args.frames,
-            weights: None,
-        },
-        Some(prepared.program),
-    )
-    .map_err(anyhow::Error::from)
-    .and_then(|mut run| {
-        // The engine's loop in compute-only mode: no GL, the kernels at its fixed clock.
-        let frames = run.frames();
-        let mut stages = ComputeOnly(|f: &FrameInfo| Ok(run.frame(f.index)?));
-        FrameLoop::compute_only().run(&mut stages, frames, |_, _, _| Ok(()))?;
-        Ok(run.finish()?)
-    });
+    let (built, trial) = built;
+    let run = built
+        .and_then(|built| {
+            plain::PlainRun::with_prepared(
+                &ctx,
+                &mesh,
+                &PlainJob {
+                    specs: &specs,
+                    smoothing,
+                    frames: args.frames,
+                    weights: None,
+                },
+                Some(prepared.program),
+                Some(plain::BuiltKernels {
+                    texts,
+                    built,
+                    trial,
+                }),
+            )
+        })
+        .map_err(anyhow::Error::from)
+        .and_then(|mut run| {
+            // The engine's loop in compute-only mode: no GL, the kernels at its fixed clock.
+            let frames = run.frames();
+            let mut stages = ComputeOnly(|f: &FrameInfo| Ok(run.frame(f.index)?));
+            FrameLoop::compute_only().run(&mut stages, frames, |_, _, _| Ok(()))?;
+            Ok(run.finish()?)
+        });
     let out = match run {
         // A queue that cannot drain: no destructor may wait on it (pbrcl::exit).
         Err(e) if is_hung(&e) => pbrcl::exit::abandon(&e),
@@ -234,6 +260,7 @@ pub fn run(args: ComputeArgs) -> anyhow::Result<()> {
         smooth_frames: args.smooth,
         kernel_ms: out.kernel_ms,
         laplacian_ms: out.laplacian_ms,
+        support_ms: out.support_ms,
         fields,
         stability_note: note,
         failures: out.failures.clone(),

@@ -20,6 +20,8 @@ pub struct Prepared {
     pub choose_ms: f64,
     pub context_ms: f64,
     pub program_build_ms: f64,
+    /// What the caller's own step on the thread took ([`Warmup::start_then`]; ms).
+    pub then_ms: f64,
     /// Made on the start-up thread (its times overlapped the main thread's work).
     pub on_thread: bool,
 }
@@ -39,13 +41,14 @@ impl Prepared {
             choose_ms: 0.0,
             context_ms,
             program_build_ms: ms_since(t),
+            then_ms: 0.0,
             on_thread: false,
         })
     }
 
     /// The thread's whole wall time.
     pub fn thread_ms(&self) -> f64 {
-        self.choose_ms + self.context_ms + self.program_build_ms
+        self.choose_ms + self.context_ms + self.program_build_ms + self.then_ms
     }
 }
 
@@ -54,9 +57,12 @@ impl Prepared {
 /// the thread: a process that exits while the thread is inside the OpenCL driver's start-up
 /// runs the driver's static destructors under it (PoCL's LLVM aborted with "inconsistency in
 /// registered CommandLine options" or a SIGSEGV on the error exits of `smooth`).
-pub struct Warmup<E> {
-    handle: Option<JoinHandle<Result<Option<Prepared>, E>>>,
+pub struct Warmup<E, X = ()> {
+    handle: Option<JoinHandle<Ready<E, X>>>,
 }
+
+/// What the start-up thread ends with: the device made ready and the caller's extra, or none.
+type Ready<E, X> = Result<Option<(Prepared, X)>, E>;
 
 impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
     /// Starts `choose` (which device, if any), then the context and `config`'s program, on
@@ -65,6 +71,23 @@ impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
         choose: impl FnOnce() -> Result<Option<DeviceInfoSummary>, E> + Send + 'static,
         config: ChainConfig,
     ) -> Warmup<E> {
+        Warmup::start_then(choose, config, |_| ())
+    }
+
+    /// Waits for the thread; a panic there is carried on here.
+    pub fn join(self) -> Result<Option<Prepared>, E> {
+        Ok(self.join_then()?.map(|(p, ())| p))
+    }
+}
+
+impl<E: From<ComputeError> + Send + 'static, X: Send + 'static> Warmup<E, X> {
+    /// As [`Warmup::start`], then `then` on the new context, on the same thread: what else
+    /// depends only on the command line (`compute` builds the user kernels there).
+    pub fn start_then(
+        choose: impl FnOnce() -> Result<Option<DeviceInfoSummary>, E> + Send + 'static,
+        config: ChainConfig,
+        then: impl FnOnce(&ClContext) -> X + Send + 'static,
+    ) -> Warmup<E, X> {
         let handle = std::thread::Builder::new()
             .name("pbrcl-device-warmup".into())
             .spawn(move || {
@@ -76,7 +99,10 @@ impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
                 let mut p = Prepared::now(&device, &config)?;
                 p.choose_ms = choose_ms;
                 p.on_thread = true;
-                Ok(Some(p))
+                let t = Instant::now();
+                let x = then(&p.ctx);
+                p.then_ms = ms_since(t);
+                Ok(Some((p, x)))
             })
             .expect("spawning the device start-up thread");
         Warmup {
@@ -84,8 +110,9 @@ impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
         }
     }
 
-    /// Waits for the thread; a panic there is carried on here.
-    pub fn join(mut self) -> Result<Option<Prepared>, E> {
+    /// Waits for the thread: the device made ready and what `then` gave; a panic there is
+    /// carried on here.
+    pub fn join_then(mut self) -> Result<Option<(Prepared, X)>, E> {
         let handle = self.handle.take().expect("joined once: join takes self");
         match handle.join() {
             Ok(r) => r,
@@ -94,7 +121,7 @@ impl<E: From<ComputeError> + Send + 'static> Warmup<E> {
     }
 }
 
-impl<E> Drop for Warmup<E> {
+impl<E, X> Drop for Warmup<E, X> {
     fn drop(&mut self) {
         if let Some(handle) = self.handle.take() {
             // What it made (or its error) is not wanted: only its end.

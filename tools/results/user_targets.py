@@ -3,10 +3,11 @@
 
 1. `compute` of the heat example, 100 frames, on the 437k dragon, against `smooth -n 100` of
    the same file: each whole process (wall time from start to the written file, as the user
-   waits), minus its kernel time (CL events: the user kernels for compute, the Taubin
-   iterations and the normals for smooth). Target: compute's remainder ≤ 1.2 × smooth's. The
-   remainder is split by the runs' own stage tables (`--json`), and compute's trial of the
-   first frame on a CPU device (issue 24 item 2; its log line) is named.
+   waits), minus its kernel time (CL events of every launch of the frames: for compute the
+   user kernels and the guards around them — snapshot, NaN scan — said apart; for smooth the
+   Taubin iterations and the normals). Target: compute's remainder ≤ 1.2 × smooth's. The
+   remainder is split by the runs' own stage tables (`--json`), and the wait for compute's
+   trial of the first frame on a CPU device (issue 24 item 2; its log line) is named.
 2. Masked smoothing (`smooth --mask`) against plain smoothing of the same mesh in the same
    layout: CL-event ms an iteration, ring and csr. Target: ≤ 1.10×.
 
@@ -54,9 +55,10 @@ def main():
     rows = {"compute": [], "smooth": []}
     for i in range(a.runs):
         wall, d, err = run(compute, env)
-        m = re.search(r"trial of the first frame: ([0-9.]+) ms", err)
-        kernel = d["kernel_ms"] + d.get("laplacian_ms", 0.0)
+        m = re.search(r"trial of the first frame: ([0-9.]+) ms waited", err)
+        kernel = d["kernel_ms"] + d.get("laplacian_ms", 0.0) + d.get("support_ms", 0.0)
         rows["compute"].append({"run": i + 1, "wall_ms": wall, "kernel_ms": kernel, "rest_ms": wall - kernel,
+                                "user_kernel_ms": d["kernel_ms"], "support_ms": d.get("support_ms", 0.0),
                                 "trial_ms": float(m.group(1)) if m else 0.0, "stages": d["stages"]})
         wall, d, _ = run(smooth)
         kernel = d["ms_per_iteration"] * d["iterations"] + d.get("ms_per_normals", 0.0)
@@ -67,7 +69,7 @@ def main():
     summary = {
         "mesh": os.path.relpath(os.path.abspath(a.mesh), ROOT),
         "runs": a.runs,
-        "compute": {k: med("compute", k) for k in ("wall_ms", "kernel_ms", "rest_ms", "trial_ms")},
+        "compute": {k: med("compute", k) for k in ("wall_ms", "kernel_ms", "user_kernel_ms", "support_ms", "rest_ms", "trial_ms")},
         "smooth": {k: med("smooth", k) for k in ("wall_ms", "kernel_ms", "rest_ms")},
         "compute_stages_median": {s: statistics.median(r["stages"].get(s, 0.0) for r in rows["compute"]) for s in stage_keys},
         "smooth_stages_median": {s: statistics.median(r["stages"].get(s, 0.0) for r in rows["smooth"]) for s in stage_keys},
@@ -102,7 +104,7 @@ def main():
     c, s = summary["compute"], summary["smooth"]
     lines = [
         f"compute heat -frames 100 vs smooth -n 100, {summary['mesh']}, median of {a.runs} A B runs (whole process):",
-        f"  compute: wall {c['wall_ms']:.0f} ms, kernels {c['kernel_ms']:.0f} ms, rest {c['rest_ms']:.0f} ms (trial of the first frame {c['trial_ms']:.0f} ms)",
+        f"  compute: wall {c['wall_ms']:.0f} ms, kernels {c['kernel_ms']:.0f} ms (user {c['user_kernel_ms']:.0f} + guards {c['support_ms']:.0f}), rest {c['rest_ms']:.0f} ms (wait for the trial of the first frame {c['trial_ms']:.0f} ms)",
         f"  smooth:  wall {s['wall_ms']:.0f} ms, kernels {s['kernel_ms']:.0f} ms, rest {s['rest_ms']:.0f} ms",
         f"  rest ratio {summary['rest_ratio']:.2f}x (target <= 1.2x); without the trial {summary['rest_ratio_without_trial']:.2f}x",
     ]

@@ -36,7 +36,7 @@ use crate::compute::bind::{set_at, Arg};
 use crate::compute::{ClContext, ComputeError};
 use abi::{Access, ParamType, Slot};
 pub use source::{map_log, prepare_source};
-pub use stages::{Clock, FrameReport, StageFailure, StageMesh, Stopped, UserStages};
+pub use stages::{Clock, FrameReport, Prebuilt, StageFailure, StageMesh, Stopped, UserStages};
 pub use watchdog::{hang_budget_ms, is_hung, timeout_s};
 
 /// The header users `#include`; the host inlines it (the binary carries no kernels folder).

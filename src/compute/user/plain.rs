@@ -104,6 +104,9 @@ pub struct PlainOutput {
     pub kernel_ms: f64,
     /// CL-event ms of the Laplacian sub-steps over all frames.
     pub laplacian_ms: f64,
+    /// CL-event ms of the frames' own launches around the kernels, all frames: the
+    /// snapshot, NaN/range scans, weight checks and normals that guard them.
+    pub support_ms: f64,
     /// The messages of the kernels stopped (NaN, bad weight, too slow); the output is the
     /// last good state.
     pub failures: Vec<String>,
@@ -130,6 +133,7 @@ pub struct PlainRun {
     stages: StageTimes,
     kernel_ms: f64,
     laplacian_ms: f64,
+    support_ms: f64,
     failures: Vec<String>,
 }
 
@@ -147,6 +151,18 @@ impl PlainRun {
         mesh: &Mesh,
         job: &PlainJob,
         program: Option<ChainProgram>,
+    ) -> Result<PlainRun, UserKernelError> {
+        Self::with_prepared(ctx, mesh, job, program, None)
+    }
+
+    /// [`PlainRun::with_program`] with the user kernels built already too (`kernels`: by
+    /// [`UserStages::prebuild`] on `ctx`, from the texts it holds, on a start-up thread).
+    pub fn with_prepared(
+        ctx: &ClContext,
+        mesh: &Mesh,
+        job: &PlainJob,
+        program: Option<ChainProgram>,
+        kernels: Option<BuiltKernels>,
     ) -> Result<PlainRun, UserKernelError> {
         let mut stages = StageTimes::default();
         let n = mesh.positions.len();
@@ -172,6 +188,27 @@ impl PlainRun {
         let t = Instant::now();
         let triangles = render_order(mesh, &rest);
         stages.layout_ms = ms_since(t);
+        // The kernels' texts once: the stages build them, and a trial of their first frame
+        // (CPU devices) starts on them now, so its start-up and builds overlap the set-up
+        // below instead of adding to the first frame.
+        let (texts, built, trial) = match kernels {
+            Some(k) => (k.texts, Some(k.built), k.trial),
+            None => (kernel_texts(job.specs)?, None, None),
+        };
+        let pending = match trial {
+            Some(mut p) => {
+                p.send_mesh(&rest, &triangles);
+                Some(p)
+            }
+            None if !ctx.device.is_gpu() => {
+                super::trial::Pending::start_setup(&super::trial::wire::Setup {
+                    header: trial_header(ctx, job.specs, &texts),
+                    rest_positions: rest.clone(),
+                    triangles: triangles.clone(),
+                })
+            }
+            None => None,
+        };
         let t = Instant::now();
         let full = Topology::build(n, &triangles);
         let pinned = crate::smoothing::pinned_for(&full, mesh, params.pin_boundary);
@@ -213,16 +250,18 @@ impl PlainRun {
         }
         stages.upload_ms += ms_since(t);
         let t = Instant::now();
-        let user = UserStages::new(
-            &chain,
-            &super::StageMesh {
-                positions: &rest,
-                normals: &rest_normals,
-                triangles: &triangles,
-                topology: &full,
-            },
-            job.specs,
-        )?;
+        let stage_mesh = super::StageMesh {
+            positions: &rest,
+            normals: &rest_normals,
+            triangles: &triangles,
+            topology: &full,
+        };
+        let mut user = match built {
+            Some(b) => UserStages::with_prebuilt(&chain, &stage_mesh, b)?,
+            None => UserStages::with_texts(&chain, &stage_mesh, job.specs, &texts)?,
+        };
+        user.adopt_trial(pending);
+        user.without_packing();
         stages.program_build_ms += ms_since(t);
         let smooth_frames = job.smoothing.map_or(0, |s| s.frames);
         let method = params.method;
@@ -235,6 +274,7 @@ impl PlainRun {
             stages,
             kernel_ms: 0.0,
             laplacian_ms: 0.0,
+            support_ms: 0.0,
             failures: Vec::new(),
         })
     }
@@ -255,6 +295,7 @@ impl PlainRun {
         let r = self.user.run_frame(&mut self.chain, Clock::fixed(frame))?;
         self.kernel_ms += r.kernels_total_ms();
         self.laplacian_ms += r.laplacian_ms;
+        self.support_ms += r.support_ms;
         self.failures
             .extend(r.failures.into_iter().map(|f| f.message));
         self.stages.kernels_ms += ms_since(t);
@@ -269,6 +310,7 @@ impl PlainRun {
             mut stages,
             kernel_ms,
             laplacian_ms,
+            support_ms,
             failures,
             ..
         } = self;
@@ -287,9 +329,42 @@ impl PlainRun {
             stages,
             kernel_ms,
             laplacian_ms,
+            support_ms,
             failures,
         })
     }
+}
+
+/// The user kernels built before the run (on a start-up thread), with the texts they were
+/// built from (a trial of their first frame gets the same).
+pub struct BuiltKernels {
+    pub texts: Vec<String>,
+    pub built: super::Prebuilt,
+    /// A trial of their first frame started on them ([`trial_header`]), waiting for the mesh.
+    pub trial: Option<super::trial::Pending>,
+}
+
+/// What a trial of `specs`' first frame on `ctx`'s device is started with (CPU devices;
+/// [`super::trial::Pending::start`]).
+pub fn trial_header(
+    ctx: &ClContext,
+    specs: &[UserKernelSpec],
+    texts: &[String],
+) -> super::trial::wire::Header {
+    super::trial::wire::Header {
+        device: ctx.device.label(),
+        specs: specs.to_vec(),
+        texts: texts.to_vec(),
+    }
+}
+
+/// Each kernel's text, read once ([`super::source::kernel_text`]: a stream gives its bytes
+/// once, and every later build gets them).
+pub fn kernel_texts(specs: &[UserKernelSpec]) -> Result<Vec<String>, UserKernelError> {
+    specs
+        .iter()
+        .map(|s| super::source::kernel_text(&s.path).map(|t| t.to_string()))
+        .collect()
 }
 
 /// The chain a plain run smooths and runs its kernels on: the csr layout in the file's

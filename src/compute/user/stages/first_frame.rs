@@ -8,7 +8,7 @@ use ocl::core::Mem;
 use super::{Binding, Clock, Stage, StageFailure, Stopped, UserStages};
 use crate::compute::user::trial::{
     self,
-    wire::{Header, Job, State},
+    wire::{FrameHeader, FrameJob, Header, Setup, State},
 };
 use crate::compute::user::{abi, hang_budget_ms, UserKernelError};
 use crate::compute::{buffers, guard, Chain};
@@ -26,10 +26,12 @@ pub(super) enum Trial {
 
 impl UserStages {
     /// Makes these stages the trial process' (the caller is [`trial::serve`]): each kernel
-    /// announced and its guards checked, `field` the first frame's field.
-    pub fn trial_child(&mut self, field: Option<Vec<f32>>) {
+    /// announced and its guards checked, `field` the first frame's field, `rest_normals` the
+    /// parent's (its chain computed them).
+    pub fn trial_child(&mut self, field: Option<Vec<f32>>, rest_normals: Vec<[f32; 4]>) {
         self.child = true;
         self.seed_field = field;
+        self.rest_normals = rest_normals;
         for s in &mut self.stages {
             s.trialed = true;
         }
@@ -60,27 +62,44 @@ impl UserStages {
             .iter()
             .map(|&k| self.stages[k].program.spec.clone())
             .collect();
-        let job = Job {
-            header: Header {
-                device: chain.cl().device.label(),
+        let texts: Vec<String> = running
+            .iter()
+            .map(|&k| self.stages[k].program.text.to_string())
+            .collect();
+        let frame = FrameJob {
+            header: FrameHeader {
                 entries: running
                     .iter()
                     .map(|&k| self.stages[k].program.entry.clone())
                     .collect(),
-                texts: running
-                    .iter()
-                    .map(|&k| self.stages[k].program.text.to_string())
-                    .collect(),
-                specs,
                 clock,
             },
-            rest_positions: self.rest_positions.clone(),
             rest_normals: self.rest_normals.clone(),
-            triangles: self.triangles.clone(),
             state: self.read_state(chain)?,
         };
-        let budget = hang_budget_ms(job.header.specs.iter());
-        match trial::run(&job, budget) {
+        let budget = hang_budget_ms(specs.iter());
+        // A trial started on these kernels during the set-up ([`UserStages::adopt_trial`])
+        // has built them already; another (a reload, a stopped stage) starts now.
+        let pending = self
+            .pending_trial
+            .take()
+            .filter(|p| p.is_for(&specs, &texts))
+            .or_else(|| {
+                trial::Pending::start_setup(&Setup {
+                    header: Header {
+                        device: chain.cl().device.label(),
+                        specs,
+                        texts,
+                    },
+                    rest_positions: self.rest_positions.clone(),
+                    triangles: self.triangles.clone(),
+                })
+            });
+        let verdict = match pending {
+            None => Ok(None),
+            Some(p) => p.finish(&frame, budget),
+        };
+        match verdict {
             Ok(Some(state)) => {
                 self.mark_trialed(&new);
                 Ok(Trial::Passed { state, new })
@@ -107,6 +126,12 @@ impl UserStages {
             }
             Err(e) => Err(e),
         }
+    }
+
+    /// Takes a trial process started on these stages' kernels and mesh while the caller
+    /// set up (see [`trial::Pending`]): the first frame's trial then waits only for the frame.
+    pub fn adopt_trial(&mut self, pending: Option<trial::Pending>) {
+        self.pending_trial = pending;
     }
 
     fn mark_trialed(&mut self, which: &[usize]) {
@@ -240,8 +265,15 @@ fn first_difference(a: &State, b: &State) -> Option<(&'static str, usize, f32, f
             .map(|(v, (p, q))| (name, v, *p, *q)),
         _ => None,
     };
+    // normals.w is the host's copy of the field (packed for the renderer, or not), compared
+    // as the field.
+    let xyz = |v: &[[f32; 4]]| {
+        v.iter()
+            .map(|n| [n[0], n[1], n[2], 0.0])
+            .collect::<Vec<_>>()
+    };
     four("positions", &a.positions, &b.positions)
-        .or_else(|| four("normals", &a.normals, &b.normals))
+        .or_else(|| four("normals", &xyz(&a.normals), &xyz(&b.normals)))
         .or_else(|| one("field", &a.field, &b.field))
         .or_else(|| one("smooth_weight", &a.weights, &b.weights))
 }

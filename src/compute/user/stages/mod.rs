@@ -62,6 +62,13 @@ struct Owned {
     weights: Option<WeightCheck>,
 }
 
+/// The kernels of [`UserStages`] and the host's helpers, built on a context before the
+/// chain exists ([`UserStages::prebuild`]).
+pub struct Prebuilt {
+    programs: Vec<UserProgram>,
+    support: Support,
+}
+
 /// The user kernels of one mesh, run in order as stages of its [`Chain`]; see the module
 /// docs.
 pub struct UserStages {
@@ -80,6 +87,10 @@ pub struct UserStages {
     child: bool,
     /// The field the first frame starts from (the trial process: the parent's).
     seed_field: Option<Vec<f32>>,
+    /// A trial process started during the set-up, for the first frame.
+    pending_trial: Option<super::trial::Pending>,
+    /// Whether the field goes into normals.w each frame (where the renderer reads it).
+    pack_field: bool,
 }
 
 impl UserStages {
@@ -102,6 +113,39 @@ impl UserStages {
         specs: &[UserKernelSpec],
         texts: &[String],
     ) -> Result<UserStages, UserKernelError> {
+        let built = Self::prebuild(chain.cl(), specs, texts)?;
+        Self::with_prebuilt(chain, mesh, built)
+    }
+
+    /// Builds every kernel of `specs` (with `texts[k]` where given) and the host's helpers
+    /// on `cl`, before there is a chain: a start-up thread does it while the mesh is read
+    /// (`pbrcl compute`, [`crate::compute::warmup`]). The first failure is returned.
+    pub fn prebuild(
+        cl: &ClContext,
+        specs: &[UserKernelSpec],
+        texts: &[String],
+    ) -> Result<Prebuilt, UserKernelError> {
+        let mut programs = Vec::with_capacity(specs.len());
+        for (k, spec) in specs.iter().enumerate() {
+            programs.push(match texts.get(k) {
+                Some(t) => UserProgram::build_text(cl, spec, t.as_str().into())?,
+                None => UserProgram::build(cl, spec)?,
+            });
+        }
+        Ok(Prebuilt {
+            programs,
+            support: build_support(cl)?,
+        })
+    }
+
+    /// The stages of `built` (made by [`UserStages::prebuild`] on `chain`'s context) on
+    /// `chain`. `chain` must keep its vertices in `mesh`'s order (csr layout, or a shared
+    /// chain).
+    pub fn with_prebuilt(
+        chain: &Chain,
+        mesh: &StageMesh,
+        built: Prebuilt,
+    ) -> Result<UserStages, UserKernelError> {
         let welded = mesh.positions.len();
         if chain.vertex_count() != welded || chain.face_count() != mesh.triangles.len() {
             return Err(UserKernelError::Entry {
@@ -115,11 +159,21 @@ impl UserStages {
                 fix: "make the stages from the mesh the chain was made from".into(),
             });
         }
-        let cl = chain.cl();
-        let mut s = UserStages {
-            stages: Vec::new(),
+        let stages = built
+            .programs
+            .into_iter()
+            .map(|program| Stage {
+                profile_name: intern(&program.entry),
+                program,
+                stopped: None,
+                trialed: false,
+                previous: None,
+            })
+            .collect();
+        Ok(UserStages {
+            stages,
             owned: Owned::default(),
-            support: build_support(cl)?,
+            support: built.support,
             rest_positions: mesh.positions.to_vec(),
             rest_normals: mesh.normals.to_vec(),
             topology: mesh.topology.clone(),
@@ -128,21 +182,9 @@ impl UserStages {
             last_range: None,
             child: false,
             seed_field: None,
-        };
-        for (k, spec) in specs.iter().enumerate() {
-            let program = match texts.get(k) {
-                Some(t) => UserProgram::build_text(cl, spec, t.as_str().into())?,
-                None => UserProgram::build(cl, spec)?,
-            };
-            s.stages.push(Stage {
-                profile_name: intern(&program.entry),
-                program,
-                stopped: None,
-                trialed: false,
-                previous: None,
-            });
-        }
-        Ok(s)
+            pending_trial: None,
+            pack_field: true,
+        })
     }
 
     /// The specs, in order.
@@ -186,6 +228,12 @@ impl UserStages {
         st.stopped = None;
         st.trialed = false;
         Ok(())
+    }
+
+    /// No renderer reads these stages' normals.w (a run with no GL, [`super::plain`]): the
+    /// field stays in its own buffer, and the per-frame pack into normals.w is left out.
+    pub fn without_packing(&mut self) {
+        self.pack_field = false;
     }
 
     /// Indices of the stages whose file is `path`.
@@ -287,7 +335,10 @@ impl UserStages {
             if st.program.spec.normals_after {
                 chain.recompute_normals()?;
             }
-            self.scan(chain, slot)?;
+            let p = &self.stages[k].program;
+            let geometry =
+                p.writes(Slot::Positions) || p.writes(Slot::Normals) || p.spec.normals_after;
+            self.scan(chain, slot, geometry)?;
             if st_writes_weights(&self.stages[k].program) {
                 if let Some(w) = &self.owned.weights {
                     w.scan(chain, &self.owned.scan_bad[slot])?;

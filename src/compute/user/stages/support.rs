@@ -16,6 +16,8 @@ pub(super) struct Support {
     pub pack: NamedKernel,
     pub copy4: NamedKernel,
     pub copy1: NamedKernel,
+    /// The scan's CPU form (one work-item a group of vertices, kernels/user_support.cl).
+    serial_scan: bool,
 }
 
 /// Names of the helper launches in the chain's profile ([`Timings::external_ms`]).
@@ -101,8 +103,14 @@ impl UserStages {
         Ok(())
     }
 
-    /// The scan after a stage, into its slot's buffers.
-    pub(super) fn scan(&self, chain: &mut Chain, slot: usize) -> Result<(), UserKernelError> {
+    /// The scan after a stage, into its slot's buffers; `geometry`: the stage could change
+    /// positions or normals, so they are scanned too.
+    pub(super) fn scan(
+        &self,
+        chain: &mut Chain,
+        slot: usize,
+        geometry: bool,
+    ) -> Result<(), UserKernelError> {
         let o = &self.owned;
         let k = &self.support.scan;
         let pos = chain.current_positions().clone();
@@ -113,16 +121,24 @@ impl UserStages {
         k.set("field", field.unwrap_or(&pos))?;
         k.set("n", self.welded as u32)?;
         k.set("has_field", field.is_some() as u32)?;
+        k.set("has_geometry", geometry as u32)?;
         k.set("range", &o.scan_range[slot])?;
         k.set("first_bad", &o.scan_bad[slot])?;
-        // The chain rounds the global size up to its work group, the scan's group size.
-        chain.enqueue_external(SCAN, k.kernel(), self.welded)?;
+        // The chain rounds the global size up to its work group, the scan's group size; the
+        // CPU form takes one work-item a group.
+        let items = if self.support.serial_scan {
+            self.welded.div_ceil(SCAN_GROUP)
+        } else {
+            self.welded
+        };
+        chain.enqueue_external(SCAN, k.kernel(), items)?;
         Ok(())
     }
 
-    /// The field into normals.w, then the chain's publish (the UV-seam gather).
+    /// The field into normals.w (for the renderer; not for a run without one), then the
+    /// chain's publish (the UV-seam gather).
     pub(super) fn publish(&self, chain: &mut Chain) -> Result<(), UserKernelError> {
-        if let Some(f) = &self.owned.field {
+        if let Some(f) = self.owned.field.as_ref().filter(|_| self.pack_field) {
             let s = &self.support;
             s.pack.set("normals", chain.normals_buffer())?;
             s.pack.set("field", f)?;
@@ -136,9 +152,15 @@ impl UserStages {
 
 pub(super) fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> {
     let text = format!("// ---- kernels/user_support.cl\n{SUPPORT}");
+    let serial_scan = !cl.device.is_gpu();
     let opts = format!(
-        "{} -D PBRCL_SCAN_GROUP={SCAN_GROUP}",
-        crate::compute::program::BASE_OPTIONS
+        "{} -D PBRCL_SCAN_GROUP={SCAN_GROUP}{}",
+        crate::compute::program::BASE_OPTIONS,
+        if serial_scan {
+            " -D PBRCL_SCAN_SERIAL"
+        } else {
+            ""
+        }
     );
     let program = crate::compute::program::build_text(cl, &text, &opts).map_err(|e| match e {
         crate::compute::ComputeError::Build { device, log } => UserKernelError::Build {
@@ -159,6 +181,7 @@ pub(super) fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> 
                 "field",
                 "n",
                 "has_field",
+                "has_geometry",
                 "range",
                 "first_bad",
             ],
@@ -166,6 +189,7 @@ pub(super) fn build_support(cl: &ClContext) -> Result<Support, UserKernelError> 
         pack: k("pbrcl_pack_field", &["normals", "field", "n"])?,
         copy4: k("pbrcl_copy4", &copy)?,
         copy1: k("pbrcl_copy1", &copy)?,
+        serial_scan,
         _program: program,
     })
 }

@@ -1,6 +1,7 @@
-//! What goes to a trial process on its stdin (the kernels, the mesh, the state before the
-//! frame) and comes back on its stdout (the state after it): a JSON header, then raw
-//! little-endian arrays, each length-prefixed (`u64::MAX`: absent).
+//! What goes to a trial process on its stdin, in three messages (the kernels, as soon as the
+//! device is known; the mesh, once the parent has it in its face order; then the frame: its
+//! clock and the state before it) and comes back on its stdout (the state after it): each message a JSON header,
+//! then raw little-endian arrays, each length-prefixed (`u64::MAX`: absent).
 
 use std::io::{self, Read, Write};
 
@@ -17,29 +18,49 @@ pub struct State {
     pub weights: Option<Vec<f32>>,
 }
 
-/// The job's small part.
+/// The set-up's small part: what the trial builds before the frame's state exists.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Header {
     /// [`crate::compute::DeviceInfoSummary::label`] of the parent's device.
     pub device: String,
     pub specs: Vec<UserKernelSpec>,
-    /// The entry names the parent built, in order (for its messages).
-    pub entries: Vec<String>,
     /// The text of each kernel as the parent read it: the trial reads no file (a FIFO
     /// gives its bytes once).
     #[serde(default)]
     pub texts: Vec<String>,
+}
+
+/// The frame's small part.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FrameHeader {
+    /// The entry names the parent built, in order (for its messages).
+    pub entries: Vec<String>,
     pub clock: Clock,
 }
 
-/// A whole job.
+/// What the trial process can set up while its parent sets up too: the kernels and the
+/// mesh (rest positions, triangles in the parent's face order).
 #[derive(Clone, Debug)]
-pub struct Job {
+pub struct Setup {
     pub header: Header,
     pub rest_positions: Vec<[f32; 4]>,
-    pub rest_normals: Vec<[f32; 4]>,
     pub triangles: Vec<[u32; 3]>,
+}
+
+/// The frame itself: its clock, the rest normals the parent's chain computed, and the
+/// state before it. Sent when the parent reaches the frame.
+#[derive(Clone, Debug)]
+pub struct FrameJob {
+    pub header: FrameHeader,
+    pub rest_normals: Vec<[f32; 4]>,
     pub state: State,
+}
+
+/// A whole job: the set-up, then the frame (two messages on the same stdin).
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub setup: Setup,
+    pub frame: FrameJob,
 }
 
 fn put<T: bytemuck::Pod>(w: &mut impl Write, v: Option<&[T]>) -> io::Result<()> {
@@ -92,25 +113,80 @@ impl State {
     }
 }
 
-impl Job {
+impl Header {
+    pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
+        put(w, Some(&serde_json::to_vec(self)?))?;
+        w.flush()
+    }
+
+    pub fn read(r: &mut impl Read) -> io::Result<Header> {
+        let header: Vec<u8> = need(get(r)?)?;
+        Ok(serde_json::from_slice(&header)?)
+    }
+}
+
+impl Setup {
+    pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
+        self.header.write(w)?;
+        Setup::write_mesh(w, &self.rest_positions, &self.triangles)
+    }
+
+    /// The set-up's second part, sent once the parent has the mesh in its face order (the
+    /// header may have gone long before: the trial builds its kernels meanwhile).
+    pub fn write_mesh(
+        w: &mut impl Write,
+        rest_positions: &[[f32; 4]],
+        triangles: &[[u32; 3]],
+    ) -> io::Result<()> {
+        put(w, Some(rest_positions))?;
+        put(w, Some(triangles))?;
+        w.flush()
+    }
+
+    /// The mesh part after `header` (read first, on its own).
+    pub fn read_mesh(header: Header, r: &mut impl Read) -> io::Result<Setup> {
+        Ok(Setup {
+            header,
+            rest_positions: need(get(r)?)?,
+            triangles: need(get(r)?)?,
+        })
+    }
+
+    pub fn read(r: &mut impl Read) -> io::Result<Setup> {
+        let header = Header::read(r)?;
+        Setup::read_mesh(header, r)
+    }
+}
+
+impl FrameJob {
     pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
         let header = serde_json::to_vec(&self.header)?;
         put(w, Some(&header))?;
-        put(w, Some(&self.rest_positions))?;
         put(w, Some(&self.rest_normals))?;
-        put(w, Some(&self.triangles))?;
         self.state.write(w)?;
         w.flush()
     }
 
-    pub fn read(r: &mut impl Read) -> io::Result<Job> {
+    pub fn read(r: &mut impl Read) -> io::Result<FrameJob> {
         let header: Vec<u8> = need(get(r)?)?;
-        Ok(Job {
+        Ok(FrameJob {
             header: serde_json::from_slice(&header)?,
-            rest_positions: need(get(r)?)?,
             rest_normals: need(get(r)?)?,
-            triangles: need(get(r)?)?,
             state: State::read(r)?,
+        })
+    }
+}
+
+impl Job {
+    pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
+        self.setup.write(w)?;
+        self.frame.write(w)
+    }
+
+    pub fn read(r: &mut impl Read) -> io::Result<Job> {
+        Ok(Job {
+            setup: Setup::read(r)?,
+            frame: FrameJob::read(r)?,
         })
     }
 }
@@ -122,29 +198,38 @@ mod tests {
     #[test]
     fn a_job_round_trips() {
         let job = Job {
-            header: Header {
-                device: "d".into(),
-                specs: vec![UserKernelSpec::new("a.cl")],
-                entries: vec!["a".into()],
-                texts: vec!["__kernel void a() {}".into()],
-                clock: Clock::fixed(3),
+            setup: Setup {
+                header: Header {
+                    device: "d".into(),
+                    specs: vec![UserKernelSpec::new("a.cl")],
+                    texts: vec!["__kernel void a() {}".into()],
+                },
+                rest_positions: vec![[1.0, 2.0, 3.0, 1.0]],
+                triangles: vec![[0, 0, 0]],
             },
-            rest_positions: vec![[1.0, 2.0, 3.0, 1.0]],
-            rest_normals: vec![[0.0, 0.0, 1.0, 0.0]],
-            triangles: vec![[0, 0, 0]],
-            state: State {
-                positions: vec![[4.0; 4]],
-                normals: vec![[5.0; 4]],
-                field: None,
-                weights: Some(vec![0.5]),
+            frame: FrameJob {
+                header: FrameHeader {
+                    entries: vec!["a".into()],
+                    clock: Clock::fixed(3),
+                },
+                rest_normals: vec![[0.0, 0.0, 1.0, 0.0]],
+                state: State {
+                    positions: vec![[4.0; 4]],
+                    normals: vec![[5.0; 4]],
+                    field: None,
+                    weights: Some(vec![0.5]),
+                },
             },
         };
         let mut bytes = Vec::new();
         job.write(&mut bytes).unwrap();
         let back = Job::read(&mut bytes.as_slice()).unwrap();
-        assert_eq!(back.state, job.state);
-        assert_eq!(back.header.specs, job.header.specs);
-        assert_eq!(back.header.texts, job.header.texts);
-        assert_eq!(back.triangles, job.triangles);
+        assert_eq!(back.frame.state, job.frame.state);
+        assert_eq!(back.frame.rest_normals, job.frame.rest_normals);
+        assert_eq!(back.frame.header.entries, job.frame.header.entries);
+        assert_eq!(back.setup.header.specs, job.setup.header.specs);
+        assert_eq!(back.setup.header.texts, job.setup.header.texts);
+        assert_eq!(back.setup.triangles, job.setup.triangles);
+        assert_eq!(back.setup.rest_positions, job.setup.rest_positions);
     }
 }
