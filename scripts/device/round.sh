@@ -3,7 +3,8 @@
 # targets.sh (ignored tests, stage tables, the whole-process targets, 1080p frame tables, the
 # interop probe), the two user-kernel scripts, and this round's features on the GPU:
 # `compute` on the 1.75M dragon (heat, 100 frames) beside `smooth -n 100` of the same file,
-# and a glTF file through EGL (render and smooth of assets/gltf/bunny.glb). Each part has its
+# masked smoothing against plain (smooth --mask, both layouts, five A B pairs), and a glTF file
+# through EGL (render and smooth of assets/gltf/bunny.glb). Each part has its
 # own timeout, so one hang costs its part only. Everything goes under $OUT (default results/).
 # Here: cargo build --release; mkdir -p .carry; strip -o .carry/pbrcl target/release/pbrcl;
 #       scripts/device/ignored-tests.sh build; ../shared/device/fetch-debs.sh (.gl)
@@ -40,6 +41,22 @@ for i in 1 2 3; do
     $B smooth "$D1" -n 100 --device gpu --json -o $T/s.ply \
     > "$OUT/compute/smooth_1750k_$i.json" 2> "$OUT/compute/smooth_1750k_$i.err"
   tail -n 1 "$OUT/compute/smooth_1750k_$i.err"
+done
+# Masked smoothing against plain on the GPU (issue 22's second target, ≤ 1.10× an
+# iteration): weights from feature_preserving.cl once, then A B A B in each layout.
+mkdir -p "$OUT/masked"
+W=$T/w.ply
+part "weights for --mask (feature_preserving, 1.75M)" 60 $B compute "$D1" \
+  --kernel kernels/examples/feature_preserving.cl --param threshold=0.17 --device gpu -o "$W" > /dev/null 2>&1
+for layout in ring csr; do
+  for i in 1 2 3 4 5; do
+    for kind in plain mask; do
+      extra=(); [ "$kind" = mask ] && extra=(--mask smooth_weight)
+      timeout 60 $B smooth "$W" -n 100 --layout $layout --device gpu --json -o $T/m.ply "${extra[@]}" \
+        > "$OUT/masked/${layout}_${kind}_$i.json" 2> "$OUT/masked/${layout}_${kind}_$i.err"
+    done
+  done
+  grep -h ms_per_iteration "$OUT"/masked/${layout}_*.json | head -n 4
 done
 mkdir -p "$OUT/gltf"
 part "render bunny.glb through EGL" 60 $B render assets/gltf/bunny.glb --device gpu --gl egl \

@@ -97,7 +97,7 @@ impl UserStages {
             });
         let verdict = match pending {
             None => Ok(None),
-            Some(p) => p.finish(&frame, budget),
+            Some(p) => p.finish(&frame, &self.rest_positions, budget),
         };
         match verdict {
             Ok(Some(state)) => {

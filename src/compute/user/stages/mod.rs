@@ -91,6 +91,8 @@ pub struct UserStages {
     pending_trial: Option<super::trial::Pending>,
     /// Whether the field goes into normals.w each frame (where the renderer reads it).
     pack_field: bool,
+    /// How long the last frame's wait took ([`UserStages::wait_or_hang`] sleeps most of it).
+    last_wait: std::cell::Cell<std::time::Duration>,
 }
 
 impl UserStages {
@@ -184,6 +186,7 @@ impl UserStages {
             seed_field: None,
             pending_trial: None,
             pack_field: true,
+            last_wait: std::cell::Cell::default(),
         })
     }
 
@@ -452,6 +455,13 @@ impl UserStages {
         let start = std::time::Instant::now();
         let mut pause = std::time::Duration::from_micros(20);
         if let Some(last) = chain.last_event().cloned() {
+            // Most frames take what the last one took: sleep through most of that first,
+            // then poll finely, so the wait ends within ~20 µs of the frame, not up to 1 ms
+            // (a millisecond a frame is 100 ms of `compute`'s 100 frames).
+            let expected = self.last_wait.get().mul_f64(0.8);
+            if !expected.is_zero() && expected.as_secs_f64() * 1e3 < budget_ms {
+                std::thread::sleep(expected);
+            }
             while !crate::compute::profile::is_complete(&last)? {
                 if start.elapsed().as_secs_f64() * 1e3 > budget_ms {
                     // The chain's profile does not say which launch is running: the first
@@ -475,6 +485,7 @@ impl UserStages {
                 pause = (pause * 2).min(std::time::Duration::from_millis(1));
             }
         }
+        self.last_wait.set(start.elapsed());
         chain.finish()?;
         Ok(())
     }

@@ -38,9 +38,9 @@ pub fn serve() -> anyhow::Result<()> {
     guard::enable();
     let mut out = std::io::stdout().lock();
     match frame(&mut out) {
-        Ok(state) => {
+        Ok((state, job)) => {
             writeln!(out, "result")?;
-            state.write(&mut out)?;
+            state.write(&mut out, job.base())?;
         }
         Err(e) => writeln!(out, "fail {}", serde_json::to_string(&format!("{e:#}"))?)?,
     }
@@ -48,7 +48,8 @@ pub fn serve() -> anyhow::Result<()> {
     Ok(())
 }
 
-fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
+/// The frame's result and the frame it ran (the result is sent against its state).
+fn frame(out: &mut impl std::io::Write) -> anyhow::Result<(State, FrameJob)> {
     let mut stdin = std::io::stdin().lock();
     // The kernels come first, while the parent reads the mesh: device, context, the
     // chain's program and the kernels are built before the mesh arrives.
@@ -91,7 +92,7 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
         built,
     )?;
     // Then the frame: the state before it, as the parent's device holds it.
-    let job = FrameJob::read(&mut stdin)?;
+    let job = FrameJob::read(&mut stdin, &setup.rest_positions)?;
     if job.state.positions.len() != n || job.rest_normals.len() != n {
         anyhow::bail!(
             "the trial's frame has {} vertices, its set-up {n}",
@@ -111,7 +112,10 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
         let b = chain.enable_smooth_weight()?.clone();
         buffers::write(&q, &b, w, None)?;
     }
-    stages.trial_child(job.state.field.clone(), job.rest_normals);
+    stages.trial_child(job.state.field.clone(), job.rest_normals.clone());
+    // As the parent's plain runs: normals.w is left alone, so normals a kernel does not
+    // write come back equal to the frame's and are not sent.
+    stages.without_packing();
     writeln!(out, "built")?;
     out.flush()?;
     stages.run_frame(&mut chain, job.header.clock)?;
@@ -119,7 +123,7 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
     let read4 = |m| -> anyhow::Result<Vec<[f32; 4]>> {
         Ok(bytemuck::cast_slice(&buffers::read::<f32>(&q, m, 4 * n)?).to_vec())
     };
-    Ok(State {
+    let state = State {
         positions: read4(chain.current_positions())?,
         normals: read4(chain.normals_buffer())?,
         field: stages.read_field(&chain)?,
@@ -127,7 +131,8 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<State> {
             Some(b) => Some(buffers::read::<f32>(&q, b, n)?),
             None => None,
         },
-    })
+    };
+    Ok((state, job))
 }
 
 /// Said before stage `k` launches, so a crash is put on the right kernel.

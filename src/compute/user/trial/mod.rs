@@ -168,15 +168,16 @@ impl Pending {
     /// Sends `frame` and waits for the verdict. `Ok(None)`: no verdict (the process ended
     /// without one: said in the log); `Ok(Some(state))`: it passed, with the state after
     /// it; `Err`: the kernel is refused, the message names it. `budget_ms`: the frame's
-    /// watchdog.
+    /// watchdog; `rest_positions`: the mesh's, as sent ([`Pending::send_mesh`]).
     pub fn finish(
         mut self,
         frame: &FrameJob,
+        rest_positions: &[[f32; 4]],
         budget_ms: f64,
     ) -> Result<Option<State>, UserKernelError> {
         let sent = Instant::now();
         let mut bytes = Vec::new();
-        frame.write(&mut bytes).map_err(trial_io)?;
+        frame.write(&mut bytes, rest_positions).map_err(trial_io)?;
         if let Some(tx) = self.to_child.take() {
             // A child that already ended (a failed build) has closed its stdin: its
             // message says why, below.
@@ -265,7 +266,10 @@ impl Pending {
             )));
         }
         match result {
-            Some(s) if status.success() => Ok(Some(s)),
+            Some(mut s) if status.success() => {
+                s.fill(frame.base());
+                Ok(Some(s))
+            }
             _ => {
                 log::warn!(
                     "the trial process ended with {status} and no result: {}; the kernels' first frame runs unchecked",
@@ -310,7 +314,7 @@ impl Drop for Pending {
 pub fn run(job: &Job, budget_ms: f64) -> Result<Option<State>, UserKernelError> {
     match Pending::start_setup(&job.setup) {
         None => Ok(None),
-        Some(p) => p.finish(&job.frame, budget_ms),
+        Some(p) => p.finish(&job.frame, &job.setup.rest_positions, budget_ms),
     }
 }
 

@@ -96,21 +96,49 @@ fn need<T>(v: Option<T>) -> io::Result<T> {
 }
 
 impl State {
-    pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
-        put(w, Some(&self.positions))?;
-        put(w, Some(&self.normals))?;
+    /// Writes the state; positions and normals equal to `base`'s (the rest state before a
+    /// frame, the frame's state in its result: most kernels write neither) go as "as the
+    /// base", so the two sides move a few MB, not tens.
+    pub fn write(&self, w: &mut impl Write, base: Base) -> io::Result<()> {
+        put(
+            w,
+            (self.positions != base.positions).then_some(&self.positions[..]),
+        )?;
+        put(
+            w,
+            (self.normals != base.normals).then_some(&self.normals[..]),
+        )?;
         put(w, self.field.as_deref())?;
         put(w, self.weights.as_deref())
     }
 
+    /// Reads a state [`State::write`] wrote; positions or normals sent "as the base" are
+    /// left empty for [`State::fill`] (a mesh has vertices: empty is never a real array).
     pub fn read(r: &mut impl Read) -> io::Result<State> {
         Ok(State {
-            positions: need(get(r)?)?,
-            normals: need(get(r)?)?,
+            positions: get(r)?.unwrap_or_default(),
+            normals: get(r)?.unwrap_or_default(),
             field: get(r)?,
             weights: get(r)?,
         })
     }
+
+    /// Positions and normals that came "as the base" from `base`.
+    pub fn fill(&mut self, base: Base) {
+        if self.positions.is_empty() {
+            self.positions = base.positions.to_vec();
+        }
+        if self.normals.is_empty() {
+            self.normals = base.normals.to_vec();
+        }
+    }
+}
+
+/// What a [`State`]'s positions and normals are sent against (see [`State::write`]).
+#[derive(Clone, Copy)]
+pub struct Base<'a> {
+    pub positions: &'a [[f32; 4]],
+    pub normals: &'a [[f32; 4]],
 }
 
 impl Header {
@@ -159,35 +187,55 @@ impl Setup {
 }
 
 impl FrameJob {
-    pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
+    /// Writes the frame; its state against the rest state (`rest_positions`: the set-up's).
+    pub fn write(&self, w: &mut impl Write, rest_positions: &[[f32; 4]]) -> io::Result<()> {
         let header = serde_json::to_vec(&self.header)?;
         put(w, Some(&header))?;
         put(w, Some(&self.rest_normals))?;
-        self.state.write(w)?;
+        self.state.write(
+            w,
+            Base {
+                positions: rest_positions,
+                normals: &self.rest_normals,
+            },
+        )?;
         w.flush()
     }
 
-    pub fn read(r: &mut impl Read) -> io::Result<FrameJob> {
+    pub fn read(r: &mut impl Read, rest_positions: &[[f32; 4]]) -> io::Result<FrameJob> {
         let header: Vec<u8> = need(get(r)?)?;
+        let rest_normals: Vec<[f32; 4]> = need(get(r)?)?;
+        let mut state = State::read(r)?;
+        state.fill(Base {
+            positions: rest_positions,
+            normals: &rest_normals,
+        });
         Ok(FrameJob {
             header: serde_json::from_slice(&header)?,
-            rest_normals: need(get(r)?)?,
-            state: State::read(r)?,
+            rest_normals,
+            state,
         })
+    }
+
+    /// The base the trial's result is sent against: this frame's state.
+    pub fn base(&self) -> Base<'_> {
+        Base {
+            positions: &self.state.positions,
+            normals: &self.state.normals,
+        }
     }
 }
 
 impl Job {
     pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
         self.setup.write(w)?;
-        self.frame.write(w)
+        self.frame.write(w, &self.setup.rest_positions)
     }
 
     pub fn read(r: &mut impl Read) -> io::Result<Job> {
-        Ok(Job {
-            setup: Setup::read(r)?,
-            frame: FrameJob::read(r)?,
-        })
+        let setup = Setup::read(r)?;
+        let frame = FrameJob::read(r, &setup.rest_positions)?;
+        Ok(Job { setup, frame })
     }
 }
 
@@ -231,5 +279,14 @@ mod tests {
         assert_eq!(back.setup.header.texts, job.setup.header.texts);
         assert_eq!(back.setup.triangles, job.setup.triangles);
         assert_eq!(back.setup.rest_positions, job.setup.rest_positions);
+        // A state equal to the rest state goes "as the base" and comes back whole.
+        let mut rest = job.clone();
+        rest.frame.state.positions = rest.setup.rest_positions.clone();
+        rest.frame.state.normals = rest.frame.rest_normals.clone();
+        let mut short = Vec::new();
+        rest.write(&mut short).unwrap();
+        assert_eq!(short.len(), bytes.len() - 2 * 16);
+        let back = Job::read(&mut short.as_slice()).unwrap();
+        assert_eq!(back.frame.state, rest.frame.state);
     }
 }
