@@ -12,7 +12,6 @@
 //!
 //! The order is applied here, before the chain sees the mesh, and undone on read-back.
 
-use std::borrow::Cow;
 use std::time::Instant;
 
 use ocl::core::Program;
@@ -21,11 +20,11 @@ use serde::Serialize;
 use crate::compute::bind::NamedKernel;
 use crate::compute::buffers::{mem_size, upload_pairs, upload_u32, DeviceBuffer};
 use crate::compute::chain::args::{NormalsOut, RowNormals};
-use crate::compute::chain::{other_corners, permute_mesh, MeshInput};
+use crate::compute::chain::{other_corners, MeshInput};
 use crate::compute::{
     ms_since, program, Chain, ChainConfig, ClContext, ComputeError, Precision, Strategy,
 };
-use crate::mesh::reorder::{self, Order, Permutation};
+use crate::mesh::reorder::{Order, Permutation, Reordered};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Method, NormalWeighting, Weights};
 
@@ -213,22 +212,12 @@ impl VariantChain {
         variant: Variant,
     ) -> Result<VariantChain, ComputeError> {
         let t = Instant::now();
-        let n = mesh.positions.len();
-        let reordered;
-        let (perm, positions, triangles, topo) = if variant.order == Order::None {
-            (
-                Permutation::identity(n),
-                Cow::Borrowed(&mesh.positions[..]),
-                Cow::Borrowed(&mesh.triangles[..]),
-                topology,
-            )
-        } else {
-            let perm = reorder::permutation(variant.order, &mesh.positions, topology);
-            let (tris, topo) = permute_mesh(&perm, &mesh.triangles, topology);
-            reordered = topo;
-            let pos = perm.apply(&mesh.positions);
-            (perm, Cow::Owned(pos), Cow::Owned(tris), &reordered)
-        };
+        let Reordered {
+            perm,
+            positions,
+            triangles,
+            topology: topo,
+        } = Reordered::new(variant.order, &mesh.positions, &mesh.triangles, topology);
         let order_ms = ms_since(t);
         let mut chain = Chain::new(
             ctx,
@@ -236,7 +225,7 @@ impl VariantChain {
                 positions: &positions,
                 centre: mesh.centre(),
                 triangles: &triangles,
-                topology: topo,
+                topology: &topo,
                 pinned: None,
             },
             variant.config(),
@@ -244,7 +233,7 @@ impl VariantChain {
         chain.setup.layout_ms += order_ms;
         let fan = if variant.layout == NormalsLayout::Fan {
             let t = Instant::now();
-            let pairs = fan_pairs(topo, &triangles);
+            let pairs = fan_pairs(&topo, &triangles);
             chain.setup.layout_ms += ms_since(t);
             let t = Instant::now();
             use program::{COMMON, FAN, LAPLACIAN, NORMALS, RING, SEAMS};
@@ -277,7 +266,7 @@ impl VariantChain {
         let bytes = variant_bytes(
             variant.precision,
             variant.layout,
-            n as u64,
+            mesh.positions.len() as u64,
             mesh.triangles.len() as u64,
             topo.neighbours.len() as u64,
             topo.faces.len() as u64,

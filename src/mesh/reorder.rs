@@ -12,6 +12,8 @@
 //! Faces are renumbered too (sorted by their smallest new vertex index), so per-face and
 //! per-vertex-fan reads walk memory forwards.
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
 
 use super::Topology;
@@ -132,6 +134,64 @@ impl Permutation {
         }
         out
     }
+}
+
+/// A mesh's positions, faces and topology in a vertex order: borrowed where the order is
+/// the file's, else renumbered by [`Permutation`] (faces in [`Permutation::triangle_order`],
+/// the topology permuted rather than built again). What a chain, the variant bench and the
+/// ring's GL buffers all lay a mesh out with.
+pub struct Reordered<'a> {
+    pub perm: Permutation,
+    pub positions: Cow<'a, [[f64; 3]]>,
+    pub triangles: Cow<'a, [[u32; 3]]>,
+    pub topology: Cow<'a, Topology>,
+}
+
+impl<'a> Reordered<'a> {
+    /// The mesh in `order` ([`permutation`]); [`Order::None`] borrows it as it is.
+    pub fn new(
+        order: Order,
+        positions: &'a [[f64; 3]],
+        triangles: &'a [[u32; 3]],
+        topology: &'a Topology,
+    ) -> Reordered<'a> {
+        if order == Order::None {
+            return Reordered {
+                perm: Permutation::identity(positions.len()),
+                positions: Cow::Borrowed(positions),
+                triangles: Cow::Borrowed(triangles),
+                topology: Cow::Borrowed(topology),
+            };
+        }
+        let perm = permutation(order, positions, topology);
+        let (tris, topo) = permute_mesh(&perm, triangles, topology);
+        Reordered {
+            positions: Cow::Owned(perm.apply(positions)),
+            triangles: Cow::Owned(tris),
+            topology: Cow::Owned(topo),
+            perm,
+        }
+    }
+}
+
+/// `triangles` and `topology` renumbered by `perm` (faces in the permutation's order), with
+/// the topology permuted rather than built again.
+pub fn permute_mesh(
+    perm: &Permutation,
+    triangles: &[[u32; 3]],
+    topology: &Topology,
+) -> (Vec<[u32; 3]>, Topology) {
+    let face_new_to_old = perm.triangle_order(triangles);
+    let mut face_old_to_new = vec![0u32; face_new_to_old.len()];
+    for (k, &f) in face_new_to_old.iter().enumerate() {
+        face_old_to_new[f as usize] = k as u32;
+    }
+    let tris: Vec<[u32; 3]> = face_new_to_old
+        .par_iter()
+        .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
+        .collect();
+    let topo = topology.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
+    (tris, topo)
 }
 
 /// The permutation `order` gives for a mesh.

@@ -5,9 +5,9 @@
 use std::borrow::Cow;
 use std::time::Instant;
 
-use super::{permute_mesh, MeshInput, RingLayout, Strategy};
+use super::{MeshInput, RingLayout, Strategy};
 use crate::compute::context::ms_since;
-use crate::mesh::reorder::{self, Order, Permutation};
+use crate::mesh::reorder::{Permutation, Reordered};
 use crate::mesh::Topology;
 
 /// A mesh laid out for a chain's strategy (borrowed where the order is the file's).
@@ -25,19 +25,17 @@ impl<'a> HostLayout<'a> {
     /// Reorders `mesh` as `strategy` asks (RCM for the ring) and builds the ring rows.
     pub fn build(mesh: &MeshInput<'a>, strategy: Strategy) -> HostLayout<'a> {
         let t = Instant::now();
-        let (perm, positions, triangles, topology) = if strategy.order == Order::None {
-            (
-                Permutation::identity(mesh.positions.len()),
-                Cow::Borrowed(mesh.positions),
-                Cow::Borrowed(mesh.triangles),
-                Cow::Borrowed(mesh.topology),
-            )
-        } else {
-            let perm = reorder::permutation(strategy.order, mesh.positions, mesh.topology);
-            let (tris, topo) = permute_mesh(&perm, mesh.triangles, mesh.topology);
-            let pos = perm.apply(mesh.positions);
-            (perm, Cow::Owned(pos), Cow::Owned(tris), Cow::Owned(topo))
-        };
+        let Reordered {
+            perm,
+            positions,
+            triangles,
+            topology,
+        } = Reordered::new(
+            strategy.order,
+            mesh.positions,
+            mesh.triangles,
+            mesh.topology,
+        );
         let t_ring = Instant::now();
         let ring = (strategy.layout == super::Layout::Ring)
             .then(|| RingLayout::build(&topology, &triangles));

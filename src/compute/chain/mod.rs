@@ -48,7 +48,6 @@ mod shared;
 mod topology;
 mod weights;
 
-use rayon::prelude::*;
 use std::time::Instant;
 
 use ocl::core::{Event, Mem};
@@ -590,24 +589,4 @@ impl Chain {
     pub fn clear_timings(&mut self) {
         self.profile.timings.clear();
     }
-}
-
-/// `triangles` and `topology` renumbered by `perm` (faces in the permutation's order): the
-/// mesh a reordered chain holds, with the topology permuted rather than built again.
-pub fn permute_mesh(
-    perm: &Permutation,
-    triangles: &[[u32; 3]],
-    topology: &Topology,
-) -> (Vec<[u32; 3]>, Topology) {
-    let face_new_to_old = perm.triangle_order(triangles);
-    let mut face_old_to_new = vec![0u32; face_new_to_old.len()];
-    for (k, &f) in face_new_to_old.iter().enumerate() {
-        face_old_to_new[f as usize] = k as u32;
-    }
-    let tris: Vec<[u32; 3]> = face_new_to_old
-        .par_iter()
-        .map(|&f| triangles[f as usize].map(|v| perm.old_to_new[v as usize]))
-        .collect();
-    let topo = topology.permuted(&perm.new_to_old, &perm.old_to_new, &face_old_to_new);
-    (tris, topo)
 }

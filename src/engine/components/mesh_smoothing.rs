@@ -37,13 +37,13 @@ use anyhow::{anyhow, Context as _};
 use glow::HasContext;
 use serde::Serialize;
 
-use crate::compute::chain::{permute_mesh, MeshInput};
+use crate::compute::chain::MeshInput;
 use crate::compute::{
     ms_since, Chain, ChainConfig, ClContext, DeviceChoice, Precision, SharedBuffers, Strategy,
 };
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, BracketTimes, Frame, InteropChoice, InteropKind, SharedChain};
-use crate::mesh::reorder::{self, Order};
+use crate::mesh::reorder::{Order, Reordered};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Method, SmoothingParams, Weights};
 use crate::platform::GlContext;
@@ -226,27 +226,23 @@ impl MeshSmoothing {
         let full = Topology::build(positions.len(), triangles);
         stages.topology_ms = ms_since(t);
         let t = Instant::now();
-        let renumbered;
-        let (positions, triangles, ring_topology) = if settings.device_layout() == Layout::Ring {
-            let perm = reorder::permutation(Order::Rcm, positions, &full);
+        let renumbered = (settings.device_layout() == Layout::Ring)
+            .then(|| Reordered::new(Order::Rcm, positions, triangles, &full));
+        if let Some(r) = &renumbered {
             let rcm_ms = ms_since(t);
             let t1 = Instant::now();
             gpu_mesh
-                .renumber_welded(gl_ctx.gl(), &perm)
+                .renumber_welded(gl_ctx.gl(), &r.perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
-            let renumber_ms = ms_since(t1);
-            let t1 = Instant::now();
-            // The renumbered mesh's topology is `full` permuted, not built again.
-            let (tris, topo) = permute_mesh(&perm, triangles, &full);
-            renumbered = (perm.apply(positions), tris);
             log::debug!(
-                "layout: RCM {rcm_ms:.1} ms, GL buffers renumbered {renumber_ms:.1} ms, \
-                 mesh and topology permuted {:.1} ms",
+                "layout: RCM, mesh and topology permuted {rcm_ms:.1} ms, GL buffers renumbered \
+                 {:.1} ms",
                 ms_since(t1)
             );
-            (&renumbered.0[..], &renumbered.1[..], Some(topo))
-        } else {
-            (positions, triangles, None)
+        }
+        let (positions, triangles, ring_topology) = match &renumbered {
+            Some(r) => (&r.positions[..], &r.triangles[..], Some(&*r.topology)),
+            None => (positions, triangles, None),
         };
         stages.layout_ms = ms_since(t);
         let t = Instant::now();
@@ -270,7 +266,7 @@ impl MeshSmoothing {
                 centre,
                 triangles,
                 // The ring's topology is the renumbered one; csr runs in the mesh's order.
-                topology: ring_topology.as_ref().unwrap_or(&full),
+                topology: ring_topology.unwrap_or(&full),
                 pinned: pinned.as_ref(),
             },
             ChainConfig {
