@@ -127,6 +127,60 @@ fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow::anyhow!("chart: {e:?}")
 }
 
+/// A chart with both axes logarithmic.
+type LogLog<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+/// A log-log chart on `area` over `x` × `y`, captioned `caption` at `caption_size`.
+fn log_log<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (caption, caption_size): (&str, u32),
+    margin: u32,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> anyhow::Result<LogLog<'a, DB>> {
+    ChartBuilder::on(area)
+        .caption(caption, (FONT, caption_size))
+        .margin(margin)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(err)
+}
+
+/// The series' legend, boxed in the upper left, in `font_size` text.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LogLog<'a, DB>,
+    font_size: u32,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .label_font((FONT, font_size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(err)
+}
+
+/// One chart, drawn alike on any backend (PNG and SVG).
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()>;
+}
+
+/// Writes `figure` as `<stem>.png` and `<stem>.svg` in `out_dir`, `size` pixels.
+fn png_and_svg(
+    figure: &impl Figure,
+    out_dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+) -> anyhow::Result<[PathBuf; 2]> {
+    let png = out_dir.join(format!("{stem}.png"));
+    let svg = out_dir.join(format!("{stem}.svg"));
+    figure.draw(BitMapBackend::new(&png, size).into_drawing_area())?;
+    figure.draw(SVGBackend::new(&svg, size).into_drawing_area())?;
+    Ok([png, svg])
+}
+
 /// The largest (and, inverted, the smallest positive) value a log axis spans: beyond it a
 /// value is left off the chart (`chart` warns, naming it), since an axis out to 1e308
 /// overflows (its ×2 margin is infinite) and its ticks never end (issue 24).
@@ -170,13 +224,7 @@ fn panel<DB: DrawingBackend>(
     let extra: Vec<f64> = lines.iter().map(|l| l.0).collect();
     let (y0, y1) = bounds(xy.iter().map(|p| p.1), &extra);
     let y1 = y1 * 300.0; // headroom for the legend
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 18))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(70)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-        .map_err(err)?;
+    let mut chart = log_log(area, (title, 18), 12, (x0, x1), (y0, y1))?;
     chart
         .configure_mesh()
         .x_labels(12)
@@ -268,14 +316,7 @@ fn panel<DB: DrawingBackend>(
             .label(format!("{name} (●f32 ○f64 ▲distance)"))
             .legend(move |(x, y)| Circle::new((x + 9, y), 5, c.filled()));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 11))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, 11)?;
     Ok(())
 }
 
@@ -288,40 +329,45 @@ fn short(label: &str) -> String {
         .join(" ")
 }
 
-fn draw_speed_accuracy<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    device: &str,
-    pts: &[Point],
-) -> anyhow::Result<()> {
-    root.fill(&WHITE).map_err(err)?;
-    let root = root
-        .titled(&format!("Speed vs accuracy — {device}"), (FONT, 20))
-        .map_err(err)?;
-    let (l, r) = root.split_horizontally(root.dim_in_pixel().0 / 2);
-    let default = cheapest_invisible(pts).map(|p| p.label.clone());
-    panel(
-        &l,
-        "against the float64 reference (100 iterations)",
-        "max |p − p_ref| / diagonal",
-        pts,
-        &|p| Some(p.error_vs_reference),
-        &[
-            (INVISIBLE_POSITION, "½ pixel at 1080p (invisible below)"),
-            (FLOAT32_RESOLUTION, "float32 resolution of the mesh"),
-        ],
-        default.as_deref(),
-    )?;
-    panel(
-        &r,
-        "against the analytic sphere (after 60 frames)",
-        "RMS(|p| − r) / diagonal",
-        pts,
-        &|p| p.error_vs_sphere,
-        &[(INVISIBLE_POSITION, "½ pixel at 1080p")],
-        default.as_deref(),
-    )?;
-    root.present().map_err(err)?;
-    Ok(())
+/// The speed-vs-accuracy chart of one device: two panels, one error measure each.
+struct SpeedAccuracy<'a> {
+    device: &'a str,
+    pts: &'a [Point],
+}
+
+impl Figure for SpeedAccuracy<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        let (device, pts) = (self.device, self.pts);
+        root.fill(&WHITE).map_err(err)?;
+        let root = root
+            .titled(&format!("Speed vs accuracy — {device}"), (FONT, 20))
+            .map_err(err)?;
+        let (l, r) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+        let default = cheapest_invisible(pts).map(|p| p.label.clone());
+        panel(
+            &l,
+            "against the float64 reference (100 iterations)",
+            "max |p − p_ref| / diagonal",
+            pts,
+            &|p| Some(p.error_vs_reference),
+            &[
+                (INVISIBLE_POSITION, "½ pixel at 1080p (invisible below)"),
+                (FLOAT32_RESOLUTION, "float32 resolution of the mesh"),
+            ],
+            default.as_deref(),
+        )?;
+        panel(
+            &r,
+            "against the analytic sphere (after 60 frames)",
+            "RMS(|p| − r) / diagonal",
+            pts,
+            &|p| p.error_vs_sphere,
+            &[(INVISIBLE_POSITION, "½ pixel at 1080p")],
+            default.as_deref(),
+        )?;
+        root.present().map_err(err)?;
+        Ok(())
+    }
 }
 
 /// Writes the speed-vs-accuracy chart of each device as PNG + SVG; returns the files.
@@ -330,123 +376,98 @@ pub fn speed_accuracy(records: &[Value], out_dir: &Path) -> anyhow::Result<Vec<P
     std::fs::create_dir_all(out_dir)?;
     let mut files = Vec::new();
     for (device, pts) in points(records) {
-        let slug = slug(&device);
-        let png = out_dir.join(format!("chart_speed_accuracy_{slug}.png"));
-        let svg = out_dir.join(format!("chart_speed_accuracy_{slug}.svg"));
-        draw_speed_accuracy(
-            BitMapBackend::new(&png, (1600, 720)).into_drawing_area(),
-            &device,
-            &pts,
-        )?;
-        draw_speed_accuracy(
-            SVGBackend::new(&svg, (1600, 720)).into_drawing_area(),
-            &device,
-            &pts,
-        )?;
-        files.push(png);
-        files.push(svg);
+        let figure = SpeedAccuracy {
+            device: &device,
+            pts: &pts,
+        };
+        let stem = format!("chart_speed_accuracy_{}", slug(&device));
+        files.extend(png_and_svg(&figure, out_dir, &stem, (1600, 720))?);
     }
     Ok(files)
 }
 
-fn draw_ladder<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    records: &[Value],
-) -> anyhow::Result<()> {
-    root.fill(&WHITE).map_err(err)?;
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for r in records {
-        let var = r.get("variant").cloned().unwrap_or(Value::Null);
-        let family = if s(r, "mesh").contains("sphere") {
-            "noisy spheres"
-        } else {
-            "dragons"
-        };
-        let dev = s(r, "device");
-        let dev = dev.split(" (").next().unwrap_or("").to_string();
-        let name = format!(
-            "{dev} — {family}, {} {}",
-            s(&var, "layout"),
-            s(&var, "order")
-        );
-        let pt = (f(r, "vertices"), f(r, "iteration_ms"));
-        match series.iter_mut().find(|(n, _)| *n == name) {
-            Some((_, v)) => v.push(pt),
-            None => series.push((name, vec![pt])),
+/// The ladder chart: ms per iteration against vertices, one line per device, mesh family
+/// and layout.
+struct Ladder<'a>(&'a [Value]);
+
+impl Figure for Ladder<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        let records = self.0;
+        root.fill(&WHITE).map_err(err)?;
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for r in records {
+            let var = r.get("variant").cloned().unwrap_or(Value::Null);
+            let family = if s(r, "mesh").contains("sphere") {
+                "noisy spheres"
+            } else {
+                "dragons"
+            };
+            let dev = s(r, "device");
+            let dev = dev.split(" (").next().unwrap_or("").to_string();
+            let name = format!(
+                "{dev} — {family}, {} {}",
+                s(&var, "layout"),
+                s(&var, "order")
+            );
+            let pt = (f(r, "vertices"), f(r, "iteration_ms"));
+            match series.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, v)) => v.push(pt),
+                None => series.push((name, vec![pt])),
+            }
         }
-    }
-    let (x0, x1) = bounds(
-        series
-            .iter()
-            .flat_map(|s| s.1.iter().map(|p| p.0))
-            .collect::<Vec<_>>()
-            .into_iter(),
-        &[],
-    );
-    let (y0, y1) = bounds(
-        series
-            .iter()
-            .flat_map(|s| s.1.iter().map(|p| p.1))
-            .collect::<Vec<_>>()
-            .into_iter(),
-        &[],
-    );
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Cost vs size: ms per Taubin iteration (λ + μ)", (FONT, 20))
-        .margin(14)
-        .x_label_area_size(44)
-        .y_label_area_size(70)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("vertices")
-        .y_desc("ms per iteration")
-        .label_style((FONT, 12))
-        .axis_desc_style((FONT, 13))
-        .x_label_formatter(&|x| format!("{x:.0e}"))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .draw()
-        .map_err(err)?;
-    for (k, (name, mut pts)) in series.into_iter().enumerate() {
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let c = Palette99::pick(k).to_rgba();
+        let (x0, x1) = bounds(
+            series
+                .iter()
+                .flat_map(|s| s.1.iter().map(|p| p.0))
+                .collect::<Vec<_>>()
+                .into_iter(),
+            &[],
+        );
+        let (y0, y1) = bounds(
+            series
+                .iter()
+                .flat_map(|s| s.1.iter().map(|p| p.1))
+                .collect::<Vec<_>>()
+                .into_iter(),
+            &[],
+        );
+        let caption = "Cost vs size: ms per Taubin iteration (λ + μ)";
+        let mut chart = log_log(&root, (caption, 20), 14, (x0, x1), (y0, y1))?;
         chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(err)?
-            .label(name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-        chart
-            .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))
+            .configure_mesh()
+            .x_desc("vertices")
+            .y_desc("ms per iteration")
+            .label_style((FONT, 12))
+            .axis_desc_style((FONT, 13))
+            .x_label_formatter(&|x| format!("{x:.0e}"))
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .draw()
             .map_err(err)?;
+        for (k, (name, mut pts)) in series.into_iter().enumerate() {
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let c = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))
+                .map_err(err)?;
+        }
+        legend(&mut chart, 12)?;
+        root.present().map_err(err)?;
+        Ok(())
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
 }
 
 /// Writes the ladder chart (log-log) as PNG + SVG.
 pub fn ladder(records: &[Value], out_dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     init_fonts();
     std::fs::create_dir_all(out_dir)?;
-    let png = out_dir.join("chart_ladder.png");
-    let svg = out_dir.join("chart_ladder.svg");
-    draw_ladder(
-        BitMapBackend::new(&png, (1100, 700)).into_drawing_area(),
-        records,
-    )?;
-    draw_ladder(
-        SVGBackend::new(&svg, (1100, 700)).into_drawing_area(),
-        records,
-    )?;
-    Ok(vec![png, svg])
+    Ok(png_and_svg(&Ladder(records), out_dir, "chart_ladder", (1100, 700))?.into())
 }
 
 /// A file-name-safe form of a device name.

@@ -29,6 +29,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, Once};
 
+use crate::mesh::write::MeshToWrite;
 use crate::mesh::{Mesh, MeshError, MeshFormat};
 
 /// The error type of this module: names the path, what is wrong and the fix.
@@ -481,8 +482,13 @@ impl MeshOutput {
         header: &str,
     ) -> Result<(), OutputError> {
         let format = self.format;
-        self.out
-            .commit(|w| format.save(w, mesh, positions, normals, header))
+        let data = MeshToWrite {
+            mesh,
+            positions,
+            normals,
+            header,
+        };
+        self.out.commit(|w| format.save(w, &data))
     }
 }
 

@@ -21,6 +21,7 @@ use std::io::{self, Read, Write};
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
+use super::write::MeshToWrite;
 use super::{gltf, obj, ply, write, Mesh, MeshError};
 
 /// Mesh formats, chosen by the file's extension.
@@ -134,20 +135,13 @@ impl MeshFormat {
 
     /// Writes `mesh`'s faces (and UVs, and what else the format keeps) with `positions` and
     /// `normals`; `header` becomes comment lines.
-    pub fn save(
-        self,
-        w: &mut dyn Write,
-        mesh: &Mesh,
-        positions: &[[f64; 3]],
-        normals: &[[f64; 3]],
-        header: &str,
-    ) -> io::Result<()> {
+    pub fn save(self, w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
         match self {
-            MeshFormat::Obj => write::write_obj(w, mesh, positions, normals, header),
-            MeshFormat::Ply => ply::save(w, mesh, positions, normals, header, false),
-            MeshFormat::PlyGz => ply::save(w, mesh, positions, normals, header, true),
-            MeshFormat::Gltf => gltf::writer::write(w, false, mesh, positions, normals),
-            MeshFormat::Glb => gltf::writer::write(w, true, mesh, positions, normals),
+            MeshFormat::Obj => write::write_obj(w, data),
+            MeshFormat::Ply => ply::save(w, data, false),
+            MeshFormat::PlyGz => ply::save(w, data, true),
+            MeshFormat::Gltf => gltf::writer::write(w, false, data),
+            MeshFormat::Glb => gltf::writer::write(w, true, data),
         }
     }
 }

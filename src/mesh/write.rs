@@ -22,6 +22,17 @@ const BLOCK: usize = 1 << 15;
 /// Blocks formatted per round before they are written (bounds the memory in flight).
 const ROUND: usize = 64;
 
+/// What every writer writes: `mesh`'s faces (and UVs, and what else the format keeps) with
+/// `positions` and `normals` for its vertices; `header` becomes comment lines where the
+/// format has them.
+#[derive(Clone, Copy)]
+pub struct MeshToWrite<'a> {
+    pub mesh: &'a Mesh,
+    pub positions: &'a [[f64; 3]],
+    pub normals: &'a [[f64; 3]],
+    pub header: &'a str,
+}
+
 /// Writes in `format` ([`MeshFormat::save`]); `header` becomes comment lines.
 pub fn write_mesh(
     w: &mut dyn Write,
@@ -31,7 +42,13 @@ pub fn write_mesh(
     normals: &[[f64; 3]],
     header: &str,
 ) -> io::Result<()> {
-    format.save(w, mesh, positions, normals, header)
+    let data = MeshToWrite {
+        mesh,
+        positions,
+        normals,
+        header,
+    };
+    format.save(w, &data)
 }
 
 /// Formats `items` block by block on all cores and writes the blocks in order.
@@ -63,13 +80,13 @@ pub(super) fn par_write<T: Sync>(
 
 /// Writes `mesh` as OBJ with `positions` (file frame) and one `vn` per position, in the
 /// input's vertex order; UVs are kept when the mesh has them.
-pub fn write_obj(
-    w: &mut dyn Write,
-    mesh: &Mesh,
-    positions: &[[f64; 3]],
-    normals: &[[f64; 3]],
-    header: &str,
-) -> io::Result<()> {
+pub fn write_obj(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
+    let MeshToWrite {
+        mesh,
+        positions,
+        normals,
+        header,
+    } = *data;
     if !mesh.vertex_properties.is_empty() {
         log::warn!(
             "{}: OBJ has no per-vertex properties; {} dropped (write .ply to keep them)",
@@ -144,7 +161,15 @@ mod tests {
             ..Default::default()
         };
         let mut out = Vec::new();
-        write_obj(&mut out, &m, &m.positions, &[[0.0; 3]; 2], "").unwrap();
+        write_mesh(
+            &mut out,
+            MeshFormat::Obj,
+            &m,
+            &m.positions,
+            &[[0.0; 3]; 2],
+            "",
+        )
+        .unwrap();
         let text = String::from_utf8(out).unwrap();
         let back: Vec<f64> = text
             .lines()

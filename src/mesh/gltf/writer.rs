@@ -12,6 +12,7 @@ use std::path::Path;
 use base64::Engine as _;
 use serde_json::{json, Value};
 
+use super::super::write::MeshToWrite;
 use super::super::{Mesh, MeshError, RenderVertices};
 use gltf::Semantic;
 
@@ -26,13 +27,8 @@ const UNSIGNED_INT: u32 = 5125;
 
 /// Writes `mesh` with `positions`/`normals` as glTF (`glb` for the binary container).
 /// A mesh read from a glTF file (its `source`) keeps everything else of that file.
-pub fn write(
-    w: &mut dyn Write,
-    glb: bool,
-    mesh: &Mesh,
-    positions: &[[f64; 3]],
-    normals: &[[f64; 3]],
-) -> io::Result<()> {
+pub fn write(w: &mut dyn Write, glb: bool, data: &MeshToWrite) -> io::Result<()> {
+    let (mesh, positions, normals) = (data.mesh, data.positions, data.normals);
     let source = Path::new(&mesh.source);
     let kept = if super::is_gltf_path(source) && source.is_file() {
         keep_source(source, mesh, positions, normals).map_err(io::Error::other)?

@@ -32,6 +32,7 @@ use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{DefaultElement, Encoding};
 
 use super::obj::Progress;
+use super::write::MeshToWrite;
 use super::{Mesh, MeshError, VertexProperty};
 use block::ROUND_BYTES;
 use element::State;
@@ -89,20 +90,13 @@ pub fn load_from(file: impl Read, len: u64, path: &Path, gz: bool) -> Result<Mes
 }
 
 /// Writes binary little-endian PLY ([`write_ply`]), gzip'd when `gzip`.
-pub fn save(
-    w: &mut dyn io::Write,
-    mesh: &Mesh,
-    positions: &[[f64; 3]],
-    normals: &[[f64; 3]],
-    header: &str,
-    gzip: bool,
-) -> io::Result<()> {
+pub fn save(w: &mut dyn io::Write, data: &MeshToWrite, gzip: bool) -> io::Result<()> {
     if !gzip {
-        return write_ply(w, mesh, positions, normals, header);
+        return write_ply(w, data);
     }
     // Level 1: several times faster than the default for ~10 % more bytes on meshes.
     let mut gz = flate2::write::GzEncoder::new(w, flate2::Compression::fast());
-    write_ply(&mut gz, mesh, positions, normals, header)?;
+    write_ply(&mut gz, data)?;
     io::Write::flush(gz.finish()?)
 }
 

@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
+use super::parse;
 use super::tests::{limits, property_bits, same_both_ways};
-use super::{parse, write_ply};
+use crate::mesh::write::{write_mesh, MeshFormat};
 use crate::mesh::{Mesh, VertexProperty};
 
 /// The typed values of vertex `i`: (name, type, value) in header order, x y z first.
@@ -197,7 +198,15 @@ fn written_properties_read_back_bit_for_bit() {
     });
     let normals = vec![[0.0, 0.0, 1.0]; 50];
     let mut out = Vec::new();
-    write_ply(&mut out, &m, &m.positions, &normals, "test").unwrap();
+    write_mesh(
+        &mut out,
+        MeshFormat::Ply,
+        &m,
+        &m.positions,
+        &normals,
+        "test",
+    )
+    .unwrap();
     let text = String::from_utf8_lossy(&out);
     assert!(
         text.contains("property float t\n")
@@ -220,7 +229,15 @@ fn written_properties_read_back_bit_for_bit() {
     let mut plain = m.clone();
     plain.vertex_properties.clear();
     let mut out = Vec::new();
-    write_ply(&mut out, &plain, &plain.positions, &normals, "").unwrap();
+    write_mesh(
+        &mut out,
+        MeshFormat::Ply,
+        &plain,
+        &plain.positions,
+        &normals,
+        "",
+    )
+    .unwrap();
     let text = String::from_utf8_lossy(&out);
     assert!(
         text.contains("property float nz\nelement face 1\n"),
@@ -250,7 +267,15 @@ fn properties_a_header_cannot_carry_are_refused() {
             values: vec![0.0; len],
             file_type: "float".into(),
         });
-        let e = write_ply(&mut Vec::new(), &m, &m.positions, &[[0.0; 3]; 2], "").unwrap_err();
+        let e = write_mesh(
+            &mut Vec::new(),
+            MeshFormat::Ply,
+            &m,
+            &m.positions,
+            &[[0.0; 3]; 2],
+            "",
+        )
+        .unwrap_err();
         assert!(e.to_string().contains(why), "{name}: {e}");
     }
 }

@@ -4,7 +4,7 @@ use std::io::{self, Write};
 
 use rayon::prelude::*;
 
-use super::super::write::par_write;
+use super::super::write::{par_write, MeshToWrite};
 use super::super::Mesh;
 use super::header::STANDARD_VERTEX;
 
@@ -27,13 +27,13 @@ fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
 /// module docs; nx ny nz float; s t float when UVs are per vertex) and `face` (uchar count,
 /// uint indices), in the input's order; then `mesh.vertex_properties`, each as `property
 /// float NAME` after the standard ones.
-pub fn write_ply(
-    w: &mut dyn Write,
-    mesh: &Mesh,
-    positions: &[[f64; 3]],
-    normals: &[[f64; 3]],
-    header: &str,
-) -> io::Result<()> {
+pub fn write_ply(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
+    let MeshToWrite {
+        mesh,
+        positions,
+        normals,
+        header,
+    } = *data;
     if normals.len() != positions.len() {
         return Err(io::Error::other(format!(
             "{} normals for {} positions",
