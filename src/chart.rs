@@ -415,22 +415,10 @@ impl Figure for Ladder<'_> {
                 None => series.push((name, vec![pt])),
             }
         }
-        let (x0, x1) = bounds(
-            series
-                .iter()
-                .flat_map(|s| s.1.iter().map(|p| p.0))
-                .collect::<Vec<_>>()
-                .into_iter(),
-            &[],
-        );
-        let (y0, y1) = bounds(
-            series
-                .iter()
-                .flat_map(|s| s.1.iter().map(|p| p.1))
-                .collect::<Vec<_>>()
-                .into_iter(),
-            &[],
-        );
+        let span = |axis: fn(&(f64, f64)) -> f64| {
+            bounds(series.iter().flat_map(move |s| s.1.iter().map(axis)), &[])
+        };
+        let ((x0, x1), (y0, y1)) = (span(|p| p.0), span(|p| p.1));
         let caption = "Cost vs size: ms per Taubin iteration (λ + μ)";
         let mut chart = log_log(&root, (caption, 20), 14, (x0, x1), (y0, y1))?;
         chart

@@ -81,12 +81,7 @@ pub(super) fn par_write<T: Sync>(
 /// Writes `mesh` as OBJ with `positions` (file frame) and one `vn` per position, in the
 /// input's vertex order; UVs are kept when the mesh has them.
 pub fn write_obj(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
-    let MeshToWrite {
-        mesh,
-        positions,
-        normals,
-        header,
-    } = *data;
+    let (mesh, positions, normals) = (data.mesh, data.positions, data.normals);
     if !mesh.vertex_properties.is_empty() {
         log::warn!(
             "{}: OBJ has no per-vertex properties; {} dropped (write .ply to keep them)",
@@ -94,7 +89,7 @@ pub fn write_obj(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
             mesh.vertex_properties.len()
         );
     }
-    for line in header.lines() {
+    for line in data.header.lines() {
         writeln!(w, "# {line}")?;
     }
     fn f64s(out: &mut Vec<u8>, tag: &[u8], xs: &[f64]) {

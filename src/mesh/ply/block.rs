@@ -85,25 +85,11 @@ pub(super) const MAX_BLOCK_CORNERS: usize = 16;
 /// One binary integer at the start of `b` (`None` for a float type).
 #[inline]
 pub(super) fn int_at(t: &ScalarType, big: bool, b: &[u8]) -> Option<i64> {
-    macro_rules! get {
-        ($ty:ty, $n:expr) => {{
-            let a: [u8; $n] = b[..$n].try_into().unwrap();
-            (if big {
-                <$ty>::from_be_bytes(a)
-            } else {
-                <$ty>::from_le_bytes(a)
-            }) as i64
-        }};
+    match t {
+        ScalarType::Float | ScalarType::Double => None,
+        // Every integer type fits an f64 exactly.
+        _ => Some(decode(t, big, b) as i64),
     }
-    Some(match t {
-        ScalarType::Char => b[0] as i8 as i64,
-        ScalarType::UChar => b[0] as i64,
-        ScalarType::Short => get!(i16, 2),
-        ScalarType::UShort => get!(u16, 2),
-        ScalarType::Int => get!(i32, 4),
-        ScalarType::UInt => get!(u32, 4),
-        ScalarType::Float | ScalarType::Double => return None,
-    })
 }
 
 /// A vertex record's position and UV, or the first bad coordinate (axis, value), checked
@@ -278,7 +264,7 @@ impl State<'_> {
     pub(super) fn read_vertex_records<R: BufRead>(
         &mut self,
         r: &mut R,
-        def: &ElementDef,
+        count: usize,
         props: &[Prop],
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
@@ -293,7 +279,7 @@ impl State<'_> {
             }
             rec += scalar_size(&p.item);
         }
-        let (big, has_uv, count) = (self.big, self.has_uv, def.count);
+        let (big, has_uv) = (self.big, self.has_uv);
         let batch = (self.block.unwrap_or(ROUND_BYTES) / rec).clamp(1, count.max(1));
         let mut buf = vec![0u8; rec * batch];
         let mut next = vec![0u8; if count > batch { rec * batch } else { 0 }];

@@ -274,7 +274,7 @@ impl State<'_> {
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
         if self.block.is_some() && !self.ascii && props.iter().all(|p| p.count.is_none()) {
-            return self.read_vertex_records(r, def, props, mesh);
+            return self.read_vertex_records(r, def.count, props, mesh);
         }
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let has_uv = self.has_uv;

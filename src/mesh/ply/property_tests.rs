@@ -3,9 +3,16 @@
 use std::path::Path;
 
 use super::parse;
-use super::tests::{limits, property_bits, same_both_ways};
+use super::tests::{limits, property_bits, put_scalar, same_both_ways};
 use crate::mesh::write::{write_mesh, MeshFormat};
 use crate::mesh::{Mesh, VertexProperty};
+
+/// `m` written as binary PLY with `m.positions` and `normals`.
+fn ply_bytes(m: &Mesh, normals: &[[f64; 3]], header: &str) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    write_mesh(&mut out, MeshFormat::Ply, m, &m.positions, normals, header)?;
+    Ok(out)
+}
 
 /// The typed values of vertex `i`: (name, type, value) in header order, x y z first.
 fn record(i: usize) -> Vec<(&'static str, &'static str, f64)> {
@@ -46,24 +53,7 @@ fn with_properties(n: usize, encoding: &str) -> Vec<u8> {
                 });
                 continue;
             }
-            macro_rules! put {
-                ($t:ty) => {{
-                    let v = x as $t;
-                    b.extend(if big {
-                        v.to_be_bytes()
-                    } else {
-                        v.to_le_bytes()
-                    })
-                }};
-            }
-            match ty {
-                "uchar" => put!(u8),
-                "char" => put!(i8),
-                "ushort" => put!(u16),
-                "int" => put!(i32),
-                "float" => put!(f32),
-                _ => put!(f64),
-            }
+            put_scalar(&mut b, ty, x, big);
         }
         if encoding == "ascii" {
             line.push("2 0 1".into());
@@ -71,11 +61,7 @@ fn with_properties(n: usize, encoding: &str) -> Vec<u8> {
         } else {
             b.push(2);
             for v in [0i32, 1] {
-                b.extend(if big {
-                    v.to_be_bytes()
-                } else {
-                    v.to_le_bytes()
-                });
+                put_scalar(&mut b, "int", v as f64, big);
             }
         }
     }
@@ -84,11 +70,7 @@ fn with_properties(n: usize, encoding: &str) -> Vec<u8> {
     } else {
         b.push(3);
         for v in [0i32, 1, 2] {
-            b.extend(if big {
-                v.to_be_bytes()
-            } else {
-                v.to_le_bytes()
-            });
+            put_scalar(&mut b, "int", v as f64, big);
         }
     }
     b
@@ -197,16 +179,7 @@ fn written_properties_read_back_bit_for_bit() {
         file_type: "float".into(),
     });
     let normals = vec![[0.0, 0.0, 1.0]; 50];
-    let mut out = Vec::new();
-    write_mesh(
-        &mut out,
-        MeshFormat::Ply,
-        &m,
-        &m.positions,
-        &normals,
-        "test",
-    )
-    .unwrap();
+    let out = ply_bytes(&m, &normals, "test").unwrap();
     let text = String::from_utf8_lossy(&out);
     assert!(
         text.contains("property float t\n")
@@ -228,16 +201,7 @@ fn written_properties_read_back_bit_for_bit() {
     // Without properties the output is what it was: nothing is added to the header.
     let mut plain = m.clone();
     plain.vertex_properties.clear();
-    let mut out = Vec::new();
-    write_mesh(
-        &mut out,
-        MeshFormat::Ply,
-        &plain,
-        &plain.positions,
-        &normals,
-        "",
-    )
-    .unwrap();
+    let out = ply_bytes(&plain, &normals, "").unwrap();
     let text = String::from_utf8_lossy(&out);
     assert!(
         text.contains("property float nz\nelement face 1\n"),
@@ -267,15 +231,7 @@ fn properties_a_header_cannot_carry_are_refused() {
             values: vec![0.0; len],
             file_type: "float".into(),
         });
-        let e = write_mesh(
-            &mut Vec::new(),
-            MeshFormat::Ply,
-            &m,
-            &m.positions,
-            &[[0.0; 3]; 2],
-            "",
-        )
-        .unwrap_err();
+        let e = ply_bytes(&m, &[[0.0; 3]; 2], "").unwrap_err();
         assert!(e.to_string().contains(why), "{name}: {e}");
     }
 }

@@ -240,24 +240,29 @@ struct Spec {
     uv: bool,
 }
 
-fn put_int(b: &mut Vec<u8>, ty: &str, v: i64, big: bool) {
+/// `x` as the binary PLY scalar `ty`. Integers go through i64 and wrap as `as` does, so a
+/// test's out-of-range index stays out of range.
+pub(super) fn put_scalar(b: &mut Vec<u8>, ty: &str, x: f64, big: bool) {
     macro_rules! put {
-        ($t:ty) => {{
-            let x = v as $t;
+        ($v:expr) => {{
+            let v = $v;
             b.extend(if big {
-                x.to_be_bytes()
+                v.to_be_bytes()
             } else {
-                x.to_le_bytes()
+                v.to_le_bytes()
             })
         }};
     }
+    let i = x as i64;
     match ty {
-        "uchar" => b.push(v as u8),
-        "char" => b.push(v as i8 as u8),
-        "ushort" => put!(u16),
-        "short" => put!(i16),
-        "int" => put!(i32),
-        "uint" => put!(u32),
+        "uchar" => put!(i as u8),
+        "char" => put!(i as i8),
+        "ushort" => put!(i as u16),
+        "short" => put!(i as i16),
+        "int" => put!(i as i32),
+        "uint" => put!(i as u32),
+        "float" => put!(x as f32),
+        "double" => put!(x),
         _ => unreachable!("{ty}"),
     }
 }
@@ -313,9 +318,9 @@ fn build(spec: &Spec, verts: &[[f32; 3]], faces: &[Vec<i64>]) -> Vec<u8> {
         }
     }
     for f in faces {
-        put_int(&mut b, spec.count, f.len() as i64, big);
+        put_scalar(&mut b, spec.count, f.len() as f64, big);
         for &v in f {
-            put_int(&mut b, spec.index, v, big);
+            put_scalar(&mut b, spec.index, v as f64, big);
         }
     }
     b

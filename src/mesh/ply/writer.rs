@@ -28,12 +28,7 @@ fn per_vertex_uv(mesh: &Mesh, n: usize) -> Option<&[[f32; 2]]> {
 /// uint indices), in the input's order; then `mesh.vertex_properties`, each as `property
 /// float NAME` after the standard ones.
 pub fn write_ply(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
-    let MeshToWrite {
-        mesh,
-        positions,
-        normals,
-        header,
-    } = *data;
+    let (mesh, positions, normals) = (data.mesh, data.positions, data.normals);
     if normals.len() != positions.len() {
         return Err(io::Error::other(format!(
             "{} normals for {} positions",
@@ -48,7 +43,7 @@ pub fn write_ply(w: &mut dyn Write, data: &MeshToWrite) -> io::Result<()> {
         .all(|p| p.iter().all(|&x| (x as f32) as f64 == x));
     let uv = per_vertex_uv(mesh, positions.len());
     let mut h = String::from("ply\nformat binary_little_endian 1.0\n");
-    for line in header.lines() {
+    for line in data.header.lines() {
         // PLY headers are ASCII; keep comments readable rather than exact.
         let ascii: String = line
             .chars()
