@@ -36,6 +36,49 @@ pub struct VariantOptions {
     pub json: bool,
 }
 
+/// A variant's kernel times against the copy bandwidth: the same columns in the variant
+/// chart's records and the ladder's.
+#[derive(Clone, Debug, Serialize)]
+pub struct KernelCosts {
+    pub copy_gbps: f64,
+    /// One Laplacian sub-step.
+    pub laplacian_ms: Stat,
+    /// One iteration = λ + μ (2 × the sub-step median).
+    pub iteration_ms: f64,
+    pub normals_ms: Stat,
+    /// iterations_per_frame × iteration + normals.
+    pub frame_ms: f64,
+    pub laplacian_fraction_of_copy: f64,
+    pub normals_fraction_of_copy: f64,
+}
+
+impl KernelCosts {
+    /// From the sub-step and normals times (ms) and the bytes each moves, at
+    /// `iterations_per_frame`.
+    fn new(
+        copy_gbps: f64,
+        (lap, nrm): (&[f64], &[f64]),
+        (laplacian_bytes, normals_bytes): (u64, u64),
+        iterations_per_frame: usize,
+    ) -> KernelCosts {
+        let (step, nm) = (median(lap), median(nrm));
+        KernelCosts {
+            copy_gbps,
+            laplacian_ms: Stat::of(lap),
+            iteration_ms: 2.0 * step,
+            normals_ms: Stat::of(nrm),
+            frame_ms: iterations_per_frame as f64 * 2.0 * step + nm,
+            laplacian_fraction_of_copy: gbps(laplacian_bytes, step) / copy_gbps,
+            normals_fraction_of_copy: gbps(normals_bytes, nm) / copy_gbps,
+        }
+    }
+}
+
+/// GB/s of `bytes` moved in `ms`.
+fn gbps(bytes: u64, ms: f64) -> f64 {
+    bytes as f64 / (ms * 1e-3) / 1e9
+}
+
 /// One point of the chart.
 #[derive(Clone, Debug, Serialize)]
 pub struct VariantRecord {
@@ -47,16 +90,8 @@ pub struct VariantRecord {
     pub label: String,
     pub variant: Variant,
     pub iterations_per_frame: usize,
-    pub copy_gbps: f64,
-    /// One Laplacian sub-step.
-    pub laplacian_ms: Stat,
-    /// One iteration = λ + μ (2 × the sub-step median).
-    pub iteration_ms: f64,
-    pub normals_ms: Stat,
-    /// iterations_per_frame × iteration + normals.
-    pub frame_ms: f64,
-    pub laplacian_fraction_of_copy: f64,
-    pub normals_fraction_of_copy: f64,
+    #[serde(flatten)]
+    pub costs: KernelCosts,
     pub frame_fraction_of_floor: f64,
     /// Max |p − p_ref| / diagonal after `iterations` iterations, against float64 (same weights).
     pub error_vs_reference: f64,
@@ -216,9 +251,8 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
         let err = max_dev(&acc.positions, &r.positions) / diag;
         let nerr = max_angle(&acc.normals, &r.normals);
         let (lap, nrm, s) = time_variant(&ctx, mesh, variant, args.repeat)?;
-        let step = median(&lap);
-        let nm = median(&nrm);
-        let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+        let (step, nm) = (median(&lap), median(&nrm));
+        let bytes = (s.bytes.laplacian, s.bytes.normals);
         for &ipf in &ipfs {
             let sphere = match sphere_radius(mesh) {
                 Some(radius) => {
@@ -241,13 +275,7 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
                 },
                 variant,
                 iterations_per_frame: ipf,
-                copy_gbps,
-                laplacian_ms: Stat::of(&lap),
-                iteration_ms: 2.0 * step,
-                normals_ms: Stat::of(&nrm),
-                frame_ms: frame,
-                laplacian_fraction_of_copy: gbps(s.bytes.laplacian, step) / copy_gbps,
-                normals_fraction_of_copy: gbps(s.bytes.normals, nm) / copy_gbps,
+                costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, ipf),
                 frame_fraction_of_floor: gbps(floor_bytes, frame) / copy_gbps,
                 error_vs_reference: err,
                 normal_error_rad: nerr,
@@ -292,7 +320,7 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     if let Some(r) = records.first() {
         s += &format!(
             "variants on {} ({} v) — {} | copy {:.1} GB/s | commit {}\n",
-            r.mesh, r.vertices, r.provenance.device, r.copy_gbps, r.provenance.commit
+            r.mesh, r.vertices, r.provenance.device, r.costs.copy_gbps, r.provenance.commit
         );
     }
     s += &format!(
@@ -312,11 +340,11 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
         s += &format!(
             "{:<50} {:>9.3} {:>5.0}% {:>9.3} {:>5.0}% {:>9.3} {:>9.1e} {:>9.1e} {:>9} {:>7.0}\n",
             r.label,
-            r.laplacian_ms.median,
-            100.0 * r.laplacian_fraction_of_copy,
-            r.normals_ms.median,
-            100.0 * r.normals_fraction_of_copy,
-            r.frame_ms,
+            r.costs.laplacian_ms.median,
+            100.0 * r.costs.laplacian_fraction_of_copy,
+            r.costs.normals_ms.median,
+            100.0 * r.costs.normals_fraction_of_copy,
+            r.costs.frame_ms,
             r.error_vs_reference,
             r.normal_error_rad,
             r.error_vs_sphere
@@ -351,14 +379,9 @@ pub struct LadderRecord {
     pub faces: usize,
     pub label: String,
     pub variant: Variant,
-    pub copy_gbps: f64,
-    pub laplacian_ms: Stat,
-    pub iteration_ms: f64,
-    pub normals_ms: Stat,
-    /// λ + μ + normals.
-    pub frame_ms: f64,
-    pub laplacian_fraction_of_copy: f64,
-    pub normals_fraction_of_copy: f64,
+    /// At one iteration a frame.
+    #[serde(flatten)]
+    pub costs: KernelCosts,
     pub ns_per_vertex_iteration: f64,
     pub state_bytes_per_vertex: f64,
 }
@@ -420,7 +443,7 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
         for v in variants {
             let (lap, nrm, s) = time_variant(&ctx, &mesh, v, repeat)?;
             let (step, nm) = (median(&lap), median(&nrm));
-            let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+            let bytes = (s.bytes.laplacian, s.bytes.normals);
             let r = LadderRecord {
                 provenance: prov.clone(),
                 mesh: mesh.source.clone(),
@@ -428,19 +451,13 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
                 faces: mesh.triangles.len(),
                 label: v.label(),
                 variant: v,
-                copy_gbps,
-                laplacian_ms: Stat::of(&lap),
-                iteration_ms: 2.0 * step,
-                normals_ms: Stat::of(&nrm),
-                frame_ms: 2.0 * step + nm,
-                laplacian_fraction_of_copy: gbps(s.bytes.laplacian, step) / copy_gbps,
-                normals_fraction_of_copy: gbps(s.bytes.normals, nm) / copy_gbps,
+                costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, 1),
                 ns_per_vertex_iteration: 2.0 * step * 1e6 / n as f64,
                 state_bytes_per_vertex: s.state_bytes_per_vertex(),
             };
             eprintln!(
                 "  {:<40} {:>9} v  {:<36} iteration {:>9.3} ms  normals {:>9.3} ms",
-                r.mesh, n, r.label, r.iteration_ms, nm
+                r.mesh, n, r.label, r.costs.iteration_ms, nm
             );
             records.push(r);
         }
@@ -475,11 +492,11 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
             r.mesh,
             r.vertices,
             format!("{:?}/{:?}", r.variant.layout, r.variant.order),
-            r.iteration_ms,
-            100.0 * r.laplacian_fraction_of_copy,
-            r.normals_ms.median,
-            100.0 * r.normals_fraction_of_copy,
-            r.frame_ms,
+            r.costs.iteration_ms,
+            100.0 * r.costs.laplacian_fraction_of_copy,
+            r.costs.normals_ms.median,
+            100.0 * r.costs.normals_fraction_of_copy,
+            r.costs.frame_ms,
             r.ns_per_vertex_iteration
         );
     }
