@@ -146,10 +146,7 @@ pub fn run(a: &E2eOptions) -> anyhow::Result<()> {
             commit: commit.clone(),
         })
         .collect();
-    if let Some(dir) = &a.out {
-        let (j, c) = record::write_records(dir, "e2e", &records)?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(a.out.as_deref(), "e2e", &records)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&records)?);
         return Ok(());

@@ -416,10 +416,7 @@ pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
         mesh = shuffled(&mesh, 1);
     }
     let rec = frame_record(args, &mesh)?;
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "frame", std::slice::from_ref(&rec))?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "frame", std::slice::from_ref(&rec))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {

@@ -156,10 +156,7 @@ pub fn run(o: &ReadOptions) -> anyhow::Result<()> {
         peak_over_file_and_arrays: peak_load_bytes as f64 / (file_bytes + arrays).max(1) as f64,
         hwm_reset,
     };
-    if let Some(dir) = &o.out {
-        let (j, c) = record::write_records(dir, "gltf_read", std::slice::from_ref(&rec))?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(o.out.as_deref(), "gltf_read", std::slice::from_ref(&rec))?;
     if o.json {
         println!("{}", serde_json::to_string_pretty(&rec)?);
         return Ok(());

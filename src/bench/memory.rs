@@ -144,10 +144,7 @@ pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
         hwm_reset,
         layouts,
     };
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "memory", std::slice::from_ref(&rec))?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "memory", std::slice::from_ref(&rec))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rec)?);
         return Ok(());

@@ -135,6 +135,15 @@ pub fn claim_results_dir(dir: Option<&Path>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// [`write_records`] into `out` when there is one, saying on stderr what it wrote.
+pub fn publish<T: Serialize>(out: Option<&Path>, name: &str, records: &[T]) -> anyhow::Result<()> {
+    if let Some(dir) = out {
+        let (j, c) = write_records(dir, name, records)?;
+        eprintln!("wrote {} and {}", j.display(), c.display());
+    }
+    Ok(())
+}
+
 pub fn write_records<T: Serialize>(
     dir: &Path,
     name: &str,

@@ -303,10 +303,7 @@ pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
     let spec = args.mesh.clone().unwrap_or_else(|| "sphere:8".into());
     let mesh = super::frame::load_mesh(Some(&spec), args.subdivide)?;
     let records = variant_records(args, &mesh)?;
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "variants", &records)?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "variants", &records)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&records)?);
     } else {
@@ -462,10 +459,7 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
             records.push(r);
         }
     }
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "ladder", &records)?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "ladder", &records)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&records)?);
         return Ok(());

@@ -278,31 +278,34 @@ fn parse_chunk_into(
                     let mut parts = word.split('/');
                     let v = parts.next().unwrap_or("");
                     let vt = parts.next().unwrap_or("");
-                    let (vi, vrel) = chunk_index(v, c.positions.len()).map_err(|m| {
-                        err(
-                            line_no,
-                            format!("face corner `{word}`: {m}"),
-                            "OBJ indices start at 1; negative ones count back from the last `v`",
-                        )
-                    })?;
-                    if vrel.is_none() && c.max_index.is_none_or(|(m, _)| vi as u64 >= m) {
-                        c.max_index = Some((vi as u64, line_no));
-                    }
+                    // A corner's `v` or `vt` index, resolved; the largest absolute one is
+                    // kept for the range check at the end of the file.
+                    let index = |part: &str,
+                                 (defined, what, tag): (usize, &str, &str),
+                                 max: &mut Option<(u64, usize)>|
+                     -> Result<(u32, Option<i64>), MeshError> {
+                        let (i, rel) = chunk_index(part, defined).map_err(|m| {
+                            err(
+                                line_no,
+                                format!("face corner `{word}`{what}: {m}"),
+                                &format!(
+                                    "OBJ indices start at 1; negative ones count back from the \
+                                     last `{tag}`"
+                                ),
+                            )
+                        })?;
+                        if rel.is_none() && max.is_none_or(|(m, _)| i as u64 >= m) {
+                            *max = Some((i as u64, line_no));
+                        }
+                        Ok((i, rel))
+                    };
+                    let (vi, vrel) = index(v, (c.positions.len(), "", "v"), &mut c.max_index)?;
                     let (ti, trel) = if vt.is_empty() {
                         (u32::MAX, None)
                     } else {
                         c.any_uv = true;
-                        let (ti, trel) = chunk_index(vt, c.texcoords.len()).map_err(|m| {
-                            err(
-                                line_no,
-                                format!("face corner `{word}` texture index: {m}"),
-                                "OBJ indices start at 1; negative ones count back from the last `vt`",
-                            )
-                        })?;
-                        if trel.is_none() && c.max_uv.is_none_or(|(m, _)| ti as u64 >= m) {
-                            c.max_uv = Some((ti as u64, line_no));
-                        }
-                        (ti, trel)
+                        let defined = (c.texcoords.len(), " texture index", "vt");
+                        index(vt, defined, &mut c.max_uv)?
                     };
                     polygon.push((vi, vrel, ti, trel));
                 }
