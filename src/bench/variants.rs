@@ -79,9 +79,10 @@ fn gbps(bytes: u64, ms: f64) -> f64 {
     bytes as f64 / (ms * 1e-3) / 1e9
 }
 
-/// One point of the chart.
+/// Which variant ran on which mesh where: the first columns of the variant chart's records
+/// and the ladder's.
 #[derive(Clone, Debug, Serialize)]
-pub struct VariantRecord {
+pub struct VariantPoint {
     #[serde(flatten)]
     pub provenance: Provenance,
     pub mesh: String,
@@ -89,6 +90,26 @@ pub struct VariantRecord {
     pub faces: usize,
     pub label: String,
     pub variant: Variant,
+}
+
+impl VariantPoint {
+    fn new(provenance: &Provenance, mesh: &Mesh, label: String, variant: Variant) -> VariantPoint {
+        VariantPoint {
+            provenance: provenance.clone(),
+            mesh: mesh.source.clone(),
+            vertices: mesh.positions.len(),
+            faces: mesh.triangles.len(),
+            label,
+            variant,
+        }
+    }
+}
+
+/// One point of the chart.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantRecord {
+    #[serde(flatten)]
+    pub point: VariantPoint,
     pub iterations_per_frame: usize,
     #[serde(flatten)]
     pub costs: KernelCosts,
@@ -254,6 +275,11 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
         let (step, nm) = (median(&lap), median(&nrm));
         let bytes = (s.bytes.laplacian, s.bytes.normals);
         for &ipf in &ipfs {
+            let label = if ipf == 1 {
+                variant.label()
+            } else {
+                format!("{} ×{ipf}/frame", variant.label())
+            };
             let sphere = match sphere_radius(mesh) {
                 Some(radius) => {
                     let o = variants::run(&ctx, mesh, variant, TAUBIN, ipf * args.sphere_frames)?;
@@ -264,16 +290,7 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
             let frame = ipf as f64 * 2.0 * step + nm;
             let floor_bytes = (2 * ipf) as u64 * s.bytes.laplacian + s.bytes.normals;
             out.push(VariantRecord {
-                provenance: prov.clone(),
-                mesh: mesh.source.clone(),
-                vertices: n,
-                faces: mesh.triangles.len(),
-                label: if ipf == 1 {
-                    variant.label()
-                } else {
-                    format!("{} ×{ipf}/frame", variant.label())
-                },
-                variant,
+                point: VariantPoint::new(&prov, mesh, label, variant),
                 iterations_per_frame: ipf,
                 costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, ipf),
                 frame_fraction_of_floor: gbps(floor_bytes, frame) / copy_gbps,
@@ -286,7 +303,7 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
             });
             eprintln!(
                 "  {:<48} step {:>8.3} ms  normals {:>8.3} ms  err {:.1e}  {:.1e} rad",
-                out.last().expect("pushed").label,
+                out.last().expect("pushed").point.label,
                 step,
                 nm,
                 err,
@@ -317,7 +334,11 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     if let Some(r) = records.first() {
         s += &format!(
             "variants on {} ({} v) — {} | copy {:.1} GB/s | commit {}\n",
-            r.mesh, r.vertices, r.provenance.device, r.costs.copy_gbps, r.provenance.commit
+            r.point.mesh,
+            r.point.vertices,
+            r.point.provenance.device,
+            r.costs.copy_gbps,
+            r.point.provenance.commit
         );
     }
     s += &format!(
@@ -336,7 +357,7 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     for r in records {
         s += &format!(
             "{:<50} {:>9.3} {:>5.0}% {:>9.3} {:>5.0}% {:>9.3} {:>9.1e} {:>9.1e} {:>9} {:>7.0}\n",
-            r.label,
+            r.point.label,
             r.costs.laplacian_ms.median,
             100.0 * r.costs.laplacian_fraction_of_copy,
             r.costs.normals_ms.median,
@@ -370,12 +391,7 @@ pub struct LadderOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct LadderRecord {
     #[serde(flatten)]
-    pub provenance: Provenance,
-    pub mesh: String,
-    pub vertices: usize,
-    pub faces: usize,
-    pub label: String,
-    pub variant: Variant,
+    pub point: VariantPoint,
     /// At one iteration a frame.
     #[serde(flatten)]
     pub costs: KernelCosts,
@@ -442,19 +458,14 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
             let (step, nm) = (median(&lap), median(&nrm));
             let bytes = (s.bytes.laplacian, s.bytes.normals);
             let r = LadderRecord {
-                provenance: prov.clone(),
-                mesh: mesh.source.clone(),
-                vertices: n,
-                faces: mesh.triangles.len(),
-                label: v.label(),
-                variant: v,
+                point: VariantPoint::new(&prov, &mesh, v.label(), v),
                 costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, 1),
                 ns_per_vertex_iteration: 2.0 * step * 1e6 / n as f64,
                 state_bytes_per_vertex: s.state_bytes_per_vertex(),
             };
             eprintln!(
                 "  {:<40} {:>9} v  {:<36} iteration {:>9.3} ms  normals {:>9.3} ms",
-                r.mesh, n, r.label, r.costs.iteration_ms, nm
+                r.point.mesh, n, r.point.label, r.costs.iteration_ms, nm
             );
             records.push(r);
         }
@@ -483,9 +494,9 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
     for r in &records {
         println!(
             "{:<40} {:>9} {:<12} {:>12.3} {:>5.0}% {:>11.3} {:>5.0}% {:>10.3} {:>8.2}",
-            r.mesh,
-            r.vertices,
-            format!("{:?}/{:?}", r.variant.layout, r.variant.order),
+            r.point.mesh,
+            r.point.vertices,
+            format!("{:?}/{:?}", r.point.variant.layout, r.point.variant.order),
             r.costs.iteration_ms,
             100.0 * r.costs.laplacian_fraction_of_copy,
             r.costs.normals_ms.median,

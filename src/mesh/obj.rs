@@ -149,6 +149,42 @@ struct Relative {
     before: Option<Box<(String, i64, usize)>>,
 }
 
+/// What the end of the file checks and reports, noted as the lines go by (a chunk's, then
+/// the file's).
+#[derive(Default)]
+struct Notes {
+    /// Largest positive index and its line (positive indices may point forward).
+    max_index: Option<(u64, usize)>,
+    max_uv: Option<(u64, usize)>,
+    mtllib: Option<std::path::PathBuf>,
+    usemtl: Option<String>,
+    first_unknown: Option<(usize, String)>,
+    skipped_elements: usize,
+}
+
+impl Notes {
+    /// Takes in a later chunk's notes, its lines shifted by `lbase`.
+    fn merge(&mut self, c: Notes, lbase: usize) {
+        let shift = |m: Option<(u64, usize)>| m.map(|(i, l)| (i, l + lbase));
+        if let Some((i, l)) = shift(c.max_index) {
+            if self.max_index.is_none_or(|(m, _)| i >= m) {
+                self.max_index = Some((i, l));
+            }
+        }
+        if let Some((i, l)) = shift(c.max_uv) {
+            if self.max_uv.is_none_or(|(m, _)| i >= m) {
+                self.max_uv = Some((i, l));
+            }
+        }
+        if self.first_unknown.is_none() {
+            self.first_unknown = c.first_unknown.map(|(l, w)| (l + lbase, w));
+        }
+        self.mtllib = self.mtllib.take().or(c.mtllib);
+        self.usemtl = self.usemtl.take().or(c.usemtl);
+        self.skipped_elements += c.skipped_elements;
+    }
+}
+
 /// What one task parsed; lines are chunk-local until merged.
 #[derive(Default)]
 struct Chunk {
@@ -160,13 +196,7 @@ struct Chunk {
     corner_uv: Vec<[u32; 3]>,
     any_uv: bool,
     relative: Vec<Relative>,
-    /// Largest positive index and its line (positive indices may point forward).
-    max_index: Option<(u64, usize)>,
-    max_uv: Option<(u64, usize)>,
-    mtllib: Option<std::path::PathBuf>,
-    usemtl: Option<String>,
-    first_unknown: Option<(usize, String)>,
-    skipped_elements: usize,
+    notes: Notes,
     /// The chunk's first error (parsing stops there).
     error: Option<MeshError>,
 }
@@ -299,13 +329,14 @@ fn parse_chunk_into(
                         }
                         Ok((i, rel))
                     };
-                    let (vi, vrel) = index(v, (c.positions.len(), "", "v"), &mut c.max_index)?;
+                    let (vi, vrel) =
+                        index(v, (c.positions.len(), "", "v"), &mut c.notes.max_index)?;
                     let (ti, trel) = if vt.is_empty() {
                         (u32::MAX, None)
                     } else {
                         c.any_uv = true;
                         let defined = (c.texcoords.len(), " texture index", "vt");
-                        index(vt, defined, &mut c.max_uv)?
+                        index(vt, defined, &mut c.notes.max_uv)?
                     };
                     polygon.push((vi, vrel, ti, trel));
                 }
@@ -340,21 +371,21 @@ fn parse_chunk_into(
                     }
                 }
             }
-            "mtllib" if c.mtllib.is_none() => {
+            "mtllib" if c.notes.mtllib.is_none() => {
                 let rest = line["mtllib".len()..].trim();
                 if !rest.is_empty() {
                     let dir = path.parent().unwrap_or(Path::new("."));
-                    c.mtllib = Some(dir.join(rest));
+                    c.notes.mtllib = Some(dir.join(rest));
                 }
             }
-            "usemtl" if c.usemtl.is_none() => {
-                c.usemtl = words.next().map(str::to_owned);
+            "usemtl" if c.notes.usemtl.is_none() => {
+                c.notes.usemtl = words.next().map(str::to_owned);
             }
             "vn" | "vp" | "o" | "g" | "s" | "mtllib" | "usemtl" => {}
-            "l" | "p" | "curv" | "curv2" | "surf" => c.skipped_elements += 1,
+            "l" | "p" | "curv" | "curv2" | "surf" => c.notes.skipped_elements += 1,
             other => {
-                if c.first_unknown.is_none() {
-                    c.first_unknown = Some((line_no, other.chars().take(40).collect()));
+                if c.notes.first_unknown.is_none() {
+                    c.notes.first_unknown = Some((line_no, other.chars().take(40).collect()));
                 }
             }
         }
@@ -406,12 +437,7 @@ struct Merged {
     any_uv: bool,
     lines: usize,
     content_lines: usize,
-    max_index: Option<(u64, usize)>,
-    max_uv: Option<(u64, usize)>,
-    mtllib: Option<std::path::PathBuf>,
-    usemtl: Option<String>,
-    first_unknown: Option<(usize, String)>,
-    skipped_elements: usize,
+    notes: Notes,
 }
 
 impl Merged {
@@ -463,26 +489,10 @@ impl Merged {
         if let Some(e) = first_err {
             return Err(e);
         }
-        let shift = |m: Option<(u64, usize)>| m.map(|(i, l)| (i, l + lbase));
-        if let Some((i, l)) = shift(c.max_index) {
-            if self.max_index.is_none_or(|(m, _)| i >= m) {
-                self.max_index = Some((i, l));
-            }
-        }
-        if let Some((i, l)) = shift(c.max_uv) {
-            if self.max_uv.is_none_or(|(m, _)| i >= m) {
-                self.max_uv = Some((i, l));
-            }
-        }
-        if self.first_unknown.is_none() {
-            self.first_unknown = c.first_unknown.map(|(l, w)| (l + lbase, w));
-        }
-        self.mtllib = self.mtllib.take().or(c.mtllib);
-        self.usemtl = self.usemtl.take().or(c.usemtl);
+        self.notes.merge(std::mem::take(&mut c.notes), lbase);
         self.any_uv |= c.any_uv;
         self.lines += c.lines;
         self.content_lines += c.content_lines;
-        self.skipped_elements += c.skipped_elements;
         self.mesh.positions.append(&mut c.positions);
         self.mesh.texcoords.append(&mut c.texcoords);
         self.mesh.triangles.append(&mut c.triangles);
@@ -496,12 +506,15 @@ impl Merged {
             corner_uv,
             any_uv,
             content_lines,
-            max_index,
-            max_uv,
-            mtllib,
-            usemtl,
-            first_unknown,
-            skipped_elements,
+            notes:
+                Notes {
+                    max_index,
+                    max_uv,
+                    mtllib,
+                    usemtl,
+                    first_unknown,
+                    skipped_elements,
+                },
             ..
         } = self;
         let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);

@@ -257,6 +257,15 @@ pub(super) fn decode_faces(
 }
 
 impl State<'_> {
+    /// Between two rounds of a block reader: the progress tick, and the round read ahead
+    /// becomes the one to decode.
+    fn next_round(&self, buf: &mut Vec<u8>, next: &mut Vec<u8>) {
+        if let Some(t) = self.tick {
+            t();
+        }
+        std::mem::swap(buf, next);
+    }
+
     /// Binary vertices whose properties are all scalars: fixed-size records, read a round
     /// of up to [`ROUND_BYTES`] at a time and decoded on all cores at precomputed offsets,
     /// straight into the mesh's arrays. Errors are those of the per-element reader, in its
@@ -383,10 +392,7 @@ impl State<'_> {
                 _ => {}
             }
             i += n;
-            if let Some(t) = self.tick {
-                t();
-            }
-            std::mem::swap(&mut buf, &mut next);
+            self.next_round(&mut buf, &mut next);
             (got, fail) = read;
         }
         Ok(())
@@ -412,7 +418,7 @@ impl State<'_> {
             return Ok(());
         }
         let Some(ct) = list.count.clone() else {
-            return self.read_faces_from(r, def, props, triangles, 0);
+            return self.read_faces_from(r, (0, count), props, triangles);
         };
         let it = list.item.clone();
         let (cs, is, big) = (scalar_size(&ct), scalar_size(&it), self.big);
@@ -425,7 +431,9 @@ impl State<'_> {
         };
         let k = match k {
             Some(k) if (3..=MAX_BLOCK_CORNERS as i64).contains(&k) => k as usize,
-            _ => return self.faces_after([&head[..got], &[]], fail, r, def, props, triangles, 0),
+            _ => {
+                return self.faces_after([&head[..got], &[]], fail, r, (0, count), props, triangles)
+            }
         };
         let shape = FaceShape {
             count_type: ct,
@@ -478,19 +486,16 @@ impl State<'_> {
                 // The round read ahead (if any) follows this one's bytes.
                 let tail = [&buf[clean * s..got], &next[..read.0]];
                 let fail = fail.or(read.1);
-                return self.faces_after(tail, fail, r, def, props, triangles, i + clean);
+                return self.faces_after(tail, fail, r, (i + clean, count), props, triangles);
             }
             i += n;
-            if let Some(t) = self.tick {
-                t();
-            }
-            std::mem::swap(&mut buf, &mut next);
+            self.next_round(&mut buf, &mut next);
             (got, fail) = read;
         }
         Ok(())
     }
 
-    /// The per-element face reader from face `from` on, over the bytes a block read took
+    /// The per-element face reader from face `rows.0` of `rows.1` on, over the bytes a block read took
     /// (`tail`) and then the rest of the file, or the error that read met.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn faces_after<R: BufRead>(
@@ -498,20 +503,19 @@ impl State<'_> {
         tail: [&[u8]; 2],
         fail: Option<io::Error>,
         r: &mut R,
-        def: &ElementDef,
+        rows: (usize, usize),
         props: &[Prop],
         triangles: &mut Vec<[u32; 3]>,
-        from: usize,
     ) -> Result<(), MeshError> {
         let tail = io::Read::chain(io::Cursor::new(tail[0]), io::Cursor::new(tail[1]));
         match fail {
             Some(e) => {
                 let mut rest = io::Read::chain(tail, Failed(Some(e)));
-                self.read_faces_from(&mut rest, def, props, triangles, from)
+                self.read_faces_from(&mut rest, rows, props, triangles)
             }
             None => {
                 let mut rest = io::Read::chain(tail, &mut *r);
-                self.read_faces_from(&mut rest, def, props, triangles, from)
+                self.read_faces_from(&mut rest, rows, props, triangles)
             }
         }
     }

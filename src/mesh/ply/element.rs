@@ -345,26 +345,25 @@ impl State<'_> {
         {
             return self.read_face_records(r, def, &props[0], props, triangles);
         }
-        self.read_faces_from(r, def, props, triangles, 0)
+        self.read_faces_from(r, (0, def.count), props, triangles)
     }
 
-    /// The per-element face reader, from face `from` on.
+    /// The per-element face reader, from face `from` of the `count` on.
     pub(super) fn read_faces_from<R: BufRead>(
         &mut self,
         r: &mut R,
-        def: &ElementDef,
+        (from, count): (usize, usize),
         props: &[Prop],
         triangles: &mut Vec<[u32; 3]>,
-        from: usize,
     ) -> Result<(), MeshError> {
         let roles: Vec<Role> = props.iter().map(|p| p.role).collect();
         let mut max_index = self.max_index;
         let (limits, path) = (self.limits, self.path);
-        for f in from..def.count {
+        for f in from..count {
             // Fan triangulation as the indices arrive: (first, previous, current).
             let (mut first, mut prev, mut corners) = (0u32, 0u32, 0usize);
             let mut negative: Option<i64> = None;
-            self.element(r, "face", f, def.count, props, &mut |k, j, x| {
+            self.element(r, "face", f, count, props, &mut |k, j, x| {
                 if roles[k] != Role::Indices || j == usize::MAX {
                     return Ok(());
                 }
@@ -380,7 +379,7 @@ impl State<'_> {
                 match corners {
                     0 => first = v,
                     1 => {}
-                    _ => push_within(triangles, [first, prev, v], limits, path, "face", def.count)?,
+                    _ => push_within(triangles, [first, prev, v], limits, path, "face", count)?,
                 }
                 prev = v;
                 corners += 1;
