@@ -451,51 +451,45 @@ pub fn table(r: &FrameRecord) -> String {
             None => format!("{name:<44} {:>12} {:>12}\n", "—", "—"),
         }
     };
-    s += &row(
-        "smoothing kernel (λ+μ), without rendering",
-        Some(&r.smoothing_alone_ms),
-    );
-    s += &row(
-        "smoothing kernel (λ+μ), with rendering",
-        r.smoothing_with_render_ms.as_ref(),
-    );
-    s += &row(
-        "normals (face + vertex), without rendering",
-        Some(&r.normals_alone_ms),
-    );
-    s += &row(
-        "normals (face + vertex), with rendering",
-        r.normals_with_render_ms.as_ref(),
-    );
-    s += &row(
-        "publish into the GL buffers, with rendering",
-        r.publish_with_render_ms.as_ref(),
-    );
+    let kernels = [
+        (
+            "smoothing kernel (λ+μ)",
+            &r.smoothing_alone_ms,
+            &r.smoothing_with_render_ms,
+        ),
+        (
+            "normals (face + vertex)",
+            &r.normals_alone_ms,
+            &r.normals_with_render_ms,
+        ),
+    ];
+    for (what, alone, with) in kernels {
+        s += &row(&format!("{what}, without rendering"), Some(alone));
+        s += &row(&format!("{what}, with rendering"), with.as_ref());
+    }
+    let publish = r.publish_with_render_ms.as_ref();
+    s += &row("publish into the GL buffers, with rendering", publish);
     s += &row("total compute per frame", Some(&r.compute_per_frame_ms));
-    s += &row(
-        "interop overhead per frame (acquire+release)",
-        r.interop_overhead_ms.as_ref(),
-    );
-    s += &row(
-        "GL render (GL_TIME_ELAPSED), smoothing off",
-        r.gl_render_off_ms.as_ref(),
-    );
-    s += &row(
-        "GL render (GL_TIME_ELAPSED), smoothing on",
-        r.gl_render_on_ms.as_ref(),
-    );
-    s += &row(
-        "whole frame (host, to glFinish), smoothing off",
-        r.frame_off_ms.as_ref(),
-    );
-    s += &row(
-        "whole frame (host, to glFinish), smoothing on",
-        r.frame_on_ms.as_ref(),
-    );
-    s += &row(
-        "shadow pass (host, glFinish to glFinish), on",
-        r.shadow_pass_ms.as_ref(),
-    );
+    let interop = r.interop_overhead_ms.as_ref();
+    s += &row("interop overhead per frame (acquire+release)", interop);
+    let off_on = [
+        (
+            "GL render (GL_TIME_ELAPSED)",
+            &r.gl_render_off_ms,
+            &r.gl_render_on_ms,
+        ),
+        (
+            "whole frame (host, to glFinish)",
+            &r.frame_off_ms,
+            &r.frame_on_ms,
+        ),
+    ];
+    for (what, off, on) in off_on {
+        s += &row(&format!("{what}, smoothing off"), off.as_ref());
+        s += &row(&format!("{what}, smoothing on"), on.as_ref());
+    }
+    let shadow = r.shadow_pass_ms.as_ref();
+    s += &row("shadow pass (host, glFinish to glFinish), on", shadow);
     let f = |x: Option<f64>| x.map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into());
     s += &format!(
         "fps: smoothing off {} | on {}   kernel slowdown while rendering: {}\n",

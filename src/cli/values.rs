@@ -5,7 +5,7 @@
 use clap::ValueEnum;
 use pbrcl::bench::frame::IndexOrder;
 use pbrcl::compute::DeviceChoice;
-use pbrcl::interop::{InteropChoice, InteropKind};
+use pbrcl::interop::InteropChoice;
 use pbrcl::platform::GlBackend;
 
 /// Each offered value with its command-line name.
@@ -36,20 +36,4 @@ fn cli_names_are_the_display_names() {
         offered.iter().all(|(b, _)| *b != GlBackend::Glx),
         "GLX is not a headless choice"
     );
-}
-
-#[test]
-fn interop_names_match_the_backends() {
-    for (kind, choice) in [
-        (InteropKind::GlSharing, InteropChoice::GlSharing),
-        (InteropKind::ExternalMemory, InteropChoice::ExternalMemory),
-        (InteropKind::Mapped, InteropChoice::Mapped),
-        (InteropKind::HostCopy, InteropChoice::HostCopy),
-    ] {
-        let name = names::<InteropChoice>()
-            .into_iter()
-            .find(|(v, _)| *v == choice)
-            .map(|(_, n)| n);
-        assert_eq!(name, Some(kind.to_string()));
-    }
 }

@@ -215,7 +215,7 @@ fn map_copy(
             return Err(MappedRefusal::Storage(e));
         }
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
-        super::external_memory::gl_copy(gl, from, buffer, bytes);
+        crate::render::core::gpu_extra::gl_copy(gl, from, buffer, bytes);
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(buffer));
         let ptr = gl.map_buffer_range(glow::COPY_WRITE_BUFFER, 0, bytes as i32, STORAGE_FLAGS);
         gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);

@@ -34,7 +34,6 @@
 use std::time::Instant;
 
 use anyhow::{anyhow, Context as _};
-use glow::HasContext;
 use serde::Serialize;
 
 use crate::compute::chain::MeshInput;
@@ -587,40 +586,13 @@ fn kernel_timings(chain: &Chain) -> FrameTimings {
 type Welded = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
 fn read_welded(gl: &glow::Context, m: &GpuMesh) -> anyhow::Result<Welded> {
-    let mut pos = vec![0u8; m.welded_count * 16];
-    let mut idx = vec![0u8; m.index_count * 4];
-    // SAFETY: sizes are those the buffers were created with; the VAO is unbound after.
-    unsafe {
-        gl.bind_buffer(glow::ARRAY_BUFFER, Some(m.position_vbo));
-        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut pos);
-        gl.bind_buffer(glow::ARRAY_BUFFER, None);
-        gl.bind_vertex_array(Some(m.vao));
-        gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
-        gl.bind_vertex_array(None);
-    }
-    // Byte buffers from GL are not aligned for f32/u32: read them unaligned (bytemuck).
+    let (pos, triangles) = m.read_welded_geometry(gl)?;
     let positions: Vec<[f64; 3]> = pos
-        .chunks_exact(16)
-        .map(|v| {
-            let p: [f32; 4] = bytemuck::pod_read_unaligned(v);
-            [p[0] as f64, p[1] as f64, p[2] as f64]
-        })
+        .iter()
+        .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
         .collect();
     if positions.iter().flatten().any(|x| !x.is_finite()) {
         return Err(anyhow!("the GPU mesh's positions are not all finite"));
-    }
-    let mut triangles = Vec::with_capacity(m.index_count / 3);
-    for t in idx.chunks_exact(12) {
-        let mut tri = [0u32; 3];
-        let t: [u32; 3] = bytemuck::pod_read_unaligned(t);
-        for (k, &r) in t.iter().enumerate() {
-            let r = r as usize;
-            tri[k] = *m
-                .position_of
-                .get(r)
-                .ok_or_else(|| anyhow!("index {r} past the {} render vertices", m.vertex_count))?;
-        }
-        triangles.push(tri);
     }
     Ok((positions, triangles))
 }

@@ -40,6 +40,7 @@ use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, Frame, InteropChoice, InteropKind, SharedChain};
 use crate::mesh::Topology;
 use crate::platform::GlContext;
+use crate::render::core::gpu_extra::gl_copy;
 use crate::render::legend::{FieldDisplay, FieldSlot};
 use crate::render::GpuMesh;
 
@@ -536,24 +537,9 @@ fn copy_vertex_buffers(
     bytes: usize,
 ) {
     for (f, t) in from.into_iter().zip(to) {
-        // SAFETY: buffers of this context, both at least `bytes` long (made from the VBOs'
-        // size); CL does not hold them between frames.
-        unsafe {
-            gl.bind_buffer(glow::COPY_READ_BUFFER, Some(f));
-            gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(t));
-            gl.copy_buffer_sub_data(
-                glow::COPY_READ_BUFFER,
-                glow::COPY_WRITE_BUFFER,
-                0,
-                0,
-                bytes as i32,
-            );
-        }
-    }
-    // SAFETY: unbinding on the current context.
-    unsafe {
-        gl.bind_buffer(glow::COPY_READ_BUFFER, None);
-        gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
+        // Both at least `bytes` long (made from the VBOs' size); CL does not hold them
+        // between frames.
+        gl_copy(gl, f, t, bytes);
     }
 }
 

@@ -203,25 +203,6 @@ pub fn gl_import(
     }
 }
 
-/// Copies the first `bytes` of `from` into `to` on the GL side.
-pub fn gl_copy(gl: &glow::Context, from: glow::Buffer, to: glow::Buffer, bytes: usize) {
-    // SAFETY: both buffers are at least `bytes` long (VertexBuffers::bytes); the copy targets
-    // are unbound again afterwards.
-    unsafe {
-        gl.bind_buffer(glow::COPY_READ_BUFFER, Some(from));
-        gl.bind_buffer(glow::COPY_WRITE_BUFFER, Some(to));
-        gl.copy_buffer_sub_data(
-            glow::COPY_READ_BUFFER,
-            glow::COPY_WRITE_BUFFER,
-            0,
-            0,
-            bytes as i32,
-        );
-        gl.bind_buffer(glow::COPY_READ_BUFFER, None);
-        gl.bind_buffer(glow::COPY_WRITE_BUFFER, None);
-    }
-}
-
 /// A GL loader for `ctx`: the EGL/GLX/OSMesa get_proc_address of the library that made it,
 /// found in the already loaded libraries (glutin and the OSMesa module open them).
 pub fn gl_loader_for(ctx: &dyn GlContext) -> Result<impl Fn(&CStr) -> *const c_void, GlRefusal> {

@@ -29,6 +29,8 @@
 mod cl;
 mod gl;
 
+pub use crate::render::core::gpu_extra::gl_copy;
+
 use std::mem::ManuallyDrop;
 
 use glow::HasContext;
@@ -41,7 +43,7 @@ pub use cl::{
     CL_EXTERNAL_MEMORY_HANDLE_OPAQUE_FD_KHR,
 };
 pub use gl::{
-    gl_copy, gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns, GlRefusal,
+    gl_import, gl_loader_for, GlImportedBuffer, GlLoader, GlMemoryFns, GlRefusal,
     GL_DEDICATED_MEMORY_OBJECT_EXT, GL_DEVICE_UUID_EXT, GL_EXTENSIONS,
     GL_HANDLE_TYPE_OPAQUE_FD_EXT, GL_NUM_DEVICE_UUIDS_EXT,
 };

@@ -39,6 +39,9 @@ pub struct WeldedState {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// Welded positions (`vec4` as stored) and the triangles over them.
+pub type WeldedGeometry = (Vec<[f32; 4]>, Vec<[u32; 3]>);
+
 /// VAO and buffers of one mesh.
 pub struct GpuMesh {
     pub vao: glow::VertexArray,
@@ -444,39 +447,17 @@ impl GpuMesh {
     }
 
     /// Draws all triangles with the bound program.
-    /// The welded positions and normals (`vec4` as stored) and the triangles over welded
-    /// indices, read back from the buffers: what compute on the GL buffers starts from.
-    pub fn read_welded_state(&self, gl: &glow::Context) -> Result<WeldedState, GpuMeshError> {
-        let n = self.welded_count;
-        let mut pos = vec![0u8; n * VEC4_BYTES];
-        let mut nrm = vec![0u8; n * VEC4_BYTES];
+    /// The welded positions (`vec4` as stored, not checked) and the triangles over welded
+    /// indices, read back from the position and index buffers.
+    pub fn read_welded_geometry(&self, gl: &glow::Context) -> Result<WeldedGeometry, GpuMeshError> {
         let mut idx = vec![0u8; self.index_count * 4];
-        // SAFETY: the reads are the buffers' first bytes, within the sizes they were made
+        let positions = read_vec4s(gl, self.position_vbo, self.welded_count);
+        // SAFETY: the read is the element buffer's first bytes, within the size it was made
         // with; the VAO (which holds the element buffer) is unbound after.
         unsafe {
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.position_vbo));
-            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut pos);
-            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.normal_vbo));
-            gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut nrm);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
             gl.bind_vertex_array(Some(self.vao));
             gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
             gl.bind_vertex_array(None);
-        }
-        let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
-        let vec4s = |b: &[u8]| -> Vec<[f32; 4]> {
-            b.chunks_exact(16)
-                .map(|v| [f(&v[0..4]), f(&v[4..8]), f(&v[8..12]), f(&v[12..16])])
-                .collect()
-        };
-        let (positions, normals) = (vec4s(&pos), vec4s(&nrm));
-        if positions
-            .iter()
-            .chain(&normals)
-            .flatten()
-            .any(|x| !x.is_finite())
-        {
-            return Err(GpuMeshError::NotFinite);
         }
         let mut triangles = Vec::with_capacity(self.index_count / 3);
         for t in idx.chunks_exact(12) {
@@ -492,6 +473,22 @@ impl GpuMesh {
                     })?;
             }
             triangles.push(tri);
+        }
+        Ok((positions, triangles))
+    }
+
+    /// The welded positions and normals (`vec4` as stored) and the triangles over welded
+    /// indices, read back from the buffers: what compute on the GL buffers starts from.
+    pub fn read_welded_state(&self, gl: &glow::Context) -> Result<WeldedState, GpuMeshError> {
+        let (positions, triangles) = self.read_welded_geometry(gl)?;
+        let normals = read_vec4s(gl, self.normal_vbo, self.welded_count);
+        if positions
+            .iter()
+            .chain(&normals)
+            .flatten()
+            .any(|x| !x.is_finite())
+        {
+            return Err(GpuMeshError::NotFinite);
         }
         Ok(WeldedState {
             positions,
@@ -542,6 +539,23 @@ impl GpuMesh {
             }
         }
     }
+}
+
+/// The first `n` `vec4`s of the array buffer `buffer`.
+fn read_vec4s(gl: &glow::Context, buffer: glow::Buffer, n: usize) -> Vec<[f32; 4]> {
+    let mut bytes = vec![0u8; n * VEC4_BYTES];
+    // SAFETY: the read is the buffer's first bytes, within the size it was made with; the
+    // binding is cleared after.
+    unsafe {
+        gl.bind_buffer(glow::ARRAY_BUFFER, Some(buffer));
+        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut bytes);
+        gl.bind_buffer(glow::ARRAY_BUFFER, None);
+    }
+    let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+    bytes
+        .chunks_exact(16)
+        .map(|v| [f(&v[0..4]), f(&v[4..8]), f(&v[8..12]), f(&v[12..16])])
+        .collect()
 }
 
 fn write(gl: &glow::Context, buffer: glow::Buffer, first: usize, data: &[[f32; 4]], count: usize) {
