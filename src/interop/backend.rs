@@ -8,7 +8,7 @@ use std::mem::ManuallyDrop;
 
 use ocl::core::{Event, Mem};
 
-use super::{Interop, InteropError, InteropKind};
+use super::{HandOver, Interop, InteropError, InteropKind};
 use crate::compute::ClContext;
 use crate::render::core::gpu_mesh::VertexBuffers;
 
@@ -69,14 +69,10 @@ pub trait Backend {
     fn core(&self) -> &BackendCore<Self::Mems>;
     /// [`Interop::acquire`] once the guard passed; `Ok` marks the buffers acquired, an error
     /// leaves them GL's.
-    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError>;
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> HandOver;
     /// [`Interop::release`] once the guard passed, with the buffers already marked released
     /// (a backend whose hand-back command itself failed marks them acquired again).
-    fn hand_to_gl(
-        &mut self,
-        gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError>;
+    fn hand_to_gl(&mut self, gl: &glow::Context, after: Option<&Event>) -> HandOver;
     /// [`Interop::destroy`]; default: nothing to free.
     fn destroy_gl(&mut self, _gl: &glow::Context) {}
 }
@@ -98,7 +94,7 @@ impl<B: Backend> Interop for B {
         &self.core().mems.pair()[1]
     }
 
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+    fn acquire(&mut self, gl: &glow::Context) -> HandOver {
         if self.core().acquired.get() {
             return Err(InteropError::Misuse("acquire twice without release".into()));
         }
@@ -107,11 +103,7 @@ impl<B: Backend> Interop for B {
         Ok(event)
     }
 
-    fn release(
-        &mut self,
-        gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError> {
+    fn release(&mut self, gl: &glow::Context, after: Option<&Event>) -> HandOver {
         if !self.core().acquired.get() {
             return Err(InteropError::Misuse("release without acquire".into()));
         }

@@ -5,7 +5,8 @@
 use ocl::core::{self, Event, Mem, MemFlags};
 
 use super::{
-    pick_chain_device as pick, Backend, BackendCore, InteropError, InteropKind, NoChainDevice,
+    pick_chain_device as pick, Backend, BackendCore, HandOver, InteropError, InteropKind,
+    NoChainDevice,
 };
 use crate::compute::{ClContext, DeviceChoice};
 use crate::platform::GlContext;
@@ -77,17 +78,13 @@ impl Backend for HostCopy {
     }
 
     /// Nothing to hand over: the CL buffers are always CL's.
-    fn hand_to_cl(&mut self, _gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+    fn hand_to_cl(&mut self, _gl: &glow::Context) -> HandOver {
         Ok(None)
     }
 
     /// Blocking reads after `after`, then `glBufferSubData` into each VBO. Returns the last
     /// read's event.
-    fn hand_to_gl(
-        &mut self,
-        gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError> {
+    fn hand_to_gl(&mut self, gl: &glow::Context, after: Option<&Event>) -> HandOver {
         use glow::HasContext;
         let HostCopy {
             core: state,

@@ -19,7 +19,9 @@
 use glow::HasContext;
 use ocl::core::{self, Event, Mem, MemFlags};
 
-use super::{pick_chain_device, Backend, BackendCore, InteropError, InteropKind, NoChainDevice};
+use super::{
+    pick_chain_device, Backend, BackendCore, HandOver, InteropError, InteropKind, NoChainDevice,
+};
 use crate::compute::{ClContext, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::core::gpu_mesh::{GpuMesh, VertexBuffers};
@@ -275,6 +277,22 @@ fn round_trip(
                 f32::from_ne_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
             })
         };
+        // A blocking write of 4 floats at the buffer's start, finished.
+        let cl_write = |v: &[f32; 4]| -> Result<(), ocl::core::Error> {
+            // SAFETY: a blocking transfer of 4 floats within the buffer, from a live array.
+            unsafe {
+                core::enqueue_write_buffer(
+                    &cl.queue,
+                    mem,
+                    true,
+                    0,
+                    v,
+                    None::<Event>,
+                    None::<&mut Event>,
+                )?;
+            }
+            core::finish(&cl.queue)
+        };
         let original = gl_read(gl);
         let mut cl_saw = [0f32; 4];
         // SAFETY: blocking transfers of 4 floats within the buffer, into/from live arrays.
@@ -295,33 +313,9 @@ fn round_trip(
                 gl: original,
             });
         }
-        // SAFETY: as above.
-        unsafe {
-            core::enqueue_write_buffer(
-                &cl.queue,
-                mem,
-                true,
-                0,
-                &SENTINEL,
-                None::<Event>,
-                None::<&mut Event>,
-            )?;
-            core::finish(&cl.queue)?;
-        }
+        cl_write(&SENTINEL)?;
         let gl_saw = gl_read(gl);
-        // SAFETY: as above.
-        unsafe {
-            core::enqueue_write_buffer(
-                &cl.queue,
-                mem,
-                true,
-                0,
-                &original,
-                None::<Event>,
-                None::<&mut Event>,
-            )?;
-            core::finish(&cl.queue)?;
-        }
+        cl_write(&original)?;
         if gl_saw.map(f32::to_bits) != SENTINEL.map(f32::to_bits) {
             return Err(MappedRefusal::GlSawOther {
                 gl: gl_saw,
@@ -352,7 +346,7 @@ impl Backend for Mapped {
     }
 
     /// `glFinish`: GL has finished reading the buffers before CL writes them.
-    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> HandOver {
         if self.destroyed {
             return Err(InteropError::Misuse("acquire after destroy".into()));
         }
@@ -362,11 +356,7 @@ impl Backend for Mapped {
     }
 
     /// `clFinish` after `after`: every write is in the coherent mapping before GL draws.
-    fn hand_to_gl(
-        &mut self,
-        _gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError> {
+    fn hand_to_gl(&mut self, _gl: &glow::Context, after: Option<&Event>) -> HandOver {
         if let Some(e) = after {
             core::wait_for_event(e)?;
         }

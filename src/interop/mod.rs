@@ -134,6 +134,10 @@ impl fmt::Display for InteropChoice {
     }
 }
 
+/// A hand-over of the buffers between GL and CL: the CL command's event (complete, for
+/// profiling), `None` where the backend has no such command.
+pub type HandOver = Result<Option<Event>, InteropError>;
+
 /// What can go wrong in the interop layer.
 #[derive(Debug, thiserror::Error)]
 pub enum InteropError {
@@ -210,15 +214,11 @@ pub trait Interop {
     fn cl_normals(&self) -> &ocl::core::Mem;
     /// Hands the buffers to CL. The chain's first command must wait on the returned event
     /// (`None`: nothing to wait for).
-    fn acquire(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError>;
+    fn acquire(&mut self, gl: &glow::Context) -> HandOver;
     /// Hands the buffers back to GL once `after` (the chain's last command) completes; on
     /// return GL sees every CL write. Returns the release command's event, complete, for
     /// profiling (`None` when the backend has no such CL command).
-    fn release(
-        &mut self,
-        gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError>;
+    fn release(&mut self, gl: &glow::Context, after: Option<&Event>) -> HandOver;
     /// Frees GL objects the backend created; default: none.
     fn destroy(&mut self, _gl: &glow::Context) {}
 }

@@ -246,18 +246,29 @@ pub fn cl_device_uuid(device: &DeviceInfoSummary) -> Option<Uuid> {
         return None;
     }
     let mut u = [0u8; 16];
+    let (status, size) = device_info(device, CL_DEVICE_UUID_KHR, &mut u);
+    (status == 0 && size == 16).then_some(u)
+}
+
+/// `clGetDeviceInfo(param)` of `device` into `out` (at most its size written); returns the
+/// status and the size the device reports.
+fn device_info<T: Copy>(
+    device: &DeviceInfoSummary,
+    param: cl_sys::cl_device_info,
+    out: &mut [T],
+) -> (cl_int, usize) {
     let mut size = 0usize;
-    // SAFETY: a valid device id; the query writes at most 16 bytes (CL_UUID_SIZE_KHR).
+    // SAFETY: a valid device id; the query writes at most `size_of_val(out)` bytes into it.
     let status = unsafe {
         cl_sys::clGetDeviceInfo(
             device.device_id.as_raw(),
-            CL_DEVICE_UUID_KHR,
-            16,
-            u.as_mut_ptr().cast(),
+            param,
+            std::mem::size_of_val(out),
+            out.as_mut_ptr().cast(),
             &mut size,
         )
     };
-    (status == 0 && size == 16).then_some(u)
+    (status, size)
 }
 
 /// Whether `device` imports opaque fds (extension strings and the handle-type query).
@@ -274,17 +285,8 @@ pub fn cl_imports_opaque_fd(device: &DeviceInfoSummary) -> Result<(), ClRefusal>
         });
     }
     let mut types = [0u32; 16];
-    let mut size = 0usize;
-    // SAFETY: a valid device id; at most 64 bytes written into a 64-byte array.
-    let status = unsafe {
-        cl_sys::clGetDeviceInfo(
-            device.device_id.as_raw(),
-            CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR,
-            std::mem::size_of_val(&types),
-            types.as_mut_ptr().cast(),
-            &mut size,
-        )
-    };
+    let param = CL_DEVICE_EXTERNAL_MEMORY_IMPORT_HANDLE_TYPES_KHR;
+    let (status, size) = device_info(device, param, &mut types);
     let n = (size / 4).min(types.len());
     if status != 0 {
         return Err(ClRefusal::HandleTypes {

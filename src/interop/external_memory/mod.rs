@@ -49,7 +49,7 @@ pub use gl::{
 };
 
 use super::vulkan::{uuid_hex, ExportableBuffer, Uuid, VulkanDevice, VulkanError};
-use super::{Backend, BackendCore, InteropError, InteropKind};
+use super::{Backend, BackendCore, HandOver, InteropError, InteropKind};
 use crate::compute::{device, ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::GlContext;
 use crate::render::core::gpu_mesh::{GpuMesh, VertexBuffers};
@@ -168,6 +168,24 @@ pub struct ExternalMemory {
 }
 
 impl ExternalMemory {
+    /// `clEnqueueAcquireExternalMemObjectsKHR`, or with `release`
+    /// `clEnqueueReleaseExternalMemObjectsKHR`, on both buffers after `after`.
+    fn enqueue_hand_over(
+        &self,
+        release: bool,
+        after: Option<&Event>,
+    ) -> Result<Event, InteropError> {
+        let (f, call) = if release {
+            (self.cl_fns.release, "clEnqueueReleaseExternalMemObjectsKHR")
+        } else {
+            (self.cl_fns.acquire, "clEnqueueAcquireExternalMemObjectsKHR")
+        };
+        let (queue, mems) = (&self.core.cl.queue, &self.core.mems);
+        self.cl_fns
+            .enqueue(f, queue, mems, after)
+            .map_err(|s| cl_error(call, s))
+    }
+
     /// Makes shared storage for `buffers`' position and normal VBOs and copies their current
     /// contents in. The caller points the mesh at [`ExternalMemory::buffers`] (see
     /// [`attach`]); the old VBOs are left alone.
@@ -311,37 +329,17 @@ impl Backend for ExternalMemory {
     }
 
     /// `glFinish` (GL is done with the buffers), then `clEnqueueAcquireExternalMemObjectsKHR`.
-    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> HandOver {
         // SAFETY: a current context; glFinish has no preconditions.
         unsafe { gl.finish() };
-        let ev = self
-            .cl_fns
-            .enqueue(
-                self.cl_fns.acquire,
-                &self.core.cl.queue,
-                &self.core.mems,
-                None,
-            )
-            .map_err(|s| cl_error("clEnqueueAcquireExternalMemObjectsKHR", s))?;
+        let ev = self.enqueue_hand_over(false, None)?;
         Ok((!ev.is_null()).then_some(ev))
     }
 
     /// `clEnqueueReleaseExternalMemObjectsKHR` after `after`, then waits for it: GL commands
     /// issued after this see every CL write.
-    fn hand_to_gl(
-        &mut self,
-        _gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError> {
-        let ev = self
-            .cl_fns
-            .enqueue(
-                self.cl_fns.release,
-                &self.core.cl.queue,
-                &self.core.mems,
-                after,
-            )
-            .map_err(|s| cl_error("clEnqueueReleaseExternalMemObjectsKHR", s))?;
+    fn hand_to_gl(&mut self, _gl: &glow::Context, after: Option<&Event>) -> HandOver {
+        let ev = self.enqueue_hand_over(true, after)?;
         ocl::core::finish(&self.core.cl.queue)?;
         Ok((!ev.is_null()).then_some(ev))
     }

@@ -21,7 +21,7 @@ use ocl::core::{
     self, CommandQueue, ContextProperties, DeviceId, Event, Mem, MemFlags, PlatformId,
 };
 
-use super::{Backend, BackendCore, InteropError, InteropKind};
+use super::{Backend, BackendCore, HandOver, InteropError, InteropKind};
 use crate::compute::{ClContext, ComputeError, DeviceChoice, DeviceInfoSummary};
 use crate::platform::{GlContext, RawGlHandles};
 use crate::render::VertexBuffers;
@@ -311,7 +311,7 @@ impl Backend for GlSharing {
         &self.core
     }
 
-    fn hand_to_cl(&mut self, gl: &glow::Context) -> Result<Option<Event>, InteropError> {
+    fn hand_to_cl(&mut self, gl: &glow::Context) -> HandOver {
         let mut event = None;
         for step in frame_steps(self.gl_event) {
             match step {
@@ -325,11 +325,7 @@ impl Backend for GlSharing {
         Ok(event)
     }
 
-    fn hand_to_gl(
-        &mut self,
-        _gl: &glow::Context,
-        after: Option<&Event>,
-    ) -> Result<Option<Event>, InteropError> {
+    fn hand_to_gl(&mut self, _gl: &glow::Context, after: Option<&Event>) -> HandOver {
         let event = match self
             .calls
             .release(&self.core.cl.queue, &self.core.mems, after)
