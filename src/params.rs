@@ -367,36 +367,17 @@ mod tests {
 
     #[test]
     fn taubin_constraints() {
-        assert!(Method::Taubin {
-            lambda: 0.5,
-            mu: -0.53
+        let cases = [
+            (0.5, -0.53, true),
+            (0.0, -0.53, false),
+            (0.5, 0.1, false),
+            (0.5, -0.5, false),
+            (f64::NAN, -0.53, false),
+        ];
+        for (lambda, mu, ok) in cases {
+            let valid = Method::Taubin { lambda, mu }.validate().is_ok();
+            assert_eq!(valid, ok, "λ {lambda}, μ {mu}");
         }
-        .validate()
-        .is_ok());
-        assert!(Method::Taubin {
-            lambda: 0.0,
-            mu: -0.53
-        }
-        .validate()
-        .is_err());
-        assert!(Method::Taubin {
-            lambda: 0.5,
-            mu: 0.1
-        }
-        .validate()
-        .is_err());
-        assert!(Method::Taubin {
-            lambda: 0.5,
-            mu: -0.5
-        }
-        .validate()
-        .is_err());
-        assert!(Method::Taubin {
-            lambda: f64::NAN,
-            mu: -0.53
-        }
-        .validate()
-        .is_err());
         assert!(Method::Gaussian { lambda: -1.0 }.validate().is_err());
     }
 
@@ -406,21 +387,15 @@ mod tests {
         assert_eq!(num(-1.5e-300), "-1.5e-300");
         assert_eq!(num(0.53), "0.53");
         assert_eq!(num(0.0), "0");
-        let e = Method::Taubin {
+        let tiny = Method::Taubin {
             lambda: 1e-300,
             mu: -1e-301,
         }
         .validate()
-        .unwrap_err()
-        .to_string();
+        .unwrap_err();
+        let e = tiny.to_string();
         assert!(e.len() < 200, "{e}");
-        let suggested = Method::Taubin {
-            lambda: 1e-300,
-            mu: -1e-301,
-        }
-        .validate()
-        .unwrap_err()
-        .suggestion();
+        let suggested = tiny.suggestion();
         assert_eq!(suggested, Some((Param::Mu, "-1.06e-300".to_string())));
         let e = Method::Taubin {
             lambda: 1e300,

@@ -148,8 +148,7 @@ pub fn run(a: &E2eOptions) -> anyhow::Result<()> {
         .collect();
     record::publish(a.out.as_deref(), "e2e", &records)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
-        return Ok(());
+        return record::print_json(&records);
     }
     println!(
         "whole process, median of {} runs (min – max), {host_cpu}:",

@@ -418,7 +418,7 @@ pub fn run(args: &FrameOptions) -> anyhow::Result<()> {
     let rec = frame_record(args, &mesh)?;
     record::publish(args.out.as_deref(), "frame", std::slice::from_ref(&rec))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rec)?);
+        record::print_json(&rec)?;
     } else {
         print!("{}", table(&rec));
     }

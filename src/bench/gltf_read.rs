@@ -158,8 +158,7 @@ pub fn run(o: &ReadOptions) -> anyhow::Result<()> {
     };
     record::publish(o.out.as_deref(), "gltf_read", std::slice::from_ref(&rec))?;
     if o.json {
-        println!("{}", serde_json::to_string_pretty(&rec)?);
-        return Ok(());
+        return record::print_json(&rec);
     }
     let mb = |b: u64| b as f64 / 1e6;
     println!(

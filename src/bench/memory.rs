@@ -146,8 +146,7 @@ pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
     };
     record::publish(args.out.as_deref(), "memory", std::slice::from_ref(&rec))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rec)?);
-        return Ok(());
+        return record::print_json(&rec);
     }
     let mb = |b: u64| b as f64 / 1e6;
     println!("memory — {} ({} v / {} t)", rec.mesh, n, rec.faces);

@@ -253,8 +253,7 @@ pub fn kernels(args: &KernelBenchOptions) -> anyhow::Result<()> {
         }
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
-        return Ok(());
+        return record::print_json(&records);
     }
     println!(
         "device: {}   copy bandwidth {:.1} GB/s (read + write, 256 MiB, median of 10)",

@@ -144,6 +144,12 @@ pub fn publish<T: Serialize>(out: Option<&Path>, name: &str, records: &[T]) -> a
     Ok(())
 }
 
+/// Prints `value` as pretty JSON on stdout (a bench's `--json`).
+pub fn print_json<T: Serialize + ?Sized>(value: &T) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}
+
 pub fn write_records<T: Serialize>(
     dir: &Path,
     name: &str,

@@ -322,7 +322,7 @@ pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
     let records = variant_records(args, &mesh)?;
     record::publish(args.out.as_deref(), "variants", &records)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
+        record::print_json(&records)?;
     } else {
         print!("{}", variant_table(&records));
     }
@@ -472,8 +472,7 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
     }
     record::publish(args.out.as_deref(), "ladder", &records)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
-        return Ok(());
+        return record::print_json(&records);
     }
     println!(
         "ladder — {} | copy {:.1} GB/s | commit {}",

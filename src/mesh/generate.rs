@@ -36,6 +36,16 @@ impl Rng {
 /// beyond it a surface folds through itself, and huge σ gives coordinates pbrcl refuses.
 pub const MAX_SIGMA: f64 = 1.0;
 
+/// A generated mesh: its recipe as the `source`, nothing but positions and faces.
+fn generated(source: String, positions: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> Mesh {
+    Mesh {
+        source,
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
 /// An icosphere of radius `radius`: 10·4^level + 2 vertices (level 6 → 40,962).
 pub fn icosphere(level: u32, radius: f64) -> Mesh {
     let t = (1.0 + 5f64.sqrt()) / 2.0;
@@ -83,12 +93,11 @@ pub fn icosphere(level: u32, radius: f64) -> Mesh {
     for p in positions.iter_mut() {
         *p = scale(*p, radius / norm(*p));
     }
-    Mesh {
-        source: format!("icosphere(level {level}, r {radius})"),
+    generated(
+        format!("icosphere(level {level}, r {radius})"),
         positions,
         triangles,
-        ..Default::default()
-    }
+    )
 }
 
 /// An icosphere with radial Gaussian noise of standard deviation `sigma` (in units of the
@@ -128,12 +137,11 @@ pub fn torus(rings: u32, sides: u32, major: f64, minor: f64, sigma: f64, seed: u
             triangles.push([a, c, d]);
         }
     }
-    Mesh {
-        source: format!("torus({rings}×{sides}, R {major}, r {minor}, σ {sigma}, seed {seed})"),
+    generated(
+        format!("torus({rings}×{sides}, R {major}, r {minor}, σ {sigma}, seed {seed})"),
         positions,
         triangles,
-        ..Default::default()
-    }
+    )
 }
 
 /// An open height field z = noise over an n × n grid on [−1, 1]²: a mesh with a boundary.
@@ -155,12 +163,11 @@ pub fn height_field(n: u32, sigma: f64, seed: u64) -> Mesh {
             triangles.push([a, a + n + 1, a + n]);
         }
     }
-    Mesh {
-        source: format!("height_field({n}×{n}, σ {sigma}, seed {seed})"),
+    generated(
+        format!("height_field({n}×{n}, σ {sigma}, seed {seed})"),
         positions,
         triangles,
-        ..Default::default()
-    }
+    )
 }
 
 /// The cube [−1, 1]³ with an `n` × `n` grid of quads (two triangles each) on every face,
@@ -205,12 +212,11 @@ pub fn noisy_cube(n: u32, sigma: f64, seed: u64) -> Mesh {
             *x += 2.0 * sigma * rng.normal();
         }
     }
-    Mesh {
-        source: format!("noisy_cube({n}×{n} a face, σ {sigma} × edge, seed {seed})"),
+    generated(
+        format!("noisy_cube({n}×{n} a face, σ {sigma} × edge, seed {seed})"),
         positions,
         triangles,
-        ..Default::default()
-    }
+    )
 }
 
 /// Root-mean-square of |p| − radius: the error against the analytic sphere.
