@@ -449,30 +449,58 @@ fn install_signal_cleanup() {
     }
 }
 
-/// A claimed mesh output: its format is known (from the extension) before any work.
-pub struct MeshOutput {
-    out: Output,
-    format: MeshFormat,
+/// A format an output's extension names.
+pub trait OutputFormat: Copy {
+    fn of_path(path: &Path) -> Result<Self, OutputError>;
 }
 
-impl MeshOutput {
-    /// Checks the extension ([`MeshFormat::from_path`]) and claims the path.
-    pub fn create(path: &Path) -> Result<MeshOutput, OutputError> {
-        let format = MeshFormat::from_path(path)?;
-        Ok(MeshOutput {
+impl OutputFormat for MeshFormat {
+    /// [`MeshFormat::from_path`].
+    fn of_path(path: &Path) -> Result<Self, OutputError> {
+        MeshFormat::from_path(path)
+    }
+}
+
+impl OutputFormat for ImageFormat {
+    /// PNG or JPEG ([`ImageFormat::from_path`]).
+    fn of_path(path: &Path) -> Result<Self, OutputError> {
+        ImageFormat::from_path(path)
+    }
+}
+
+/// A claimed output whose format is known (from the extension) before any work.
+pub struct FormattedOutput<F> {
+    out: Output,
+    format: F,
+}
+
+/// A claimed mesh output.
+pub type MeshOutput = FormattedOutput<MeshFormat>;
+
+/// A claimed image output: the format is checked at claim, before any rendering.
+pub type ImageOutput = FormattedOutput<ImageFormat>;
+
+impl<F: OutputFormat> FormattedOutput<F> {
+    /// Checks the extension ([`OutputFormat::of_path`]) and claims the path (see
+    /// [`Output::create`]).
+    pub fn create(path: &Path) -> Result<FormattedOutput<F>, OutputError> {
+        let format = F::of_path(path)?;
+        Ok(FormattedOutput {
             out: Output::create(path)?,
             format,
         })
     }
 
-    pub fn format(&self) -> MeshFormat {
+    pub fn format(&self) -> F {
         self.format
     }
 
     pub fn path(&self) -> &Path {
         self.out.path()
     }
+}
 
+impl MeshOutput {
     /// Writes `mesh`'s faces (and UVs) with `positions` and `normals` in the claimed format.
     pub fn commit(
         self,
@@ -492,30 +520,7 @@ impl MeshOutput {
     }
 }
 
-/// A claimed image output: the format is checked at claim, before any rendering.
-pub struct ImageOutput {
-    out: Output,
-    format: ImageFormat,
-}
-
 impl ImageOutput {
-    /// Checks the extension (PNG or JPEG) and claims the path (see [`Output::create`]).
-    pub fn create(path: &Path) -> Result<ImageOutput, OutputError> {
-        let format = ImageFormat::from_path(path)?;
-        Ok(ImageOutput {
-            out: Output::create(path)?,
-            format,
-        })
-    }
-
-    pub fn format(&self) -> ImageFormat {
-        self.format
-    }
-
-    pub fn path(&self) -> &Path {
-        self.out.path()
-    }
-
     /// Encodes `img` and commits it.
     pub fn commit(self, img: &image::RgbaImage) -> Result<(), OutputError> {
         let format = self.format;

@@ -97,6 +97,24 @@ impl StageTimes {
         line
     }
 
+    /// Every field, in declaration order (for per-field statistics over runs).
+    pub fn fields_mut(&mut self) -> [&mut f64; 12] {
+        [
+            &mut self.read_ms,
+            &mut self.topology_ms,
+            &mut self.stability_ms,
+            &mut self.layout_ms,
+            &mut self.context_ms,
+            &mut self.program_build_ms,
+            &mut self.upload_ms,
+            &mut self.kernels_ms,
+            &mut self.read_back_ms,
+            &mut self.write_ms,
+            &mut self.total_ms,
+            &mut self.device_thread_ms,
+        ]
+    }
+
     /// (name, ms) of every stage but the total, in pipeline order.
     pub fn named(&self) -> [(&'static str, f64); 10] {
         [

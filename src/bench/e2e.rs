@@ -16,6 +16,7 @@ use serde::Serialize;
 
 use super::record::{self, Stat};
 use crate::progress;
+use crate::smoothing::StageTimes;
 
 #[derive(Clone, Debug)]
 pub struct E2eOptions {
@@ -87,24 +88,19 @@ fn stages_of(stdout: &str) -> Option<crate::smoothing::StageTimes> {
 }
 
 /// Per-field median of stage tables.
-fn median_stages(all: &[crate::smoothing::StageTimes]) -> crate::smoothing::StageTimes {
-    let m = |get: fn(&crate::smoothing::StageTimes) -> f64| {
-        crate::compute::median(&all.iter().map(get).collect::<Vec<_>>())
-    };
-    crate::smoothing::StageTimes {
-        read_ms: m(|s| s.read_ms),
-        topology_ms: m(|s| s.topology_ms),
-        stability_ms: m(|s| s.stability_ms),
-        layout_ms: m(|s| s.layout_ms),
-        context_ms: m(|s| s.context_ms),
-        program_build_ms: m(|s| s.program_build_ms),
-        upload_ms: m(|s| s.upload_ms),
-        kernels_ms: m(|s| s.kernels_ms),
-        read_back_ms: m(|s| s.read_back_ms),
-        write_ms: m(|s| s.write_ms),
-        total_ms: m(|s| s.total_ms),
-        device_thread_ms: m(|s| s.device_thread_ms),
+fn median_stages(all: &[StageTimes]) -> StageTimes {
+    let mut columns: Vec<Vec<f64>> = (0..12).map(|_| Vec::with_capacity(all.len())).collect();
+    for s in all {
+        let mut s = *s;
+        for (column, x) in columns.iter_mut().zip(s.fields_mut()) {
+            column.push(*x);
+        }
     }
+    let mut out = StageTimes::default();
+    for (x, column) in out.fields_mut().into_iter().zip(&columns) {
+        *x = crate::compute::median(column);
+    }
+    out
 }
 
 pub fn run(a: &E2eOptions) -> anyhow::Result<()> {
