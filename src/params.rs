@@ -166,6 +166,24 @@ pub const DEFAULT_LAMBDA: f64 = 0.5;
 /// Taubin's μ, the default everywhere: k_PB = 1/λ + 1/μ ≈ 0.113, f(k*) = 1.00085.
 pub const DEFAULT_MU: f64 = -0.53;
 
+/// Which method, without its numbers: what `--method` and the viewer's T/G keys choose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum MethodKind {
+    Taubin,
+    Gaussian,
+}
+
+impl MethodKind {
+    /// The method of this kind with `lambda` (and `mu`, which only Taubin takes).
+    pub fn with(self, lambda: f64, mu: f64) -> Method {
+        match self {
+            MethodKind::Taubin => Method::Taubin { lambda, mu },
+            MethodKind::Gaussian => Method::Gaussian { lambda },
+        }
+    }
+}
+
 /// The smoothing method: Taubin's λ|μ (eq. 2.3–2.4) or plain Gaussian/Laplacian steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {

@@ -4,31 +4,25 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use clap::{Args, ValueEnum};
+use clap::Args;
 
 use pbrcl::compute::DeviceInfoSummary;
 use pbrcl::compute::{device, median, DeviceChoice, Precision};
 use pbrcl::mesh::{self, Mesh, Topology};
 use pbrcl::params::{
-    num, Layout, Method, NormalWeighting, Param, SmoothingParams, Weights, DEFAULT_LAMBDA,
-    DEFAULT_MU,
+    num, Layout, Method, MethodKind, NormalWeighting, Param, SmoothingParams, Weights,
+    DEFAULT_LAMBDA, DEFAULT_MU,
 };
 use pbrcl::smoothing::{self, SmoothJob, StageTimes};
 use pbrcl::stability::{self, Prediction};
 use serde::Serialize;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodName {
-    Taubin,
-    Gaussian,
-}
-
 /// The smoothing parameters every command that smooths shares (smooth, render, view, bench).
 #[derive(Args, Clone, Debug)]
 pub struct SmoothParams {
     /// Taubin (λ then μ per iteration) or Gaussian (λ only: shrinks).
-    #[arg(long, value_enum, default_value_t = MethodName::Taubin)]
-    pub method: MethodName,
+    #[arg(long, value_enum, default_value_t = MethodKind::Taubin)]
+    pub method: MethodKind,
     /// λ, the shrinking step (0 < λ).
     #[arg(long, default_value_t = pbrcl::params::DEFAULT_LAMBDA, allow_hyphen_values = true)]
     pub lambda: f64,
@@ -259,15 +253,7 @@ impl SmoothParams {
     }
 
     pub fn method(&self) -> Method {
-        match self.method {
-            MethodName::Taubin => Method::Taubin {
-                lambda: self.lambda,
-                mu: self.mu,
-            },
-            MethodName::Gaussian => Method::Gaussian {
-                lambda: self.lambda,
-            },
-        }
+        self.method.with(self.lambda, self.mu)
     }
 
     pub fn job(&self, iterations: usize) -> anyhow::Result<SmoothJob> {

@@ -7,9 +7,9 @@ use clap::Args;
 
 use pbrcl::interop::InteropChoice;
 use pbrcl::platform::PlatformError;
-use pbrcl::viewer::{self, MethodKind, SmoothingControls, SmoothingSetup, ViewerOptions};
+use pbrcl::viewer::{self, SmoothingControls, SmoothingSetup, ViewerOptions};
 
-use super::smooth::{MethodName, SmoothParams};
+use super::smooth::SmoothParams;
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
@@ -89,10 +89,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     // Through job(): the same message and "fix:" line as smooth and render.
     args.params.job(1)?;
     let p = &args.params;
-    let kind = match p.method {
-        MethodName::Taubin => MethodKind::Taubin,
-        MethodName::Gaussian => MethodKind::Gaussian,
-    };
+    let kind = p.method;
     let kernels = args.kernels.request()?;
     viewer::run(ViewerOptions {
         kernels,

@@ -19,11 +19,7 @@ pub enum ControlError {
 }
 
 /// Which method the keys selected; λ and μ are kept for both so T/G round-trips.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MethodKind {
-    Taubin,
-    Gaussian,
-}
+pub use crate::params::MethodKind;
 
 /// λ and μ change by this much per key press.
 pub const STEP: f64 = 0.01;
@@ -78,15 +74,7 @@ impl SmoothingControls {
     }
 
     pub fn method(&self) -> Method {
-        match self.kind {
-            MethodKind::Taubin => Method::Taubin {
-                lambda: self.lambda,
-                mu: self.mu,
-            },
-            MethodKind::Gaussian => Method::Gaussian {
-                lambda: self.lambda,
-            },
-        }
+        self.kind.with(self.lambda, self.mu)
     }
 
     /// Switches method; Taubin refuses if the current λ, μ don't satisfy 0 < λ < −μ.
