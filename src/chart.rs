@@ -147,6 +147,28 @@ fn log_log<'a, DB: DrawingBackend>(
         .map_err(err)
 }
 
+/// A log-log chart's axes: described by `x_desc` and `y_desc`, x labelled by `x_label`, y
+/// in powers of ten, with `labels` labels an axis (plotters' default when `None`).
+fn axes<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LogLog<'a, DB>,
+    (x_desc, y_desc): (&str, &str),
+    x_label: &dyn Fn(&f64) -> String,
+    labels: Option<usize>,
+) -> anyhow::Result<()> {
+    let mut mesh = chart.configure_mesh();
+    if let Some(n) = labels {
+        mesh.x_labels(n).y_labels(n);
+    }
+    mesh.x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 12))
+        .axis_desc_style((FONT, 13))
+        .x_label_formatter(x_label)
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()
+        .map_err(err)
+}
+
 /// The series' legend, boxed in the upper left, in `font_size` text.
 fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut LogLog<'a, DB>,
@@ -225,18 +247,13 @@ fn panel<DB: DrawingBackend>(
     let (y0, y1) = bounds(xy.iter().map(|p| p.1), &extra);
     let y1 = y1 * 300.0; // headroom for the legend
     let mut chart = log_log(area, (title, 18), 12, (x0, x1), (y0, y1))?;
-    chart
-        .configure_mesh()
-        .x_labels(12)
-        .y_labels(12)
-        .x_desc("time per frame (λ+μ × iterations + normals), ms")
-        .y_desc(y_desc)
-        .label_style((FONT, 12))
-        .axis_desc_style((FONT, 13))
-        .x_label_formatter(&|x| format!("{x:.3}"))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .draw()
-        .map_err(err)?;
+    let x_desc = "time per frame (λ+μ × iterations + normals), ms";
+    axes(
+        &mut chart,
+        (x_desc, y_desc),
+        &|x| format!("{x:.3}"),
+        Some(12),
+    )?;
     for &(y, name) in lines {
         chart
             .draw_series(LineSeries::new(
@@ -421,16 +438,8 @@ impl Figure for Ladder<'_> {
         let ((x0, x1), (y0, y1)) = (span(|p| p.0), span(|p| p.1));
         let caption = "Cost vs size: ms per Taubin iteration (λ + μ)";
         let mut chart = log_log(&root, (caption, 20), 14, (x0, x1), (y0, y1))?;
-        chart
-            .configure_mesh()
-            .x_desc("vertices")
-            .y_desc("ms per iteration")
-            .label_style((FONT, 12))
-            .axis_desc_style((FONT, 13))
-            .x_label_formatter(&|x| format!("{x:.0e}"))
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .draw()
-            .map_err(err)?;
+        let descs = ("vertices", "ms per iteration");
+        axes(&mut chart, descs, &|x| format!("{x:.0e}"), None)?;
         for (k, (name, mut pts)) in series.into_iter().enumerate() {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             let c = Palette99::pick(k).to_rgba();

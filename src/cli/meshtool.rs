@@ -5,8 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand, ValueEnum};
 
 use pbrcl::mesh::reference;
-use pbrcl::mesh::{self, generate, subdivide, Mesh, Topology};
-use pbrcl::params::NormalWeighting;
+use pbrcl::mesh::{self, generate, subdivide, Mesh};
 
 #[derive(Args)]
 pub struct MeshArgs {
@@ -144,13 +143,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             (m, (out, output))
         }
     };
-    let topo = Topology::build(mesh.positions.len(), &mesh.triangles);
-    let normals = reference::vertex_normals(
-        &mesh.positions,
-        &mesh.triangles,
-        &topo,
-        NormalWeighting::Area,
-    );
+    let normals = reference::area_normals(&mesh);
     let (out, path) = output;
     out.commit(
         &mesh,

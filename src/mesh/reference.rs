@@ -148,6 +148,18 @@ pub fn min_cross(diagonal: f64) -> f64 {
     DEGENERATE_CROSS * diagonal * diagonal
 }
 
+/// `mesh`'s area-weighted vertex normals over its own topology: what a mesh is drawn and
+/// written with before any smoothing.
+pub fn area_normals(mesh: &super::Mesh) -> Vec<[f64; 3]> {
+    let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
+    vertex_normals(
+        &mesh.positions,
+        &mesh.triangles,
+        &topology,
+        NormalWeighting::Area,
+    )
+}
+
 /// Vertex normals starting from +z for vertices without a usable face.
 pub fn vertex_normals(
     p: &[[f64; 3]],

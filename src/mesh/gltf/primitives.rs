@@ -8,11 +8,10 @@ use gltf::accessor::Dimensions;
 use gltf::mesh::Mode;
 use gltf::Semantic;
 
-use super::super::{reference, Mesh, MeshError, Topology};
+use super::super::{reference, Mesh, MeshError};
 use super::accessor::{read_indices, read_vec, Use};
 use super::container::GltfFile;
 use super::geometry::triangles;
-use crate::params::NormalWeighting;
 
 /// A triangle primitive ready for upload.
 pub struct Primitive {
@@ -154,15 +153,7 @@ fn primitive(
     let file_normals = normals.is_some();
     let normals: Vec<[f64; 3]> = match normals {
         Some(v) => v.iter().map(|c| unit(*c).map(f64::from)).collect(),
-        None => {
-            let topology = Topology::build(n, &mesh.triangles);
-            reference::vertex_normals(
-                &mesh.positions,
-                &mesh.triangles,
-                &topology,
-                NormalWeighting::Area,
-            )
-        }
+        None => reference::area_normals(&mesh),
     };
     let normal_mapped = prim.material().normal_texture().is_some();
     let tangents = match (file_tangents, &uv0) {

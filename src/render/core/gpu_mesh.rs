@@ -10,8 +10,7 @@ use glow::HasContext;
 use rayon::prelude::*;
 
 use crate::mesh::reorder::Permutation;
-use crate::mesh::{reference, Mesh, RenderVertices, Topology};
-use crate::params::NormalWeighting;
+use crate::mesh::{reference, Mesh, RenderVertices};
 
 pub use super::draw_order::{cache_order, spatial_order, OrderStats, PARALLEL_CACHE_ORDER_ABOVE};
 
@@ -109,14 +108,7 @@ impl GpuMesh {
     /// Builds render vertices, area-weighted vertex normals (the float64 reference), tangents
     /// from the UVs, and uploads all of it.
     pub fn upload(gl: &glow::Context, mesh: &Mesh) -> Result<GpuMesh, GpuMeshError> {
-        let topology = Topology::build(mesh.positions.len(), &mesh.triangles);
-        let normals = reference::vertex_normals(
-            &mesh.positions,
-            &mesh.triangles,
-            &topology,
-            NormalWeighting::Area,
-        );
-        GpuMesh::upload_with_normals(gl, mesh, &normals)
+        GpuMesh::upload_with_normals(gl, mesh, &reference::area_normals(mesh))
     }
 
     /// As [`GpuMesh::upload`] with normals the caller computed (one per welded position).
