@@ -85,25 +85,11 @@ pub(super) const MAX_BLOCK_CORNERS: usize = 16;
 /// One binary integer at the start of `b` (`None` for a float type).
 #[inline]
 pub(super) fn int_at(t: &ScalarType, big: bool, b: &[u8]) -> Option<i64> {
-    macro_rules! get {
-        ($ty:ty, $n:expr) => {{
-            let a: [u8; $n] = b[..$n].try_into().unwrap();
-            (if big {
-                <$ty>::from_be_bytes(a)
-            } else {
-                <$ty>::from_le_bytes(a)
-            }) as i64
-        }};
+    match t {
+        ScalarType::Float | ScalarType::Double => None,
+        // Every integer type fits an f64 exactly.
+        _ => Some(decode(t, big, b) as i64),
     }
-    Some(match t {
-        ScalarType::Char => b[0] as i8 as i64,
-        ScalarType::UChar => b[0] as i64,
-        ScalarType::Short => get!(i16, 2),
-        ScalarType::UShort => get!(u16, 2),
-        ScalarType::Int => get!(i32, 4),
-        ScalarType::UInt => get!(u32, 4),
-        ScalarType::Float | ScalarType::Double => return None,
-    })
 }
 
 /// A vertex record's position and UV, or the first bad coordinate (axis, value), checked
@@ -271,6 +257,15 @@ pub(super) fn decode_faces(
 }
 
 impl State<'_> {
+    /// Between two rounds of a block reader: the progress tick, and the round read ahead
+    /// becomes the one to decode.
+    fn next_round(&self, buf: &mut Vec<u8>, next: &mut Vec<u8>) {
+        if let Some(t) = self.tick {
+            t();
+        }
+        std::mem::swap(buf, next);
+    }
+
     /// Binary vertices whose properties are all scalars: fixed-size records, read a round
     /// of up to [`ROUND_BYTES`] at a time and decoded on all cores at precomputed offsets,
     /// straight into the mesh's arrays. Errors are those of the per-element reader, in its
@@ -278,7 +273,7 @@ impl State<'_> {
     pub(super) fn read_vertex_records<R: BufRead>(
         &mut self,
         r: &mut R,
-        def: &ElementDef,
+        count: usize,
         props: &[Prop],
         mesh: &mut Mesh,
     ) -> Result<(), MeshError> {
@@ -293,7 +288,7 @@ impl State<'_> {
             }
             rec += scalar_size(&p.item);
         }
-        let (big, has_uv, count) = (self.big, self.has_uv, def.count);
+        let (big, has_uv) = (self.big, self.has_uv);
         let batch = (self.block.unwrap_or(ROUND_BYTES) / rec).clamp(1, count.max(1));
         let mut buf = vec![0u8; rec * batch];
         let mut next = vec![0u8; if count > batch { rec * batch } else { 0 }];
@@ -397,10 +392,7 @@ impl State<'_> {
                 _ => {}
             }
             i += n;
-            if let Some(t) = self.tick {
-                t();
-            }
-            std::mem::swap(&mut buf, &mut next);
+            self.next_round(&mut buf, &mut next);
             (got, fail) = read;
         }
         Ok(())
@@ -426,7 +418,7 @@ impl State<'_> {
             return Ok(());
         }
         let Some(ct) = list.count.clone() else {
-            return self.read_faces_from(r, def, props, triangles, 0);
+            return self.read_faces_from(r, (0, count), props, triangles);
         };
         let it = list.item.clone();
         let (cs, is, big) = (scalar_size(&ct), scalar_size(&it), self.big);
@@ -439,7 +431,9 @@ impl State<'_> {
         };
         let k = match k {
             Some(k) if (3..=MAX_BLOCK_CORNERS as i64).contains(&k) => k as usize,
-            _ => return self.faces_after([&head[..got], &[]], fail, r, def, props, triangles, 0),
+            _ => {
+                return self.faces_after([&head[..got], &[]], fail, r, (0, count), props, triangles)
+            }
         };
         let shape = FaceShape {
             count_type: ct,
@@ -492,19 +486,16 @@ impl State<'_> {
                 // The round read ahead (if any) follows this one's bytes.
                 let tail = [&buf[clean * s..got], &next[..read.0]];
                 let fail = fail.or(read.1);
-                return self.faces_after(tail, fail, r, def, props, triangles, i + clean);
+                return self.faces_after(tail, fail, r, (i + clean, count), props, triangles);
             }
             i += n;
-            if let Some(t) = self.tick {
-                t();
-            }
-            std::mem::swap(&mut buf, &mut next);
+            self.next_round(&mut buf, &mut next);
             (got, fail) = read;
         }
         Ok(())
     }
 
-    /// The per-element face reader from face `from` on, over the bytes a block read took
+    /// The per-element face reader from face `rows.0` of `rows.1` on, over the bytes a block read took
     /// (`tail`) and then the rest of the file, or the error that read met.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn faces_after<R: BufRead>(
@@ -512,20 +503,19 @@ impl State<'_> {
         tail: [&[u8]; 2],
         fail: Option<io::Error>,
         r: &mut R,
-        def: &ElementDef,
+        rows: (usize, usize),
         props: &[Prop],
         triangles: &mut Vec<[u32; 3]>,
-        from: usize,
     ) -> Result<(), MeshError> {
         let tail = io::Read::chain(io::Cursor::new(tail[0]), io::Cursor::new(tail[1]));
         match fail {
             Some(e) => {
                 let mut rest = io::Read::chain(tail, Failed(Some(e)));
-                self.read_faces_from(&mut rest, def, props, triangles, from)
+                self.read_faces_from(&mut rest, rows, props, triangles)
             }
             None => {
                 let mut rest = io::Read::chain(tail, &mut *r);
-                self.read_faces_from(&mut rest, def, props, triangles, from)
+                self.read_faces_from(&mut rest, rows, props, triangles)
             }
         }
     }
