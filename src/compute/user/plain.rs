@@ -195,7 +195,7 @@ impl PlainRun {
             Some(k) => (k.texts, Some(k.built), k.trial),
             None => (kernel_texts(job.specs)?, None, None),
         };
-        let pending = match trial {
+        let mut pending = match trial {
             Some(mut p) => {
                 p.send_mesh(&rest, &triangles);
                 Some(p)
@@ -240,8 +240,17 @@ impl PlainRun {
             None,
         )?;
         chain.recompute_normals()?;
-        let (_, rest_normals) = chain.read_raw_f32()?;
-        let rest_normals: Vec<[f32; 4]> = bytemuck::cast_slice(&rest_normals).to_vec();
+        chain.finish()?;
+        // The normals alone (float32 here, as checked above): the rest positions are `rest`.
+        let rest_normals: Vec<[f32; 4]> = bytemuck::cast_slice(&buffers::read::<f32>(
+            &chain.cl().queue,
+            chain.normals_buffer(),
+            4 * n,
+        )?)
+        .to_vec();
+        if let Some(p) = pending.as_mut() {
+            p.send_rest_normals(&rest_normals);
+        }
         if let Some(w) = job.weights {
             if let Some((vertex, value)) = first_bad_weight(w) {
                 return Err(ComputeError::SmoothWeight { vertex, value }.into());

@@ -8,7 +8,7 @@
 
 use std::io::Write as _;
 
-use super::wire::{FrameJob, Header, Setup, State};
+use super::wire::{read_rest_normals, FrameJob, Header, Setup, State};
 use crate::compute::chain::{ChainProgram, HostLayout, MeshInput};
 use crate::compute::user::{StageMesh, UserStages};
 use crate::compute::{buffers, device, guard, Chain, ChainConfig, ClContext};
@@ -91,23 +91,43 @@ fn frame(out: &mut impl std::io::Write) -> anyhow::Result<(State, FrameJob)> {
         },
         built,
     )?;
-    // Then the frame: the state before it, as the parent's device holds it.
-    let job = FrameJob::read(&mut stdin, &setup.rest_positions)?;
-    if job.state.positions.len() != n || job.rest_normals.len() != n {
-        anyhow::bail!(
-            "the trial's frame has {} vertices, its set-up {n}",
-            job.state.positions.len()
-        );
-    }
+    // The rest state into the buffers while the parent still sets up: the frame's state
+    // is most often that (a first frame before any smoothing), and then is not sent.
     let q = chain.cl().queue.clone();
     let flat = |v: &[[f32; 4]]| bytemuck::cast_slice::<[f32; 4], f32>(v).to_vec();
     buffers::write(
         &q,
         chain.current_positions(),
-        &flat(&job.state.positions),
+        &flat(&setup.rest_positions),
         None,
     )?;
-    buffers::write(&q, chain.normals_buffer(), &flat(&job.state.normals), None)?;
+    let rest_normals = read_rest_normals(&mut stdin)?;
+    if rest_normals.len() != n {
+        anyhow::bail!(
+            "the trial's rest normals have {} vertices, its mesh {n}",
+            rest_normals.len()
+        );
+    }
+    buffers::write(&q, chain.normals_buffer(), &flat(&rest_normals), None)?;
+    // Then the frame: the state before it, as the parent's device holds it.
+    let job = FrameJob::read(&mut stdin, &setup.rest_positions, rest_normals)?;
+    if job.state.positions.len() != n {
+        anyhow::bail!(
+            "the trial's frame has {} vertices, its set-up {n}",
+            job.state.positions.len()
+        );
+    }
+    if job.state.positions != setup.rest_positions {
+        buffers::write(
+            &q,
+            chain.current_positions(),
+            &flat(&job.state.positions),
+            None,
+        )?;
+    }
+    if job.state.normals != job.rest_normals {
+        buffers::write(&q, chain.normals_buffer(), &flat(&job.state.normals), None)?;
+    }
     if let Some(w) = &job.state.weights {
         let b = chain.enable_smooth_weight()?.clone();
         buffers::write(&q, &b, w, None)?;

@@ -61,7 +61,8 @@ enum Msg {
 /// [`Pending::finish`] sends the frame and waits for the verdict; dropped unfinished, the
 /// process is killed.
 pub struct Pending {
-    proc: std::process::Child,
+    /// The process; taken when a thread reaps it ([`Pending::reap_later`]).
+    proc: Option<std::process::Child>,
     started: Instant,
     /// Messages to write on the child's stdin, in order; dropping it closes the stdin.
     to_child: Option<mpsc::Sender<Vec<u8>>>,
@@ -71,6 +72,7 @@ pub struct Pending {
     rx: mpsc::Receiver<Msg>,
     header: Header,
     mesh_sent: bool,
+    rest_normals_sent: bool,
 }
 
 impl Pending {
@@ -91,6 +93,18 @@ impl Pending {
             }
         }
         self.mesh_sent = true;
+    }
+
+    /// Sends the rest normals (the third message; [`Pending::finish`] sends them itself
+    /// when they have not gone yet).
+    pub fn send_rest_normals(&mut self, rest_normals: &[[f32; 4]]) {
+        let mut bytes = Vec::new();
+        if wire::write_rest_normals(&mut bytes, rest_normals).is_ok() {
+            if let Some(tx) = &self.to_child {
+                let _ = tx.send(bytes);
+            }
+        }
+        self.rest_normals_sent = true;
     }
 
     /// Starts a trial process on the kernels of `header`; [`Pending::send_mesh`] follows.
@@ -148,7 +162,7 @@ impl Pending {
         let (mtx, rx) = mpsc::channel();
         let reader = std::thread::spawn(move || read_messages(stdout, mtx));
         Some(Pending {
-            proc,
+            proc: Some(proc),
             started,
             to_child: Some(tx),
             writer: Some(writer),
@@ -157,6 +171,7 @@ impl Pending {
             rx,
             header: header.clone(),
             mesh_sent: false,
+            rest_normals_sent: false,
         })
     }
 
@@ -176,6 +191,9 @@ impl Pending {
         budget_ms: f64,
     ) -> Result<Option<State>, UserKernelError> {
         let sent = Instant::now();
+        if !self.rest_normals_sent {
+            self.send_rest_normals(&frame.rest_normals);
+        }
         let mut bytes = Vec::new();
         frame.write(&mut bytes, rest_positions).map_err(trial_io)?;
         if let Some(tx) = self.to_child.take() {
@@ -190,7 +208,10 @@ impl Pending {
                 Ok(Msg::Built) => frame_start = Some(Instant::now()),
                 Ok(Msg::Stage(k)) => stage = k,
                 Ok(Msg::Fail(m)) => fail = Some(m),
-                Ok(Msg::Result(s)) => result = Some(s),
+                Ok(Msg::Result(s)) => {
+                    result = Some(s);
+                    break None;
+                }
                 Err(mpsc::RecvTimeoutError::Disconnected) => break None,
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
             }
@@ -202,18 +223,32 @@ impl Pending {
                 break Some(frame_start.map(|f| f.elapsed().as_secs_f64()));
             }
         };
+        let log_wait = || {
+            // The wait is what the user sees: the rest overlapped the parent's set-up.
+            log::info!(
+                "trial of the first frame: {:.0} ms waited for, {:.0} ms since the process started",
+                sent.elapsed().as_secs_f64() * 1e3,
+                t.elapsed().as_secs_f64() * 1e3
+            );
+        };
+        if let Some(mut s) = result {
+            // The verdict is in: the process' own exit (its driver's teardown, tens of ms)
+            // is not waited for; a thread reaps it.
+            self.reap_later();
+            log_wait();
+            s.fill(frame.base());
+            return Ok(Some(s));
+        }
+        let Some(proc) = self.proc.as_mut() else {
+            return Ok(None);
+        };
         if timed_out.is_some() {
             // This process's own child, by its handle.
-            let _ = self.proc.kill();
+            let _ = proc.kill();
         }
-        let status = self.proc.wait().map_err(trial_io)?;
+        let status = proc.wait().map_err(trial_io)?;
         let stderr = self.join_threads();
-        // The wait is what the user sees: the rest overlapped the parent's set-up.
-        log::info!(
-            "trial of the first frame: {:.0} ms waited for, {:.0} ms since the process started",
-            sent.elapsed().as_secs_f64() * 1e3,
-            t.elapsed().as_secs_f64() * 1e3
-        );
+        log_wait();
         let specs = &self.header.specs;
         let spec = |k: usize| &specs[k.min(specs.len() - 1)];
         let named = |k: usize| {
@@ -265,19 +300,30 @@ impl Pending {
                 if detail.is_empty() { String::new() } else { format!(" (\"{detail}\")") }
             )));
         }
-        match result {
-            Some(mut s) if status.success() => {
-                s.fill(frame.base());
-                Ok(Some(s))
+        log::warn!(
+            "the trial process ended with {status} and no result: {}; the kernels' first frame runs unchecked",
+            last_line(&stderr)
+        );
+        Ok(None)
+    }
+
+    /// Leaves the process to end on its own: its stdin closed, a thread waits for it and
+    /// joins the pipe threads (no zombie, nothing read after this).
+    fn reap_later(&mut self) {
+        self.to_child = None;
+        let (writer, reader, errors) = (self.writer.take(), self.reader.take(), self.errors.take());
+        let proc = self.proc.take();
+        std::thread::spawn(move || {
+            if let Some(mut p) = proc {
+                let _ = p.wait();
             }
-            _ => {
-                log::warn!(
-                    "the trial process ended with {status} and no result: {}; the kernels' first frame runs unchecked",
-                    last_line(&stderr)
-                );
-                Ok(None)
+            for h in [writer, reader].into_iter().flatten() {
+                let _ = h.join();
             }
-        }
+            if let Some(h) = errors {
+                let _ = h.join();
+            }
+        });
     }
 
     /// Closes the child's stdin and joins the pipe threads; the child's stderr.
@@ -298,10 +344,10 @@ impl Pending {
 
 impl Drop for Pending {
     fn drop(&mut self) {
-        if self.errors.is_some() {
+        if let Some(p) = self.proc.as_mut().filter(|_| self.errors.is_some()) {
             // Never finished (its kernels changed, or the run stopped first): not wanted.
-            let _ = self.proc.kill();
-            let _ = self.proc.wait();
+            let _ = p.kill();
+            let _ = p.wait();
             let _ = self.join_threads();
         }
     }

@@ -1,6 +1,6 @@
-//! What goes to a trial process on its stdin, in three messages (the kernels, as soon as the
-//! device is known; the mesh, once the parent has it in its face order; then the frame: its
-//! clock and the state before it) and comes back on its stdout (the state after it): each message a JSON header,
+//! What goes to a trial process on its stdin, in four messages (the kernels, as soon as the
+//! device is known; the mesh, once the parent has it in its face order; the rest normals,
+//! once its chain made them; then the frame: its clock and the state before it) and comes back on its stdout (the state after it): each message a JSON header,
 //! then raw little-endian arrays, each length-prefixed (`u64::MAX`: absent).
 
 use std::io::{self, Read, Write};
@@ -186,12 +186,23 @@ impl Setup {
     }
 }
 
+/// The rest normals (the parent's chain computed them), sent as soon as they exist: the
+/// third message, before the frame.
+pub fn write_rest_normals(w: &mut impl Write, rest_normals: &[[f32; 4]]) -> io::Result<()> {
+    put(w, Some(rest_normals))?;
+    w.flush()
+}
+
+pub fn read_rest_normals(r: &mut impl Read) -> io::Result<Vec<[f32; 4]>> {
+    need(get(r)?)
+}
+
 impl FrameJob {
-    /// Writes the frame; its state against the rest state (`rest_positions`: the set-up's).
+    /// Writes the frame (its `rest_normals` went before it, [`write_rest_normals`]); its
+    /// state against the rest state (`rest_positions`: the set-up's).
     pub fn write(&self, w: &mut impl Write, rest_positions: &[[f32; 4]]) -> io::Result<()> {
         let header = serde_json::to_vec(&self.header)?;
         put(w, Some(&header))?;
-        put(w, Some(&self.rest_normals))?;
         self.state.write(
             w,
             Base {
@@ -202,9 +213,12 @@ impl FrameJob {
         w.flush()
     }
 
-    pub fn read(r: &mut impl Read, rest_positions: &[[f32; 4]]) -> io::Result<FrameJob> {
+    pub fn read(
+        r: &mut impl Read,
+        rest_positions: &[[f32; 4]],
+        rest_normals: Vec<[f32; 4]>,
+    ) -> io::Result<FrameJob> {
         let header: Vec<u8> = need(get(r)?)?;
-        let rest_normals: Vec<[f32; 4]> = need(get(r)?)?;
         let mut state = State::read(r)?;
         state.fill(Base {
             positions: rest_positions,
@@ -229,12 +243,14 @@ impl FrameJob {
 impl Job {
     pub fn write(&self, w: &mut impl Write) -> io::Result<()> {
         self.setup.write(w)?;
+        write_rest_normals(w, &self.frame.rest_normals)?;
         self.frame.write(w, &self.setup.rest_positions)
     }
 
     pub fn read(r: &mut impl Read) -> io::Result<Job> {
         let setup = Setup::read(r)?;
-        let frame = FrameJob::read(r, &setup.rest_positions)?;
+        let rest_normals = read_rest_normals(r)?;
+        let frame = FrameJob::read(r, &setup.rest_positions, rest_normals)?;
         Ok(Job { setup, frame })
     }
 }
