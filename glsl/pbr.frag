@@ -42,6 +42,10 @@ uniform FieldMap u_field;
 #ifdef PBRCL_SHADOWS
 #include "shadow.glsl"
 #endif
+#ifdef PBRCL_SSAO
+// Screen-space AO of this frame (src/render/passes/ssao.rs), at this fragment's own pixel.
+layout(binding = UNIT_SSAO) uniform sampler2D u_ssao;
+#endif
 
 // Lights, in view space.
 struct Light {
@@ -148,6 +152,12 @@ void main() {
     // its triangle extrapolates the varying, which could go below 0 (brighter) there.
     ao *= 1.0 - clamp(v_occlusion, 0.0, 1.0);
 #endif
+    // Screen-space AO: the ambient/IBL term only, as the AO map. The shadow catcher keeps the
+    // unoccluded ambient apart, so the AO shows on it as a shadow of the sky.
+    float ssao = 1.0;
+#ifdef PBRCL_SSAO
+    ssao = texelFetch(u_ssao, ivec2(gl_FragCoord.xy), 0).r;
+#endif
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 #ifdef PBRCL_FIELD_MAP
     float t = (v_field - u_field.lo) / max(u_field.hi - u_field.lo, 1e-30);
@@ -220,12 +230,13 @@ void main() {
         // with alpha 1 − (A + lit) / (A + all), A the ambient irradiance (Cycles' catcher ratio).
         float a = dot(u_env.present ? max(sh_irradiance_over_pi(u_env.sh, u_env.world_from_view * n), 0.0) * u_env.intensity : hemisphere(n), vec3(0.2126, 0.7152, 0.0722)) * ao;
         // Where no light reaches (outside a spot's cone, no ambient) nothing is shadowed.
-        float ratio = a + direct_all > 1e-6 ? (a + direct_visible) / (a + direct_all) : 1.0;
+        float ratio = a + direct_all > 1e-6 ? (a * ssao + direct_visible) / (a + direct_all) : 1.0;
         o_color = vec4(0.0, 0.0, 0.0, clamp(1.0 - ratio, 0.0, 1.0));
         return;
     }
 #endif
     // Ambient: AO darkens this term only (§4.6), never the direct light.
+    ao *= ssao;
     vec3 F0 = F0_from(albedo, metallic);
     vec3 r = reflect(-v, n);
     if (u_env.present) {

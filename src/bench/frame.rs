@@ -75,8 +75,11 @@ pub struct FrameRecord {
     pub frame_on_ms: Option<Stat>,
     /// The shadow pass of each frame with smoothing on (host, glFinish before and after it,
     /// so its own GPU time): the default scene's key light casts. `None` with no casting
-    /// light. (Screen-space AO is not implemented: no AO row.)
+    /// light.
     pub shadow_pass_ms: Option<Stat>,
+    /// Screen-space AO (`--ao ssao`): its prepass, estimator and blur, timed the same way.
+    /// `None` without it.
+    pub ao_pass_ms: Option<Stat>,
     pub fps_off: Option<f64>,
     pub fps_on: Option<f64>,
     /// acquire + release per frame (host time; host-copy's read + upload is in it).
@@ -242,6 +245,7 @@ struct RenderSamples {
     compute_ms: Vec<f64>,
     overhead_ms: Vec<f64>,
     shadow_ms: Vec<f64>,
+    ao_ms: Vec<f64>,
 }
 
 fn render_phases(
@@ -273,6 +277,7 @@ fn render_phases(
     }
     let draw_order = OrderStats::of(&gpu.read_indices(gl), gpu.vertex_count);
     let mut scene = scene_with(gl, Rc::new(gpu))?;
+    scene.settings.shadow.ao.mode = args.ao;
     let fb = offscreen(gl, args)?;
     let target = RenderTarget::Offscreen(&fb);
     let timer = Timer::new(gl)?;
@@ -290,6 +295,7 @@ fn render_phases(
             s.gl_ms.push(fr.timer.ms(gl));
             s.wall_ms.push(times.wall_ms);
             s.shadow_ms.extend(fr.pass.last_shadow_ms());
+            s.ao_ms.extend(fr.pass.last_ao_ms());
             if let (true, Some(t)) = (on, &fr.last) {
                 s.laplacian_ms.push(t.laplacian_ms);
                 s.normals_ms.push(t.normals_ms);
@@ -367,6 +373,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
         frame_off_ms: None,
         frame_on_ms: None,
         shadow_pass_ms: None,
+        ao_pass_ms: None,
         fps_off: None,
         fps_on: None,
         interop_overhead_ms: None,
@@ -394,6 +401,7 @@ pub fn frame_record(args: &FrameOptions, mesh: &Mesh) -> anyhow::Result<FrameRec
         rec.frame_off_ms = Some(fo);
         rec.frame_on_ms = Some(fon);
         rec.shadow_pass_ms = (!on.shadow_ms.is_empty()).then(|| Stat::of(&on.shadow_ms));
+        rec.ao_pass_ms = (!on.ao_ms.is_empty()).then(|| Stat::of(&on.ao_ms));
         rec.interop_overhead_ms = Some(Stat::of(&on.overhead_ms));
         rec.provenance = prov;
     }
@@ -499,6 +507,12 @@ pub fn table(r: &FrameRecord) -> String {
         "shadow pass (host, glFinish to glFinish), on",
         r.shadow_pass_ms.as_ref(),
     );
+    if r.ao_pass_ms.is_some() {
+        s += &row(
+            "screen-space AO (host, glFinish to glFinish), on",
+            r.ao_pass_ms.as_ref(),
+        );
+    }
     let f = |x: Option<f64>| x.map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into());
     s += &format!(
         "fps: smoothing off {} | on {}   kernel slowdown while rendering: {}\n",

@@ -48,6 +48,8 @@ pub struct FrameOptions {
     /// Triangle order of the draw: `cache` (meshoptimizer's vertex-cache order, the default
     /// everywhere) or `file` (the file's face order), to measure the difference.
     pub index_order: IndexOrder,
+    /// Screen-space AO in the rendered frames (`--ao ssao`): the default scene's `[settings] ao`.
+    pub ao: crate::render::passes::shadow::AoMode,
     /// Results folder: frame.json and frame.csv go there.
     pub out: Option<PathBuf>,
     /// Print the JSON record instead of the table.

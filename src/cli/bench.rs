@@ -12,6 +12,7 @@ use pbrcl::compute::{DeviceChoice, Precision};
 use pbrcl::interop::InteropChoice;
 use pbrcl::params::Weights;
 use pbrcl::platform::GlBackend;
+use pbrcl::render::passes::shadow::AoMode;
 use pbrcl::smoothing::Layout;
 
 #[derive(Args)]
@@ -116,6 +117,10 @@ pub struct FrameArgs {
     /// everywhere) or `file` (the file's face order), to measure the difference.
     #[arg(long, value_enum, default_value_t = IndexOrder::Cache)]
     pub index_order: IndexOrder,
+    /// Screen-space AO in the timed frames (the default scene's `[settings] ao`): `ssao` times
+    /// its passes as their own row beside the shadow pass.
+    #[arg(long, value_enum, default_value_t = AoMode::None)]
+    pub ao: AoMode,
     /// Results folder: frame.json and frame.csv go there.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -154,6 +159,7 @@ impl From<FrameArgs> for frame::FrameOptions {
             no_render: a.no_render,
             shuffle: a.shuffle,
             index_order: a.index_order,
+            ao: a.ao,
             out: a.out,
             json: a.json,
             kernel: a.kernel,

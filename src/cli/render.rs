@@ -140,6 +140,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
+    args.ao.apply_ssao(&mut scene.settings);
     let request = args.kernels.request()?;
     if let Some(settings) = chain_settings {
         // Meshes with user kernels are smoothed by their UserCompute (one chain); the rest here.
@@ -154,7 +155,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             anyhow::bail!("{flag}: the scene has no mesh to smooth");
         }
         if let Some(rays) = ao_rays {
-            super::render_ao::attach(gl, &mut scene.root, rays, args.ao.ao_distance)?;
+            super::render_ao::attach(gl, &mut scene.root, rays, args.ao.distance())?;
         }
         stages.mark("smoothing set-up");
         if n > 0 && args.smooth > 0 {

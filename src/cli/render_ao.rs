@@ -1,6 +1,8 @@
 //! `pbrcl render --vertex-ao RAYS`: per-vertex ambient occlusion traced by `kernels/ao.cl`
 //! on each mesh's shared buffers after its smoothing frames (issue 25), darkening the
-//! ambient/IBL term only. Off by default, so the default picture is unchanged.
+//! ambient/IBL term only; and `--ao ssao`, screen-space AO (src/render/passes/ssao.rs), the
+//! scene's `[settings] ao` from the command line. Both off by default, so the default picture
+//! is unchanged; on together, they multiply.
 
 use anyhow::Context as _;
 use clap::Args;
@@ -10,6 +12,8 @@ use pbrcl::engine::components::{
     vertex_ao, MeshRenderer, MeshSmoothing, SmoothingSettings, VertexAo,
 };
 use pbrcl::engine::Actor;
+use pbrcl::render::passes::shadow::settings::DEFAULT_AO_DISTANCE;
+use pbrcl::render::passes::shadow::AoMode;
 
 #[derive(Args, Debug, Clone, Copy)]
 pub struct AoArgs {
@@ -23,17 +27,50 @@ pub struct AoArgs {
         allow_negative_numbers = true
     )]
     pub vertex_ao: i64,
-    /// How far --vertex-ao's rays reach, as a fraction of the mesh's bounding-box diagonal.
-    #[arg(
-        long,
-        default_value_t = 0.25,
-        value_name = "FRACTION",
-        allow_negative_numbers = true
-    )]
-    pub ao_distance: f64,
+    /// How far AO reaches, as a fraction of the bounding-box diagonal: --vertex-ao's rays
+    /// (of the mesh's box) and --ao ssao's radius (of the scene's box, in place of its
+    /// `[settings] ao_distance`). Default 0.25.
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
+    pub ao_distance: Option<f64>,
+    /// Screen-space ambient occlusion (GTAO from a depth/normal prepass, bilateral blur) on the
+    /// ambient and image-based light only, in place of the scene's `[settings] ao`: `ssao` or
+    /// `none`. Per-vertex AO is --vertex-ao.
+    #[arg(long, value_name = "MODE", value_parser = parse_ao_mode)]
+    pub ao: Option<AoMode>,
+}
+
+/// `--ao`'s value; the error names it, what is allowed and the fix.
+fn parse_ao_mode(text: &str) -> Result<AoMode, String> {
+    match text {
+        "none" => Ok(AoMode::None),
+        "ssao" => Ok(AoMode::Ssao),
+        "vertex" => Err("per-vertex AO is traced in OpenCL, not an --ao mode\n  fix: use \
+                         --vertex-ao 64 (rays a vertex), or --ao ssao"
+            .into()),
+        t => Err(format!(
+            "--ao {t:?}: allowed `none` or `ssao`\n  fix: use --ao ssao (screen-space AO), or \
+             leave it out for the scene's [settings] ao"
+        )),
+    }
 }
 
 impl AoArgs {
+    /// --ao-distance, or its default.
+    pub fn distance(&self) -> f64 {
+        self.ao_distance.unwrap_or(DEFAULT_AO_DISTANCE)
+    }
+
+    /// --ao and --ao-distance over the scene's `[settings] ao` and `ao_distance` (checked by
+    /// [`AoArgs::rays`] first).
+    pub fn apply_ssao(&self, settings: &mut pbrcl::render::passes::pbr::RenderSettings) {
+        if let Some(mode) = self.ao {
+            settings.shadow.ao.mode = mode;
+        }
+        if let Some(d) = self.ao_distance {
+            settings.shadow.ao.distance = d;
+        }
+    }
+
     /// The rays a vertex, checked; `None`: off.
     pub fn rays(&self) -> anyhow::Result<Option<u32>> {
         if self.vertex_ao < 0 || self.vertex_ao > MAX_RAYS as i64 {
@@ -42,10 +79,10 @@ impl AoArgs {
                 self.vertex_ao
             );
         }
-        if !(self.ao_distance.is_finite() && self.ao_distance > 0.0 && self.ao_distance <= 10.0) {
+        let d = self.distance();
+        if !(d.is_finite() && d > 0.0 && d <= 10.0) {
             anyhow::bail!(
-                "--ao-distance {}: give a fraction of the mesh's diagonal in (0, 10]\n  fix: e.g. --ao-distance 0.25",
-                self.ao_distance
+                "--ao-distance {d}: give a fraction of the mesh's diagonal in (0, 10]\n  fix: e.g. --ao-distance 0.25"
             );
         }
         Ok((self.vertex_ao > 0).then_some(self.vertex_ao as u32))

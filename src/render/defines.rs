@@ -36,6 +36,8 @@ pub const UNIT_DFG: u32 = 6;
 pub const UNIT_EMISSIVE: u32 = 7;
 /// The shadow maps' depth array (src/render/passes/shadow/mod.rs), one layer per casting light.
 pub const UNIT_SHADOW: u32 = 8;
+/// Screen-space AO of the frame (src/render/passes/ssao.rs), read by the main pass at its pixel.
+pub const UNIT_SSAO: u32 = 9;
 /// Lights that may cast shadows in one frame (layers of the array).
 pub const MAX_SHADOWS: usize = 4;
 
@@ -63,5 +65,6 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("UNIT_DFG", UNIT_DFG),
     ("UNIT_EMISSIVE", UNIT_EMISSIVE),
     ("UNIT_SHADOW", UNIT_SHADOW),
+    ("UNIT_SSAO", UNIT_SSAO),
     ("MAX_SHADOWS", MAX_SHADOWS as u32),
 ];

@@ -10,6 +10,8 @@
 //! diffuse = "lambert"         # or "burley" (Disney 2012) for the direct lights
 //! shadow_resolution = 2048    # shadow maps' texels a side (lights with shadows = true)
 //! ground = "none"             # or "shadow" (a shadow catcher) or "tile", under the scene
+//! ao = "none"                 # or "ssao": screen-space AO (GTAO) on the ambient/IBL term
+//! ao_distance = 0.25          # its reach, a fraction of the scene bounds' diagonal
 //!
 //! [environment]              # optional: image-based lighting from an equirectangular HDR
 //! path = "studio.hdr"         # relative to the scene; "builtin:uniform" = radiance 1 everywhere

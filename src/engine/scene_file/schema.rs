@@ -80,6 +80,9 @@ pub struct SettingsDef {
     /// Shadow maps' texels a side and the ground (src/render/passes/shadow/settings.rs).
     pub shadow_resolution: Option<i64>,
     pub ground: Option<String>,
+    /// Screen-space AO and its reach (src/render/passes/shadow/settings.rs, passes/ssao.rs).
+    pub ao: Option<String>,
+    pub ao_distance: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -211,7 +211,14 @@ pub fn setup(def: &SceneDef) -> anyhow::Result<SceneSetup> {
                 ))
             }
         },
-        shadow: crate::render::passes::shadow::settings::parse(s.shadow_resolution, s.ground.as_deref())?,
+        shadow: crate::render::passes::shadow::settings::parse(
+            s.shadow_resolution,
+            s.ground.as_deref(),
+            crate::render::passes::shadow::settings::AoInput {
+                mode: s.ao.as_deref(),
+                distance: s.ao_distance,
+            },
+        )?,
     };
     let environment = match &def.environment {
         None => None,

@@ -57,6 +57,12 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("shadow.glsl", include_str!("../../../glsl/shadow.glsl")),
     (
+        "ssao_prepass.frag",
+        include_str!("../../../glsl/ssao_prepass.frag"),
+    ),
+    ("ssao.frag", include_str!("../../../glsl/ssao.frag")),
+    ("ssao_blur.frag", include_str!("../../../glsl/ssao_blur.frag")),
+    (
         "shadow_depth.vert",
         include_str!("../../../glsl/shadow_depth.vert"),
     ),

@@ -1,7 +1,7 @@
 //! The passes of a frame, each drawing with the core's programs and targets: the PBR pass
 //! ([`pbr`], every frame's entry point, [`pbr::PbrPass::render`]), image-based lighting
 //! ([`ibl`]: the prefiltered cube, the DFG table, the skybox), the shadow maps and the ground
-//! ([`shadow`]), the optional post-processing ([`post`]: bloom, white balance) and the draw
+//! ([`shadow`]), screen-space ambient occlusion ([`ssao`]), the optional post-processing ([`post`]: bloom, white balance) and the draw
 //! order and blend state of glTF's alpha modes ([`alpha_order`]).
 //!
 //! May import `render::core`, `render::material`, the root's `defines`, `camera`, `tonemap`
@@ -13,3 +13,4 @@ pub mod ibl;
 pub mod pbr;
 pub mod post;
 pub mod shadow;
+pub mod ssao;

@@ -101,7 +101,8 @@ pub struct RenderSettings {
     pub metallic_blend: MetallicBlend,
     /// The direct lights' diffuse lobe; the ambient/IBL diffuse stays Lambertian.
     pub diffuse: DiffuseModel,
-    /// Shadow-map size and the ground (`[settings] shadow_resolution`, `ground`).
+    /// Shadow-map size, the ground and screen-space AO (`[settings] shadow_resolution`,
+    /// `ground`, `ao`, `ao_distance`).
     pub shadow: super::shadow::ShadowSettings,
 }
 
@@ -174,6 +175,8 @@ struct SceneDraw<'a> {
     lights: &'a [LightData],
     items: &'a [DrawItem<'a>],
     casting: &'a [super::shadow::CastingLight],
+    /// The frame's screen-space AO is bound on `UNIT_SSAO` (src/render/passes/ssao.rs).
+    ssao: bool,
 }
 
 /// `u_frame` of glsl/pbr.frag: what every draw of a frame shares.
@@ -207,21 +210,27 @@ impl FrameUniforms {
 /// [`PbrPass`]'s program variants, as bits.
 pub const VARIANT_FIELD: usize = 1;
 pub const VARIANT_SHADOWS: usize = 2;
+pub const VARIANT_SSAO: usize = 4;
 
 /// The PBR program and its state.
 pub struct PbrPass {
     pub shader: Shader,
-    /// The same program with `PBRCL_FIELD_MAP` (a user kernel's field as colour), with
-    /// `PBRCL_SHADOWS` (glsl/shadow.glsl) or both defined, indexed by [`VARIANT_FIELD`] |
-    /// [`VARIANT_SHADOWS`] − 1, each linked the first time a frame needs it: a scene without
-    /// fields or shadows draws with `shader`, which has none of their code.
-    variants: [std::cell::OnceCell<Shader>; 3],
+    /// The same program with any of `PBRCL_FIELD_MAP` (a user kernel's field as colour),
+    /// `PBRCL_SHADOWS` (glsl/shadow.glsl) and `PBRCL_SSAO` (screen-space AO) defined, indexed
+    /// by [`VARIANT_FIELD`] | [`VARIANT_SHADOWS`] | [`VARIANT_SSAO`] − 1, each linked the first
+    /// time a frame needs it: a scene without fields, shadows or AO draws with `shader`, which
+    /// has none of their code.
+    variants: [std::cell::OnceCell<Shader>; 7],
     /// The shadow maps' depth program and array, made the first time a light casts.
     shadow: RefCell<Option<super::shadow::ShadowPass>>,
-    /// When set, the shadow pass is timed on the host between two glFinish calls
-    /// (`bench frame`); [`PbrPass::last_shadow_ms`] has the last frame's.
+    /// Screen-space AO's programs and targets, made the first time a frame asks for AO.
+    ssao: RefCell<Option<super::ssao::Ssao>>,
+    /// When set, the shadow and AO passes are timed on the host between two glFinish calls
+    /// (`bench frame`); [`PbrPass::last_shadow_ms`] and [`PbrPass::last_ao_ms`] have the last
+    /// frame's.
     pub measure_phases: std::cell::Cell<bool>,
     last_shadow_ms: std::cell::Cell<Option<f64>>,
+    last_ao_ms: std::cell::Cell<Option<f64>>,
     /// Created the first time a frame needs post-processing.
     post: RefCell<Option<PostProcessor>>,
     /// The DFG table for energy compensation without an environment (which brings its own),
@@ -235,21 +244,24 @@ impl PbrPass {
             shader: Shader::from_embedded(gl, "pbr.vert", "pbr.frag")?,
             variants: Default::default(),
             shadow: RefCell::new(None),
+            ssao: RefCell::new(None),
             measure_phases: std::cell::Cell::new(false),
             last_shadow_ms: std::cell::Cell::new(None),
+            last_ao_ms: std::cell::Cell::new(None),
             post: RefCell::new(None),
             dfg: std::cell::OnceCell::new(),
         })
     }
 
-    /// The variant of `flags` ([`VARIANT_FIELD`] | [`VARIANT_SHADOWS`], not 0), linked on
-    /// first use.
+    /// The variant of `flags` ([`VARIANT_FIELD`] | [`VARIANT_SHADOWS`] | [`VARIANT_SSAO`], not
+    /// 0), linked on first use.
     fn variant(&self, gl: &glow::Context, flags: usize) -> Result<&Shader, ShaderError> {
         let cell = &self.variants[flags - 1];
         if cell.get().is_none() {
             let defines: Vec<&str> = [
                 (VARIANT_FIELD, "PBRCL_FIELD_MAP"),
                 (VARIANT_SHADOWS, "PBRCL_SHADOWS"),
+                (VARIANT_SSAO, "PBRCL_SSAO"),
             ]
             .iter()
             .filter(|(bit, _)| flags & bit != 0)
@@ -265,6 +277,70 @@ impl PbrPass {
     /// [`PbrPass::measure_phases`] is set; `None` when that frame cast no shadow.
     pub fn last_shadow_ms(&self) -> Option<f64> {
         self.last_shadow_ms.get()
+    }
+
+    /// The last AO passes' host time, as [`PbrPass::last_shadow_ms`]; `None` when that frame
+    /// had no screen-space AO.
+    pub fn last_ao_ms(&self) -> Option<f64> {
+        self.last_ao_ms.get()
+    }
+
+    /// Bytes the screen-space AO targets hold (0 until a frame asks for AO).
+    pub fn ao_bytes(&self) -> u64 {
+        self.ssao.borrow().as_ref().map_or(0, |s| s.bytes())
+    }
+
+    /// The frame's screen-space AO, bound on `UNIT_SSAO`; `false` (nothing made or bound)
+    /// when the scene has none.
+    fn ao_pass(
+        &self,
+        gl: &glow::Context,
+        size: (u32, u32),
+        pov: &PointOfView,
+        settings: &RenderSettings,
+        items: &[DrawItem],
+        ground: Option<&super::shadow::Ground>,
+    ) -> Result<bool, RenderError> {
+        self.last_ao_ms.set(None);
+        if settings.shadow.ao.mode != super::shadow::AoMode::Ssao {
+            return Ok(false);
+        }
+        let run = || {
+            let mut slot = self.ssao.borrow_mut();
+            if slot.is_none() {
+                *slot = Some(super::ssao::Ssao::new(gl)?);
+            }
+            let ao = &settings.shadow.ao;
+            let made = slot.as_mut().expect("created above");
+            made.render(gl, size, pov, ao, items, ground)
+        };
+        self.timed(gl, &self.last_ao_ms, run, |on| *on)
+    }
+
+    /// Runs a pass and, while [`PbrPass::measure_phases`] is set, times it on the host between
+    /// two glFinish calls into `last` when `drew` says it drew anything.
+    fn timed<T>(
+        &self,
+        gl: &glow::Context,
+        last: &std::cell::Cell<Option<f64>>,
+        pass: impl FnOnce() -> Result<T, RenderError>,
+        drew: impl FnOnce(&T) -> bool,
+    ) -> Result<T, RenderError> {
+        let measure = self.measure_phases.get();
+        let finish = || {
+            // SAFETY: glFinish takes no pointers; `gl` is the current context.
+            unsafe { gl.finish() }
+        };
+        if measure {
+            finish();
+        }
+        let t0 = std::time::Instant::now();
+        let out = pass()?;
+        if measure && drew(&out) {
+            finish();
+            last.set(Some(t0.elapsed().as_secs_f64() * 1e3));
+        }
+        Ok(out)
     }
 
     /// Bytes the shadow maps hold (0 until a light casts).
@@ -284,31 +360,16 @@ impl PbrPass {
         if !lights.iter().take(MAX_LIGHTS).any(|l| l.shadows) {
             return Ok(Vec::new());
         }
-        let measure = self.measure_phases.get();
-        let finish = || {
-            // SAFETY: glFinish takes no pointers; `gl` is the current context.
-            unsafe { gl.finish() }
+        let run = || {
+            let mut slot = self.shadow.borrow_mut();
+            if slot.is_none() {
+                *slot = Some(super::shadow::ShadowPass::new(gl)?);
+            }
+            let res = settings.shadow.resolution;
+            let made = slot.as_mut().expect("created above");
+            made.render(gl, lights, items, res)
         };
-        if measure {
-            finish();
-        }
-        let t0 = std::time::Instant::now();
-        let mut slot = self.shadow.borrow_mut();
-        if slot.is_none() {
-            *slot = Some(super::shadow::ShadowPass::new(gl)?);
-        }
-        let casting = slot.as_mut().expect("created above").render(
-            gl,
-            lights,
-            items,
-            settings.shadow.resolution,
-        )?;
-        if measure && !casting.is_empty() {
-            finish();
-            self.last_shadow_ms
-                .set(Some(t0.elapsed().as_secs_f64() * 1e3));
-        }
-        Ok(casting)
+        self.timed(gl, &self.last_shadow_ms, run, |c| !c.is_empty())
     }
 
     /// Renders `items` seen from `pov` into `target` (cleared to the background first). A GL
@@ -346,6 +407,7 @@ impl PbrPass {
         }
         // Before any target is bound: the shadow pass binds its own framebuffer.
         let casting = self.shadow_pass(gl, settings, lights, items)?;
+        let ssao = self.ao_pass(gl, (w, h), pov, settings, items, frame.ground)?;
         if frame.post.active() {
             let samples = match target {
                 RenderTarget::Offscreen(f) => f.samples,
@@ -361,6 +423,7 @@ impl PbrPass {
                 lights,
                 items,
                 casting: &casting,
+                ssao,
             };
             self.draw_scene(gl, (w, h), pov, settings, &scene, frame, true)?;
             post.finish(gl, target, &frame.post)?;
@@ -370,6 +433,7 @@ impl PbrPass {
                 lights,
                 items,
                 casting: &casting,
+                ssao,
             };
             self.draw_scene(
                 gl,
@@ -403,6 +467,7 @@ impl PbrPass {
             lights,
             items,
             casting,
+            ssao,
         } = *scene;
         let bg = settings.background * settings.exposure;
         let display = |c: f32| {
@@ -438,10 +503,11 @@ impl PbrPass {
             .map(|i| crate::render::legend::peek(&i.mesh.field))
             .collect();
         let shadowed = !casting.is_empty();
-        let shadow_bit = if shadowed { VARIANT_SHADOWS } else { 0 };
-        let main = match shadowed {
-            true => self.variant(gl, VARIANT_SHADOWS)?,
-            false => &self.shader,
+        let shadow_bit =
+            if shadowed { VARIANT_SHADOWS } else { 0 } | if ssao { VARIANT_SSAO } else { 0 };
+        let main = match shadow_bit {
+            0 => &self.shader,
+            bits => self.variant(gl, bits)?,
         };
         let field_shader = match fields.iter().any(Option::is_some) {
             true => Some(self.variant(gl, VARIANT_FIELD | shadow_bit)?),
@@ -597,6 +663,9 @@ impl PbrPass {
             s.destroy(gl);
         }
         if let Some(s) = self.shadow.borrow_mut().take() {
+            s.destroy(gl);
+        }
+        if let Some(s) = self.ssao.borrow_mut().take() {
             s.destroy(gl);
         }
         if let Some(p) = self.post.borrow_mut().take() {

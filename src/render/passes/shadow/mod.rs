@@ -22,7 +22,7 @@ use crate::render::material::surface::AlphaMode;
 use crate::render::RenderError;
 
 pub use ground::{Ground, GroundMode};
-pub use settings::ShadowSettings;
+pub use settings::{AoMode, AoSettings, ShadowSettings};
 
 /// The normal offset, in texels of the map at the receiver.
 pub const NORMAL_OFFSET_TEXELS: f64 = 1.5;
