@@ -44,7 +44,7 @@ figures-check:
 ## The only way golden images change: the golden tests run as always (a changed image still
 ## fails them) and, under PBRCL_GOLDEN_OUT, also write what they rendered; those renders then
 ## replace tests/golden/*.png. Review `git diff --stat tests/golden` before committing.
-GOLDEN_TESTS := --test render_golden --test render_shadows --test render_gltf --test render_ibl --test user_kernels_render --test user_kernels_smoothing --test render_vertex_ao
+GOLDEN_TESTS := --test render_golden --test render_shadows --test render_gltf --test render_ibl --test user_kernels_render --test user_kernels_smoothing --test render_vertex_ao --test render_ssao
 goldens: deps
 	rm -rf target/goldens
 	$(CARGO) test --no-run $(GOLDEN_TESTS)

@@ -60,20 +60,9 @@ fn build(gl: &glow::Context, text: &str) -> Scene {
     scene_file::build(gl, &def, Path::new(".")).unwrap()
 }
 
-/// The pixel (top row first) that world point `p` projects to through the scene's camera.
-fn pixel_of(scene: &Scene, p: DVec3) -> (u32, u32) {
-    let (camera, world) = scene.camera().unwrap();
-    let view = pbrcl::render::camera::view_matrix(world);
-    let clip = camera.projection.matrix(W as f64 / H as f64) * view * p.extend(1.0);
-    let ndc = clip.truncate() / clip.w;
-    let x = ((ndc.x * 0.5 + 0.5) * W as f64) as u32;
-    let y = ((0.5 - ndc.y * 0.5) * H as f64) as u32;
-    (x.min(W - 1), y.min(H - 1))
-}
-
 /// The largest channel of the pixel at world point `p`.
 fn value_at(img: &image::RgbaImage, scene: &Scene, p: DVec3) -> u8 {
-    let (x, y) = pixel_of(scene, p);
+    let (x, y) = common::pixel_of(scene, p, (W, H));
     let px = img.get_pixel(x, y).0;
     px[0].max(px[1]).max(px[2])
 }

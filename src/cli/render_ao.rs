@@ -44,9 +44,11 @@ fn parse_ao_mode(text: &str) -> Result<AoMode, String> {
     match text {
         "none" => Ok(AoMode::None),
         "ssao" => Ok(AoMode::Ssao),
-        "vertex" => Err("per-vertex AO is traced in OpenCL, not an --ao mode\n  fix: use \
+        "vertex" => Err(
+            "per-vertex AO is traced in OpenCL, not an --ao mode\n  fix: use \
                          --vertex-ao 64 (rays a vertex), or --ao ssao"
-            .into()),
+                .into(),
+        ),
         t => Err(format!(
             "--ao {t:?}: allowed `none` or `ssao`\n  fix: use --ao ssao (screen-space AO), or \
              leave it out for the scene's [settings] ao"
@@ -82,7 +84,7 @@ impl AoArgs {
         let d = self.distance();
         if !(d.is_finite() && d > 0.0 && d <= 10.0) {
             anyhow::bail!(
-                "--ao-distance {d}: give a fraction of the mesh's diagonal in (0, 10]\n  fix: e.g. --ao-distance 0.25"
+                "--ao-distance {d}: give a fraction of the bounding-box diagonal in (0, 10]\n  fix: e.g. --ao-distance 0.25"
             );
         }
         Ok((self.vertex_ao > 0).then_some(self.vertex_ao as u32))

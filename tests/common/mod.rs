@@ -27,6 +27,18 @@ pub fn load_asset(name: &str) -> Mesh {
     Mesh::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// The pixel (top row first) of a `width`×`height` frame that world point `p` projects to
+/// through the scene's camera.
+pub fn pixel_of(scene: &pbrcl::engine::Scene, p: glam::DVec3, (w, h): (u32, u32)) -> (u32, u32) {
+    let (camera, world) = scene.camera().unwrap();
+    let view = pbrcl::render::camera::view_matrix(world);
+    let clip = camera.projection.matrix(w as f64 / h as f64) * view * p.extend(1.0);
+    let ndc = clip.truncate() / clip.w;
+    let x = ((ndc.x * 0.5 + 0.5) * w as f64) as u32;
+    let y = ((0.5 - ndc.y * 0.5) * h as f64) as u32;
+    (x.min(w - 1), y.min(h - 1))
+}
+
 /// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
 pub fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
     use pbrcl::engine::components::MeshRenderer;

@@ -61,7 +61,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../glsl/ssao_prepass.frag"),
     ),
     ("ssao.frag", include_str!("../../../glsl/ssao.frag")),
-    ("ssao_blur.frag", include_str!("../../../glsl/ssao_blur.frag")),
+    (
+        "ssao_blur.frag",
+        include_str!("../../../glsl/ssao_blur.frag"),
+    ),
     (
         "shadow_depth.vert",
         include_str!("../../../glsl/shadow_depth.vert"),

@@ -186,15 +186,23 @@ mod tests {
             parse(None, None, AoInput::default()).unwrap(),
             ShadowSettings::default()
         );
-        for (m, want) in [("hbao", "allowed"), ("vertex", "--vertex-ao"), ("", "allowed")] {
-            let e = parse(None, None, ao(Some(m), None)).unwrap_err().to_string();
+        for (m, want) in [
+            ("hbao", "allowed"),
+            ("vertex", "--vertex-ao"),
+            ("", "allowed"),
+        ] {
+            let e = parse(None, None, ao(Some(m), None))
+                .unwrap_err()
+                .to_string();
             assert!(
                 e.contains(&format!("ao = {m:?}")) && e.contains(want) && e.contains("fix:"),
                 "{e}"
             );
         }
         for d in [0.0, -1.0, 11.0, f64::NAN, f64::INFINITY] {
-            let e = parse(None, None, ao(None, Some(d))).unwrap_err().to_string();
+            let e = parse(None, None, ao(None, Some(d)))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("ao_distance") && e.contains("fix:"), "{e}");
         }
     }
