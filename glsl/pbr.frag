@@ -43,8 +43,9 @@ uniform FieldMap u_field;
 #include "shadow.glsl"
 #endif
 #ifdef PBRCL_SSAO
-// Screen-space AO of this frame (src/render/passes/ssao.rs), at this fragment's own pixel.
-layout(binding = UNIT_SSAO) uniform sampler2D u_ssao;
+// Screen-space AO of this frame (src/render/passes/ssao.rs), at this fragment's place.
+layout(binding = UNIT_SSAO) uniform sampler2D u_ssao;  // half the frame's size, linear filter
+uniform vec2 u_ssao_texel;                              // 1 / the frame's size in pixels
 #endif
 
 // Lights, in view space.
@@ -156,7 +157,7 @@ void main() {
     // unoccluded ambient apart, so the AO shows on it as a shadow of the sky.
     float ssao = 1.0;
 #ifdef PBRCL_SSAO
-    ssao = texelFetch(u_ssao, ivec2(gl_FragCoord.xy), 0).r;
+    ssao = texture(u_ssao, gl_FragCoord.xy * u_ssao_texel).r;
 #endif
     roughness = clamp(roughness, MIN_PERCEPTUAL_ROUGHNESS, 1.0);
 #ifdef PBRCL_FIELD_MAP

@@ -25,7 +25,7 @@ layout(location = 0) out float o_ao;
 
 const float PI = 3.14159265358979;
 const float HALF_PI = 1.57079632679490;
-const int SLICES = 2;
+const int SLICES = 1;
 const int STEPS = 4;
 // Samples count fully up to this share of the radius, then fade to nothing at the radius.
 const float FALLOFF_FROM = 0.6;

@@ -572,6 +572,13 @@ impl PbrPass {
                     s.set_f32(gl, &format!("u_lights[{i}].cos_inner"), c.inner.cos());
                 }
             }
+            if ssao {
+                s.set_vec2(
+                    gl,
+                    "u_ssao_texel",
+                    glam::Vec2::new(1.0 / w as f32, 1.0 / h as f32),
+                );
+            }
             if shadowed {
                 let world_from_view = pov.view.inverse();
                 let res = settings.shadow.resolution;

@@ -2,13 +2,15 @@
 //! 25): three passes before the main one, their targets made the first time a frame asks for
 //! AO (a scene without it allocates nothing and draws with the very program it had before).
 //!
+//! All three run at half the frame's size each way (a quarter of its pixels).
+//!
 //! 1. **Prepass** (glsl/ssao_prepass.frag through pbr.vert): each pixel's view-space depth and
 //!    normal, drawn from the meshes' own GL vertex buffers (the ones the smoothing kernels
 //!    write, so the AO follows the smoothed mesh with no copy), and the ground.
 //! 2. **GTAO** (glsl/ssao.frag): horizon-based, cosine-weighted visibility in closed form
-//!    per slice (Jimenez et al. 2016), 2 slices × 2 × 4 depth samples a pixel within a world
+//!    per slice (Jimenez et al. 2016), one slice × 2 × 4 depth samples a pixel (the 4 × 4 pattern turns it over 16 angles) within a world
 //!    radius of [`AoSettings::distance`] × the items' bounding diagonal.
-//! 3. **Bilateral blur** (glsl/ssao_blur.frag), x then y: a 7-tap triangle that averages the
+//! 3. **Bilateral blur** (glsl/ssao_blur.frag), x then y: 5 taps (1 2 2 2 1) that average the
 //!    estimator's 4 × 4 pattern away, weighted by each tap's distance to the centre's tangent
 //!    plane.
 //!
@@ -25,9 +27,10 @@ use crate::render::core::{draw_full_screen, GlState, Shader};
 use crate::render::material::surface::AlphaMode;
 use crate::render::RenderError;
 
-/// A tap's weight in the blur is e^-1 at this share of the AO radius off the centre's plane.
-pub const BLUR_PLANE_SHARE: f64 = 0.05;
+/// A blur tap this share of the AO radius off the centre's tangent plane weighs nothing.
+pub const BLUR_PLANE_SHARE: f64 = 0.1;
 /// Bytes a pixel: depth R32F, normal RGBA16F, the prepass' depth buffer, two R16F AO images.
+/// (of the half-size targets: a quarter of this a frame pixel).
 pub const BYTES_PER_PIXEL: u64 = 4 + 8 + 4 + 2 + 2;
 
 /// The frame-sized textures and framebuffers.
@@ -186,6 +189,10 @@ impl Ssao {
         let Some(radius) = radius(settings, items) else {
             return Ok(false);
         };
+        // Half the frame's size each way: a quarter of the pixels to estimate and blur (the
+        // frame's AO is a low-frequency term; pbr.frag filters it back up bilinearly).
+        let full = size;
+        let size = ((full.0 + 1) / 2, (full.1 + 1) / 2);
         if self.targets.as_ref().is_none_or(|t| t.size != size) {
             if let Some(t) = self.targets.take() {
                 t.destroy(gl);
@@ -194,7 +201,7 @@ impl Ssao {
         }
         let t = self.targets.as_ref().expect("made above");
         let (w, h) = size;
-        let projection = pov.projection.matrix(w as f64 / h.max(1) as f64);
+        let projection = pov.projection.matrix(full.0 as f64 / full.1.max(1) as f64);
         let orthographic = matches!(pov.projection, Projection::Orthographic { .. });
         let ndc_to_view = Vec2::new(
             (1.0 / projection.x_axis.x) as f32,
@@ -288,6 +295,10 @@ impl Ssao {
             }
             gl.active_texture(glow::TEXTURE0 + crate::render::defines::UNIT_SSAO);
             gl.bind_texture(glow::TEXTURE_2D, Some(t.textures[AO]));
+            // The main pass reads it bilinearly at its own (twice as fine) pixels.
+            for p in [glow::TEXTURE_MIN_FILTER, glow::TEXTURE_MAG_FILTER] {
+                gl.tex_parameter_i32(glow::TEXTURE_2D, p, glow::LINEAR as i32);
+            }
             gl.active_texture(glow::TEXTURE0);
         }
         GlState::OPAQUE.apply(gl);
