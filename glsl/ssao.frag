@@ -4,10 +4,11 @@
 // as Intel's XeGTAO writes it). Around each pixel, SLICES planes through the view ray, each
 // along a screen direction; on both sides of the pixel STEPS depth samples within the world
 // radius give the highest horizon, and the cosine-weighted visibility between the two horizons
-// is integrated in closed form around the normal projected into the slice. Unoccluded, the
-// slices average to 1 (an open plane stays at 1); a floor point beside a resting ball gets the
-// ball's form factor. The slice angles and step offsets turn over a 4 × 4 pixel pattern, which
-// the blur (ssao_blur.frag) averages out exactly.
+// is integrated in closed form around the normal projected into the slice, over the same
+// integral with the tangent plane for horizons (1 on average over the slice angles), so an open
+// plane is exactly 1; a floor point beside a resting ball gets the ball's form factor. The
+// slice angles and step offsets turn over a 4 × 4 pixel pattern, which the blur
+// (ssao_blur.frag) averages out.
 //
 // View space throughout: positions come back from the prepass' −z and the pixel's centre
 // through the projection's 1/P00, 1/P11, and a screen direction (dx, dy) is the view-space
@@ -63,6 +64,7 @@ void main() {
     float jitter = (float(BAYER[(ip.x & 3) * 4 + ((ip.y + 2) & 3)]) + 0.5) / 16.0;
 
     float visibility = 0.0;
+    float open = 0.0;  // the same slices' integral with nothing above the tangent plane
     for (int s = 0; s < SLICES; ++s) {
         float phi = (float(s) + turn) * PI / float(SLICES);
         vec2 d = vec2(cos(phi), sin(phi));
@@ -97,7 +99,10 @@ void main() {
                 }
                 vec3 w = view_position(q, zq, size) - p;
                 float l = length(w);
-                if (l < 1e-6 * z) {
+                // On or under the tangent plane: no occluder. (Its angle from v would say a
+                // little above the slice's horizon at times: a sample rounded to a pixel lies
+                // off the slice's line, up to half a pixel, which tilts a near one's direction.)
+                if (l < 1e-6 * z || dot(w, nrm) <= 1e-3 * l) {
                     continue;
                 }
                 float c = dot(w, v) / l;
@@ -115,8 +120,11 @@ void main() {
         float a_pos = (cos_n + 2.0 * h_pos * sin_n - cos(2.0 * h_pos - n)) * 0.25;
         float a_neg = (cos_n + 2.0 * h_neg * sin_n - cos(2.0 * h_neg - n)) * 0.25;
         visibility += pn_len * (a_pos + a_neg);
+        open += pn_len * (cos_n + n * sin_n);
     }
-    // Not clamped here: an unoccluded pixel's two slices give 1 only on average over the
-    // pattern, which the blur takes; ssao_blur.frag clamps its last pass to [0, 1].
-    o_ao = visibility / float(SLICES);
+    // A slice's unoccluded integral, pn_len (cos n + n sin n), is 1 only on average over all
+    // slice angles; the ratio to it (GTAO's estimate over the same slices' estimate of 1) makes
+    // an open surface exactly 1 at every pixel whatever the angles, so the pattern leaves no
+    // trace where the blur cannot average it (silhouettes, the frame's edge).
+    o_ao = open > 1e-4 ? clamp(visibility / open, 0.0, 1.0) : 1.0;
 }
