@@ -117,6 +117,14 @@ test_record render_ibl "$R/render-tests/render_ibl.txt"
 test_record render_direct_options "$R/render-tests/render_direct_options.txt"
 provenance "$R/render-tests" "glsl/ src/render/ src/platform/" "cargo test ${PROFILE[*]} --test render_ibl -- --nocapture --test-threads=1" "cargo test ${PROFILE[*]} --test render_direct_options -- --nocapture --test-threads=1"
 
+# Screen-space AO's cost (issue 25): the default scene with the 23k dragon at 1080p, `--ao ssao`:
+# the AO passes' ms beside the shadow pass and the frame.
+step "bench frame, dragon 23k, 1080p, ssao"
+mkdir -p "$R/ssao-frame"
+FAO="frame assets/dragon_23k.obj --device pocl --interop mapped --frames 10 --warmup 2 --width 1920 --height 1080 --ao ssao"
+$B bench $FAO --out "$R/ssao-frame" >"$R/ssao-frame/frame.txt.tmp" && mv "$R/ssao-frame/frame.txt.tmp" "$R/ssao-frame/frame.txt"
+provenance "$R/ssao-frame" "glsl/ src/render/ src/bench/" "pbrcl bench $FAO --out docs/results/pocl/ssao-frame"
+
 BIG=assets/big/dragon_vrip.ply.gz
 [ -f "$BIG" ] || { echo "results: $BIG missing: run scripts/fetch-assets.sh --obj first" >&2; exit 1; }
 
