@@ -192,7 +192,7 @@ impl Ssao {
         // Half the frame's size each way: a quarter of the pixels to estimate and blur (the
         // frame's AO is a low-frequency term; pbr.frag filters it back up bilinearly).
         let full = size;
-        let size = ((full.0 + 1) / 2, (full.1 + 1) / 2);
+        let size = (full.0.div_ceil(2), full.1.div_ceil(2));
         if self.targets.as_ref().is_none_or(|t| t.size != size) {
             if let Some(t) = self.targets.take() {
                 t.destroy(gl);
