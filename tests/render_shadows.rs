@@ -117,17 +117,8 @@ fn the_shadow_follows_vertices_written_into_the_gl_buffer() {
     let pass = PbrPass::new(gl).unwrap();
     let mut scene = build(gl, &sphere_scene(true));
     let before = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
-    let gpu = common::first_mesh(&mut scene.root).expect("the ball");
-    let mut words = gpu.read_vec4_words(gl, gpu.position_vbo);
     // Shift the ball by +2.4 in its own units (1.2 world units, scale 0.5) along x.
-    for v in words.chunks_exact_mut(4) {
-        v[0] = (f32::from_bits(v[0]) + 2.4).to_bits();
-    }
-    let moved: Vec<[f32; 4]> = words
-        .chunks_exact(4)
-        .map(|v| [v[0], v[1], v[2], v[3]].map(f32::from_bits))
-        .collect();
-    gpu.write_positions(gl, 0, &moved);
+    common::shift_first_mesh_x(gl, &mut scene.root, 2.4);
     let after = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
     let (a, b) = (
         value_at(&after, &scene, IN_SHADOW),

@@ -237,17 +237,8 @@ fn ssao_follows_vertices_written_into_the_gl_buffer() {
     let pass = PbrPass::new(gl).unwrap();
     let mut scene = build(gl, &ball_scene("ssao", true));
     let before = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
-    let gpu = common::first_mesh(&mut scene.root).expect("the ball");
-    let mut words = gpu.read_vec4_words(gl, gpu.position_vbo);
     // +3 in the ball's units: 1.5 world units along x.
-    for v in words.chunks_exact_mut(4) {
-        v[0] = (f32::from_bits(v[0]) + 3.0).to_bits();
-    }
-    let moved: Vec<[f32; 4]> = words
-        .chunks_exact(4)
-        .map(|v| [v[0], v[1], v[2], v[3]].map(f32::from_bits))
-        .collect();
-    gpu.write_positions(gl, 0, &moved);
+    common::shift_first_mesh_x(gl, &mut scene.root, 3.0);
     let after = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
     let foot = common::pixel_of(&scene, DVec3::new(0.0, 0.0, 0.53), (W, H));
     let new_foot = common::pixel_of(&scene, DVec3::new(1.5, 0.0, 0.53), (W, H));

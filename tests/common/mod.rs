@@ -39,6 +39,21 @@ pub fn pixel_of(scene: &pbrcl::engine::Scene, p: glam::DVec3, (w, h): (u32, u32)
     (x.min(w - 1), y.min(h - 1))
 }
 
+/// Moves the first mesh of `root` (see [`first_mesh`]) by `dx` of its own units along x in
+/// its GL position buffer, as the smoothing kernels write it, with no other call.
+pub fn shift_first_mesh_x(gl: &glow::Context, root: &mut pbrcl::engine::Actor, dx: f32) {
+    let gpu = first_mesh(root).expect("a mesh no other actor shares");
+    let words = gpu.read_vec4_words(gl, gpu.position_vbo);
+    let moved: Vec<[f32; 4]> = words
+        .chunks_exact(4)
+        .map(|v| {
+            let [x, y, z, w] = [v[0], v[1], v[2], v[3]].map(f32::from_bits);
+            [x + dx, y, z, w]
+        })
+        .collect();
+    gpu.write_positions(gl, 0, &moved);
+}
+
 /// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
 pub fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
     use pbrcl::engine::components::MeshRenderer;

@@ -533,6 +533,8 @@ def main():
     ap.add_argument("--cached-only", action="store_true", help="fail instead of rendering Cycles")
     ap.add_argument("--ours", action="append", default=[], metavar="KEY=VALUE",
                     help="a [settings] key for our render only (TOML value), e.g. energy_compensation=true")
+    ap.add_argument("--ours-flag", action="append", default=[], metavar="FLAG",
+                    help="an argument of our `pbrcl render` only, e.g. --ours-flag=--vertex-ao=64")
     args = ap.parse_args(argv)
     if not os.path.isfile(args.scene):
         fail(f"{args.scene}: no such scene file")
@@ -613,7 +615,7 @@ def main():
         toml_path = os.path.join(args.work, f"{args.name}{suffix}.toml")
         write_toml(dd, toml_path)
         ours_png = os.path.join(args.work, f"{args.name}{suffix}_ours.png")
-        cmd = [args.pbrcl, "render", toml_path, "-o", ours_png, "--width", str(args.width), "--height", str(args.height), "--samples", "4"]
+        cmd = [args.pbrcl, "render", toml_path, "-o", ours_png, "--width", str(args.width), "--height", str(args.height), "--samples", "4", *args.ours_flag]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             fail(f"{' '.join(cmd)} failed:\n{r.stderr}")
@@ -623,7 +625,7 @@ def main():
         res = {
             "name": args.name + suffix,
             "scene": os.path.relpath(os.path.abspath(args.scene), ROOT),
-            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "cycles_distribution": args.cycles_distribution, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None, "ours_settings": ours_settings},
+            "options": {"single_light": args.single_light, "cycles_direct_only": args.direct_only, "cycles_distribution": args.cycles_distribution, "environment": env_label(dd), "energy_compensation": comp if "environment" in dd else None, "ours_settings": ours_settings, **({"ours_flags": args.ours_flag} if args.ours_flag else {})},
             "size": [args.width, args.height],
             "cycles_samples": args.samples,
             "cycles_seconds": round(cycles_s, 1),

@@ -9,6 +9,9 @@
 #
 #   tools/cycles/compare.sh            # or: make cycles
 #   SAMPLES=64 SIZE=128 tools/cycles/compare.sh   (defaults: 256 samples, 512 × 512)
+#   SCENES=ao SAMPLES=128 WORK=/tmp/pbrcl_ao tools/cycles/compare.sh   (the courtyard dragon
+#       without AO, with ours' SSAO and with vertex AO, reusing dragon_env's cached Cycles
+#       renders; WORK, default /tmp/pbrcl_cycles, is where the image pairs for flip.py go)
 #   SCENES=grid SAMPLES=128 tools/cycles/compare.sh   (the directional-light grid rows only,
 #       keeping the other rows of the JSON; PBRCL=target/debug/pbrcl skips the release build)
 # Cycles renders are cached in tools/cycles/cache (git-ignored), keyed by scene, size, samples
@@ -26,8 +29,9 @@ PBRCL=${PBRCL:-target/release/pbrcl}
 SAMPLES=${SAMPLES:-256}
 SIZE=${SIZE:-512}
 SCENES=${SCENES:-all}
-case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid|gltf|shadows) ;; *) echo "compare.sh: SCENES=$SCENES: use all, grid, gltf or shadows" >&2; exit 2 ;; esac
-run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" --pbrcl "$PBRCL" 2>&1 | grep -E "^RESULT|error|fix" || true; }
+WORK=${WORK:-/tmp/pbrcl_cycles}
+case "$SCENES" in all) rm -f docs/img/cycles_results.json ;; grid|gltf|shadows|ao) ;; *) echo "compare.sh: SCENES=$SCENES: use all, grid, gltf, shadows or ao" >&2; exit 2 ;; esac
+run() { blender -b --factory-startup -P tools/cycles/compare.py -- "$@" --samples "$SAMPLES" --pbrcl "$PBRCL" --work "$WORK" 2>&1 | grep -E "^RESULT|error|fix" || true; }
 grid() { run assets/scenes/material_grid.toml --single-light --width "$SIZE" --height "$SIZE" "$@"; }
 # The material grid under one directional light: the thesis' model, then the [settings] options
 # that close the gap to Principled BSDF one at a time (docs/IBL.md, "FLIP against the goal"),
@@ -62,17 +66,38 @@ shadow_rows() {
   run "${dr[@]}" --name shadow_dragon_sun
   run "${gr[@]}" --name shadow_grid_spot
 }
+# Ambient occlusion (issue 25, items 2 and 4): the dragon under the courtyard map with ours'
+# screen-space AO (`[settings] ao = "ssao"`) and with per-vertex AO traced in OpenCL
+# (`render --vertex-ao 64`), against the same cached Cycles renders as dragon_env.
+ao_rows() {
+  local d=(assets/env/dragon_env.toml --compensation both --width "$SIZE" --height "$SIZE")
+  [ "$SCENES" = all ] || run "${d[@]}" --name dragon_env  # the row without AO, for its FLIP map
+  run "${d[@]}" --name dragon_env_ssao --ours 'ao="ssao"'
+  run "${d[@]}" --name dragon_env_vertex_ao --no-image --ours-flag=--vertex-ao=64
+  run "${d[@]}" --name dragon_env_ssao_vertex_ao --no-image --ours 'ao="ssao"' --ours-flag=--vertex-ao=64
+  # Against Cycles without GI (no inter-reflection to brighten the coils), the occlusion alone.
+  run "${d[@]}" --name dragon_env_direct_ssao --direct-only --no-image --ours 'ao="ssao"'
+  run "${d[@]}" --name dragon_env_direct_vertex_ao --direct-only --no-image --ours-flag=--vertex-ao=64
+}
+if [ "$SCENES" = ao ]; then
+  ao_rows
+  # The FLIP map of the SSAO row shows where the rest of the gap is; the grid's cells as the
+  # shadows run writes them (flip.py rewrites every per-sphere table between its markers).
+  "$PYTHON" tools/cycles/flip.py --work "$WORK" --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley,shadow_dragon_sun_direct,shadow_grid_spot_direct,dragon_env_comp_on,dragon_env_ssao_comp_on
+  echo "wrote the AO rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
+  exit 0
+fi
 if [ "$SCENES" = shadows ]; then
   shadow_rows
   # The grid's cells too: flip.py rewrites every per-sphere table between its markers.
-  "$PYTHON" tools/cycles/flip.py --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley,shadow_dragon_sun_direct,shadow_grid_spot_direct
+  "$PYTHON" tools/cycles/flip.py --work "$WORK" --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley,shadow_dragon_sun_direct,shadow_grid_spot_direct
   "$PYTHON" tools/cycles/shadow_edge.py
   echo "wrote the shadow rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
   exit 0
 fi
 if [ "$SCENES" = gltf ]; then
   gltf_rows
-  "$PYTHON" tools/cycles/flip.py --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
+  "$PYTHON" tools/cycles/flip.py --work "$WORK" --cells grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
   echo "wrote the glTF rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
   exit 0
 fi
@@ -88,7 +113,7 @@ grid --name grid_sun_direct_ggx --direct-only --no-image --cycles-distribution G
 grid --name grid_sun_direct_ggx_burley --direct-only --cycles-distribution GGX --ours 'diffuse="burley"'
 CELLS=grid_sun_direct,grid_sun_direct_burley_comp,grid_sun_direct_ggx_burley
 if [ "$SCENES" = grid ]; then
-  "$PYTHON" tools/cycles/flip.py --cells "$CELLS"
+  "$PYTHON" tools/cycles/flip.py --work "$WORK" --cells "$CELLS"
   echo "wrote the grid rows of docs/img/cycles_results.json, their PNGs and the tables in docs/IBL.md"
   exit 0
 fi
@@ -100,8 +125,9 @@ run assets/scenes/material_grid.toml --name grid_furnace_direct --environment bu
 run assets/env/dragon_env.toml --name dragon_env_direct --compensation both --direct-only --width "$SIZE" --height "$SIZE"
 gltf_rows
 shadow_rows
-CELLS=$CELLS,shadow_dragon_sun_direct,shadow_grid_spot_direct
+ao_rows
+CELLS=$CELLS,shadow_dragon_sun_direct,shadow_grid_spot_direct,dragon_env_comp_on,dragon_env_ssao_comp_on
 test -s docs/img/cycles_results.json || { echo "compare.sh: no results written" >&2; exit 1; }
-"$PYTHON" tools/cycles/flip.py --cells "$CELLS"
+"$PYTHON" tools/cycles/flip.py --work "$WORK" --cells "$CELLS"
 "$PYTHON" tools/cycles/shadow_edge.py
 echo "wrote docs/img/cycles_results.json, docs/img/cycles_*.png and the table in docs/IBL.md"

@@ -133,6 +133,9 @@ def label(r):
     ours = o.get("ours_settings") or {}
     if ours:
         text += "; ours with " + ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in ours.items())
+    flags = o.get("ours_flags") or []
+    if flags:
+        text += ("; " if not ours else " and ") + "ours with " + " ".join(f"`{f}`" for f in flags)
     return f"{text} (`{r['name']}`)"
 
 
