@@ -35,23 +35,13 @@ scale = 0.5
 mesh = {{ path = "builtin:icosphere" }}
 material = {{ albedo = [0.8, 0.8, 0.8], roughness = 0.6 }}
 
-[[actor]]
-name = "floor"
-scale = 3.0
-mesh = {{ path = "builtin:plane" }}
-material = {{ albedo = [0.8, 0.8, 0.8], roughness = 0.6 }}
-
-[[actor]]
-name = "camera"
-position = [0.0, 5.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-camera = {{ fov_deg = 40.0 }}
-
+{floor}
 [[actor]]
 name = "sun"
 rotation_deg = [-90.0, 0.0, 0.0]
 light = {{ kind = "directional", intensity = 2.0, shadows = {shadows} }}
-"#
+"#,
+        floor = common::FLOOR_AND_CAMERA
     )
 }
 

@@ -38,23 +38,13 @@ material = { albedo = [0.8, 0.8, 0.8], roughness = 0.6 }
     format!(
         r#"
 [settings]
-background = [0.0, 0.0, 0.0]
-ambient_sky = [0.6, 0.6, 0.6]
-ambient_ground = [0.6, 0.6, 0.6]
 ao = "{ao}"
+ambient_sky = [0.6, 0.6, 0.6]
+background = [0.0, 0.0, 0.0]
+ambient_ground = [0.6, 0.6, 0.6]
 {ball}
-[[actor]]
-name = "floor"
-scale = 3.0
-mesh = {{ path = "builtin:plane" }}
-material = {{ albedo = [0.8, 0.8, 0.8], roughness = 0.6 }}
-
-[[actor]]
-name = "camera"
-position = [0.0, 5.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-camera = {{ fov_deg = 40.0 }}
-"#
+{floor}"#,
+        floor = common::FLOOR_AND_CAMERA
     )
 }
 
@@ -228,6 +218,62 @@ fn ssao_default_scene_matches_its_golden() {
     );
 }
 
+#[test]
+fn bad_ao_settings_name_the_file_key_value_and_the_fix() {
+    let ctx = common::gl_context();
+    let gl = ctx.gl();
+    // Each case: the scene's line, the bad one, the value its message names, a hint it gives.
+    let cases = [
+        ("ao = \"none\"", "ao = \"hbao\"", "\"hbao\"", "\"ssao\""),
+        (
+            "ao = \"none\"",
+            "ao = \"vertex\"",
+            "\"vertex\"",
+            "--vertex-ao",
+        ),
+        (
+            "ao = \"none\"",
+            "ao = \"none\"\nao_distance = 0.0",
+            "ao_distance = 0",
+            "fix:",
+        ),
+        (
+            "ao = \"none\"",
+            "ao = \"none\"\nao_distance = 20.0",
+            "ao_distance = 20",
+            "fix:",
+        ),
+    ];
+    let dir = std::env::temp_dir().join(format!("pbrcl-ssao-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, (from, to, value, hint)) in cases.iter().enumerate() {
+        let path = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&path, ball_scene("none", true).replace(from, to)).unwrap();
+        let e = match scene_file::load_file(gl, &path) {
+            Ok(_) => panic!("{to} was accepted"),
+            Err(e) => format!("{e:#}"),
+        };
+        let named = [path.display().to_string().as_str(), value, hint, "fix:"]
+            .iter()
+            .all(|w| e.contains(w));
+        assert!(named, "{to}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bad_ssao.png");
+    let out = out.to_str().unwrap();
+    for (args, want) in [
+        (&["--ao", "hbao"][..], "--ao \"hbao\""),
+        (&["--ao", "vertex"][..], "--vertex-ao"),
+        (
+            &["--ao", "ssao", "--ao-distance", "-1"][..],
+            "--ao-distance -1",
+        ),
+    ] {
+        let o = common::cli::pbrcl(&[&["render", "-o", out][..], args].concat());
+        common::cli::assert_clean_failure(&o, &[want]);
+    }
+}
+
 /// The prepass draws the meshes' own GL buffers: the ball moved in its vertex buffer (as the
 /// smoothing kernels write it) moves the darkening with no other call.
 #[test]
@@ -260,62 +306,4 @@ fn ssao_follows_vertices_written_into_the_gl_buffer() {
     );
     scene.destroy(gl);
     pass.destroy(gl);
-}
-
-#[test]
-fn bad_ao_settings_name_the_file_key_value_and_the_fix() {
-    let dir = std::env::temp_dir().join(format!("pbrcl-ssao-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let ctx = common::gl_context();
-    let gl = ctx.gl();
-    let cases = [
-        ("ao = \"none\"", "ao = \"hbao\"", "\"hbao\"", "\"ssao\""),
-        (
-            "ao = \"none\"",
-            "ao = \"vertex\"",
-            "\"vertex\"",
-            "--vertex-ao",
-        ),
-        (
-            "ao = \"none\"",
-            "ao = \"none\"\nao_distance = 0.0",
-            "ao_distance = 0",
-            "fix:",
-        ),
-        (
-            "ao = \"none\"",
-            "ao = \"none\"\nao_distance = 20.0",
-            "ao_distance = 20",
-            "fix:",
-        ),
-    ];
-    for (i, (from, to, value, hint)) in cases.iter().enumerate() {
-        let path = dir.join(format!("bad{i}.toml"));
-        std::fs::write(&path, ball_scene("none", true).replace(from, to)).unwrap();
-        let e = match scene_file::load_file(gl, &path) {
-            Ok(_) => panic!("{to} was accepted"),
-            Err(e) => format!("{e:#}"),
-        };
-        assert!(
-            e.contains(&path.display().to_string())
-                && e.contains(value)
-                && e.contains(hint)
-                && e.contains("fix:"),
-            "{to}: {e}"
-        );
-    }
-    std::fs::remove_dir_all(&dir).ok();
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bad_ssao.png");
-    let out = out.to_str().unwrap();
-    for (args, want) in [
-        (&["--ao", "hbao"][..], "--ao \"hbao\""),
-        (&["--ao", "vertex"][..], "--vertex-ao"),
-        (
-            &["--ao", "ssao", "--ao-distance", "-1"][..],
-            "--ao-distance -1",
-        ),
-    ] {
-        let o = common::cli::pbrcl(&[&["render", "-o", out][..], args].concat());
-        common::cli::assert_clean_failure(&o, &[want]);
-    }
 }

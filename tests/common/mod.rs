@@ -54,6 +54,21 @@ pub fn shift_first_mesh_x(gl: &glow::Context, root: &mut pbrcl::engine::Actor, d
     gpu.write_positions(gl, 0, &moved);
 }
 
+/// A 6 × 6 grey floor at y = 0 and a camera above and in front of it, as scene-file TOML (the
+/// shadow and AO tests put a ball on it).
+pub const FLOOR_AND_CAMERA: &str = r#"[[actor]]
+name = "floor"
+scale = 3.0
+mesh = { path = "builtin:plane" }
+material = { albedo = [0.8, 0.8, 0.8], roughness = 0.6 }
+
+[[actor]]
+name = "camera"
+position = [0.0, 5.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+camera = { fov_deg = 40.0 }
+"#;
+
 /// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
 pub fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
     use pbrcl::engine::components::MeshRenderer;
