@@ -144,13 +144,9 @@ pub fn run(args: &MemoryOptions) -> anyhow::Result<()> {
         hwm_reset,
         layouts,
     };
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "memory", std::slice::from_ref(&rec))?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "memory", std::slice::from_ref(&rec))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rec)?);
-        return Ok(());
+        return record::print_json(&rec);
     }
     let mb = |b: u64| b as f64 / 1e6;
     println!("memory — {} ({} v / {} t)", rec.mesh, n, rec.faces);

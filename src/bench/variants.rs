@@ -36,17 +36,10 @@ pub struct VariantOptions {
     pub json: bool,
 }
 
-/// One point of the chart.
+/// A variant's kernel times against the copy bandwidth: the same columns in the variant
+/// chart's records and the ladder's.
 #[derive(Clone, Debug, Serialize)]
-pub struct VariantRecord {
-    #[serde(flatten)]
-    pub provenance: Provenance,
-    pub mesh: String,
-    pub vertices: usize,
-    pub faces: usize,
-    pub label: String,
-    pub variant: Variant,
-    pub iterations_per_frame: usize,
+pub struct KernelCosts {
     pub copy_gbps: f64,
     /// One Laplacian sub-step.
     pub laplacian_ms: Stat,
@@ -57,6 +50,69 @@ pub struct VariantRecord {
     pub frame_ms: f64,
     pub laplacian_fraction_of_copy: f64,
     pub normals_fraction_of_copy: f64,
+}
+
+impl KernelCosts {
+    /// From the sub-step and normals times (ms) and the bytes each moves, at
+    /// `iterations_per_frame`.
+    fn new(
+        copy_gbps: f64,
+        (lap, nrm): (&[f64], &[f64]),
+        (laplacian_bytes, normals_bytes): (u64, u64),
+        iterations_per_frame: usize,
+    ) -> KernelCosts {
+        let (step, nm) = (median(lap), median(nrm));
+        KernelCosts {
+            copy_gbps,
+            laplacian_ms: Stat::of(lap),
+            iteration_ms: 2.0 * step,
+            normals_ms: Stat::of(nrm),
+            frame_ms: iterations_per_frame as f64 * 2.0 * step + nm,
+            laplacian_fraction_of_copy: gbps(laplacian_bytes, step) / copy_gbps,
+            normals_fraction_of_copy: gbps(normals_bytes, nm) / copy_gbps,
+        }
+    }
+}
+
+/// GB/s of `bytes` moved in `ms`.
+fn gbps(bytes: u64, ms: f64) -> f64 {
+    bytes as f64 / (ms * 1e-3) / 1e9
+}
+
+/// Which variant ran on which mesh where: the first columns of the variant chart's records
+/// and the ladder's.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantPoint {
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    pub mesh: String,
+    pub vertices: usize,
+    pub faces: usize,
+    pub label: String,
+    pub variant: Variant,
+}
+
+impl VariantPoint {
+    fn new(provenance: &Provenance, mesh: &Mesh, label: String, variant: Variant) -> VariantPoint {
+        VariantPoint {
+            provenance: provenance.clone(),
+            mesh: mesh.source.clone(),
+            vertices: mesh.positions.len(),
+            faces: mesh.triangles.len(),
+            label,
+            variant,
+        }
+    }
+}
+
+/// One point of the chart.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantRecord {
+    #[serde(flatten)]
+    pub point: VariantPoint,
+    pub iterations_per_frame: usize,
+    #[serde(flatten)]
+    pub costs: KernelCosts,
     pub frame_fraction_of_floor: f64,
     /// Max |p − p_ref| / diagonal after `iterations` iterations, against float64 (same weights).
     pub error_vs_reference: f64,
@@ -216,10 +272,14 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
         let err = max_dev(&acc.positions, &r.positions) / diag;
         let nerr = max_angle(&acc.normals, &r.normals);
         let (lap, nrm, s) = time_variant(&ctx, mesh, variant, args.repeat)?;
-        let step = median(&lap);
-        let nm = median(&nrm);
-        let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+        let (step, nm) = (median(&lap), median(&nrm));
+        let bytes = (s.bytes.laplacian, s.bytes.normals);
         for &ipf in &ipfs {
+            let label = if ipf == 1 {
+                variant.label()
+            } else {
+                format!("{} ×{ipf}/frame", variant.label())
+            };
             let sphere = match sphere_radius(mesh) {
                 Some(radius) => {
                     let o = variants::run(&ctx, mesh, variant, TAUBIN, ipf * args.sphere_frames)?;
@@ -230,24 +290,9 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
             let frame = ipf as f64 * 2.0 * step + nm;
             let floor_bytes = (2 * ipf) as u64 * s.bytes.laplacian + s.bytes.normals;
             out.push(VariantRecord {
-                provenance: prov.clone(),
-                mesh: mesh.source.clone(),
-                vertices: n,
-                faces: mesh.triangles.len(),
-                label: if ipf == 1 {
-                    variant.label()
-                } else {
-                    format!("{} ×{ipf}/frame", variant.label())
-                },
-                variant,
+                point: VariantPoint::new(&prov, mesh, label, variant),
                 iterations_per_frame: ipf,
-                copy_gbps,
-                laplacian_ms: Stat::of(&lap),
-                iteration_ms: 2.0 * step,
-                normals_ms: Stat::of(&nrm),
-                frame_ms: frame,
-                laplacian_fraction_of_copy: gbps(s.bytes.laplacian, step) / copy_gbps,
-                normals_fraction_of_copy: gbps(s.bytes.normals, nm) / copy_gbps,
+                costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, ipf),
                 frame_fraction_of_floor: gbps(floor_bytes, frame) / copy_gbps,
                 error_vs_reference: err,
                 normal_error_rad: nerr,
@@ -258,7 +303,7 @@ pub fn variant_records(args: &VariantOptions, mesh: &Mesh) -> anyhow::Result<Vec
             });
             eprintln!(
                 "  {:<48} step {:>8.3} ms  normals {:>8.3} ms  err {:.1e}  {:.1e} rad",
-                out.last().expect("pushed").label,
+                out.last().expect("pushed").point.label,
                 step,
                 nm,
                 err,
@@ -275,12 +320,9 @@ pub fn run(args: &VariantOptions) -> anyhow::Result<()> {
     let spec = args.mesh.clone().unwrap_or_else(|| "sphere:8".into());
     let mesh = super::frame::load_mesh(Some(&spec), args.subdivide)?;
     let records = variant_records(args, &mesh)?;
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "variants", &records)?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "variants", &records)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
+        record::print_json(&records)?;
     } else {
         print!("{}", variant_table(&records));
     }
@@ -292,7 +334,11 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     if let Some(r) = records.first() {
         s += &format!(
             "variants on {} ({} v) — {} | copy {:.1} GB/s | commit {}\n",
-            r.mesh, r.vertices, r.provenance.device, r.copy_gbps, r.provenance.commit
+            r.point.mesh,
+            r.point.vertices,
+            r.point.provenance.device,
+            r.costs.copy_gbps,
+            r.point.provenance.commit
         );
     }
     s += &format!(
@@ -311,12 +357,12 @@ pub fn variant_table(records: &[VariantRecord]) -> String {
     for r in records {
         s += &format!(
             "{:<50} {:>9.3} {:>5.0}% {:>9.3} {:>5.0}% {:>9.3} {:>9.1e} {:>9.1e} {:>9} {:>7.0}\n",
-            r.label,
-            r.laplacian_ms.median,
-            100.0 * r.laplacian_fraction_of_copy,
-            r.normals_ms.median,
-            100.0 * r.normals_fraction_of_copy,
-            r.frame_ms,
+            r.point.label,
+            r.costs.laplacian_ms.median,
+            100.0 * r.costs.laplacian_fraction_of_copy,
+            r.costs.normals_ms.median,
+            100.0 * r.costs.normals_fraction_of_copy,
+            r.costs.frame_ms,
             r.error_vs_reference,
             r.normal_error_rad,
             r.error_vs_sphere
@@ -345,20 +391,10 @@ pub struct LadderOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct LadderRecord {
     #[serde(flatten)]
-    pub provenance: Provenance,
-    pub mesh: String,
-    pub vertices: usize,
-    pub faces: usize,
-    pub label: String,
-    pub variant: Variant,
-    pub copy_gbps: f64,
-    pub laplacian_ms: Stat,
-    pub iteration_ms: f64,
-    pub normals_ms: Stat,
-    /// λ + μ + normals.
-    pub frame_ms: f64,
-    pub laplacian_fraction_of_copy: f64,
-    pub normals_fraction_of_copy: f64,
+    pub point: VariantPoint,
+    /// At one iteration a frame.
+    #[serde(flatten)]
+    pub costs: KernelCosts,
     pub ns_per_vertex_iteration: f64,
     pub state_bytes_per_vertex: f64,
 }
@@ -420,38 +456,23 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
         for v in variants {
             let (lap, nrm, s) = time_variant(&ctx, &mesh, v, repeat)?;
             let (step, nm) = (median(&lap), median(&nrm));
-            let gbps = |b: u64, ms: f64| b as f64 / (ms * 1e-3) / 1e9;
+            let bytes = (s.bytes.laplacian, s.bytes.normals);
             let r = LadderRecord {
-                provenance: prov.clone(),
-                mesh: mesh.source.clone(),
-                vertices: n,
-                faces: mesh.triangles.len(),
-                label: v.label(),
-                variant: v,
-                copy_gbps,
-                laplacian_ms: Stat::of(&lap),
-                iteration_ms: 2.0 * step,
-                normals_ms: Stat::of(&nrm),
-                frame_ms: 2.0 * step + nm,
-                laplacian_fraction_of_copy: gbps(s.bytes.laplacian, step) / copy_gbps,
-                normals_fraction_of_copy: gbps(s.bytes.normals, nm) / copy_gbps,
+                point: VariantPoint::new(&prov, &mesh, v.label(), v),
+                costs: KernelCosts::new(copy_gbps, (&lap, &nrm), bytes, 1),
                 ns_per_vertex_iteration: 2.0 * step * 1e6 / n as f64,
                 state_bytes_per_vertex: s.state_bytes_per_vertex(),
             };
             eprintln!(
                 "  {:<40} {:>9} v  {:<36} iteration {:>9.3} ms  normals {:>9.3} ms",
-                r.mesh, n, r.label, r.iteration_ms, nm
+                r.point.mesh, n, r.point.label, r.costs.iteration_ms, nm
             );
             records.push(r);
         }
     }
-    if let Some(dir) = &args.out {
-        let (j, c) = record::write_records(dir, "ladder", &records)?;
-        eprintln!("wrote {} and {}", j.display(), c.display());
-    }
+    record::publish(args.out.as_deref(), "ladder", &records)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&records)?);
-        return Ok(());
+        return record::print_json(&records);
     }
     println!(
         "ladder — {} | copy {:.1} GB/s | commit {}",
@@ -472,14 +493,14 @@ pub fn ladder(args: &LadderOptions) -> anyhow::Result<()> {
     for r in &records {
         println!(
             "{:<40} {:>9} {:<12} {:>12.3} {:>5.0}% {:>11.3} {:>5.0}% {:>10.3} {:>8.2}",
-            r.mesh,
-            r.vertices,
-            format!("{:?}/{:?}", r.variant.layout, r.variant.order),
-            r.iteration_ms,
-            100.0 * r.laplacian_fraction_of_copy,
-            r.normals_ms.median,
-            100.0 * r.normals_fraction_of_copy,
-            r.frame_ms,
+            r.point.mesh,
+            r.point.vertices,
+            format!("{:?}/{:?}", r.point.variant.layout, r.point.variant.order),
+            r.costs.iteration_ms,
+            100.0 * r.costs.laplacian_fraction_of_copy,
+            r.costs.normals_ms.median,
+            100.0 * r.costs.normals_fraction_of_copy,
+            r.costs.frame_ms,
             r.ns_per_vertex_iteration
         );
     }

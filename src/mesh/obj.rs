@@ -149,6 +149,42 @@ struct Relative {
     before: Option<Box<(String, i64, usize)>>,
 }
 
+/// What the end of the file checks and reports, noted as the lines go by (a chunk's, then
+/// the file's).
+#[derive(Default)]
+struct Notes {
+    /// Largest positive index and its line (positive indices may point forward).
+    max_index: Option<(u64, usize)>,
+    max_uv: Option<(u64, usize)>,
+    mtllib: Option<std::path::PathBuf>,
+    usemtl: Option<String>,
+    first_unknown: Option<(usize, String)>,
+    skipped_elements: usize,
+}
+
+impl Notes {
+    /// Takes in a later chunk's notes, its lines shifted by `lbase`.
+    fn merge(&mut self, c: Notes, lbase: usize) {
+        let shift = |m: Option<(u64, usize)>| m.map(|(i, l)| (i, l + lbase));
+        if let Some((i, l)) = shift(c.max_index) {
+            if self.max_index.is_none_or(|(m, _)| i >= m) {
+                self.max_index = Some((i, l));
+            }
+        }
+        if let Some((i, l)) = shift(c.max_uv) {
+            if self.max_uv.is_none_or(|(m, _)| i >= m) {
+                self.max_uv = Some((i, l));
+            }
+        }
+        if self.first_unknown.is_none() {
+            self.first_unknown = c.first_unknown.map(|(l, w)| (l + lbase, w));
+        }
+        self.mtllib = self.mtllib.take().or(c.mtllib);
+        self.usemtl = self.usemtl.take().or(c.usemtl);
+        self.skipped_elements += c.skipped_elements;
+    }
+}
+
 /// What one task parsed; lines are chunk-local until merged.
 #[derive(Default)]
 struct Chunk {
@@ -160,13 +196,7 @@ struct Chunk {
     corner_uv: Vec<[u32; 3]>,
     any_uv: bool,
     relative: Vec<Relative>,
-    /// Largest positive index and its line (positive indices may point forward).
-    max_index: Option<(u64, usize)>,
-    max_uv: Option<(u64, usize)>,
-    mtllib: Option<std::path::PathBuf>,
-    usemtl: Option<String>,
-    first_unknown: Option<(usize, String)>,
-    skipped_elements: usize,
+    notes: Notes,
     /// The chunk's first error (parsing stops there).
     error: Option<MeshError>,
 }
@@ -278,31 +308,35 @@ fn parse_chunk_into(
                     let mut parts = word.split('/');
                     let v = parts.next().unwrap_or("");
                     let vt = parts.next().unwrap_or("");
-                    let (vi, vrel) = chunk_index(v, c.positions.len()).map_err(|m| {
-                        err(
-                            line_no,
-                            format!("face corner `{word}`: {m}"),
-                            "OBJ indices start at 1; negative ones count back from the last `v`",
-                        )
-                    })?;
-                    if vrel.is_none() && c.max_index.is_none_or(|(m, _)| vi as u64 >= m) {
-                        c.max_index = Some((vi as u64, line_no));
-                    }
+                    // A corner's `v` or `vt` index, resolved; the largest absolute one is
+                    // kept for the range check at the end of the file.
+                    let index = |part: &str,
+                                 (defined, what, tag): (usize, &str, &str),
+                                 max: &mut Option<(u64, usize)>|
+                     -> Result<(u32, Option<i64>), MeshError> {
+                        let (i, rel) = chunk_index(part, defined).map_err(|m| {
+                            err(
+                                line_no,
+                                format!("face corner `{word}`{what}: {m}"),
+                                &format!(
+                                    "OBJ indices start at 1; negative ones count back from the \
+                                     last `{tag}`"
+                                ),
+                            )
+                        })?;
+                        if rel.is_none() && max.is_none_or(|(m, _)| i as u64 >= m) {
+                            *max = Some((i as u64, line_no));
+                        }
+                        Ok((i, rel))
+                    };
+                    let (vi, vrel) =
+                        index(v, (c.positions.len(), "", "v"), &mut c.notes.max_index)?;
                     let (ti, trel) = if vt.is_empty() {
                         (u32::MAX, None)
                     } else {
                         c.any_uv = true;
-                        let (ti, trel) = chunk_index(vt, c.texcoords.len()).map_err(|m| {
-                            err(
-                                line_no,
-                                format!("face corner `{word}` texture index: {m}"),
-                                "OBJ indices start at 1; negative ones count back from the last `vt`",
-                            )
-                        })?;
-                        if trel.is_none() && c.max_uv.is_none_or(|(m, _)| ti as u64 >= m) {
-                            c.max_uv = Some((ti as u64, line_no));
-                        }
-                        (ti, trel)
+                        let defined = (c.texcoords.len(), " texture index", "vt");
+                        index(vt, defined, &mut c.notes.max_uv)?
                     };
                     polygon.push((vi, vrel, ti, trel));
                 }
@@ -337,21 +371,21 @@ fn parse_chunk_into(
                     }
                 }
             }
-            "mtllib" if c.mtllib.is_none() => {
+            "mtllib" if c.notes.mtllib.is_none() => {
                 let rest = line["mtllib".len()..].trim();
                 if !rest.is_empty() {
                     let dir = path.parent().unwrap_or(Path::new("."));
-                    c.mtllib = Some(dir.join(rest));
+                    c.notes.mtllib = Some(dir.join(rest));
                 }
             }
-            "usemtl" if c.usemtl.is_none() => {
-                c.usemtl = words.next().map(str::to_owned);
+            "usemtl" if c.notes.usemtl.is_none() => {
+                c.notes.usemtl = words.next().map(str::to_owned);
             }
             "vn" | "vp" | "o" | "g" | "s" | "mtllib" | "usemtl" => {}
-            "l" | "p" | "curv" | "curv2" | "surf" => c.skipped_elements += 1,
+            "l" | "p" | "curv" | "curv2" | "surf" => c.notes.skipped_elements += 1,
             other => {
-                if c.first_unknown.is_none() {
-                    c.first_unknown = Some((line_no, other.chars().take(40).collect()));
+                if c.notes.first_unknown.is_none() {
+                    c.notes.first_unknown = Some((line_no, other.chars().take(40).collect()));
                 }
             }
         }
@@ -403,12 +437,7 @@ struct Merged {
     any_uv: bool,
     lines: usize,
     content_lines: usize,
-    max_index: Option<(u64, usize)>,
-    max_uv: Option<(u64, usize)>,
-    mtllib: Option<std::path::PathBuf>,
-    usemtl: Option<String>,
-    first_unknown: Option<(usize, String)>,
-    skipped_elements: usize,
+    notes: Notes,
 }
 
 impl Merged {
@@ -460,26 +489,10 @@ impl Merged {
         if let Some(e) = first_err {
             return Err(e);
         }
-        let shift = |m: Option<(u64, usize)>| m.map(|(i, l)| (i, l + lbase));
-        if let Some((i, l)) = shift(c.max_index) {
-            if self.max_index.is_none_or(|(m, _)| i >= m) {
-                self.max_index = Some((i, l));
-            }
-        }
-        if let Some((i, l)) = shift(c.max_uv) {
-            if self.max_uv.is_none_or(|(m, _)| i >= m) {
-                self.max_uv = Some((i, l));
-            }
-        }
-        if self.first_unknown.is_none() {
-            self.first_unknown = c.first_unknown.map(|(l, w)| (l + lbase, w));
-        }
-        self.mtllib = self.mtllib.take().or(c.mtllib);
-        self.usemtl = self.usemtl.take().or(c.usemtl);
+        self.notes.merge(std::mem::take(&mut c.notes), lbase);
         self.any_uv |= c.any_uv;
         self.lines += c.lines;
         self.content_lines += c.content_lines;
-        self.skipped_elements += c.skipped_elements;
         self.mesh.positions.append(&mut c.positions);
         self.mesh.texcoords.append(&mut c.texcoords);
         self.mesh.triangles.append(&mut c.triangles);
@@ -493,12 +506,15 @@ impl Merged {
             corner_uv,
             any_uv,
             content_lines,
-            max_index,
-            max_uv,
-            mtllib,
-            usemtl,
-            first_unknown,
-            skipped_elements,
+            notes:
+                Notes {
+                    max_index,
+                    max_uv,
+                    mtllib,
+                    usemtl,
+                    first_unknown,
+                    skipped_elements,
+                },
             ..
         } = self;
         let err = |line: usize, msg: String, fix: &str| MeshError::new(path, Some(line), msg, fix);

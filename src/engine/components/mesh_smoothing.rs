@@ -34,16 +34,15 @@
 use std::time::Instant;
 
 use anyhow::{anyhow, Context as _};
-use glow::HasContext;
 use serde::Serialize;
 
-use crate::compute::chain::{permute_mesh, MeshInput};
+use crate::compute::chain::MeshInput;
 use crate::compute::{
     ms_since, Chain, ChainConfig, ClContext, DeviceChoice, Precision, SharedBuffers, Strategy,
 };
 use crate::engine::{Component, UpdateContext};
 use crate::interop::{self, BracketTimes, Frame, InteropChoice, InteropKind, SharedChain};
-use crate::mesh::reorder::{self, Order};
+use crate::mesh::reorder::{Order, Reordered};
 use crate::mesh::{Mesh, Topology};
 use crate::params::{Layout, Method, SmoothingParams, Weights};
 use crate::platform::GlContext;
@@ -226,27 +225,23 @@ impl MeshSmoothing {
         let full = Topology::build(positions.len(), triangles);
         stages.topology_ms = ms_since(t);
         let t = Instant::now();
-        let renumbered;
-        let (positions, triangles, ring_topology) = if settings.device_layout() == Layout::Ring {
-            let perm = reorder::permutation(Order::Rcm, positions, &full);
+        let renumbered = (settings.device_layout() == Layout::Ring)
+            .then(|| Reordered::new(Order::Rcm, positions, triangles, &full));
+        if let Some(r) = &renumbered {
             let rcm_ms = ms_since(t);
             let t1 = Instant::now();
             gpu_mesh
-                .renumber_welded(gl_ctx.gl(), &perm)
+                .renumber_welded(gl_ctx.gl(), &r.perm)
                 .map_err(|e| anyhow!("renumbering the GPU mesh in RCM order: {e}"))?;
-            let renumber_ms = ms_since(t1);
-            let t1 = Instant::now();
-            // The renumbered mesh's topology is `full` permuted, not built again.
-            let (tris, topo) = permute_mesh(&perm, triangles, &full);
-            renumbered = (perm.apply(positions), tris);
             log::debug!(
-                "layout: RCM {rcm_ms:.1} ms, GL buffers renumbered {renumber_ms:.1} ms, \
-                 mesh and topology permuted {:.1} ms",
+                "layout: RCM, mesh and topology permuted {rcm_ms:.1} ms, GL buffers renumbered \
+                 {:.1} ms",
                 ms_since(t1)
             );
-            (&renumbered.0[..], &renumbered.1[..], Some(topo))
-        } else {
-            (positions, triangles, None)
+        }
+        let (positions, triangles, ring_topology) = match &renumbered {
+            Some(r) => (&r.positions[..], &r.triangles[..], Some(&*r.topology)),
+            None => (positions, triangles, None),
         };
         stages.layout_ms = ms_since(t);
         let t = Instant::now();
@@ -270,7 +265,7 @@ impl MeshSmoothing {
                 centre,
                 triangles,
                 // The ring's topology is the renumbered one; csr runs in the mesh's order.
-                topology: ring_topology.as_ref().unwrap_or(&full),
+                topology: ring_topology.unwrap_or(&full),
                 pinned: pinned.as_ref(),
             },
             ChainConfig {
@@ -591,40 +586,13 @@ fn kernel_timings(chain: &Chain) -> FrameTimings {
 type Welded = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
 fn read_welded(gl: &glow::Context, m: &GpuMesh) -> anyhow::Result<Welded> {
-    let mut pos = vec![0u8; m.welded_count * 16];
-    let mut idx = vec![0u8; m.index_count * 4];
-    // SAFETY: sizes are those the buffers were created with; the VAO is unbound after.
-    unsafe {
-        gl.bind_buffer(glow::ARRAY_BUFFER, Some(m.position_vbo));
-        gl.get_buffer_sub_data(glow::ARRAY_BUFFER, 0, &mut pos);
-        gl.bind_buffer(glow::ARRAY_BUFFER, None);
-        gl.bind_vertex_array(Some(m.vao));
-        gl.get_buffer_sub_data(glow::ELEMENT_ARRAY_BUFFER, 0, &mut idx);
-        gl.bind_vertex_array(None);
-    }
-    // Byte buffers from GL are not aligned for f32/u32: read them unaligned (bytemuck).
+    let (pos, triangles) = m.read_welded_geometry(gl)?;
     let positions: Vec<[f64; 3]> = pos
-        .chunks_exact(16)
-        .map(|v| {
-            let p: [f32; 4] = bytemuck::pod_read_unaligned(v);
-            [p[0] as f64, p[1] as f64, p[2] as f64]
-        })
+        .iter()
+        .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64])
         .collect();
     if positions.iter().flatten().any(|x| !x.is_finite()) {
         return Err(anyhow!("the GPU mesh's positions are not all finite"));
-    }
-    let mut triangles = Vec::with_capacity(m.index_count / 3);
-    for t in idx.chunks_exact(12) {
-        let mut tri = [0u32; 3];
-        let t: [u32; 3] = bytemuck::pod_read_unaligned(t);
-        for (k, &r) in t.iter().enumerate() {
-            let r = r as usize;
-            tri[k] = *m
-                .position_of
-                .get(r)
-                .ok_or_else(|| anyhow!("index {r} past the {} render vertices", m.vertex_count))?;
-        }
-        triangles.push(tri);
     }
     Ok((positions, triangles))
 }
