@@ -35,23 +35,13 @@ scale = 0.5
 mesh = {{ path = "builtin:icosphere" }}
 material = {{ albedo = [0.8, 0.8, 0.8], roughness = 0.6 }}
 
-[[actor]]
-name = "floor"
-scale = 3.0
-mesh = {{ path = "builtin:plane" }}
-material = {{ albedo = [0.8, 0.8, 0.8], roughness = 0.6 }}
-
-[[actor]]
-name = "camera"
-position = [0.0, 5.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-camera = {{ fov_deg = 40.0 }}
-
+{floor}
 [[actor]]
 name = "sun"
 rotation_deg = [-90.0, 0.0, 0.0]
 light = {{ kind = "directional", intensity = 2.0, shadows = {shadows} }}
-"#
+"#,
+        floor = common::FLOOR_AND_CAMERA
     )
 }
 
@@ -60,20 +50,9 @@ fn build(gl: &glow::Context, text: &str) -> Scene {
     scene_file::build(gl, &def, Path::new(".")).unwrap()
 }
 
-/// The pixel (top row first) that world point `p` projects to through the scene's camera.
-fn pixel_of(scene: &Scene, p: DVec3) -> (u32, u32) {
-    let (camera, world) = scene.camera().unwrap();
-    let view = pbrcl::render::camera::view_matrix(world);
-    let clip = camera.projection.matrix(W as f64 / H as f64) * view * p.extend(1.0);
-    let ndc = clip.truncate() / clip.w;
-    let x = ((ndc.x * 0.5 + 0.5) * W as f64) as u32;
-    let y = ((0.5 - ndc.y * 0.5) * H as f64) as u32;
-    (x.min(W - 1), y.min(H - 1))
-}
-
 /// The largest channel of the pixel at world point `p`.
 fn value_at(img: &image::RgbaImage, scene: &Scene, p: DVec3) -> u8 {
-    let (x, y) = pixel_of(scene, p);
+    let (x, y) = common::pixel_of(scene, p, (W, H));
     let px = img.get_pixel(x, y).0;
     px[0].max(px[1]).max(px[2])
 }
@@ -128,17 +107,8 @@ fn the_shadow_follows_vertices_written_into_the_gl_buffer() {
     let pass = PbrPass::new(gl).unwrap();
     let mut scene = build(gl, &sphere_scene(true));
     let before = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
-    let gpu = common::first_mesh(&mut scene.root).expect("the ball");
-    let mut words = gpu.read_vec4_words(gl, gpu.position_vbo);
     // Shift the ball by +2.4 in its own units (1.2 world units, scale 0.5) along x.
-    for v in words.chunks_exact_mut(4) {
-        v[0] = (f32::from_bits(v[0]) + 2.4).to_bits();
-    }
-    let moved: Vec<[f32; 4]> = words
-        .chunks_exact(4)
-        .map(|v| [v[0], v[1], v[2], v[3]].map(f32::from_bits))
-        .collect();
-    gpu.write_positions(gl, 0, &moved);
+    common::shift_first_mesh_x(gl, &mut scene.root, 2.4);
     let after = scene.render_to_image(gl, &pass, W, H, 1).unwrap();
     let (a, b) = (
         value_at(&after, &scene, IN_SHADOW),

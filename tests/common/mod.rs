@@ -27,6 +27,48 @@ pub fn load_asset(name: &str) -> Mesh {
     Mesh::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// The pixel (top row first) of a `width`×`height` frame that world point `p` projects to
+/// through the scene's camera.
+pub fn pixel_of(scene: &pbrcl::engine::Scene, p: glam::DVec3, (w, h): (u32, u32)) -> (u32, u32) {
+    let (camera, world) = scene.camera().unwrap();
+    let view = pbrcl::render::camera::view_matrix(world);
+    let clip = camera.projection.matrix(w as f64 / h as f64) * view * p.extend(1.0);
+    let ndc = clip.truncate() / clip.w;
+    let x = ((ndc.x * 0.5 + 0.5) * w as f64) as u32;
+    let y = ((0.5 - ndc.y * 0.5) * h as f64) as u32;
+    (x.min(w - 1), y.min(h - 1))
+}
+
+/// Moves the first mesh of `root` (see [`first_mesh`]) by `dx` of its own units along x in
+/// its GL position buffer, as the smoothing kernels write it, with no other call.
+pub fn shift_first_mesh_x(gl: &glow::Context, root: &mut pbrcl::engine::Actor, dx: f32) {
+    let gpu = first_mesh(root).expect("a mesh no other actor shares");
+    let words = gpu.read_vec4_words(gl, gpu.position_vbo);
+    let moved: Vec<[f32; 4]> = words
+        .chunks_exact(4)
+        .map(|v| {
+            let [x, y, z, w] = [v[0], v[1], v[2], v[3]].map(f32::from_bits);
+            [x + dx, y, z, w]
+        })
+        .collect();
+    gpu.write_positions(gl, 0, &moved);
+}
+
+/// A 6 × 6 grey floor at y = 0 and a camera above and in front of it, as scene-file TOML (the
+/// shadow and AO tests put a ball on it).
+pub const FLOOR_AND_CAMERA: &str = r#"[[actor]]
+name = "floor"
+scale = 3.0
+mesh = { path = "builtin:plane" }
+material = { albedo = [0.8, 0.8, 0.8], roughness = 0.6 }
+
+[[actor]]
+name = "camera"
+position = [0.0, 5.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+camera = { fov_deg = 40.0 }
+"#;
+
 /// The first actor (depth first) with a MeshRenderer whose GpuMesh no other actor shares.
 pub fn first_mesh(actor: &mut pbrcl::engine::Actor) -> Option<&mut pbrcl::render::GpuMesh> {
     use pbrcl::engine::components::MeshRenderer;
